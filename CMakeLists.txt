@@ -1,0 +1,40 @@
+cmake_minimum_required(VERSION 3.25)
+project(retrace VERSION 0.1.0 DESCRIPTION "Visual teach-and-repeat navigation for small drones" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(RETRACE_BUILD_TESTS "Build the unit and integration tests" ON)
+option(RETRACE_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
+option(RETRACE_BUILD_APPS "Build the retrace command-line tool" ON)
+option(RETRACE_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
+option(RETRACE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(RetraceTargets)
+
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+find_package(hwy REQUIRED)
+
+if(RETRACE_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+
+add_subdirectory(src)
+
+if(RETRACE_BUILD_APPS)
+  add_subdirectory(apps)
+endif()
+if(RETRACE_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+
+include(RetraceInstall)

@@ -1,0 +1,4 @@
+# Modules in dependency order, bottom up (docs/modules.md).
+add_subdirectory(core)
+add_subdirectory(features)
+add_subdirectory(matching)
