@@ -4,6 +4,9 @@ retrace_add_module(features
     hessian_kernels.cc
     fast_hessian.cc
     surf_orientation.cc
+    brief.cc
+    brief_pattern.cc
+    feature_extractor.cc
   DEPS retrace::core opencv_core
   PRIVATE_DEPS hwy::hwy opencv_imgproc)
 # Compile every x86 target Highway has, AVX-512 with VPOPCNTDQ/VBMI2
@@ -15,6 +18,8 @@ if(RETRACE_BUILD_TESTS)
     SOURCES
       fast_hessian_test.cc
       hessian_kernels_test.cc
+      brief_test.cc
+      feature_extractor_test.cc
       ../testing/test_data.cc
     DEPS retrace::features hwy::hwy opencv_features2d opencv_imgcodecs opencv_calib3d)
 endif()

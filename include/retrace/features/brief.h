@@ -1,0 +1,76 @@
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "retrace/core/status.h"
+#include "retrace/features/keypoint.h"
+
+namespace retrace {
+
+class IntegralImage;
+
+// Options of the BRIEF descriptor (Calonder et al., ECCV 2010 / TPAMI 2012).
+// Defaults are the seed paper's Table 2: 32 bytes, patch 48, kernel 9.
+struct BriefOptions {
+  // Descriptor length in bytes. Only 32 (256 tests) exists: the test pattern
+  // and the Descriptor type are fixed so that route files stay comparable.
+  int bytes = kBriefBytes;
+  // Side of the square patch the tests are drawn from, in pixels. The
+  // committed pattern is drawn for 48 (Gaussian sigma = 48 / 5).
+  int patch_size = 48;
+  // Side of the box that smooths the image before each comparison (odd,
+  // 3 ... 15). Larger is more robust to noise and blur, less distinctive.
+  int kernel_size = 9;
+  // Rotate the pattern by each keypoint's angle ("steered BRIEF") so that
+  // descriptors survive camera roll. Needs keypoints detected with
+  // upright = false; the border margin grows to fit the rotated pattern.
+  bool steered = false;
+
+  // OK, or InvalidArgument naming the field that is out of range and why.
+  Status Check() const;
+};
+
+// What one Compute call did.
+struct DescribeStats {
+  Status status;
+  int described = 0;       // keypoints kept, one descriptor each
+  int dropped_border = 0;  // too close to the border for the patch (or not finite)
+  double milliseconds = 0;
+};
+
+// BRIEF-32 extractor with a reusable workspace (the smoothed image); after
+// the first frame of a given size it allocates nothing. Not thread-safe.
+class BriefExtractor {
+ public:
+  explicit BriefExtractor(BriefOptions options = {});
+  ~BriefExtractor();
+  BriefExtractor(BriefExtractor&&) noexcept;
+  BriefExtractor& operator=(BriefExtractor&&) noexcept;
+
+  const BriefOptions& options() const;
+
+  // Smallest distance, in pixels, from a keypoint's rounded position to the
+  // first or last row or column for it to be described: the pattern radius
+  // plus half the kernel, 27 upright, 37 steered.
+  int BorderMargin() const;
+
+  // Describes *keypoints in an 8-bit image. Keypoints too close to the
+  // border are removed from *keypoints (the order of the rest is kept) and,
+  // when `dropped` is given, their indices in the input are appended to it.
+  // On return descriptors->size() == keypoints->size().
+  DescribeStats Compute(const cv::Mat& image, std::vector<Keypoint>* keypoints,
+                        std::vector<Descriptor>* descriptors, std::vector<int>* dropped = nullptr);
+
+  // The same on an integral image the caller already has.
+  DescribeStats Compute(const IntegralImage& integral, std::vector<Keypoint>* keypoints,
+                        std::vector<Descriptor>* descriptors, std::vector<int>* dropped = nullptr);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace retrace
