@@ -220,7 +220,7 @@ void DeinterleaveImpl(const std::int32_t* src, std::size_t n, std::int32_t* even
   }
 }
 
-std::int64_t DispatchedTargetImpl() { return HWY_TARGET; }
+std::int64_t HessianTargetImpl() { return HWY_TARGET; }
 
 }  // namespace HWY_NAMESPACE
 }  // namespace retrace::internal
@@ -233,10 +233,10 @@ namespace retrace::internal {
 
 HWY_EXPORT(HessianDeterminantRowImpl);
 HWY_EXPORT(LocalMaximaColumnsImpl);
-HWY_EXPORT(DispatchedTargetImpl);
+HWY_EXPORT(HessianTargetImpl);
 HWY_EXPORT(DeinterleaveImpl);
 
-const char* SimdTargetName() { return hwy::TargetName(HWY_DYNAMIC_DISPATCH(DispatchedTargetImpl)()); }
+const char* SimdTargetName() { return hwy::TargetName(HWY_DYNAMIC_DISPATCH(HessianTargetImpl)()); }
 
 namespace {
 
