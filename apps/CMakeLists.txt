@@ -1,0 +1,22 @@
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(fmt REQUIRED)
+
+add_executable(retrace_cli
+  retrace/main.cc
+  retrace/features_command.cc
+  retrace/bench_command.cc
+  retrace/cli_support.cc)
+set_target_properties(retrace_cli PROPERTIES OUTPUT_NAME retrace)
+target_include_directories(retrace_cli PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(retrace_cli PRIVATE retrace::features retrace::matching
+  CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt
+  opencv_imgcodecs opencv_imgproc opencv_features2d retrace_build_settings)
+install(TARGETS retrace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+if(RETRACE_BUILD_TESTS)
+  # The CLI's contract with users: exit codes, messages and JSON keys.
+  add_test(NAME cli_features_json
+    COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_test
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_test.cmake)
+endif()

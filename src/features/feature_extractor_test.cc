@@ -1,5 +1,9 @@
 #include "retrace/features/feature_extractor.h"
 
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
 #include <gtest/gtest.h>
 
 #include "src/testing/test_data.h"
@@ -48,6 +52,43 @@ TEST(FeatureExtractor, ReportsBadInputAndBadOptions) {
   FeatureExtractor bad(options);
   stats = bad.Extract(cv::Mat(100, 100, CV_8UC1, cv::Scalar(0)), &features);
   EXPECT_FALSE(stats.status.ok());
+}
+
+}  // namespace
+}  // namespace retrace
+
+// Counting replacement of the global allocation functions, on only while a
+// test asks: the "no heap allocation per warm frame" contract, measured.
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace retrace {
+namespace {
+
+TEST(FeatureExtractor, WarmFramesAllocateNothing) {
+  const cv::Mat image = testing::LoadOpenCvSample("leuvenA.jpg");
+  if (image.empty()) GTEST_SKIP() << testing::MissingSampleMessage("leuvenA.jpg");
+  FeatureExtractor extractor;
+  FeatureSet features;
+  ASSERT_TRUE(extractor.Extract(image, &features).status.ok());  // warms the buffers
+  ASSERT_TRUE(extractor.Extract(image, &features).status.ok());
+  g_allocations = 0;
+  g_counting = true;
+  const ExtractionStats stats = extractor.Extract(image, &features);
+  g_counting = false;
+  ASSERT_TRUE(stats.status.ok());
+  EXPECT_GT(features.size(), 500u);
+  EXPECT_EQ(g_allocations.load(), 0) << "heap allocations in one warm frame";
 }
 
 }  // namespace

@@ -1,0 +1,11 @@
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace retrace::cli {
+
+// `retrace bench features`: whole-kernel timings of the feature engine next
+// to OpenCV's ORB and BFMatcher on the same input, in the same run.
+void AddBenchCommand(CLI::App& app, int* exit_code);
+
+}  // namespace retrace::cli

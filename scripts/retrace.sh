@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# One entry point for a fresh Debian 12 machine:
+#   scripts/retrace.sh demo   install what is missing, build, run the main job
+#   scripts/retrace.sh test   install what is missing, build, run every test
+#                             (Release with warnings as errors, then again
+#                             under AddressSanitizer + UBSan)
+set -euo pipefail
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$here"
+jobs="$(nproc 2>/dev/null || echo 2)"
+
+packages=(
+  build-essential cmake ninja-build pkg-config
+  libopencv-dev libhwy-dev libcli11-dev libfmt-dev nlohmann-json3-dev
+  libgtest-dev libbenchmark-dev
+  opencv-doc  # standard test images: graf1/graf3 + H1to3p.xml, leuvenA/B
+)
+
+install_missing() {
+  local missing=()
+  for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  echo "retrace: installing ${missing[*]}"
+  local sudo=""
+  if [ "$(id -u)" -ne 0 ]; then
+    command -v sudo >/dev/null || { echo "retrace: need root or sudo to install ${missing[*]}" >&2; exit 1; }
+    sudo="sudo"
+  fi
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+build() {  # build DIR [cmake args...]
+  local dir="$1"; shift
+  cmake -S . -B "$dir" -G Ninja "$@" >/dev/null
+  cmake --build "$dir" -j "$jobs"
+}
+
+case "${1:-}" in
+  demo)
+    install_missing
+    build build/release -DCMAKE_BUILD_TYPE=Release
+    mkdir -p out
+    image=/usr/share/doc/opencv-doc/examples/data/leuvenA.jpg
+    ./build/release/apps/retrace features "$image" --draw out/features.png --out out/features.json
+    ./build/release/apps/retrace bench features
+    echo "retrace: keypoints drawn in out/features.png, listed in out/features.json"
+    ;;
+  test)
+    install_missing
+    build build/release -DCMAKE_BUILD_TYPE=Release -DRETRACE_WERROR=ON
+    ctest --test-dir build/release --output-on-failure -j "$jobs"
+    # Sanitizers: no benchmarks needed there, and -O1 keeps it quick.
+    build build/asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
+      -DRETRACE_WERROR=ON -DRETRACE_SANITIZE=ON -DRETRACE_BUILD_BENCHMARKS=OFF
+    ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+      ctest --test-dir build/asan --output-on-failure -j "$jobs"
+    ;;
+  *)
+    echo "usage: scripts/retrace.sh demo|test" >&2
+    exit 2
+    ;;
+esac
