@@ -12,6 +12,7 @@
 
 #include "retrace/features/feature_extractor.h"
 #include "retrace/features/integral_image.h"
+#include "retrace/features/opencv_interop.h"
 #include "retrace/matching/hamming_matcher.h"
 
 namespace {
@@ -104,12 +105,8 @@ BENCHMARK(BM_HammingBestTwo1000x1000)->Unit(benchmark::kMicrosecond);
 void BM_BFMatcherKnn2_1000x1000(benchmark::State& state) {
   if (SkipWithoutImage(state)) return;
   cv::setNumThreads(1);
-  auto to_mat = [](const std::vector<retrace::Descriptor>& d) {
-    cv::Mat m(static_cast<int>(d.size()), retrace::kBriefBytes, CV_8UC1);
-    for (std::size_t i = 0; i < d.size(); ++i) std::memcpy(m.ptr(static_cast<int>(i)), d[i].data(), 32);
-    return m;
-  };
-  const cv::Mat query = to_mat(Descriptors(kImage)), train = to_mat(Descriptors(kPair));
+  const cv::Mat query = retrace::DescriptorsToMat(Descriptors(kImage)),
+                train = retrace::DescriptorsToMat(Descriptors(kPair));
   cv::BFMatcher matcher(cv::NORM_HAMMING);
   std::vector<std::vector<cv::DMatch>> out;
   for (auto _ : state) {

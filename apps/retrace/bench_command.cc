@@ -14,6 +14,7 @@
 #include "apps/retrace/cli_support.h"
 #include "retrace/features/feature_extractor.h"
 #include "retrace/features/integral_image.h"
+#include "retrace/features/opencv_interop.h"
 #include "retrace/matching/hamming_matcher.h"
 
 namespace retrace::cli {
@@ -43,11 +44,6 @@ double MedianMs(int runs, F&& body) {
   return times[static_cast<std::size_t>(runs / 2)];
 }
 
-cv::Mat ToMat(const std::vector<Descriptor>& d) {
-  cv::Mat m(static_cast<int>(d.size()), kBriefBytes, CV_8UC1);
-  for (std::size_t i = 0; i < d.size(); ++i) std::memcpy(m.ptr(static_cast<int>(i)), d[i].data(), kBriefBytes);
-  return m;
-}
 
 // Exactly n descriptors: the strongest n, cycled if the image has fewer.
 std::vector<Descriptor> FirstN(const std::vector<Descriptor>& d, std::size_t n) {
@@ -97,7 +93,7 @@ Status Measure(const cv::Mat& image, const cv::Mat& pair, int runs, SizeFigures*
   const HammingMatcher matcher(train);
   std::vector<BestTwoMatch> ours;
   f->match_1000_ms = MedianMs(runs, [&] { matcher.MatchBestTwo(query, &ours); });
-  const cv::Mat query_mat = ToMat(query), train_mat = ToMat(train);
+  const cv::Mat query_mat = DescriptorsToMat(query), train_mat = DescriptorsToMat(train);
   cv::BFMatcher bf(cv::NORM_HAMMING);
   std::vector<std::vector<cv::DMatch>> theirs;
   // knnMatch appends to its output, so each run starts from an empty one.

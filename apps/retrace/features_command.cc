@@ -38,11 +38,6 @@ std::string Hex(const Descriptor& d) {
 }
 
 Status DrawKeypoints(const cv::Mat& gray, const FeatureSet& features, const std::string& path) {
-  std::vector<cv::KeyPoint> cv_keypoints;
-  cv_keypoints.reserve(features.size());
-  for (const Keypoint& k : features.keypoints) {
-    cv_keypoints.emplace_back(k.x, k.y, k.size, k.angle, k.response, k.octave, k.laplacian);
-  }
   cv::Mat canvas;
   cv::cvtColor(gray, canvas, cv::COLOR_GRAY2BGR);
   // Circles of the keypoint's size (the box-filter side): blue for bright

@@ -7,6 +7,7 @@ retrace_add_module(features
     brief.cc
     brief_pattern.cc
     feature_extractor.cc
+    opencv_interop.cc
   DEPS retrace::core opencv_core
   PRIVATE_DEPS hwy::hwy opencv_imgproc)
 # Compile every x86 target Highway has, AVX-512 with VPOPCNTDQ/VBMI2
@@ -21,6 +22,7 @@ if(RETRACE_BUILD_TESTS)
       brief_test.cc
       feature_extractor_test.cc
       ../testing/test_data.cc
+      ../testing/allocation_counter.cc
     DEPS retrace::features hwy::hwy opencv_features2d opencv_imgcodecs opencv_calib3d)
 endif()
 if(RETRACE_BUILD_TESTS)

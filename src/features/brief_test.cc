@@ -177,26 +177,12 @@ TEST(BriefExtractor, InvariantToTranslationAndBrightnessDistinctOtherwise) {
 TEST(BriefExtractor, SteeredSurvivesRotationUprightDoesNot) {
   const cv::Mat image = testing::LoadOpenCvSample("graf1.png");
   if (image.empty()) GTEST_SKIP() << testing::MissingSampleMessage("graf1.png");
-  cv::Mat rotated;
-  cv::rotate(image, rotated, cv::ROTATE_90_CLOCKWISE);
-  FastHessianOptions oriented;
-  oriented.upright = false;
-  oriented.max_keypoints = 600;
-  FastHessianDetector detector(oriented);
-  std::vector<Keypoint> a, b;
-  ASSERT_TRUE(detector.Detect(image, &a).status.ok());
-  ASSERT_TRUE(detector.Detect(rotated, &b).status.ok());
-  // Pair keypoints through the known rotation: (x, y) -> (h - 1 - y, x).
+  const testing::QuarterTurnPairs turn = testing::PairThroughQuarterTurn(image, 600);
+  const cv::Mat& rotated = turn.rotated;
   std::vector<Keypoint> pa, pb;
-  for (const Keypoint& k : a) {
-    for (const Keypoint& m : b) {
-      if (std::hypot(m.x - (static_cast<float>(image.rows - 1) - k.y), m.y - k.x) < 1.0f &&
-          std::abs(m.size - k.size) <= 2.0f) {
-        pa.push_back(k);
-        pb.push_back(m);
-        break;
-      }
-    }
+  for (const auto& [i, j] : turn.pairs) {
+    pa.push_back(turn.a[i]);
+    pb.push_back(turn.b[j]);
   }
   ASSERT_GT(pa.size(), 100u);
   auto mean_distance = [&](bool steered) {

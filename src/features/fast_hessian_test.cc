@@ -10,18 +10,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include "retrace/features/integral_image.h"
+#include "retrace/features/opencv_interop.h"
 #include "src/testing/test_data.h"
 
 namespace retrace {
 namespace {
-
-std::vector<cv::KeyPoint> ToCv(const std::vector<Keypoint>& keypoints) {
-  std::vector<cv::KeyPoint> out;
-  for (const Keypoint& k : keypoints) {
-    out.emplace_back(k.x, k.y, k.size, k.angle, k.response, k.octave, k.laplacian);
-  }
-  return out;
-}
 
 // A synthetic scene with blobs of known position and radius.
 cv::Mat BlobImage(int width, int height, const std::vector<cv::Point3f>& blobs) {
@@ -195,29 +188,14 @@ TEST(FastHessianDetector, ColourAndGreyGiveTheSamePoints) {
 TEST(FastHessianDetector, OrientationFollowsImageRotation) {
   const cv::Mat image = testing::LoadOpenCvSample("graf1.png");
   if (image.empty()) GTEST_SKIP() << testing::MissingSampleMessage("graf1.png");
-  cv::Mat rotated;
-  cv::rotate(image, rotated, cv::ROTATE_90_CLOCKWISE);
-  FastHessianOptions options;
-  options.upright = false;
-  options.max_keypoints = 400;
-  FastHessianDetector detector(options);
-  std::vector<Keypoint> a, b;
-  ASSERT_TRUE(detector.Detect(image, &a).status.ok());
-  ASSERT_TRUE(detector.Detect(rotated, &b).status.ok());
-  // Rotating the image 90 degrees clockwise on screen maps (x, y) to
-  // (h - 1 - y, x) and adds 90 degrees to every orientation.
+  // A quarter turn clockwise adds 90 degrees to every orientation.
+  const testing::QuarterTurnPairs turn = testing::PairThroughQuarterTurn(image, 400);
   int compared = 0, agreeing = 0;
-  for (const Keypoint& k : a) {
-    const float rx = static_cast<float>(image.rows - 1) - k.y, ry = k.x;
-    for (const Keypoint& m : b) {
-      if (std::hypot(m.x - rx, m.y - ry) < 1.0f && std::abs(m.size - k.size) <= 2.0f) {
-        ++compared;
-        float diff = std::fmod(m.angle - k.angle - 90.0f + 720.0f, 360.0f);
-        if (diff > 180.0f) diff = 360.0f - diff;
-        if (diff < 10.0f) ++agreeing;
-        break;
-      }
-    }
+  for (const auto& [i, j] : turn.pairs) {
+    ++compared;
+    float diff = std::fmod(turn.b[j].angle - turn.a[i].angle - 90.0f + 720.0f, 360.0f);
+    if (diff > 180.0f) diff = 360.0f - diff;
+    if (diff < 10.0f) ++agreeing;
   }
   ASSERT_GT(compared, 100);
   EXPECT_GT(static_cast<double>(agreeing) / compared, 0.8);
@@ -242,7 +220,7 @@ TEST(FastHessianDetector, RepeatabilityOnGraffitiMatchesReferenceSurf) {
   std::vector<Keypoint> k1, k3;
   ASSERT_TRUE(detector.Detect(graf1, &k1).status.ok());
   ASSERT_TRUE(detector.Detect(graf3, &k3).status.ok());
-  std::vector<cv::KeyPoint> cv1 = ToCv(k1), cv3 = ToCv(k3);
+  std::vector<cv::KeyPoint> cv1 = ToCvKeyPoints(k1), cv3 = ToCvKeyPoints(k3);
   float repeatability = 0;
   int correspondences = 0;
   cv::evaluateFeatureDetector(graf1, graf3, h13, &cv1, &cv3, repeatability, correspondences);

@@ -1,11 +1,8 @@
 #include "retrace/features/feature_extractor.h"
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
 #include <gtest/gtest.h>
 
+#include "src/testing/allocation_counter.h"
 #include "src/testing/test_data.h"
 
 namespace retrace {
@@ -57,21 +54,6 @@ TEST(FeatureExtractor, ReportsBadInputAndBadOptions) {
 }  // namespace
 }  // namespace retrace
 
-// Counting replacement of the global allocation functions, on only while a
-// test asks: the "no heap allocation per warm frame" contract, measured.
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-
 namespace retrace {
 namespace {
 
@@ -82,13 +64,12 @@ TEST(FeatureExtractor, WarmFramesAllocateNothing) {
   FeatureSet features;
   ASSERT_TRUE(extractor.Extract(image, &features).status.ok());  // warms the buffers
   ASSERT_TRUE(extractor.Extract(image, &features).status.ok());
-  g_allocations = 0;
-  g_counting = true;
+  testing::StartCountingAllocations();
   const ExtractionStats stats = extractor.Extract(image, &features);
-  g_counting = false;
+  const long allocations = testing::StopCountingAllocations();
   ASSERT_TRUE(stats.status.ok());
   EXPECT_GT(features.size(), 500u);
-  EXPECT_EQ(g_allocations.load(), 0) << "heap allocations in one warm frame";
+  EXPECT_EQ(allocations, 0) << "heap allocations in one warm frame";
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <opencv2/features2d.hpp>
 
 #include "retrace/features/feature_extractor.h"
+#include "retrace/features/opencv_interop.h"
 #include "src/matching/hamming_kernels.h"
 #include "src/testing/test_data.h"
 
@@ -36,16 +37,11 @@ std::vector<Descriptor> Perturbed(const std::vector<Descriptor>& base, std::size
   return out;
 }
 
-cv::Mat ToMat(const std::vector<Descriptor>& d) {
-  cv::Mat m(static_cast<int>(d.size()), kBriefBytes, CV_8UC1);
-  for (std::size_t i = 0; i < d.size(); ++i) std::memcpy(m.ptr(static_cast<int>(i)), d[i].data(), kBriefBytes);
-  return m;
-}
 
 void ExpectSameAsBFMatcher(const std::vector<Descriptor>& query, const std::vector<Descriptor>& train,
                            const std::vector<BestTwoMatch>& ours) {
   std::vector<std::vector<cv::DMatch>> theirs;
-  cv::BFMatcher(cv::NORM_HAMMING).knnMatch(ToMat(query), ToMat(train), theirs, 2);
+  cv::BFMatcher(cv::NORM_HAMMING).knnMatch(DescriptorsToMat(query), DescriptorsToMat(train), theirs, 2);
   ASSERT_EQ(theirs.size(), ours.size());
   for (std::size_t q = 0; q < ours.size(); ++q) {
     ASSERT_GE(theirs[q].size(), 1u);
@@ -99,7 +95,7 @@ TEST(HammingMatcher, EveryTargetEqualsScalarAndBFMatcher) {
       std::vector<HammingMatch> knn;
       matcher.MatchKnn(query, 3, &knn);
       std::vector<std::vector<cv::DMatch>> theirs;
-      cv::BFMatcher(cv::NORM_HAMMING).knnMatch(ToMat(query), ToMat(train), theirs, 3);
+      cv::BFMatcher(cv::NORM_HAMMING).knnMatch(DescriptorsToMat(query), DescriptorsToMat(train), theirs, 3);
       for (std::size_t q = 0; q < query.size(); ++q) {
         for (std::size_t r = 0; r < 3; ++r) {
           const HammingMatch& m = knn[q * 3 + r];
@@ -141,7 +137,7 @@ TEST(HammingMatcher, RealDescriptorsEqualBFMatcher) {
   std::vector<HammingMatch> mutual;
   MatchMutual(fa.descriptors, fb.descriptors, &mutual);
   std::vector<cv::DMatch> cross;
-  cv::BFMatcher(cv::NORM_HAMMING, true).match(ToMat(fa.descriptors), ToMat(fb.descriptors), cross);
+  cv::BFMatcher(cv::NORM_HAMMING, true).match(DescriptorsToMat(fa.descriptors), DescriptorsToMat(fb.descriptors), cross);
   ASSERT_EQ(mutual.size(), cross.size());
   for (std::size_t i = 0; i < cross.size(); ++i) {
     EXPECT_EQ(mutual[i].query, cross[i].queryIdx);

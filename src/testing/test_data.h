@@ -7,8 +7,12 @@
 
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <opencv2/core/mat.hpp>
+
+#include "retrace/features/keypoint.h"
 
 namespace retrace::testing {
 
@@ -20,5 +24,16 @@ cv::Mat LoadOpenCvSample(const std::string& name);
 
 // Message for GTEST_SKIP when an opencv-doc sample is missing.
 std::string MissingSampleMessage(const std::string& name);
+
+// Keypoints of `image` and of its quarter turn clockwise that are the same
+// scene point: (x, y) maps to (rows - 1 - y, x), size within 2 px. Returns
+// (index in a, index in b) pairs. The quarter turn is exact (no resampling),
+// so it isolates what rotation does to orientations and descriptors.
+struct QuarterTurnPairs {
+  std::vector<Keypoint> a, b;  // oriented keypoints of the image and of the turn
+  cv::Mat rotated;
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+};
+QuarterTurnPairs PairThroughQuarterTurn(const cv::Mat& image, int max_keypoints);
 
 }  // namespace retrace::testing
