@@ -38,3 +38,10 @@ if(RETRACE_BUILD_BENCHMARKS)
 endif()
 
 include(RetraceInstall)
+
+if(RETRACE_BUILD_TESTS AND NOT RETRACE_SANITIZE)
+  # The sanitizer build's flags would not carry into a plain downstream build.
+  add_test(NAME find_package_downstream
+    COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DWORK=${PROJECT_BINARY_DIR}/find_package_test
+      -DSOURCE=${PROJECT_SOURCE_DIR}/tests/find_package -P ${PROJECT_SOURCE_DIR}/tests/find_package/run.cmake)
+endif()
