@@ -1,13 +1,11 @@
 #include "apps/retrace/features_command.h"
 
-#include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <memory>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
-#include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 

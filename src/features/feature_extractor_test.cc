@@ -51,12 +51,6 @@ TEST(FeatureExtractor, ReportsBadInputAndBadOptions) {
   EXPECT_FALSE(stats.status.ok());
 }
 
-}  // namespace
-}  // namespace retrace
-
-namespace retrace {
-namespace {
-
 TEST(FeatureExtractor, WarmFramesAllocateNothing) {
   const cv::Mat image = testing::LoadOpenCvSample("leuvenA.jpg");
   if (image.empty()) GTEST_SKIP() << testing::MissingSampleMessage("leuvenA.jpg");
