@@ -6,10 +6,14 @@ add_executable(retrace_cli
   retrace/main.cc
   retrace/features_command.cc
   retrace/bench_command.cc
-  retrace/cli_support.cc)
+  retrace/cli_support.cc
+  retrace/plots.cc
+  retrace/eval_command.cc
+  retrace/eval_localize.cc
+  retrace/eval_heading.cc)
 set_target_properties(retrace_cli PROPERTIES OUTPUT_NAME retrace)
 target_include_directories(retrace_cli PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(retrace_cli PRIVATE retrace::features retrace::matching
+target_link_libraries(retrace_cli PRIVATE retrace::localization retrace::features retrace::matching
   CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt
   opencv_imgcodecs opencv_imgproc opencv_features2d retrace_build_settings)
 install(TARGETS retrace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

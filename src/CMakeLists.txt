@@ -2,3 +2,4 @@
 add_subdirectory(core)
 add_subdirectory(features)
 add_subdirectory(matching)
+add_subdirectory(localization)

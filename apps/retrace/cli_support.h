@@ -1,6 +1,8 @@
 #pragma once
 
+#include <chrono>
 #include <string>
+#include <vector>
 
 #include <opencv2/core/mat.hpp>
 
@@ -20,5 +22,36 @@ int Fail(const Status& status);
 // Reads an image for the feature engine, in grey. A missing file, a
 // directory, or bytes OpenCV cannot decode each get their own message.
 Status ReadImage(const std::string& path, cv::Mat* image);
+
+// Reads an image in grey and scales it to `size` (the taught resolution)
+// when it differs: repeat may run a camera mode other than teach's, and
+// features are compared in the taught image's pixels. Area averaging when
+// shrinking, bilinear when enlarging. The aspect ratio must agree within 2 %
+// (else the field of view differs and no scale makes the images comparable).
+Status ReadImageAtSize(const std::string& path, cv::Size size, cv::Mat* image);
+
+// The image files of a folder (png, jpg, jpeg, bmp, tif, tiff, pgm, ppm;
+// any case), sorted by file name. An empty or missing folder is an error.
+Status ListImages(const std::string& directory, std::vector<std::string>* paths);
+
+// A one-line progress bar on stderr for long work. On a terminal it redraws
+// in place; otherwise (CI logs) it prints a line every 10 %.
+class ProgressBar {
+ public:
+  ProgressBar(std::string label, int total);
+  ~ProgressBar();
+  void Advance(int steps = 1);
+  void Finish();
+
+ private:
+  void Draw();
+  std::string label_;
+  int total_;
+  int done_ = 0;
+  int last_decile_ = -1;
+  bool terminal_;
+  bool finished_ = false;
+  std::chrono::steady_clock::time_point start_;
+};
 
 }  // namespace retrace::cli

@@ -6,6 +6,7 @@
 
 #include "apps/retrace/bench_command.h"
 #include "apps/retrace/cli_support.h"
+#include "apps/retrace/eval_command.h"
 #include "apps/retrace/features_command.h"
 
 int main(int argc, char** argv) {
@@ -14,6 +15,7 @@ int main(int argc, char** argv) {
   int exit_code = retrace::cli::kExitOk;
   retrace::cli::AddFeaturesCommand(app, &exit_code);
   retrace::cli::AddBenchCommand(app, &exit_code);
+  retrace::cli::AddEvalCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,202 @@
+#include "retrace/localization/keyframe_index.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <numeric>
+#include <random>
+#include <string>
+
+#include "retrace/matching/hamming_matcher.h"
+
+namespace retrace {
+namespace {
+
+// Bitwise majority of the members of a cluster: the binary "mean" that
+// minimises the summed Hamming distance.
+Descriptor Majority(const std::vector<int>& votes, int members) {
+  Descriptor word{};
+  for (int bit = 0; bit < kBriefBytes * 8; ++bit) {
+    if (2 * votes[bit] > members) word[bit / 8] |= static_cast<std::uint8_t>(0x80u >> (bit % 8));
+  }
+  return word;
+}
+
+}  // namespace
+
+Status KeyframeIndexOptions::Check() const {
+  if (vocabulary_size < 2 || vocabulary_size > 1 << 16) {
+    return Status::InvalidArgument("keyframe index: vocabulary_size must be in [2, 65536], got " +
+                                   std::to_string(vocabulary_size));
+  }
+  if (training_descriptors < vocabulary_size) {
+    return Status::InvalidArgument(
+        "keyframe index: training_descriptors must be at least vocabulary_size");
+  }
+  if (training_iterations < 1) {
+    return Status::InvalidArgument("keyframe index: training_iterations must be >= 1");
+  }
+  return Status::Ok();
+}
+
+struct KeyframeIndex::Impl {
+  struct Posting {
+    int keyframe;
+    float weight;
+  };
+  HammingMatcher words;  // the vocabulary, packed for assignment
+  std::vector<float> idf;
+  std::vector<std::vector<Posting>> postings;  // word -> keyframes holding it
+  int keyframe_count = 0;
+  int word_count = 0;
+
+  // L1-normalised tf-idf bag of `features`, as (word, weight) sorted by word.
+  void Bag(const FeatureSet& features, std::vector<std::pair<int, float>>* bag) const {
+    bag->clear();
+    if (features.empty()) return;
+    std::vector<BestTwoMatch> nearest;
+    words.MatchBestTwo(features.descriptors, &nearest);
+    std::vector<int> word_of(nearest.size());
+    for (std::size_t i = 0; i < nearest.size(); ++i) word_of[i] = nearest[i].best_train;
+    std::sort(word_of.begin(), word_of.end());
+    double total = 0;
+    for (std::size_t i = 0; i < word_of.size();) {
+      std::size_t j = i;
+      while (j < word_of.size() && word_of[j] == word_of[i]) ++j;
+      const float weight = static_cast<float>(j - i) * idf[word_of[i]];
+      if (weight > 0) {
+        bag->emplace_back(word_of[i], weight);
+        total += weight;
+      }
+      i = j;
+    }
+    if (total > 0) {
+      for (auto& [word, weight] : *bag) weight = static_cast<float>(weight / total);
+    }
+  }
+};
+
+KeyframeIndex::KeyframeIndex() : impl_(std::make_unique<Impl>()) {}
+KeyframeIndex::~KeyframeIndex() = default;
+KeyframeIndex::KeyframeIndex(KeyframeIndex&&) noexcept = default;
+KeyframeIndex& KeyframeIndex::operator=(KeyframeIndex&&) noexcept = default;
+
+bool KeyframeIndex::built() const { return impl_->keyframe_count > 0; }
+int KeyframeIndex::keyframes() const { return impl_->keyframe_count; }
+int KeyframeIndex::vocabulary_size() const { return impl_->word_count; }
+
+Status KeyframeIndex::Build(const KeyframeSet& keyframes, const KeyframeIndexOptions& options) {
+  *impl_ = Impl{};
+  Status status = options.Check();
+  if (!status.ok()) return status;
+  std::size_t total = 0;
+  for (int k = 0; k < keyframes.size(); ++k) total += keyframes.features(k).size();
+  if (keyframes.empty() || total == 0) {
+    return Status::FailedPrecondition("keyframe index: the route has no features to index");
+  }
+
+  // Sample training descriptors uniformly from the whole route.
+  std::mt19937_64 random(options.seed);
+  std::vector<const Descriptor*> all;
+  all.reserve(total);
+  for (int k = 0; k < keyframes.size(); ++k) {
+    for (const Descriptor& d : keyframes.features(k).descriptors) all.push_back(&d);
+  }
+  std::shuffle(all.begin(), all.end(), random);
+  const std::size_t sample_size = std::min<std::size_t>(all.size(), options.training_descriptors);
+  std::vector<Descriptor> sample(sample_size);
+  for (std::size_t i = 0; i < sample_size; ++i) sample[i] = *all[i];
+  const int word_count = static_cast<int>(std::min<std::size_t>(options.vocabulary_size, sample_size));
+
+  // k-majority: k-means with Hamming distance and bitwise-majority centres.
+  std::vector<Descriptor> centres(sample.begin(), sample.begin() + word_count);
+  std::vector<BestTwoMatch> nearest;
+  std::vector<int> votes(static_cast<std::size_t>(word_count) * kBriefBytes * 8);
+  std::vector<int> members(word_count);
+  for (int iteration = 0; iteration < options.training_iterations; ++iteration) {
+    HammingMatcher(centres).MatchBestTwo(sample, &nearest);
+    std::fill(votes.begin(), votes.end(), 0);
+    std::fill(members.begin(), members.end(), 0);
+    for (std::size_t i = 0; i < sample_size; ++i) {
+      const int w = nearest[i].best_train;
+      ++members[w];
+      int* v = &votes[static_cast<std::size_t>(w) * kBriefBytes * 8];
+      for (int byte = 0; byte < kBriefBytes; ++byte) {
+        for (int bit = 0; bit < 8; ++bit) v[byte * 8 + bit] += (sample[i][byte] >> (7 - bit)) & 1;
+      }
+    }
+    std::uniform_int_distribution<std::size_t> pick(0, sample_size - 1);
+    for (int w = 0; w < word_count; ++w) {
+      // An empty cluster restarts from a random sample so no word is wasted.
+      centres[w] = members[w] > 0 ? Majority({votes.begin() + w * kBriefBytes * 8,
+                                              votes.begin() + (w + 1) * kBriefBytes * 8},
+                                             members[w])
+                                  : sample[pick(random)];
+    }
+  }
+  impl_->words.SetTrain(centres);
+  impl_->word_count = word_count;
+  impl_->keyframe_count = keyframes.size();
+
+  // idf = log(N / n_w), n_w = keyframes holding word w.
+  impl_->idf.assign(word_count, 1.0f);
+  std::vector<std::vector<int>> words_of(keyframes.size());
+  std::vector<int> holders(word_count, 0);
+  for (int k = 0; k < keyframes.size(); ++k) {
+    if (keyframes.features(k).empty()) continue;
+    impl_->words.MatchBestTwo(keyframes.features(k).descriptors, &nearest);
+    std::vector<int>& w = words_of[k];
+    for (const BestTwoMatch& m : nearest) w.push_back(m.best_train);
+    std::sort(w.begin(), w.end());
+    std::vector<int> distinct = w;
+    distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
+    for (int word : distinct) ++holders[word];
+  }
+  for (int w = 0; w < word_count; ++w) {
+    impl_->idf[w] = holders[w] > 0
+                        ? static_cast<float>(std::log(static_cast<double>(keyframes.size()) / holders[w]))
+                        : 0.0f;
+  }
+  impl_->postings.assign(word_count, {});
+  std::vector<std::pair<int, float>> bag;
+  for (int k = 0; k < keyframes.size(); ++k) {
+    impl_->Bag(keyframes.features(k), &bag);
+    for (const auto& [word, weight] : bag) impl_->postings[word].push_back({k, weight});
+  }
+  return Status::Ok();
+}
+
+Status KeyframeIndex::Score(const FeatureSet& current, std::vector<double>* scores) const {
+  if (!built()) return Status::FailedPrecondition("keyframe index: Build() was not called");
+  scores->assign(impl_->keyframe_count, 0.0);
+  std::vector<std::pair<int, float>> bag;
+  impl_->Bag(current, &bag);
+  for (const auto& [word, weight] : bag) {
+    for (const Impl::Posting& p : impl_->postings[word]) {
+      (*scores)[p.keyframe] += std::min(weight, p.weight);
+    }
+  }
+  return Status::Ok();
+}
+
+Status KeyframeIndex::CandidateSegments(const FeatureSet& current, int count,
+                                        std::vector<int>* segments) const {
+  segments->clear();
+  std::vector<double> scores;
+  Status status = Score(current, &scores);
+  if (!status.ok()) return status;
+  const int segment_count = impl_->keyframe_count - 1;
+  if (segment_count < 1) return Status::FailedPrecondition("keyframe index: route has no segment");
+  std::vector<int> order(segment_count);
+  std::iota(order.begin(), order.end(), 0);
+  auto segment_score = [&](int s) { return scores[s] + scores[s + 1]; };
+  const int kept = std::clamp(count, 1, segment_count);
+  std::partial_sort(order.begin(), order.begin() + kept, order.end(), [&](int a, int b) {
+    const double sa = segment_score(a), sb = segment_score(b);
+    return sa != sb ? sa > sb : a < b;
+  });
+  segments->assign(order.begin(), order.begin() + kept);
+  return Status::Ok();
+}
+
+}  // namespace retrace

@@ -1,0 +1,320 @@
+#include "retrace/localization/segment_localizer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+
+namespace retrace {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MillisecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+double Ratio(int matches, int reference_features) {
+  return reference_features > 0 ? static_cast<double>(matches) / reference_features : 0.0;
+}
+
+}  // namespace
+
+Status LocalizerOptions::Check() const {
+  if (global_candidates < 1) {
+    return Status::InvalidArgument("localizer: global_candidates must be >= 1, got " +
+                                   std::to_string(global_candidates));
+  }
+  return filter.Check().WithContext("match filter");
+}
+
+std::string_view LocalizationMethodName(LocalizationMethod method) {
+  switch (method) {
+    case LocalizationMethod::kMethodI: return "method1";
+    case LocalizationMethod::kMethodII: return "method2";
+    case LocalizationMethod::kMethodIII: return "method3";
+    case LocalizationMethod::kInlierCount: return "inliers";
+  }
+  return "unknown";
+}
+
+double ScoreSegment(LocalizationMethod method, const SegmentEvidence& e) {
+  switch (method) {
+    case LocalizationMethod::kMethodI:
+      return 0.5 * (Ratio(e.start_plain.after_ransac, e.start_reference_features) +
+                    Ratio(e.end_plain.after_ransac, e.end_reference_features));
+    case LocalizationMethod::kMethodII:
+      return 0.5 * (Ratio(e.start_sized.after_ransac, e.start_reference_features) +
+                    Ratio(e.end_sized.after_ransac, e.end_reference_features));
+    case LocalizationMethod::kMethodIII:
+      return Ratio(e.start_sized.after_ransac, e.start_reference_features) *
+             Ratio(e.end_sized.after_ransac, e.end_reference_features);
+    case LocalizationMethod::kInlierCount:
+      return static_cast<double>(e.start_sized.after_ransac + e.end_sized.after_ransac);
+  }
+  return 0;
+}
+
+double ScoreEntropy(std::span<const double> scores) {
+  if (scores.empty()) return 0;
+  double sum = 0;
+  for (double s : scores) sum += std::max(s, 0.0);
+  if (!(sum > 0)) return std::log2(static_cast<double>(scores.size()));
+  double entropy = 0;
+  for (double s : scores) {
+    const double p = std::max(s, 0.0) / sum;
+    if (p > 0) entropy -= p * std::log2(p);
+  }
+  return entropy;
+}
+
+// Per keyframe and per call: its nearest-neighbour matches, the distance
+// stage (shared by every role) and the three role-specific chains.
+struct KeyframeWork {
+  int keyframe = -1;
+  bool plain_done = false;
+  bool sized_done = false;
+  std::vector<BestTwoMatch> nearest;
+  std::vector<FilteredMatch> after_distance;
+  MatchFilterStats base;  // candidates, after_distance, mean
+  MatchFilterStats plain, as_start, as_end;
+  std::vector<FilteredMatch> plain_matches, start_matches, end_matches;
+};
+
+struct SegmentLocalizer::Impl {
+  const KeyframeSet* keyframes = nullptr;
+  const KeyframeIndex* index = nullptr;
+  LocalizerOptions options;
+  std::vector<KeyframeWork> work;       // reused across calls
+  std::vector<int> slot_of_keyframe;    // keyframe -> index in work, -1 if unused
+  std::vector<int> segments;            // scratch: sorted unique candidates
+  double match_ms = 0;
+  double filter_ms = 0;
+
+  Status Prepare(const FeatureSet& current, std::span<const int> requested);
+  KeyframeWork& Work(int keyframe) { return work[slot_of_keyframe[keyframe]]; }
+  void RunChain(const FeatureSet& current, KeyframeWork& w, SegmentEnd end,
+                MatchFilterStats* stats, std::vector<FilteredMatch>* matches);
+  void EnsureStages(const FeatureSet& current, KeyframeWork& w, bool plain, bool sized);
+  SegmentEvidence Evidence(int segment);
+};
+
+Status SegmentLocalizer::Impl::Prepare(const FeatureSet& current,
+                                       std::span<const int> requested) {
+  match_ms = filter_ms = 0;
+  Status status = options.Check();
+  if (!status.ok()) return status;
+  if (keyframes == nullptr || keyframes->segment_count() == 0) {
+    return Status::FailedPrecondition(
+        "the route has " + std::to_string(keyframes ? keyframes->size() : 0) +
+        " keyframe(s); localization needs at least 2 (one segment)");
+  }
+  if (current.descriptors.size() != current.keypoints.size()) {
+    return Status::InvalidArgument("current features: keypoints and descriptors differ in count");
+  }
+  if (current.image_width != keyframes->image_width() ||
+      current.image_height != keyframes->image_height()) {
+    return Status::InvalidArgument(
+        "current image is " + std::to_string(current.image_width) + "x" +
+        std::to_string(current.image_height) + " but the route was taught at " +
+        std::to_string(keyframes->image_width()) + "x" +
+        std::to_string(keyframes->image_height()) + "; scale frames to the taught size first");
+  }
+  segments.assign(requested.begin(), requested.end());
+  std::sort(segments.begin(), segments.end());
+  segments.erase(std::unique(segments.begin(), segments.end()), segments.end());
+  for (int s : segments) {
+    if (s < 0 || s >= keyframes->segment_count()) {
+      return Status::InvalidArgument("segment " + std::to_string(s) + " is not on the route (0-" +
+                                     std::to_string(keyframes->segment_count() - 1) + ")");
+    }
+  }
+  slot_of_keyframe.assign(keyframes->size(), -1);
+  int slots = 0;
+  for (int s : segments) {
+    for (int k : {s, s + 1}) {
+      if (slot_of_keyframe[k] < 0) slot_of_keyframe[k] = slots++;
+    }
+  }
+  if (static_cast<int>(work.size()) < slots) work.resize(slots);
+  const auto start = Clock::now();
+  for (int k = 0; k < keyframes->size(); ++k) {
+    if (slot_of_keyframe[k] < 0) continue;
+    KeyframeWork& w = Work(k);
+    w.keyframe = k;
+    w.plain_done = w.sized_done = false;
+    keyframes->matcher(k).MatchBestTwo(current.descriptors, &w.nearest);
+  }
+  match_ms = MillisecondsSince(start);
+  const auto filter_start = Clock::now();
+  for (int k = 0; k < keyframes->size(); ++k) {
+    if (slot_of_keyframe[k] < 0) continue;
+    KeyframeWork& w = Work(k);
+    w.base = MatchFilterStats{};
+    for (const BestTwoMatch& m : w.nearest) w.base.candidates += m.best_train >= 0 ? 1 : 0;
+    w.base.mean_distance = FilterByDistance(w.nearest, options.filter.distance_factor,
+                                            &w.after_distance);
+    w.base.after_distance = static_cast<int>(w.after_distance.size());
+  }
+  filter_ms = MillisecondsSince(filter_start);
+  return Status::Ok();
+}
+
+void SegmentLocalizer::Impl::RunChain(const FeatureSet& current, KeyframeWork& w,
+                                      SegmentEnd end, MatchFilterStats* stats,
+                                      std::vector<FilteredMatch>* matches) {
+  const FeatureSet& reference = keyframes->features(w.keyframe);
+  *stats = w.base;
+  matches->assign(w.after_distance.begin(), w.after_distance.end());
+  FilterBySize(current, reference, end, options.filter.size_tolerance, matches);
+  stats->after_size = static_cast<int>(matches->size());
+  if (options.filter.use_ransac) {
+    stats->homography_found = FilterByHomography(current, reference, options.filter, matches);
+  }
+  stats->after_ransac = static_cast<int>(matches->size());
+}
+
+void SegmentLocalizer::Impl::EnsureStages(const FeatureSet& current, KeyframeWork& w, bool plain,
+                                          bool sized) {
+  const auto start = Clock::now();
+  if (plain && !w.plain_done) {
+    RunChain(current, w, SegmentEnd::kAny, &w.plain, &w.plain_matches);
+    w.plain_done = true;
+  }
+  if (sized && !w.sized_done) {
+    // A keyframe is the start of one segment and the end of the one before;
+    // both roles are computed only where a candidate needs them, but the
+    // cost is small next to matching, so both are done together.
+    RunChain(current, w, SegmentEnd::kStart, &w.as_start, &w.start_matches);
+    RunChain(current, w, SegmentEnd::kEnd, &w.as_end, &w.end_matches);
+    w.sized_done = true;
+  }
+  filter_ms += MillisecondsSince(start);
+}
+
+SegmentEvidence SegmentLocalizer::Impl::Evidence(int segment) {
+  SegmentEvidence e;
+  e.segment = segment;
+  const KeyframeWork& start = Work(segment);
+  const KeyframeWork& end = Work(segment + 1);
+  e.start_reference_features = static_cast<int>(keyframes->features(segment).size());
+  e.end_reference_features = static_cast<int>(keyframes->features(segment + 1).size());
+  if (start.plain_done) e.start_plain = start.plain;
+  if (end.plain_done) e.end_plain = end.plain;
+  if (start.sized_done) e.start_sized = start.as_start;
+  if (end.sized_done) e.end_sized = end.as_end;
+  return e;
+}
+
+SegmentLocalizer::SegmentLocalizer(const KeyframeSet* keyframes, LocalizerOptions options)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->keyframes = keyframes;
+  impl_->options = options;
+}
+SegmentLocalizer::~SegmentLocalizer() = default;
+SegmentLocalizer::SegmentLocalizer(SegmentLocalizer&&) noexcept = default;
+SegmentLocalizer& SegmentLocalizer::operator=(SegmentLocalizer&&) noexcept = default;
+
+const LocalizerOptions& SegmentLocalizer::options() const { return impl_->options; }
+
+LocalizationResult SegmentLocalizer::Localize(const FeatureSet& current,
+                                              std::span<const int> segments) {
+  const auto start = Clock::now();
+  LocalizationResult result;
+  result.method = impl_->options.method;
+  result.status = impl_->Prepare(current, segments);
+  if (!result.status.ok()) return result;
+  const bool plain = result.method == LocalizationMethod::kMethodI;
+  for (int s : impl_->segments) {
+    impl_->EnsureStages(current, impl_->Work(s), plain, !plain);
+    impl_->EnsureStages(current, impl_->Work(s + 1), plain, !plain);
+  }
+  result.candidates = impl_->segments;
+  result.scores.reserve(result.candidates.size());
+  result.evidence.reserve(result.candidates.size());
+  for (int s : result.candidates) {
+    result.evidence.push_back(impl_->Evidence(s));
+    const double score = ScoreSegment(result.method, result.evidence.back());
+    result.scores.push_back(score);
+    // Ties go to the earlier segment: the vehicle has not passed it yet.
+    if (score > result.best_score) {
+      result.best_score = score;
+      result.best_segment = s;
+    }
+  }
+  result.entropy = ScoreEntropy(result.scores);
+  if (result.best_segment >= 0) {
+    KeyframeWork& end = impl_->Work(result.best_segment + 1);
+    result.end_matches = plain ? end.plain_matches : end.end_matches;
+  }
+  result.match_milliseconds = impl_->match_ms;
+  result.filter_milliseconds = impl_->filter_ms;
+  result.total_milliseconds = MillisecondsSince(start);
+  return result;
+}
+
+void SegmentLocalizer::SetIndex(const KeyframeIndex* index) { impl_->index = index; }
+
+LocalizationResult SegmentLocalizer::LocalizeGlobal(const FeatureSet& current) {
+  const int n = impl_->keyframes ? impl_->keyframes->segment_count() : 0;
+  if (impl_->index != nullptr && n > 0) {
+    if (impl_->index->keyframes() != impl_->keyframes->size()) {
+      LocalizationResult result;
+      result.status = Status::FailedPrecondition(
+          "keyframe index covers " + std::to_string(impl_->index->keyframes()) +
+          " keyframes but the route has " + std::to_string(impl_->keyframes->size()));
+      return result;
+    }
+    const auto start = Clock::now();
+    std::vector<int> top;
+    Status status = impl_->index->CandidateSegments(current, impl_->options.global_candidates, &top);
+    if (!status.ok()) {
+      LocalizationResult result;
+      result.status = status;
+      return result;
+    }
+    std::vector<int> candidates;
+    for (int s : top) {
+      for (int t = std::max(0, s - 1); t <= std::min(n - 1, s + 1); ++t) candidates.push_back(t);
+    }
+    const double index_ms = MillisecondsSince(start);
+    LocalizationResult result = Localize(current, candidates);
+    result.total_milliseconds += index_ms;
+    return result;
+  }
+  std::vector<int> all(n);
+  for (int s = 0; s < n; ++s) all[s] = s;
+  return Localize(current, all);
+}
+
+LocalizationResult SegmentLocalizer::LocalizeWindow(const FeatureSet& current, int center,
+                                                    int radius) {
+  const int n = impl_->keyframes ? impl_->keyframes->segment_count() : 0;
+  std::vector<int> window;
+  for (int s = std::max(0, center - radius); s <= std::min(n - 1, center + radius); ++s) {
+    window.push_back(s);
+  }
+  if (window.empty() && n > 0) {
+    LocalizationResult result;
+    result.status = Status::InvalidArgument("window around segment " + std::to_string(center) +
+                                            " holds no segment of the route (0-" +
+                                            std::to_string(n - 1) + ")");
+    return result;
+  }
+  return Localize(current, window);
+}
+
+Status SegmentLocalizer::ComputeEvidence(const FeatureSet& current, std::span<const int> segments,
+                                         std::vector<SegmentEvidence>* evidence) {
+  evidence->clear();
+  Status status = impl_->Prepare(current, segments);
+  if (!status.ok()) return status;
+  for (int s : impl_->segments) {
+    impl_->EnsureStages(current, impl_->Work(s), true, true);
+    impl_->EnsureStages(current, impl_->Work(s + 1), true, true);
+  }
+  for (int s : impl_->segments) evidence->push_back(impl_->Evidence(s));
+  return Status::Ok();
+}
+
+}  // namespace retrace
