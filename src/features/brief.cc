@@ -22,15 +22,29 @@ Status BriefOptions::Check() const {
   if (kernel_size < 3 || kernel_size > 15 || kernel_size % 2 == 0) {
     return invalid("kernel_size must be odd and in [3, 15], got " + std::to_string(kernel_size));
   }
+  if (pattern) {
+    for (int k = 0; k < kBriefTests; ++k) {
+      const BriefTest& t = (*pattern)[static_cast<std::size_t>(k)];
+      for (int v : {t.x1, t.y1, t.x2, t.y2}) {
+        if (std::abs(v) > kBriefPatternRadius) {
+          return invalid("test " + std::to_string(k) + " of the pattern reaches " +
+                         std::to_string(v) + " px; tests must stay within +-" +
+                         std::to_string(kBriefPatternRadius));
+        }
+      }
+    }
+  }
   return Status::Ok();
 }
+
+const BriefPattern& DefaultBriefPattern() { return internal::kBriefPattern; }
 
 namespace {
 
 // Radius of the pattern once rotated to any angle.
-int SteeredRadius() {
+int SteeredRadius(const BriefPattern& pattern) {
   double radius = 0;
-  for (const internal::BriefTest& t : internal::kBriefPattern) {
+  for (const BriefTest& t : pattern) {
     radius = std::max({radius, std::hypot(t.x1, t.y1), std::hypot(t.x2, t.y2)});
   }
   return static_cast<int>(std::ceil(radius));
@@ -40,6 +54,7 @@ int SteeredRadius() {
 
 struct BriefExtractor::Impl {
   BriefOptions options;
+  const BriefPattern* pattern = &internal::kBriefPattern;
   Status options_status;
   int margin = 0;
   IntegralImage integral;  // for Compute(image)
@@ -73,7 +88,7 @@ void BriefExtractor::Impl::Smooth(const IntegralImage& table) {
   if (offsets_width != width) {
     offsets.resize(2 * internal::kBriefTests);
     for (int k = 0; k < internal::kBriefTests; ++k) {
-      const internal::BriefTest& t = internal::kBriefPattern[static_cast<std::size_t>(k)];
+      const BriefTest& t = (*pattern)[static_cast<std::size_t>(k)];
       offsets[2 * static_cast<std::size_t>(k)] = t.y1 * width + t.x1;
       offsets[2 * static_cast<std::size_t>(k) + 1] = t.y2 * width + t.x2;
     }
@@ -84,7 +99,8 @@ void BriefExtractor::Impl::Smooth(const IntegralImage& table) {
 BriefExtractor::BriefExtractor(BriefOptions options) : impl_(std::make_unique<Impl>()) {
   impl_->options = options;
   impl_->options_status = options.Check();
-  const int radius = options.steered ? SteeredRadius() : internal::kBriefPatternRadius;
+  if (options.pattern && impl_->options_status.ok()) impl_->pattern = options.pattern.get();
+  const int radius = options.steered ? SteeredRadius(*impl_->pattern) : kBriefPatternRadius;
   impl_->margin = radius + options.kernel_size / 2;
 }
 BriefExtractor::~BriefExtractor() = default;
@@ -157,7 +173,7 @@ DescribeStats BriefExtractor::Compute(const IntegralImage& integral, std::vector
         const auto ry = static_cast<int>(std::lround(s * static_cast<float>(px) + c * static_cast<float>(py)));
         return centre[ry * width + rx];
       };
-      const internal::BriefTest* test = internal::kBriefPattern.data();
+      const BriefTest* test = impl.pattern->data();
       for (int byte = 0; byte < kBriefBytes; ++byte) {
         unsigned value = 0;
         for (int bit = 0; bit < 8; ++bit, ++test) {

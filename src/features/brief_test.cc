@@ -93,6 +93,38 @@ TEST(BriefExtractor, MatchesTheDefinitionBitForBit) {
   }
 }
 
+TEST(BriefExtractor, UsesTheGivenPattern) {
+  const cv::Mat image = testing::LoadOpenCvSample("graf1.png");
+  if (image.empty()) GTEST_SKIP() << testing::MissingSampleMessage("graf1.png");
+  FastHessianDetector detector;
+  std::vector<Keypoint> keypoints;
+  ASSERT_TRUE(detector.Detect(image, &keypoints).status.ok());
+  std::vector<Descriptor> standard, same, swapped;
+  std::vector<Keypoint> k1 = keypoints, k2 = keypoints, k3 = keypoints;
+  ASSERT_TRUE(BriefExtractor().Compute(image, &k1, &standard).status.ok());
+  BriefOptions copy;
+  copy.pattern = std::make_shared<const BriefPattern>(DefaultBriefPattern());
+  ASSERT_TRUE(BriefExtractor(copy).Compute(image, &k2, &same).status.ok());
+  EXPECT_EQ(same, standard);
+  // Swapping the two points of every test complements each bit, except
+  // where the two boxes are exactly equal (both comparisons false).
+  auto reversed = std::make_shared<BriefPattern>(DefaultBriefPattern());
+  for (BriefTest& t : *reversed) t = {t.x2, t.y2, t.x1, t.y1};
+  BriefOptions flip;
+  flip.pattern = reversed;
+  ASSERT_TRUE(BriefExtractor(flip).Compute(image, &k3, &swapped).status.ok());
+  ASSERT_EQ(swapped.size(), standard.size());
+  long differing = 0;
+  for (std::size_t i = 0; i < standard.size(); ++i) differing += Hamming(standard[i], swapped[i]);
+  EXPECT_GT(static_cast<double>(differing), 0.95 * 256.0 * static_cast<double>(standard.size()));
+  // A pattern reaching outside the patch is refused with the offending test.
+  auto wide = std::make_shared<BriefPattern>(DefaultBriefPattern());
+  (*wide)[17].x1 = 40;
+  BriefOptions bad;
+  bad.pattern = wide;
+  EXPECT_NE(bad.Check().message().find("test 17"), std::string::npos);
+}
+
 TEST(BriefExtractor, DropsBorderKeypointsAndSaysWhich) {
   const cv::Mat image(100, 120, CV_8UC1, cv::Scalar(90));
   BriefExtractor brief;

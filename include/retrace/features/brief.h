@@ -1,5 +1,7 @@
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -11,6 +13,21 @@
 namespace retrace {
 
 class IntegralImage;
+
+// One BRIEF intensity test: bit = smoothed(p1) < smoothed(p2), with p1, p2
+// offsets from the keypoint in pixels.
+struct BriefTest {
+  std::int8_t x1, y1, x2, y2;
+};
+inline constexpr int kBriefTests = 256;
+// Largest |offset| a test may use: the 48-px patch of the seed paper, less
+// one so that the 9x9 smoothing box stays inside it.
+inline constexpr int kBriefPatternRadius = 23;
+using BriefPattern = std::array<BriefTest, kBriefTests>;
+
+// The committed pattern: Calonder's G II, sigma = 48 / 5, clipped to the
+// radius, seed 20160527 (tools/generate_brief_pattern.py).
+const BriefPattern& DefaultBriefPattern();
 
 // Options of the BRIEF descriptor (Calonder et al., ECCV 2010 / TPAMI 2012).
 // Defaults are the seed paper's Table 2: 32 bytes, patch 48, kernel 9.
@@ -28,6 +45,11 @@ struct BriefOptions {
   // descriptors survive camera roll. Needs keypoints detected with
   // upright = false; the border margin grows to fit the rotated pattern.
   bool steered = false;
+  // The tests; null = DefaultBriefPattern(). A pattern trained for a kind
+  // of appearance change (GRIEF, Krajnik et al. 2017) goes here. Routes
+  // record which pattern they were taught with: descriptors made with
+  // different patterns do not compare.
+  std::shared_ptr<const BriefPattern> pattern;
 
   // OK, or InvalidArgument naming the field that is out of range and why.
   Status Check() const;
