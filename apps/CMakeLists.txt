@@ -10,7 +10,10 @@ add_executable(retrace_cli
   retrace/plots.cc
   retrace/eval_command.cc
   retrace/eval_localize.cc
-  retrace/eval_heading.cc)
+  retrace/eval_heading.cc
+  retrace/heading_registration.cc
+  retrace/grief_training.cc
+  retrace/bench_localize.cc)
 set_target_properties(retrace_cli PROPERTIES OUTPUT_NAME retrace)
 target_include_directories(retrace_cli PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(retrace_cli PRIVATE retrace::localization retrace::features retrace::matching
@@ -23,4 +26,10 @@ if(RETRACE_BUILD_TESTS)
   add_test(NAME cli_features_json
     COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_test
       -P ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_test.cmake)
+  # Needs ../shared/data for the real checks; skips (not passes) without it.
+  add_test(NAME cli_eval_real_data
+    COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_eval_test
+      -DDATA=${PROJECT_SOURCE_DIR}/../shared/data -P ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_eval_test.cmake)
+  set_tests_properties(cli_eval_real_data PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP:"
+    ENVIRONMENT "RETRACE_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data")
 endif()

@@ -1,4 +1,299 @@
+// `retrace eval heading`: the heading-registration protocol of Krajnik et
+// al. (RAS 2017) on pairs of same-named images: estimate the horizontal
+// pixel shift of the scene between the two photos of each place by
+// histogram voting over matched features, and count an estimate wrong when
+// it is more than 35 px from the truth. Ours is measured beside OpenCV's ORB
+// and SIFT in the same run.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/features2d.hpp>
+
+#include "apps/retrace/bench_support.h"
+#include "apps/retrace/cli_support.h"
 #include "apps/retrace/eval_command.h"
+#include "apps/retrace/grief_training.h"
+#include "apps/retrace/heading_registration.h"
+#include "apps/retrace/plots.h"
+#include "retrace/features/feature_extractor.h"
+#include "retrace/matching/hamming_matcher.h"
+
 namespace retrace::cli {
-void AddEvalHeadingCommand(CLI::App&, int*) {}
+namespace {
+
+struct HeadingArgs {
+  std::string refs;
+  std::string queries;
+  std::string truth;
+  std::string report;
+  ShiftVoteOptions vote;
+  int features = 1600;
+  double threshold = 100;  // Hessian threshold: low enough to reach `features`
+  double tolerance = 35;
+  int kernel = 9;
+  int grief_generations = 0;
+  bool per_pair = false;
+  bool peers = true;
+  int first = 0;
+  bool json = false;
+};
+
+using Extract = std::function<Status(const cv::Mat&, Detected*)>;
+
+struct Tally {
+  std::string name;
+  Extract extract;
+  int wrong = 0;  // the rest is filled while running
+  int pairs = 0;
+  std::vector<double> abs_errors;
+  std::vector<double> estimates;
+  double matches = 0;
+};
+
+Status ReadTruth(const std::string& path, std::vector<double>* dx) {
+  std::ifstream in(path);
+  if (!in) return Status::NotFound("cannot open --truth " + path);
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::istringstream fields(line);
+    double x = 0, y = 0;
+    if (!(fields >> x >> y) || !std::isfinite(x)) {
+      return Status::CorruptData(fmt::format("{} line {}: expected 'dx dy', got '{}'", path, number, line));
+    }
+    dx->push_back(x);
+  }
+  if (dx->empty()) return Status::CorruptData(path + " holds no displacements");
+  return Status::Ok();
+}
+
+int RunHeading(const HeadingArgs& args) {
+  std::vector<std::string> refs, queries;
+  Status status = ListImages(args.refs, &refs);
+  if (!status.ok()) return Fail(status.WithContext("--refs"));
+  status = ListImages(args.queries, &queries);
+  if (!status.ok()) return Fail(status.WithContext("--queries"));
+  std::vector<double> truth;
+  status = ReadTruth(args.truth, &truth);
+  if (!status.ok()) return Fail(status);
+  std::size_t count = std::min({refs.size(), queries.size(), truth.size()});
+  if (args.first > 0) count = std::min<std::size_t>(count, args.first);
+  if (refs.size() != queries.size() || truth.size() < std::min(refs.size(), queries.size())) {
+    std::cerr << fmt::format("note: {} refs, {} queries, {} displacements; using the first {}\n",
+                             refs.size(), queries.size(), truth.size(), count);
+  }
+
+  FeatureExtractorOptions ours_options;
+  ours_options.detector.hessian_threshold = args.threshold;
+  ours_options.detector.max_keypoints = args.features;
+  ours_options.descriptor.kernel_size = args.kernel;
+  status = ours_options.Check();
+  if (!status.ok()) return Fail(status);
+  auto extractor = std::make_shared<FeatureExtractor>(ours_options);
+  std::vector<Tally> tallies;
+  tallies.push_back(Tally{"retrace", [extractor](const cv::Mat& image, Detected* out) {
+                       FeatureSet f;
+                       ExtractionStats stats = extractor->Extract(image, &f);
+                       if (!stats.status.ok()) return stats.status;
+                       *out = FromFeatureSet(f);
+                       return Status::Ok();
+                     }, 0, 0, {}, {}, 0});
+  if (args.peers) {
+    auto opencv = [](cv::Ptr<cv::Feature2D> feature) {
+      return [feature](const cv::Mat& image, Detected* out) {
+        std::vector<cv::KeyPoint> keypoints;
+        feature->detectAndCompute(image, cv::noArray(), keypoints, out->descriptors);
+        out->points.clear();
+        for (const cv::KeyPoint& k : keypoints) out->points.push_back(k.pt);
+        return Status::Ok();
+      };
+    };
+    tallies.push_back(Tally{"orb", opencv(cv::ORB::create(args.features)), 0, 0, {}, {}, 0});
+    tallies.push_back(Tally{"sift", opencv(cv::SIFT::create(args.features)), 0, 0, {}, {}, 0});
+  }
+
+  std::vector<TrainingPair> training;
+  FastHessianDetector detector(ours_options.detector);
+  {
+    ProgressBar progress("pairs", static_cast<int>(count));
+    for (std::size_t i = 0; i < count; ++i) {
+      cv::Mat ref, query;
+      status = ReadImage(refs[i], &ref);
+      if (status.ok()) status = ReadImageAtSize(queries[i], ref.size(), &query);
+      if (!status.ok()) return Fail(status);
+      if (args.grief_generations > 0) {
+        TrainingPair pair;
+        pair.a = std::make_shared<IntegralImage>();
+        pair.b = std::make_shared<IntegralImage>();
+        status = pair.a->Compute(ref);
+        if (status.ok()) status = pair.b->Compute(query);
+        if (!status.ok()) return Fail(status);
+        detector.Detect(*pair.a, &pair.keypoints_a);
+        detector.Detect(*pair.b, &pair.keypoints_b);
+        pair.dx = truth[i];
+        training.push_back(std::move(pair));
+      }
+      for (Tally& t : tallies) {
+        Detected a, b;
+        status = t.extract(ref, &a);
+        if (status.ok()) status = t.extract(query, &b);
+        if (!status.ok()) return Fail(status.WithContext(t.name));
+        const auto pairs = MatchForHeading(a, b, args.vote);
+        const double estimate = EstimateShift(a, b, pairs, args.vote);
+        const double error = std::isfinite(estimate) ? std::abs(estimate - truth[i]) : 1e9;
+        t.wrong += error > args.tolerance ? 1 : 0;
+        if (args.per_pair) {
+          std::cerr << fmt::format("{} pair {}: estimate {:.1f} px, truth {:.1f} px{}\n", t.name, i,
+                                   estimate, truth[i], error > args.tolerance ? "  WRONG" : "");
+        }
+        t.abs_errors.push_back(error);
+        t.estimates.push_back(estimate);
+        t.matches += static_cast<double>(pairs.size());
+        ++t.pairs;
+      }
+      progress.Advance();
+    }
+  }
+
+  auto figures = [](const Tally& t) {
+    return nlohmann::json{{"error_rate", t.pairs ? static_cast<double>(t.wrong) / t.pairs : 0.0},
+                          {"pairs", t.pairs},
+                          {"median_abs_error_px", Median(t.abs_errors)},
+                          {"mean_matches", t.pairs ? t.matches / t.pairs : 0.0}};
+  };
+  nlohmann::json out = figures(tallies[0]);
+  for (std::size_t k = 1; k < tallies.size(); ++k) out[tallies[k].name] = figures(tallies[k]);
+  if (args.grief_generations > 0) {
+    // Two-fold cross-validation: a pattern trained on the even places is
+    // scored on the odd ones and vice versa, so no place is scored by a
+    // pattern that saw it.
+    std::vector<TrainingPair> folds[2];
+    for (std::size_t i = 0; i < training.size(); ++i) folds[i % 2].push_back(training[i]);
+    GriefOptions grief;
+    grief.generations = args.grief_generations;
+    grief.tolerance = args.tolerance;
+    grief.vote = args.vote;
+    double held_out_wrong = 0;
+    nlohmann::json fold_json = nlohmann::json::array();
+    for (int f = 0; f < 2; ++f) {
+      std::cerr << fmt::format("GRIEF: training on fold {} ({} pairs, {} generations)\n", f,
+                               folds[f].size(), grief.generations);
+      const GriefResult trained = TrainGriefPattern(folds[f], DefaultBriefPattern(), grief);
+      if (!trained.status.ok()) return Fail(trained.status);
+      const double held_out = HeadingErrorRate(folds[1 - f], trained.pattern, grief);
+      const double baseline = HeadingErrorRate(folds[1 - f], DefaultBriefPattern(), grief);
+      held_out_wrong += held_out * static_cast<double>(folds[1 - f].size());
+      fold_json.push_back({{"train_error_start", trained.error_rate_by_generation.front()},
+                           {"train_error_best", trained.error_rate_by_generation[trained.best_generation]},
+                           {"best_generation", trained.best_generation},
+                           {"held_out_error", held_out},
+                           {"held_out_error_default_pattern", baseline}});
+    }
+    out["grief_cv"] = {{"error_rate", held_out_wrong / static_cast<double>(training.size())},
+                       {"pairs", training.size()},
+                       {"generations", grief.generations},
+                       {"folds", fold_json}};
+    if (!args.json) {
+      std::cout << fmt::format("grief    error rate {:5.1f} % over {} pairs (2-fold cross-validated)\n",
+                               100 * out["grief_cv"]["error_rate"].get<double>(), training.size());
+    }
+  }
+  out["matching"] = args.vote.matching;
+  out["ratio"] = args.vote.ratio;
+  out["window_px"] = args.vote.window;
+  out["features"] = args.features;
+  out["tolerance_px"] = args.tolerance;
+  if (args.json) {
+    std::cout << out.dump() << "\n";
+  } else {
+    for (const Tally& t : tallies) {
+      const nlohmann::json f = figures(t);
+      std::cout << fmt::format("{:<8} error rate {:5.1f} % over {} pairs, median |error| {:.1f} px, "
+                               "{:.0f} matches per pair\n",
+                               t.name, 100 * f["error_rate"].get<double>(), t.pairs,
+                               f["median_abs_error_px"].get<double>(),
+                               f["mean_matches"].get<double>());
+    }
+  }
+  if (!args.report.empty()) {
+    std::error_code error;
+    std::filesystem::create_directories(args.report, error);
+    std::vector<Series> series;
+    Series truth_series{"truth dx", {}, {}, cv::Scalar(0, 0, 0)};
+    for (std::size_t i = 0; i < count; ++i) {
+      truth_series.x.push_back(static_cast<double>(i));
+      truth_series.y.push_back(truth[i]);
+    }
+    series.push_back(truth_series);
+    for (std::size_t k = 0; k < tallies.size(); ++k) {
+      Series s{tallies[k].name, {}, {}, SeriesColour(static_cast<int>(k))};
+      for (std::size_t i = 0; i < count; ++i) {
+        s.x.push_back(static_cast<double>(i));
+        s.y.push_back(std::clamp(tallies[k].estimates[i], -1.0 * 1024, 1.0 * 1024));
+      }
+      series.push_back(std::move(s));
+    }
+    status = WriteLinePlot((std::filesystem::path(args.report) / "heading_shift.png").string(), series,
+                           {"Estimated vs true horizontal shift per place", "place", "dx (px)"});
+    if (!status.ok()) return Fail(status);
+    std::cerr << "report written to " << args.report << "/heading_shift.png\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
+  auto args = std::make_shared<HeadingArgs>();
+  CLI::App* cmd = eval.add_subcommand(
+      "heading", "Heading registration between two seasons (Krajnik et al. protocol)");
+  cmd->add_option("--refs", args->refs, "Folder of reference images")->required();
+  cmd->add_option("--queries", args->queries, "Folder of query images, same order")->required();
+  cmd->add_option("--truth", args->truth, "Text file, line i = 'dx dy' of pair i")->required();
+  cmd->add_option("--features", args->features, "Features per image (all detectors)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--threshold", args->threshold, "Hessian threshold of retrace's detector")
+      ->capture_default_str();
+  cmd->add_option("--matching", args->vote.matching, "ratio, symmetric, mutual or mutual-ratio")
+      ->check(CLI::IsMember({"ratio", "symmetric", "mutual", "mutual-ratio"}))
+      ->capture_default_str();
+  cmd->add_option("--ratio", args->vote.ratio, "Nearest/second-nearest ratio")->capture_default_str();
+  cmd->add_option("--window", args->vote.window, "Width of the sliding histogram bin, pixels")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--vertical-limit", args->vote.vertical_limit,
+                  "Ignore matches whose vertical displacement reaches this many pixels")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--kernel", args->kernel, "BRIEF smoothing box side of retrace's descriptor")
+      ->capture_default_str();
+  cmd->add_flag("--same-sign", args->vote.same_sign,
+                "Match retrace's features only to features of the same Laplacian sign");
+  cmd->add_option("--tolerance", args->tolerance, "An estimate is wrong beyond this many pixels")
+      ->capture_default_str();
+  cmd->add_flag("!--no-peers", args->peers, "Skip the ORB and SIFT figures");
+  cmd->add_option("--grief-generations", args->grief_generations,
+                  "Also train a GRIEF-style BRIEF pattern for this many generations and report "
+                  "its 2-fold cross-validated error (0 = off)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--first", args->first, "Use only the first N pairs (0 = all)");
+  cmd->add_option("--report", args->report, "Folder for heading_shift.png");
+  cmd->add_flag("--per-pair", args->per_pair, "Print every pair's estimate and truth on stderr");
+  cmd->add_flag("--json", args->json, "Print one JSON object with the figures");
+  cmd->callback([args, exit_code] { *exit_code = RunHeading(*args); });
+}
+
 }  // namespace retrace::cli

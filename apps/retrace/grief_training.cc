@@ -1,0 +1,124 @@
+#include "apps/retrace/grief_training.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+
+namespace retrace::cli {
+namespace {
+
+struct PairOutcome {
+  bool wrong = true;
+  Detected a, b;
+  std::vector<std::pair<int, int>> matches;
+};
+
+PairOutcome Evaluate(const TrainingPair& pair, BriefExtractor& brief, const GriefOptions& options) {
+  PairOutcome out;
+  auto describe = [&](const IntegralImage& integral, std::vector<Keypoint> keypoints) {
+    FeatureSet f;
+    brief.Compute(integral, &keypoints, &f.descriptors);
+    f.keypoints = std::move(keypoints);
+    return FromFeatureSet(f);
+  };
+  out.a = describe(*pair.a, pair.keypoints_a);
+  out.b = describe(*pair.b, pair.keypoints_b);
+  out.matches = MatchForHeading(out.a, out.b, options.vote);
+  const double estimate = EstimateShift(out.a, out.b, out.matches, options.vote);
+  out.wrong = !(std::abs(estimate - pair.dx) <= options.tolerance);
+  return out;
+}
+
+BriefExtractor MakeExtractor(const BriefPattern& pattern) {
+  BriefOptions options;
+  options.pattern = std::make_shared<const BriefPattern>(pattern);
+  return BriefExtractor(options);
+}
+
+bool Bit(const cv::Mat& descriptors, int row, int test) {
+  return (descriptors.ptr<std::uint8_t>(row)[test / 8] >> (7 - test % 8)) & 1;
+}
+
+}  // namespace
+
+double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const BriefPattern& pattern,
+                        const GriefOptions& options) {
+  if (pairs.empty()) return 0;
+  BriefExtractor brief = MakeExtractor(pattern);
+  int wrong = 0;
+  for (const TrainingPair& pair : pairs) wrong += Evaluate(pair, brief, options).wrong ? 1 : 0;
+  return static_cast<double>(wrong) / static_cast<double>(pairs.size());
+}
+
+GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const BriefPattern& start,
+                              const GriefOptions& options) {
+  GriefResult result;
+  if (pairs.empty()) {
+    result.status = Status::InvalidArgument("GRIEF: no training pairs");
+    return result;
+  }
+  if (options.replaced_per_generation < 1 || options.replaced_per_generation > kBriefTests) {
+    result.status = Status::InvalidArgument("GRIEF: replaced_per_generation must be in [1, 256]");
+    return result;
+  }
+  std::mt19937_64 random(options.seed);
+  // New tests come from the distribution of the starting pattern, G II.
+  std::normal_distribution<double> offset(0, 48.0 / 5.0);
+  auto draw = [&]() {
+    auto one = [&]() {
+      return static_cast<std::int8_t>(
+          std::clamp(std::lround(offset(random)), -long{kBriefPatternRadius}, long{kBriefPatternRadius}));
+    };
+    return BriefTest{one(), one(), one(), one()};
+  };
+
+  BriefPattern pattern = start;
+  double best_error = 2;
+  for (int generation = 0; generation <= options.generations; ++generation) {
+    BriefExtractor brief = MakeExtractor(pattern);
+    std::vector<double> fitness(kBriefTests, 0.0);
+    int wrong = 0;
+    for (const TrainingPair& pair : pairs) {
+      const PairOutcome outcome = Evaluate(pair, brief, options);
+      wrong += outcome.wrong ? 1 : 0;
+      // Reward a test for agreeing on matches consistent with the true
+      // shift and for disagreeing on the others, each side normalised so
+      // the many wrong matches do not drown the few right ones.
+      std::vector<bool> right(outcome.matches.size());
+      int right_count = 0;
+      for (std::size_t m = 0; m < outcome.matches.size(); ++m) {
+        const cv::Point2f d = outcome.b.points[outcome.matches[m].second] -
+                              outcome.a.points[outcome.matches[m].first];
+        right[m] = std::abs(d.x - pair.dx) <= options.tolerance &&
+                   std::abs(d.y) < options.vote.vertical_limit;
+        right_count += right[m] ? 1 : 0;
+      }
+      const int wrong_count = static_cast<int>(outcome.matches.size()) - right_count;
+      for (std::size_t m = 0; m < outcome.matches.size(); ++m) {
+        const double weight = right[m] ? 1.0 / std::max(right_count, 1) : -1.0 / std::max(wrong_count, 1);
+        for (int t = 0; t < kBriefTests; ++t) {
+          const bool agree = Bit(outcome.a.descriptors, outcome.matches[m].first, t) ==
+                             Bit(outcome.b.descriptors, outcome.matches[m].second, t);
+          fitness[t] += agree ? weight : -weight;
+        }
+      }
+    }
+    const double error = static_cast<double>(wrong) / static_cast<double>(pairs.size());
+    result.error_rate_by_generation.push_back(error);
+    if (error < best_error) {
+      best_error = error;
+      result.pattern = pattern;
+      result.best_generation = generation;
+    }
+    if (generation == options.generations) break;
+    std::vector<int> order(kBriefTests);
+    std::iota(order.begin(), order.end(), 0);
+    std::partial_sort(order.begin(), order.begin() + options.replaced_per_generation, order.end(),
+                      [&](int x, int y) { return fitness[x] < fitness[y]; });
+    for (int r = 0; r < options.replaced_per_generation; ++r) pattern[order[r]] = draw();
+  }
+  return result;
+}
+
+}  // namespace retrace::cli

@@ -1,0 +1,51 @@
+#pragma once
+
+// Training a BRIEF test pattern for seasonal robustness, in the spirit of
+// GRIEF (Krajnik et al., "Image features for visual teach-and-repeat
+// navigation in changing environments", RAS 2017): an evolutionary search
+// that keeps the comparisons which agree on correct matches and disagree on
+// wrong ones, and redraws the worst each generation.
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "apps/retrace/heading_registration.h"
+#include "retrace/core/status.h"
+#include "retrace/features/brief.h"
+#include "retrace/features/integral_image.h"
+#include "retrace/features/keypoint.h"
+
+namespace retrace::cli {
+
+// One place seen twice, detected once; descriptors are recomputed for
+// every candidate pattern.
+struct TrainingPair {
+  std::shared_ptr<IntegralImage> a, b;
+  std::vector<Keypoint> keypoints_a, keypoints_b;
+  double dx = 0;  // true shift x_b - x_a
+};
+
+struct GriefOptions {
+  int generations = 100;
+  int replaced_per_generation = 10;  // of 256 tests
+  double tolerance = 35;             // a match or an estimate is right within this
+  ShiftVoteOptions vote;
+  std::uint64_t seed = 20170101;
+};
+
+struct GriefResult {
+  Status status;
+  BriefPattern pattern{};  // the generation with the fewest training errors
+  int best_generation = 0;
+  std::vector<double> error_rate_by_generation;  // on the training pairs
+};
+
+GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const BriefPattern& start,
+                              const GriefOptions& options);
+
+// Heading error rate of `pattern` on `pairs` (the same protocol).
+double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const BriefPattern& pattern,
+                        const GriefOptions& options);
+
+}  // namespace retrace::cli

@@ -1,0 +1,145 @@
+#include "apps/retrace/heading_registration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <span>
+
+#include <opencv2/features2d.hpp>
+
+#include "retrace/matching/hamming_matcher.h"
+
+namespace retrace::cli {
+
+namespace {
+
+// Nearest and second-nearest of every row of `a` among the rows of `b`.
+std::vector<BestTwoMatch> BestTwo(const cv::Mat& a, const cv::Mat& b) {
+  std::vector<BestTwoMatch> out(a.rows);
+  if (a.empty() || b.empty()) return out;
+  if (a.type() == CV_8U && a.cols == kBriefBytes) {
+    auto rows = [](const cv::Mat& m) {
+      return std::span<const Descriptor>(reinterpret_cast<const Descriptor*>(m.data), m.rows);
+    };
+    HammingMatcher matcher(rows(b));
+    matcher.MatchBestTwo(rows(a), &out);
+    return out;
+  }
+  // SIFT (float): OpenCV's brute force; distances scaled to integers so
+  // the same ratio test applies.
+  cv::BFMatcher matcher(cv::NORM_L2);
+  std::vector<std::vector<cv::DMatch>> knn;
+  matcher.knnMatch(a, b, knn, 2);
+  for (int i = 0; i < a.rows; ++i) {
+    if (!knn[i].empty()) {
+      out[i].best_train = knn[i][0].trainIdx;
+      out[i].best_distance = static_cast<int>(std::lround(knn[i][0].distance * 1000));
+    }
+    if (knn[i].size() > 1) {
+      out[i].second_train = knn[i][1].trainIdx;
+      out[i].second_distance = static_cast<int>(std::lround(knn[i][1].distance * 1000));
+    }
+  }
+  return out;
+}
+
+// BestTwo within groups of equal Laplacian sign: a dark blob never
+// describes the same thing as a bright one (SURF's own matching trick).
+std::vector<BestTwoMatch> BestTwoSameSign(const Detected& a, const Detected& b) {
+  std::vector<BestTwoMatch> out(a.points.size());
+  for (int sign : {-1, 0, 1}) {
+    std::vector<int> ia, ib;
+    for (int i = 0; i < static_cast<int>(a.sign.size()); ++i) if (a.sign[i] == sign) ia.push_back(i);
+    for (int j = 0; j < static_cast<int>(b.sign.size()); ++j) if (b.sign[j] == sign) ib.push_back(j);
+    if (ia.empty()) continue;
+    cv::Mat da(static_cast<int>(ia.size()), a.descriptors.cols, a.descriptors.type());
+    cv::Mat db(static_cast<int>(ib.size()), b.descriptors.cols, b.descriptors.type());
+    for (std::size_t i = 0; i < ia.size(); ++i) a.descriptors.row(ia[i]).copyTo(da.row(static_cast<int>(i)));
+    for (std::size_t j = 0; j < ib.size(); ++j) b.descriptors.row(ib[j]).copyTo(db.row(static_cast<int>(j)));
+    const std::vector<BestTwoMatch> group = BestTwo(da, db);
+    for (std::size_t i = 0; i < ia.size(); ++i) {
+      BestTwoMatch m = group[i];
+      if (m.best_train >= 0) m.best_train = ib[m.best_train];
+      if (m.second_train >= 0) m.second_train = ib[m.second_train];
+      out[ia[i]] = m;
+    }
+  }
+  return out;
+}
+
+bool PassesRatio(const BestTwoMatch& m, double ratio) {
+  if (m.best_train < 0) return false;
+  if (m.second_train < 0) return true;
+  return m.best_distance < ratio * m.second_distance;
+}
+
+}  // namespace
+
+std::vector<std::pair<int, int>> MatchForHeading(const Detected& a, const Detected& b,
+                                                 const ShiftVoteOptions& options) {
+  const std::string& scheme = options.matching;
+  const double ratio = options.ratio;
+  const bool same_sign = options.same_sign;
+  const bool by_sign = same_sign && !a.sign.empty() && !b.sign.empty();
+  const std::vector<BestTwoMatch> ab =
+      by_sign ? BestTwoSameSign(a, b) : BestTwo(a.descriptors, b.descriptors);
+  const std::vector<BestTwoMatch> ba =
+      by_sign ? BestTwoSameSign(b, a) : BestTwo(b.descriptors, a.descriptors);
+  std::vector<std::pair<int, int>> pairs;
+  for (int i = 0; i < static_cast<int>(ab.size()); ++i) {
+    const int j = ab[i].best_train;
+    if (j < 0) continue;
+    const bool mutual = ba[j].best_train == i;
+    if (scheme == "ratio" || scheme == "symmetric") {
+      if (PassesRatio(ab[i], ratio)) pairs.emplace_back(i, j);
+    } else if (scheme == "mutual") {
+      if (mutual) pairs.emplace_back(i, j);
+    } else if (mutual && PassesRatio(ab[i], ratio) && PassesRatio(ba[j], ratio)) {
+      pairs.emplace_back(i, j);
+    }
+  }
+  if (scheme == "symmetric") {
+    for (int j = 0; j < static_cast<int>(ba.size()); ++j) {
+      const int i = ba[j].best_train;
+      if (i >= 0 && PassesRatio(ba[j], ratio) && ab[i].best_train != j) pairs.emplace_back(i, j);
+    }
+  }
+  return pairs;
+}
+
+double EstimateShift(const Detected& a, const Detected& b,
+                     const std::vector<std::pair<int, int>>& pairs, const ShiftVoteOptions& args) {
+  std::vector<double> dx;
+  dx.reserve(pairs.size());
+  for (const auto& [i, j] : pairs) {
+    const cv::Point2f d = b.points[j] - a.points[i];
+    if (std::abs(d.y) < args.vertical_limit) dx.push_back(d.x);
+  }
+  if (dx.empty()) return std::nan("");
+  std::sort(dx.begin(), dx.end());
+  std::size_t best_count = 0, first = 0;
+  double window_sum = 0, best_sum = 0;
+  for (std::size_t last = 0; last < dx.size(); ++last) {
+    window_sum += dx[last];
+    while (dx[last] - dx[first] >= args.window) window_sum -= dx[first++];
+    if (last - first + 1 > best_count) {
+      best_count = last - first + 1;
+      best_sum = window_sum;
+    }
+  }
+  return best_sum / static_cast<double>(best_count);
+}
+
+Detected FromFeatureSet(const FeatureSet& features) {
+  Detected out;
+  out.descriptors = cv::Mat(static_cast<int>(features.size()), kBriefBytes, CV_8U);
+  for (std::size_t i = 0; i < features.size(); ++i) {
+    const Keypoint& k = features.keypoints[i];
+    out.points.emplace_back(k.x, k.y);
+    out.sign.push_back(k.laplacian);
+    std::copy(features.descriptors[i].begin(), features.descriptors[i].end(),
+              out.descriptors.ptr<std::uint8_t>(static_cast<int>(i)));
+  }
+  return out;
+}
+
+}  // namespace retrace::cli

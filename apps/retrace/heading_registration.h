@@ -1,0 +1,52 @@
+#pragma once
+
+// Heading registration between two photos of one place (Krajnik et al.,
+// RAS 2017): match features, then vote for the horizontal shift of the
+// scene. Shared by `retrace eval heading` and the GRIEF pattern training.
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "retrace/features/feature_extractor.h"
+
+namespace retrace::cli {
+
+// Features of one image in a form every matcher below takes.
+struct Detected {
+  std::vector<cv::Point2f> points;
+  std::vector<int> sign;  // Laplacian sign (retrace only); empty = unknown
+  cv::Mat descriptors;    // CV_8U rows of 32 bytes (binary) or CV_32F rows (SIFT)
+};
+
+Detected FromFeatureSet(const FeatureSet& features);
+
+struct ShiftVoteOptions {
+  // ratio      a -> b nearest neighbours passing the ratio test (the
+  //            protocol's own scheme, with its 0.95);
+  // symmetric  those, plus b -> a ones passing it in their own direction;
+  // mutual     cross-checked nearest neighbours, no ratio test;
+  // mutual-ratio  cross-checked and passing the ratio test both ways.
+  std::string matching = "ratio";
+  double ratio = 0.95;  // nearest < ratio x second-nearest
+  bool same_sign = false;  // match only equal Laplacian signs (retrace features)
+  // Histogram voting over horizontal displacement with the bins free to
+  // slide: the `window`-pixel interval of dx holding the most matches (of
+  // those whose vertical displacement stays below vertical_limit: the
+  // camera's height barely changes between visits), and the mean dx in
+  // it. This equals the protocol's 20-px histogram tried at every offset.
+  double window = 20;
+  double vertical_limit = 50;
+};
+
+// Pairs (index in a, index in b) by the chosen scheme.
+std::vector<std::pair<int, int>> MatchForHeading(const Detected& a, const Detected& b,
+                                                 const ShiftVoteOptions& options);
+
+// The shift x_b - x_a of the scene, or NaN when nothing matched.
+double EstimateShift(const Detected& a, const Detected& b,
+                     const std::vector<std::pair<int, int>>& pairs, const ShiftVoteOptions& options);
+
+}  // namespace retrace::cli
