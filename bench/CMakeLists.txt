@@ -1,3 +1,8 @@
 add_executable(features_bench features_bench.cc)
 target_link_libraries(features_bench PRIVATE retrace::features retrace::matching benchmark::benchmark
   opencv_imgcodecs opencv_imgproc opencv_features2d retrace_build_settings)
+
+add_executable(localization_bench localization_bench.cc ../src/testing/synthetic_route.cc)
+target_include_directories(localization_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(localization_bench PRIVATE retrace::localization benchmark::benchmark
+  retrace_build_settings)

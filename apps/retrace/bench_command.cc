@@ -11,6 +11,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "apps/retrace/bench_support.h"
 #include "apps/retrace/cli_support.h"
 #include "retrace/features/feature_extractor.h"
 #include "retrace/features/integral_image.h"
@@ -29,21 +30,6 @@ struct BenchArgs {
   int runs = 30;
   bool json = false;
 };
-
-template <class F>
-double MedianMs(int runs, F&& body) {
-  for (int i = 0; i < 3; ++i) body();  // warm-up: buffers, caches, dispatch
-  std::vector<double> times;
-  times.reserve(static_cast<std::size_t>(runs));
-  for (int i = 0; i < runs; ++i) {
-    const auto start = std::chrono::steady_clock::now();
-    body();
-    times.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
-  }
-  std::nth_element(times.begin(), times.begin() + runs / 2, times.end());
-  return times[static_cast<std::size_t>(runs / 2)];
-}
-
 
 // Exactly n descriptors: the strongest n, cycled if the image has fewer.
 std::vector<Descriptor> FirstN(const std::vector<Descriptor>& d, std::size_t n) {
@@ -180,6 +166,7 @@ void AddBenchCommand(CLI::App& app, int* exit_code) {
   features->add_option("--runs", args->runs, "Timed runs per figure (median)")->capture_default_str();
   features->add_flag("--json", args->json, "Print one JSON object with the figures");
   features->callback([args, exit_code] { *exit_code = RunBench(*args); });
+  AddBenchLocalizeCommand(*bench, exit_code);
 }
 
 }  // namespace retrace::cli

@@ -8,4 +8,8 @@ namespace retrace::cli {
 // to OpenCV's ORB and BFMatcher on the same input, in the same run.
 void AddBenchCommand(CLI::App& app, int* exit_code);
 
+// `retrace bench localize`: window and global localization along a real
+// route (bench_localize.cc).
+void AddBenchLocalizeCommand(CLI::App& bench, int* exit_code);
+
 }  // namespace retrace::cli

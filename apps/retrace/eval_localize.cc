@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "apps/retrace/bench_support.h"
 #include "apps/retrace/cli_support.h"
 #include "apps/retrace/eval_command.h"
 #include "apps/retrace/plots.h"
@@ -60,12 +61,6 @@ struct ModeTally {
   std::vector<double> milliseconds;
   cv::Mat scores;  // queries x segments
 };
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
 
 double Ms(Clock::time_point since) {
   return std::chrono::duration<double, std::milli>(Clock::now() - since).count();

@@ -55,6 +55,7 @@ double NiceStep(double span, int count) {
 }
 
 std::string TickText(double v, double step) {
+  if (std::abs(v) < step * 1e-6) v = 0;  // no "-0.0"
   return step >= 1 ? fmt::format("{:.0f}", v) : step >= 0.1 ? fmt::format("{:.1f}", v)
                                                             : fmt::format("{:.2f}", v);
 }

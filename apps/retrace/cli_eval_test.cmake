@@ -1,0 +1,97 @@
+# Runs `retrace eval` and `retrace bench localize` on a small slice of the
+# real data sets, as a user would, and checks exit codes, JSON keys and the
+# report files. Invoked by ctest with -DRETRACE=... -DWORK=... -DDATA=...
+file(MAKE_DIRECTORY ${WORK})
+
+function(expect_failure what expected_text)
+  execute_process(COMMAND ${RETRACE} ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(rc EQUAL 0)
+    message(FATAL_ERROR "${what}: expected a non-zero exit, got 0")
+  endif()
+  string(FIND "${err}" "${expected_text}" at)
+  if(at EQUAL -1)
+    message(FATAL_ERROR "${what}: stderr lacks '${expected_text}':\n${err}")
+  endif()
+endfunction()
+
+function(run_json out_var)
+  execute_process(COMMAND ${RETRACE} ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "retrace ${ARGN} failed (${rc}): ${err}")
+  endif()
+  set(${out_var} "${out}" PARENT_SCOPE)
+endfunction()
+
+# A rate must be a number in [0, 1].
+function(expect_rate json)
+  string(JSON value ERROR_VARIABLE json_error GET "${json}" ${ARGN})
+  if(json_error)
+    message(FATAL_ERROR "JSON lacks ${ARGN}: ${json}")
+  endif()
+  if(value LESS 0 OR value GREATER 1)
+    message(FATAL_ERROR "${ARGN} = ${value} is not a fraction in [0, 1]")
+  endif()
+endfunction()
+
+expect_failure("missing refs" "no such folder" eval localize --refs ${WORK}/nope --queries ${WORK}/nope)
+file(WRITE ${WORK}/bad-truth.txt "12 3\nnot numbers\n")
+file(MAKE_DIRECTORY ${WORK}/empty)
+expect_failure("empty folder" "holds no image files" eval localize --refs ${WORK}/empty --queries ${WORK}/empty)
+
+set(gardens ${DATA}/gardens-point)
+set(stromovka ${DATA}/stromovka-seasons)
+if(NOT EXISTS ${gardens}/day_right OR NOT EXISTS ${stromovka}/summer)
+  message("SKIP: ${DATA} does not hold gardens-point and stromovka-seasons; only error paths checked")
+  return()
+endif()
+
+expect_failure("corrupt truth" "expected 'dx dy'"
+  eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter --truth ${WORK}/bad-truth.txt)
+
+run_json(localize eval localize --refs ${gardens}/day_right --queries ${gardens}/day_left
+  --first 24 --json --report ${WORK}/localize-report)
+foreach(method method1 method2 method3 sequential ncc)
+  foreach(key success success_pm1)
+    expect_rate("${localize}" ${method} ${key})
+  endforeach()
+  foreach(key entropy ms_per_query)
+    string(JSON value ERROR_VARIABLE json_error GET "${localize}" ${method} ${key})
+    if(json_error)
+      message(FATAL_ERROR "eval localize --json lacks ${method}.${key}: ${localize}")
+    endif()
+  endforeach()
+endforeach()
+foreach(file table.md table.csv heatmap_method3.png heatmap_sequential.png segment_curve.png)
+  if(NOT EXISTS ${WORK}/localize-report/${file})
+    message(FATAL_ERROR "eval localize --report did not write ${file}")
+  endif()
+endforeach()
+
+# Night frames are 640x360 against 960x540 references: scaled, not refused.
+run_json(night eval localize --refs ${gardens}/day_right --queries ${gardens}/night_right --first 8 --json)
+string(JSON width GET "${night}" image_width)
+if(NOT width EQUAL 960)
+  message(FATAL_ERROR "night queries should be scaled to the taught 960 px, got ${width}")
+endif()
+
+run_json(place eval localize --refs ${stromovka}/summer --queries ${stromovka}/winter
+  --protocol place --first 8 --json)
+expect_rate("${place}" sequential success)
+
+run_json(heading eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
+  --truth ${stromovka}/winter-displacements.txt --first 6 --json)
+expect_rate("${heading}" error_rate)
+expect_rate("${heading}" orb error_rate)
+expect_rate("${heading}" sift error_rate)
+string(JSON pairs GET "${heading}" pairs)
+if(NOT pairs EQUAL 6)
+  message(FATAL_ERROR "eval heading --first 6 scored ${pairs} pairs")
+endif()
+
+run_json(bench bench localize --keyframes 8 --queries-count 3 --json)
+foreach(key window_ms window_step_ms global_ms global_exhaustive_ms index_build_ms)
+  string(JSON value ERROR_VARIABLE json_error GET "${bench}" ${key})
+  if(json_error OR value LESS_EQUAL 0)
+    message(FATAL_ERROR "bench localize --json: bad ${key}: ${bench}")
+  endif()
+endforeach()
