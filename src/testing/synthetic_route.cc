@@ -38,8 +38,9 @@ bool Project(const PinholeCamera& camera, const CameraPose& pose, double x, doub
   const double xc = c * dx - s * dz;
   const double zc = s * dx + c * dz;
   if (zc <= 0.1) return false;
-  *u = camera.width / 2.0 + camera.focal * xc / zc;
-  *v = camera.height / 2.0 + camera.focal * dy / zc;
+  // Pixel centres at integers, so the optical axis hits (w - 1) / 2.
+  *u = (camera.width - 1) / 2.0 + camera.focal * xc / zc;
+  *v = (camera.height - 1) / 2.0 + camera.focal * dy / zc;
   *depth = zc;
   return true;
 }
