@@ -14,6 +14,13 @@ option(RETRACE_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
 option(RETRACE_BUILD_APPS "Build the retrace command-line tool" ON)
 option(RETRACE_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
 option(RETRACE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# Real image sets for tests and benchmarks (never copied into the repo).
+if(DEFINED ENV{RETRACE_SHARED_DATA})
+  set(_retrace_data_default "$ENV{RETRACE_SHARED_DATA}")
+else()
+  set(_retrace_data_default "${PROJECT_SOURCE_DIR}/../shared/data")
+endif()
+set(RETRACE_SHARED_DATA "${_retrace_data_default}" CACHE PATH "Folder of the real image data sets")
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(RetraceTargets)

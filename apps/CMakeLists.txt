@@ -29,7 +29,7 @@ if(RETRACE_BUILD_TESTS)
   # Needs ../shared/data for the real checks; skips (not passes) without it.
   add_test(NAME cli_eval_real_data
     COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_eval_test
-      -DDATA=${PROJECT_SOURCE_DIR}/../shared/data -P ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_eval_test.cmake)
+      -DDATA=${RETRACE_SHARED_DATA} -P ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_eval_test.cmake)
   set_tests_properties(cli_eval_real_data PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP:"
-    ENVIRONMENT "RETRACE_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data")
+    ENVIRONMENT "RETRACE_SHARED_DATA=${RETRACE_SHARED_DATA}")
 endif()

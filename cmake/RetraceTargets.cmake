@@ -42,5 +42,5 @@ function(retrace_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main
     retrace_build_settings)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT "RETRACE_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data")
+    PROPERTIES ENVIRONMENT "RETRACE_SHARED_DATA=${RETRACE_SHARED_DATA}")
 endfunction()

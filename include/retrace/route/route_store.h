@@ -1,0 +1,97 @@
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "retrace/core/status.h"
+#include "retrace/features/feature_extractor.h"
+
+namespace retrace {
+
+// What a whole route records once (the seed paper's Section 7: features,
+// heading and altitude are enough to repeat it).
+struct RouteInfo {
+  int image_width = 0;   // camera resolution at teach time
+  int image_height = 0;
+  // The detector and descriptor options every keyframe was made with,
+  // the BRIEF pattern included: repeat rebuilds its extractor from these.
+  FeatureExtractorOptions extractor;
+  std::string created;  // ISO 8601, UTC; filled by RouteWriter::Create
+  std::string retrace_version;
+  // Free-form: pilot, vehicle, place, weather ...
+  std::map<std::string, std::string> metadata;
+};
+
+// One taught keyframe.
+struct KeyframeRecord {
+  int index = -1;          // 0-based, in teach order
+  double timestamp = 0;    // seconds, the teach clock
+  double heading_deg = 0;  // magnetometer, compass degrees
+  double altitude_m = 0;   // altimeter
+  FeatureSet features;     // keypoints (x, y, size, response, octave, sign, angle) + BRIEF
+  std::vector<std::uint8_t> thumbnail_jpeg;  // small, for inspection; may be empty
+};
+
+// Why a route cannot be repeated with these options: which setting differs
+// (descriptor pattern, smoothing, steering, detector layout, resolution).
+// The hessian threshold and the keypoint cap may differ: they change how
+// many features are found, not what a feature means.
+Status CheckRouteCompatible(const RouteInfo& route, const FeatureExtractorOptions& options,
+                            int image_width, int image_height);
+
+// Writes a route: one SQLite file, WAL journal, one transaction per
+// keyframe with synchronous=FULL, so that a process killed at any point
+// (kill -9, power loss) leaves every keyframe committed before it readable.
+// Not thread-safe.
+class RouteWriter {
+ public:
+  RouteWriter();
+  ~RouteWriter();
+  RouteWriter(RouteWriter&&) noexcept;
+  RouteWriter& operator=(RouteWriter&&) noexcept;
+
+  // Creates `path`. An existing file is never overwritten unless
+  // `overwrite`: it may hold a recorded flight.
+  Status Create(const std::string& path, const RouteInfo& info, bool overwrite = false);
+  // Validates and commits one keyframe; on failure (disk full, bad data)
+  // nothing of it is written and earlier keyframes are untouched.
+  Status Append(const KeyframeRecord& keyframe);
+  int keyframes() const;
+  // Checkpoints the WAL into the main file and closes it.
+  Status Close();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Reads a route written by RouteWriter (also one a killed teach left).
+class RouteReader {
+ public:
+  RouteReader();
+  ~RouteReader();
+  RouteReader(RouteReader&&) noexcept;
+  RouteReader& operator=(RouteReader&&) noexcept;
+
+  // Opens and validates the header: a missing file, a file that is not
+  // SQLite, an SQLite file of another application, and a route from a newer
+  // retrace each get their own message.
+  Status Open(const std::string& path);
+  const RouteInfo& info() const;
+  int keyframes() const;
+  // Reads keyframe `index` (0 ... keyframes() - 1); a corrupt record is
+  // reported, not trusted.
+  Status Read(int index, KeyframeRecord* keyframe) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The schema version this retrace writes and reads.
+inline constexpr int kRouteSchemaVersion = 1;
+
+}  // namespace retrace

@@ -1,0 +1,86 @@
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <opencv2/core/mat.hpp>
+
+#include "retrace/core/status.h"
+#include "retrace/features/feature_extractor.h"
+#include "retrace/localization/difference_rate.h"
+#include "retrace/localization/match_filter.h"
+#include "retrace/route/route_store.h"
+
+namespace retrace {
+
+// What the vehicle's sensors said when a frame was taken.
+struct Telemetry {
+  double timestamp = 0;    // seconds, increasing
+  double heading_deg = 0;  // magnetometer, compass degrees
+  double altitude_m = 0;   // altimeter
+};
+
+// Keyframe selection. The seed paper chooses references so that successive
+// ones differ enough for localization (Section 4.4.2) without saying how;
+// retrace adds a keyframe when any of these says so:
+struct TeachOptions {
+  FeatureExtractorOptions extractor;
+  // The fraction of the last keyframe's features still matched by the
+  // current frame (Algorithm 2 with the size relation of the segment's
+  // start: distance filter, current >= keyframe size, RANSAC) falls below
+  // this. 0.3 gave one keyframe every 2-3 frames on the gardens-point walk
+  // (about 1 m), the density of the paper's protocol. 0 = off.
+  double min_match_fraction = 0.3;
+  // The difference rate D (Eq. 11) between the last keyframe and the frame
+  // falls below this. Off (0) by default: D of natural images stays above
+  // 0.9 even between unrelated places, so it is a poor trigger on its own.
+  double min_difference_rate = 0;
+  // Every n-th frame regardless; 0 = off.
+  int every_n_frames = 0;
+  MatchFilterOptions filter;
+  DifferenceRateOptions difference;
+  // JPEG thumbnails for `retrace inspect`; about 4 KB each at 160 px.
+  bool thumbnails = true;
+  int thumbnail_width = 160;
+  int thumbnail_quality = 75;
+  Status Check() const;
+};
+
+struct TeachStep {
+  Status status;              // not OK: the frame was refused; the route is intact
+  bool keyframe_added = false;
+  int keyframe_index = -1;    // when added
+  int features = 0;
+  double match_fraction = 1;  // against the last keyframe (1 for the first frame)
+  double difference_rate = 1;
+  const char* reason = "";    // why a keyframe was added: "first", "matches", "difference", "every-n", "end"
+  double milliseconds = 0;
+};
+
+// Records a route while the pilot flies it: offer every frame with its
+// telemetry; keyframes are chosen and committed one transaction each, so a
+// crash loses at most the frames since the last keyframe. Not thread-safe.
+class TeachRecorder {
+ public:
+  TeachRecorder();
+  ~TeachRecorder();
+  TeachRecorder(TeachRecorder&&) noexcept;
+  TeachRecorder& operator=(TeachRecorder&&) noexcept;
+
+  // `info.metadata` is kept; the resolution and options come from the first
+  // frame and `options`.
+  Status Start(const std::string& path, const TeachOptions& options, RouteInfo info = {},
+               bool overwrite = false);
+  TeachStep Offer(const cv::Mat& image, const Telemetry& telemetry);
+  // Commits the last frame as the route's final keyframe (the end of the
+  // last segment) unless it already is one, and closes the file.
+  Status Finish();
+  int keyframes() const;
+  int frames() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace retrace

@@ -1,0 +1,312 @@
+#include "retrace/repeat/repeat_engine.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "retrace/core/image.h"
+
+namespace retrace {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
+}
+
+// Median of current / keyframe size over the matches: < 1 while the
+// vehicle is still before the keyframe, ~1 at it.
+double MedianSizeRatio(const FeatureSet& current, const FeatureSet& keyframe,
+                       const std::vector<FilteredMatch>& matches) {
+  if (matches.empty()) return 0;
+  std::vector<double> ratios;
+  ratios.reserve(matches.size());
+  for (const FilteredMatch& m : matches) {
+    const double reference = keyframe.keypoints[m.reference].size;
+    if (reference > 0) ratios.push_back(current.keypoints[m.current].size / reference);
+  }
+  if (ratios.empty()) return 0;
+  std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+  return ratios[ratios.size() / 2];
+}
+
+}  // namespace
+
+const char* RepeatStateName(RepeatState state) {
+  switch (state) {
+    case RepeatState::kTracking: return "tracking";
+    case RepeatState::kRelocalizing: return "relocalizing";
+    case RepeatState::kLost: return "lost";
+    case RepeatState::kFinished: return "finished";
+  }
+  return "unknown";
+}
+
+Status RepeatOptions::Check() const {
+  Status status = localizer.Check();
+  if (!status.ok()) return status.WithContext("repeat");
+  status = sequential_options.Check();
+  if (!status.ok()) return status.WithContext("repeat");
+  status = index.Check();
+  if (!status.ok()) return status.WithContext("repeat");
+  status = control.Check();
+  if (!status.ok()) return status.WithContext("repeat");
+  if (window_radius < 1) return Status::InvalidArgument("repeat: window_radius must be >= 1");
+  if (min_matches < 4) return Status::InvalidArgument("repeat: min_matches must be >= 4");
+  if (confident_matches < min_matches) {
+    return Status::InvalidArgument("repeat: confident_matches must be >= min_matches");
+  }
+  if (relocalize_after_lost_frames < 1) {
+    return Status::InvalidArgument("repeat: relocalize_after_lost_frames must be >= 1");
+  }
+  if (!(cruise_speed_mps >= min_speed_mps && min_speed_mps >= 0)) {
+    return Status::InvalidArgument("repeat: need cruise_speed_mps >= min_speed_mps >= 0");
+  }
+  if (!(reach_size_ratio > 0) || reach_frames < 1) {
+    return Status::InvalidArgument("repeat: reach_size_ratio must be > 0 and reach_frames >= 1");
+  }
+  return Status::Ok();
+}
+
+Status LoadRoute(const std::string& path, LoadedRoute* route) {
+  *route = LoadedRoute{};
+  RouteReader reader;
+  Status status = reader.Open(path);
+  if (!status.ok()) return status;
+  if (reader.keyframes() < 2) {
+    return Status::FailedPrecondition(path + " holds " + std::to_string(reader.keyframes()) +
+                                      " keyframe(s); a route needs at least 2 to be repeated");
+  }
+  route->info = reader.info();
+  for (int k = 0; k < reader.keyframes(); ++k) {
+    KeyframeRecord record;
+    status = reader.Read(k, &record);
+    if (!status.ok()) return status.WithContext(path);
+    route->heading_deg.push_back(record.heading_deg);
+    route->altitude_m.push_back(record.altitude_m);
+    route->timestamp.push_back(record.timestamp);
+    status = route->keyframes.Add(std::move(record.features));
+    if (!status.ok()) return status.WithContext(path);
+  }
+  return Status::Ok();
+}
+
+struct RepeatEngine::Impl {
+  LoadedRoute route;
+  RepeatOptions options;
+  KeyframeIndex index;
+  std::unique_ptr<SegmentLocalizer> localizer;
+  SequentialLocalizer sequential;
+  FunnelLaneController controller;
+  FeatureExtractor extractor;
+  bool loaded = false;
+  bool started = false;
+  RepeatState state = RepeatState::kRelocalizing;
+  int segment = -1;
+  int lost_frames = 0;
+  int reached_frames = 0;
+  FeatureSet features;
+
+  int segments() const { return route.keyframes.segment_count(); }
+};
+
+RepeatEngine::RepeatEngine() : impl_(std::make_unique<Impl>()) {}
+RepeatEngine::~RepeatEngine() = default;
+RepeatEngine::RepeatEngine(RepeatEngine&&) noexcept = default;
+RepeatEngine& RepeatEngine::operator=(RepeatEngine&&) noexcept = default;
+const LoadedRoute& RepeatEngine::route() const { return impl_->route; }
+int RepeatEngine::segment_count() const { return impl_->segments(); }
+RepeatState RepeatEngine::state() const { return impl_->state; }
+void RepeatEngine::Relocalize() { impl_->state = RepeatState::kRelocalizing; }
+
+Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
+  Status status = options.Check();
+  if (!status.ok()) return status;
+  if (route.keyframes.segment_count() < 1) {
+    return Status::FailedPrecondition("repeat: the route has " + std::to_string(route.keyframes.size()) +
+                                      " keyframe(s); it needs at least 2");
+  }
+  if (route.heading_deg.size() != static_cast<std::size_t>(route.keyframes.size()) ||
+      route.altitude_m.size() != route.heading_deg.size()) {
+    return Status::InvalidArgument("repeat: the route's telemetry does not match its keyframes");
+  }
+  impl_ = std::make_unique<Impl>();
+  impl_->route = std::move(route);
+  impl_->options = options;
+  status = impl_->index.Build(impl_->route.keyframes, options.index);
+  if (!status.ok()) return status.WithContext("repeat");
+  impl_->localizer = std::make_unique<SegmentLocalizer>(&impl_->route.keyframes, options.localizer);
+  impl_->localizer->SetIndex(&impl_->index);
+  impl_->controller = FunnelLaneController(options.control);
+  // The route says how its features were made; repeat makes them the same way.
+  impl_->extractor = FeatureExtractor(impl_->route.info.extractor);
+  impl_->loaded = true;
+  return Status::Ok();
+}
+
+Status RepeatEngine::Start(std::optional<int> start_segment) {
+  Impl& impl = *impl_;
+  if (!impl.loaded) return Status::FailedPrecondition("repeat: Load() a route first");
+  impl.lost_frames = impl.reached_frames = 0;
+  if (start_segment) {
+    if (*start_segment < 0 || *start_segment >= impl.segments()) {
+      return Status::InvalidArgument("repeat: start segment " + std::to_string(*start_segment) +
+                                     " is not on the route (0-" + std::to_string(impl.segments() - 1) + ")");
+    }
+    impl.segment = *start_segment;
+    impl.state = RepeatState::kTracking;
+  } else {
+    impl.segment = -1;
+    impl.state = RepeatState::kRelocalizing;
+  }
+  impl.sequential = SequentialLocalizer(impl.options.sequential_options);
+  Status status = start_segment ? impl.sequential.ResetAt(impl.segments(), *start_segment)
+                                : impl.sequential.Reset(impl.segments());
+  if (!status.ok()) return status;
+  impl.started = true;
+  return Status::Ok();
+}
+
+RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) {
+  const auto start = Clock::now();
+  Impl& impl = *impl_;
+  RepeatStep step;
+  step.state = impl.state;
+  step.segment = impl.segment;
+  auto hold = [&](Status status) {
+    step.status = std::move(status);
+    step.desired_heading_deg = std::isfinite(telemetry.heading_deg) ? telemetry.heading_deg : 0;
+    step.desired_height_m = std::isfinite(telemetry.altitude_m) ? telemetry.altitude_m : 0;
+    step.forward_speed_mps = 0;
+    step.total_milliseconds = Ms(start);
+    return step;
+  };
+  if (!impl.started) return hold(Status::FailedPrecondition("repeat: Start() was not called"));
+  if (impl.state == RepeatState::kFinished) {
+    step.desired_heading_deg = impl.route.heading_deg.back();
+    step.desired_height_m = impl.route.altitude_m.back();
+    step.total_milliseconds = Ms(start);
+    return step;  // stays put at the end of the route
+  }
+  if (!std::isfinite(telemetry.heading_deg) || !std::isfinite(telemetry.altitude_m)) {
+    return hold(Status::InvalidArgument(
+        "repeat: heading or altitude telemetry is not a finite number; holding position"));
+  }
+  Status status = CheckImage8U(image, 1, 1, "repeat frame");
+  if (!status.ok()) return hold(status);
+  if (image.cols != impl.route.info.image_width || image.rows != impl.route.info.image_height) {
+    return hold(Status::InvalidArgument(
+        "repeat: frame is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+        " but the route was taught at " + std::to_string(impl.route.info.image_width) + "x" +
+        std::to_string(impl.route.info.image_height) + "; scale frames to the taught size"));
+  }
+  const ExtractionStats extraction = impl.extractor.Extract(image, &impl.features);
+  if (!extraction.status.ok()) return hold(extraction.status);
+  step.extract_milliseconds = extraction.total_milliseconds;
+
+  const auto localize_start = Clock::now();
+  const bool global = impl.state == RepeatState::kRelocalizing || impl.segment < 0;
+  LocalizationResult result =
+      global ? impl.localizer->LocalizeGlobal(impl.features)
+             : impl.localizer->LocalizeWindow(impl.features, impl.segment, impl.options.window_radius);
+  if (!result.status.ok()) return hold(result.status);
+  step.relocalized = global;
+  int chosen = result.best_segment;
+  if (impl.options.sequential) {
+    const SequentialUpdate update = impl.sequential.Update(result.candidates, result.scores);
+    if (!update.status.ok()) return hold(update.status);
+    // The belief may prefer a segment the window did not put first.
+    if (result.best_segment >= 0) chosen = update.best_segment;
+  }
+  // Never move backwards past the window while tracking: the belief is
+  // only trusted inside what was scored.
+  if (!global && chosen >= 0 &&
+      std::find(result.candidates.begin(), result.candidates.end(), chosen) == result.candidates.end()) {
+    chosen = result.best_segment;
+  }
+  if (chosen >= 0 && chosen != result.best_segment) {
+    const std::vector<int> one = {chosen};
+    LocalizationResult single = impl.localizer->Localize(impl.features, one);
+    if (single.status.ok()) {
+      result.end_matches = std::move(single.end_matches);
+      result.evidence.assign(single.evidence.begin(), single.evidence.end());
+    }
+  }
+  step.localize_milliseconds = Ms(localize_start);
+  step.candidates = result.candidates;
+  step.scores = result.scores;
+  step.entropy = result.entropy;
+
+  const int matches = static_cast<int>(result.end_matches.size());
+  for (const SegmentEvidence& e : result.evidence) {
+    if (e.segment == chosen) {
+      step.start_matches = e.start_sized.candidates > 0 ? e.start_sized : e.start_plain;
+      step.end_matches = e.end_sized.candidates > 0 ? e.end_sized : e.end_plain;
+    }
+  }
+  if (chosen < 0 || matches < impl.options.min_matches) {
+    // Lost: fly the taught heading and height of the last known segment
+    // (Eq. 14, 17 with only the sensor terms) until features reappear.
+    ++impl.lost_frames;
+    const int s = impl.segment >= 0 ? impl.segment : 0;
+    step.state = impl.lost_frames >= impl.options.relocalize_after_lost_frames || impl.segment < 0
+                     ? RepeatState::kRelocalizing
+                     : RepeatState::kLost;
+    impl.state = step.state;
+    step.segment = impl.segment;
+    step.control = impl.controller.Compute(impl.features, impl.route.keyframes.features(s + 1), {},
+                                           telemetry.heading_deg, telemetry.altitude_m,
+                                           CircularMeanDegrees(impl.route.heading_deg[s], impl.route.heading_deg[s + 1]),
+                                           0.5 * (impl.route.altitude_m[s] + impl.route.altitude_m[s + 1]));
+    step.desired_heading_deg = step.control.desired_heading_deg;
+    step.desired_height_m = step.control.desired_height_m;
+    step.forward_speed_mps = impl.options.min_speed_mps;
+    step.total_milliseconds = Ms(start);
+    return step;
+  }
+  impl.lost_frames = 0;
+  if (chosen != impl.segment) impl.reached_frames = 0;
+  impl.segment = chosen;
+  impl.state = RepeatState::kTracking;
+
+  // Has the vehicle reached the segment's end keyframe? Then the next
+  // segment begins (or, at the last keyframe, the route ends).
+  const FeatureSet& end_keyframe = impl.route.keyframes.features(impl.segment + 1);
+  step.size_ratio = MedianSizeRatio(impl.features, end_keyframe, result.end_matches);
+  impl.reached_frames = step.size_ratio >= impl.options.reach_size_ratio ? impl.reached_frames + 1 : 0;
+  if (impl.reached_frames >= impl.options.reach_frames) {
+    impl.reached_frames = 0;
+    if (impl.segment + 1 >= impl.segments()) {
+      impl.state = RepeatState::kFinished;
+    } else {
+      ++impl.segment;
+      impl.sequential.ResetAt(impl.segments(), impl.segment);
+    }
+  }
+  step.state = impl.state;
+  step.segment = impl.segment;
+
+  const int s = chosen;
+  step.control = impl.controller.Compute(
+      impl.features, impl.route.keyframes.features(s + 1), result.end_matches, telemetry.heading_deg,
+      telemetry.altitude_m, CircularMeanDegrees(impl.route.heading_deg[s], impl.route.heading_deg[s + 1]),
+      0.5 * (impl.route.altitude_m[s] + impl.route.altitude_m[s + 1]));
+  if (!step.control.status.ok()) return hold(step.control.status);
+  step.desired_heading_deg = step.control.desired_heading_deg;
+  step.desired_height_m = step.control.desired_height_m;
+  if (impl.state == RepeatState::kFinished) {
+    step.forward_speed_mps = 0;
+  } else {
+    const double confidence = std::clamp(
+        static_cast<double>(matches - impl.options.min_matches) /
+            std::max(1, impl.options.confident_matches - impl.options.min_matches),
+        0.0, 1.0);
+    step.forward_speed_mps = impl.options.min_speed_mps +
+                             confidence * (impl.options.cruise_speed_mps - impl.options.min_speed_mps);
+  }
+  step.total_milliseconds = Ms(start);
+  return step;
+}
+
+}  // namespace retrace

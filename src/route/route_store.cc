@@ -1,0 +1,440 @@
+#include "retrace/route/route_store.h"
+
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <filesystem>
+#include <sstream>
+
+#include "src/route/feature_codec.h"
+#include "src/route/sqlite.h"
+
+namespace retrace {
+namespace {
+
+using internal::SqliteDatabase;
+using internal::SqliteStatement;
+
+// 'RTRC': marks an SQLite file as a retrace route.
+constexpr std::int64_t kApplicationId = 0x52545243;
+
+constexpr const char* kSchema = R"sql(
+CREATE TABLE meta(key TEXT PRIMARY KEY NOT NULL, value TEXT NOT NULL) WITHOUT ROWID;
+CREATE TABLE keyframes(
+  idx INTEGER PRIMARY KEY,
+  timestamp REAL NOT NULL,
+  heading_deg REAL NOT NULL,
+  altitude_m REAL NOT NULL,
+  features BLOB NOT NULL,
+  thumbnail BLOB);
+)sql";
+
+std::string PatternHex(const BriefPattern& pattern) {
+  static const char* kHex = "0123456789abcdef";
+  std::string hex;
+  for (const BriefTest& t : pattern) {
+    for (std::int8_t v : {t.x1, t.y1, t.x2, t.y2}) {
+      const auto byte = static_cast<std::uint8_t>(v);
+      hex += kHex[byte >> 4];
+      hex += kHex[byte & 15];
+    }
+  }
+  return hex;
+}
+
+bool ParsePatternHex(const std::string& hex, BriefPattern* pattern) {
+  if (hex.size() != static_cast<std::size_t>(kBriefTests) * 8) return false;
+  auto nibble = [](char c) {
+    return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+  };
+  for (int k = 0; k < kBriefTests; ++k) {
+    std::int8_t v[4];
+    for (int i = 0; i < 4; ++i) {
+      const int hi = nibble(hex[8 * k + 2 * i]), lo = nibble(hex[8 * k + 2 * i + 1]);
+      if (hi < 0 || lo < 0) return false;
+      v[i] = static_cast<std::int8_t>(static_cast<std::uint8_t>(hi * 16 + lo));
+    }
+    (*pattern)[static_cast<std::size_t>(k)] = {v[0], v[1], v[2], v[3]};
+  }
+  return true;
+}
+
+std::map<std::string, std::string> InfoToMeta(const RouteInfo& info) {
+  const FastHessianOptions& d = info.extractor.detector;
+  const BriefOptions& b = info.extractor.descriptor;
+  std::map<std::string, std::string> meta = {
+      {"image_width", std::to_string(info.image_width)},
+      {"image_height", std::to_string(info.image_height)},
+      {"created", info.created},
+      {"retrace_version", info.retrace_version},
+      {"detector.hessian_threshold", std::to_string(d.hessian_threshold)},
+      {"detector.octaves", std::to_string(d.octaves)},
+      {"detector.layers_per_octave", std::to_string(d.layers_per_octave)},
+      {"detector.initial_sampling_step", std::to_string(d.initial_sampling_step)},
+      {"detector.upright", d.upright ? "1" : "0"},
+      {"detector.max_keypoints", std::to_string(d.max_keypoints)},
+      {"descriptor.bytes", std::to_string(b.bytes)},
+      {"descriptor.patch_size", std::to_string(b.patch_size)},
+      {"descriptor.kernel_size", std::to_string(b.kernel_size)},
+      {"descriptor.steered", b.steered ? "1" : "0"},
+      {"descriptor.pattern", b.pattern ? PatternHex(*b.pattern) : "default"},
+  };
+  for (const auto& [key, value] : info.metadata) meta["meta." + key] = value;
+  return meta;
+}
+
+Status MetaToInfo(const std::map<std::string, std::string>& meta, RouteInfo* info) {
+  auto need = [&](const std::string& key, std::string* value) {
+    auto it = meta.find(key);
+    if (it == meta.end()) return Status::CorruptData("route lacks the '" + key + "' setting");
+    *value = it->second;
+    return Status::Ok();
+  };
+  auto number = [&](const std::string& key, double* value) {
+    std::string text;
+    Status status = need(key, &text);
+    if (!status.ok()) return status;
+    std::istringstream in(text);
+    if (!(in >> *value) || !std::isfinite(*value)) {
+      return Status::CorruptData("route setting '" + key + "' is not a number: '" + text + "'");
+    }
+    return Status::Ok();
+  };
+  double width, height, threshold, octaves, layers, step, upright, cap, bytes, patch, kernel, steered;
+  for (auto [key, value] :
+       {std::pair{"image_width", &width}, {"image_height", &height},
+        {"detector.hessian_threshold", &threshold}, {"detector.octaves", &octaves},
+        {"detector.layers_per_octave", &layers}, {"detector.initial_sampling_step", &step},
+        {"detector.upright", &upright}, {"detector.max_keypoints", &cap},
+        {"descriptor.bytes", &bytes}, {"descriptor.patch_size", &patch},
+        {"descriptor.kernel_size", &kernel}, {"descriptor.steered", &steered}}) {
+    Status status = number(key, value);
+    if (!status.ok()) return status;
+  }
+  info->image_width = static_cast<int>(width);
+  info->image_height = static_cast<int>(height);
+  FastHessianOptions& d = info->extractor.detector;
+  d.hessian_threshold = threshold;
+  d.octaves = static_cast<int>(octaves);
+  d.layers_per_octave = static_cast<int>(layers);
+  d.initial_sampling_step = static_cast<int>(step);
+  d.upright = upright != 0;
+  d.max_keypoints = static_cast<int>(cap);
+  BriefOptions& b = info->extractor.descriptor;
+  b.bytes = static_cast<int>(bytes);
+  b.patch_size = static_cast<int>(patch);
+  b.kernel_size = static_cast<int>(kernel);
+  b.steered = steered != 0;
+  std::string pattern;
+  Status status = need("descriptor.pattern", &pattern);
+  if (!status.ok()) return status;
+  if (pattern != "default") {
+    auto parsed = std::make_shared<BriefPattern>();
+    if (!ParsePatternHex(pattern, parsed.get())) {
+      return Status::CorruptData("route's BRIEF pattern is not 256 tests in hex");
+    }
+    b.pattern = parsed;
+  }
+  status = info->extractor.Check();
+  if (!status.ok()) return Status::CorruptData("route's feature options are invalid: " + status.message());
+  if (info->image_width <= 0 || info->image_height <= 0) {
+    return Status::CorruptData("route's image size is not positive");
+  }
+  auto text = [&](const char* key) {
+    auto it = meta.find(key);
+    return it == meta.end() ? std::string() : it->second;
+  };
+  info->created = text("created");
+  info->retrace_version = text("retrace_version");
+  for (const auto& [key, value] : meta) {
+    if (key.rfind("meta.", 0) == 0) info->metadata[key.substr(5)] = value;
+  }
+  return Status::Ok();
+}
+
+std::string NowIso8601() {
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char buffer[32];
+  std::strftime(buffer, sizeof buffer, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  return buffer;
+}
+
+Status PragmaInt(const SqliteDatabase& db, const std::string& pragma, std::int64_t* value) {
+  SqliteStatement statement;
+  Status status = statement.Prepare(db, "PRAGMA " + pragma);
+  if (!status.ok()) return status;
+  if (statement.Step() != SQLITE_ROW) return db.Error("cannot read " + pragma);
+  *value = statement.ColumnInt(0);
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status CheckRouteCompatible(const RouteInfo& route, const FeatureExtractorOptions& options,
+                            int image_width, int image_height) {
+  std::vector<std::string> differences;
+  auto differ = [&](const std::string& what, const std::string& taught, const std::string& now) {
+    differences.push_back(what + " (taught " + taught + ", now " + now + ")");
+  };
+  if (route.image_width != image_width || route.image_height != image_height) {
+    differ("camera resolution", std::to_string(route.image_width) + "x" + std::to_string(route.image_height),
+           std::to_string(image_width) + "x" + std::to_string(image_height));
+  }
+  const FastHessianOptions& a = route.extractor.detector;
+  const FastHessianOptions& b = options.detector;
+  if (a.octaves != b.octaves) differ("detector octaves", std::to_string(a.octaves), std::to_string(b.octaves));
+  if (a.layers_per_octave != b.layers_per_octave) {
+    differ("detector layers per octave", std::to_string(a.layers_per_octave), std::to_string(b.layers_per_octave));
+  }
+  if (a.initial_sampling_step != b.initial_sampling_step) {
+    differ("detector sampling step", std::to_string(a.initial_sampling_step),
+           std::to_string(b.initial_sampling_step));
+  }
+  if (a.upright != b.upright) differ("upright detection", a.upright ? "on" : "off", b.upright ? "on" : "off");
+  const BriefOptions& x = route.extractor.descriptor;
+  const BriefOptions& y = options.descriptor;
+  if (x.kernel_size != y.kernel_size) {
+    differ("BRIEF smoothing kernel", std::to_string(x.kernel_size), std::to_string(y.kernel_size));
+  }
+  if (x.steered != y.steered) differ("steered BRIEF", x.steered ? "on" : "off", y.steered ? "on" : "off");
+  const BriefPattern& px = x.pattern ? *x.pattern : DefaultBriefPattern();
+  const BriefPattern& py = y.pattern ? *y.pattern : DefaultBriefPattern();
+  if (PatternHex(px) != PatternHex(py)) {
+    differ("BRIEF test pattern", x.pattern ? "custom" : "default", y.pattern ? "custom" : "default");
+  }
+  if (differences.empty()) return Status::Ok();
+  std::string message = "the route was taught with other settings: ";
+  for (std::size_t i = 0; i < differences.size(); ++i) message += (i ? "; " : "") + differences[i];
+  return Status::FailedPrecondition(message);
+}
+
+// ---------------------------------------------------------------- writer
+
+struct RouteWriter::Impl {
+  SqliteDatabase db;
+  SqliteStatement insert;
+  RouteInfo info;
+  int keyframes = 0;
+  double last_timestamp = -INFINITY;
+};
+
+RouteWriter::RouteWriter() : impl_(std::make_unique<Impl>()) {}
+RouteWriter::~RouteWriter() {
+  if (impl_ && impl_->db.is_open()) Close();
+}
+RouteWriter::RouteWriter(RouteWriter&&) noexcept = default;
+RouteWriter& RouteWriter::operator=(RouteWriter&&) noexcept = default;
+int RouteWriter::keyframes() const { return impl_->keyframes; }
+
+Status RouteWriter::Create(const std::string& path, const RouteInfo& info, bool overwrite) {
+  Close();
+  impl_ = std::make_unique<Impl>();
+  if (info.image_width <= 0 || info.image_height <= 0) {
+    return Status::InvalidArgument("route: the camera resolution must be set (got " +
+                                   std::to_string(info.image_width) + "x" +
+                                   std::to_string(info.image_height) + ")");
+  }
+  Status status = info.extractor.Check();
+  if (!status.ok()) return status.WithContext("route");
+  std::error_code error;
+  if (std::filesystem::exists(path, error)) {
+    if (!overwrite) {
+      return Status::FailedPrecondition(path + " already exists; it may hold a recorded route, so "
+                                               "retrace will not overwrite it (choose another name)");
+    }
+    for (const std::string& file : {path, path + "-wal", path + "-shm"}) std::filesystem::remove(file, error);
+  }
+  status = impl_->db.Open(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+  if (!status.ok()) return status;
+  // Small pages keep the slack after each 40 KB keyframe small; FULL
+  // synchronous makes every committed keyframe survive power loss.
+  status = impl_->db.Execute("PRAGMA page_size = 1024; PRAGMA journal_mode = WAL; "
+                             "PRAGMA synchronous = FULL;");
+  if (!status.ok()) return status;
+  impl_->info = info;
+  impl_->info.created = NowIso8601();
+  if (impl_->info.retrace_version.empty()) impl_->info.retrace_version = "0.1.0";
+  status = impl_->db.Execute("BEGIN IMMEDIATE; PRAGMA application_id = " + std::to_string(kApplicationId) +
+                             "; PRAGMA user_version = " + std::to_string(kRouteSchemaVersion) + ";" + kSchema);
+  if (!status.ok()) {
+    impl_->db.Execute("ROLLBACK");
+    return status;
+  }
+  SqliteStatement meta;
+  status = meta.Prepare(impl_->db, "INSERT INTO meta(key, value) VALUES (?, ?)");
+  if (!status.ok()) return status;
+  for (const auto& [key, value] : InfoToMeta(impl_->info)) {
+    meta.Bind(1, key);
+    meta.Bind(2, value);
+    if (meta.Step() != SQLITE_DONE) {
+      Status error_status = impl_->db.Error("cannot write the route header");
+      impl_->db.Execute("ROLLBACK");
+      return error_status;
+    }
+    meta.Reset();
+  }
+  status = impl_->db.Execute("COMMIT");
+  if (!status.ok()) return status;
+  return impl_->insert.Prepare(impl_->db,
+                               "INSERT INTO keyframes(idx, timestamp, heading_deg, altitude_m, "
+                               "features, thumbnail) VALUES (?, ?, ?, ?, ?, ?)");
+}
+
+Status RouteWriter::Append(const KeyframeRecord& keyframe) {
+  Impl& impl = *impl_;
+  if (!impl.db.is_open()) return Status::FailedPrecondition("route: Create() was not called (or it failed)");
+  for (auto [name, value] : {std::pair{"timestamp", keyframe.timestamp},
+                             {"heading", keyframe.heading_deg}, {"altitude", keyframe.altitude_m}}) {
+    if (!std::isfinite(value)) {
+      return Status::InvalidArgument(std::string("keyframe ") + std::to_string(impl.keyframes) + ": " +
+                                     name + " is not a finite number; not recorded");
+    }
+  }
+  if (keyframe.timestamp < impl.last_timestamp) {
+    return Status::InvalidArgument("keyframe " + std::to_string(impl.keyframes) +
+                                   ": timestamp goes back in time; not recorded");
+  }
+  if (keyframe.features.image_width != impl.info.image_width ||
+      keyframe.features.image_height != impl.info.image_height) {
+    return Status::InvalidArgument(
+        "keyframe " + std::to_string(impl.keyframes) + " comes from a " +
+        std::to_string(keyframe.features.image_width) + "x" +
+        std::to_string(keyframe.features.image_height) + " image; the route is " +
+        std::to_string(impl.info.image_width) + "x" + std::to_string(impl.info.image_height));
+  }
+  std::vector<std::uint8_t> blob;
+  Status status = internal::EncodeFeatures(keyframe.features, &blob);
+  if (!status.ok()) return status;
+  status = impl.db.Execute("BEGIN IMMEDIATE");
+  if (!status.ok()) return status;
+  impl.insert.Bind(1, static_cast<std::int64_t>(impl.keyframes));
+  impl.insert.Bind(2, keyframe.timestamp);
+  impl.insert.Bind(3, keyframe.heading_deg);
+  impl.insert.Bind(4, keyframe.altitude_m);
+  impl.insert.Bind(5, std::span<const std::uint8_t>(blob));
+  impl.insert.Bind(6, std::span<const std::uint8_t>(keyframe.thumbnail_jpeg));
+  const int rc = impl.insert.Step();
+  impl.insert.Reset();
+  if (rc != SQLITE_DONE) {
+    status = impl.db.Error("cannot record keyframe " + std::to_string(impl.keyframes));
+    impl.db.Execute("ROLLBACK");
+    return status;
+  }
+  status = impl.db.Execute("COMMIT");
+  if (!status.ok()) {
+    impl.db.Execute("ROLLBACK");
+    return status;
+  }
+  ++impl.keyframes;
+  impl.last_timestamp = keyframe.timestamp;
+  return Status::Ok();
+}
+
+Status RouteWriter::Close() {
+  Impl& impl = *impl_;
+  if (!impl.db.is_open()) return Status::Ok();
+  impl.insert.Finalize();
+  // Fold the WAL into the main file so the route is one self-contained file.
+  Status status = impl.db.Execute("PRAGMA wal_checkpoint(TRUNCATE); PRAGMA journal_mode = DELETE;");
+  impl.db.Close();
+  return status;
+}
+
+// ---------------------------------------------------------------- reader
+
+struct RouteReader::Impl {
+  SqliteDatabase db;
+  RouteInfo info;
+  int keyframes = 0;
+};
+
+RouteReader::RouteReader() : impl_(std::make_unique<Impl>()) {}
+RouteReader::~RouteReader() = default;
+RouteReader::RouteReader(RouteReader&&) noexcept = default;
+RouteReader& RouteReader::operator=(RouteReader&&) noexcept = default;
+const RouteInfo& RouteReader::info() const { return impl_->info; }
+int RouteReader::keyframes() const { return impl_->keyframes; }
+
+Status RouteReader::Open(const std::string& path) {
+  impl_ = std::make_unique<Impl>();
+  std::error_code error;
+  if (!std::filesystem::exists(path, error)) return Status::NotFound("no such route file: " + path);
+  if (std::filesystem::is_directory(path, error)) {
+    return Status::InvalidArgument(path + " is a folder, not a route file");
+  }
+  // Read-write so that a WAL left by a killed teach can be read (SQLite
+  // needs its -shm index); nothing is written.
+  Status status = impl_->db.Open(path, SQLITE_OPEN_READWRITE);
+  if (!status.ok()) status = impl_->db.Open(path, SQLITE_OPEN_READONLY);
+  if (!status.ok()) return status;
+  std::int64_t application_id = 0, version = 0;
+  status = PragmaInt(impl_->db, "application_id", &application_id);
+  if (!status.ok()) {
+    return Status::CorruptData(path + " is not a retrace route: " + status.message());
+  }
+  if (application_id != kApplicationId) {
+    return Status::CorruptData(path + " is an SQLite file of another application, not a retrace route");
+  }
+  status = PragmaInt(impl_->db, "user_version", &version);
+  if (!status.ok()) return status;
+  if (version > kRouteSchemaVersion) {
+    return Status::FailedPrecondition(path + " was written by a newer retrace (route schema " +
+                                      std::to_string(version) + "; this one reads up to " +
+                                      std::to_string(kRouteSchemaVersion) + "); upgrade retrace");
+  }
+  if (version < 1) return Status::CorruptData(path + " has no route schema version");
+  SqliteStatement meta;
+  status = meta.Prepare(impl_->db, "SELECT key, value FROM meta");
+  if (!status.ok()) return Status::CorruptData(path + ": the route header is unreadable (" + status.message() + ")");
+  std::map<std::string, std::string> entries;
+  int rc;
+  while ((rc = meta.Step()) == SQLITE_ROW) entries[meta.ColumnText(0)] = meta.ColumnText(1);
+  if (rc != SQLITE_DONE) return impl_->db.Error("cannot read the route header");
+  status = MetaToInfo(entries, &impl_->info);
+  if (!status.ok()) return status.WithContext(path);
+  SqliteStatement count;
+  status = count.Prepare(impl_->db, "SELECT COUNT(*), COALESCE(MAX(idx), -1) FROM keyframes");
+  if (!status.ok()) return Status::CorruptData(path + ": keyframe table unreadable (" + status.message() + ")");
+  if (count.Step() != SQLITE_ROW) return impl_->db.Error("cannot count keyframes");
+  impl_->keyframes = static_cast<int>(count.ColumnInt(0));
+  if (count.ColumnInt(1) != impl_->keyframes - 1) {
+    return Status::CorruptData(path + ": keyframe numbers have gaps");
+  }
+  return Status::Ok();
+}
+
+Status RouteReader::Read(int index, KeyframeRecord* keyframe) const {
+  *keyframe = KeyframeRecord{};
+  if (!impl_->db.is_open()) return Status::FailedPrecondition("route: Open() was not called (or it failed)");
+  if (index < 0 || index >= impl_->keyframes) {
+    return Status::InvalidArgument("keyframe " + std::to_string(index) + " is not in the route (0-" +
+                                   std::to_string(impl_->keyframes - 1) + ")");
+  }
+  SqliteStatement select;
+  Status status = select.Prepare(impl_->db,
+                                 "SELECT timestamp, heading_deg, altitude_m, features, thumbnail "
+                                 "FROM keyframes WHERE idx = ?");
+  if (!status.ok()) return status;
+  select.Bind(1, static_cast<std::int64_t>(index));
+  if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot read keyframe " + std::to_string(index));
+  keyframe->index = index;
+  keyframe->timestamp = select.ColumnDouble(0);
+  keyframe->heading_deg = select.ColumnDouble(1);
+  keyframe->altitude_m = select.ColumnDouble(2);
+  status = internal::DecodeFeatures(select.ColumnBlob(3), &keyframe->features);
+  if (!status.ok()) return status.WithContext("keyframe " + std::to_string(index));
+  if (keyframe->features.image_width != impl_->info.image_width ||
+      keyframe->features.image_height != impl_->info.image_height) {
+    return Status::CorruptData("keyframe " + std::to_string(index) + " is not the route's image size");
+  }
+  for (double v : {keyframe->timestamp, keyframe->heading_deg, keyframe->altitude_m}) {
+    if (!std::isfinite(v)) return Status::CorruptData("keyframe " + std::to_string(index) + " has non-finite telemetry");
+  }
+  const auto thumbnail = select.ColumnBlob(4);
+  keyframe->thumbnail_jpeg.assign(thumbnail.begin(), thumbnail.end());
+  return Status::Ok();
+}
+
+}  // namespace retrace

@@ -1,0 +1,341 @@
+#include "retrace/route/route_store.h"
+
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "src/route/feature_codec.h"
+
+namespace retrace {
+namespace {
+
+namespace fs = std::filesystem;
+
+FeatureSet RandomFeatures(int n, std::uint64_t seed, bool angles = false) {
+  std::mt19937_64 random(seed);
+  std::uniform_real_distribution<float> x(27, 612), y(27, 452), size(9, 200), response(200, 90000);
+  FeatureSet f;
+  f.image_width = 640;
+  f.image_height = 480;
+  for (int i = 0; i < n; ++i) {
+    Keypoint k;
+    k.x = x(random);
+    k.y = y(random);
+    k.size = size(random);
+    k.response = response(random);
+    k.octave = static_cast<int>(random() % 4);
+    k.laplacian = random() % 2 ? 1 : -1;
+    k.angle = angles ? static_cast<float>(random() % 36000) / 100.0f : -1.0f;
+    Descriptor d;
+    for (auto& byte : d) byte = static_cast<std::uint8_t>(random());
+    f.keypoints.push_back(k);
+    f.descriptors.push_back(d);
+  }
+  return f;
+}
+
+class RouteFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("retrace_route_test_" + std::to_string(getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    path_ = (dir_ / "route.db").string();
+    info_.image_width = 640;
+    info_.image_height = 480;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  KeyframeRecord Keyframe(int i) {
+    KeyframeRecord k;
+    k.timestamp = 0.5 * i;
+    k.heading_deg = 10.0 * i;
+    k.altitude_m = 1.5 + 0.1 * i;
+    k.features = RandomFeatures(300, static_cast<std::uint64_t>(i) + 1);
+    k.thumbnail_jpeg = {0xFF, 0xD8, static_cast<std::uint8_t>(i)};
+    return k;
+  }
+  fs::path dir_;
+  std::string path_;
+  RouteInfo info_;
+};
+
+void ExpectSameFeatures(const FeatureSet& a, const FeatureSet& b) {
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(a.image_width, b.image_width);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_NEAR(a.keypoints[i].x, b.keypoints[i].x, 1.0 / 32);
+    EXPECT_NEAR(a.keypoints[i].y, b.keypoints[i].y, 1.0 / 32);
+    EXPECT_NEAR(a.keypoints[i].size, b.keypoints[i].size, 1.0 / 32);
+    EXPECT_NEAR(a.keypoints[i].response / b.keypoints[i].response, 1.0, 0.05);
+    EXPECT_EQ(a.keypoints[i].octave, b.keypoints[i].octave);
+    EXPECT_EQ(a.keypoints[i].laplacian, b.keypoints[i].laplacian);
+    if (a.keypoints[i].angle < 0) {
+      EXPECT_LT(b.keypoints[i].angle, 0);
+    } else {
+      EXPECT_NEAR(a.keypoints[i].angle, b.keypoints[i].angle, 0.006);
+    }
+    ASSERT_EQ(a.descriptors[i], b.descriptors[i]);
+  }
+}
+
+TEST_F(RouteFile, RoundTripsKeyframesAndSettings) {
+  info_.metadata = {{"pilot", "ana"}, {"place", "quarry"}};
+  info_.extractor.detector.hessian_threshold = 350;
+  auto pattern = std::make_shared<BriefPattern>(DefaultBriefPattern());
+  (*pattern)[0] = {1, 2, -3, -4};
+  info_.extractor.descriptor.pattern = pattern;
+  {
+    RouteWriter writer;
+    ASSERT_TRUE(writer.Create(path_, info_).ok());
+    for (int i = 0; i < 4; ++i) ASSERT_TRUE(writer.Append(Keyframe(i)).ok());
+    EXPECT_EQ(writer.keyframes(), 4);
+    ASSERT_TRUE(writer.Close().ok());
+  }
+  EXPECT_FALSE(fs::exists(path_ + "-wal")) << "Close() folds the WAL into the file";
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  EXPECT_EQ(reader.keyframes(), 4);
+  EXPECT_EQ(reader.info().image_width, 640);
+  EXPECT_EQ(reader.info().metadata.at("pilot"), "ana");
+  EXPECT_DOUBLE_EQ(reader.info().extractor.detector.hessian_threshold, 350);
+  ASSERT_TRUE(reader.info().extractor.descriptor.pattern);
+  EXPECT_EQ((*reader.info().extractor.descriptor.pattern)[0].x2, -3);
+  EXPECT_FALSE(reader.info().created.empty());
+  for (int i = 0; i < 4; ++i) {
+    KeyframeRecord k;
+    ASSERT_TRUE(reader.Read(i, &k).ok());
+    const KeyframeRecord expected = Keyframe(i);
+    EXPECT_DOUBLE_EQ(k.heading_deg, expected.heading_deg);
+    EXPECT_DOUBLE_EQ(k.altitude_m, expected.altitude_m);
+    EXPECT_EQ(k.thumbnail_jpeg, expected.thumbnail_jpeg);
+    ExpectSameFeatures(expected.features, k.features);
+  }
+  KeyframeRecord k;
+  EXPECT_NE(reader.Read(4, &k).message().find("not in the route"), std::string::npos);
+}
+
+TEST_F(RouteFile, OneThousandFeaturesFitIn40Kilobytes) {
+  {
+    RouteWriter writer;
+    ASSERT_TRUE(writer.Create(path_, info_).ok());
+    for (int i = 0; i < 20; ++i) {
+      KeyframeRecord k = Keyframe(i);
+      k.features = RandomFeatures(1000, static_cast<std::uint64_t>(i) + 7);
+      k.thumbnail_jpeg.clear();
+      ASSERT_TRUE(writer.Append(k).ok());
+    }
+    ASSERT_TRUE(writer.Close().ok());
+  }
+  const double per_keyframe = static_cast<double>(fs::file_size(path_)) / 20;
+  EXPECT_LE(per_keyframe, 40.0 * 1024) << per_keyframe << " bytes per keyframe";
+}
+
+TEST_F(RouteFile, NeverOverwritesARecordedRoute) {
+  RouteWriter writer;
+  ASSERT_TRUE(writer.Create(path_, info_).ok());
+  ASSERT_TRUE(writer.Append(Keyframe(0)).ok());
+  ASSERT_TRUE(writer.Close().ok());
+  RouteWriter again;
+  const Status status = again.Create(path_, info_);
+  EXPECT_EQ(status.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(status.message().find("will not overwrite"), std::string::npos);
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  EXPECT_EQ(reader.keyframes(), 1);
+  EXPECT_TRUE(again.Create(path_, info_, /*overwrite=*/true).ok());
+}
+
+TEST_F(RouteFile, RefusesBadKeyframesAndKeepsTheRest) {
+  RouteWriter writer;
+  ASSERT_TRUE(writer.Create(path_, info_).ok());
+  ASSERT_TRUE(writer.Append(Keyframe(0)).ok());
+  KeyframeRecord nan = Keyframe(1);
+  nan.altitude_m = std::nan("");
+  EXPECT_NE(writer.Append(nan).message().find("altitude is not a finite number"), std::string::npos);
+  KeyframeRecord small = Keyframe(1);
+  small.features.image_width = 320;
+  EXPECT_NE(writer.Append(small).message().find("320x480"), std::string::npos);
+  KeyframeRecord back = Keyframe(1);
+  back.timestamp = -1;
+  EXPECT_NE(writer.Append(back).message().find("back in time"), std::string::npos);
+  ASSERT_TRUE(writer.Append(Keyframe(1)).ok());
+  ASSERT_TRUE(writer.Close().ok());
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  EXPECT_EQ(reader.keyframes(), 2);
+}
+
+TEST_F(RouteFile, OpeningSaysWhatIsWrong) {
+  RouteReader reader;
+  EXPECT_EQ(reader.Open((dir_ / "missing.db").string()).code(), StatusCode::kNotFound);
+  EXPECT_NE(reader.Open(dir_.string()).message().find("folder"), std::string::npos);
+  const std::string text = (dir_ / "notes.txt").string();
+  std::ofstream(text) << "this is not a route, just some notes that are long enough to look like a file\n";
+  Status status = reader.Open(text);
+  EXPECT_EQ(status.code(), StatusCode::kCorruptData) << status.ToString();
+  EXPECT_NE(status.message().find("not"), std::string::npos);
+
+  const std::string foreign = (dir_ / "other.sqlite").string();
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(foreign.c_str(), &db), SQLITE_OK);
+  sqlite3_exec(db, "CREATE TABLE t(x); INSERT INTO t VALUES (1);", nullptr, nullptr, nullptr);
+  sqlite3_close(db);
+  status = reader.Open(foreign);
+  EXPECT_NE(status.message().find("another application"), std::string::npos) << status.ToString();
+
+  RouteWriter writer;
+  ASSERT_TRUE(writer.Create(path_, info_).ok());
+  ASSERT_TRUE(writer.Append(Keyframe(0)).ok());
+  ASSERT_TRUE(writer.Close().ok());
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  sqlite3_exec(db, "PRAGMA user_version = 7;", nullptr, nullptr, nullptr);
+  sqlite3_close(db);
+  status = reader.Open(path_);
+  EXPECT_NE(status.message().find("newer retrace"), std::string::npos) << status.ToString();
+}
+
+TEST_F(RouteFile, ACorruptKeyframeIsReportedNotTrusted) {
+  RouteWriter writer;
+  ASSERT_TRUE(writer.Create(path_, info_).ok());
+  ASSERT_TRUE(writer.Append(Keyframe(0)).ok());
+  ASSERT_TRUE(writer.Append(Keyframe(1)).ok());
+  ASSERT_TRUE(writer.Close().ok());
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  sqlite3_exec(db, "UPDATE keyframes SET features = substr(features, 1, 100) WHERE idx = 1;", nullptr,
+               nullptr, nullptr);
+  sqlite3_close(db);
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  KeyframeRecord k;
+  EXPECT_TRUE(reader.Read(0, &k).ok());
+  const Status status = reader.Read(1, &k);
+  EXPECT_EQ(status.code(), StatusCode::kCorruptData);
+  EXPECT_NE(status.message().find("keyframe 1"), std::string::npos);
+}
+
+TEST_F(RouteFile, AProcessKilledMidTeachKeepsEveryCommittedKeyframe) {
+  int pipe_fds[2];
+  ASSERT_EQ(pipe(pipe_fds), 0);
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    close(pipe_fds[0]);
+    RouteWriter writer;
+    if (!writer.Create(path_, info_).ok()) _exit(2);
+    for (int i = 0;; ++i) {
+      if (!writer.Append(Keyframe(i)).ok()) _exit(3);
+      const char committed = 1;
+      if (write(pipe_fds[1], &committed, 1) != 1) _exit(4);
+    }
+  }
+  close(pipe_fds[1]);
+  int committed = 0;
+  char byte;
+  while (committed < 6 && read(pipe_fds[0], &byte, 1) == 1) ++committed;
+  kill(child, SIGKILL);  // mid-write of the next keyframe, most likely
+  int wstatus = 0;
+  waitpid(child, &wstatus, 0);
+  close(pipe_fds[0]);
+  ASSERT_EQ(committed, 6) << "the child failed before committing 6 keyframes";
+  ASSERT_TRUE(WIFSIGNALED(wstatus));
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  EXPECT_GE(reader.keyframes(), 6);
+  for (int i = 0; i < reader.keyframes(); ++i) {
+    KeyframeRecord k;
+    ASSERT_TRUE(reader.Read(i, &k).ok()) << "keyframe " << i;
+    EXPECT_DOUBLE_EQ(k.heading_deg, 10.0 * i);
+  }
+}
+
+TEST_F(RouteFile, AFullDiskStopsTeachWithoutLosingKeyframes) {
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    // The file-size limit stands in for a full disk: writes past it fail.
+    signal(SIGXFSZ, SIG_IGN);
+    rlimit limit{120 * 1024, 120 * 1024};
+    setrlimit(RLIMIT_FSIZE, &limit);
+    RouteWriter writer;
+    if (!writer.Create(path_, info_).ok()) _exit(100);
+    int committed = 0;
+    for (int i = 0; i < 50; ++i) {
+      const Status status = writer.Append(Keyframe(i));
+      if (!status.ok()) {
+        const bool says_so = status.message().find(path_) != std::string::npos;
+        _exit(says_so ? committed : 101);
+      }
+      ++committed;
+    }
+    _exit(102);
+  }
+  int wstatus = 0;
+  waitpid(child, &wstatus, 0);
+  ASSERT_TRUE(WIFEXITED(wstatus));
+  const int committed = WEXITSTATUS(wstatus);
+  ASSERT_GT(committed, 0);
+  ASSERT_LT(committed, 50) << "exit code " << committed;
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  EXPECT_EQ(reader.keyframes(), committed);
+  for (int i = 0; i < reader.keyframes(); ++i) {
+    KeyframeRecord k;
+    EXPECT_TRUE(reader.Read(i, &k).ok()) << "keyframe " << i;
+  }
+}
+
+TEST(RouteCompatibility, NamesEveryDifference) {
+  RouteInfo route;
+  route.image_width = 640;
+  route.image_height = 480;
+  FeatureExtractorOptions same;
+  EXPECT_TRUE(CheckRouteCompatible(route, same, 640, 480).ok());
+  FeatureExtractorOptions threshold = same;
+  threshold.detector.hessian_threshold = 900;  // fewer features, same meaning
+  EXPECT_TRUE(CheckRouteCompatible(route, threshold, 640, 480).ok());
+  FeatureExtractorOptions other = same;
+  other.descriptor.kernel_size = 5;
+  other.detector.octaves = 3;
+  const Status status = CheckRouteCompatible(route, other, 640, 360);
+  EXPECT_EQ(status.code(), StatusCode::kFailedPrecondition);
+  for (const char* what : {"resolution (taught 640x480, now 640x360)", "octaves", "smoothing kernel"}) {
+    EXPECT_NE(status.message().find(what), std::string::npos) << what << " in " << status.message();
+  }
+}
+
+TEST(FeatureCodec, RoundTripsAndRejectsEveryTruncation) {
+  for (bool angles : {false, true}) {
+    const FeatureSet f = RandomFeatures(50, 3, angles);
+    std::vector<std::uint8_t> bytes;
+    ASSERT_TRUE(internal::EncodeFeatures(f, &bytes).ok());
+    EXPECT_EQ(bytes.size(), 16u + 50u * (angles ? 42u : 40u));
+    FeatureSet back;
+    ASSERT_TRUE(internal::DecodeFeatures(bytes, &back).ok());
+    ExpectSameFeatures(f, back);
+    for (std::size_t n = 0; n < bytes.size(); n += 7) {
+      const Status status = internal::DecodeFeatures(std::span(bytes.data(), n), &back);
+      ASSERT_EQ(status.code(), StatusCode::kCorruptData) << n;
+      EXPECT_TRUE(back.empty());
+    }
+  }
+  FeatureSet bad = RandomFeatures(2, 4);
+  bad.keypoints[1].x = -3;
+  std::vector<std::uint8_t> bytes;
+  EXPECT_NE(internal::EncodeFeatures(bad, &bytes).message().find("keypoint 1"), std::string::npos);
+  bad.keypoints[1].x = std::nanf("");
+  EXPECT_FALSE(internal::EncodeFeatures(bad, &bytes).ok());
+}
+
+}  // namespace
+}  // namespace retrace
