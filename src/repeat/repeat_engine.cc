@@ -15,9 +15,11 @@ double Ms(Clock::time_point since) {
   return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
 }
 
-// Median of current / keyframe size over the matches: < 1 while the
-// vehicle is still before the keyframe, ~1 at it.
-double MedianSizeRatio(const FeatureSet& current, const FeatureSet& keyframe,
+// Mean of current / keyframe size over the matches: < 1 while the vehicle
+// is still before the keyframe, 1 at it. The mean, not the median: sizes
+// come in coarse steps, and the median of step-rounded ratios sits at 1
+// long before the keyframe.
+double MeanSizeRatio(const FeatureSet& current, const FeatureSet& keyframe,
                        const std::vector<FilteredMatch>& matches) {
   if (matches.empty()) return 0;
   std::vector<double> ratios;
@@ -27,8 +29,9 @@ double MedianSizeRatio(const FeatureSet& current, const FeatureSet& keyframe,
     if (reference > 0) ratios.push_back(current.keypoints[m.current].size / reference);
   }
   if (ratios.empty()) return 0;
-  std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
-  return ratios[ratios.size() / 2];
+  double sum = 0;
+  for (double r : ratios) sum += r;
+  return sum / static_cast<double>(ratios.size());
 }
 
 }  // namespace
@@ -63,6 +66,7 @@ Status RepeatOptions::Check() const {
   if (!(cruise_speed_mps >= min_speed_mps && min_speed_mps >= 0)) {
     return Status::InvalidArgument("repeat: need cruise_speed_mps >= min_speed_mps >= 0");
   }
+  if (backtrack_frames < 1) return Status::InvalidArgument("repeat: backtrack_frames must be >= 1");
   if (!(reach_size_ratio > 0) || reach_frames < 1) {
     return Status::InvalidArgument("repeat: reach_size_ratio must be > 0 and reach_frames >= 1");
   }
@@ -106,6 +110,7 @@ struct RepeatEngine::Impl {
   int segment = -1;
   int lost_frames = 0;
   int reached_frames = 0;
+  int backtrack_votes = 0;
   FeatureSet features;
 
   int segments() const { return route.keyframes.segment_count(); }
@@ -148,7 +153,7 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
 Status RepeatEngine::Start(std::optional<int> start_segment) {
   Impl& impl = *impl_;
   if (!impl.loaded) return Status::FailedPrecondition("repeat: Load() a route first");
-  impl.lost_frames = impl.reached_frames = 0;
+  impl.lost_frames = impl.reached_frames = impl.backtrack_votes = 0;
   if (start_segment) {
     if (*start_segment < 0 || *start_segment >= impl.segments()) {
       return Status::InvalidArgument("repeat: start segment " + std::to_string(*start_segment) +
@@ -225,6 +230,11 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
       std::find(result.candidates.begin(), result.candidates.end(), chosen) == result.candidates.end()) {
     chosen = result.best_segment;
   }
+  if (!global && chosen >= 0 && chosen < impl.segment) {
+    if (++impl.backtrack_votes < impl.options.backtrack_frames) chosen = impl.segment;
+  } else {
+    impl.backtrack_votes = 0;
+  }
   if (chosen >= 0 && chosen != result.best_segment) {
     const std::vector<int> one = {chosen};
     LocalizationResult single = impl.localizer->Localize(impl.features, one);
@@ -266,24 +276,19 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
     return step;
   }
   impl.lost_frames = 0;
-  if (chosen != impl.segment) impl.reached_frames = 0;
   impl.segment = chosen;
   impl.state = RepeatState::kTracking;
 
-  // Has the vehicle reached the segment's end keyframe? Then the next
-  // segment begins (or, at the last keyframe, the route ends).
+  // Within the route the localizer moves the vehicle from segment to
+  // segment (Algorithm 3, line 11); the end of the last one is detected by
+  // the features themselves: the vehicle has reached the final keyframe
+  // when its matched features have grown to the keyframe's size.
   const FeatureSet& end_keyframe = impl.route.keyframes.features(impl.segment + 1);
-  step.size_ratio = MedianSizeRatio(impl.features, end_keyframe, result.end_matches);
-  impl.reached_frames = step.size_ratio >= impl.options.reach_size_ratio ? impl.reached_frames + 1 : 0;
-  if (impl.reached_frames >= impl.options.reach_frames) {
-    impl.reached_frames = 0;
-    if (impl.segment + 1 >= impl.segments()) {
-      impl.state = RepeatState::kFinished;
-    } else {
-      ++impl.segment;
-      impl.sequential.ResetAt(impl.segments(), impl.segment);
-    }
-  }
+  step.size_ratio = MeanSizeRatio(impl.features, end_keyframe, result.end_matches);
+  const bool last_segment = impl.segment + 1 >= impl.segments();
+  impl.reached_frames =
+      last_segment && step.size_ratio >= impl.options.reach_size_ratio ? impl.reached_frames + 1 : 0;
+  if (impl.reached_frames >= impl.options.reach_frames) impl.state = RepeatState::kFinished;
   step.state = impl.state;
   step.segment = impl.segment;
 

@@ -66,12 +66,17 @@ struct RepeatOptions {
   double cruise_speed_mps = 0.6;
   double min_speed_mps = 0.1;
   int confident_matches = 60;
-  // The vehicle has reached a keyframe when the median size ratio of its
-  // matched features (current / keyframe) reaches this, for
-  // reach_frames frames in a row: features grow as it approaches and equal
-  // the keyframe's at its position.
+  // The route ends when, in the last segment, the mean size ratio of the
+  // matched features (current / final keyframe) reaches this for
+  // reach_frames frames in a row: features grow as the vehicle approaches
+  // and equal the keyframe's at its position.
   double reach_size_ratio = 0.97;
   int reach_frames = 2;
+  // Hysteresis against flicker at segment boundaries: while tracking, the
+  // estimate moves back to an earlier segment only after the localizer has
+  // preferred it this many frames in a row (a real setback, such as the
+  // paper's collision, persists; boundary noise does not).
+  int backtrack_frames = 3;
   Status Check() const;
 };
 
@@ -86,7 +91,7 @@ struct RepeatStep {
   // Algorithm 2 counts with the segment's two keyframes.
   MatchFilterStats start_matches;
   MatchFilterStats end_matches;
-  double size_ratio = 0;  // median current / end-keyframe feature size
+  double size_ratio = 0;  // mean current / end-keyframe feature size
   FunnelLaneCommand control;
   double desired_heading_deg = 0;
   double desired_height_m = 0;

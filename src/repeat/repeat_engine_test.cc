@@ -1,0 +1,175 @@
+#include "retrace/repeat/repeat_engine.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "src/testing/synthetic_flight.h"
+#include "src/testing/test_data.h"
+
+namespace retrace {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kFrames = 40;
+
+// Teaches a zoom flight into graf1.png once for all tests.
+class Repeat : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    scene_ = new cv::Mat(testing::LoadOpenCvSample("graf1.png"));
+    if (scene_->empty()) return;
+    path_ = new std::string((fs::temp_directory_path() /
+                             ("retrace_repeat_" + std::to_string(getpid()) + ".route")).string());
+    fs::remove(*path_);
+    TeachRecorder teach;
+    ASSERT_TRUE(teach.Start(*path_, TeachOptions{}).ok());
+    for (int i = 0; i < kFrames; ++i) {
+      ASSERT_TRUE(teach.Offer(Frame(i), {0.05 * i, 90.0, 2.0}).status.ok());
+    }
+    ASSERT_TRUE(teach.Finish().ok());
+  }
+  static void TearDownTestSuite() {
+    if (path_) fs::remove(*path_);
+    delete path_;
+    delete scene_;
+  }
+  void SetUp() override {
+    if (scene_->empty()) GTEST_SKIP() << testing::MissingSampleMessage("graf1.png");
+    LoadedRoute route;
+    ASSERT_TRUE(LoadRoute(*path_, &route).ok());
+    ASSERT_GE(route.keyframes.size(), 3);
+    RepeatOptions options;
+    options.index.vocabulary_size = 512;
+    options.index.training_descriptors = 5000;
+    ASSERT_TRUE(engine_.Load(std::move(route), options).ok());
+  }
+  static cv::Mat Frame(int i, double dx = 0, double dy = 0) {
+    return testing::FlightFrame(*scene_, i, {640, 480}, 0.02, dx, dy);
+  }
+  static inline cv::Mat* scene_ = nullptr;
+  static inline std::string* path_ = nullptr;
+  RepeatEngine engine_;
+};
+
+TEST_F(Repeat, FliesTheTaughtRouteToItsEnd) {
+  ASSERT_TRUE(engine_.Start().ok());  // unknown start: global first
+  int last_segment = -1;
+  bool finished = false;
+  for (int i = 0; i < kFrames + 10 && !finished; ++i) {
+    const RepeatStep step = engine_.Step(Frame(std::min(i, kFrames - 1)), {0.05 * i, 90, 2});
+    ASSERT_TRUE(step.status.ok()) << step.status.ToString();
+    if (i == 0) {
+      EXPECT_TRUE(step.relocalized);
+    }
+    ASSERT_NE(step.state, RepeatState::kLost) << "frame " << i;
+    EXPECT_GE(step.segment, last_segment) << "went backwards at frame " << i;
+    last_segment = step.segment;
+    finished = step.state == RepeatState::kFinished;
+    if (finished) {
+      EXPECT_EQ(step.forward_speed_mps, 0);
+    } else {
+      EXPECT_GT(step.forward_speed_mps, 0);
+    }
+    EXPECT_GT(step.end_matches.after_ransac, 0);
+  }
+  EXPECT_TRUE(finished) << "never reached the end; last segment " << last_segment;
+  EXPECT_EQ(last_segment, engine_.segment_count() - 1);
+}
+
+TEST_F(Repeat, AnOffsetFlightIsSteeredBack) {
+  ASSERT_TRUE(engine_.Start(0).ok());
+  // The camera sees 25 scene pixels right of and above the taught view, as
+  // if it flew right of and above the route: the features sit left and
+  // low, so the lane says turn left and descend.
+  double heading = 0, height = 0;
+  int tracked = 0;
+  for (int i = 2; i < kFrames - 4; ++i) {
+    const RepeatStep step = engine_.Step(Frame(i, 25, -25), {0.05 * i, 90, 2});
+    ASSERT_TRUE(step.status.ok());
+    if (step.state != RepeatState::kTracking) continue;
+    heading += step.control.visual_heading_correction_deg;
+    height += step.control.visual_height_correction_m;
+    ++tracked;
+  }
+  ASSERT_GT(tracked, 10);
+  EXPECT_LT(heading / tracked, -0.1) << "should turn left";
+  EXPECT_LT(height / tracked, 0.0) << "should descend";
+}
+
+TEST_F(Repeat, LostFramesFlyTheTaughtHeadingThenRelocalize) {
+  RepeatOptions options;
+  ASSERT_TRUE(engine_.Start(1).ok());
+  ASSERT_EQ(engine_.Step(Frame(8), {0, 90, 2}).state, RepeatState::kTracking);
+  const cv::Mat blank(480, 640, CV_8U, cv::Scalar(128));
+  RepeatStep step;
+  int lost = 0;
+  for (int i = 0; i < options.relocalize_after_lost_frames; ++i) {
+    step = engine_.Step(blank, {0.1 * i, 45, 5});
+    ASSERT_TRUE(step.status.ok());
+    lost += step.state == RepeatState::kLost ? 1 : 0;
+    // Only the sensor terms: the taught heading (90) and height (2).
+    EXPECT_NEAR(step.desired_heading_deg, 90, 1e-9);
+    EXPECT_NEAR(step.desired_height_m, 2, 1e-9);
+    EXPECT_GT(step.forward_speed_mps, 0);
+  }
+  EXPECT_EQ(lost, options.relocalize_after_lost_frames - 1);
+  EXPECT_EQ(step.state, RepeatState::kRelocalizing);
+  step = engine_.Step(Frame(20), {1, 90, 2});
+  EXPECT_TRUE(step.relocalized);
+  EXPECT_EQ(step.state, RepeatState::kTracking);
+}
+
+TEST_F(Repeat, AKidnappedStartIsFoundGlobally) {
+  ASSERT_TRUE(engine_.Start().ok());
+  const RepeatStep step = engine_.Step(Frame(kFrames / 2), {0, 90, 2});
+  ASSERT_TRUE(step.status.ok());
+  EXPECT_TRUE(step.relocalized);
+  // Which segment holds frame 20 depends on where teach put keyframes; it
+  // is neither end of the route.
+  EXPECT_GT(step.segment, 0);
+  EXPECT_LT(step.segment, engine_.segment_count() - 1);
+}
+
+TEST_F(Repeat, BadInputHoldsPositionWithAReason) {
+  RepeatStep step = engine_.Step(Frame(0), {0, 90, 2});
+  EXPECT_NE(step.status.message().find("Start()"), std::string::npos);
+  ASSERT_TRUE(engine_.Start().ok());
+  step = engine_.Step(Frame(0), {0, std::nan(""), 2});
+  EXPECT_NE(step.status.message().find("not a finite number"), std::string::npos);
+  EXPECT_EQ(step.forward_speed_mps, 0);
+  cv::Mat small;
+  cv::resize(Frame(0), small, {320, 240});
+  step = engine_.Step(small, {0, 90, 2});
+  EXPECT_NE(step.status.message().find("taught at 640x480"), std::string::npos);
+  EXPECT_FALSE(engine_.Start(engine_.segment_count()).ok());
+}
+
+TEST(LoadRoute, ExplainsWhyARouteCannotBeRepeated) {
+  LoadedRoute route;
+  EXPECT_EQ(LoadRoute("/nonexistent/route.db", &route).code(), StatusCode::kNotFound);
+  const std::string path =
+      (fs::temp_directory_path() / ("retrace_single_" + std::to_string(getpid()) + ".route")).string();
+  fs::remove(path);
+  RouteInfo info;
+  info.image_width = 640;
+  info.image_height = 480;
+  RouteWriter writer;
+  ASSERT_TRUE(writer.Create(path, info).ok());
+  KeyframeRecord k;
+  k.features.image_width = 640;
+  k.features.image_height = 480;
+  ASSERT_TRUE(writer.Append(k).ok());
+  ASSERT_TRUE(writer.Close().ok());
+  const Status status = LoadRoute(path, &route);
+  EXPECT_EQ(status.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(status.message().find("at least 2"), std::string::npos);
+  fs::remove(path);
+}
+
+}  // namespace
+}  // namespace retrace
