@@ -25,7 +25,7 @@ set(RETRACE_SHARED_DATA "${_retrace_data_default}" CACHE PATH "Folder of the rea
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(RetraceTargets)
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d videoio)
 find_package(hwy REQUIRED)
 
 if(RETRACE_BUILD_TESTS)

@@ -13,12 +13,16 @@ add_executable(retrace_cli
   retrace/eval_heading.cc
   retrace/heading_registration.cc
   retrace/grief_training.cc
-  retrace/bench_localize.cc)
+  retrace/bench_localize.cc
+  retrace/telemetry_csv.cc
+  retrace/teach_command.cc
+  retrace/repeat_command.cc
+  retrace/inspect_command.cc)
 set_target_properties(retrace_cli PROPERTIES OUTPUT_NAME retrace)
 target_include_directories(retrace_cli PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(retrace_cli PRIVATE retrace::localization retrace::features retrace::matching
+target_link_libraries(retrace_cli PRIVATE retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching
   CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt
-  opencv_imgcodecs opencv_imgproc opencv_features2d retrace_build_settings)
+  opencv_imgcodecs opencv_imgproc opencv_features2d opencv_videoio retrace_build_settings)
 install(TARGETS retrace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(RETRACE_BUILD_TESTS)
@@ -30,6 +34,10 @@ if(RETRACE_BUILD_TESTS)
   add_test(NAME cli_eval_real_data
     COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_eval_test
       -DDATA=${RETRACE_SHARED_DATA} -P ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_eval_test.cmake)
+  add_test(NAME cli_teach_repeat_inspect
+    COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_route_test
+      -DDATA=${RETRACE_SHARED_DATA} -P ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_route_test.cmake)
+  set_tests_properties(cli_teach_repeat_inspect PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP:")
   set_tests_properties(cli_eval_real_data PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP:"
     ENVIRONMENT "RETRACE_SHARED_DATA=${RETRACE_SHARED_DATA}")
 endif()

@@ -8,6 +8,7 @@
 #include "apps/retrace/cli_support.h"
 #include "apps/retrace/eval_command.h"
 #include "apps/retrace/features_command.h"
+#include "apps/retrace/route_commands.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"retrace: visual teach-and-repeat navigation for small drones"};
@@ -16,6 +17,9 @@ int main(int argc, char** argv) {
   retrace::cli::AddFeaturesCommand(app, &exit_code);
   retrace::cli::AddBenchCommand(app, &exit_code);
   retrace::cli::AddEvalCommand(app, &exit_code);
+  retrace::cli::AddTeachCommand(app, &exit_code);
+  retrace::cli::AddRepeatCommand(app, &exit_code);
+  retrace::cli::AddInspectCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -28,9 +28,12 @@ struct TeachOptions {
   // The fraction of the last keyframe's features still matched by the
   // current frame (Algorithm 2 with the size relation of the segment's
   // start: distance filter, current >= keyframe size, RANSAC) falls below
-  // this. 0.3 gave one keyframe every 2-3 frames on the gardens-point walk
-  // (about 1 m), the density of the paper's protocol. 0 = off.
-  double min_match_fraction = 0.3;
+  // this. The distance filter alone keeps only the best ~10 % of matches,
+  // so the fraction is small even between similar frames: on the synthetic
+  // zoom flight of the tests 0.1 gives a keyframe every few frames; on the
+  // hand-held gardens-point walk (large steps between frames) consecutive
+  // frames keep 1-10 %, so nearly every frame becomes one. 0 = off.
+  double min_match_fraction = 0.1;
   // The difference rate D (Eq. 11) between the last keyframe and the frame
   // falls below this. Off (0) by default: D of natural images stays above
   // 0.9 even between unrelated places, so it is a poor trigger on its own.

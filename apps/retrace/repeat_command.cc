@@ -1,0 +1,163 @@
+// `retrace repeat`: replays a recorded flight through the repeat engine,
+// frame by frame, and writes what it decided.
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "apps/retrace/cli_support.h"
+#include "apps/retrace/plots.h"
+#include "apps/retrace/route_commands.h"
+#include "apps/retrace/telemetry_csv.h"
+#include "retrace/repeat/repeat_engine.h"
+
+namespace retrace::cli {
+namespace {
+
+struct RepeatArgs {
+  std::string route;
+  std::string images;
+  std::string telemetry;
+  std::string out = "repeat";
+  int start_segment = -1;
+  bool paper = false;
+  bool json = false;
+};
+
+int RunRepeat(const RepeatArgs& args) {
+  LoadedRoute route;
+  Status status = LoadRoute(args.route, &route);
+  if (!status.ok()) return Fail(status);
+  const cv::Size taught(route.info.image_width, route.info.image_height);
+  const double taught_heading = route.heading_deg.front();
+  const double taught_altitude = route.altitude_m.front();
+
+  // Frames: the telemetry rows when given, else every image of the folder.
+  std::vector<TelemetryRow> rows;
+  if (!args.telemetry.empty()) {
+    status = ReadTelemetryCsv(args.telemetry, &rows);
+    if (!status.ok()) return Fail(status);
+  } else {
+    std::vector<std::string> paths;
+    status = ListImages(args.images, &paths);
+    if (!status.ok()) return Fail(status.WithContext("--images"));
+    for (std::size_t i = 0; i < paths.size(); ++i) {
+      TelemetryRow row;
+      row.image = std::filesystem::path(paths[i]).filename().string();
+      // Without telemetry the vehicle is taken to hold the heading and
+      // height taught at the start: only the visual terms steer.
+      row.telemetry = {0.05 * static_cast<double>(i), taught_heading, taught_altitude};
+      row.line = static_cast<int>(i) + 1;
+      rows.push_back(row);
+    }
+  }
+
+  RepeatOptions options;
+  if (args.paper) {
+    options.localizer.method = LocalizationMethod::kMethodIII;
+    options.sequential = false;
+  }
+  RepeatEngine engine;
+  status = engine.Load(std::move(route), options);
+  if (!status.ok()) return Fail(status);
+  status = args.start_segment >= 0 ? engine.Start(args.start_segment) : engine.Start();
+  if (!status.ok()) return Fail(status);
+
+  std::error_code error;
+  std::filesystem::create_directories(args.out, error);
+  const std::filesystem::path dir(args.out);
+  std::ofstream csv(dir / "repeat.csv");
+  if (!csv) return Fail("cannot write " + (dir / "repeat.csv").string());
+  csv << "frame,image,state,segment,entropy,start_matches,end_matches,desired_heading_deg,"
+         "desired_height_m,forward_speed_mps,visual_heading_correction_deg,visual_height_correction_m,"
+         "ms,error\n";
+  Series segment{"segment", {}, {}, SeriesColour(0)};
+  Series heading{"desired heading - current (deg)", {}, {}, SeriesColour(1)};
+  Series height{"desired height - current (m x 10)", {}, {}, SeriesColour(2)};
+  Series speed{"forward speed (m/s x 10)", {}, {}, SeriesColour(3)};
+  std::map<std::string, int> states;
+  std::vector<double> step_ms;
+  int errors = 0;
+  {
+    ProgressBar progress("repeat", static_cast<int>(rows.size()));
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      progress.Advance();
+      const TelemetryRow& row = rows[i];
+      cv::Mat image;
+      status = ReadImageAtSize((std::filesystem::path(args.images) / row.image).string(), taught, &image);
+      RepeatStep step;
+      if (status.ok()) {
+        step = engine.Step(image, row.telemetry);
+      } else {
+        step.status = status;
+      }
+      const std::string message = step.status.ok() ? "" : step.status.message();
+      errors += step.status.ok() ? 0 : 1;
+      ++states[RepeatStateName(step.state)];
+      if (step.status.ok()) step_ms.push_back(step.total_milliseconds);
+      csv << fmt::format("{},{},{},{},{:.4f},{},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},{:.2f},\"{}\"\n", i,
+                         row.image, RepeatStateName(step.state), step.segment, step.entropy,
+                         step.start_matches.after_ransac, step.end_matches.after_ransac,
+                         step.desired_heading_deg, step.desired_height_m, step.forward_speed_mps,
+                         step.control.visual_heading_correction_deg, step.control.visual_height_correction_m,
+                         step.total_milliseconds, message);
+      const double t = static_cast<double>(i);
+      segment.x.push_back(t);
+      segment.y.push_back(step.segment);
+      if (step.status.ok()) {
+        heading.x.push_back(t);
+        heading.y.push_back(AngleDifferenceDegrees(step.desired_heading_deg, row.telemetry.heading_deg));
+        height.x.push_back(t);
+        height.y.push_back(10 * (step.desired_height_m - row.telemetry.altitude_m));
+        speed.x.push_back(t);
+        speed.y.push_back(10 * step.forward_speed_mps);
+      }
+      if (step.state == RepeatState::kFinished) break;
+    }
+  }
+  status = WriteLinePlot((dir / "segments.png").string(), {segment},
+                         {"Segment of the route per frame", "frame", "segment"});
+  if (status.ok()) {
+    status = WriteLinePlot((dir / "commands.png").string(), {heading, height, speed},
+                           {"Commands per frame (relative to the vehicle's telemetry)", "frame", "command"});
+  }
+  if (!status.ok()) return Fail(status);
+  std::vector<double> sorted = step_ms;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = sorted.empty() ? 0 : sorted[sorted.size() / 2];
+  nlohmann::json out = {{"frames", segment.x.size()},  {"errors", errors},
+                        {"states", states},            {"final_state", RepeatStateName(engine.state())},
+                        {"final_segment", segment.y.empty() ? -1 : segment.y.back()},
+                        {"segments", engine.segment_count()}, {"step_ms", median}};
+  if (args.json) {
+    std::cout << out.dump() << "\n";
+  } else {
+    std::cout << fmt::format("{} frames, {} errors, final state {} in segment {} of {}; median step {:.2f} ms\n"
+                             "wrote {}/repeat.csv, segments.png, commands.png\n",
+                             segment.x.size(), errors, RepeatStateName(engine.state()),
+                             out["final_segment"].get<double>(), engine.segment_count(), median, args.out);
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddRepeatCommand(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<RepeatArgs>();
+  CLI::App* cmd = app.add_subcommand("repeat", "Replay a recorded flight through the repeat engine");
+  cmd->add_option("--route", args->route, "Route file from `retrace teach`")->required();
+  cmd->add_option("--images", args->images, "Folder of the flight's images")->required();
+  cmd->add_option("--telemetry", args->telemetry,
+                  "CSV image,timestamp,heading_deg,altitude_m (default: every image, taught heading/height)");
+  cmd->add_option("--out", args->out, "Folder for repeat.csv, segments.png, commands.png")->capture_default_str();
+  cmd->add_option("--start-segment", args->start_segment, "Known start segment (default: localize globally)");
+  cmd->add_flag("--paper", args->paper, "The paper's configuration: Method III, no sequential filter");
+  cmd->add_flag("--json", args->json, "Print one JSON object with the figures");
+  cmd->callback([args, exit_code] { *exit_code = RunRepeat(*args); });
+}
+
+}  // namespace retrace::cli
