@@ -17,7 +17,8 @@ add_executable(retrace_cli
   retrace/telemetry_csv.cc
   retrace/teach_command.cc
   retrace/repeat_command.cc
-  retrace/inspect_command.cc)
+  retrace/inspect_command.cc
+  retrace/bench_repeat.cc)
 set_target_properties(retrace_cli PROPERTIES OUTPUT_NAME retrace)
 target_include_directories(retrace_cli PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(retrace_cli PRIVATE retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching

@@ -167,6 +167,7 @@ void AddBenchCommand(CLI::App& app, int* exit_code) {
   features->add_flag("--json", args->json, "Print one JSON object with the figures");
   features->callback([args, exit_code] { *exit_code = RunBench(*args); });
   AddBenchLocalizeCommand(*bench, exit_code);
+  AddBenchRepeatCommand(*bench, exit_code);
 }
 
 }  // namespace retrace::cli

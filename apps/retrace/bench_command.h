@@ -11,5 +11,7 @@ void AddBenchCommand(CLI::App& app, int* exit_code);
 // `retrace bench localize`: window and global localization along a real
 // route (bench_localize.cc).
 void AddBenchLocalizeCommand(CLI::App& bench, int* exit_code);
+// `retrace bench repeat` (bench_repeat.cc).
+void AddBenchRepeatCommand(CLI::App& bench, int* exit_code);
 
 }  // namespace retrace::cli

@@ -30,6 +30,10 @@ Status ReadImage(const std::string& path, cv::Mat* image);
 // (else the field of view differs and no scale makes the images comparable).
 Status ReadImageAtSize(const std::string& path, cv::Size size, cv::Mat* image);
 
+// Peak resident memory of this process in MB (VmHWM of /proc/self/status;
+// unlike getrusage it starts afresh at exec), or -1 where unavailable.
+double PeakResidentMb();
+
 // The image files of a folder (png, jpg, jpeg, bmp, tif, tiff, pgm, ppm;
 // any case), sorted by file name. An empty or missing folder is an error.
 Status ListImages(const std::string& directory, std::vector<std::string>* paths);

@@ -25,6 +25,7 @@ struct RepeatArgs {
   std::string out = "repeat";
   int start_segment = -1;
   bool paper = false;
+  int min_matches = RepeatOptions{}.min_matches;
   bool json = false;
 };
 
@@ -57,6 +58,8 @@ int RunRepeat(const RepeatArgs& args) {
   }
 
   RepeatOptions options;
+  options.min_matches = args.min_matches;
+  options.confident_matches = std::max(options.confident_matches, args.min_matches);
   if (args.paper) {
     options.localizer.method = LocalizationMethod::kMethodIII;
     options.sequential = false;
@@ -132,7 +135,8 @@ int RunRepeat(const RepeatArgs& args) {
   nlohmann::json out = {{"frames", segment.x.size()},  {"errors", errors},
                         {"states", states},            {"final_state", RepeatStateName(engine.state())},
                         {"final_segment", segment.y.empty() ? -1 : segment.y.back()},
-                        {"segments", engine.segment_count()}, {"step_ms", median}};
+                        {"segments", engine.segment_count()}, {"step_ms", median},
+                        {"peak_rss_mb", PeakResidentMb()}};
   if (args.json) {
     std::cout << out.dump() << "\n";
   } else {
@@ -155,6 +159,10 @@ void AddRepeatCommand(CLI::App& app, int* exit_code) {
                   "CSV image,timestamp,heading_deg,altitude_m (default: every image, taught heading/height)");
   cmd->add_option("--out", args->out, "Folder for repeat.csv, segments.png, commands.png")->capture_default_str();
   cmd->add_option("--start-segment", args->start_segment, "Known start segment (default: localize globally)");
+  cmd->add_option("--min-matches", args->min_matches,
+                  "Fewer surviving matches with the segment's end keyframe than this = lost")
+      ->check(CLI::Range(4, 100000))
+      ->capture_default_str();
   cmd->add_flag("--paper", args->paper, "The paper's configuration: Method III, no sequential filter");
   cmd->add_flag("--json", args->json, "Print one JSON object with the figures");
   cmd->callback([args, exit_code] { *exit_code = RunRepeat(*args); });

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numeric>
 #include <random>
+#include <span>
 #include <string>
 
 #include "retrace/matching/hamming_matcher.h"
@@ -50,22 +51,16 @@ struct KeyframeIndex::Impl {
   int keyframe_count = 0;
   int word_count = 0;
 
-  // L1-normalised tf-idf bag of `features`, as (word, weight) sorted by word.
-  void Bag(const FeatureSet& features, std::vector<std::pair<int, float>>* bag) const {
+  // L1-normalised tf-idf bag from sorted word ids, as (word, weight).
+  void BagOfWords(const std::vector<int>& sorted_words, std::vector<std::pair<int, float>>* bag) const {
     bag->clear();
-    if (features.empty()) return;
-    std::vector<BestTwoMatch> nearest;
-    words.MatchBestTwo(features.descriptors, &nearest);
-    std::vector<int> word_of(nearest.size());
-    for (std::size_t i = 0; i < nearest.size(); ++i) word_of[i] = nearest[i].best_train;
-    std::sort(word_of.begin(), word_of.end());
     double total = 0;
-    for (std::size_t i = 0; i < word_of.size();) {
+    for (std::size_t i = 0; i < sorted_words.size();) {
       std::size_t j = i;
-      while (j < word_of.size() && word_of[j] == word_of[i]) ++j;
-      const float weight = static_cast<float>(j - i) * idf[word_of[i]];
+      while (j < sorted_words.size() && sorted_words[j] == sorted_words[i]) ++j;
+      const float weight = static_cast<float>(j - i) * idf[sorted_words[i]];
       if (weight > 0) {
-        bag->emplace_back(word_of[i], weight);
+        bag->emplace_back(sorted_words[i], weight);
         total += weight;
       }
       i = j;
@@ -73,6 +68,14 @@ struct KeyframeIndex::Impl {
     if (total > 0) {
       for (auto& [word, weight] : *bag) weight = static_cast<float>(weight / total);
     }
+  }
+  // The sorted word ids of a set of descriptors.
+  void Words(std::span<const Descriptor> descriptors, std::vector<int>* sorted_words) const {
+    std::vector<BestTwoMatch> nearest;
+    words.MatchBestTwo(descriptors, &nearest);
+    sorted_words->resize(nearest.size());
+    for (std::size_t i = 0; i < nearest.size(); ++i) (*sorted_words)[i] = nearest[i].best_train;
+    std::sort(sorted_words->begin(), sorted_words->end());
   }
 };
 
@@ -90,22 +93,26 @@ Status KeyframeIndex::Build(const KeyframeSet& keyframes, const KeyframeIndexOpt
   Status status = options.Check();
   if (!status.ok()) return status;
   std::size_t total = 0;
-  for (int k = 0; k < keyframes.size(); ++k) total += keyframes.features(k).size();
+  for (int k = 0; k < keyframes.size(); ++k) total += static_cast<std::size_t>(keyframes.matcher(k).train_size());
   if (keyframes.empty() || total == 0) {
     return Status::FailedPrecondition("keyframe index: the route has no features to index");
   }
 
   // Sample training descriptors uniformly from the whole route.
   std::mt19937_64 random(options.seed);
-  std::vector<const Descriptor*> all;
+  std::vector<std::pair<int, int>> all;  // (keyframe, feature)
   all.reserve(total);
   for (int k = 0; k < keyframes.size(); ++k) {
-    for (const Descriptor& d : keyframes.features(k).descriptors) all.push_back(&d);
+    for (int j = 0; j < keyframes.matcher(k).train_size(); ++j) all.emplace_back(k, j);
   }
   std::shuffle(all.begin(), all.end(), random);
   const std::size_t sample_size = std::min<std::size_t>(all.size(), options.training_descriptors);
   std::vector<Descriptor> sample(sample_size);
-  for (std::size_t i = 0; i < sample_size; ++i) sample[i] = *all[i];
+  for (std::size_t i = 0; i < sample_size; ++i) {
+    sample[i] = keyframes.matcher(all[i].first).train_descriptor(all[i].second);
+  }
+  all.clear();
+  all.shrink_to_fit();
   const int word_count = static_cast<int>(std::min<std::size_t>(options.vocabulary_size, sample_size));
 
   // k-majority: k-means with Hamming distance and bitwise-majority centres.
@@ -143,12 +150,9 @@ Status KeyframeIndex::Build(const KeyframeSet& keyframes, const KeyframeIndexOpt
   std::vector<std::vector<int>> words_of(keyframes.size());
   std::vector<int> holders(word_count, 0);
   for (int k = 0; k < keyframes.size(); ++k) {
-    if (keyframes.features(k).empty()) continue;
-    impl_->words.MatchBestTwo(keyframes.features(k).descriptors, &nearest);
-    std::vector<int>& w = words_of[k];
-    for (const BestTwoMatch& m : nearest) w.push_back(m.best_train);
-    std::sort(w.begin(), w.end());
-    std::vector<int> distinct = w;
+    if (keyframes.matcher(k).train_size() == 0) continue;
+    impl_->Words(keyframes.descriptors(k), &words_of[k]);
+    std::vector<int> distinct = words_of[k];
     distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
     for (int word : distinct) ++holders[word];
   }
@@ -160,7 +164,7 @@ Status KeyframeIndex::Build(const KeyframeSet& keyframes, const KeyframeIndexOpt
   impl_->postings.assign(word_count, {});
   std::vector<std::pair<int, float>> bag;
   for (int k = 0; k < keyframes.size(); ++k) {
-    impl_->Bag(keyframes.features(k), &bag);
+    impl_->BagOfWords(words_of[k], &bag);
     for (const auto& [word, weight] : bag) impl_->postings[word].push_back({k, weight});
   }
   return Status::Ok();
@@ -169,8 +173,10 @@ Status KeyframeIndex::Build(const KeyframeSet& keyframes, const KeyframeIndexOpt
 Status KeyframeIndex::Score(const FeatureSet& current, std::vector<double>* scores) const {
   if (!built()) return Status::FailedPrecondition("keyframe index: Build() was not called");
   scores->assign(impl_->keyframe_count, 0.0);
+  std::vector<int> words;
+  impl_->Words(current.descriptors, &words);
   std::vector<std::pair<int, float>> bag;
-  impl_->Bag(current, &bag);
+  impl_->BagOfWords(words, &bag);
   for (const auto& [word, weight] : bag) {
     for (const Impl::Posting& p : impl_->postings[word]) {
       (*scores)[p.keyframe] += std::min(weight, p.weight);

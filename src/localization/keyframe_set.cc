@@ -25,10 +25,19 @@ Status KeyframeSet::Add(FeatureSet features, cv::Mat thumbnail) {
   image_height_ = features.image_height;
   Entry entry;
   entry.matcher.SetTrain(features.descriptors);
+  features.descriptors.clear();
+  features.descriptors.shrink_to_fit();
   entry.features = std::move(features);
   entry.thumbnail = std::move(thumbnail);
   keyframes_.push_back(std::move(entry));
   return Status::Ok();
+}
+
+std::vector<Descriptor> KeyframeSet::descriptors(int k) const {
+  const HammingMatcher& matcher = keyframes_[k].matcher;
+  std::vector<Descriptor> out(static_cast<std::size_t>(matcher.train_size()));
+  for (int j = 0; j < matcher.train_size(); ++j) out[static_cast<std::size_t>(j)] = matcher.train_descriptor(j);
+  return out;
 }
 
 }  // namespace retrace

@@ -34,6 +34,16 @@ void HammingMatcher::SetTrain(std::span<const Descriptor> train) {
   }
 }
 
+Descriptor HammingMatcher::train_descriptor(int j) const {
+  Descriptor d{};
+  if (j < 0 || j >= train_size_) return d;
+  for (int w = 0; w < 4; ++w) {
+    const std::uint64_t word = packed_[static_cast<std::size_t>(w) * padded_size_ + static_cast<std::size_t>(j)];
+    std::memcpy(d.data() + 8 * w, &word, 8);
+  }
+  return d;
+}
+
 void HammingMatcher::MatchBestTwo(std::span<const Descriptor> query, std::vector<BestTwoMatch>* out) const {
   out->resize(query.size());
   if (query.empty()) return;

@@ -15,6 +15,10 @@ namespace retrace {
 // and a small grey thumbnail for the difference rate D (Eq. 11). n + 1
 // keyframes make n segments; segment s lies between keyframes s and s + 1
 // (the paper numbers both from 1; retrace from 0).
+//
+// To halve the memory of long routes the descriptors are kept only in the
+// matcher's packed form: features(k).descriptors is empty after Add, and
+// descriptors(k) unpacks a copy when one is needed (index building).
 class KeyframeSet {
  public:
   // Appends a keyframe. `thumbnail` may be empty when D is not needed.
@@ -25,7 +29,9 @@ class KeyframeSet {
   int segment_count() const { return size() > 1 ? size() - 1 : 0; }
   bool empty() const { return keyframes_.empty(); }
 
+  // Keypoints and image size of keyframe k (descriptors: see above).
   const FeatureSet& features(int k) const { return keyframes_[k].features; }
+  std::vector<Descriptor> descriptors(int k) const;
   const HammingMatcher& matcher(int k) const { return keyframes_[k].matcher; }
   const cv::Mat& thumbnail(int k) const { return keyframes_[k].thumbnail; }
   int image_width() const { return image_width_; }

@@ -47,6 +47,9 @@ class HammingMatcher {
 
   void SetTrain(std::span<const Descriptor> train);
   int train_size() const { return train_size_; }
+  // Train descriptor j, unpacked (the packed copy is the only one a caller
+  // needs to keep).
+  Descriptor train_descriptor(int j) const;
 
   // out[q] = nearest and second-nearest train descriptors of query[q].
   void MatchBestTwo(std::span<const Descriptor> query, std::vector<BestTwoMatch>* out) const;

@@ -56,16 +56,18 @@ struct RepeatOptions {
   KeyframeIndexOptions index;
   FunnelLaneOptions control;
   // Lost handling: fewer surviving matches with the segment's end keyframe
-  // than this makes the frame "lost"; after relocalize_after_lost_frames
+  // than this makes the frame "lost" (6: on the gardens-point walk repeated
+  // from the other side of the path, 12 left 40 % of frames lost while 5-6
+  // tracked 99 % of them within one segment); after relocalize_after_lost_frames
   // lost frames in a row, localize over the whole route again.
-  int min_matches = 12;
+  int min_matches = 6;
   int relocalize_after_lost_frames = 10;
   // Forward speed: cruise when the match count is at least
   // confident_matches, down to min_speed at min_matches and when lost; 0 at
   // the end of the route.
   double cruise_speed_mps = 0.6;
   double min_speed_mps = 0.1;
-  int confident_matches = 60;
+  int confident_matches = 40;
   // The route ends when, in the last segment, the mean size ratio of the
   // matched features (current / final keyframe) reaches this for
   // reach_frames frames in a row: features grow as the vehicle approaches

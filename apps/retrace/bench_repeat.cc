@@ -1,0 +1,265 @@
+// `retrace bench repeat`: one repeat step and global localization on routes
+// of 100, 1000 and 10000 keyframes, the route size on disk, and the peak
+// memory of a real `retrace repeat` over 1000 keyframes, beside an
+// OpenCV-only pipeline (ORB, BFMatcher, findHomography) doing the same
+// work on the same frames.
+#include <unistd.h>
+
+#include <cstdio>
+
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "apps/retrace/bench_command.h"
+#include "apps/retrace/bench_support.h"
+#include "apps/retrace/cli_support.h"
+#include "retrace/repeat/repeat_engine.h"
+
+namespace retrace::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RepeatBenchArgs {
+  std::string refs;
+  std::string queries;
+  int frames = 40;
+  bool skip_10000 = false;
+  bool json = false;
+};
+
+Status LoadScaled(const std::string& dir, int step, int offset, int count, std::vector<cv::Mat>* out) {
+  std::vector<std::string> paths;
+  Status status = ListImages(dir, &paths);
+  if (!status.ok()) return status;
+  for (int i = 0; i < count; ++i) {
+    const std::size_t index = static_cast<std::size_t>(offset + i * step) % paths.size();
+    cv::Mat image;
+    status = ReadImage(paths[index], &image);
+    if (!status.ok()) return status;
+    cv::Mat scaled;
+    cv::resize(image, scaled, {640, 480}, 0, 0, cv::INTER_AREA);
+    out->push_back(scaled);
+  }
+  return Status::Ok();
+}
+
+// Runs `retrace repeat` in a fresh process and returns the peak resident
+// memory it reports, so the figure is what a user's process needs, not
+// this benchmark's (a forked copy would inherit our own footprint).
+double ChildPeakRssMb(const std::string& arguments) {
+  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  const std::string command = "'" + self + "' " + arguments + " --json 2>/dev/null";
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return -1;
+  std::string output;
+  char buffer[4096];
+  while (std::fgets(buffer, sizeof buffer, pipe) != nullptr) output += buffer;
+  if (pclose(pipe) != 0) return -1;
+  const nlohmann::json result = nlohmann::json::parse(output, nullptr, false);
+  return result.is_object() && result.contains("peak_rss_mb") ? result["peak_rss_mb"].get<double>() : -1;
+}
+
+int RunRepeatBench(RepeatBenchArgs args) {
+  const std::string shared = SharedDataDir();
+  std::string source = "gardens-point day_right route, day_left frames, 640x480";
+  if (args.refs.empty()) args.refs = shared + "/gardens-point/day_right";
+  if (args.queries.empty()) args.queries = shared + "/gardens-point/day_left";
+  if (!fs::is_directory(args.refs) || !fs::is_directory(args.queries)) {
+    std::cerr << "note: " << args.refs << " not found; using /usr/share/doc/opencv-doc/examples/data "
+              << "instead, so the figures are about speed and size only\n";
+    args.refs = args.queries = "/usr/share/doc/opencv-doc/examples/data";
+    source = "opencv-doc sample images (fallback), 640x480";
+  }
+  std::vector<cv::Mat> route_frames, query_frames;
+  Status status = LoadScaled(args.refs, 2, 0, 100, &route_frames);
+  if (status.ok()) status = LoadScaled(args.queries, 2, 1, args.frames, &query_frames);
+  if (!status.ok()) return Fail(status);
+
+  const fs::path work = fs::temp_directory_path() / ("retrace-bench-repeat-" + std::to_string(getpid()));
+  fs::create_directories(work);
+  struct Cleanup {
+    fs::path dir;
+    ~Cleanup() {
+      std::error_code e;
+      fs::remove_all(dir, e);
+    }
+  } cleanup{work};
+
+  // Teach the 100-keyframe route through the real recorder (no thumbnails:
+  // the size target counts features only).
+  const std::string route100 = (work / "route100.db").string();
+  TeachOptions teach_options;
+  teach_options.min_match_fraction = 0;
+  teach_options.every_n_frames = 1;
+  teach_options.thumbnails = false;
+  TeachRecorder teach;
+  status = teach.Start(route100, teach_options);
+  if (!status.ok()) return Fail(status);
+  {
+    ProgressBar progress("teach 100", 100);
+    for (int i = 0; i < 100; ++i) {
+      const TeachStep step = teach.Offer(route_frames[i], {0.1 * i, 90, 1.5});
+      if (!step.status.ok()) return Fail(step.status);
+      progress.Advance();
+    }
+  }
+  status = teach.Finish();
+  if (!status.ok()) return Fail(status);
+  const double bytes_per_keyframe = static_cast<double>(fs::file_size(route100)) / teach.keyframes();
+
+  // Tile it to 1000 keyframes on disk for the memory figure.
+  RouteReader reader;
+  status = reader.Open(route100);
+  if (!status.ok()) return Fail(status);
+  std::vector<KeyframeRecord> records(reader.keyframes());
+  for (int k = 0; k < reader.keyframes(); ++k) {
+    status = reader.Read(k, &records[k]);
+    if (!status.ok()) return Fail(status);
+  }
+  const std::string route1000 = (work / "route1000.db").string();
+  {
+    RouteWriter writer;
+    status = writer.Create(route1000, reader.info());
+    for (int k = 0; status.ok() && k < 1000; ++k) {
+      KeyframeRecord r = records[k % records.size()];
+      r.timestamp = 0.1 * k;
+      status = writer.Append(r);
+    }
+    if (status.ok()) status = writer.Close();
+    if (!status.ok()) return Fail(status);
+  }
+
+  // One repeat step: detect, describe, match the window, filter, localize, control.
+  LoadedRoute loaded;
+  status = LoadRoute(route100, &loaded);
+  if (!status.ok()) return Fail(status);
+  RepeatEngine engine;
+  status = engine.Load(std::move(loaded));
+  if (status.ok()) status = engine.Start(0);
+  if (!status.ok()) return Fail(status);
+  std::vector<double> step_ms, tracking_ms;
+  int tracked = 0;
+  for (int i = 0; i < args.frames; ++i) {
+    const RepeatStep step = engine.Step(query_frames[i], {0.05 * i, 90, 1.5});
+    if (!step.status.ok()) return Fail(step.status);
+    step_ms.push_back(step.total_milliseconds);
+    tracked += step.state == RepeatState::kTracking ? 1 : 0;
+    if (step.state == RepeatState::kTracking) tracking_ms.push_back(step.total_milliseconds);
+  }
+
+  // The OpenCV-only peer on the same frames: ORB, BFMatcher with crossCheck
+  // against the same four keyframes a window uses, findHomography (RANSAC).
+  auto orb = cv::ORB::create(1000);
+  std::vector<std::vector<cv::KeyPoint>> kf_points(4);
+  std::vector<cv::Mat> kf_descriptors(4);
+  for (int k = 0; k < 4; ++k) orb->detectAndCompute(route_frames[k], cv::noArray(), kf_points[k], kf_descriptors[k]);
+  cv::BFMatcher matcher(cv::NORM_HAMMING, true);
+  std::vector<double> opencv_ms;
+  for (int i = 0; i < args.frames; ++i) {
+    opencv_ms.push_back(MedianMs(1, [&] {
+      std::vector<cv::KeyPoint> points;
+      cv::Mat descriptors;
+      orb->detectAndCompute(query_frames[i], cv::noArray(), points, descriptors);
+      for (int k = 0; k < 4; ++k) {
+        std::vector<cv::DMatch> matches;
+        matcher.match(descriptors, kf_descriptors[k], matches);
+        std::vector<cv::Point2f> a, b;
+        for (const cv::DMatch& m : matches) {
+          a.push_back(points[m.queryIdx].pt);
+          b.push_back(kf_points[k][m.trainIdx].pt);
+        }
+        if (a.size() >= 8) cv::findHomography(b, a, cv::RANSAC, 3.0);
+      }
+    }));
+  }
+
+  // Global localization as the route grows (tiled, keyframe index).
+  nlohmann::json out;
+  FeatureExtractor extractor;
+  std::vector<FeatureSet> query_features(std::min(args.frames, 10));
+  for (std::size_t q = 0; q < query_features.size(); ++q) extractor.Extract(query_frames[q], &query_features[q]);
+  for (int size : {100, 1000, 10000}) {
+    if (size == 10000 && args.skip_10000) continue;
+    KeyframeSet keyframes;
+    for (int k = 0; k < size; ++k) keyframes.Add(records[k % records.size()].features);
+    KeyframeIndex index;
+    const auto build_start = std::chrono::steady_clock::now();
+    status = index.Build(keyframes);
+    if (!status.ok()) return Fail(status);
+    const double build_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - build_start).count();
+    LocalizerOptions options;
+    options.method = LocalizationMethod::kInlierCount;
+    SegmentLocalizer localizer(&keyframes, options);
+    localizer.SetIndex(&index);
+    std::vector<double> times;
+    for (const FeatureSet& f : query_features) times.push_back(MedianMs(3, [&] { localizer.LocalizeGlobal(f); }));
+    out[fmt::format("global_ms_{}", size)] = Median(times);
+    out[fmt::format("index_build_ms_{}", size)] = build_ms;
+    std::cerr << fmt::format("global localization over {} keyframes: {:.2f} ms (index built in {:.0f} ms)\n", size,
+                             Median(times), build_ms);
+  }
+
+  // Peak memory of a real repeat over the 1000-keyframe route.
+  const fs::path frames_dir = work / "frames";
+  fs::create_directories(frames_dir);
+  for (int i = 0; i < args.frames; ++i) {
+    cv::imwrite((frames_dir / fmt::format("frame{:04d}.png", i)).string(), query_frames[i]);
+  }
+  const double rss = ChildPeakRssMb("repeat --route '" + route1000 + "' --images '" + frames_dir.string() +
+                                    "' --out '" + (work / "repeat-out").string() + "' --start-segment 0");
+
+  out["source"] = source;
+  out["step_ms"] = Median(step_ms);
+  out["step_ms_tracking"] = Median(tracking_ms);
+  out["opencv_pipeline_ms"] = Median(opencv_ms);
+  out["tracked_fraction"] = static_cast<double>(tracked) / args.frames;
+  out["rss_mb_1000"] = rss;
+  out["bytes_per_keyframe"] = bytes_per_keyframe;
+  out["keyframe_features_median"] = [&] {
+    std::vector<double> n;
+    for (const KeyframeRecord& r : records) n.push_back(static_cast<double>(r.features.size()));
+    return Median(n);
+  }();
+  if (args.json) {
+    std::cout << out.dump() << "\n";
+    return kExitOk;
+  }
+  std::cout << fmt::format(
+      "{}\n  repeat step (detect, describe, window match, filter, localize, control): {:.2f} ms median "
+      "(tracking {:.0f} % of frames)\n"
+      "  OpenCV ORB + BFMatcher + findHomography, same frames and window: {:.2f} ms\n"
+      "  global localization: 100 kf {:.2f} ms, 1000 kf {:.2f} ms, 10000 kf {}\n"
+      "  peak memory of `retrace repeat` on 1000 keyframes: {:.1f} MB\n"
+      "  route size: {:.0f} bytes per keyframe ({:.0f} features median, no thumbnails)\n",
+      source, out["step_ms"].get<double>(), 100 * out["tracked_fraction"].get<double>(),
+      out["opencv_pipeline_ms"].get<double>(), out["global_ms_100"].get<double>(),
+      out["global_ms_1000"].get<double>(),
+      out.contains("global_ms_10000") ? fmt::format("{:.2f} ms", out["global_ms_10000"].get<double>()) : "skipped",
+      rss, bytes_per_keyframe, out["keyframe_features_median"].get<double>());
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddBenchRepeatCommand(CLI::App& bench, int* exit_code) {
+  auto args = std::make_shared<RepeatBenchArgs>();
+  CLI::App* cmd = bench.add_subcommand("repeat", "Repeat step, global localization vs route length, memory, route size");
+  cmd->add_option("--refs", args->refs, "Route images (default: <shared data>/gardens-point/day_right)");
+  cmd->add_option("--queries", args->queries, "Repeat images (default: .../gardens-point/day_left)");
+  cmd->add_option("--frames", args->frames, "Repeat frames timed")->check(CLI::Range(4, 1000))->capture_default_str();
+  cmd->add_flag("--skip-10000", args->skip_10000, "Skip the 10000-keyframe route (needs ~1 GB and ~20 s)");
+  cmd->add_flag("--json", args->json, "Print one JSON object with the figures");
+  cmd->callback([args, exit_code] { *exit_code = RunRepeatBench(*args); });
+}
+
+}  // namespace retrace::cli
