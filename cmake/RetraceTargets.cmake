@@ -12,6 +12,14 @@ target_compile_options(retrace_build_settings INTERFACE
 if(RETRACE_WERROR)
   target_compile_options(retrace_build_settings INTERFACE -Werror)
 endif()
+if(RETRACE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "RETRACE_FUZZ needs clang (libFuzzer); configure with CXX=clang++")
+  endif()
+  # Coverage instrumentation for libFuzzer in every retrace library.
+  target_compile_options(retrace_build_settings INTERFACE -fsanitize=fuzzer-no-link)
+  set(RETRACE_SANITIZE ON)
+endif()
 if(RETRACE_SANITIZE)
   target_compile_options(retrace_build_settings INTERFACE
     -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)

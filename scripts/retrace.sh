@@ -3,7 +3,8 @@
 #   scripts/retrace.sh demo   install what is missing, build, run the main job
 #   scripts/retrace.sh test   install what is missing, build, run every test
 #                             (Release with warnings as errors, then again
-#                             under AddressSanitizer + UBSan)
+#                             under AddressSanitizer + UBSan, then the route
+#                             reader under libFuzzer for a bounded time)
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -13,7 +14,8 @@ jobs="$(nproc 2>/dev/null || echo 2)"
 packages=(
   build-essential cmake ninja-build pkg-config
   libopencv-dev libhwy-dev libcli11-dev libfmt-dev nlohmann-json3-dev
-  libgtest-dev libbenchmark-dev
+  libgtest-dev libbenchmark-dev libsqlite3-dev
+  clang       # libFuzzer for the route-reader fuzz target
   opencv-doc  # standard test images: graf1/graf3 + H1to3p.xml, leuvenA/B
 )
 
@@ -39,6 +41,23 @@ build() {  # build DIR [cmake args...]
   cmake --build "$dir" -j "$jobs"
 }
 
+# Builds the route-reader fuzz target with clang and runs it for $1 seconds,
+# seeded with a real route taught from two opencv-doc images.
+fuzz_route_reader() {
+  local seconds="$1" corpus=build/fuzz/corpus samples=/usr/share/doc/opencv-doc/examples/data
+  CXX=clang++ build build/fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
+    -DRETRACE_FUZZ=ON -DRETRACE_BUILD_TESTS=OFF -DRETRACE_BUILD_APPS=OFF -DRETRACE_BUILD_BENCHMARKS=OFF
+  mkdir -p "$corpus" build/fuzz/seed
+  printf 'image,timestamp,heading_deg,altitude_m\nleuvenA.jpg,0,90,1.5\nleuvenB.jpg,1,91,1.6\n' \
+    > build/fuzz/seed/telemetry.csv
+  rm -f build/fuzz/seed/seed.route
+  ./build/release/apps/retrace teach --images "$samples" --telemetry build/fuzz/seed/telemetry.csv \
+    --out build/fuzz/seed/seed.route --every-n 1 >/dev/null
+  { printf '\x00'; cat build/fuzz/seed/seed.route; } > "$corpus/seed-route"
+  ASAN_OPTIONS=detect_leaks=1 ./build/fuzz/fuzz/route_reader_fuzz -max_total_time="$seconds" -timeout=10 \
+    -rss_limit_mb=2048 -print_final_stats=1 "$corpus"
+}
+
 case "${1:-}" in
   demo)
     install_missing
@@ -58,6 +77,7 @@ case "${1:-}" in
       -DRETRACE_WERROR=ON -DRETRACE_SANITIZE=ON -DRETRACE_BUILD_BENCHMARKS=OFF
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
       ctest --test-dir build/asan --output-on-failure -j "$jobs"
+    fuzz_route_reader "${RETRACE_FUZZ_SECONDS:-60}"
     ;;
   *)
     echo "usage: scripts/retrace.sh demo|test" >&2

@@ -35,25 +35,6 @@ struct LocalizeBenchArgs {
 
 constexpr const char* kFallbackDir = "/usr/share/doc/opencv-doc/examples/data";
 
-// Images scaled to the bench size. Folders with fewer images than needed
-// are cycled (a longer route of the same places: harder, not easier, for
-// global localization since places repeat).
-Status LoadFrames(const std::string& dir, int count, int step, int offset, cv::Size size,
-                  std::vector<cv::Mat>* frames) {
-  std::vector<std::string> paths;
-  Status status = ListImages(dir, &paths);
-  if (!status.ok()) return status;
-  for (int i = 0; i < count; ++i) {
-    const std::size_t index = static_cast<std::size_t>(offset + i * step) % paths.size();
-    cv::Mat image;
-    status = ReadImage(paths[index], &image);
-    if (!status.ok()) return status;
-    cv::Mat scaled;
-    cv::resize(image, scaled, size, 0, 0, cv::INTER_AREA);
-    frames->push_back(scaled);
-  }
-  return Status::Ok();
-}
 
 int RunLocalizeBench(LocalizeBenchArgs args) {
   const std::string shared = SharedDataDir();
@@ -70,8 +51,8 @@ int RunLocalizeBench(LocalizeBenchArgs args) {
   }
   const cv::Size size(args.width, args.height);
   std::vector<cv::Mat> reference_frames, query_frames;
-  Status status = LoadFrames(args.refs, args.keyframes, 2, 0, size, &reference_frames);
-  if (status.ok()) status = LoadFrames(args.queries, args.queries_count, 2, 1, size, &query_frames);
+  Status status = LoadFramesResized(args.refs, 2, 0, args.keyframes, size, &reference_frames);
+  if (status.ok()) status = LoadFramesResized(args.queries, 2, 1, args.queries_count, size, &query_frames);
   if (!status.ok()) return Fail(status);
 
   FeatureExtractor extractor;

@@ -36,21 +36,6 @@ struct RepeatBenchArgs {
   bool json = false;
 };
 
-Status LoadScaled(const std::string& dir, int step, int offset, int count, std::vector<cv::Mat>* out) {
-  std::vector<std::string> paths;
-  Status status = ListImages(dir, &paths);
-  if (!status.ok()) return status;
-  for (int i = 0; i < count; ++i) {
-    const std::size_t index = static_cast<std::size_t>(offset + i * step) % paths.size();
-    cv::Mat image;
-    status = ReadImage(paths[index], &image);
-    if (!status.ok()) return status;
-    cv::Mat scaled;
-    cv::resize(image, scaled, {640, 480}, 0, 0, cv::INTER_AREA);
-    out->push_back(scaled);
-  }
-  return Status::Ok();
-}
 
 // Runs `retrace repeat` in a fresh process and returns the peak resident
 // memory it reports, so the figure is what a user's process needs, not
@@ -80,8 +65,8 @@ int RunRepeatBench(RepeatBenchArgs args) {
     source = "opencv-doc sample images (fallback), 640x480";
   }
   std::vector<cv::Mat> route_frames, query_frames;
-  Status status = LoadScaled(args.refs, 2, 0, 100, &route_frames);
-  if (status.ok()) status = LoadScaled(args.queries, 2, 1, args.frames, &query_frames);
+  Status status = LoadFramesResized(args.refs, 2, 0, 100, {640, 480}, &route_frames);
+  if (status.ok()) status = LoadFramesResized(args.queries, 2, 1, args.frames, {640, 480}, &query_frames);
   if (!status.ok()) return Fail(status);
 
   const fs::path work = fs::temp_directory_path() / ("retrace-bench-repeat-" + std::to_string(getpid()));

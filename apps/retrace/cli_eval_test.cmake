@@ -3,24 +3,7 @@
 # report files. Invoked by ctest with -DRETRACE=... -DWORK=... -DDATA=...
 file(MAKE_DIRECTORY ${WORK})
 
-function(expect_failure what expected_text)
-  execute_process(COMMAND ${RETRACE} ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  if(rc EQUAL 0)
-    message(FATAL_ERROR "${what}: expected a non-zero exit, got 0")
-  endif()
-  string(FIND "${err}" "${expected_text}" at)
-  if(at EQUAL -1)
-    message(FATAL_ERROR "${what}: stderr lacks '${expected_text}':\n${err}")
-  endif()
-endfunction()
-
-function(run_json out_var)
-  execute_process(COMMAND ${RETRACE} ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  if(NOT rc EQUAL 0)
-    message(FATAL_ERROR "retrace ${ARGN} failed (${rc}): ${err}")
-  endif()
-  set(${out_var} "${out}" PARENT_SCOPE)
-endfunction()
+include(${CMAKE_CURRENT_LIST_DIR}/cli_test_support.cmake)
 
 # A rate must be a number in [0, 1].
 function(expect_rate json)

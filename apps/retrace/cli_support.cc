@@ -88,6 +88,23 @@ Status ListImages(const std::string& directory, std::vector<std::string>* paths)
   return Status::Ok();
 }
 
+Status LoadFramesResized(const std::string& directory, int step, int offset, int count, cv::Size size,
+                         std::vector<cv::Mat>* frames) {
+  std::vector<std::string> paths;
+  Status status = ListImages(directory, &paths);
+  if (!status.ok()) return status;
+  for (int i = 0; i < count; ++i) {
+    const std::size_t index = static_cast<std::size_t>(offset + i * step) % paths.size();
+    cv::Mat image;
+    status = ReadImage(paths[index], &image);
+    if (!status.ok()) return status;
+    cv::Mat scaled;
+    cv::resize(image, scaled, size, 0, 0, cv::INTER_AREA);
+    frames->push_back(scaled);
+  }
+  return Status::Ok();
+}
+
 ProgressBar::ProgressBar(std::string label, int total)
     : label_(std::move(label)),
       total_(std::max(total, 1)),

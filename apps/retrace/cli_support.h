@@ -34,6 +34,12 @@ Status ReadImageAtSize(const std::string& path, cv::Size size, cv::Mat* image);
 // unlike getrusage it starts afresh at exec), or -1 where unavailable.
 double PeakResidentMb();
 
+// `count` images of a folder taken every `step` files from `offset` (cycling
+// when the folder is short), in grey and resized to `size`: route and
+// query frames for the benchmarks.
+Status LoadFramesResized(const std::string& directory, int step, int offset, int count, cv::Size size,
+                         std::vector<cv::Mat>* frames);
+
 // The image files of a folder (png, jpg, jpeg, bmp, tif, tiff, pgm, ppm;
 // any case), sorted by file name. An empty or missing folder is an error.
 Status ListImages(const std::string& directory, std::vector<std::string>* paths);

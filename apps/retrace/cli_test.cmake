@@ -3,16 +3,7 @@
 file(MAKE_DIRECTORY ${WORK})
 set(sample /usr/share/doc/opencv-doc/examples/data/graf1.png)
 
-function(expect_failure what expected_text)
-  execute_process(COMMAND ${RETRACE} ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  if(rc EQUAL 0)
-    message(FATAL_ERROR "${what}: expected a non-zero exit, got 0")
-  endif()
-  string(FIND "${err}" "${expected_text}" at)
-  if(at EQUAL -1)
-    message(FATAL_ERROR "${what}: stderr lacks '${expected_text}':\n${err}")
-  endif()
-endfunction()
+include(${CMAKE_CURRENT_LIST_DIR}/cli_test_support.cmake)
 
 expect_failure("missing file" "no such file" features ${WORK}/does-not-exist.png)
 file(WRITE ${WORK}/not-an-image.png "this is text, not a PNG")
