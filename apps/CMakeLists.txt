@@ -18,10 +18,11 @@ add_executable(retrace_cli
   retrace/teach_command.cc
   retrace/repeat_command.cc
   retrace/inspect_command.cc
-  retrace/bench_repeat.cc)
+  retrace/bench_repeat.cc
+  retrace/sim_command.cc)
 set_target_properties(retrace_cli PROPERTIES OUTPUT_NAME retrace)
 target_include_directories(retrace_cli PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(retrace_cli PRIVATE retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching
+target_link_libraries(retrace_cli PRIVATE retrace::sim retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching
   CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt
   opencv_imgcodecs opencv_imgproc opencv_features2d opencv_videoio retrace_build_settings)
 install(TARGETS retrace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One entry point for a fresh Debian 12 machine:
 #   scripts/retrace.sh demo   install what is missing, build, run the main job
+#                             (a simulated teach-and-repeat flight)
 #   scripts/retrace.sh test   install what is missing, build, run every test
 #                             (Release with warnings as errors, then again
 #                             under AddressSanitizer + UBSan, then the route
@@ -16,6 +17,7 @@ packages=(
   libopencv-dev libhwy-dev libcli11-dev libfmt-dev nlohmann-json3-dev
   libgtest-dev libbenchmark-dev libsqlite3-dev
   clang       # libFuzzer for the route-reader fuzz target
+  libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri  # headless OpenGL (llvmpipe) for the simulator
   opencv-doc  # standard test images: graf1/graf3 + H1to3p.xml, leuvenA/B
 )
 
@@ -62,11 +64,10 @@ case "${1:-}" in
   demo)
     install_missing
     build build/release -DCMAKE_BUILD_TYPE=Release
-    mkdir -p out
-    image=/usr/share/doc/opencv-doc/examples/data/leuvenA.jpg
-    ./build/release/apps/retrace features "$image" --draw out/features.png --out out/features.json
-    ./build/release/apps/retrace bench features
-    echo "retrace: keypoints drawn in out/features.png, listed in out/features.json"
+    # The simulator: teach a route in a rendered mountain valley, repeat it
+    # with the engine in the loop, and write a report.
+    ./build/release/apps/retrace sim demo --out out/sim
+    echo "retrace: open out/sim/nominal/index.html for the report"
     ;;
   test)
     install_missing
@@ -75,7 +76,10 @@ case "${1:-}" in
     # Sanitizers: no benchmarks needed there, and -O1 keeps it quick.
     build build/asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
       -DRETRACE_WERROR=ON -DRETRACE_SANITIZE=ON -DRETRACE_BUILD_BENCHMARKS=OFF
+    # Mesa's llvmpipe keeps some allocations for the life of the process;
+    # the suppressions name only its libraries, never retrace's.
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+      LSAN_OPTIONS=suppressions="$here/cmake/lsan_suppressions.txt" \
       ctest --test-dir build/asan --output-on-failure -j "$jobs"
     fuzz_route_reader "${RETRACE_FUZZ_SECONDS:-60}"
     ;;

@@ -10,6 +10,14 @@ file(WRITE ${WORK}/not-an-image.png "this is text, not a PNG")
 expect_failure("corrupt image" "not an image OpenCV can decode" features ${WORK}/not-an-image.png)
 expect_failure("directory" "is a directory" features ${WORK})
 expect_failure("no subcommand" "subcommand" )
+# The simulator's input errors (the closed loop itself is tested in sim_test).
+expect_failure("sim: missing world" "cannot open world file" sim demo --world ${WORK}/no-world.json --out ${WORK}/sim)
+file(WRITE ${WORK}/bad-world.json "[1, 2, 3]")
+expect_failure("sim: world not an object" "not a JSON object" sim teach --world ${WORK}/bad-world.json --out ${WORK}/sim)
+file(WRITE ${WORK}/far-world.json "{\"route\": [[500, 0, 2], [0, 0, 2]]}")
+expect_failure("sim: route outside the valley" "inside the valley" sim teach --world ${WORK}/far-world.json --out ${WORK}/sim)
+expect_failure("sim repeat before teach" "run `retrace sim teach` first" sim repeat --out ${WORK}/no-sim)
+
 
 if(NOT EXISTS ${sample})
   message(STATUS "SKIP: ${sample} missing (install opencv-doc); only error paths checked")
@@ -54,3 +62,4 @@ endif()
 string(REPEAT "0 " 64 pixels)
 file(WRITE ${WORK}/tiny.pgm "P2\n8 8\n255\n${pixels}\n")
 expect_failure("tiny image" "at least" features ${WORK}/tiny.pgm)
+

@@ -9,6 +9,7 @@
 #include "apps/retrace/eval_command.h"
 #include "apps/retrace/features_command.h"
 #include "apps/retrace/route_commands.h"
+#include "apps/retrace/sim_command.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"retrace: visual teach-and-repeat navigation for small drones"};
@@ -20,6 +21,7 @@ int main(int argc, char** argv) {
   retrace::cli::AddTeachCommand(app, &exit_code);
   retrace::cli::AddRepeatCommand(app, &exit_code);
   retrace::cli::AddInspectCommand(app, &exit_code);
+  retrace::cli::AddSimCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

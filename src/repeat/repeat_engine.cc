@@ -67,6 +67,7 @@ Status RepeatOptions::Check() const {
     return Status::InvalidArgument("repeat: need cruise_speed_mps >= min_speed_mps >= 0");
   }
   if (backtrack_frames < 1) return Status::InvalidArgument("repeat: backtrack_frames must be >= 1");
+  if (!(turn_slowdown >= 0)) return Status::InvalidArgument("repeat: turn_slowdown must be >= 0");
   if (!(reach_size_ratio > 0) || reach_frames < 1) {
     return Status::InvalidArgument("repeat: reach_size_ratio must be > 0 and reach_frames >= 1");
   }
@@ -309,6 +310,12 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
         0.0, 1.0);
     step.forward_speed_mps = impl.options.min_speed_mps +
                              confidence * (impl.options.cruise_speed_mps - impl.options.min_speed_mps);
+    // Slow down while turning towards the desired heading, as a pilot does:
+    // flying on at full speed while rotating carries the vehicle wide of
+    // the taught turn.
+    const double turn = std::abs(AngleDifferenceDegrees(step.desired_heading_deg, telemetry.heading_deg));
+    step.forward_speed_mps *= std::clamp(std::cos(std::min(turn * impl.options.turn_slowdown, 90.0) * M_PI / 180),
+                                         0.2, 1.0);
   }
   step.total_milliseconds = Ms(start);
   return step;

@@ -48,7 +48,17 @@ struct RepeatOptions {
     return o;
   }();
   bool sequential = true;
-  SequentialOptions sequential_options;
+  // At a 20 Hz camera the vehicle stays in its segment for many frames, so
+  // the motion model favours staying (the localization eval, one query per
+  // segment, uses SequentialOptions' own even split).
+  SequentialOptions sequential_options = [] {
+    SequentialOptions o;
+    o.stay = 0.8;
+    o.advance = 0.18;
+    o.skip = 0.01;
+    o.back = 0.01;
+    return o;
+  }();
   // Window of segments around the current one (Section 7: "segments 4, 5
   // and 6" when at 5, i.e. radius 1: 3-4 keyframes).
   int window_radius = 1;
@@ -68,6 +78,9 @@ struct RepeatOptions {
   double cruise_speed_mps = 0.6;
   double min_speed_mps = 0.1;
   int confident_matches = 40;
+  // Speed factor cos(turn_slowdown x heading error), at least 0.2: 3 makes
+  // a 20-degree correction halve the speed. 0 = never slow down.
+  double turn_slowdown = 3;
   // The route ends when, in the last segment, the mean size ratio of the
   // matched features (current / final keyframe) reaches this for
   // reach_frames frames in a row: features grow as the vehicle approaches

@@ -1,0 +1,54 @@
+#pragma once
+
+#include <memory>
+
+#include <opencv2/core/mat.hpp>
+
+#include "retrace/core/status.h"
+#include "retrace/sim/world.h"
+
+namespace retrace::sim {
+
+// A forward camera like the AR.Drone 2.0's: 640x360, about 92 degrees
+// diagonal field of view, level with the vehicle.
+struct CameraOptions {
+  int width = 640;
+  int height = 360;
+  double diagonal_fov_deg = 92;
+  // Grey-level noise added to every frame (sigma), seeded per frame.
+  double noise_sigma = 1.5;
+  Status Check() const;
+};
+
+struct CameraPose {
+  Vec3 position;
+  double heading_deg = 0;  // compass
+};
+
+// Renders the world with real OpenGL, headless, through EGL: the
+// surfaceless Mesa platform (llvmpipe on the CPU) or whatever GPU driver
+// EGL finds. Not thread-safe; one per thread.
+class Renderer {
+ public:
+  Renderer();
+  ~Renderer();
+  Renderer(Renderer&&) noexcept;
+  Renderer& operator=(Renderer&&) noexcept;
+
+  // Creates the EGL context and uploads the world. Fails with a clear
+  // message when no EGL display or OpenGL 3.3 context can be made.
+  Status Init(const World& world, const CameraOptions& camera = {});
+  // An 8-bit grey frame (the feature engine's input) and, optionally, the
+  // colour frame.
+  Status Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour = nullptr);
+  // "llvmpipe (LLVM 15...)" or the GPU's name.
+  const char* renderer_name() const;
+  // Focal length in pixels implied by the field of view.
+  double focal_px() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace retrace::sim

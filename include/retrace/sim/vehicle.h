@@ -1,0 +1,81 @@
+#pragma once
+
+#include <cstdint>
+#include <random>
+
+#include "retrace/core/status.h"
+#include "retrace/sim/world.h"
+
+namespace retrace::sim {
+
+// What the AR.Drone's own inner loop accepts: body-frame velocities and a
+// yaw rate.
+struct VelocityCommand {
+  double forward_mps = 0;
+  double lateral_mps = 0;   // + = right
+  double vertical_mps = 0;  // + = up
+  double yaw_rate_dps = 0;  // + = clockwise (compass)
+};
+
+struct QuadrotorOptions {
+  // First-order lags of the inner loop, seconds.
+  double velocity_lag_s = 0.5;
+  double vertical_lag_s = 0.3;
+  double yaw_lag_s = 0.2;
+  // Limits.
+  double max_speed_mps = 2;
+  double max_vertical_mps = 1;
+  double max_yaw_rate_dps = 90;
+  // Optional wind: a steady part plus gusts (random walk), m/s.
+  Vec3 wind;
+  double gust_mps = 0;
+  std::uint64_t seed = 3;
+  Status Check() const;
+};
+
+struct QuadrotorState {
+  Vec3 position;
+  double heading_deg = 0;
+  double forward_mps = 0, lateral_mps = 0, vertical_mps = 0, yaw_rate_dps = 0;
+};
+
+// A velocity-commanded quadrotor: the body velocities and yaw rate follow
+// the (clamped) commands through first-order lags; the ground is solid.
+class Quadrotor {
+ public:
+  Quadrotor(const World* world, QuadrotorOptions options = {});
+  void Reset(const QuadrotorState& state);
+  void Step(const VelocityCommand& command, double dt_s);
+  const QuadrotorState& state() const { return state_; }
+  // Adds a heading change at once (the paper's collision test).
+  void Kick(double yaw_deg);
+
+ private:
+  const World* world_;
+  QuadrotorOptions options_;
+  QuadrotorState state_;
+  Vec3 gust_;
+  std::mt19937_64 random_;
+};
+
+// Magnetometer with noise and a slowly drifting bias; altimeter with noise.
+struct SensorOptions {
+  double heading_noise_deg = 1.0;
+  double heading_bias_drift_deg_per_sqrt_s = 0.2;
+  double altitude_noise_m = 0.05;
+  std::uint64_t seed = 5;
+};
+
+class Sensors {
+ public:
+  explicit Sensors(SensorOptions options = {});
+  // Readings for the state after dt_s more seconds.
+  void Read(const QuadrotorState& state, double dt_s, double* heading_deg, double* altitude_m);
+
+ private:
+  SensorOptions options_;
+  double bias_deg_ = 0;
+  std::mt19937_64 random_;
+};
+
+}  // namespace retrace::sim

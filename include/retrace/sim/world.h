@@ -1,0 +1,69 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "retrace/core/status.h"
+
+namespace retrace::sim {
+
+// World frame: x east, y north, z up, metres. Headings are compass degrees
+// (0 = north = +y, 90 = east = +x), as the magnetometer reports them.
+struct Vec3 {
+  double x = 0, y = 0, z = 0;
+};
+
+// A mountain area like the seed paper's Gazebo world (Fig. 18): a valley
+// floor for the route, ringed by fractal mountains, with rocks and trees.
+// Everything is drawn from `seed`: the same seed gives the same world.
+struct WorldOptions {
+  std::uint64_t seed = 7;
+  double size_m = 600;             // side of the square terrain
+  double valley_radius_m = 70;     // flat-ish floor around the origin
+  double mountain_height_m = 60;
+  int rocks = 220;
+  int trees = 260;
+  // Waypoints of the default route (x, y, altitude above the valley floor);
+  // empty = the built-in loop: about 120 m with turns and a climb.
+  std::vector<Vec3> route;
+  Status Check() const;
+};
+
+// Reads options from a small JSON file ({"seed": 7, "rocks": 200, "route":
+// [[x, y, z], ...]}); missing keys keep their defaults.
+Status ReadWorldOptions(const std::string& path, WorldOptions* options);
+
+struct Box {  // a rock: an oriented box
+  Vec3 centre;
+  Vec3 half_size;
+  double yaw_deg = 0;
+  float shade = 1;
+};
+struct Tree {  // a trunk and a cone
+  Vec3 base;
+  double height = 6;
+  double radius = 1.5;
+  float shade = 1;
+};
+
+class World {
+ public:
+  explicit World(const WorldOptions& options = {});
+  const WorldOptions& options() const { return options_; }
+  // Ground height at (x, y).
+  double TerrainHeight(double x, double y) const;
+  const std::vector<Box>& rocks() const { return rocks_; }
+  const std::vector<Tree>& trees() const { return trees_; }
+  // The route's waypoints with z as absolute altitude.
+  const std::vector<Vec3>& route() const { return route_; }
+
+ private:
+  double Noise(double x, double y, int octave) const;
+  WorldOptions options_;
+  std::vector<Box> rocks_;
+  std::vector<Tree> trees_;
+  std::vector<Vec3> route_;
+};
+
+}  // namespace retrace::sim

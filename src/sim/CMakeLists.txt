@@ -1,0 +1,13 @@
+# The closed-loop simulator: real OpenGL through EGL (Mesa's llvmpipe on a
+# machine without a GPU). It uses only the public API of the modules below.
+find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
+find_package(nlohmann_json 3 REQUIRED)
+
+retrace_add_module(sim
+  SOURCES world.cc renderer.cc vehicle.cc simulation.cc
+  DEPS retrace::repeat retrace::route retrace::control retrace::core opencv_core
+  PRIVATE_DEPS OpenGL::OpenGL OpenGL::EGL nlohmann_json::nlohmann_json opencv_imgproc)
+
+if(RETRACE_BUILD_TESTS)
+  retrace_add_test(sim_test SOURCES sim_test.cc DEPS retrace::sim opencv_imgproc)
+endif()

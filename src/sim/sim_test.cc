@@ -1,0 +1,131 @@
+#include "retrace/sim/simulation.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "retrace/features/feature_extractor.h"
+
+namespace retrace::sim {
+namespace {
+
+TEST(World, IsTheSameForTheSameSeedAndKeepsTheRouteClear) {
+  const World a, b;
+  WorldOptions other_options;
+  other_options.seed = 8;
+  const World other(other_options);
+  EXPECT_DOUBLE_EQ(a.TerrainHeight(123, -45), b.TerrainHeight(123, -45));
+  EXPECT_NE(a.TerrainHeight(123, -45), other.TerrainHeight(123, -45));
+  ASSERT_GE(a.route().size(), 2u);
+  EXPECT_GT(a.TerrainHeight(250, 250), a.TerrainHeight(0, 0) + 10) << "mountains around the valley";
+  for (const Tree& t : a.trees()) {
+    for (const Vec3& w : a.route()) EXPECT_GT(std::hypot(t.base.x - w.x, t.base.y - w.y), 5.0);
+  }
+  WorldOptions bad;
+  bad.route = {{500, 0, 2}, {0, 0, 2}};
+  EXPECT_NE(bad.Check().message().find("inside the valley"), std::string::npos);
+}
+
+TEST(Quadrotor, FollowsVelocityCommandsWithALag) {
+  const World world;
+  Quadrotor q(&world);
+  QuadrotorState start;
+  start.position = {0, 0, 5};
+  start.heading_deg = 90;  // east
+  q.Reset(start);
+  VelocityCommand c;
+  c.forward_mps = 1;
+  q.Step(c, 0.05);
+  EXPECT_GT(q.state().forward_mps, 0);
+  EXPECT_LT(q.state().forward_mps, 0.2) << "first-order lag";
+  for (int i = 0; i < 200; ++i) q.Step(c, 0.05);
+  EXPECT_NEAR(q.state().forward_mps, 1, 1e-3);
+  EXPECT_GT(q.state().position.x, 8);
+  EXPECT_NEAR(q.state().position.y, 0, 1e-6);
+  c = {};
+  c.yaw_rate_dps = 500;  // clamped to the limit
+  for (int i = 0; i < 20; ++i) q.Step(c, 0.05);
+  EXPECT_LE(q.state().yaw_rate_dps, QuadrotorOptions{}.max_yaw_rate_dps + 1e-9);
+  q.Kick(90);
+  c = {};
+  c.vertical_mps = -5;
+  for (int i = 0; i < 400; ++i) q.Step(c, 0.05);
+  EXPECT_GE(q.state().position.z, world.TerrainHeight(q.state().position.x, q.state().position.y));
+}
+
+TEST(Sensors, AreNoisyAroundTheTruth) {
+  Sensors sensors;
+  QuadrotorState s;
+  s.heading_deg = 10;
+  s.position.z = 3;
+  double heading_sum = 0, altitude_sum = 0;
+  for (int i = 0; i < 400; ++i) {
+    double h = 0, a = 0;
+    sensors.Read(s, 0.05, &h, &a);
+    heading_sum += AngleDifferenceDegrees(h, 10);
+    altitude_sum += a - 3;
+  }
+  EXPECT_LT(std::abs(heading_sum / 400), 3.0);
+  EXPECT_LT(std::abs(altitude_sum / 400), 0.02);
+}
+
+class Rendering : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    CameraOptions camera;
+    camera.noise_sigma = 0;
+    const Status status = renderer_.Init(world_, camera);
+    if (status.code() == StatusCode::kFailedPrecondition) GTEST_SKIP() << status.message();
+    ASSERT_TRUE(status.ok()) << status.ToString();
+  }
+  World world_;
+  Renderer renderer_;
+};
+
+TEST_F(Rendering, DrawsATexturedWorldTheFeatureEngineCanUse) {
+  cv::Mat a, b, colour;
+  const CameraPose pose{world_.route().front(), 20};
+  ASSERT_TRUE(renderer_.Render(pose, &a, &colour).ok());
+  ASSERT_TRUE(renderer_.Render(pose, &b).ok());
+  EXPECT_EQ(a.size(), cv::Size(640, 360));
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0) << "same pose, same frame";
+  cv::Scalar mean, sigma;
+  cv::meanStdDev(a, mean, sigma);
+  EXPECT_GT(sigma[0], 15) << "a textured scene, not a flat colour";
+  FeatureExtractor extractor;
+  FeatureSet features;
+  ASSERT_TRUE(extractor.Extract(a, &features).status.ok());
+  EXPECT_GT(features.size(), 200u);
+  int large = 0;
+  for (const Keypoint& k : features.keypoints) large += k.size > 30 ? 1 : 0;
+  EXPECT_GT(large, 10) << "features at several scales";
+  // Turning changes the view.
+  ASSERT_TRUE(renderer_.Render({pose.position, 110}, &b).ok());
+  EXPECT_GT(cv::norm(a, b, cv::NORM_L1) / static_cast<double>(a.total()), 10.0);
+}
+
+TEST_F(Rendering, AShortRouteIsTaughtAndRepeated) {
+  SimOptions options;
+  options.world.route = {{0, -40, 2.0}, {3, -28, 2.2}, {0, -16, 2.5}};
+  options.camera.noise_sigma = 1.0;
+  options.repeat.cruise_speed_mps = 1.0;
+  const std::string route =
+      (std::filesystem::temp_directory_path() / ("retrace_sim_" + std::to_string(getpid()) + ".route")).string();
+  const TeachRun teach = SimulateTeach(options, route);
+  ASSERT_TRUE(teach.status.ok()) << teach.status.ToString();
+  EXPECT_GE(teach.keyframes, 3);
+  const RepeatRun repeat = SimulateRepeat(options, route, teach.path, Scenario::kNominal);
+  std::filesystem::remove(route);
+  ASSERT_TRUE(repeat.status.ok()) << repeat.status.ToString();
+  EXPECT_TRUE(repeat.completed);
+  EXPECT_LT(repeat.cross_track_mean_m, 0.5);
+  EXPECT_LT(repeat.cross_track_max_m, 1.5);
+  EXPECT_LT(repeat.altitude_rms_m, 0.3);
+}
+
+}  // namespace
+}  // namespace retrace::sim

@@ -1,0 +1,69 @@
+#include "retrace/sim/vehicle.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "retrace/control/funnel_lane.h"
+
+namespace retrace::sim {
+
+Status QuadrotorOptions::Check() const {
+  if (!(velocity_lag_s > 0 && vertical_lag_s > 0 && yaw_lag_s > 0)) {
+    return Status::InvalidArgument("quadrotor: lags must be > 0 s");
+  }
+  if (!(max_speed_mps > 0 && max_vertical_mps > 0 && max_yaw_rate_dps > 0)) {
+    return Status::InvalidArgument("quadrotor: limits must be > 0");
+  }
+  if (!(gust_mps >= 0)) return Status::InvalidArgument("quadrotor: gust_mps must be >= 0");
+  return Status::Ok();
+}
+
+Quadrotor::Quadrotor(const World* world, QuadrotorOptions options)
+    : world_(world), options_(options), random_(options.seed) {}
+
+void Quadrotor::Reset(const QuadrotorState& state) {
+  state_ = state;
+  gust_ = {};
+}
+
+void Quadrotor::Kick(double yaw_deg) { state_.heading_deg = WrapDegrees360(state_.heading_deg + yaw_deg); }
+
+void Quadrotor::Step(const VelocityCommand& command, double dt_s) {
+  auto follow = [dt_s](double current, double target, double lag) {
+    return current + (target - current) * (1 - std::exp(-dt_s / lag));
+  };
+  const double vmax = options_.max_speed_mps;
+  state_.forward_mps = follow(state_.forward_mps, std::clamp(command.forward_mps, -vmax, vmax), options_.velocity_lag_s);
+  state_.lateral_mps = follow(state_.lateral_mps, std::clamp(command.lateral_mps, -vmax, vmax), options_.velocity_lag_s);
+  state_.vertical_mps = follow(state_.vertical_mps,
+                               std::clamp(command.vertical_mps, -options_.max_vertical_mps, options_.max_vertical_mps),
+                               options_.vertical_lag_s);
+  state_.yaw_rate_dps = follow(state_.yaw_rate_dps,
+                               std::clamp(command.yaw_rate_dps, -options_.max_yaw_rate_dps, options_.max_yaw_rate_dps),
+                               options_.yaw_lag_s);
+  if (options_.gust_mps > 0) {
+    std::normal_distribution<double> n(0, options_.gust_mps * std::sqrt(dt_s));
+    gust_ = {0.98 * gust_.x + n(random_), 0.98 * gust_.y + n(random_), 0};
+  }
+  state_.heading_deg = WrapDegrees360(state_.heading_deg + state_.yaw_rate_dps * dt_s);
+  const double psi = state_.heading_deg * M_PI / 180;
+  // Body forward = (sin psi, cos psi); body right = (cos psi, -sin psi).
+  const double vx = state_.forward_mps * std::sin(psi) + state_.lateral_mps * std::cos(psi);
+  const double vy = state_.forward_mps * std::cos(psi) - state_.lateral_mps * std::sin(psi);
+  state_.position.x += (vx + options_.wind.x + gust_.x) * dt_s;
+  state_.position.y += (vy + options_.wind.y + gust_.y) * dt_s;
+  state_.position.z += (state_.vertical_mps + options_.wind.z) * dt_s;
+  const double ground = world_->TerrainHeight(state_.position.x, state_.position.y) + 0.2;
+  state_.position.z = std::max(state_.position.z, ground);
+}
+
+Sensors::Sensors(SensorOptions options) : options_(options), random_(options.seed) {}
+
+void Sensors::Read(const QuadrotorState& state, double dt_s, double* heading_deg, double* altitude_m) {
+  std::normal_distribution<double> unit(0, 1);
+  bias_deg_ += options_.heading_bias_drift_deg_per_sqrt_s * std::sqrt(std::max(dt_s, 0.0)) * unit(random_);
+  *heading_deg = WrapDegrees360(state.heading_deg + bias_deg_ + options_.heading_noise_deg * unit(random_));
+  *altitude_m = state.position.z + options_.altitude_noise_m * unit(random_);
+}
+
+}  // namespace retrace::sim

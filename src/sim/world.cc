@@ -1,0 +1,147 @@
+#include "retrace/sim/world.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <random>
+
+#include <nlohmann/json.hpp>
+
+namespace retrace::sim {
+namespace {
+
+std::uint64_t Hash(std::int64_t x, std::int64_t y, std::uint64_t seed) {
+  std::uint64_t h = seed ^ (static_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ull) ^
+                    (static_cast<std::uint64_t>(y) * 0xC2B2AE3D27D4EB4Full);
+  h ^= h >> 31;
+  h *= 0xBF58476D1CE4E5B9ull;
+  h ^= h >> 29;
+  return h;
+}
+
+double Smooth(double t) { return t * t * (3 - 2 * t); }
+
+}  // namespace
+
+Status WorldOptions::Check() const {
+  if (!(size_m > 100) || !(valley_radius_m > 10) || valley_radius_m * 2 > size_m) {
+    return Status::InvalidArgument("world: need size_m > 100 and 10 < valley_radius_m < size_m / 2");
+  }
+  if (rocks < 0 || trees < 0) return Status::InvalidArgument("world: rocks and trees must be >= 0");
+  if (!route.empty() && route.size() < 2) return Status::InvalidArgument("world: a route needs >= 2 waypoints");
+  for (const Vec3& w : route) {
+    if (std::hypot(w.x, w.y) > valley_radius_m) {
+      return Status::InvalidArgument("world: route waypoints must stay inside the valley (radius " +
+                                     std::to_string(valley_radius_m) + " m)");
+    }
+    if (!(w.z > 0.5)) return Status::InvalidArgument("world: waypoint altitudes must be > 0.5 m above ground");
+  }
+  return Status::Ok();
+}
+
+Status ReadWorldOptions(const std::string& path, WorldOptions* options) {
+  std::ifstream in(path);
+  if (!in) return Status::NotFound("cannot open world file " + path);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (!j.is_object()) return Status::CorruptData(path + " is not a JSON object");
+  try {
+    if (j.contains("seed")) options->seed = j["seed"].get<std::uint64_t>();
+    if (j.contains("size_m")) options->size_m = j["size_m"].get<double>();
+    if (j.contains("valley_radius_m")) options->valley_radius_m = j["valley_radius_m"].get<double>();
+    if (j.contains("mountain_height_m")) options->mountain_height_m = j["mountain_height_m"].get<double>();
+    if (j.contains("rocks")) options->rocks = j["rocks"].get<int>();
+    if (j.contains("trees")) options->trees = j["trees"].get<int>();
+    if (j.contains("route")) {
+      options->route.clear();
+      for (const auto& w : j["route"]) options->route.push_back({w.at(0).get<double>(), w.at(1).get<double>(), w.at(2).get<double>()});
+    }
+  } catch (const nlohmann::json::exception& e) {
+    return Status::CorruptData(path + ": " + e.what());
+  }
+  return options->Check().WithContext(path);
+}
+
+double World::Noise(double x, double y, int octave) const {
+  const double x0 = std::floor(x), y0 = std::floor(y);
+  const double fx = Smooth(x - x0), fy = Smooth(y - y0);
+  auto v = [&](double a, double b) {
+    return static_cast<double>(Hash(static_cast<std::int64_t>(a), static_cast<std::int64_t>(b),
+                                    options_.seed + static_cast<std::uint64_t>(octave)) >> 11) /
+           9007199254740992.0;
+  };
+  const double top = v(x0, y0) + fx * (v(x0 + 1, y0) - v(x0, y0));
+  const double bottom = v(x0, y0 + 1) + fx * (v(x0 + 1, y0 + 1) - v(x0, y0 + 1));
+  return top + fy * (bottom - top);
+}
+
+double World::TerrainHeight(double x, double y) const {
+  double fbm = 0, amplitude = 1, frequency = 1.0 / 120.0, norm = 0;
+  for (int o = 0; o < 5; ++o) {
+    fbm += amplitude * Noise(x * frequency, y * frequency, o);
+    norm += amplitude;
+    amplitude *= 0.5;
+    frequency *= 2.1;
+  }
+  fbm /= norm;
+  const double r = std::hypot(x, y);
+  const double rise = std::clamp((r - options_.valley_radius_m) / (options_.valley_radius_m * 1.5), 0.0, 1.0);
+  // Gentle undulation on the floor, mountains beyond the valley.
+  return 0.6 * (fbm - 0.5) + options_.mountain_height_m * rise * rise * (0.4 + fbm);
+}
+
+namespace {
+
+// Horizontal distance from (x, y) to the polyline through `route`.
+double DistanceToRoute(const std::vector<Vec3>& route, double x, double y) {
+  double best = 1e300;
+  for (std::size_t i = 0; i + 1 < route.size(); ++i) {
+    const double dx = route[i + 1].x - route[i].x, dy = route[i + 1].y - route[i].y;
+    const double length2 = dx * dx + dy * dy;
+    const double t = length2 > 0 ? std::clamp(((x - route[i].x) * dx + (y - route[i].y) * dy) / length2, 0.0, 1.0) : 0.0;
+    best = std::min(best, std::hypot(x - route[i].x - t * dx, y - route[i].y - t * dy));
+  }
+  return best;
+}
+
+}  // namespace
+
+World::World(const WorldOptions& options) : options_(options) {
+  std::mt19937_64 random(options.seed);
+  std::vector<Vec3> route = options.route;
+  if (route.empty()) {
+    // A curving climb through the valley: turns both ways, 2 m to 4 m up.
+    route = {{0, -45, 2.0}, {5, -25, 2.0}, {-6, -5, 2.5}, {8, 12, 3.0}, {25, 22, 3.5}, {38, 8, 4.0}, {30, -12, 3.5}};
+  }
+  // Rocks and trees keep clear of the route so the vehicle never flies into one.
+  constexpr double kClearance = 7;
+  std::uniform_real_distribution<double> unit(0, 1);
+  const double extent = options.valley_radius_m * 2.2;
+  for (int i = 0; i < options.rocks; ++i) {
+    const double x = (unit(random) - 0.5) * 2 * extent, y = (unit(random) - 0.5) * 2 * extent;
+    if (DistanceToRoute(route, x, y) < kClearance) continue;
+    Box b;
+    b.half_size = {0.3 + 1.4 * unit(random), 0.3 + 1.4 * unit(random), 0.2 + 1.2 * unit(random)};
+    b.centre = {x, y, TerrainHeight(x, y) + b.half_size.z * 0.6};
+    b.yaw_deg = 360 * unit(random);
+    b.shade = static_cast<float>(0.6 + 0.4 * unit(random));
+    rocks_.push_back(b);
+  }
+  for (int i = 0; i < options.trees; ++i) {
+    const double angle = unit(random) * 2 * M_PI;
+    const double r = options.valley_radius_m * (0.5 + 1.3 * unit(random));
+    Tree t;
+    t.base = {r * std::sin(angle), r * std::cos(angle), 0};
+    if (DistanceToRoute(route, t.base.x, t.base.y) < kClearance + t.radius) continue;
+    t.base.z = TerrainHeight(t.base.x, t.base.y);
+    t.height = 4 + 8 * unit(random);
+    t.radius = 1 + 2 * unit(random);
+    t.shade = static_cast<float>(0.6 + 0.4 * unit(random));
+    trees_.push_back(t);
+  }
+  for (Vec3 w : route) {
+    w.z += TerrainHeight(w.x, w.y);
+    route_.push_back(w);
+  }
+}
+
+}  // namespace retrace::sim
