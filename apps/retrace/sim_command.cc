@@ -24,13 +24,15 @@ struct SimArgs {
   std::string out = "sim-out";
   std::string route;  // default OUT/route.db
   std::string scenario = "nominal";
-  double min_match_fraction = 0.25;
+  double min_match_fraction = 0.15;
+  double eta1 = FunnelLaneOptions{}.eta1;
   bool json = false;
 };
 
 Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->repeat.cruise_speed_mps = 1.0;
   options->teach.min_match_fraction = args.min_match_fraction;
+  options->repeat.control.eta1 = args.eta1;
   if (!args.world_file.empty()) {
     Status status = sim::ReadWorldOptions(args.world_file, &options->world);
     if (!status.ok()) return status;
@@ -190,6 +192,9 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_option("--min-match-fraction", args->min_match_fraction,
                   "Teach: a new keyframe when fewer of the last keyframe's features match (20 Hz frames "
                   "change little, so the simulator keys more densely than a hand-held walk)")
+      ->capture_default_str();
+  cmd->add_option("--eta1", args->eta1, "Repeat: trust in vision against the magnetometer (Eq. 14)")
+      ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print one JSON object with the metrics");
 }

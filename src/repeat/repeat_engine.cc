@@ -287,9 +287,19 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
   const FeatureSet& end_keyframe = impl.route.keyframes.features(impl.segment + 1);
   step.size_ratio = MeanSizeRatio(impl.features, end_keyframe, result.end_matches);
   const bool last_segment = impl.segment + 1 >= impl.segments();
-  impl.reached_frames =
-      last_segment && step.size_ratio >= impl.options.reach_size_ratio ? impl.reached_frames + 1 : 0;
-  if (impl.reached_frames >= impl.options.reach_frames) impl.state = RepeatState::kFinished;
+  impl.reached_frames = step.size_ratio >= impl.options.reach_size_ratio ? impl.reached_frames + 1 : 0;
+  if (impl.reached_frames >= impl.options.reach_frames) {
+    impl.reached_frames = 0;
+    if (last_segment) {
+      impl.state = RepeatState::kFinished;
+    } else if (impl.options.advance_on_reach) {
+      // Past the end keyframe though the views do not say so yet (a turn
+      // taught on the spot: the next keyframes look elsewhere): move on.
+      ++impl.segment;
+      impl.sequential.ResetAt(impl.segments(), impl.segment);
+      impl.backtrack_votes = 0;
+    }
+  }
   step.state = impl.state;
   step.segment = impl.segment;
 
@@ -310,12 +320,11 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
         0.0, 1.0);
     step.forward_speed_mps = impl.options.min_speed_mps +
                              confidence * (impl.options.cruise_speed_mps - impl.options.min_speed_mps);
-    // Slow down while turning towards the desired heading, as a pilot does:
-    // flying on at full speed while rotating carries the vehicle wide of
-    // the taught turn.
+    // Slow down while turning towards the desired heading, down to a stop
+    // beyond 30 degrees, as the pilot did: flying on while rotating carries
+    // the vehicle wide of a turn that was taught on the spot.
     const double turn = std::abs(AngleDifferenceDegrees(step.desired_heading_deg, telemetry.heading_deg));
-    step.forward_speed_mps *= std::clamp(std::cos(std::min(turn * impl.options.turn_slowdown, 90.0) * M_PI / 180),
-                                         0.2, 1.0);
+    step.forward_speed_mps *= std::cos(std::min(turn * impl.options.turn_slowdown, 90.0) * M_PI / 180);
   }
   step.total_milliseconds = Ms(start);
   return step;

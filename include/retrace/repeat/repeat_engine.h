@@ -78,15 +78,20 @@ struct RepeatOptions {
   double cruise_speed_mps = 0.6;
   double min_speed_mps = 0.1;
   int confident_matches = 40;
-  // Speed factor cos(turn_slowdown x heading error), at least 0.2: 3 makes
-  // a 20-degree correction halve the speed. 0 = never slow down.
+  // Speed factor cos(min(turn_slowdown x heading error, 90 degrees)): 3
+  // halves the speed at a 20-degree correction and stops the vehicle to
+  // turn beyond 30. 0 = never slow down.
   double turn_slowdown = 3;
-  // The route ends when, in the last segment, the mean size ratio of the
-  // matched features (current / final keyframe) reaches this for
-  // reach_frames frames in a row: features grow as the vehicle approaches
-  // and equal the keyframe's at its position.
+  // A keyframe is reached when the mean size ratio of the
+  // matched features (current / keyframe) reaches this for reach_frames
+  // frames in a row: features grow as the vehicle approaches and equal the
+  // keyframe's at its position. Reaching the final keyframe ends the route.
   double reach_size_ratio = 0.97;
   int reach_frames = 2;
+  // Within the route, reaching a segment's end keyframe this way also
+  // advances to the next segment (localization alone lags where the route
+  // turns on the spot, since the next keyframes look elsewhere).
+  bool advance_on_reach = true;
   // Hysteresis against flicker at segment boundaries: while tracking, the
   // estimate moves back to an earlier segment only after the localizer has
   // preferred it this many frames in a row (a real setback, such as the
