@@ -19,26 +19,6 @@ double Bearing(const Vec3& from, const Vec3& to) {
   return WrapDegrees360(std::atan2(to.x - from.x, to.y - from.y) * 180 / M_PI);
 }
 
-// Distance in the horizontal plane from p to the taught polyline, and the
-// index of the nearest taught sample.
-double CrossTrack(const std::vector<Sample>& taught, const Vec3& p, std::size_t* nearest) {
-  double best = 1e300;
-  *nearest = 0;
-  for (std::size_t i = 0; i + 1 < taught.size(); ++i) {
-    const Vec3& a = taught[i].position;
-    const Vec3& b = taught[i + 1].position;
-    const double dx = b.x - a.x, dy = b.y - a.y;
-    const double length2 = dx * dx + dy * dy;
-    const double t = length2 > 0 ? std::clamp(((p.x - a.x) * dx + (p.y - a.y) * dy) / length2, 0.0, 1.0) : 0.0;
-    const double d = std::hypot(p.x - (a.x + t * dx), p.y - (a.y + t * dy));
-    if (d < best) {
-      best = d;
-      *nearest = t < 0.5 ? i : i + 1;
-    }
-  }
-  return best;
-}
-
 }  // namespace
 
 Status SimOptions::Check() const {
@@ -163,6 +143,8 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
   run.status = scenario == Scenario::kKidnapped ? engine.Start() : engine.Start(0);
   if (!run.status.ok()) return run;
 
+  std::vector<Vec3> taught_path;
+  for (const Sample& sample : taught) taught_path.push_back(sample.position);
   const double dt = 1.0 / options.frame_rate_hz;
   const double kick_time = taught.back().time_s * 0.4;
   bool kicked = false;
@@ -190,7 +172,7 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
     step_ms.push_back(step.total_milliseconds);
     ++run.frames;
     std::size_t nearest = 0;
-    const double cross = CrossTrack(taught, s.position, &nearest);
+    const double cross = DistanceToPath(taught_path, s.position.x, s.position.y, &nearest);
     run.cross_track_m.push_back(cross);
     altitude_errors2.push_back(std::pow(s.position.z - taught[nearest].position.z, 2));
     yaw_errors.push_back(std::abs(AngleDifferenceDegrees(s.heading_deg, taught[nearest].heading_deg)));

@@ -89,21 +89,21 @@ double World::TerrainHeight(double x, double y) const {
   return 0.6 * (fbm - 0.5) + options_.mountain_height_m * rise * rise * (0.4 + fbm);
 }
 
-namespace {
-
-// Horizontal distance from (x, y) to the polyline through `route`.
-double DistanceToRoute(const std::vector<Vec3>& route, double x, double y) {
+double DistanceToPath(const std::vector<Vec3>& path, double x, double y, std::size_t* nearest) {
   double best = 1e300;
-  for (std::size_t i = 0; i + 1 < route.size(); ++i) {
-    const double dx = route[i + 1].x - route[i].x, dy = route[i + 1].y - route[i].y;
+  if (nearest != nullptr) *nearest = 0;
+  for (std::size_t i = 0; i + 1 < path.size(); ++i) {
+    const double dx = path[i + 1].x - path[i].x, dy = path[i + 1].y - path[i].y;
     const double length2 = dx * dx + dy * dy;
-    const double t = length2 > 0 ? std::clamp(((x - route[i].x) * dx + (y - route[i].y) * dy) / length2, 0.0, 1.0) : 0.0;
-    best = std::min(best, std::hypot(x - route[i].x - t * dx, y - route[i].y - t * dy));
+    const double t = length2 > 0 ? std::clamp(((x - path[i].x) * dx + (y - path[i].y) * dy) / length2, 0.0, 1.0) : 0.0;
+    const double d = std::hypot(x - path[i].x - t * dx, y - path[i].y - t * dy);
+    if (d < best) {
+      best = d;
+      if (nearest != nullptr) *nearest = t < 0.5 ? i : i + 1;
+    }
   }
   return best;
 }
-
-}  // namespace
 
 World::World(const WorldOptions& options) : options_(options) {
   std::mt19937_64 random(options.seed);
@@ -118,7 +118,7 @@ World::World(const WorldOptions& options) : options_(options) {
   const double extent = options.valley_radius_m * 2.2;
   for (int i = 0; i < options.rocks; ++i) {
     const double x = (unit(random) - 0.5) * 2 * extent, y = (unit(random) - 0.5) * 2 * extent;
-    if (DistanceToRoute(route, x, y) < kClearance) continue;
+    if (DistanceToPath(route, x, y) < kClearance) continue;
     Box b;
     b.half_size = {0.3 + 1.4 * unit(random), 0.3 + 1.4 * unit(random), 0.2 + 1.2 * unit(random)};
     b.centre = {x, y, TerrainHeight(x, y) + b.half_size.z * 0.6};
@@ -131,7 +131,7 @@ World::World(const WorldOptions& options) : options_(options) {
     const double r = options.valley_radius_m * (0.5 + 1.3 * unit(random));
     Tree t;
     t.base = {r * std::sin(angle), r * std::cos(angle), 0};
-    if (DistanceToRoute(route, t.base.x, t.base.y) < kClearance + t.radius) continue;
+    if (DistanceToPath(route, t.base.x, t.base.y) < kClearance + t.radius) continue;
     t.base.z = TerrainHeight(t.base.x, t.base.y);
     t.height = 4 + 8 * unit(random);
     t.radius = 1 + 2 * unit(random);

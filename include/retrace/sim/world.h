@@ -14,6 +14,10 @@ struct Vec3 {
   double x = 0, y = 0, z = 0;
 };
 
+// Horizontal distance from (x, y) to the polyline through `path`; with
+// `nearest`, the index of the path point closest along it.
+double DistanceToPath(const std::vector<Vec3>& path, double x, double y, std::size_t* nearest = nullptr);
+
 // A mountain area like the seed paper's Gazebo world (Fig. 18): a valley
 // floor for the route, ringed by fractal mountains, with rocks and trees.
 // Everything is drawn from `seed`: the same seed gives the same world.
