@@ -52,8 +52,10 @@ void main() {
   vec3 a = abs(n);
   vec2 uv = a.z > max(a.x, a.y) ? world.xy : (a.x > a.y ? world.yz : world.xz);
   vec4 coarse = texture(detail_texture, uv * 0.013);
-  vec4 middle = texture(detail_texture, uv * 0.11 + 0.37);
-  vec4 fine = texture(detail_texture, uv * 0.6 + 0.71);
+  // A negative LOD bias keeps the ground sharp at the grazing angles a
+  // low-flying camera sees it at (llvmpipe has no cheap anisotropic filter).
+  vec4 middle = texture(detail_texture, uv * 0.11 + 0.37, -1.0);
+  vec4 fine = texture(detail_texture, uv * 0.6 + 0.71, -1.5);
   float detail = 0.45 * middle.r + 0.35 * fine.g + 0.2 * coarse.b;
   vec3 base;
   if (kind.x < 0.5) {            // terrain: grass, dirt and rock by slope and height

@@ -112,13 +112,15 @@ World::World(const WorldOptions& options) : options_(options) {
     // A curving climb through the valley: turns both ways, 2 m to 4 m up.
     route = {{0, -45, 2.0}, {5, -25, 2.0}, {-6, -5, 2.5}, {8, 12, 3.0}, {25, 22, 3.5}, {38, 8, 4.0}, {30, -12, 3.5}};
   }
-  // Rocks and trees keep clear of the route so the vehicle never flies into one.
+  // Rocks and trees keep clear of the route so the vehicle never flies into
+  // one; rocks may come closer (they are low) and give near texture.
   constexpr double kClearance = 7;
+  constexpr double kRockClearance = 4;
   std::uniform_real_distribution<double> unit(0, 1);
   const double extent = options.valley_radius_m * 2.2;
   for (int i = 0; i < options.rocks; ++i) {
     const double x = (unit(random) - 0.5) * 2 * extent, y = (unit(random) - 0.5) * 2 * extent;
-    if (DistanceToPath(route, x, y) < kClearance) continue;
+    if (DistanceToPath(route, x, y) < kRockClearance) continue;
     Box b;
     b.half_size = {0.3 + 1.4 * unit(random), 0.3 + 1.4 * unit(random), 0.2 + 1.2 * unit(random)};
     b.centre = {x, y, TerrainHeight(x, y) + b.half_size.z * 0.6};

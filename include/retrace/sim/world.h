@@ -26,7 +26,7 @@ struct WorldOptions {
   double size_m = 600;             // side of the square terrain
   double valley_radius_m = 70;     // flat-ish floor around the origin
   double mountain_height_m = 60;
-  int rocks = 220;
+  int rocks = 400;
   int trees = 260;
   // Waypoints of the default route (x, y, altitude above the valley floor);
   // empty = the built-in loop: about 120 m with turns and a climb.
