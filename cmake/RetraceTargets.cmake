@@ -42,14 +42,13 @@ function(retrace_add_module name)
   set_property(GLOBAL APPEND PROPERTY RETRACE_MODULES retrace_${name})
 endfunction()
 
-# retrace_add_test(NAME SOURCES ... DEPS ... [ENVIRONMENT VAR=VALUE ...]):
-# one gtest binary per module.
+# retrace_add_test(NAME SOURCES ... DEPS ...): one gtest binary per module.
 function(retrace_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;ENVIRONMENT" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main
     retrace_build_settings)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT "RETRACE_SHARED_DATA=${RETRACE_SHARED_DATA};${ARG_ENVIRONMENT}")
+    PROPERTIES ENVIRONMENT "RETRACE_SHARED_DATA=${RETRACE_SHARED_DATA}")
 endfunction()

@@ -9,9 +9,7 @@ retrace_add_module(sim
   PRIVATE_DEPS OpenGL::OpenGL OpenGL::EGL nlohmann_json::nlohmann_json opencv_imgproc)
 
 if(RETRACE_BUILD_TESTS)
-  # Mesa's llvmpipe driver leaks a few bytes and is unloaded at exit before
-  # LeakSanitizer can name it, so no suppression can match it: leak checking
-  # is off for this one binary (AddressSanitizer's other checks stay on).
-  retrace_add_test(sim_test SOURCES sim_test.cc DEPS retrace::sim opencv_imgproc
-    ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+  # Test suites are named Sim*: the sanitizer run checks them without
+  # leak detection (scripts/retrace.sh says why).
+  retrace_add_test(sim_test SOURCES sim_test.cc DEPS retrace::sim opencv_imgproc)
 endif()

@@ -13,7 +13,7 @@
 namespace retrace::sim {
 namespace {
 
-TEST(World, IsTheSameForTheSameSeedAndKeepsTheRouteClear) {
+TEST(SimWorld, IsTheSameForTheSameSeedAndKeepsTheRouteClear) {
   const World a, b;
   WorldOptions other_options;
   other_options.seed = 8;
@@ -30,7 +30,7 @@ TEST(World, IsTheSameForTheSameSeedAndKeepsTheRouteClear) {
   EXPECT_NE(bad.Check().message().find("inside the valley"), std::string::npos);
 }
 
-TEST(Quadrotor, FollowsVelocityCommandsWithALag) {
+TEST(SimQuadrotor, FollowsVelocityCommandsWithALag) {
   const World world;
   Quadrotor q(&world);
   QuadrotorState start;
@@ -57,7 +57,7 @@ TEST(Quadrotor, FollowsVelocityCommandsWithALag) {
   EXPECT_GE(q.state().position.z, world.TerrainHeight(q.state().position.x, q.state().position.y));
 }
 
-TEST(Sensors, AreNoisyAroundTheTruth) {
+TEST(SimSensors, AreNoisyAroundTheTruth) {
   Sensors sensors;
   QuadrotorState s;
   s.heading_deg = 10;
@@ -73,7 +73,7 @@ TEST(Sensors, AreNoisyAroundTheTruth) {
   EXPECT_LT(std::abs(altitude_sum / 400), 0.02);
 }
 
-class Rendering : public ::testing::Test {
+class SimRendering : public ::testing::Test {
  protected:
   void SetUp() override {
     CameraOptions camera;
@@ -86,7 +86,7 @@ class Rendering : public ::testing::Test {
   Renderer renderer_;
 };
 
-TEST_F(Rendering, DrawsATexturedWorldTheFeatureEngineCanUse) {
+TEST_F(SimRendering, DrawsATexturedWorldTheFeatureEngineCanUse) {
   cv::Mat a, b, colour;
   const CameraPose pose{world_.route().front(), 20};
   ASSERT_TRUE(renderer_.Render(pose, &a, &colour).ok());
@@ -108,7 +108,7 @@ TEST_F(Rendering, DrawsATexturedWorldTheFeatureEngineCanUse) {
   EXPECT_GT(cv::norm(a, b, cv::NORM_L1) / static_cast<double>(a.total()), 10.0);
 }
 
-TEST_F(Rendering, AShortRouteIsTaughtAndRepeated) {
+TEST_F(SimRendering, AShortRouteIsTaughtAndRepeated) {
   SimOptions options;
   options.world.route = {{0, -40, 2.0}, {3, -28, 2.2}, {0, -16, 2.5}};
   options.camera.noise_sigma = 1.0;
