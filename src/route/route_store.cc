@@ -201,7 +201,7 @@ Status CheckRouteCompatible(const RouteInfo& route, const FeatureExtractorOption
   if (x.steered != y.steered) differ("steered BRIEF", x.steered ? "on" : "off", y.steered ? "on" : "off");
   const BriefPattern& px = x.pattern ? *x.pattern : DefaultBriefPattern();
   const BriefPattern& py = y.pattern ? *y.pattern : DefaultBriefPattern();
-  if (PatternHex(px) != PatternHex(py)) {
+  if (px != py) {
     differ("BRIEF test pattern", x.pattern ? "custom" : "default", y.pattern ? "custom" : "default");
   }
   if (differences.empty()) return Status::Ok();

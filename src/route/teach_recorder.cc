@@ -52,6 +52,7 @@ struct TeachRecorder::Impl {
   // The last frame offered, which Finish() commits as the route's end.
   FeatureSet last;
   cv::Mat last_image;
+  cv::Mat last_thumbnail;  // its difference-rate thumbnail
   Telemetry last_telemetry;
   bool last_is_keyframe = false;
   std::vector<BestTwoMatch> nearest;
@@ -193,6 +194,7 @@ TeachStep TeachRecorder::Offer(const cv::Mat& image, const Telemetry& telemetry)
   }
   impl.last = std::move(features);
   impl.last_image = image.clone();
+  impl.last_thumbnail = thumbnail;
   impl.last_telemetry = telemetry;
   impl.last_is_keyframe = step.keyframe_added;
   ++impl.frames;
@@ -207,9 +209,7 @@ Status TeachRecorder::Finish() {
   impl.started = false;
   Status status = Status::Ok();
   if (impl.writer.keyframes() > 0 && !impl.last_is_keyframe) {
-    cv::Mat thumbnail;
-    MakeDifferenceThumbnail(impl.last_image, impl.options.difference, &thumbnail);
-    status = impl.Commit(impl.last, impl.last_image, impl.last_telemetry, thumbnail);
+    status = impl.Commit(impl.last, impl.last_image, impl.last_telemetry, impl.last_thumbnail);
   }
   const int keyframes = impl.writer.keyframes();
   Status closed = impl.writer.Close();

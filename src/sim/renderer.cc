@@ -421,9 +421,11 @@ Status Renderer::Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour) 
   cv::flip(impl.rgba, flipped, 0);  // OpenGL's rows start at the bottom
   cv::cvtColor(flipped, *grey, cv::COLOR_RGBA2GRAY);
   if (impl.camera.noise_sigma > 0) {
+    // A generator of our own, seeded per frame: the process-wide
+    // cv::theRNG() belongs to the caller.
     cv::Mat noise(grey->size(), CV_16S);
-    cv::theRNG().state = impl.noise_random();
-    cv::randn(noise, 0, impl.camera.noise_sigma);
+    cv::RNG random(impl.noise_random());
+    random.fill(noise, cv::RNG::NORMAL, 0, impl.camera.noise_sigma);
     cv::Mat sum;
     grey->convertTo(sum, CV_16S);
     sum += noise;

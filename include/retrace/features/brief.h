@@ -18,6 +18,7 @@ class IntegralImage;
 // offsets from the keypoint in pixels.
 struct BriefTest {
   std::int8_t x1, y1, x2, y2;
+  friend bool operator==(const BriefTest&, const BriefTest&) = default;
 };
 inline constexpr int kBriefTests = 256;
 // Largest |offset| a test may use: the 48-px patch of the seed paper, less
