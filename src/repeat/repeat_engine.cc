@@ -4,6 +4,9 @@
 #include <chrono>
 #include <cmath>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include "retrace/core/image.h"
 
 namespace retrace {
@@ -68,6 +71,14 @@ Status RepeatOptions::Check() const {
   }
   if (backtrack_frames < 1) return Status::InvalidArgument("repeat: backtrack_frames must be >= 1");
   if (!(turn_slowdown >= 0)) return Status::InvalidArgument("repeat: turn_slowdown must be >= 0");
+  if (!(exposure_tolerance >= 0) || !(max_exposure_gain >= 1)) {
+    return Status::InvalidArgument("repeat: exposure_tolerance must be >= 0 and max_exposure_gain >= 1");
+  }
+  if (reach_min_matches < 1) return Status::InvalidArgument("repeat: reach_min_matches must be >= 1");
+  if (!(full_turn_rate_dps >= 0)) return Status::InvalidArgument("repeat: full_turn_rate_dps must be >= 0");
+  if (!(min_turn_speed_factor > 0 && min_turn_speed_factor <= 1)) {
+    return Status::InvalidArgument("repeat: min_turn_speed_factor must be in (0, 1]");
+  }
   if (!(reach_size_ratio > 0) || reach_frames < 1) {
     return Status::InvalidArgument("repeat: reach_size_ratio must be > 0 and reach_frames >= 1");
   }
@@ -91,6 +102,17 @@ Status LoadRoute(const std::string& path, LoadedRoute* route) {
     route->heading_deg.push_back(record.heading_deg);
     route->altitude_m.push_back(record.altitude_m);
     route->timestamp.push_back(record.timestamp);
+    double mean = 0;
+    if (!record.thumbnail_jpeg.empty()) {
+      cv::Mat thumbnail;
+      try {
+        thumbnail = cv::imdecode(record.thumbnail_jpeg, cv::IMREAD_GRAYSCALE);
+      } catch (const cv::Exception&) {
+      }
+      // A thumbnail that does not decode only costs exposure compensation.
+      if (!thumbnail.empty()) mean = cv::mean(thumbnail)[0];
+    }
+    route->mean_intensity.push_back(mean);
     status = route->keyframes.Add(std::move(record.features));
     if (!status.ok()) return status.WithContext(path);
   }
@@ -115,6 +137,53 @@ struct RepeatEngine::Impl {
   FeatureSet features;
 
   int segments() const { return route.keyframes.segment_count(); }
+
+  cv::Mat compensated;
+  // The frame scaled to the exposure of the keyframe it should look like:
+  // the current segment's end, or the route's mean while relocalizing.
+  const cv::Mat& CompensateExposure(const cv::Mat& image, double* gain) {
+    *gain = 1;
+    if (!options.compensate_exposure || route.mean_intensity.size() != route.heading_deg.size()) return image;
+    double reference = 0;
+    if (segment >= 0 && state != RepeatState::kRelocalizing) {
+      reference = route.mean_intensity[static_cast<std::size_t>(segment + 1)];
+    } else {
+      int n = 0;
+      for (double m : route.mean_intensity) {
+        reference += m;
+        n += m > 0 ? 1 : 0;
+      }
+      reference = n > 0 ? reference / n : 0;
+    }
+    const double mean = cv::mean(image)[0];
+    if (!(reference > 0) || !(mean > 0)) return image;
+    const double ratio = reference / mean;
+    if (std::abs(ratio - 1) <= options.exposure_tolerance) return image;
+    *gain = std::clamp(ratio, 1 / options.max_exposure_gain, options.max_exposure_gain);
+    image.convertTo(compensated, CV_8U, *gain);
+    return compensated;
+  }
+
+  // psi_0 and Z_0 of Eq. 14, 17 for segment s.
+  double TargetHeading(int s) const {
+    return options.sensor_target == SensorTarget::kEndKeyframe
+               ? route.heading_deg[s + 1]
+               : CircularMeanDegrees(route.heading_deg[s], route.heading_deg[s + 1]);
+  }
+  double TargetAltitude(int s) const {
+    return options.sensor_target == SensorTarget::kEndKeyframe ? route.altitude_m[s + 1]
+                                                               : 0.5 * (route.altitude_m[s] + route.altitude_m[s + 1]);
+  }
+
+  // 1 where the route runs straight or its timing is unknown (a route
+  // taught from stills without timestamps); see full_turn_rate_dps.
+  double TaughtTurnSpeedFactor(int s) const {
+    if (options.full_turn_rate_dps <= 0 || route.timestamp.size() != route.heading_deg.size()) return 1;
+    const double dt = route.timestamp[s + 1] - route.timestamp[s];
+    if (!(dt > 0) || !std::isfinite(dt)) return 1;
+    const double rate = std::abs(AngleDifferenceDegrees(route.heading_deg[s + 1], route.heading_deg[s])) / dt;
+    return std::clamp(1 - rate / options.full_turn_rate_dps, options.min_turn_speed_factor, 1.0);
+  }
 };
 
 RepeatEngine::RepeatEngine() : impl_(std::make_unique<Impl>()) {}
@@ -207,7 +276,8 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
         " but the route was taught at " + std::to_string(impl.route.info.image_width) + "x" +
         std::to_string(impl.route.info.image_height) + "; scale frames to the taught size"));
   }
-  const ExtractionStats extraction = impl.extractor.Extract(image, &impl.features);
+  const cv::Mat& frame = impl.CompensateExposure(image, &step.exposure_gain);
+  const ExtractionStats extraction = impl.extractor.Extract(frame, &impl.features);
   if (!extraction.status.ok()) return hold(extraction.status);
   step.extract_milliseconds = extraction.total_milliseconds;
 
@@ -267,9 +337,8 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
     impl.state = step.state;
     step.segment = impl.segment;
     step.control = impl.controller.Compute(impl.features, impl.route.keyframes.features(s + 1), {},
-                                           telemetry.heading_deg, telemetry.altitude_m,
-                                           CircularMeanDegrees(impl.route.heading_deg[s], impl.route.heading_deg[s + 1]),
-                                           0.5 * (impl.route.altitude_m[s] + impl.route.altitude_m[s + 1]));
+                                           telemetry.heading_deg, telemetry.altitude_m, impl.TargetHeading(s),
+                                           impl.TargetAltitude(s));
     step.desired_heading_deg = step.control.desired_heading_deg;
     step.desired_height_m = step.control.desired_height_m;
     step.forward_speed_mps = impl.options.min_speed_mps;
@@ -286,8 +355,16 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
   // when its matched features have grown to the keyframe's size.
   const FeatureSet& end_keyframe = impl.route.keyframes.features(impl.segment + 1);
   step.size_ratio = MeanSizeRatio(impl.features, end_keyframe, result.end_matches);
+  for (const FilteredMatch& m : result.end_matches) {
+    const Keypoint& current = impl.features.keypoints[static_cast<std::size_t>(m.current)];
+    const Keypoint& reference = end_keyframe.keypoints[static_cast<std::size_t>(m.reference)];
+    step.matched_points.emplace_back(current.x, current.y);
+    step.keyframe_points.emplace_back(reference.x, reference.y);
+  }
   const bool last_segment = impl.segment + 1 >= impl.segments();
-  impl.reached_frames = step.size_ratio >= impl.options.reach_size_ratio ? impl.reached_frames + 1 : 0;
+  const bool reached = step.size_ratio >= impl.options.reach_size_ratio &&
+                       static_cast<int>(result.end_matches.size()) >= impl.options.reach_min_matches;
+  impl.reached_frames = reached ? impl.reached_frames + 1 : 0;
   if (impl.reached_frames >= impl.options.reach_frames) {
     impl.reached_frames = 0;
     if (last_segment) {
@@ -306,8 +383,7 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
   const int s = chosen;
   step.control = impl.controller.Compute(
       impl.features, impl.route.keyframes.features(s + 1), result.end_matches, telemetry.heading_deg,
-      telemetry.altitude_m, CircularMeanDegrees(impl.route.heading_deg[s], impl.route.heading_deg[s + 1]),
-      0.5 * (impl.route.altitude_m[s] + impl.route.altitude_m[s + 1]));
+      telemetry.altitude_m, impl.TargetHeading(s), impl.TargetAltitude(s));
   if (!step.control.status.ok()) return hold(step.control.status);
   step.desired_heading_deg = step.control.desired_heading_deg;
   step.desired_height_m = step.control.desired_height_m;
@@ -325,9 +401,33 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
     // the vehicle wide of a turn that was taught on the spot.
     const double turn = std::abs(AngleDifferenceDegrees(step.desired_heading_deg, telemetry.heading_deg));
     step.forward_speed_mps *= std::cos(std::min(turn * impl.options.turn_slowdown, 90.0) * M_PI / 180);
+    step.forward_speed_mps *= impl.TaughtTurnSpeedFactor(s);
   }
   step.total_milliseconds = Ms(start);
   return step;
+}
+
+Status VelocityGains::Check() const {
+  if (!(yaw_per_s >= 0) || !(climb_per_s >= 0)) return Status::InvalidArgument("velocity gains must be >= 0");
+  if (!(max_yaw_rate_dps > 0) || !(max_climb_mps > 0)) {
+    return Status::InvalidArgument("velocity limits must be > 0");
+  }
+  return Status::Ok();
+}
+
+VelocitySetpoint ToVelocitySetpoint(const RepeatStep& step, const Telemetry& telemetry, const VelocityGains& gains) {
+  VelocitySetpoint setpoint;
+  // No usable frame or telemetry: hover rather than act on stale numbers.
+  if (!step.status.ok() || !std::isfinite(telemetry.heading_deg) || !std::isfinite(telemetry.altitude_m)) {
+    return setpoint;
+  }
+  setpoint.forward_mps = step.forward_speed_mps;
+  setpoint.yaw_rate_dps =
+      std::clamp(gains.yaw_per_s * AngleDifferenceDegrees(step.desired_heading_deg, telemetry.heading_deg),
+                 -gains.max_yaw_rate_dps, gains.max_yaw_rate_dps);
+  setpoint.vertical_mps = std::clamp(gains.climb_per_s * (step.desired_height_m - telemetry.altitude_m),
+                                     -gains.max_climb_mps, gains.max_climb_mps);
+  return setpoint;
 }
 
 }  // namespace retrace

@@ -149,6 +149,22 @@ TEST_F(Repeat, BadInputHoldsPositionWithAReason) {
   EXPECT_FALSE(engine_.Start(engine_.segment_count()).ok());
 }
 
+TEST_F(Repeat, ADarkerExposureIsCompensatedBeforeExtraction) {
+  ASSERT_TRUE(engine_.Start(0).ok());
+  ASSERT_GT(engine_.route().mean_intensity.at(1), 0) << "thumbnails give each keyframe a brightness";
+  const RepeatStep same = engine_.Step(Frame(2), {0, 90, 2});
+  ASSERT_TRUE(same.status.ok());
+  EXPECT_DOUBLE_EQ(same.exposure_gain, 1) << "the taught exposure needs no gain";
+  cv::Mat dark;
+  Frame(3).convertTo(dark, CV_8U, 0.6);
+  const RepeatStep darker = engine_.Step(dark, {0.05, 90, 2});
+  ASSERT_TRUE(darker.status.ok());
+  EXPECT_GT(darker.exposure_gain, 1.4);
+  EXPECT_LT(darker.exposure_gain, 1.9);
+  EXPECT_GT(darker.end_matches.after_ransac, same.end_matches.after_ransac / 2)
+      << "compensated, the darker frame still matches";
+}
+
 TEST(LoadRoute, ExplainsWhyARouteCannotBeRepeated) {
   LoadedRoute route;
   EXPECT_EQ(LoadRoute("/nonexistent/route.db", &route).code(), StatusCode::kNotFound);

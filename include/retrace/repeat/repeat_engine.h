@@ -6,6 +6,7 @@
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
+#include <opencv2/core/types.hpp>
 
 #include "retrace/control/funnel_lane.h"
 #include "retrace/core/status.h"
@@ -24,6 +25,9 @@ struct LoadedRoute {
   std::vector<double> heading_deg;  // per keyframe
   std::vector<double> altitude_m;
   std::vector<double> timestamp;
+  // Mean grey level of each keyframe's thumbnail (0 = no thumbnail), for
+  // exposure compensation.
+  std::vector<double> mean_intensity;
 };
 
 // Reads every keyframe of a route file. A route of fewer than 2 keyframes
@@ -37,6 +41,15 @@ enum class RepeatState {
   kFinished,      // reached the last keyframe: stop
 };
 const char* RepeatStateName(RepeatState state);
+
+// Where psi_0 and Z_0 of Eq. 14 and 17 come from. The paper takes them
+// from "the start and the end of the segment"; kSegmentMean reads that as
+// the mean of the two keyframes. retrace's default aims at the end
+// keyframe: where a turn was taught on the spot, the mean of the two
+// headings stops the vehicle half-way into the turn, its view never
+// becomes the end keyframe's, and the localizer never moves on (seen in
+// the simulator: 10 s stuck between two keyframes 9 degrees apart).
+enum class SensorTarget { kEndKeyframe, kSegmentMean };
 
 struct RepeatOptions {
   // How segments are scored. retrace's default is its inlier count with the
@@ -65,6 +78,7 @@ struct RepeatOptions {
   // Keyframe index for global (re)localization; built when the route loads.
   KeyframeIndexOptions index;
   FunnelLaneOptions control;
+  SensorTarget sensor_target = SensorTarget::kEndKeyframe;
   // Lost handling: fewer surviving matches with the segment's end keyframe
   // than this makes the frame "lost" (6: on the gardens-point walk repeated
   // from the other side of the path, 12 left 40 % of frames lost while 5-6
@@ -82,16 +96,40 @@ struct RepeatOptions {
   // halves the speed at a 20-degree correction and stops the vehicle to
   // turn beyond 30. 0 = never slow down.
   double turn_slowdown = 3;
+  // Where the route itself turns, keep the teacher's pace: a segment taught
+  // turning at r degrees per second (keyframe headings over keyframe
+  // timestamps) is flown at max(min_turn_speed_factor, 1 - r /
+  // full_turn_rate_dps) of the speed. Keyframes of a turn lie close
+  // together and the localizer needs a few frames per segment to move on,
+  // so flying through them at cruise speed carries the vehicle wide of the
+  // corner (seen in the simulator: 2 m and 7 m overshoots that the
+  // distant-feature funnel lane never takes back). 0 = off.
+  double full_turn_rate_dps = 30;
+  double min_turn_speed_factor = 0.2;
   // A keyframe is reached when the mean size ratio of the
   // matched features (current / keyframe) reaches this for reach_frames
   // frames in a row: features grow as the vehicle approaches and equal the
   // keyframe's at its position. Reaching the final keyframe ends the route.
   double reach_size_ratio = 0.97;
   int reach_frames = 2;
+  // ... judged only on at least this many matches: on a handful the mean
+  // ratio is noise, and under changed light (few matches) a reach every
+  // other frame once carried the estimate 36 segments ahead in 2 s.
+  int reach_min_matches = 15;
   // Within the route, reaching a segment's end keyframe this way also
   // advances to the next segment (localization alone lags where the route
   // turns on the spot, since the next keyframes look elsewhere).
   bool advance_on_reach = true;
+  // Exposure compensation: a frame whose mean grey level differs from the
+  // end keyframe's (its thumbnail's) by more than exposure_tolerance is
+  // scaled to match before features are extracted, the gain clamped to
+  // [1 / max_exposure_gain, max_exposure_gain]. The Hessian response grows
+  // with the square of the contrast, so a frame 25 % darker than at teach
+  // loses almost half its response and many of its features at the same
+  // threshold; BRIEF itself does not mind a gain. false = off.
+  bool compensate_exposure = true;
+  double exposure_tolerance = 0.05;
+  double max_exposure_gain = 2.0;
   // Hysteresis against flicker at segment boundaries: while tracking, the
   // estimate moves back to an earlier segment only after the localizer has
   // preferred it this many frames in a row (a real setback, such as the
@@ -112,14 +150,40 @@ struct RepeatStep {
   MatchFilterStats start_matches;
   MatchFilterStats end_matches;
   double size_ratio = 0;  // mean current / end-keyframe feature size
+  // The end keyframe's surviving matches, the features the funnel lane
+  // steers by (the paper's Fig. 20): pixel positions in this frame and in
+  // the keyframe, pairwise.
+  std::vector<cv::Point2f> matched_points;
+  std::vector<cv::Point2f> keyframe_points;
   FunnelLaneCommand control;
   double desired_heading_deg = 0;
   double desired_height_m = 0;
   double forward_speed_mps = 0;
+  double exposure_gain = 1;  // applied to this frame before extraction
   double extract_milliseconds = 0;
   double localize_milliseconds = 0;
   double total_milliseconds = 0;
 };
+
+// From the engine's desired heading and height (Eq. 14, 17) to the
+// velocity set-point a quadrotor's inner loop takes (the AR.Drone's, or
+// the simulator's): proportional yaw rate and climb rate, the forward
+// speed as the engine chose it. Kept beside the engine so that every
+// vehicle adapter (simulator, ROS node) flies the same loop.
+struct VelocityGains {
+  double yaw_per_s = 1.5;    // deg/s of yaw rate per degree of heading error
+  double climb_per_s = 1.0;  // m/s of climb per metre of height error
+  double max_yaw_rate_dps = 90;
+  double max_climb_mps = 1;
+  Status Check() const;
+};
+struct VelocitySetpoint {
+  double forward_mps = 0;
+  double vertical_mps = 0;  // + = up
+  double yaw_rate_dps = 0;  // + = clockwise (compass headings grow clockwise)
+};
+VelocitySetpoint ToVelocitySetpoint(const RepeatStep& step, const Telemetry& telemetry,
+                                    const VelocityGains& gains = {});
 
 // Algorithm 3 of the seed paper: localize, then steer by the funnel lane
 // towards the end of the current segment, frame after frame. The same
