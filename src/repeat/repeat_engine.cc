@@ -76,6 +76,7 @@ Status RepeatOptions::Check() const {
   }
   if (reach_min_matches < 1) return Status::InvalidArgument("repeat: reach_min_matches must be >= 1");
   if (!(full_turn_rate_dps >= 0)) return Status::InvalidArgument("repeat: full_turn_rate_dps must be >= 0");
+  if (!(turn_target_rate_dps >= 0)) return Status::InvalidArgument("repeat: turn_target_rate_dps must be >= 0");
   if (!(min_turn_speed_factor > 0 && min_turn_speed_factor <= 1)) {
     return Status::InvalidArgument("repeat: min_turn_speed_factor must be in (0, 1]");
   }
@@ -164,25 +165,37 @@ struct RepeatEngine::Impl {
     return compensated;
   }
 
-  // psi_0 and Z_0 of Eq. 14, 17 for segment s.
+  // psi_0 and Z_0 of Eq. 14, 17 for segment s (see SensorTarget).
+  bool TargetsEndKeyframe(int s) const {
+    switch (options.sensor_target) {
+      case SensorTarget::kEndKeyframe: return true;
+      case SensorTarget::kSegmentMean: return false;
+      case SensorTarget::kTurnAware: return TaughtTurnRate(s) > options.turn_target_rate_dps;
+    }
+    return false;
+  }
   double TargetHeading(int s) const {
-    return options.sensor_target == SensorTarget::kEndKeyframe
-               ? route.heading_deg[s + 1]
-               : CircularMeanDegrees(route.heading_deg[s], route.heading_deg[s + 1]);
+    return TargetsEndKeyframe(s) ? route.heading_deg[s + 1]
+                                 : CircularMeanDegrees(route.heading_deg[s], route.heading_deg[s + 1]);
   }
   double TargetAltitude(int s) const {
-    return options.sensor_target == SensorTarget::kEndKeyframe ? route.altitude_m[s + 1]
-                                                               : 0.5 * (route.altitude_m[s] + route.altitude_m[s + 1]);
+    return TargetsEndKeyframe(s) ? route.altitude_m[s + 1] : 0.5 * (route.altitude_m[s] + route.altitude_m[s + 1]);
+  }
+
+  // Degrees per second the route turned through segment s while taught; 0
+  // where its timing is unknown (a route taught from stills).
+  double TaughtTurnRate(int s) const {
+    if (route.timestamp.size() != route.heading_deg.size()) return 0;
+    const double dt = route.timestamp[s + 1] - route.timestamp[s];
+    if (!(dt > 0) || !std::isfinite(dt)) return 0;
+    return std::abs(AngleDifferenceDegrees(route.heading_deg[s + 1], route.heading_deg[s])) / dt;
   }
 
   // 1 where the route runs straight or its timing is unknown (a route
   // taught from stills without timestamps); see full_turn_rate_dps.
   double TaughtTurnSpeedFactor(int s) const {
-    if (options.full_turn_rate_dps <= 0 || route.timestamp.size() != route.heading_deg.size()) return 1;
-    const double dt = route.timestamp[s + 1] - route.timestamp[s];
-    if (!(dt > 0) || !std::isfinite(dt)) return 1;
-    const double rate = std::abs(AngleDifferenceDegrees(route.heading_deg[s + 1], route.heading_deg[s])) / dt;
-    return std::clamp(1 - rate / options.full_turn_rate_dps, options.min_turn_speed_factor, 1.0);
+    if (options.full_turn_rate_dps <= 0) return 1;
+    return std::clamp(1 - TaughtTurnRate(s) / options.full_turn_rate_dps, options.min_turn_speed_factor, 1.0);
   }
 };
 

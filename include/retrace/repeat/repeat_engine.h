@@ -44,12 +44,16 @@ const char* RepeatStateName(RepeatState state);
 
 // Where psi_0 and Z_0 of Eq. 14 and 17 come from. The paper takes them
 // from "the start and the end of the segment"; kSegmentMean reads that as
-// the mean of the two keyframes. retrace's default aims at the end
-// keyframe: where a turn was taught on the spot, the mean of the two
-// headings stops the vehicle half-way into the turn, its view never
-// becomes the end keyframe's, and the localizer never moves on (seen in
-// the simulator: 10 s stuck between two keyframes 9 degrees apart).
-enum class SensorTarget { kEndKeyframe, kSegmentMean };
+// the mean of the two keyframes, kEndKeyframe as the end keyframe alone.
+// Each fails somewhere in the simulator: the mean stops the vehicle half-way
+// into a turn taught on the spot (its view never becomes the end
+// keyframe's, the localizer never moves on: 10 s stuck between two
+// keyframes 9 degrees apart), while the end keyframe makes the vehicle turn
+// early on long straight segments that end in a turn (mean cross-track
+// error 0.52 m against 0.27 m on a 25 m, 6-keyframe route). kTurnAware,
+// the default, takes the end keyframe where the segment was taught turning
+// faster than turn_target_rate_dps and the mean elsewhere.
+enum class SensorTarget { kTurnAware, kEndKeyframe, kSegmentMean };
 
 struct RepeatOptions {
   // How segments are scored. retrace's default is its inlier count with the
@@ -78,7 +82,8 @@ struct RepeatOptions {
   // Keyframe index for global (re)localization; built when the route loads.
   KeyframeIndexOptions index;
   FunnelLaneOptions control;
-  SensorTarget sensor_target = SensorTarget::kEndKeyframe;
+  SensorTarget sensor_target = SensorTarget::kTurnAware;
+  double turn_target_rate_dps = 10;
   // Lost handling: fewer surviving matches with the segment's end keyframe
   // than this makes the frame "lost" (6: on the gardens-point walk repeated
   // from the other side of the path, 12 left 40 % of frames lost while 5-6
