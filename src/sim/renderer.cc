@@ -17,6 +17,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "src/sim/world_mesh.h"
+
 namespace retrace::sim {
 namespace {
 
@@ -44,6 +46,8 @@ in vec3 world;
 in vec3 world_normal;
 in vec2 kind;
 uniform vec3 eye;
+uniform vec3 sun;
+uniform float brightness;
 uniform sampler2D detail_texture;
 out vec4 colour;
 void main() {
@@ -69,150 +73,18 @@ void main() {
     base = vec3(0.58, 0.55, 0.52) * kind.y;
   } else if (kind.x < 2.5) {     // trunk
     base = vec3(0.38, 0.27, 0.16) * kind.y;
-  } else {                       // crown
+  } else if (kind.x < 3.5) {     // crown
     base = vec3(0.14, 0.34, 0.13) * kind.y;
+  } else {                       // a moving occluder: painted, unlike anything taught
+    base = vec3(0.85, 0.4, 0.18) * kind.y;
   }
   base *= 0.25 + 1.5 * detail;
-  vec3 sun = normalize(vec3(0.4, 0.3, 0.85));
-  vec3 lit = base * (0.35 + 0.75 * max(dot(n, sun), 0.0));
+  vec3 lit = brightness * base * (0.35 + 0.75 * max(dot(n, sun), 0.0));
   vec3 sky = vec3(0.62, 0.74, 0.9);
   float fog = 1.0 - exp(-distance_m / 420.0);
   colour = vec4(mix(lit, sky, fog), 1.0);
 }
 )glsl";
-
-// A tiling multi-octave value-noise texture, one independent noise per
-// channel, drawn from the world's seed.
-std::vector<std::uint8_t> NoiseTexture(int side, std::uint64_t seed) {
-  std::vector<std::uint8_t> pixels(static_cast<std::size_t>(side) * side * 4);
-  std::mt19937_64 random(seed);
-  for (int channel = 0; channel < 4; ++channel) {
-    std::vector<double> sum(static_cast<std::size_t>(side) * side, 0.0);
-    double amplitude = 1, norm = 0;
-    for (int cells = 4; cells <= side / 2; cells *= 2) {
-      std::vector<double> lattice(static_cast<std::size_t>(cells) * cells);
-      std::uniform_real_distribution<double> unit(0, 1);
-      for (double& v : lattice) v = unit(random);
-      for (int y = 0; y < side; ++y) {
-        for (int x = 0; x < side; ++x) {
-          const double fx = static_cast<double>(x) * cells / side, fy = static_cast<double>(y) * cells / side;
-          const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-          const double tx = fx - x0, ty = fy - y0;
-          const double sx = tx * tx * (3 - 2 * tx), sy = ty * ty * (3 - 2 * ty);
-          auto at = [&](int i, int j) { return lattice[static_cast<std::size_t>((j % cells) * cells + (i % cells))]; };
-          const double top = at(x0, y0) + sx * (at(x0 + 1, y0) - at(x0, y0));
-          const double bottom = at(x0, y0 + 1) + sx * (at(x0 + 1, y0 + 1) - at(x0, y0 + 1));
-          sum[static_cast<std::size_t>(y) * side + x] += amplitude * (top + sy * (bottom - top));
-        }
-      }
-      norm += amplitude;
-      amplitude *= 0.6;
-    }
-    // Stretch to the full range so the texture has contrast.
-    double low = 1e9, high = -1e9;
-    for (double v : sum) {
-      low = std::min(low, v);
-      high = std::max(high, v);
-    }
-    for (std::size_t i = 0; i < sum.size(); ++i) {
-      pixels[4 * i + static_cast<std::size_t>(channel)] =
-          static_cast<std::uint8_t>(std::clamp(255.0 * (sum[i] - low) / (high - low), 0.0, 255.0));
-    }
-    (void)norm;
-  }
-  return pixels;
-}
-
-struct Vertex {
-  float x, y, z, nx, ny, nz, kind, shade;
-};
-
-void AddTriangle(std::vector<Vertex>* v, const Vec3& a, const Vec3& b, const Vec3& c, float kind, float shade) {
-  const double ux = b.x - a.x, uy = b.y - a.y, uz = b.z - a.z;
-  const double wx = c.x - a.x, wy = c.y - a.y, wz = c.z - a.z;
-  double nx = uy * wz - uz * wy, ny = uz * wx - ux * wz, nz = ux * wy - uy * wx;
-  const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
-  if (len > 0) {
-    nx /= len;
-    ny /= len;
-    nz /= len;
-  }
-  for (const Vec3* p : {&a, &b, &c}) {
-    v->push_back({static_cast<float>(p->x), static_cast<float>(p->y), static_cast<float>(p->z),
-                  static_cast<float>(nx), static_cast<float>(ny), static_cast<float>(nz), kind, shade});
-  }
-}
-
-void AddQuad(std::vector<Vertex>* v, const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d, float kind,
-             float shade) {
-  AddTriangle(v, a, b, c, kind, shade);
-  AddTriangle(v, a, c, d, kind, shade);
-}
-
-struct Geometry {
-  std::vector<Vertex> vertices;
-  std::vector<std::uint32_t> indices;
-};
-
-// The terrain is an indexed grid with smooth normals, so llvmpipe shades
-// each vertex once; rocks and trees are appended as plain triangles.
-Geometry BuildGeometry(const World& world) {
-  Geometry g;
-  const double size = world.options().size_m;
-  constexpr int kGrid = 160;
-  const double step = size / kGrid;
-  auto height = [&](int i, int j) { return world.TerrainHeight(-size / 2 + i * step, -size / 2 + j * step); };
-  for (int j = 0; j <= kGrid; ++j) {
-    for (int i = 0; i <= kGrid; ++i) {
-      const double dx = height(i + 1, j) - height(i - 1, j), dy = height(i, j + 1) - height(i, j - 1);
-      const double nx = -dx / (2 * step), ny = -dy / (2 * step), length = std::sqrt(nx * nx + ny * ny + 1);
-      g.vertices.push_back({static_cast<float>(-size / 2 + i * step), static_cast<float>(-size / 2 + j * step),
-                            static_cast<float>(height(i, j)), static_cast<float>(nx / length),
-                            static_cast<float>(ny / length), static_cast<float>(1 / length), 0, 1});
-    }
-  }
-  for (int j = 0; j < kGrid; ++j) {
-    for (int i = 0; i < kGrid; ++i) {
-      const auto v = static_cast<std::uint32_t>(j * (kGrid + 1) + i);
-      const auto up = v + static_cast<std::uint32_t>(kGrid + 1);
-      for (std::uint32_t k : {v, v + 1, up + 1, v, up + 1, up}) g.indices.push_back(k);
-    }
-  }
-  std::vector<Vertex> objects;
-  for (const Box& b : world.rocks()) {
-    const double c = std::cos(b.yaw_deg * M_PI / 180), s = std::sin(b.yaw_deg * M_PI / 180);
-    auto corner = [&](double sx, double sy, double sz) {
-      const double lx = sx * b.half_size.x, ly = sy * b.half_size.y;
-      return Vec3{b.centre.x + c * lx - s * ly, b.centre.y + s * lx + c * ly, b.centre.z + sz * b.half_size.z};
-    };
-    const std::array<Vec3, 8> k = {corner(-1, -1, -1), corner(1, -1, -1), corner(1, 1, -1), corner(-1, 1, -1),
-                                   corner(-1, -1, 1),  corner(1, -1, 1),  corner(1, 1, 1),  corner(-1, 1, 1)};
-    AddQuad(&objects, k[4], k[5], k[6], k[7], 1, b.shade);  // top
-    AddQuad(&objects, k[0], k[1], k[5], k[4], 1, b.shade);
-    AddQuad(&objects, k[1], k[2], k[6], k[5], 1, b.shade);
-    AddQuad(&objects, k[2], k[3], k[7], k[6], 1, b.shade);
-    AddQuad(&objects, k[3], k[0], k[4], k[7], 1, b.shade);
-  }
-  constexpr int kSides = 10;
-  for (const Tree& t : world.trees()) {
-    const double trunk = t.height * 0.3, trunk_radius = t.radius * 0.18;
-    for (int k = 0; k < kSides; ++k) {
-      const double a0 = 2 * M_PI * k / kSides, a1 = 2 * M_PI * (k + 1) / kSides;
-      auto ring = [&](double a, double r, double z) {
-        return Vec3{t.base.x + r * std::sin(a), t.base.y + r * std::cos(a), t.base.z + z};
-      };
-      AddQuad(&objects, ring(a0, trunk_radius, 0), ring(a1, trunk_radius, 0), ring(a1, trunk_radius, trunk),
-              ring(a0, trunk_radius, trunk), 2, t.shade);
-      AddTriangle(&objects, ring(a0, t.radius, trunk), ring(a1, t.radius, trunk),
-                  Vec3{t.base.x, t.base.y, t.base.z + t.height}, 3, t.shade);
-    }
-  }
-  for (const Vertex& v : objects) {
-    g.indices.push_back(static_cast<std::uint32_t>(g.vertices.size()));
-    g.vertices.push_back(v);
-  }
-  return g;
-}
 
 GLuint Compile(GLenum type, const char* source, std::string* log) {
   const GLuint shader = glCreateShader(type);
@@ -230,7 +102,23 @@ GLuint Compile(GLenum type, const char* source, std::string* log) {
   return shader;
 }
 
+void DescribeVertexLayout() {
+  for (GLuint a = 0; a < 3; ++a) glEnableVertexAttribArray(a);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(0));
+  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(3 * sizeof(float)));
+  glVertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(6 * sizeof(float)));
+}
+
 }  // namespace
+
+Status Lighting::Check() const {
+  if (!(sun_elevation_deg > 0 && sun_elevation_deg <= 90)) {
+    return Status::InvalidArgument("lighting: sun_elevation_deg must be in (0, 90]");
+  }
+  if (!std::isfinite(sun_azimuth_deg)) return Status::InvalidArgument("lighting: sun_azimuth_deg must be finite");
+  if (!(brightness > 0 && brightness <= 4)) return Status::InvalidArgument("lighting: brightness must be in (0, 4]");
+  return Status::Ok();
+}
 
 Status CameraOptions::Check() const {
   if (width < 64 || height < 64 || width > 4096 || height > 4096) {
@@ -247,8 +135,11 @@ struct Renderer::Impl {
   EGLDisplay display = EGL_NO_DISPLAY;
   EGLContext context = EGL_NO_CONTEXT;
   GLuint framebuffer = 0, colour_buffer = 0, depth_buffer = 0, program = 0, vao = 0, vbo = 0, ebo = 0, texture = 0;
+  GLuint dynamic_vao = 0, dynamic_vbo = 0;  // occluders, rebuilt every frame
   GLsizei vertices = 0;
-  GLint view_projection = -1, eye = -1;
+  GLint view_projection = -1, eye = -1, sun = -1, brightness = -1;
+  Lighting lighting;
+  std::vector<Vertex> dynamic_vertices;
   CameraOptions camera;
   double focal = 0;
   std::string name;
@@ -261,6 +152,8 @@ struct Renderer::Impl {
       eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, context);
       glDeleteBuffers(1, &vbo);
       glDeleteBuffers(1, &ebo);
+      glDeleteBuffers(1, &dynamic_vbo);
+      glDeleteVertexArrays(1, &dynamic_vao);
       glDeleteTextures(1, &texture);
       glDeleteVertexArrays(1, &vao);
       glDeleteProgram(program);
@@ -349,6 +242,8 @@ Status Renderer::Init(const World& world, const CameraOptions& camera) {
   if (!linked) return Status::Internal("simulator: shader program does not link");
   impl.view_projection = glGetUniformLocation(impl.program, "view_projection");
   impl.eye = glGetUniformLocation(impl.program, "eye");
+  impl.sun = glGetUniformLocation(impl.program, "sun");
+  impl.brightness = glGetUniformLocation(impl.program, "brightness");
 
   const Geometry geometry = BuildGeometry(world);
   impl.vertices = static_cast<GLsizei>(geometry.indices.size());
@@ -362,10 +257,12 @@ Status Renderer::Init(const World& world, const CameraOptions& camera) {
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, impl.ebo);
   glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(geometry.indices.size() * sizeof(std::uint32_t)),
                geometry.indices.data(), GL_STATIC_DRAW);
-  for (GLuint a = 0; a < 3; ++a) glEnableVertexAttribArray(a);
-  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(0));
-  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(3 * sizeof(float)));
-  glVertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(6 * sizeof(float)));
+  DescribeVertexLayout();
+  glGenVertexArrays(1, &impl.dynamic_vao);
+  glBindVertexArray(impl.dynamic_vao);
+  glGenBuffers(1, &impl.dynamic_vbo);
+  glBindBuffer(GL_ARRAY_BUFFER, impl.dynamic_vbo);
+  DescribeVertexLayout();
   constexpr int kTextureSide = 512;
   const std::vector<std::uint8_t> noise = NoiseTexture(kTextureSide, world.options().seed);
   glGenTextures(1, &impl.texture);
@@ -383,7 +280,13 @@ Status Renderer::Init(const World& world, const CameraOptions& camera) {
   return Status::Ok();
 }
 
-Status Renderer::Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour) {
+Status Renderer::SetLighting(const Lighting& lighting) {
+  Status status = lighting.Check();
+  if (status.ok()) impl_->lighting = lighting;
+  return status;
+}
+
+Status Renderer::Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour, const std::vector<Box>& occluders) {
   Impl& impl = *impl_;
   if (impl.context == EGL_NO_CONTEXT) return Status::FailedPrecondition("simulator: Renderer::Init() first");
   eglMakeCurrent(impl.display, EGL_NO_SURFACE, EGL_NO_SURFACE, impl.context);
@@ -411,10 +314,24 @@ Status Renderer::Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour) 
   glUseProgram(impl.program);
   glUniformMatrix4fv(impl.view_projection, 1, GL_FALSE, matrix);
   glUniform3f(impl.eye, static_cast<float>(eye[0]), static_cast<float>(eye[1]), static_cast<float>(eye[2]));
+  const double azimuth = impl.lighting.sun_azimuth_deg * M_PI / 180;
+  const double elevation = impl.lighting.sun_elevation_deg * M_PI / 180;
+  glUniform3f(impl.sun, static_cast<float>(std::cos(elevation) * std::sin(azimuth)),
+              static_cast<float>(std::cos(elevation) * std::cos(azimuth)), static_cast<float>(std::sin(elevation)));
+  glUniform1f(impl.brightness, static_cast<float>(impl.lighting.brightness));
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, impl.texture);
   glBindVertexArray(impl.vao);
   glDrawElements(GL_TRIANGLES, impl.vertices, GL_UNSIGNED_INT, nullptr);
+  if (!occluders.empty()) {
+    impl.dynamic_vertices.clear();
+    for (const Box& box : occluders) AddBox(&impl.dynamic_vertices, box, kMaterialOccluder);
+    glBindVertexArray(impl.dynamic_vao);
+    glBindBuffer(GL_ARRAY_BUFFER, impl.dynamic_vbo);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(impl.dynamic_vertices.size() * sizeof(Vertex)),
+                 impl.dynamic_vertices.data(), GL_STREAM_DRAW);
+    glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(impl.dynamic_vertices.size()));
+  }
   glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, impl.rgba.data);
   if (glGetError() != GL_NO_ERROR) return Status::Internal("simulator: OpenGL reported an error while rendering");
   cv::Mat flipped;

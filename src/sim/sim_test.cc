@@ -108,6 +108,50 @@ TEST_F(SimRendering, DrawsATexturedWorldTheFeatureEngineCanUse) {
   EXPECT_GT(cv::norm(a, b, cv::NORM_L1) / static_cast<double>(a.total()), 10.0);
 }
 
+TEST_F(SimRendering, LightingAndOccludersChangeTheFrame) {
+  cv::Mat taught, relit, occluded;
+  const CameraPose pose{world_.route().front(), 20};
+  ASSERT_TRUE(renderer_.Render(pose, &taught).ok());
+  ASSERT_TRUE(renderer_.SetLighting(ChangedLighting()).ok());
+  ASSERT_TRUE(renderer_.Render(pose, &relit).ok());
+  EXPECT_LT(cv::mean(relit)[0], cv::mean(taught)[0] - 10) << "darker exposure";
+  Lighting bad;
+  bad.sun_elevation_deg = -5;
+  EXPECT_FALSE(renderer_.SetLighting(bad).ok());
+  ASSERT_TRUE(renderer_.SetLighting({}).ok());
+  // A van parked 6 m ahead of the camera covers part of the view.
+  const double psi = pose.heading_deg * M_PI / 180;
+  Box van;
+  van.centre = {pose.position.x + 6 * std::sin(psi), pose.position.y + 6 * std::cos(psi), 0};
+  van.centre.z = world_.TerrainHeight(van.centre.x, van.centre.y) + 1.1;
+  van.half_size = {1.0, 2.2, 1.1};
+  ASSERT_TRUE(renderer_.Render(pose, &occluded, nullptr, {van}).ok());
+  cv::Mat difference, changed;
+  cv::absdiff(taught, occluded, difference);
+  cv::compare(difference, 20, changed, cv::CMP_GT);
+  EXPECT_GT(cv::countNonZero(changed), static_cast<int>(taught.total() / 20)) << "the van hides part of the view";
+  ASSERT_TRUE(renderer_.Render(pose, &relit).ok());
+  EXPECT_EQ(cv::norm(taught, relit, cv::NORM_INF), 0) << "occluders last one frame only";
+}
+
+TEST(SimScenarios, HaveNamesThatParseBack) {
+  for (Scenario s : kAllScenarios) {
+    Scenario parsed = Scenario::kNominal;
+    ASSERT_TRUE(ParseScenario(ScenarioName(s), &parsed)) << ScenarioName(s);
+    EXPECT_EQ(parsed, s);
+  }
+  Scenario parsed;
+  EXPECT_FALSE(ParseScenario("sideways", &parsed));
+  const World world;
+  std::vector<Sample> taught;
+  for (int i = 0; i < 100; ++i) taught.push_back({i * 0.5, {0, -40.0 + i * 0.5, 2}, 0, 0, ""});
+  const std::vector<Box> a = OccludersAt(world, taught, 0), b = OccludersAt(world, taught, 1.5);
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_FALSE(a.empty());
+  EXPECT_NE(a[0].centre.x, b[0].centre.x) << "they move across the path";
+  EXPECT_TRUE(OccludersAt(world, {}, 0).empty());
+}
+
 TEST_F(SimRendering, AShortRouteIsTaughtAndRepeated) {
   SimOptions options;
   options.world.route = {{0, -40, 2.0}, {3, -28, 2.2}, {0, -16, 2.5}};

@@ -15,10 +15,6 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-double Bearing(const Vec3& from, const Vec3& to) {
-  return WrapDegrees360(std::atan2(to.x - from.x, to.y - from.y) * 180 / M_PI);
-}
-
 }  // namespace
 
 Status SimOptions::Check() const {
@@ -27,9 +23,11 @@ Status SimOptions::Check() const {
   if (status.ok()) status = vehicle.Check();
   if (status.ok()) status = teach.Check();
   if (status.ok()) status = repeat.Check();
+  if (status.ok()) status = gains.Check();
   if (!status.ok()) return status.WithContext("simulator");
   if (!(frame_rate_hz >= 1 && frame_rate_hz <= 200)) return Status::InvalidArgument("simulator: frame_rate_hz in [1, 200]");
   if (!(teach_speed_mps > 0) || !(timeout_s > 0)) return Status::InvalidArgument("simulator: speeds and timeout must be > 0");
+  if (snapshots < 0 || snapshots > 32) return Status::InvalidArgument("simulator: snapshots must be in [0, 32]");
   return Status::Ok();
 }
 
@@ -39,8 +37,55 @@ const char* ScenarioName(Scenario scenario) {
     case Scenario::kStartOffset: return "start-offset";
     case Scenario::kKidnapped: return "kidnapped";
     case Scenario::kCollision: return "collision";
+    case Scenario::kLighting: return "lighting";
+    case Scenario::kOccluders: return "occluders";
   }
   return "unknown";
+}
+
+bool ParseScenario(const std::string& name, Scenario* scenario) {
+  for (Scenario s : kAllScenarios) {
+    if (name == ScenarioName(s)) {
+      *scenario = s;
+      return true;
+    }
+  }
+  return false;
+}
+
+Lighting ChangedLighting() {
+  Lighting lighting;
+  lighting.sun_azimuth_deg = WrapDegrees360(lighting.sun_azimuth_deg + 60);
+  lighting.sun_elevation_deg = 35;
+  lighting.brightness = 0.75;
+  return lighting;
+}
+
+std::vector<Box> OccludersAt(const World& world, const std::vector<Sample>& taught, double t_s) {
+  std::vector<Box> boxes;
+  if (taught.size() < 2) return boxes;
+  // Where along the taught path each one crosses, its size (half extents:
+  // people 0.3 x 0.3 x 0.9 m, vans 1.0 x 2.2 x 1.1 m), speed and phase.
+  struct Crossing {
+    double fraction, half_x, half_y, half_z, amplitude_m, period_s, phase;
+  };
+  constexpr Crossing kCrossings[] = {{0.15, 0.3, 0.3, 0.9, 3, 7, 0.0}, {0.35, 1.0, 2.2, 1.1, 6, 11, 1.3},
+                                     {0.55, 0.3, 0.3, 0.9, 3, 6, 2.1}, {0.7, 0.3, 0.3, 0.9, 2.5, 5, 0.7},
+                                     {0.85, 1.0, 2.2, 1.1, 6, 12, 2.8}};
+  for (const Crossing& c : kCrossings) {
+    const Sample& at = taught[static_cast<std::size_t>(c.fraction * static_cast<double>(taught.size() - 1))];
+    const double psi = at.heading_deg * M_PI / 180;
+    const double offset = c.amplitude_m * std::sin(2 * M_PI * t_s / c.period_s + c.phase);
+    Box box;
+    box.centre.x = at.position.x + offset * std::cos(psi);  // across the path
+    box.centre.y = at.position.y - offset * std::sin(psi);
+    box.half_size = {c.half_x, c.half_y, c.half_z};
+    box.centre.z = world.TerrainHeight(box.centre.x, box.centre.y) + c.half_z;
+    box.yaw_deg = -at.heading_deg;
+    box.shade = static_cast<float>(0.8 + 0.1 * c.phase);
+    boxes.push_back(box);
+  }
+  return boxes;
 }
 
 TeachRun SimulateTeach(const SimOptions& options, const std::string& route_path) {
@@ -53,11 +98,8 @@ TeachRun SimulateTeach(const SimOptions& options, const std::string& route_path)
   if (!run.status.ok()) return run;
   Quadrotor vehicle(&world, options.vehicle);
   Sensors sensors(options.sensors);
-  const std::vector<Vec3>& waypoints = world.route();
-  QuadrotorState start;
-  start.position = waypoints[0];
-  start.heading_deg = Bearing(waypoints[0], waypoints[1]);
-  vehicle.Reset(start);
+  ScriptedPilot pilot(world.route(), options.teach_speed_mps);
+  vehicle.Reset(pilot.Start());
   TeachRecorder teach;
   RouteInfo info;
   info.metadata = {{"source", "retrace simulator"}, {"world_seed", std::to_string(options.world.seed)}};
@@ -65,11 +107,12 @@ TeachRun SimulateTeach(const SimOptions& options, const std::string& route_path)
   if (!run.status.ok()) return run;
 
   const double dt = 1.0 / options.frame_rate_hz;
-  std::size_t target = 1;
   std::vector<double> render_ms;
   cv::Mat grey;
-  for (double t = 0; t < options.timeout_s && target < waypoints.size(); t += dt) {
+  for (double t = 0; t < options.timeout_s; t += dt) {
     const QuadrotorState& s = vehicle.state();
+    const VelocityCommand command = pilot.Command(s);
+    if (pilot.done()) break;
     const auto render_start = Clock::now();
     run.status = renderer.Render({s.position, s.heading_deg}, &grey);
     if (!run.status.ok()) return run;
@@ -83,17 +126,6 @@ TeachRun SimulateTeach(const SimOptions& options, const std::string& route_path)
     }
     run.path.push_back({t, s.position, s.heading_deg, teach.keyframes() - 1, "teach"});
     ++run.frames;
-    // The pilot: head for the next waypoint, slow down in turns, hold its altitude.
-    const Vec3& w = waypoints[target];
-    if (std::hypot(w.x - s.position.x, w.y - s.position.y) < 1.5) {
-      ++target;
-      continue;
-    }
-    const double error = AngleDifferenceDegrees(Bearing(s.position, w), s.heading_deg);
-    VelocityCommand command;
-    command.yaw_rate_dps = std::clamp(1.5 * error, -30.0, 30.0);
-    command.forward_mps = options.teach_speed_mps * std::max(0.2, std::cos(error * M_PI / 180));
-    command.vertical_mps = std::clamp(w.z - s.position.z, -0.5, 0.5);
     vehicle.Step(command, dt);
   }
   run.status = teach.Finish();
@@ -141,6 +173,7 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
   }
   vehicle.Reset(start);
   run.status = scenario == Scenario::kKidnapped ? engine.Start() : engine.Start(0);
+  if (run.status.ok() && scenario == Scenario::kLighting) run.status = renderer.SetLighting(ChangedLighting());
   if (!run.status.ok()) return run;
 
   std::vector<Vec3> taught_path;
@@ -148,10 +181,14 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
   const double dt = 1.0 / options.frame_rate_hz;
   const double kick_time = taught.back().time_s * 0.4;
   bool kicked = false;
-  double disturbed_at = scenario == Scenario::kNominal ? -1 : 0;
-  std::vector<double> step_ms, altitude_errors2, yaw_errors;
+  // The collision's disturbance is the kick; the others' is the start.
+  double disturbed_at = scenario == Scenario::kNominal || scenario == Scenario::kCollision ? -1 : 0;
+  double on_path_since = -1;
+  std::vector<double> step_ms;
   cv::Mat grey;
   const auto wall_start = Clock::now();
+  double render_s = 0;
+  int next_snapshot = 0;
   double t = 0;
   for (; t < options.timeout_s; t += dt) {
     const QuadrotorState& s = vehicle.state();
@@ -159,9 +196,13 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
       vehicle.Kick(90);
       kicked = true;
       disturbed_at = t;
+      on_path_since = -1;
     }
-    run.status = renderer.Render({s.position, s.heading_deg}, &grey);
+    const auto render_start = Clock::now();
+    run.status = renderer.Render({s.position, s.heading_deg}, &grey, nullptr,
+                                 scenario == Scenario::kOccluders ? OccludersAt(world, taught, t) : std::vector<Box>{});
     if (!run.status.ok()) return run;
+    render_s += std::chrono::duration<double>(Clock::now() - render_start).count();
     double heading = 0, altitude = 0;
     sensors.Read(s, dt, &heading, &altitude);
     const RepeatStep step = engine.Step(grey, {t, heading, altitude});
@@ -174,40 +215,60 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
     std::size_t nearest = 0;
     const double cross = DistanceToPath(taught_path, s.position.x, s.position.y, &nearest);
     run.cross_track_m.push_back(cross);
-    altitude_errors2.push_back(std::pow(s.position.z - taught[nearest].position.z, 2));
-    yaw_errors.push_back(std::abs(AngleDifferenceDegrees(s.heading_deg, taught[nearest].heading_deg)));
+    run.altitude_error_m.push_back(s.position.z - taught[nearest].position.z);
+    run.yaw_error_deg.push_back(AngleDifferenceDegrees(s.heading_deg, taught[nearest].heading_deg));
+    if (next_snapshot < options.snapshots && step.state == RepeatState::kTracking &&
+        step.segment >= (next_snapshot * engine.segment_count()) / options.snapshots) {
+      run.snapshots.push_back({t, step.segment, grey.clone(), step.matched_points, step.keyframe_points});
+      ++next_snapshot;
+    }
     run.path.push_back({t, s.position, s.heading_deg, step.segment, RepeatStateName(step.state)});
-    if (disturbed_at >= 0 && run.recovery_s == 0 && t > disturbed_at + 1 && cross < 1.0 &&
-        step.state == RepeatState::kTracking) {
-      run.recovery_s = t - disturbed_at;
+    // Recovered: tracking, within 1 m and 10 degrees of the taught path,
+    // and still so a second later (a yaw kick leaves the position on the
+    // path, so position alone would call it recovered at once).
+    const bool on_path = cross < 1.0 && std::abs(run.yaw_error_deg.back()) < 10 && step.state == RepeatState::kTracking;
+    if (disturbed_at >= 0 && t >= disturbed_at && run.recovery_s == 0) {
+      if (!on_path) {
+        on_path_since = -1;
+      } else if (on_path_since < 0) {
+        on_path_since = t;
+      } else if (t - on_path_since >= 1.0) {
+        run.recovery_s = std::max(on_path_since - disturbed_at, dt);
+      }
     }
     if (step.state == RepeatState::kFinished) {
       run.completed = true;
       break;
     }
+    const VelocitySetpoint setpoint = ToVelocitySetpoint(step, {t, heading, altitude}, options.gains);
     VelocityCommand command;
-    command.forward_mps = step.forward_speed_mps;
-    command.yaw_rate_dps = options.yaw_gain_per_s * AngleDifferenceDegrees(step.desired_heading_deg, heading);
-    command.vertical_mps = options.climb_gain_per_s * (step.desired_height_m - altitude);
+    command.forward_mps = setpoint.forward_mps;
+    command.yaw_rate_dps = setpoint.yaw_rate_dps;
+    command.vertical_mps = setpoint.vertical_mps;
     vehicle.Step(command, dt);
   }
   run.time_s = t;
   const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
   run.control_rate_hz = wall > 0 ? run.frames / wall : 0;
   run.step_ms = Median(step_ms);
+  run.render_fps = render_s > 0 ? run.frames / render_s : 0;
   if (!run.cross_track_m.empty()) {
     std::vector<double> sorted = run.cross_track_m;
     std::sort(sorted.begin(), sorted.end());
-    double sum = 0, a2 = 0, yaw = 0;
+    double sum = 0, a2 = 0, yaw = 0, yaw2 = 0;
     for (double c : sorted) sum += c;
-    for (double a : altitude_errors2) a2 += a;
-    for (double y : yaw_errors) yaw += y;
+    for (double a : run.altitude_error_m) a2 += a * a;
+    for (double y : run.yaw_error_deg) {
+      yaw += std::abs(y);
+      yaw2 += y * y;
+    }
     const double n = static_cast<double>(sorted.size());
     run.cross_track_mean_m = sum / n;
     run.cross_track_p95_m = sorted[static_cast<std::size_t>(0.95 * (n - 1))];
     run.cross_track_max_m = sorted.back();
     run.altitude_rms_m = std::sqrt(a2 / n);
     run.yaw_error_mean_deg = yaw / n;
+    run.yaw_rms_deg = std::sqrt(yaw2 / n);
   }
   return run;
 }

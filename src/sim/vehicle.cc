@@ -66,4 +66,37 @@ void Sensors::Read(const QuadrotorState& state, double dt_s, double* heading_deg
   *altitude_m = state.position.z + options_.altitude_noise_m * unit(random_);
 }
 
+namespace {
+
+double Bearing(const Vec3& from, const Vec3& to) {
+  return WrapDegrees360(std::atan2(to.x - from.x, to.y - from.y) * 180 / M_PI);
+}
+
+}  // namespace
+
+ScriptedPilot::ScriptedPilot(std::vector<Vec3> waypoints, double speed_mps)
+    : waypoints_(std::move(waypoints)), speed_mps_(speed_mps) {}
+
+QuadrotorState ScriptedPilot::Start() const {
+  QuadrotorState start;
+  if (waypoints_.size() < 2) return start;
+  start.position = waypoints_[0];
+  start.heading_deg = Bearing(waypoints_[0], waypoints_[1]);
+  return start;
+}
+
+VelocityCommand ScriptedPilot::Command(const QuadrotorState& s) {
+  VelocityCommand command;
+  while (!done() && std::hypot(waypoints_[target_].x - s.position.x, waypoints_[target_].y - s.position.y) < 1.5) {
+    ++target_;
+  }
+  if (done()) return command;
+  const Vec3& w = waypoints_[target_];
+  const double error = AngleDifferenceDegrees(Bearing(s.position, w), s.heading_deg);
+  command.yaw_rate_dps = std::clamp(1.5 * error, -30.0, 30.0);
+  command.forward_mps = speed_mps_ * std::max(0.2, std::cos(error * M_PI / 180));
+  command.vertical_mps = std::clamp(w.z - s.position.z, -0.5, 0.5);
+  return command;
+}
+
 }  // namespace retrace::sim

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include <opencv2/core/mat.hpp>
 
@@ -17,6 +18,15 @@ struct CameraOptions {
   double diagonal_fov_deg = 92;
   // Grey-level noise added to every frame (sigma), seeded per frame.
   double noise_sigma = 1.5;
+  Status Check() const;
+};
+
+// The sun and the exposure: a repeat under other light than the teach
+// (the default is a late-morning sun in the north-east).
+struct Lighting {
+  double sun_azimuth_deg = 53;    // compass
+  double sun_elevation_deg = 59;  // above the horizon
+  double brightness = 1;          // scales the lit colour (camera exposure)
   Status Check() const;
 };
 
@@ -38,9 +48,12 @@ class Renderer {
   // Creates the EGL context and uploads the world. Fails with a clear
   // message when no EGL display or OpenGL 3.3 context can be made.
   Status Init(const World& world, const CameraOptions& camera = {});
+  Status SetLighting(const Lighting& lighting);
   // An 8-bit grey frame (the feature engine's input) and, optionally, the
-  // colour frame.
-  Status Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour = nullptr);
+  // colour frame. `occluders` are boxes that move between frames (walkers,
+  // vehicles): drawn this frame only, in a colour nothing taught has.
+  Status Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour = nullptr,
+                const std::vector<Box>& occluders = {});
   // "llvmpipe (LLVM 15...)" or the GPU's name.
   const char* renderer_name() const;
   // Focal length in pixels implied by the field of view.

@@ -3,6 +3,9 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/core/mat.hpp>
+#include <opencv2/core/types.hpp>
+
 #include "retrace/core/status.h"
 #include "retrace/repeat/repeat_engine.h"
 #include "retrace/route/teach_recorder.h"
@@ -23,11 +26,13 @@ struct SimOptions {
   double teach_speed_mps = 1.0;
   TeachOptions teach;
   RepeatOptions repeat;
-  // Gains from the engine's desired heading / height to the inner loop's
-  // yaw rate and climb rate.
-  double yaw_gain_per_s = 1.5;
-  double climb_gain_per_s = 1.0;
+  // From the engine's desired heading / height to the inner loop's yaw
+  // rate and climb rate (the ROS node uses the same).
+  VelocityGains gains;
   double timeout_s = 900;
+  // Frames kept with their matches for the report (the paper's Fig. 20),
+  // spread evenly over the route's segments.
+  int snapshots = 4;
   Status Check() const;
 };
 
@@ -56,9 +61,30 @@ enum class Scenario {
   kStartOffset,  // 1 m right, 0.5 m up, 20 degrees yaw
   kKidnapped,    // start mid-route, segment unknown
   kCollision,    // a 90-degree yaw kick mid-route (the paper's second video)
+  kLighting,     // the sun moved and the exposure darker than at teach
+  kOccluders,    // people and vans crossing the route in front of the camera
 };
+inline constexpr Scenario kAllScenarios[] = {Scenario::kNominal,   Scenario::kStartOffset, Scenario::kKidnapped,
+                                             Scenario::kCollision, Scenario::kLighting,    Scenario::kOccluders};
+// "nominal", "start-offset", "kidnapped", "collision", "lighting", "occluders".
 const char* ScenarioName(Scenario scenario);
+bool ParseScenario(const std::string& name, Scenario* scenario);
 
+// The light a repeat under Scenario::kLighting sees: some hours later, the
+// sun 60 degrees further round and lower (35 degrees), the exposure 25 %
+// darker. (With the sun 120 degrees round at 25 degrees, the shading of
+// every slope changes and the repeat loses the route: see docs/simulator.md.)
+Lighting ChangedLighting();
+// Where the occluders of Scenario::kOccluders are at time t: boxes the size
+// of people and vans crossing the taught path back and forth.
+std::vector<Box> OccludersAt(const World& world, const std::vector<Sample>& taught, double t_s);
+
+struct Snapshot {  // one frame of the Fig. 20 strip
+  double time_s = 0;
+  int segment = -1;
+  cv::Mat frame;  // grey, as the navigator saw it
+  std::vector<cv::Point2f> matched_points, keyframe_points;
+};
 struct RepeatRun {
   Status status;
   Scenario scenario = Scenario::kNominal;
@@ -70,9 +96,15 @@ struct RepeatRun {
   double cross_track_mean_m = 0, cross_track_p95_m = 0, cross_track_max_m = 0;
   double altitude_rms_m = 0;
   double yaw_error_mean_deg = 0;
-  double recovery_s = 0;  // after the disturbance, until back within 1 m of the path
+  double yaw_rms_deg = 0;
+  // From the disturbance (the start, or the collision) until tracking within
+  // 1 m and 10 degrees of the taught path for a second; 0 = never.
+  double recovery_s = 0;
+  double render_fps = 0;  // frames rendered per wall-clock second of rendering
   std::vector<Sample> path;
-  std::vector<double> cross_track_m;
+  // Per frame, against the nearest point of the taught path.
+  std::vector<double> cross_track_m, altitude_error_m, yaw_error_deg;
+  std::vector<Snapshot> snapshots;
 };
 
 // Runs the repeat engine in the loop: render, Step(), command the vehicle.

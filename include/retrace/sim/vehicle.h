@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <random>
+#include <vector>
 
 #include "retrace/core/status.h"
 #include "retrace/sim/world.h"
@@ -76,6 +77,23 @@ class Sensors {
   SensorOptions options_;
   double bias_deg_ = 0;
   std::mt19937_64 random_;
+};
+
+// The teach flight's pilot: heads for the next waypoint, slows down in
+// turns, holds the waypoint's altitude.
+class ScriptedPilot {
+ public:
+  ScriptedPilot(std::vector<Vec3> waypoints, double speed_mps);
+  // Moves on past a waypoint within 1.5 m; then the command for this step.
+  VelocityCommand Command(const QuadrotorState& state);
+  bool done() const { return target_ >= waypoints_.size(); }
+  // Where the flight starts: the first waypoint, facing the second.
+  QuadrotorState Start() const;
+
+ private:
+  std::vector<Vec3> waypoints_;
+  double speed_mps_;
+  std::size_t target_ = 1;
 };
 
 }  // namespace retrace::sim

@@ -1,0 +1,34 @@
+// The meshes and texture the renderer uploads, built on the CPU from a World.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "retrace/sim/world.h"
+
+namespace retrace::sim {
+
+// Material ids the fragment shader switches on (vertex attribute "kind").
+inline constexpr float kMaterialTerrain = 0, kMaterialRock = 1, kMaterialTrunk = 2, kMaterialCrown = 3,
+                       kMaterialOccluder = 4;
+
+struct Vertex {
+  float x, y, z, nx, ny, nz, kind, shade;
+};
+
+struct Geometry {
+  std::vector<Vertex> vertices;
+  std::vector<std::uint32_t> indices;
+};
+
+// A tiling multi-octave value-noise texture (RGBA, side x side), one
+// independent noise per channel, drawn from `seed`.
+std::vector<std::uint8_t> NoiseTexture(int side, std::uint64_t seed);
+
+// The terrain as an indexed grid, then rocks and trees as plain triangles.
+Geometry BuildGeometry(const World& world);
+
+// Five faces of an oriented box (the bottom is never seen), as triangles.
+void AddBox(std::vector<Vertex>* vertices, const Box& box, float material);
+
+}  // namespace retrace::sim
