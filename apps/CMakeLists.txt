@@ -19,8 +19,13 @@ add_executable(retrace_cli
   retrace/repeat_command.cc
   retrace/inspect_command.cc
   retrace/bench_repeat.cc
-  retrace/sim_command.cc)
+  retrace/sim_command.cc
+  retrace/sim_report.cc)
 set_target_properties(retrace_cli PROPERTIES OUTPUT_NAME retrace)
+if(TARGET retrace_ros_bag)
+  target_link_libraries(retrace_cli PRIVATE retrace_ros_bag)
+  target_compile_definitions(retrace_cli PRIVATE RETRACE_HAVE_ROS_BAG)
+endif()
 target_include_directories(retrace_cli PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(retrace_cli PRIVATE retrace::sim retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching
   CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt

@@ -15,15 +15,6 @@ constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
 const cv::Scalar kBlack(0, 0, 0);
 const cv::Scalar kGrey(200, 200, 200);
 
-Status Save(const std::string& path, const cv::Mat& image) {
-  try {
-    if (cv::imwrite(path, image)) return Status::Ok();
-  } catch (const cv::Exception& e) {
-    return Status::IoError("cannot write " + path + ": " + e.what());
-  }
-  return Status::IoError("cannot write " + path + " (is the folder writable?)");
-}
-
 void PutCentred(cv::Mat& image, const std::string& text, cv::Point centre, double scale) {
   int baseline = 0;
   const cv::Size size = cv::getTextSize(text, kFont, scale, 1, &baseline);
@@ -60,7 +51,34 @@ std::string TickText(double v, double step) {
                                                             : fmt::format("{:.2f}", v);
 }
 
+// Widens [*low, *high] by 5 % each way, and a flat range to a unit one.
+void PadRange(double* low, double* high) {
+  if (*high == *low) *high = *low + 1;
+  const double pad = 0.05 * (*high - *low);
+  *low -= pad;
+  *high += pad;
+}
+
+// The y axis: grid lines across `area` and tick labels left of it.
+template <class ToY>
+void DrawYTicks(cv::Mat& image, const cv::Rect& area, double y0, double y1, ToY to_y) {
+  const double step = NiceStep(y1 - y0, 6);
+  for (double y = std::ceil(y0 / step) * step; y <= y1 + 1e-9; y += step) {
+    cv::line(image, {area.x, to_y(y)}, {area.x + area.width, to_y(y)}, kGrey, 1);
+    PutCentred(image, TickText(y, step), {area.x - 30, to_y(y)}, 0.4);
+  }
+}
+
 }  // namespace
+
+Status WriteImage(const std::string& path, const cv::Mat& image) {
+  try {
+    if (cv::imwrite(path, image)) return Status::Ok();
+  } catch (const cv::Exception& e) {
+    return Status::IoError("cannot write " + path + ": " + e.what());
+  }
+  return Status::IoError("cannot write " + path + " (is the folder writable?)");
+}
 
 cv::Scalar SeriesColour(int index) {
   static const cv::Scalar kColours[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44},
@@ -83,10 +101,7 @@ Status WriteLinePlot(const std::string& path, const std::vector<Series>& series,
   }
   if (x0 > x1) return Status::InvalidArgument("plot " + path + ": no finite points to draw");
   if (x1 == x0) x1 = x0 + 1;
-  if (y1 == y0) y1 = y0 + 1;
-  const double y_pad = 0.05 * (y1 - y0);
-  y0 -= y_pad;
-  y1 += y_pad;
+  PadRange(&y0, &y1);
 
   cv::Mat image(height, width, CV_8UC3, cv::Scalar::all(255));
   const cv::Rect area(80, 50, width - 80 - 170, height - 50 - 60);
@@ -101,12 +116,7 @@ Status WriteLinePlot(const std::string& path, const std::vector<Series>& series,
     cv::line(image, p, {p.x, area.y}, kGrey, 1);
     PutCentred(image, TickText(x, x_step), {p.x, area.y + area.height + 15}, 0.4);
   }
-  const double y_step = NiceStep(y1 - y0, 6);
-  for (double y = std::ceil(y0 / y_step) * y_step; y <= y1 + 1e-9; y += y_step) {
-    const cv::Point p = to_pixel(x0, y);
-    cv::line(image, p, {area.x + area.width, p.y}, kGrey, 1);
-    PutCentred(image, TickText(y, y_step), {area.x - 30, p.y}, 0.4);
-  }
+  DrawYTicks(image, area, y0, y1, [&](double y) { return to_pixel(x0, y).y; });
   cv::rectangle(image, area, kBlack, 1);
   for (std::size_t k = 0; k < series.size(); ++k) {
     const Series& s = series[k];
@@ -124,7 +134,7 @@ Status WriteLinePlot(const std::string& path, const std::vector<Series>& series,
   PutCentred(image, labels.title, {width / 2, 22}, 0.6);
   PutCentred(image, labels.x_label, {area.x + area.width / 2, height - 18}, 0.5);
   PutVertical(image, labels.y_label, {20, area.y + area.height / 2}, 0.5);
-  return Save(path, image);
+  return WriteImage(path, image);
 }
 
 Status WriteHeatMap(const std::string& path, const cv::Mat& values,
@@ -169,7 +179,73 @@ Status WriteHeatMap(const std::string& path, const cv::Mat& values,
   PutCentred(image, labels.title, {image.cols / 2, 20}, 0.55);
   PutCentred(image, labels.x_label, {left + big.cols / 2, image.rows - 15}, 0.5);
   PutVertical(image, labels.y_label, {14, top + big.rows / 2}, 0.5);
-  return Save(path, image);
+  return WriteImage(path, image);
+}
+
+namespace {
+
+double Quantile(const std::vector<double>& sorted, double q) {
+  const double at = q * static_cast<double>(sorted.size() - 1);
+  const auto low = static_cast<std::size_t>(std::floor(at));
+  const std::size_t high = std::min(low + 1, sorted.size() - 1);
+  return sorted[low] + (at - static_cast<double>(low)) * (sorted[high] - sorted[low]);
+}
+
+}  // namespace
+
+Status WriteBoxPlot(const std::string& path, const std::vector<BoxGroup>& groups, const PlotLabels& labels,
+                    int width, int height) {
+  std::vector<std::vector<double>> sorted;
+  double y0 = std::numeric_limits<double>::max(), y1 = -y0;
+  for (const BoxGroup& g : groups) {
+    std::vector<double> v;
+    for (double x : g.values) {
+      if (std::isfinite(x)) v.push_back(x);
+    }
+    std::sort(v.begin(), v.end());
+    if (!v.empty()) {
+      y0 = std::min(y0, v.front());
+      y1 = std::max(y1, v.back());
+    }
+    sorted.push_back(std::move(v));
+  }
+  if (y0 > y1) return Status::InvalidArgument("box plot " + path + ": no finite values to draw");
+  y0 = std::min(y0, 0.0);
+  PadRange(&y0, &y1);
+  cv::Mat image(height, width, CV_8UC3, cv::Scalar::all(255));
+  const cv::Rect area(80, 50, width - 80 - 30, height - 50 - 60);
+  auto to_y = [&](double y) {
+    return area.y + area.height - static_cast<int>(std::lround((y - y0) / (y1 - y0) * area.height));
+  };
+  DrawYTicks(image, area, y0, y1, to_y);
+  cv::rectangle(image, area, kBlack, 1);
+  const int slot = area.width / std::max<int>(1, static_cast<int>(groups.size()));
+  for (std::size_t k = 0; k < groups.size(); ++k) {
+    const int centre = area.x + slot * static_cast<int>(k) + slot / 2;
+    PutCentred(image, groups[k].label, {centre, area.y + area.height + 15}, 0.45);
+    const std::vector<double>& v = sorted[k];
+    if (v.empty()) continue;
+    const double q1 = Quantile(v, 0.25), median = Quantile(v, 0.5), q3 = Quantile(v, 0.75);
+    const double reach = 1.5 * (q3 - q1);
+    const double low = *std::lower_bound(v.begin(), v.end(), q1 - reach);
+    const double high = *(std::upper_bound(v.begin(), v.end(), q3 + reach) - 1);
+    const int half = std::max(6, slot / 5);
+    const cv::Scalar colour = SeriesColour(static_cast<int>(k));
+    cv::line(image, {centre, to_y(low)}, {centre, to_y(q1)}, kBlack, 1);
+    cv::line(image, {centre, to_y(q3)}, {centre, to_y(high)}, kBlack, 1);
+    cv::line(image, {centre - half / 2, to_y(low)}, {centre + half / 2, to_y(low)}, kBlack, 1);
+    cv::line(image, {centre - half / 2, to_y(high)}, {centre + half / 2, to_y(high)}, kBlack, 1);
+    cv::rectangle(image, cv::Point(centre - half, to_y(q3)), cv::Point(centre + half, to_y(q1)), colour, cv::FILLED);
+    cv::rectangle(image, cv::Point(centre - half, to_y(q3)), cv::Point(centre + half, to_y(q1)), kBlack, 1);
+    cv::line(image, {centre - half, to_y(median)}, {centre + half, to_y(median)}, kBlack, 2);
+    for (double x : v) {
+      if (x < low || x > high) cv::circle(image, {centre, to_y(x)}, 2, colour, 1, cv::LINE_AA);
+    }
+  }
+  PutCentred(image, labels.title, {width / 2, 22}, 0.6);
+  PutCentred(image, labels.x_label, {area.x + area.width / 2, height - 18}, 0.5);
+  PutVertical(image, labels.y_label, {20, area.y + area.height / 2}, 0.5);
+  return WriteImage(path, image);
 }
 
 }  // namespace retrace::cli

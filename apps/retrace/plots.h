@@ -34,6 +34,18 @@ Status WriteLinePlot(const std::string& path, const std::vector<Series>& series,
 Status WriteHeatMap(const std::string& path, const cv::Mat& values,
                     const std::vector<cv::Point>& marks, const PlotLabels& labels);
 
+// One box per group (median, quartiles, whiskers at 1.5 IQR, outliers as
+// dots), as the paper's Figs. 21-23 show repeat errors.
+struct BoxGroup {
+  std::string label;
+  std::vector<double> values;
+};
+Status WriteBoxPlot(const std::string& path, const std::vector<BoxGroup>& groups, const PlotLabels& labels,
+                    int width = 600, int height = 450);
+
+// imwrite with a message naming the file when it cannot be written.
+Status WriteImage(const std::string& path, const cv::Mat& image);
+
 // A colour per series index that stays readable on white.
 cv::Scalar SeriesColour(int index);
 

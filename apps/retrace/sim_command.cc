@@ -1,17 +1,17 @@
-// `retrace sim teach | repeat | demo`: the closed-loop simulator. The
-// navigator is the same RepeatEngine a real flight uses, fed rendered
+// `retrace sim teach | repeat | demo | batch`: the closed-loop simulator.
+// The navigator is the same RepeatEngine a real flight uses, fed rendered
 // frames and noisy sensors; ground truth only scores it.
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "apps/retrace/cli_support.h"
-#include "apps/retrace/plots.h"
 #include "apps/retrace/sim_command.h"
+#include "apps/retrace/sim_report.h"
 #include "retrace/sim/simulation.h"
 
 namespace retrace::cli {
@@ -24,6 +24,8 @@ struct SimArgs {
   std::string out = "sim-out";
   std::string route;  // default OUT/route.db
   std::string scenario = "nominal";
+  std::string seeds = "1,2,3";
+  std::string scenarios = "all";
   double min_match_fraction = 0.15;
   double eta1 = FunnelLaneOptions{}.eta1;
   bool json = false;
@@ -44,151 +46,150 @@ std::string RoutePath(const SimArgs& args) {
   return args.route.empty() ? (fs::path(args.out) / "route.db").string() : args.route;
 }
 
-Status WriteTruth(const std::string& path, const std::vector<sim::Sample>& samples) {
-  std::ofstream out(path);
-  if (!out) return Status::IoError("cannot write " + path);
-  out << "time_s,x,y,z,heading_deg,segment,state\n";
-  for (const sim::Sample& s : samples) {
-    out << fmt::format("{:.3f},{:.4f},{:.4f},{:.4f},{:.3f},{},{}\n", s.time_s, s.position.x, s.position.y,
-                       s.position.z, s.heading_deg, s.segment, s.state);
-  }
-  return Status::Ok();
-}
-
-Status ReadTruth(const std::string& path, std::vector<sim::Sample>* samples) {
-  std::ifstream in(path);
-  if (!in) return Status::NotFound("no taught ground truth at " + path + " (run `retrace sim teach` first)");
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    sim::Sample s;
-    double segment = 0;
-    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf", &s.time_s, &s.position.x, &s.position.y,
-                    &s.position.z, &s.heading_deg, &segment) != 6) {
-      return Status::CorruptData(path + ": cannot read '" + line + "'");
-    }
-    s.segment = static_cast<int>(segment);
-    samples->push_back(s);
-  }
-  if (samples->size() < 2) return Status::CorruptData(path + " holds no path");
-  return Status::Ok();
-}
-
-nlohmann::json Metrics(const sim::RepeatRun& run) {
-  return {{"scenario", sim::ScenarioName(run.scenario)},
-          {"completed", run.completed},
-          {"time_s", run.time_s},
-          {"frames", run.frames},
-          {"control_rate_hz", run.control_rate_hz},
-          {"step_ms", run.step_ms},
-          {"cross_track_mean_m", run.cross_track_mean_m},
-          {"cross_track_p95_m", run.cross_track_p95_m},
-          {"cross_track_max_m", run.cross_track_max_m},
-          {"altitude_rms_m", run.altitude_rms_m},
-          {"yaw_error_mean_deg", run.yaw_error_mean_deg},
-          {"recovery_s", run.recovery_s}};
-}
-
-Status WriteReport(const fs::path& dir, const std::vector<sim::Sample>& taught, const sim::RepeatRun& run,
-                   const nlohmann::json& metrics) {
-  Series taught_top{"taught", {}, {}, SeriesColour(0)}, repeated_top{"repeated", {}, {}, SeriesColour(3)};
-  Series taught_side{"taught", {}, {}, SeriesColour(0)}, repeated_side{"repeated", {}, {}, SeriesColour(3)};
-  for (const sim::Sample& s : taught) {
-    taught_top.x.push_back(s.position.x);
-    taught_top.y.push_back(s.position.y);
-    taught_side.x.push_back(s.time_s);
-    taught_side.y.push_back(s.position.z);
-  }
-  for (const sim::Sample& s : run.path) {
-    repeated_top.x.push_back(s.position.x);
-    repeated_top.y.push_back(s.position.y);
-    repeated_side.x.push_back(s.time_s * taught.back().time_s / std::max(run.time_s, 1e-9));
-    repeated_side.y.push_back(s.position.z);
-  }
-  Status status = WriteLinePlot((dir / "top_view.png").string(), {taught_top, repeated_top},
-                                {"Top view: taught vs repeated path", "x east (m)", "y north (m)"}, 800, 700);
-  if (status.ok()) {
-    status = WriteLinePlot((dir / "side_view.png").string(), {taught_side, repeated_side},
-                           {"Altitude along the route (repeat time scaled to teach time)", "teach time (s)",
-                            "altitude (m)"});
-  }
-  Series error{"cross-track error (m)", {}, run.cross_track_m, SeriesColour(1)};
-  for (std::size_t i = 0; i < run.cross_track_m.size(); ++i) error.x.push_back(run.path[i].time_s);
-  Series segment{"segment / 10", {}, {}, SeriesColour(2)};
-  for (const sim::Sample& s : run.path) {
-    segment.x.push_back(s.time_s);
-    segment.y.push_back(s.segment / 10.0);
-  }
-  if (status.ok()) {
-    status = WriteLinePlot((dir / "errors.png").string(), {error, segment},
-                           {"Cross-track error and segment over time", "repeat time (s)", "m / segment"});
-  }
+Status Teach(const sim::SimOptions& options, const std::string& out, const std::string& route,
+             std::vector<sim::Sample>* taught) {
+  fs::create_directories(out);
+  std::cerr << fmt::format("sim teach (world seed {}): flying the route and recording keyframes...\n",
+                           options.world.seed);
+  const sim::TeachRun run = sim::SimulateTeach(options, route);
+  if (!run.status.ok()) return run.status;
+  Status status = WriteTruth((fs::path(out) / "teach_truth.csv").string(), run.path);
   if (!status.ok()) return status;
-  std::ofstream html(dir / "index.html");
-  html << "<!doctype html><html><head><meta charset='utf-8'><title>retrace simulated repeat</title>"
-          "<style>body{font-family:sans-serif;margin:2em}td,th{padding:4px 10px;text-align:right}</style>"
-          "</head><body><h1>retrace: simulated teach and repeat</h1><table>";
-  for (auto it = metrics.begin(); it != metrics.end(); ++it) {
-    html << "<tr><th>" << it.key() << "</th><td>" << it.value().dump() << "</td></tr>";
-  }
-  html << "</table><p><img src='top_view.png'></p><p><img src='side_view.png'></p>"
-          "<p><img src='errors.png'></p><p>Data: repeat_truth.csv, teach_truth.csv</p></body></html>\n";
-  return html ? Status::Ok() : Status::IoError("cannot write " + (dir / "index.html").string());
-}
-
-int Teach(const SimArgs& args, std::vector<sim::Sample>* taught) {
-  sim::SimOptions options;
-  Status status = Options(args, &options);
-  if (!status.ok()) return Fail(status);
-  fs::create_directories(args.out);
-  std::cerr << "sim teach: flying the route and recording keyframes...\n";
-  const sim::TeachRun run = sim::SimulateTeach(options, RoutePath(args));
-  if (!run.status.ok()) return Fail(run.status);
-  status = WriteTruth((fs::path(args.out) / "teach_truth.csv").string(), run.path);
-  if (!status.ok()) return Fail(status);
   std::cerr << fmt::format("sim teach: {} keyframes from {} frames ({:.1f} s), render {:.2f} ms/frame\n",
                            run.keyframes, run.frames, run.path.back().time_s, run.render_ms);
   *taught = run.path;
-  return kExitOk;
+  return Status::Ok();
 }
 
-int Repeat(const SimArgs& args, const std::vector<sim::Sample>& taught, sim::Scenario scenario) {
-  sim::SimOptions options;
-  Status status = Options(args, &options);
-  if (!status.ok()) return Fail(status);
+Status Repeat(const sim::SimOptions& options, const std::string& out, const std::string& route,
+              const std::vector<sim::Sample>& taught, sim::Scenario scenario, sim::RepeatRun* run) {
   std::cerr << fmt::format("sim repeat ({}): flying the route back...\n", sim::ScenarioName(scenario));
-  const sim::RepeatRun run = sim::SimulateRepeat(options, RoutePath(args), taught, scenario);
-  if (!run.status.ok()) return Fail(run.status);
-  const fs::path dir = fs::path(args.out) / sim::ScenarioName(scenario);
+  *run = sim::SimulateRepeat(options, route, taught, scenario);
+  if (!run->status.ok()) return run->status;
+  const fs::path dir = fs::path(out) / sim::ScenarioName(scenario);
   fs::create_directories(dir);
-  status = WriteTruth((dir / "repeat_truth.csv").string(), run.path);
-  const nlohmann::json metrics = Metrics(run);
-  if (status.ok()) status = WriteReport(dir, taught, run, metrics);
-  if (!status.ok()) return Fail(status);
+  Status status = WriteTruth((dir / "repeat_truth.csv").string(), run->path);
+  return status.ok() ? WriteRepeatReport(dir.string(), taught, *run) : status;
+}
+
+int PrintRepeat(const SimArgs& args, const sim::RepeatRun& run) {
+  const std::string dir = (fs::path(args.out) / sim::ScenarioName(run.scenario)).string();
   if (args.json) {
-    std::cout << metrics.dump() << "\n";
+    std::cout << RepeatMetrics(run).dump() << "\n";
   } else {
     std::cout << fmt::format(
         "{}: {} in {:.1f} s; cross-track mean {:.2f} m, p95 {:.2f} m, max {:.2f} m; altitude RMS {:.2f} m; "
-        "yaw error {:.1f} deg; {:.1f} Hz control, step {:.2f} ms\nreport: {}/index.html\n",
-        sim::ScenarioName(scenario), run.completed ? "completed" : "NOT completed", run.time_s,
-        run.cross_track_mean_m, run.cross_track_p95_m, run.cross_track_max_m, run.altitude_rms_m,
-        run.yaw_error_mean_deg, run.control_rate_hz, run.step_ms, dir.string());
+        "yaw RMS {:.1f} deg; recovery {:.1f} s; {:.1f} Hz control, step {:.2f} ms, render {:.0f} fps\n"
+        "report: {}/index.html\n",
+        sim::ScenarioName(run.scenario), run.completed ? "completed" : "NOT completed", run.time_s,
+        run.cross_track_mean_m, run.cross_track_p95_m, run.cross_track_max_m, run.altitude_rms_m, run.yaw_rms_deg,
+        run.recovery_s, run.control_rate_hz, run.step_ms, run.render_fps, dir);
   }
   return run.completed ? kExitOk : Fail("the simulated repeat did not reach the end of the route");
 }
 
-sim::Scenario ParseScenario(const std::string& name) {
-  if (name == "start-offset") return sim::Scenario::kStartOffset;
-  if (name == "kidnapped") return sim::Scenario::kKidnapped;
-  if (name == "collision") return sim::Scenario::kCollision;
-  return sim::Scenario::kNominal;
+Status ParseList(const std::string& text, const std::string& what, std::vector<std::string>* items) {
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) items->push_back(item);
+  }
+  if (items->empty()) return Status::InvalidArgument("sim batch: no " + what + " in '" + text + "'");
+  return Status::Ok();
+}
+
+Status ParseBatch(const SimArgs& args, std::vector<std::uint64_t>* seeds, std::vector<sim::Scenario>* scenarios) {
+  std::vector<std::string> items;
+  Status status = ParseList(args.seeds, "seeds", &items);
+  if (!status.ok()) return status;
+  for (const std::string& item : items) {
+    std::size_t used = 0;
+    unsigned long long seed = 0;
+    try {
+      seed = std::stoull(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size()) return Status::InvalidArgument("sim batch: '" + item + "' is not a seed (an integer)");
+    seeds->push_back(seed);
+  }
+  if (args.scenarios == "all") {
+    scenarios->assign(std::begin(sim::kAllScenarios), std::end(sim::kAllScenarios));
+    return Status::Ok();
+  }
+  items.clear();
+  status = ParseList(args.scenarios, "scenarios", &items);
+  for (const std::string& item : items) {
+    sim::Scenario scenario;
+    if (!sim::ParseScenario(item, &scenario)) {
+      return Status::InvalidArgument("sim batch: unknown scenario '" + item +
+                                     "' (nominal, start-offset, kidnapped, collision, lighting, occluders)");
+    }
+    scenarios->push_back(scenario);
+  }
+  return status;
+}
+
+// N seeds x the scenarios: one teach per seed (each seed is its own world),
+// then every scenario's repeat; a summary row per flight.
+int Batch(const SimArgs& args) {
+  std::vector<std::uint64_t> seeds;
+  std::vector<sim::Scenario> scenarios;
+  Status status = ParseBatch(args, &seeds, &scenarios);
+  if (!status.ok()) return Fail(status);
+  sim::SimOptions options;
+  status = Options(args, &options);
+  if (!status.ok()) return Fail(status);
+  nlohmann::json rows = nlohmann::json::array();
+  ProgressBar progress("sim batch", static_cast<int>(seeds.size() * (scenarios.size() + 1)));
+  for (std::uint64_t seed : seeds) {
+    options.world.seed = seed;
+    const std::string out = (fs::path(args.out) / fmt::format("seed-{}", seed)).string();
+    const std::string route = (fs::path(out) / "route.db").string();
+    std::vector<sim::Sample> taught;
+    status = Teach(options, out, route, &taught);
+    progress.Advance();
+    for (sim::Scenario scenario : scenarios) {
+      sim::RepeatRun run;
+      if (status.ok()) status = Repeat(options, out, route, taught, scenario, &run);
+      progress.Advance();
+      // The single-run metrics plus the batch's own keys; `fps` is the whole
+      // loop's rate (render + engine), frames per wall-clock second.
+      nlohmann::json row = RepeatMetrics(run);
+      row["seed"] = seed;
+      row["scenario"] = sim::ScenarioName(scenario);
+      row["completed"] = status.ok() && run.completed;
+      row["fps"] = run.control_rate_hz;
+      if (!status.ok()) row["error"] = status.ToString();
+      rows.push_back(row);
+      if (!status.ok() && status.code() == StatusCode::kFailedPrecondition) break;  // no EGL: nothing will run
+      status = Status::Ok();
+    }
+  }
+  progress.Finish();
+  if (args.json) {
+    std::cout << rows.dump() << "\n";
+  } else {
+    std::cout << fmt::format("{:>6} {:<13} {:>9} {:>11} {:>10} {:>9} {:>8} {:>10} {:>6}\n", "seed", "scenario",
+                             "completed", "xtrack_mean", "xtrack_max", "alt_rms", "yaw_rms", "recovery_s", "fps");
+    for (const nlohmann::json& row : rows) {
+      std::cout << fmt::format("{:>6} {:<13} {:>9} {:>11.2f} {:>10.2f} {:>9.2f} {:>8.1f} {:>10.1f} {:>6.1f}\n",
+                               row["seed"].get<std::uint64_t>(), row["scenario"].get<std::string>(),
+                               row["completed"].get<bool>() ? "yes" : "NO", row["cross_track_mean_m"].get<double>(),
+                               row["cross_track_max_m"].get<double>(), row["altitude_rms_m"].get<double>(),
+                               row["yaw_rms_deg"].get<double>(), row["recovery_s"].get<double>(),
+                               row["fps"].get<double>());
+    }
+  }
+  int completed = 0;
+  for (const nlohmann::json& row : rows) completed += row["completed"].get<bool>() ? 1 : 0;
+  std::cerr << fmt::format("sim batch: {} of {} flights completed\n", completed, rows.size());
+  return completed == static_cast<int>(rows.size()) ? kExitOk : Fail("some simulated flights did not complete");
 }
 
 void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_option("--world", args->world_file, "World JSON file (seed, rocks, trees, route waypoints)");
   cmd->add_option("--out", args->out, "Folder for the route, ground truth and reports")->capture_default_str();
-  cmd->add_option("--route", args->route, "Route file (default OUT/route.db)");
   cmd->add_option("--min-match-fraction", args->min_match_fraction,
                   "Teach: a new keyframe when fewer of the last keyframe's features match (20 Hz frames "
                   "change little, so the simulator keys more densely than a hand-held walk)")
@@ -196,7 +197,7 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_option("--eta1", args->eta1, "Repeat: trust in vision against the magnetometer (Eq. 14)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
-  cmd->add_flag("--json", args->json, "Print one JSON object with the metrics");
+  cmd->add_flag("--json", args->json, "Print JSON with the metrics");
 }
 
 }  // namespace
@@ -205,29 +206,56 @@ void AddSimCommand(CLI::App& app, int* exit_code) {
   CLI::App* sim = app.add_subcommand("sim", "Closed-loop simulator: teach and repeat a route headless (EGL)");
   sim->require_subcommand(1);
   auto args = std::make_shared<SimArgs>();
+  auto load = [args](sim::SimOptions* options) { return Options(*args, options); };
+
   CLI::App* teach = sim->add_subcommand("teach", "A scripted pilot flies the world's route and records it");
   CommonOptions(teach, args.get());
-  teach->callback([args, exit_code] {
+  teach->add_option("--route", args->route, "Route file (default OUT/route.db)");
+  teach->callback([args, exit_code, load] {
+    sim::SimOptions options;
     std::vector<sim::Sample> taught;
-    *exit_code = Teach(*args, &taught);
+    Status status = load(&options);
+    if (status.ok()) status = Teach(options, args->out, RoutePath(*args), &taught);
+    *exit_code = status.ok() ? kExitOk : Fail(status);
   });
+
   CLI::App* repeat = sim->add_subcommand("repeat", "Fly a taught route with the repeat engine in the loop");
   CommonOptions(repeat, args.get());
-  repeat->add_option("--scenario", args->scenario, "nominal, start-offset, kidnapped or collision")
-      ->check(CLI::IsMember({"nominal", "start-offset", "kidnapped", "collision"}))
+  repeat->add_option("--route", args->route, "Route file (default OUT/route.db)");
+  repeat->add_option("--scenario", args->scenario, "nominal, start-offset, kidnapped, collision, lighting or occluders")
+      ->check(CLI::IsMember({"nominal", "start-offset", "kidnapped", "collision", "lighting", "occluders"}))
       ->capture_default_str();
-  repeat->callback([args, exit_code] {
+  repeat->callback([args, exit_code, load] {
+    sim::SimOptions options;
     std::vector<sim::Sample> taught;
-    const Status status = ReadTruth((fs::path(args->out) / "teach_truth.csv").string(), &taught);
-    *exit_code = status.ok() ? Repeat(*args, taught, ParseScenario(args->scenario)) : Fail(status);
+    sim::Scenario scenario = sim::Scenario::kNominal;
+    sim::ParseScenario(args->scenario, &scenario);
+    sim::RepeatRun run;
+    Status status = load(&options);
+    if (status.ok()) status = ReadTruth((fs::path(args->out) / "teach_truth.csv").string(), &taught);
+    if (status.ok()) status = Repeat(options, args->out, RoutePath(*args), taught, scenario, &run);
+    *exit_code = status.ok() ? PrintRepeat(*args, run) : Fail(status);
   });
+
   CLI::App* demo = sim->add_subcommand("demo", "Teach, then a nominal repeat, then the report");
   CommonOptions(demo, args.get());
-  demo->callback([args, exit_code] {
+  demo->callback([args, exit_code, load] {
+    sim::SimOptions options;
     std::vector<sim::Sample> taught;
-    *exit_code = Teach(*args, &taught);
-    if (*exit_code == kExitOk) *exit_code = Repeat(*args, taught, sim::Scenario::kNominal);
+    sim::RepeatRun run;
+    Status status = load(&options);
+    if (status.ok()) status = Teach(options, args->out, RoutePath(*args), &taught);
+    if (status.ok()) status = Repeat(options, args->out, RoutePath(*args), taught, sim::Scenario::kNominal, &run);
+    *exit_code = status.ok() ? PrintRepeat(*args, run) : Fail(status);
   });
+
+  CLI::App* batch = sim->add_subcommand(
+      "batch", "N seeds x scenarios: teach each seed's world, repeat every scenario, print a summary table");
+  CommonOptions(batch, args.get());
+  batch->add_option("--seeds", args->seeds, "World seeds, comma-separated")->capture_default_str();
+  batch->add_option("--scenarios", args->scenarios, "all, or a comma-separated list of scenarios")
+      ->capture_default_str();
+  batch->callback([args, exit_code] { *exit_code = Batch(*args); });
 }
 
 }  // namespace retrace::cli

@@ -12,6 +12,9 @@
 #include "apps/retrace/route_commands.h"
 #include "apps/retrace/telemetry_csv.h"
 #include "retrace/route/teach_recorder.h"
+#ifdef RETRACE_HAVE_ROS_BAG
+#include "retrace_ros/bag_import.h"
+#endif
 
 namespace retrace::cli {
 namespace {
@@ -20,6 +23,7 @@ struct TeachArgs {
   std::string images;
   std::string video;
   std::string telemetry;
+  std::string bag, image_topic, heading_topic, altitude_topic;
   std::string out;
   bool overwrite = false;
   TeachOptions options;
@@ -27,7 +31,67 @@ struct TeachArgs {
   bool verbose = false;
 };
 
+int Report(const TeachArgs& args, int frames, int skipped, int keyframes) {
+  if (args.json) {
+    std::cout << nlohmann::json{{"route", args.out}, {"frames", frames}, {"skipped", skipped},
+                                {"keyframes", keyframes}}
+                     .dump()
+              << "\n";
+  } else {
+    std::cout << fmt::format("{}: {} keyframes from {} frames ({} skipped)\n", args.out, keyframes, frames, skipped);
+  }
+  return kExitOk;
+}
+
+// A recorded ROS flight: frames and telemetry from the bag's topics.
+int RunBagTeach(const TeachArgs& args) {
+#ifdef RETRACE_HAVE_ROS_BAG
+  ros_adapter::BagImportOptions options;
+  options.bag = args.bag;
+  if (!args.image_topic.empty()) options.image_topic = args.image_topic;
+  if (!args.heading_topic.empty()) options.heading_topic = args.heading_topic;
+  if (!args.altitude_topic.empty()) options.altitude_topic = args.altitude_topic;
+  Status status = options.Check();
+  if (!status.ok()) return Fail(status);
+  if (!std::filesystem::exists(args.bag)) return Fail("no such bag file: " + args.bag);
+  TeachRecorder teach;
+  RouteInfo info;
+  info.metadata["source"] = args.bag;
+  info.metadata["image_topic"] = options.image_topic;
+  status = teach.Start(args.out, args.options, info, args.overwrite);
+  if (!status.ok()) return Fail(status);
+  ros_adapter::BagImportResult result;
+  {
+    std::unique_ptr<ProgressBar> progress;
+    result = ros_adapter::ImportBag(options, &teach, [&](int done, int total) {
+      if (!progress) progress = std::make_unique<ProgressBar>("teach (bag)", total);
+      progress->Advance();
+      (void)done;
+    });
+  }
+  if (!result.first_skip_reason.empty()) {
+    std::cerr << fmt::format("{} frame(s) skipped; the first because: {}\n", result.skipped, result.first_skip_reason);
+  }
+  const Status finished = teach.Finish();
+  if (!result.status.ok()) {
+    return Fail(result.status.message() + " (" + std::to_string(teach.keyframes()) + " keyframes kept in " + args.out + ")");
+  }
+  if (!finished.ok()) return Fail(finished);
+  return Report(args, result.frames, result.skipped, teach.keyframes());
+#else
+  return Fail("this retrace was built without ROS (RETRACE_ROS=OFF), so it cannot read " + args.bag +
+              "; install ROS 1 (scripts/retrace.sh does) and rebuild");
+#endif
+}
+
 int RunTeach(const TeachArgs& args) {
+  if (!args.bag.empty()) {
+    if (!args.images.empty() || !args.video.empty() || !args.telemetry.empty()) {
+      return Fail("--bag brings its own frames and telemetry; drop --images, --video and --telemetry");
+    }
+    return RunBagTeach(args);
+  }
+  if (args.telemetry.empty()) return Fail("--telemetry CSV is required (or --bag FLIGHT.bag)");
   if (args.images.empty() == args.video.empty()) return Fail("give exactly one of --images DIR and --video FILE");
   std::vector<TelemetryRow> rows;
   Status status = ReadTelemetryCsv(args.telemetry, &rows);
@@ -96,25 +160,21 @@ int RunTeach(const TeachArgs& args) {
   status = teach.Finish();
   const int keyframes = teach.keyframes();
   if (!status.ok()) return Fail(status.message() + " (" + std::to_string(keyframes) + " keyframes kept in " + args.out + ")");
-  if (args.json) {
-    std::cout << nlohmann::json{{"route", args.out}, {"frames", frames}, {"skipped", skipped},
-                                {"keyframes", keyframes}}
-                     .dump()
-              << "\n";
-  } else {
-    std::cout << fmt::format("{}: {} keyframes from {} frames ({} skipped)\n", args.out, keyframes, frames, skipped);
-  }
-  return kExitOk;
+  return Report(args, frames, skipped, keyframes);
 }
 
 }  // namespace
 
 void AddTeachCommand(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<TeachArgs>();
-  CLI::App* cmd = app.add_subcommand("teach", "Record a route from a teach flight (images or video + telemetry)");
+  CLI::App* cmd = app.add_subcommand("teach", "Record a route from a teach flight (images or video + telemetry CSV, or a ROS bag)");
   cmd->add_option("--images", args->images, "Folder of the flight's images");
   cmd->add_option("--video", args->video, "Video of the flight; the CSV's image column is the frame index");
-  cmd->add_option("--telemetry", args->telemetry, "CSV: image,timestamp,heading_deg,altitude_m")->required();
+  cmd->add_option("--telemetry", args->telemetry, "CSV: image,timestamp,heading_deg,altitude_m");
+  cmd->add_option("--bag", args->bag, "A recorded ROS flight (rosbag) instead of images + CSV");
+  cmd->add_option("--image-topic", args->image_topic, "Bag: camera topic (default ardrone/front/image_raw)");
+  cmd->add_option("--heading-topic", args->heading_topic, "Bag: sensor_msgs/Imu or std_msgs/Float64 degrees (default ardrone/imu)");
+  cmd->add_option("--altitude-topic", args->altitude_topic, "Bag: sensor_msgs/Range or std_msgs/Float64 metres (default sonar_height)");
   cmd->add_option("--out", args->out, "Route file to create")->required();
   cmd->add_flag("--overwrite", args->overwrite, "Replace an existing route file");
   cmd->add_option("--min-match-fraction", args->options.min_match_fraction,

@@ -1,0 +1,150 @@
+#include "apps/retrace/sim_report.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+#include "apps/retrace/plots.h"
+
+namespace retrace::cli {
+
+namespace fs = std::filesystem;
+
+Status WriteTruth(const std::string& path, const std::vector<sim::Sample>& samples) {
+  std::ofstream out(path);
+  if (!out) return Status::IoError("cannot write " + path);
+  out << "time_s,x,y,z,heading_deg,segment,state\n";
+  for (const sim::Sample& s : samples) {
+    out << fmt::format("{:.3f},{:.4f},{:.4f},{:.4f},{:.3f},{},{}\n", s.time_s, s.position.x, s.position.y,
+                       s.position.z, s.heading_deg, s.segment, s.state);
+  }
+  return Status::Ok();
+}
+
+Status ReadTruth(const std::string& path, std::vector<sim::Sample>* samples) {
+  std::ifstream in(path);
+  if (!in) return Status::NotFound("no taught ground truth at " + path + " (run `retrace sim teach` first)");
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    sim::Sample s;
+    double segment = 0;
+    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf", &s.time_s, &s.position.x, &s.position.y,
+                    &s.position.z, &s.heading_deg, &segment) != 6) {
+      return Status::CorruptData(path + ": cannot read '" + line + "'");
+    }
+    s.segment = static_cast<int>(segment);
+    samples->push_back(s);
+  }
+  if (samples->size() < 2) return Status::CorruptData(path + " holds no path");
+  return Status::Ok();
+}
+
+nlohmann::json RepeatMetrics(const sim::RepeatRun& run) {
+  return {{"scenario", sim::ScenarioName(run.scenario)},
+          {"completed", run.completed},
+          {"time_s", run.time_s},
+          {"frames", run.frames},
+          {"control_rate_hz", run.control_rate_hz},
+          {"step_ms", run.step_ms},
+          {"cross_track_mean_m", run.cross_track_mean_m},
+          {"cross_track_p95_m", run.cross_track_p95_m},
+          {"cross_track_max_m", run.cross_track_max_m},
+          {"altitude_rms_m", run.altitude_rms_m},
+          {"yaw_error_mean_deg", run.yaw_error_mean_deg},
+          {"yaw_rms_deg", run.yaw_rms_deg},
+          {"recovery_s", run.recovery_s},
+          {"render_fps", run.render_fps}};
+}
+
+namespace {
+
+// The Fig. 20 strip: each snapshot with its matched features (yellow) and
+// where they sat in the end keyframe (a line back to it), side by side.
+Status WriteMatchStrip(const fs::path& path, const std::vector<sim::Snapshot>& snapshots) {
+  if (snapshots.empty()) return Status::Ok();
+  std::vector<cv::Mat> tiles;
+  for (const sim::Snapshot& s : snapshots) {
+    cv::Mat tile;
+    cv::cvtColor(s.frame, tile, cv::COLOR_GRAY2BGR);
+    for (std::size_t i = 0; i < s.matched_points.size() && i < s.keyframe_points.size(); ++i) {
+      cv::line(tile, s.keyframe_points[i], s.matched_points[i], {255, 160, 0}, 1, cv::LINE_AA);
+      cv::circle(tile, s.matched_points[i], 3, {0, 230, 255}, 1, cv::LINE_AA);
+    }
+    cv::putText(tile, fmt::format("t {:.1f} s  segment {}  {} matches", s.time_s, s.segment, s.matched_points.size()),
+                {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {255, 255, 255}, 1, cv::LINE_AA);
+    tiles.push_back(tile);
+  }
+  cv::Mat strip;
+  cv::vconcat(tiles, strip);
+  return WriteImage(path.string(), strip);
+}
+
+}  // namespace
+
+Status WriteRepeatReport(const std::string& directory, const std::vector<sim::Sample>& taught,
+                         const sim::RepeatRun& run) {
+  const fs::path dir(directory);
+  Series taught_top{"taught", {}, {}, SeriesColour(0)}, repeated_top{"repeated", {}, {}, SeriesColour(3)};
+  Series taught_side{"taught", {}, {}, SeriesColour(0)}, repeated_side{"repeated", {}, {}, SeriesColour(3)};
+  for (const sim::Sample& s : taught) {
+    taught_top.x.push_back(s.position.x);
+    taught_top.y.push_back(s.position.y);
+    taught_side.x.push_back(s.time_s);
+    taught_side.y.push_back(s.position.z);
+  }
+  for (const sim::Sample& s : run.path) {
+    repeated_top.x.push_back(s.position.x);
+    repeated_top.y.push_back(s.position.y);
+    repeated_side.x.push_back(s.time_s * taught.back().time_s / std::max(run.time_s, 1e-9));
+    repeated_side.y.push_back(s.position.z);
+  }
+  Status status = WriteLinePlot((dir / "top_view.png").string(), {taught_top, repeated_top},
+                                {"Top view: taught vs repeated path", "x east (m)", "y north (m)"}, 800, 700);
+  if (status.ok()) {
+    status = WriteLinePlot((dir / "side_view.png").string(), {taught_side, repeated_side},
+                           {"Altitude along the route (repeat time scaled to teach time)", "teach time (s)",
+                            "altitude (m)"});
+  }
+  Series error{"cross-track error (m)", {}, run.cross_track_m, SeriesColour(1)};
+  for (std::size_t i = 0; i < run.cross_track_m.size(); ++i) error.x.push_back(run.path[i].time_s);
+  Series segment{"segment / 10", {}, {}, SeriesColour(2)};
+  for (const sim::Sample& s : run.path) {
+    segment.x.push_back(s.time_s);
+    segment.y.push_back(s.segment / 10.0);
+  }
+  if (status.ok()) {
+    status = WriteLinePlot((dir / "errors.png").string(), {error, segment},
+                           {"Cross-track error and segment over time", "repeat time (s)", "m / segment"});
+  }
+  if (status.ok()) {
+    status = WriteBoxPlot((dir / "box_position.png").string(),
+                          {{"cross-track", run.cross_track_m}, {"altitude", run.altitude_error_m}},
+                          {"Position errors against the taught path", "", "error (m)"});
+  }
+  if (status.ok()) {
+    status = WriteBoxPlot((dir / "box_yaw.png").string(), {{"yaw", run.yaw_error_deg}},
+                          {"Yaw error against the taught path", "", "error (deg)"}, 360);
+  }
+  if (status.ok()) status = WriteMatchStrip(dir / "matches.png", run.snapshots);
+  if (!status.ok()) return status;
+  const nlohmann::json metrics = RepeatMetrics(run);
+  std::ofstream html(dir / "index.html");
+  html << "<!doctype html><html><head><meta charset='utf-8'><title>retrace simulated repeat</title>"
+          "<style>body{font-family:sans-serif;margin:2em}td,th{padding:4px 10px;text-align:right}</style>"
+          "</head><body><h1>retrace: simulated teach and repeat</h1><table>";
+  for (auto it = metrics.begin(); it != metrics.end(); ++it) {
+    html << "<tr><th>" << it.key() << "</th><td>" << it.value().dump() << "</td></tr>";
+  }
+  html << "</table><p><img src='top_view.png'></p><p><img src='side_view.png'></p>"
+          "<p><img src='errors.png'></p><p><img src='box_position.png'> <img src='box_yaw.png'></p>"
+          "<h2>Matched features (Fig. 20)</h2><p><img src='matches.png'></p>"
+          "<p>Data: repeat_truth.csv, teach_truth.csv</p></body></html>\n";
+  return html ? Status::Ok() : Status::IoError("cannot write " + (dir / "index.html").string());
+}
+
+
+}  // namespace retrace::cli

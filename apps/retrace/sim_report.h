@@ -1,0 +1,24 @@
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "retrace/core/status.h"
+#include "retrace/sim/simulation.h"
+
+namespace retrace::cli {
+
+// Ground truth as CSV: time_s,x,y,z,heading_deg,segment,state.
+Status WriteTruth(const std::string& path, const std::vector<sim::Sample>& samples);
+Status ReadTruth(const std::string& path, std::vector<sim::Sample>* samples);
+
+// The figures of one simulated repeat, keys as `retrace sim --json` prints them.
+nlohmann::json RepeatMetrics(const sim::RepeatRun& run);
+
+// DIR/index.html with top and side views, errors over time, box plots of
+// the errors (Figs. 21-23) and the strip of matched features (Fig. 20).
+Status WriteRepeatReport(const std::string& dir, const std::vector<sim::Sample>& taught, const sim::RepeatRun& run);
+
+}  // namespace retrace::cli
