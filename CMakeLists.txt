@@ -25,6 +25,15 @@ set(RETRACE_SHARED_DATA "${_retrace_data_default}" CACHE PATH "Folder of the rea
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(RetraceTargets)
+include(RetraceRos)
+# The ROS 1 adapter (ros/): on when Debian's ROS packages are found, so the
+# library builds and tests without ROS installed.
+option(RETRACE_ROS "Build the ROS 1 node, the simulator node and bag import" ${RETRACE_ROS_AVAILABLE})
+if(RETRACE_ROS AND NOT RETRACE_ROS_AVAILABLE)
+  message(FATAL_ERROR "RETRACE_ROS is on but ROS 1 was not found; install it with\n"
+    "  apt-get install ros-core-dev libcv-bridge-dev libimage-transport-dev python3-roslaunch\n"
+    "or configure with -DRETRACE_ROS=OFF")
+endif()
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d videoio)
 find_package(hwy REQUIRED)
@@ -36,6 +45,9 @@ if(RETRACE_BUILD_TESTS)
 endif()
 
 add_subdirectory(src)
+if(RETRACE_ROS)
+  add_subdirectory(ros)
+endif()
 
 if(RETRACE_BUILD_APPS)
   add_subdirectory(apps)

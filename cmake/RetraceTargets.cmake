@@ -42,13 +42,14 @@ function(retrace_add_module name)
   set_property(GLOBAL APPEND PROPERTY RETRACE_MODULES retrace_${name})
 endfunction()
 
-# retrace_add_test(NAME SOURCES ... DEPS ...): one gtest binary per module.
+# retrace_add_test(NAME SOURCES ... DEPS ... [PREFIX p]): one gtest binary
+# per module; PREFIX goes before every ctest name (e.g. "ros.").
 function(retrace_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "PREFIX" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main
     retrace_build_settings)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${ARG_PREFIX}"
     PROPERTIES ENVIRONMENT "RETRACE_SHARED_DATA=${RETRACE_SHARED_DATA}")
 endfunction()

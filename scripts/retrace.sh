@@ -5,7 +5,9 @@
 #   scripts/retrace.sh test   install what is missing, build, run every test
 #                             (Release with warnings as errors, then again
 #                             under AddressSanitizer + UBSan, then the route
-#                             reader under libFuzzer for a bounded time)
+#                             reader under libFuzzer for a bounded time);
+#                             the ROS tests (ctest names "ros.*") run in the
+#                             Release pass, against a private rosmaster
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -19,6 +21,7 @@ packages=(
   clang       # libFuzzer for the route-reader fuzz target
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri  # headless OpenGL (llvmpipe) for the simulator
   opencv-doc  # standard test images: graf1/graf3 + H1to3p.xml, leuvenA/B
+  ros-core-dev libcv-bridge-dev libimage-transport-dev python3-roslaunch  # ROS 1: retrace_node, bags, rosmaster
 )
 
 install_missing() {
@@ -48,7 +51,7 @@ build() {  # build DIR [cmake args...]
 fuzz_route_reader() {
   local seconds="$1" corpus=build/fuzz/corpus samples=/usr/share/doc/opencv-doc/examples/data
   CXX=clang++ build build/fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
-    -DRETRACE_FUZZ=ON -DRETRACE_BUILD_TESTS=OFF -DRETRACE_BUILD_APPS=OFF -DRETRACE_BUILD_BENCHMARKS=OFF
+    -DRETRACE_FUZZ=ON -DRETRACE_BUILD_TESTS=OFF -DRETRACE_BUILD_APPS=OFF -DRETRACE_BUILD_BENCHMARKS=OFF -DRETRACE_ROS=OFF
   mkdir -p "$corpus" build/fuzz/seed
   printf 'image,timestamp,heading_deg,altitude_m\nleuvenA.jpg,0,90,1.5\nleuvenB.jpg,1,91,1.6\n' \
     > build/fuzz/seed/telemetry.csv
@@ -73,9 +76,11 @@ case "${1:-}" in
     install_missing
     build build/release -DCMAKE_BUILD_TYPE=Release -DRETRACE_WERROR=ON
     ctest --test-dir build/release --output-on-failure -j "$jobs"
-    # Sanitizers: no benchmarks needed there, and -O1 keeps it quick.
+    # Sanitizers: no benchmarks needed there, and -O1 keeps it quick. The
+    # ROS adapter is left out: ROS's own libraries are not instrumented, and
+    # its real-time loop test measures a 20 Hz flight the sanitizers slow.
     build build/asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
-      -DRETRACE_WERROR=ON -DRETRACE_SANITIZE=ON -DRETRACE_BUILD_BENCHMARKS=OFF
+      -DRETRACE_WERROR=ON -DRETRACE_SANITIZE=ON -DRETRACE_BUILD_BENCHMARKS=OFF -DRETRACE_ROS=OFF
     # Mesa's llvmpipe keeps some allocations for the life of the process;
     # the suppressions name only its libraries, never retrace's.
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \

@@ -1,0 +1,60 @@
+# The ROS 1 adapter: thin nodes over the public API. No ROS include
+# outside this folder; bag_import.h is ROS-free for the CLI.
+find_package(nlohmann_json 3 REQUIRED)
+
+# ROS-free: the node's mode machine, testable without a ROS master.
+add_library(retrace_ros_navigator STATIC src/navigator.cc)
+target_include_directories(retrace_ros_navigator PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(retrace_ros_navigator PUBLIC retrace::repeat retrace::route PRIVATE opencv_imgproc
+  retrace_build_settings)
+
+add_library(retrace_ros_conversions STATIC src/conversions.cc)
+target_include_directories(retrace_ros_conversions PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(retrace_ros_conversions PUBLIC retrace_ros_deps retrace::core PRIVATE opencv_imgcodecs
+  retrace_build_settings)
+
+# The bag is read by C++17 code (ROS headers) and turned into a route by
+# C++20 code (retrace headers); bag_reader.h is the seam.
+add_library(retrace_ros_bag_reader STATIC src/bag_reader.cc)
+target_include_directories(retrace_ros_bag_reader PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(retrace_ros_bag_reader PUBLIC opencv_core PRIVATE retrace_ros_conversions retrace::core
+  opencv_imgproc retrace_build_settings)
+add_library(retrace_ros_bag STATIC src/bag_import.cc)
+target_include_directories(retrace_ros_bag PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(retrace_ros_bag PUBLIC retrace::route PRIVATE retrace_ros_bag_reader retrace_build_settings)
+
+add_executable(retrace_node src/retrace_node_main.cc src/retrace_node.cc)
+target_link_libraries(retrace_node PRIVATE retrace_ros_navigator retrace_ros_conversions
+  nlohmann_json::nlohmann_json opencv_imgproc retrace_build_settings)
+
+add_executable(retrace_sim_node src/sim_node_main.cc)
+target_link_libraries(retrace_sim_node PRIVATE retrace::sim retrace_ros_deps retrace_build_settings)
+
+# See cmake/RetraceRos.cmake: ROS 1 headers do not compile as C++20.
+set(ros_facing retrace_ros_conversions retrace_ros_bag_reader retrace_node retrace_sim_node)
+if(RETRACE_BUILD_TESTS AND RETRACE_BUILD_APPS)
+  list(APPEND ros_facing ros_graph_test)
+endif()
+
+install(TARGETS retrace_node retrace_sim_node RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES package.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/retrace)
+install(DIRECTORY launch DESTINATION ${CMAKE_INSTALL_DATADIR}/retrace)
+
+if(RETRACE_BUILD_TESTS)
+  # ctest names start "ros.": `ctest -R '^ros\.'` runs them all.
+  retrace_add_test(ros_navigator_test PREFIX "ros." SOURCES src/navigator_test.cc
+    DEPS retrace_ros_navigator retrace::sim)
+  if(RETRACE_BUILD_APPS)
+  retrace_add_test(ros_graph_test PREFIX "ros." SOURCES test/ros_graph_test.cc test/ros_test_support.cc
+    DEPS retrace_ros_deps retrace::sim nlohmann_json::nlohmann_json)
+  target_compile_definitions(ros_graph_test PRIVATE
+    RETRACE_NODE="$<TARGET_FILE:retrace_node>" RETRACE_SIM_NODE="$<TARGET_FILE:retrace_sim_node>"
+    RETRACE_ROSMASTER="${RETRACE_ROSMASTER}")
+  add_dependencies(ros_graph_test retrace_node retrace_sim_node)
+  # The test drives the CLI for what its C++17 code cannot include.
+  target_compile_definitions(ros_graph_test PRIVATE RETRACE_CLI="$<TARGET_FILE:retrace_cli>")
+  add_dependencies(ros_graph_test retrace_cli)
+  endif()
+endif()
+
+set_target_properties(${ros_facing} PROPERTIES CXX_STANDARD 17)

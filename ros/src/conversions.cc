@@ -1,0 +1,38 @@
+#include "ros/src/conversions.h"
+
+#include <cmath>
+
+#include <cv_bridge/cv_bridge.h>
+#include <opencv2/imgcodecs.hpp>
+
+namespace retrace::ros_adapter {
+
+double CompassFromImu(const sensor_msgs::Imu& imu) {
+  const auto& q = imu.orientation;
+  const double yaw = std::atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z));
+  const double heading = std::fmod(90 - yaw * 180 / M_PI, 360.0);
+  return heading < 0 ? heading + 360 : heading;
+}
+
+Status FrameFromMessage(const sensor_msgs::Image& message, cv::Mat* image) {
+  try {
+    const bool grey = message.encoding == "mono8";
+    // A copy: the frame outlives the message on the worker thread.
+    *image = cv_bridge::toCvCopy(message, grey ? "mono8" : "bgr8")->image;
+    return Status::Ok();
+  } catch (const cv_bridge::Exception& e) {
+    return Status::InvalidArgument("camera frame with encoding '" + message.encoding + "' cannot be read: " + e.what());
+  }
+}
+
+Status FrameFromMessage(const sensor_msgs::CompressedImage& message, cv::Mat* image) {
+  try {
+    *image = cv::imdecode(message.data, cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception&) {
+    image->release();
+  }
+  if (image->empty()) return Status::InvalidArgument("compressed camera frame (" + message.format + ") cannot be decoded");
+  return Status::Ok();
+}
+
+}  // namespace retrace::ros_adapter

@@ -1,0 +1,276 @@
+#include "ros/src/retrace_node.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+#include <cv_bridge/cv_bridge.h>
+#include <opencv2/imgproc.hpp>
+#include <std_msgs/String.h>
+
+#include "ros/src/conversions.h"
+
+namespace retrace::ros_adapter {
+namespace {
+
+double Seconds(const ros::Time& stamp) { return stamp.toSec(); }
+
+// A message stamp, or the time it arrived where the publisher left it empty.
+ros::Time StampOrNow(const ros::Time& stamp) { return stamp.isZero() ? ros::Time::now() : stamp; }
+
+}  // namespace
+
+Status ReadParams(const ros::NodeHandle& p, NodeParams* params) {
+  p.param("image_topic", params->image_topic, params->image_topic);
+  p.param("compressed", params->compressed, params->compressed);
+  p.param("heading_topic", params->heading_topic, params->heading_topic);
+  p.param("heading_type", params->heading_type, params->heading_type);
+  p.param("altitude_topic", params->altitude_topic, params->altitude_topic);
+  p.param("altitude_type", params->altitude_type, params->altitude_type);
+  p.param("cmd_vel_topic", params->cmd_vel_topic, params->cmd_vel_topic);
+  p.param("route", params->route, params->route);
+  p.param("mode", params->mode, params->mode);
+  p.param("overwrite", params->overwrite, params->overwrite);
+  // Unset parameters keep the library's defaults.
+  NavigatorOptions& n = params->navigator;
+  auto optional = [&p](const char* name, std::optional<double>* value) {
+    double v = 0;
+    if (p.getParam(name, v)) *value = v;
+  };
+  optional("cruise_speed", &n.cruise_speed_mps);
+  optional("eta1", &n.eta1);
+  optional("eta2", &n.eta2);
+  optional("min_match_fraction", &n.min_match_fraction);
+  optional("yaw_gain", &n.yaw_gain_per_s);
+  optional("climb_gain", &n.climb_gain_per_s);
+  p.param("max_telemetry_age", n.max_telemetry_age_s, n.max_telemetry_age_s);
+  if (params->heading_type != "imu" && params->heading_type != "float64") {
+    return Status::InvalidArgument("~heading_type must be 'imu' or 'float64', not '" + params->heading_type + "'");
+  }
+  if (params->altitude_type != "range" && params->altitude_type != "float64") {
+    return Status::InvalidArgument("~altitude_type must be 'range' or 'float64', not '" + params->altitude_type + "'");
+  }
+  if (params->mode != "idle" && params->mode != "teach" && params->mode != "repeat") {
+    return Status::InvalidArgument("~mode must be 'idle', 'teach' or 'repeat', not '" + params->mode + "'");
+  }
+  return Navigator(n).Check();
+}
+
+RetraceNode::RetraceNode(ros::NodeHandle node, ros::NodeHandle private_node, NodeParams params)
+    : node_(std::move(node)),
+      private_node_(std::move(private_node)),
+      params_(std::move(params)),
+      navigator_(params_.navigator),
+      transport_(node_) {}
+
+RetraceNode::~RetraceNode() {
+  {
+    std::lock_guard lock(slot_mutex_);
+    stopping_ = true;
+  }
+  slot_ready_.notify_all();
+  if (worker_.joinable()) worker_.join();
+  // A route being taught is closed with its last frame as the final
+  // keyframe: a node shut down mid-teach keeps what it recorded.
+  if (navigator_.mode() == Mode::kTeaching) navigator_.StopTeach();
+}
+
+Status RetraceNode::Start() {
+  cmd_vel_ = node_.advertise<geometry_msgs::Twist>(params_.cmd_vel_topic, 1);
+  status_ = private_node_.advertise<std_msgs::String>("status", 10);
+  image_transport::ImageTransport private_transport(private_node_);
+  debug_image_ = private_transport.advertise("debug_image", 1);
+  // Queues of one: the newest message is the only one worth having.
+  if (params_.compressed) {
+    compressed_subscriber_ = node_.subscribe(params_.image_topic + "/compressed", 1, &RetraceNode::OnCompressed, this);
+  } else {
+    image_subscriber_ = transport_.subscribe(params_.image_topic, 1, &RetraceNode::OnImage, this);
+  }
+  if (params_.heading_type == "imu") {
+    heading_subscriber_ = node_.subscribe<sensor_msgs::Imu>(
+        params_.heading_topic, 1, [this](const sensor_msgs::ImuConstPtr& m) {
+          navigator_.OnHeading(CompassFromImu(*m), Seconds(StampOrNow(m->header.stamp)));
+        });
+  } else {
+    heading_subscriber_ = node_.subscribe<std_msgs::Float64>(
+        params_.heading_topic, 1,
+        [this](const std_msgs::Float64ConstPtr& m) { navigator_.OnHeading(m->data, ros::Time::now().toSec()); });
+  }
+  if (params_.altitude_type == "range") {
+    altitude_subscriber_ = node_.subscribe<sensor_msgs::Range>(
+        params_.altitude_topic, 1, [this](const sensor_msgs::RangeConstPtr& m) {
+          navigator_.OnAltitude(m->range, Seconds(StampOrNow(m->header.stamp)));
+        });
+  } else {
+    altitude_subscriber_ = node_.subscribe<std_msgs::Float64>(
+        params_.altitude_topic, 1,
+        [this](const std_msgs::Float64ConstPtr& m) { navigator_.OnAltitude(m->data, ros::Time::now().toSec()); });
+  }
+  auto serve = [this](const char* name, std::function<Status()> action) {
+    services_.push_back(private_node_.advertiseService<std_srvs::Trigger::Request, std_srvs::Trigger::Response>(
+        name, [this, name, action](std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response) {
+          return Service(name, action, response);
+        }));
+  };
+  serve("start_teach", [this] {
+    private_node_.getParam("route", params_.route);  // `rosparam set` between flights
+    return navigator_.StartTeach(params_.route, params_.overwrite);
+  });
+  serve("stop_teach", [this] { return navigator_.StopTeach(); });
+  serve("start_repeat", [this] {
+    private_node_.getParam("route", params_.route);
+    return navigator_.StartRepeat(params_.route);
+  });
+  serve("stop_repeat", [this] {
+    Status status = navigator_.StopRepeat();
+    if (status.ok()) PublishHover();
+    return status;
+  });
+  serve("relocalize", [this] { return navigator_.Relocalize(); });
+  worker_ = std::thread([this] { Work(); });
+
+  if (params_.mode == "teach") return navigator_.StartTeach(params_.route, params_.overwrite);
+  if (params_.mode == "repeat") return navigator_.StartRepeat(params_.route);
+  return Status::Ok();
+}
+
+bool RetraceNode::Service(const char* name, const std::function<Status()>& action,
+                          std_srvs::Trigger::Response& response) {
+  const Status status = action();
+  response.success = status.ok();
+  response.message = status.ok() ? std::string(name) + ": done, now " + ModeName(navigator_.mode())
+                                 : std::string(name) + ": " + status.message();
+  if (!status.ok()) ROS_ERROR("retrace %s", response.message.c_str());
+  return true;  // the call itself worked; `success` says whether the action did
+}
+
+template <class Message>
+void RetraceNode::Receive(const Message& message) {
+  Frame frame{cv::Mat(), StampOrNow(message.header.stamp)};
+  const Status status = FrameFromMessage(message, &frame.image);
+  if (status.ok()) {
+    Offer(std::move(frame));
+  } else {
+    PublishError(status.message());
+  }
+}
+
+void RetraceNode::OnImage(const sensor_msgs::ImageConstPtr& message) { Receive(*message); }
+void RetraceNode::OnCompressed(const sensor_msgs::CompressedImageConstPtr& message) { Receive(*message); }
+
+void RetraceNode::Offer(Frame frame) {
+  {
+    std::lock_guard lock(slot_mutex_);
+    if (slot_) ++dropped_;  // the worker did not get to it: only the newest counts
+    slot_ = std::move(frame);
+  }
+  slot_ready_.notify_one();
+}
+
+void RetraceNode::Work() {
+  for (;;) {
+    Frame frame;
+    {
+      std::unique_lock lock(slot_mutex_);
+      slot_ready_.wait(lock, [this] { return stopping_ || slot_.has_value(); });
+      if (stopping_) return;
+      frame = std::move(*slot_);
+      slot_.reset();
+    }
+    Process(frame);
+  }
+}
+
+void RetraceNode::Process(const Frame& frame) {
+  ++frames_;
+  const auto start = std::chrono::steady_clock::now();
+  if (last_width_ != 0 && (frame.image.cols != last_width_ || frame.image.rows != last_height_)) {
+    ROS_WARN("retrace: camera frames changed size from %dx%d to %dx%d", last_width_, last_height_, frame.image.cols,
+             frame.image.rows);
+  }
+  last_width_ = frame.image.cols;
+  last_height_ = frame.image.rows;
+  const FrameResult result = navigator_.OnFrame(frame.image, frame.stamp.toSec());
+  if (result.has_command) {
+    geometry_msgs::Twist twist;  // hover unless the step produced a command
+    if (result.status.ok()) {
+      twist.linear.x = result.forward_mps;
+      twist.linear.z = result.vertical_mps;
+      twist.angular.z = -result.yaw_rate_dps * M_PI / 180;  // ROS: counter-clockwise positive
+    }
+    cmd_vel_.publish(twist);
+  }
+  const double latency_ms = (ros::Time::now() - frame.stamp).toSec() * 1000;
+  const double processing_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  if (!result.status.ok()) ROS_ERROR_THROTTLE(2, "retrace: %s", result.status.message().c_str());
+  if (result.mode != Mode::kIdle) {
+    PublishStatus(result, latency_ms, processing_ms);
+    if (debug_image_.getNumSubscribers() > 0) PublishDebugImage(frame, result);
+  }
+}
+
+void RetraceNode::PublishHover() { cmd_vel_.publish(geometry_msgs::Twist()); }
+
+void RetraceNode::PublishStatus(const FrameResult& result, double latency_ms, double processing_ms) {
+  latencies_ms_.push_back(latency_ms);
+  if (latencies_ms_.size() > 100) latencies_ms_.pop_front();
+  std::vector<double> sorted(latencies_ms_.begin(), latencies_ms_.end());
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  nlohmann::json status = {{"mode", ModeName(result.mode)},
+                           {"ok", result.status.ok()},
+                           {"message", result.status.message()},
+                           {"frames", frames_.load()},
+                           {"dropped_frames", dropped_.load()},
+                           {"latency_ms", latency_ms},
+                           {"latency_median_ms", sorted[sorted.size() / 2]},
+                           {"processing_ms", processing_ms}};
+  if (result.mode == Mode::kRepeating) {
+    status["state"] = result.state;
+    status["segment"] = result.segment;
+    status["candidates"] = result.candidates;
+    status["scores"] = result.scores;
+    status["entropy"] = result.entropy;
+    status["matches"] = result.matched_points.size();
+    status["forward_mps"] = result.forward_mps;
+    status["yaw_rate_dps"] = result.yaw_rate_dps;
+    status["vertical_mps"] = result.vertical_mps;
+  } else {
+    status["state"] = "teaching";
+    status["keyframes"] = result.keyframes;
+    status["keyframe_added"] = result.keyframe_added;
+    status["match_fraction"] = result.match_fraction;
+  }
+  std_msgs::String message;
+  message.data = status.dump();
+  status_.publish(message);
+}
+
+void RetraceNode::PublishError(const std::string& text) {
+  ROS_ERROR_THROTTLE(2, "retrace: %s", text.c_str());
+  std_msgs::String message;
+  message.data = nlohmann::json{{"mode", ModeName(navigator_.mode())}, {"ok", false}, {"message", text}}.dump();
+  status_.publish(message);
+}
+
+void RetraceNode::PublishDebugImage(const Frame& frame, const FrameResult& result) {
+  cv_bridge::CvImage debug;
+  debug.header.stamp = frame.stamp;
+  debug.encoding = "bgr8";
+  if (frame.image.channels() == 1) {
+    cv::cvtColor(frame.image, debug.image, cv::COLOR_GRAY2BGR);
+  } else {
+    debug.image = frame.image.clone();
+  }
+  for (std::size_t i = 0; i < result.matched_points.size() && i < result.keyframe_points.size(); ++i) {
+    cv::line(debug.image, result.keyframe_points[i], result.matched_points[i], {255, 160, 0}, 1, cv::LINE_AA);
+    cv::circle(debug.image, result.matched_points[i], 3, {0, 230, 255}, 1, cv::LINE_AA);
+  }
+  const std::string text = result.mode == Mode::kRepeating
+                               ? result.state + "  segment " + std::to_string(result.segment)
+                               : "teaching  keyframes " + std::to_string(result.keyframes);
+  cv::putText(debug.image, text, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {255, 255, 255}, 1, cv::LINE_AA);
+  debug_image_.publish(debug.toImageMsg());
+}
+
+}  // namespace retrace::ros_adapter
