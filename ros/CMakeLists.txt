@@ -36,6 +36,10 @@ if(RETRACE_BUILD_TESTS AND RETRACE_BUILD_APPS)
   list(APPEND ros_facing ros_graph_test)
 endif()
 
+# The build folder is a ROS package too (package.xml beside the nodes), so
+# ROS_PACKAGE_PATH=build/ros roslaunch ros/launch/... finds them.
+configure_file(package.xml ${CMAKE_CURRENT_BINARY_DIR}/package.xml COPYONLY)
+
 install(TARGETS retrace_node retrace_sim_node RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES package.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/retrace)
 install(DIRECTORY launch DESTINATION ${CMAKE_INSTALL_DATADIR}/retrace)
@@ -44,6 +48,13 @@ if(RETRACE_BUILD_TESTS)
   # ctest names start "ros.": `ctest -R '^ros\.'` runs them all.
   retrace_add_test(ros_navigator_test PREFIX "ros." SOURCES src/navigator_test.cc
     DEPS retrace_ros_navigator retrace::sim)
+  find_program(RETRACE_ROSLAUNCH roslaunch)
+  if(RETRACE_ROSLAUNCH)
+    add_test(NAME ros.launch_files
+      COMMAND ${CMAKE_COMMAND} -DROSLAUNCH=${RETRACE_ROSLAUNCH} -DLAUNCH_DIR=${CMAKE_CURRENT_SOURCE_DIR}/launch
+        -DBINARY_DIR=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/test/launch_files_test.cmake)
+    set_tests_properties(ros.launch_files PROPERTIES ENVIRONMENT "ROS_PACKAGE_PATH=${CMAKE_CURRENT_BINARY_DIR}")
+  endif()
   if(RETRACE_BUILD_APPS)
   retrace_add_test(ros_graph_test PREFIX "ros." SOURCES test/ros_graph_test.cc test/ros_test_support.cc
     DEPS retrace_ros_deps retrace::sim nlohmann_json::nlohmann_json)
