@@ -26,7 +26,7 @@ struct SimArgs {
   std::string scenario = "nominal";
   std::string seeds = "1,2,3";
   std::string scenarios = "all";
-  double min_match_fraction = 0.15;
+  double min_match_fraction = 0.13;  // about 55 keyframes on the default route, as the paper's
   double eta1 = FunnelLaneOptions{}.eta1;
   bool json = false;
 };
