@@ -32,6 +32,8 @@ Status ReadParams(const ros::NodeHandle& p, NodeParams* params) {
   p.param("route", params->route, params->route);
   p.param("mode", params->mode, params->mode);
   p.param("overwrite", params->overwrite, params->overwrite);
+  p.param("frame_timeout", params->frame_timeout_s, params->frame_timeout_s);
+  if (!(params->frame_timeout_s > 0)) return Status::InvalidArgument("~frame_timeout must be > 0 s");
   // Unset parameters keep the library's defaults.
   NavigatorOptions& n = params->navigator;
   auto optional = [&p](const char* name, std::optional<double>* value) {
@@ -129,6 +131,9 @@ Status RetraceNode::Start() {
   });
   serve("relocalize", [this] { return navigator_.Relocalize(); });
   worker_ = std::thread([this] { Work(); });
+  last_frame_wall_s_ = ros::WallTime::now().toSec();
+  watchdog_ = node_.createWallTimer(ros::WallDuration(params_.frame_timeout_s),
+                                    [this](const ros::WallTimerEvent&) { CheckFramesArrive(); });
 
   if (params_.mode == "teach") return navigator_.StartTeach(params_.route, params_.overwrite);
   if (params_.mode == "repeat") return navigator_.StartRepeat(params_.route);
@@ -159,7 +164,18 @@ void RetraceNode::Receive(const Message& message) {
 void RetraceNode::OnImage(const sensor_msgs::ImageConstPtr& message) { Receive(*message); }
 void RetraceNode::OnCompressed(const sensor_msgs::CompressedImageConstPtr& message) { Receive(*message); }
 
+void RetraceNode::CheckFramesArrive() {
+  const double silent_s = ros::WallTime::now().toSec() - last_frame_wall_s_;
+  const Mode mode = navigator_.mode();
+  if (mode == Mode::kIdle || silent_s < params_.frame_timeout_s) return;
+  if (mode == Mode::kRepeating) PublishHover();
+  const std::string topic = params_.compressed ? params_.image_topic + "/compressed" : params_.image_topic;
+  PublishError("no camera frames on " + node_.resolveName(topic) + " for " + std::to_string(silent_s) +
+               " s; is the camera publishing?");
+}
+
 void RetraceNode::Offer(Frame frame) {
+  last_frame_wall_s_ = ros::WallTime::now().toSec();
   {
     std::lock_guard lock(slot_mutex_);
     if (slot_) ++dropped_;  // the worker did not get to it: only the newest counts

@@ -43,6 +43,10 @@ struct NodeParams {
   std::string mode = "idle";  // at start-up: "idle", "teach" or "repeat"
   bool overwrite = false;     // teach: replace an existing route file
   NavigatorOptions navigator;
+  // Teaching or repeating with no camera frame for this long (wall clock):
+  // an error status naming the topic, and in repeat a hover command, once
+  // per period until frames come back.
+  double frame_timeout_s = 2.0;
 };
 
 // Reads the node's private parameters (~image_topic, ~route, ...); says
@@ -72,6 +76,7 @@ class RetraceNode {
   void Work();
   void Process(const Frame& frame);
   void PublishHover();
+  void CheckFramesArrive();
   void PublishStatus(const FrameResult& result, double latency_ms, double processing_ms);
   void PublishError(const std::string& message);
   void PublishDebugImage(const Frame& frame, const FrameResult& result);
@@ -86,6 +91,8 @@ class RetraceNode {
   ros::Publisher cmd_vel_, status_;
   image_transport::Publisher debug_image_;
   std::vector<ros::ServiceServer> services_;
+  ros::WallTimer watchdog_;
+  std::atomic<double> last_frame_wall_s_{0};
 
   std::mutex slot_mutex_;
   std::condition_variable slot_ready_;

@@ -187,6 +187,14 @@ TEST_F(RosGraph, ServicesAndBadInputAnswerWithMessagesNotCrashes) {
   ros::Publisher image = node.advertise<sensor_msgs::Image>("test/image", 1);
   ros::Publisher heading = node.advertise<std_msgs::Float64>("test/heading", 1);
   ros::Publisher altitude = node.advertise<std_msgs::Float64>("test/altitude", 1);
+  // Teaching, but the camera is silent: the node says so (~frame_timeout, 2 s).
+  for (int i = 0; i < 60; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    ros::spinOnce();
+  }
+  bool silent_camera = false;
+  for (const std::string& e : errors) silent_camera = silent_camera || e.find("no camera frames on /test/image") != std::string::npos;
+  EXPECT_TRUE(silent_camera) << "a missing camera topic is reported";
   for (int i = 0; i < 100 && (image.getNumSubscribers() == 0 || heading.getNumSubscribers() == 0); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
