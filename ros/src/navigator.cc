@@ -24,10 +24,14 @@ struct Navigator::Impl {
   RepeatOptions repeat;
   VelocityGains gains;
   double max_telemetry_age_s = 0.5;
+  // `mutex` guards the mode, recorder and engine and is held for a whole
+  // frame; telemetry has its own, so the heading and altitude callbacks
+  // never wait behind frame processing.
   std::mutex mutex;
   Mode mode = Mode::kIdle;
   TeachRecorder recorder;
   RepeatEngine engine;
+  mutable std::mutex telemetry_mutex;  // taken after `mutex`, never before
   double heading_deg = 0, heading_stamp = -1;
   double altitude_m = 0, altitude_stamp = -1;
   double last_frame_stamp = -1;
@@ -90,22 +94,34 @@ Status Navigator::StopTeach() {
 
 Status Navigator::StartRepeat(const std::string& route_path) {
   Impl& impl = *impl_;
-  std::lock_guard lock(impl.mutex);
-  if (impl.mode != Mode::kIdle) {
-    return Status::FailedPrecondition(std::string("cannot start repeating while ") + ModeName(impl.mode) +
-                                      "; stop first");
+  {
+    std::lock_guard lock(impl.mutex);
+    if (impl.mode != Mode::kIdle) {
+      return Status::FailedPrecondition(std::string("cannot start repeating while ") + ModeName(impl.mode) +
+                                        "; stop first");
+    }
   }
   if (route_path.empty()) return Status::InvalidArgument("no route file given (parameter ~route)");
   Status status = Check();
   if (!status.ok()) return status;
+  // Loading a long route and building its index takes a while: done
+  // outside the lock so that frames are not held up meanwhile.
   LoadedRoute route;
+  RepeatEngine engine;
   status = LoadRoute(route_path, &route);
-  if (status.ok()) status = impl.engine.Load(std::move(route), impl.repeat);
+  if (status.ok()) status = engine.Load(std::move(route), impl.repeat);
   // Global localization on the first frame: the node does not know where
   // along the route the vehicle was put down (Algorithm 3, lines 4-6).
-  if (status.ok()) status = impl.engine.Start();
-  if (status.ok()) impl.mode = Mode::kRepeating;
-  return status;
+  if (status.ok()) status = engine.Start();
+  if (!status.ok()) return status;
+  std::lock_guard lock(impl.mutex);
+  if (impl.mode != Mode::kIdle) {  // a teach started while the route loaded
+    return Status::FailedPrecondition(std::string("cannot start repeating while ") + ModeName(impl.mode) +
+                                      "; stop first");
+  }
+  impl.engine = std::move(engine);
+  impl.mode = Mode::kRepeating;
+  return Status::Ok();
 }
 
 Status Navigator::StopRepeat() {
@@ -130,19 +146,20 @@ Status Navigator::Relocalize() {
 
 void Navigator::OnHeading(double heading_deg, double stamp_s) {
   Impl& impl = *impl_;
-  std::lock_guard lock(impl.mutex);
+  std::lock_guard lock(impl.telemetry_mutex);
   impl.heading_deg = heading_deg;
   impl.heading_stamp = stamp_s;
 }
 
 void Navigator::OnAltitude(double altitude_m, double stamp_s) {
   Impl& impl = *impl_;
-  std::lock_guard lock(impl.mutex);
+  std::lock_guard lock(impl.telemetry_mutex);
   impl.altitude_m = altitude_m;
   impl.altitude_stamp = stamp_s;
 }
 
 Status Navigator::Impl::TelemetryAt(double stamp_s, Telemetry* telemetry) const {
+  std::lock_guard lock(telemetry_mutex);
   auto check = [&](const char* what, double value, double stamp) {
     if (stamp < 0) return Status::FailedPrecondition(std::string("no ") + what + " received yet");
     if (std::abs(stamp_s - stamp) > max_telemetry_age_s) {
