@@ -28,7 +28,7 @@ target_link_libraries(retrace_node PRIVATE retrace_ros_navigator retrace_ros_con
   nlohmann_json::nlohmann_json opencv_imgproc retrace_build_settings)
 
 add_executable(retrace_sim_node src/sim_node_main.cc)
-target_link_libraries(retrace_sim_node PRIVATE retrace::sim retrace_ros_deps retrace_build_settings)
+target_link_libraries(retrace_sim_node PRIVATE retrace::sim retrace_ros_conversions retrace_build_settings)
 
 # See cmake/RetraceRos.cmake: ROS 1 headers do not compile as C++20.
 set(ros_facing retrace_ros_conversions retrace_ros_bag_reader retrace_node retrace_sim_node)
@@ -57,7 +57,7 @@ if(RETRACE_BUILD_TESTS)
   endif()
   if(RETRACE_BUILD_APPS)
   retrace_add_test(ros_graph_test PREFIX "ros." SOURCES test/ros_graph_test.cc test/ros_test_support.cc
-    DEPS retrace_ros_deps retrace::sim nlohmann_json::nlohmann_json)
+    DEPS retrace_ros_conversions retrace::sim nlohmann_json::nlohmann_json)
   target_compile_definitions(ros_graph_test PRIVATE
     RETRACE_NODE="$<TARGET_FILE:retrace_node>" RETRACE_SIM_NODE="$<TARGET_FILE:retrace_sim_node>"
     RETRACE_ROSMASTER="${RETRACE_ROSMASTER}")

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "retrace/core/statistics.h"
+
 namespace retrace::cli {
 
 // Median wall time of `runs` calls after three warm-up calls (buffers,
@@ -21,14 +23,7 @@ double MedianMs(int runs, F&& body) {
     times.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
   }
-  std::nth_element(times.begin(), times.begin() + runs / 2, times.end());
-  return times[static_cast<std::size_t>(runs / 2)];
-}
-
-inline double Median(std::vector<double> values) {
-  if (values.empty()) return 0;
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  return values[values.size() / 2];
+  return Median(std::move(times));
 }
 
 // The shared data folder: $RETRACE_SHARED_DATA, else ../shared/data.

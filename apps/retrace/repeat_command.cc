@@ -13,6 +13,7 @@
 #include "apps/retrace/plots.h"
 #include "apps/retrace/route_commands.h"
 #include "apps/retrace/telemetry_csv.h"
+#include "retrace/core/statistics.h"
 #include "retrace/repeat/repeat_engine.h"
 
 namespace retrace::cli {
@@ -129,9 +130,7 @@ int RunRepeat(const RepeatArgs& args) {
                            {"Commands per frame (relative to the vehicle's telemetry)", "frame", "command"});
   }
   if (!status.ok()) return Fail(status);
-  std::vector<double> sorted = step_ms;
-  std::sort(sorted.begin(), sorted.end());
-  const double median = sorted.empty() ? 0 : sorted[sorted.size() / 2];
+  const double median = Median(step_ms);
   nlohmann::json out = {{"frames", segment.x.size()},  {"errors", errors},
                         {"states", states},            {"final_state", RepeatStateName(engine.state())},
                         {"final_segment", segment.y.empty() ? -1 : segment.y.back()},

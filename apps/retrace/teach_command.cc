@@ -63,10 +63,9 @@ int RunBagTeach(const TeachArgs& args) {
   ros_adapter::BagImportResult result;
   {
     std::unique_ptr<ProgressBar> progress;
-    result = ros_adapter::ImportBag(options, &teach, [&](int done, int total) {
+    result = ros_adapter::ImportBag(options, &teach, [&](int, int total) {
       if (!progress) progress = std::make_unique<ProgressBar>("teach (bag)", total);
       progress->Advance();
-      (void)done;
     });
   }
   if (!result.first_skip_reason.empty()) {

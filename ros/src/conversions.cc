@@ -14,6 +14,23 @@ double CompassFromImu(const sensor_msgs::Imu& imu) {
   return heading < 0 ? heading + 360 : heading;
 }
 
+geometry_msgs::Quaternion OrientationFromCompass(double heading_deg) {
+  const double yaw = (90 - heading_deg) * M_PI / 180;
+  geometry_msgs::Quaternion q;
+  q.w = std::cos(yaw / 2);
+  q.z = std::sin(yaw / 2);
+  return q;
+}
+
+sensor_msgs::Image MessageFromGrey(const cv::Mat& grey, const ros::Time& stamp, const std::string& frame_id) {
+  std_msgs::Header header;
+  header.stamp = stamp;
+  header.frame_id = frame_id;
+  sensor_msgs::Image message;
+  cv_bridge::CvImage(header, "mono8", grey).toImageMsg(message);
+  return message;
+}
+
 Status FrameFromMessage(const sensor_msgs::Image& message, cv::Mat* image) {
   try {
     const bool grey = message.encoding == "mono8";

@@ -3,7 +3,9 @@
 
 #include <string>
 
+#include <geometry_msgs/Quaternion.h>
 #include <opencv2/core/mat.hpp>
+#include <ros/time.h>
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/Imu.h>
@@ -15,10 +17,14 @@ namespace retrace::ros_adapter {
 // REP 103 orientation (yaw counter-clockwise from east) to a compass
 // heading (clockwise from north), as the route stores it.
 double CompassFromImu(const sensor_msgs::Imu& imu);
+// The inverse: a level orientation with that compass heading.
+geometry_msgs::Quaternion OrientationFromCompass(double heading_deg);
 
 // A frame as the feature engine takes it: 8-bit grey or BGR; a message it
 // cannot read is an error naming the encoding.
 Status FrameFromMessage(const sensor_msgs::Image& message, cv::Mat* image);
 Status FrameFromMessage(const sensor_msgs::CompressedImage& message, cv::Mat* image);
+// An 8-bit grey frame as a mono8 image message.
+sensor_msgs::Image MessageFromGrey(const cv::Mat& grey, const ros::Time& stamp, const std::string& frame_id = "");
 
 }  // namespace retrace::ros_adapter

@@ -10,11 +10,10 @@
 #include <std_msgs/String.h>
 
 #include "ros/src/conversions.h"
+#include "retrace/core/statistics.h"
 
 namespace retrace::ros_adapter {
 namespace {
-
-double Seconds(const ros::Time& stamp) { return stamp.toSec(); }
 
 // A message stamp, or the time it arrived where the publisher left it empty.
 ros::Time StampOrNow(const ros::Time& stamp) { return stamp.isZero() ? ros::Time::now() : stamp; }
@@ -92,7 +91,7 @@ Status RetraceNode::Start() {
   if (params_.heading_type == "imu") {
     heading_subscriber_ = node_.subscribe<sensor_msgs::Imu>(
         params_.heading_topic, 1, [this](const sensor_msgs::ImuConstPtr& m) {
-          navigator_.OnHeading(CompassFromImu(*m), Seconds(StampOrNow(m->header.stamp)));
+          navigator_.OnHeading(CompassFromImu(*m), StampOrNow(m->header.stamp).toSec());
         });
   } else {
     heading_subscriber_ = node_.subscribe<std_msgs::Float64>(
@@ -102,7 +101,7 @@ Status RetraceNode::Start() {
   if (params_.altitude_type == "range") {
     altitude_subscriber_ = node_.subscribe<sensor_msgs::Range>(
         params_.altitude_topic, 1, [this](const sensor_msgs::RangeConstPtr& m) {
-          navigator_.OnAltitude(m->range, Seconds(StampOrNow(m->header.stamp)));
+          navigator_.OnAltitude(m->range, StampOrNow(m->header.stamp).toSec());
         });
   } else {
     altitude_subscriber_ = node_.subscribe<std_msgs::Float64>(
@@ -231,15 +230,13 @@ void RetraceNode::PublishHover() { cmd_vel_.publish(geometry_msgs::Twist()); }
 void RetraceNode::PublishStatus(const FrameResult& result, double latency_ms, double processing_ms) {
   latencies_ms_.push_back(latency_ms);
   if (latencies_ms_.size() > 100) latencies_ms_.pop_front();
-  std::vector<double> sorted(latencies_ms_.begin(), latencies_ms_.end());
-  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
   nlohmann::json status = {{"mode", ModeName(result.mode)},
                            {"ok", result.status.ok()},
                            {"message", result.status.message()},
                            {"frames", frames_.load()},
                            {"dropped_frames", dropped_.load()},
                            {"latency_ms", latency_ms},
-                           {"latency_median_ms", sorted[sorted.size() / 2]},
+                           {"latency_median_ms", Median({latencies_ms_.begin(), latencies_ms_.end()})},
                            {"processing_ms", processing_ms}};
   if (result.mode == Mode::kRepeating) {
     status["state"] = result.state;

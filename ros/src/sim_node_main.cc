@@ -17,19 +17,13 @@
 #include "retrace/sim/renderer.h"
 #include "retrace/sim/vehicle.h"
 #include "retrace/sim/world.h"
+#include "ros/src/conversions.h"
 
 namespace {
 
 using namespace retrace::sim;
-
-// Compass heading to a REP 103 orientation (yaw counter-clockwise from east).
-geometry_msgs::Quaternion Orientation(double heading_deg) {
-  const double yaw = (90 - heading_deg) * M_PI / 180;
-  geometry_msgs::Quaternion q;
-  q.w = std::cos(yaw / 2);
-  q.z = std::sin(yaw / 2);
-  return q;
-}
+using retrace::ros_adapter::MessageFromGrey;
+using retrace::ros_adapter::OrientationFromCompass;
 
 }  // namespace
 
@@ -124,17 +118,10 @@ int main(int argc, char** argv) {
     double heading = 0, altitude = 0;
     sensors.Read(s, dt, &heading, &altitude);
     const ros::Time stamp = ros::Time::now();
-    sensor_msgs::Image image;
-    image.header.stamp = stamp;
-    image.header.frame_id = "ardrone_base_frontcam";
-    image.height = static_cast<std::uint32_t>(grey.rows);
-    image.width = static_cast<std::uint32_t>(grey.cols);
-    image.encoding = "mono8";
-    image.step = static_cast<std::uint32_t>(grey.cols);
-    image.data.assign(grey.data, grey.data + grey.total());
+    const sensor_msgs::Image image = MessageFromGrey(grey, stamp, "ardrone_base_frontcam");
     sensor_msgs::Imu imu;
     imu.header.stamp = stamp;
-    imu.orientation = Orientation(heading);
+    imu.orientation = OrientationFromCompass(heading);
     sensor_msgs::Range range;
     range.header.stamp = stamp;
     range.radiation_type = sensor_msgs::Range::ULTRASOUND;
@@ -147,7 +134,7 @@ int main(int argc, char** argv) {
     pose.pose.position.x = s.position.x;
     pose.pose.position.y = s.position.y;
     pose.pose.position.z = s.position.z;
-    pose.pose.orientation = Orientation(s.heading_deg);
+    pose.pose.orientation = OrientationFromCompass(s.heading_deg);
     imu_pub.publish(imu);
     range_pub.publish(range);
     pose_pub.publish(pose);

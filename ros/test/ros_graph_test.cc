@@ -24,6 +24,7 @@
 
 #include "retrace/sim/renderer.h"
 #include "retrace/sim/world.h"
+#include "ros/src/conversions.h"
 #include "ros/test/ros_test_support.h"
 
 // This file is C++17 (ROS 1 headers are not C++20), so retrace's C++20
@@ -67,16 +68,7 @@ std::vector<sim::Vec3> ReadTaughtPath(const std::string& csv) {
   return path;
 }
 
-sensor_msgs::Image ImageMessage(const cv::Mat& grey, ros::Time stamp) {
-  sensor_msgs::Image m;
-  m.header.stamp = stamp;
-  m.height = static_cast<std::uint32_t>(grey.rows);
-  m.width = static_cast<std::uint32_t>(grey.cols);
-  m.encoding = "mono8";
-  m.step = static_cast<std::uint32_t>(grey.cols);
-  m.data.assign(grey.data, grey.data + grey.total());
-  return m;
-}
+using ros_adapter::MessageFromGrey;
 
 class RosGraph : public ::testing::Test {
  protected:
@@ -208,7 +200,7 @@ TEST_F(RosGraph, ServicesAndBadInputAnswerWithMessagesNotCrashes) {
     a.data = start.z;
     heading.publish(h);
     altitude.publish(a);
-    sensor_msgs::Image frame = ImageMessage(grey, ros::Time::now());
+    sensor_msgs::Image frame = MessageFromGrey(grey, ros::Time::now());
     if (i == 20) frame.encoding = "weird8";
     image.publish(frame);
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -249,7 +241,7 @@ void WriteFlightBag(sim::Renderer& renderer, const sim::World& world, const std:
     // Telemetry a little before its frame, as a driver publishes it.
     bag.write("ardrone/imu", t - ros::Duration(0.01), imu);
     bag.write("sonar_height", t - ros::Duration(0.01), range);
-    bag.write("ardrone/front/image_raw", t, ImageMessage(grey, t));
+    bag.write("ardrone/front/image_raw", t, MessageFromGrey(grey, t));
   }
 }
 

@@ -140,22 +140,15 @@ struct RepeatEngine::Impl {
   int segments() const { return route.keyframes.segment_count(); }
 
   cv::Mat compensated;
+  double route_mean_intensity = 0;  // over the keyframes with a thumbnail; set by Load
   // The frame scaled to the exposure of the keyframe it should look like:
   // the current segment's end, or the route's mean while relocalizing.
   const cv::Mat& CompensateExposure(const cv::Mat& image, double* gain) {
     *gain = 1;
     if (!options.compensate_exposure || route.mean_intensity.size() != route.heading_deg.size()) return image;
-    double reference = 0;
-    if (segment >= 0 && state != RepeatState::kRelocalizing) {
-      reference = route.mean_intensity[static_cast<std::size_t>(segment + 1)];
-    } else {
-      int n = 0;
-      for (double m : route.mean_intensity) {
-        reference += m;
-        n += m > 0 ? 1 : 0;
-      }
-      reference = n > 0 ? reference / n : 0;
-    }
+    const double reference = segment >= 0 && state != RepeatState::kRelocalizing
+                                 ? route.mean_intensity[static_cast<std::size_t>(segment + 1)]
+                                 : route_mean_intensity;
     const double mean = cv::mean(image)[0];
     if (!(reference > 0) || !(mean > 0)) return image;
     const double ratio = reference / mean;
@@ -222,6 +215,12 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
   impl_ = std::make_unique<Impl>();
   impl_->route = std::move(route);
   impl_->options = options;
+  int thumbnails = 0;
+  for (double m : impl_->route.mean_intensity) {
+    impl_->route_mean_intensity += m;
+    thumbnails += m > 0 ? 1 : 0;
+  }
+  impl_->route_mean_intensity = thumbnails > 0 ? impl_->route_mean_intensity / thumbnails : 0;
   status = impl_->index.Build(impl_->route.keyframes, options.index);
   if (!status.ok()) return status.WithContext("repeat");
   impl_->localizer = std::make_unique<SegmentLocalizer>(&impl_->route.keyframes, options.localizer);

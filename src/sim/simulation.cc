@@ -4,16 +4,12 @@
 #include <chrono>
 #include <cmath>
 
+#include "retrace/core/statistics.h"
+
 namespace retrace::sim {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
 
 }  // namespace
 
