@@ -37,6 +37,10 @@ endif()
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d videoio)
 find_package(hwy REQUIRED)
+# libjpeg-turbo's TurboJPEG for thumbnails: the library does not load
+# OpenCV's imgcodecs (include/retrace/core/jpeg.h says why).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET GLOBAL libturbojpeg)
 
 if(RETRACE_BUILD_TESTS)
   enable_testing()

@@ -16,7 +16,7 @@ jobs="$(nproc 2>/dev/null || echo 2)"
 
 packages=(
   build-essential cmake ninja-build pkg-config
-  libopencv-dev libhwy-dev libcli11-dev libfmt-dev nlohmann-json3-dev
+  libopencv-dev libhwy-dev libcli11-dev libfmt-dev nlohmann-json3-dev libturbojpeg0-dev
   libgtest-dev libbenchmark-dev libsqlite3-dev
   clang       # libFuzzer for the route-reader fuzz target
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri  # headless OpenGL (llvmpipe) for the simulator

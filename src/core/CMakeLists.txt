@@ -1,7 +1,8 @@
 retrace_add_module(core
-  SOURCES status.cc image.cc
-  DEPS opencv_core opencv_imgproc)
+  SOURCES status.cc image.cc jpeg.cc
+  DEPS opencv_core opencv_imgproc
+  PRIVATE_DEPS PkgConfig::TURBOJPEG)
 
 if(RETRACE_BUILD_TESTS)
-  retrace_add_test(core_test SOURCES status_test.cc image_test.cc DEPS retrace::core)
+  retrace_add_test(core_test SOURCES status_test.cc image_test.cc jpeg_test.cc DEPS retrace::core opencv_imgcodecs)
 endif()

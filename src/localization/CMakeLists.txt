@@ -14,6 +14,7 @@ if(RETRACE_BUILD_TESTS)
     SOURCES
       match_filter_test.cc
       segment_localizer_test.cc
+      keyframe_set_test.cc
       sequential_localizer_test.cc
       difference_rate_test.cc
       ../testing/synthetic_route.cc

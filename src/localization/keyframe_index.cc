@@ -92,53 +92,58 @@ Status KeyframeIndex::Build(const KeyframeSet& keyframes, const KeyframeIndexOpt
   *impl_ = Impl{};
   Status status = options.Check();
   if (!status.ok()) return status;
-  std::size_t total = 0;
-  for (int k = 0; k < keyframes.size(); ++k) total += static_cast<std::size_t>(keyframes.matcher(k).train_size());
-  if (keyframes.empty() || total == 0) {
-    return Status::FailedPrecondition("keyframe index: the route has no features to index");
-  }
+  if (keyframes.empty()) return Status::FailedPrecondition("keyframe index: the route has no features to index (no keyframes)");
 
-  // Sample training descriptors uniformly from the whole route.
+  // Sample training descriptors uniformly from the whole route in one pass
+  // (reservoir sampling), a keyframe at a time: a route read on demand is
+  // never all in memory, and neither is a list of all its features.
   std::mt19937_64 random(options.seed);
-  std::vector<std::pair<int, int>> all;  // (keyframe, feature)
-  all.reserve(total);
+  std::vector<Descriptor> sample;
+  sample.reserve(static_cast<std::size_t>(options.training_descriptors));
+  std::size_t seen = 0;
   for (int k = 0; k < keyframes.size(); ++k) {
-    for (int j = 0; j < keyframes.matcher(k).train_size(); ++j) all.emplace_back(k, j);
+    const int one[] = {k};
+    status = keyframes.Fetch(one);
+    if (!status.ok()) return status.WithContext("keyframe index");
+    const HammingMatcher& features = keyframes.matcher(k);
+    for (int j = 0; j < features.train_size(); ++j, ++seen) {
+      if (sample.size() < static_cast<std::size_t>(options.training_descriptors)) {
+        sample.push_back(features.train_descriptor(j));
+      } else if (const std::size_t slot = std::uniform_int_distribution<std::size_t>(0, seen)(random);
+                 slot < sample.size()) {
+        sample[slot] = features.train_descriptor(j);
+      }
+    }
   }
-  std::shuffle(all.begin(), all.end(), random);
-  const std::size_t sample_size = std::min<std::size_t>(all.size(), options.training_descriptors);
-  std::vector<Descriptor> sample(sample_size);
-  for (std::size_t i = 0; i < sample_size; ++i) {
-    sample[i] = keyframes.matcher(all[i].first).train_descriptor(all[i].second);
-  }
-  all.clear();
-  all.shrink_to_fit();
+  if (sample.empty()) return Status::FailedPrecondition("keyframe index: the route has no features to index");
+  const std::size_t sample_size = sample.size();
   const int word_count = static_cast<int>(std::min<std::size_t>(options.vocabulary_size, sample_size));
 
   // k-majority: k-means with Hamming distance and bitwise-majority centres.
+  // Members are grouped by word so that one word's bit votes are counted at
+  // a time (all words' votes at once would be 8 MB at 8192 words).
   std::vector<Descriptor> centres(sample.begin(), sample.begin() + word_count);
   std::vector<BestTwoMatch> nearest;
-  std::vector<int> votes(static_cast<std::size_t>(word_count) * kBriefBytes * 8);
-  std::vector<int> members(word_count);
+  std::vector<int> by_word(sample_size);
+  std::vector<int> votes(kBriefBytes * 8);
   for (int iteration = 0; iteration < options.training_iterations; ++iteration) {
     HammingMatcher(centres).MatchBestTwo(sample, &nearest);
-    std::fill(votes.begin(), votes.end(), 0);
-    std::fill(members.begin(), members.end(), 0);
-    for (std::size_t i = 0; i < sample_size; ++i) {
-      const int w = nearest[i].best_train;
-      ++members[w];
-      int* v = &votes[static_cast<std::size_t>(w) * kBriefBytes * 8];
-      for (int byte = 0; byte < kBriefBytes; ++byte) {
-        for (int bit = 0; bit < 8; ++bit) v[byte * 8 + bit] += (sample[i][byte] >> (7 - bit)) & 1;
-      }
-    }
+    std::iota(by_word.begin(), by_word.end(), 0);
+    std::stable_sort(by_word.begin(), by_word.end(),
+                     [&](int a, int b) { return nearest[a].best_train < nearest[b].best_train; });
     std::uniform_int_distribution<std::size_t> pick(0, sample_size - 1);
+    std::size_t i = 0;
     for (int w = 0; w < word_count; ++w) {
+      std::fill(votes.begin(), votes.end(), 0);
+      int members = 0;
+      for (; i < sample_size && nearest[by_word[i]].best_train == w; ++i, ++members) {
+        const Descriptor& d = sample[by_word[i]];
+        for (int byte = 0; byte < kBriefBytes; ++byte) {
+          for (int bit = 0; bit < 8; ++bit) votes[byte * 8 + bit] += (d[byte] >> (7 - bit)) & 1;
+        }
+      }
       // An empty cluster restarts from a random sample so no word is wasted.
-      centres[w] = members[w] > 0 ? Majority({votes.begin() + w * kBriefBytes * 8,
-                                              votes.begin() + (w + 1) * kBriefBytes * 8},
-                                             members[w])
-                                  : sample[pick(random)];
+      centres[w] = members > 0 ? Majority(votes, members) : sample[pick(random)];
     }
   }
   impl_->words.SetTrain(centres);
@@ -150,6 +155,9 @@ Status KeyframeIndex::Build(const KeyframeSet& keyframes, const KeyframeIndexOpt
   std::vector<std::vector<int>> words_of(keyframes.size());
   std::vector<int> holders(word_count, 0);
   for (int k = 0; k < keyframes.size(); ++k) {
+    const int one[] = {k};
+    status = keyframes.Fetch(one);
+    if (!status.ok()) return status.WithContext("keyframe index");
     if (keyframes.matcher(k).train_size() == 0) continue;
     impl_->Words(keyframes.descriptors(k), &words_of[k]);
     std::vector<int> distinct = words_of[k];

@@ -88,6 +88,7 @@ struct SegmentLocalizer::Impl {
   std::vector<KeyframeWork> work;       // reused across calls
   std::vector<int> slot_of_keyframe;    // keyframe -> index in work, -1 if unused
   std::vector<int> segments;            // scratch: sorted unique candidates
+  std::vector<int> needed;              // scratch: their keyframes
   double match_ms = 0;
   double filter_ms = 0;
 
@@ -137,6 +138,14 @@ Status SegmentLocalizer::Impl::Prepare(const FeatureSet& current,
     }
   }
   if (static_cast<int>(work.size()) < slots) work.resize(slots);
+  // A route read on demand brings the keyframes in before matching, so that
+  // one that cannot be read fails the call instead of scoring zero.
+  needed.clear();
+  for (int k = 0; k < keyframes->size(); ++k) {
+    if (slot_of_keyframe[k] >= 0) needed.push_back(k);
+  }
+  status = keyframes->Fetch(needed);
+  if (!status.ok()) return status.WithContext("localization");
   const auto start = Clock::now();
   for (int k = 0; k < keyframes->size(); ++k) {
     if (slot_of_keyframe[k] < 0) continue;

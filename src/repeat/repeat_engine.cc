@@ -5,9 +5,9 @@
 #include <cmath>
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "retrace/core/image.h"
+#include "retrace/core/jpeg.h"
 
 namespace retrace {
 namespace {
@@ -86,35 +86,52 @@ Status RepeatOptions::Check() const {
   return Status::Ok();
 }
 
-Status LoadRoute(const std::string& path, LoadedRoute* route) {
+Status RouteLoadOptions::Check() const {
+  if (cache_keyframes != 0 && cache_keyframes < 4) {
+    return Status::InvalidArgument("route loading: cache_keyframes must be 0 (all) or >= 4 (a window), got " +
+                                   std::to_string(cache_keyframes));
+  }
+  return Status::Ok();
+}
+
+Status LoadRoute(const std::string& path, LoadedRoute* route, const RouteLoadOptions& options) {
   *route = LoadedRoute{};
-  RouteReader reader;
-  Status status = reader.Open(path);
+  Status status = options.Check();
   if (!status.ok()) return status;
-  if (reader.keyframes() < 2) {
-    return Status::FailedPrecondition(path + " holds " + std::to_string(reader.keyframes()) +
+  auto reader = std::make_shared<RouteReader>();
+  status = reader->Open(path);
+  if (!status.ok()) return status;
+  const int count = reader->keyframes();
+  if (count < 2) {
+    return Status::FailedPrecondition(path + " holds " + std::to_string(count) +
                                       " keyframe(s); a route needs at least 2 to be repeated");
   }
-  route->info = reader.info();
-  for (int k = 0; k < reader.keyframes(); ++k) {
+  route->info = reader->info();
+  const bool on_demand = options.cache_keyframes > 0 && count > options.cache_keyframes;
+  for (int k = 0; k < count; ++k) {
     KeyframeRecord record;
-    status = reader.Read(k, &record);
+    status = reader->Read(k, &record);
     if (!status.ok()) return status.WithContext(path);
     route->heading_deg.push_back(record.heading_deg);
     route->altitude_m.push_back(record.altitude_m);
     route->timestamp.push_back(record.timestamp);
     double mean = 0;
-    if (!record.thumbnail_jpeg.empty()) {
-      cv::Mat thumbnail;
-      try {
-        thumbnail = cv::imdecode(record.thumbnail_jpeg, cv::IMREAD_GRAYSCALE);
-      } catch (const cv::Exception&) {
-      }
-      // A thumbnail that does not decode only costs exposure compensation.
-      if (!thumbnail.empty()) mean = cv::mean(thumbnail)[0];
+    cv::Mat thumbnail;
+    // A thumbnail that does not decode only costs exposure compensation.
+    if (!record.thumbnail_jpeg.empty() && DecodeJpeg(record.thumbnail_jpeg, &thumbnail).ok()) {
+      mean = cv::mean(thumbnail)[0];
     }
     route->mean_intensity.push_back(mean);
-    status = route->keyframes.Add(std::move(record.features));
+    if (!on_demand) {
+      status = route->keyframes.Add(std::move(record.features));
+      if (!status.ok()) return status.WithContext(path);
+    }
+  }
+  if (on_demand) {
+    status = route->keyframes.Load(
+        count, route->info.image_width, route->info.image_height,
+        [reader, path](int k, FeatureSet* features) { return reader->ReadFeatures(k, features).WithContext(path); },
+        options.cache_keyframes);
     if (!status.ok()) return status.WithContext(path);
   }
   return Status::Ok();

@@ -165,6 +165,33 @@ TEST_F(Repeat, ADarkerExposureIsCompensatedBeforeExtraction) {
       << "compensated, the darker frame still matches";
 }
 
+TEST_F(Repeat, ARouteReadOnDemandFliesAsTheRouteInMemory) {
+  RepeatOptions options;
+  options.index.vocabulary_size = 512;
+  options.index.training_descriptors = 5000;
+  RepeatEngine engines[2];
+  for (int cache : {0, 4}) {
+    RouteLoadOptions load;
+    load.cache_keyframes = cache;
+    LoadedRoute route;
+    ASSERT_TRUE(LoadRoute(*path_, &route, load).ok());
+    ASSERT_GT(route.keyframes.size(), 4) << "the test route must be longer than the cache";
+    EXPECT_EQ(route.keyframes.on_demand(), cache > 0);
+    RepeatEngine& engine = engines[cache > 0 ? 1 : 0];
+    ASSERT_TRUE(engine.Load(std::move(route), options).ok());
+    ASSERT_TRUE(engine.Start().ok());
+  }
+  for (int i = 0; i < kFrames; i += 3) {
+    const RepeatStep a = engines[0].Step(Frame(i), {0.05 * i, 90, 2});
+    const RepeatStep b = engines[1].Step(Frame(i), {0.05 * i, 90, 2});
+    ASSERT_TRUE(b.status.ok()) << b.status.ToString();
+    EXPECT_EQ(a.segment, b.segment) << "frame " << i;
+    EXPECT_EQ(a.scores, b.scores) << "frame " << i;
+    EXPECT_EQ(a.desired_heading_deg, b.desired_heading_deg) << "frame " << i;
+    EXPECT_LE(engines[1].route().keyframes.resident(), 12);
+  }
+}
+
 TEST(LoadRoute, ExplainsWhyARouteCannotBeRepeated) {
   LoadedRoute route;
   EXPECT_EQ(LoadRoute("/nonexistent/route.db", &route).code(), StatusCode::kNotFound);
@@ -184,6 +211,9 @@ TEST(LoadRoute, ExplainsWhyARouteCannotBeRepeated) {
   const Status status = LoadRoute(path, &route);
   EXPECT_EQ(status.code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(status.message().find("at least 2"), std::string::npos);
+  RouteLoadOptions tiny;
+  tiny.cache_keyframes = 2;
+  EXPECT_NE(LoadRoute(path, &route, tiny).message().find("cache_keyframes"), std::string::npos);
   fs::remove(path);
 }
 

@@ -3,7 +3,7 @@ find_package(SQLite3 REQUIRED)
 retrace_add_module(route
   SOURCES route_store.cc feature_codec.cc sqlite.cc teach_recorder.cc
   DEPS retrace::localization retrace::matching retrace::features retrace::core
-  PRIVATE_DEPS SQLite::SQLite3 opencv_imgcodecs opencv_imgproc)
+  PRIVATE_DEPS SQLite::SQLite3 opencv_imgproc)
 
 if(RETRACE_BUILD_TESTS)
   retrace_add_test(route_test

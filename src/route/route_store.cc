@@ -348,6 +348,9 @@ struct RouteReader::Impl {
   SqliteDatabase db;
   RouteInfo info;
   int keyframes = 0;
+
+  Status CheckIndex(int index) const;
+  Status DecodeChecked(int index, std::span<const std::uint8_t> blob, FeatureSet* features) const;
 };
 
 RouteReader::RouteReader() : impl_(std::make_unique<Impl>()) {}
@@ -405,16 +408,45 @@ Status RouteReader::Open(const std::string& path) {
   return Status::Ok();
 }
 
+Status RouteReader::Impl::CheckIndex(int index) const {
+  if (!db.is_open()) return Status::FailedPrecondition("route: Open() was not called (or it failed)");
+  if (index < 0 || index >= keyframes) {
+    return Status::InvalidArgument("keyframe " + std::to_string(index) + " is not in the route (0-" +
+                                   std::to_string(keyframes - 1) + ")");
+  }
+  return Status::Ok();
+}
+
+Status RouteReader::Impl::DecodeChecked(int index, std::span<const std::uint8_t> blob, FeatureSet* features) const {
+  Status status = internal::DecodeFeatures(blob, features);
+  if (!status.ok()) return status.WithContext("keyframe " + std::to_string(index));
+  if (features->image_width != info.image_width || features->image_height != info.image_height) {
+    return Status::CorruptData("keyframe " + std::to_string(index) + " is not the route's image size");
+  }
+  return Status::Ok();
+}
+
+Status RouteReader::ReadFeatures(int index, FeatureSet* features) const {
+  *features = FeatureSet{};
+  Status status = impl_->CheckIndex(index);
+  if (!status.ok()) return status;
+  SqliteStatement select;
+  status = select.Prepare(impl_->db, "SELECT features FROM keyframes WHERE idx = ?");
+  if (!status.ok()) return status;
+  select.Bind(1, static_cast<std::int64_t>(index));
+  if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot read keyframe " + std::to_string(index));
+  status = impl_->DecodeChecked(index, select.ColumnBlob(0), features);
+  if (!status.ok()) *features = FeatureSet{};  // never half a keyframe
+  return status;
+}
+
 Status RouteReader::Read(int index, KeyframeRecord* keyframe) const {
   *keyframe = KeyframeRecord{};
-  if (!impl_->db.is_open()) return Status::FailedPrecondition("route: Open() was not called (or it failed)");
-  if (index < 0 || index >= impl_->keyframes) {
-    return Status::InvalidArgument("keyframe " + std::to_string(index) + " is not in the route (0-" +
-                                   std::to_string(impl_->keyframes - 1) + ")");
-  }
+  Status status = impl_->CheckIndex(index);
+  if (!status.ok()) return status;
   SqliteStatement select;
-  Status status = select.Prepare(impl_->db,
-                                 "SELECT timestamp, heading_deg, altitude_m, features, thumbnail "
+  status = select.Prepare(impl_->db,
+                          "SELECT timestamp, heading_deg, altitude_m, features, thumbnail "
                                  "FROM keyframes WHERE idx = ?");
   if (!status.ok()) return status;
   select.Bind(1, static_cast<std::int64_t>(index));
@@ -423,12 +455,8 @@ Status RouteReader::Read(int index, KeyframeRecord* keyframe) const {
   keyframe->timestamp = select.ColumnDouble(0);
   keyframe->heading_deg = select.ColumnDouble(1);
   keyframe->altitude_m = select.ColumnDouble(2);
-  status = internal::DecodeFeatures(select.ColumnBlob(3), &keyframe->features);
-  if (!status.ok()) return status.WithContext("keyframe " + std::to_string(index));
-  if (keyframe->features.image_width != impl_->info.image_width ||
-      keyframe->features.image_height != impl_->info.image_height) {
-    return Status::CorruptData("keyframe " + std::to_string(index) + " is not the route's image size");
-  }
+  status = impl_->DecodeChecked(index, select.ColumnBlob(3), &keyframe->features);
+  if (!status.ok()) return status;
   for (double v : {keyframe->timestamp, keyframe->heading_deg, keyframe->altitude_m}) {
     if (!std::isfinite(v)) return Status::CorruptData("keyframe " + std::to_string(index) + " has non-finite telemetry");
   }

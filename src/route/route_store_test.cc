@@ -119,9 +119,14 @@ TEST_F(RouteFile, RoundTripsKeyframesAndSettings) {
     EXPECT_DOUBLE_EQ(k.altitude_m, expected.altitude_m);
     EXPECT_EQ(k.thumbnail_jpeg, expected.thumbnail_jpeg);
     ExpectSameFeatures(expected.features, k.features);
+    FeatureSet alone;
+    ASSERT_TRUE(reader.ReadFeatures(i, &alone).ok());
+    ExpectSameFeatures(expected.features, alone);
   }
   KeyframeRecord k;
   EXPECT_NE(reader.Read(4, &k).message().find("not in the route"), std::string::npos);
+  FeatureSet f;
+  EXPECT_NE(reader.ReadFeatures(-1, &f).message().find("not in the route"), std::string::npos);
 }
 
 TEST_F(RouteFile, OneThousandFeaturesFitIn40Kilobytes) {
@@ -222,6 +227,9 @@ TEST_F(RouteFile, ACorruptKeyframeIsReportedNotTrusted) {
   const Status status = reader.Read(1, &k);
   EXPECT_EQ(status.code(), StatusCode::kCorruptData);
   EXPECT_NE(status.message().find("keyframe 1"), std::string::npos);
+  FeatureSet features;
+  EXPECT_EQ(reader.ReadFeatures(1, &features).code(), StatusCode::kCorruptData);
+  EXPECT_TRUE(features.keypoints.empty());
 }
 
 TEST_F(RouteFile, AProcessKilledMidTeachKeepsEveryCommittedKeyframe) {

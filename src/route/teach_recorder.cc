@@ -4,10 +4,10 @@
 #include <cmath>
 #include <filesystem>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "retrace/core/image.h"
+#include "retrace/core/jpeg.h"
 #include "retrace/matching/hamming_matcher.h"
 
 namespace retrace {
@@ -69,7 +69,8 @@ struct TeachRecorder::Impl {
       cv::Mat small;
       const double scale = static_cast<double>(options.thumbnail_width) / image.cols;
       cv::resize(image, small, {}, scale, scale, cv::INTER_AREA);
-      cv::imencode(".jpg", small, record.thumbnail_jpeg, {cv::IMWRITE_JPEG_QUALITY, options.thumbnail_quality});
+      Status encoded = EncodeJpeg(small, options.thumbnail_quality, &record.thumbnail_jpeg);
+      if (!encoded.ok()) return encoded.WithContext("teach: keyframe thumbnail");
     }
     Status status = writer.Append(record);
     if (!status.ok()) return status;

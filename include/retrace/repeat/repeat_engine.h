@@ -30,9 +30,22 @@ struct LoadedRoute {
   std::vector<double> mean_intensity;
 };
 
-// Reads every keyframe of a route file. A route of fewer than 2 keyframes
-// (no segment) is refused with a message.
-Status LoadRoute(const std::string& path, LoadedRoute* route);
+struct RouteLoadOptions {
+  // Keyframes whose features are kept in memory. A longer route keeps the
+  // others in its file and reads them when localization needs them
+  // (KeyframeSet::Load): tracking looks at 4 keyframes, a global
+  // localization at up to 12 (3 candidates and their neighbours), so 24
+  // holds both with room to spare while a 1000-keyframe route costs the
+  // memory of 24, not 60 MB. 0 = keep every keyframe in memory.
+  int cache_keyframes = 24;
+  Status Check() const;
+};
+
+// Reads and checks every keyframe of a route file (a corrupt record fails
+// here, not in flight), keeping their telemetry and as many of their
+// features as `options` says. A route of fewer than 2 keyframes (no
+// segment) is refused with a message.
+Status LoadRoute(const std::string& path, LoadedRoute* route, const RouteLoadOptions& options = {});
 
 enum class RepeatState {
   kTracking,      // localized in a window around the current segment

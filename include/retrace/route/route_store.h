@@ -85,6 +85,9 @@ class RouteReader {
   // Reads keyframe `index` (0 ... keyframes() - 1); a corrupt record is
   // reported, not trusted.
   Status Read(int index, KeyframeRecord* keyframe) const;
+  // Only keyframe `index`'s features: what a route repeated on demand reads
+  // when localization needs a keyframe.
+  Status ReadFeatures(int index, FeatureSet* features) const;
 
  private:
   struct Impl;

@@ -1,0 +1,28 @@
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "retrace/core/status.h"
+
+namespace retrace {
+
+// JPEG in memory, for keyframe thumbnails and frames on disk.
+//
+// Through libjpeg-turbo's TurboJPEG API, not OpenCV's imgcodecs: Debian's
+// imgcodecs links GDAL, GDCM, OpenEXR, poppler and about 120 other
+// libraries, and loading them costs every process ~50 MB resident before
+// it decodes a single image. The on-board library's only image I/O is the
+// thumbnail, so it takes the codec alone (docs/teach_repeat.md, memory).
+
+// Encodes an 8-bit grey, BGR or BGRA image at `quality` (1-100).
+Status EncodeJpeg(const cv::Mat& image, int quality, std::vector<std::uint8_t>* jpeg);
+
+// Decodes a JPEG to 8-bit grey (`grey`) or BGR. A truncated or corrupt
+// stream is an error, never a partial image.
+Status DecodeJpeg(std::span<const std::uint8_t> jpeg, cv::Mat* image, bool grey = true);
+
+}  // namespace retrace
