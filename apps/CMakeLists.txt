@@ -48,3 +48,11 @@ if(RETRACE_BUILD_TESTS)
   set_tests_properties(cli_eval_real_data PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP:"
     ENVIRONMENT "RETRACE_SHARED_DATA=${RETRACE_SHARED_DATA}")
 endif()
+
+# The library alone repeating a route, for `retrace bench repeat`'s memory
+# figure; built beside the CLI, which finds it there.
+add_executable(retrace_repeat_memory repeat_memory/main.cc)
+set_target_properties(retrace_repeat_memory PROPERTIES OUTPUT_NAME retrace-repeat-memory
+  RUNTIME_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:retrace_cli>)
+target_link_libraries(retrace_repeat_memory PRIVATE retrace::repeat retrace_build_settings)
+install(TARGETS retrace_repeat_memory RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

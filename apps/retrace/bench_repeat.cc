@@ -37,13 +37,11 @@ struct RepeatBenchArgs {
 };
 
 
-// Runs `retrace repeat` in a fresh process and returns the peak resident
-// memory it reports, so the figure is what a user's process needs, not
-// this benchmark's (a forked copy would inherit our own footprint).
-double ChildPeakRssMb(const std::string& arguments) {
-  const std::string self = fs::read_symlink("/proc/self/exe").string();
-  const std::string command = "'" + self + "' " + arguments + " --json 2>/dev/null";
-  FILE* pipe = popen(command.c_str(), "r");
+// Runs `command` in a fresh process and returns the peak resident memory
+// it reports, so the figure is what that process needs, not this
+// benchmark's (a forked copy would inherit our own footprint).
+double ChildPeakRssMb(const std::string& command) {
+  FILE* pipe = popen((command + " 2>/dev/null").c_str(), "r");
   if (pipe == nullptr) return -1;
   std::string output;
   char buffer[4096];
@@ -52,6 +50,8 @@ double ChildPeakRssMb(const std::string& arguments) {
   const nlohmann::json result = nlohmann::json::parse(output, nullptr, false);
   return result.is_object() && result.contains("peak_rss_mb") ? result["peak_rss_mb"].get<double>() : -1;
 }
+
+std::string Quoted(const fs::path& path) { return "'" + path.string() + "'"; }
 
 int RunRepeatBench(RepeatBenchArgs args) {
   const std::string shared = SharedDataDir();
@@ -194,14 +194,27 @@ int RunRepeatBench(RepeatBenchArgs args) {
                              Median(times), build_ms);
   }
 
-  // Peak memory of a real repeat over the 1000-keyframe route.
+  // Peak memory of a real repeat over the 1000-keyframe route: the library
+  // alone (retrace-repeat-memory, what an on-board process needs) and the
+  // CLI's `retrace repeat` (which also carries OpenCV's codecs).
   const fs::path frames_dir = work / "frames";
   fs::create_directories(frames_dir);
   for (int i = 0; i < args.frames; ++i) {
-    cv::imwrite((frames_dir / fmt::format("frame{:04d}.png", i)).string(), query_frames[i]);
+    cv::imwrite((frames_dir / fmt::format("frame{:04d}.jpg", i)).string(), query_frames[i],
+                {cv::IMWRITE_JPEG_QUALITY, 95});
   }
-  const double rss = ChildPeakRssMb("repeat --route '" + route1000 + "' --images '" + frames_dir.string() +
-                                    "' --out '" + (work / "repeat-out").string() + "' --start-segment 0");
+  const fs::path self = fs::read_symlink("/proc/self/exe");
+  const fs::path probe = self.parent_path() / "retrace-repeat-memory";
+  double rss = -1;
+  if (fs::exists(probe)) {
+    rss = ChildPeakRssMb(Quoted(probe) + " " + Quoted(route1000) + " " + Quoted(frames_dir) + " 0");
+  } else {
+    std::cerr << "note: " << probe << " not found (it is built and installed beside retrace); "
+              << "no library memory figure\n";
+  }
+  const double rss_cli = ChildPeakRssMb(Quoted(self) + " repeat --route " + Quoted(route1000) + " --images " +
+                                        Quoted(frames_dir) + " --out " + Quoted(work / "repeat-out") +
+                                        " --start-segment 0 --json");
 
   out["source"] = source;
   out["step_ms"] = Median(step_ms);
@@ -209,6 +222,7 @@ int RunRepeatBench(RepeatBenchArgs args) {
   out["opencv_pipeline_ms"] = Median(opencv_ms);
   out["tracked_fraction"] = static_cast<double>(tracked) / args.frames;
   out["rss_mb_1000"] = rss;
+  out["rss_mb_1000_cli"] = rss_cli;
   out["bytes_per_keyframe"] = bytes_per_keyframe;
   out["keyframe_features_median"] = [&] {
     std::vector<double> n;
@@ -224,13 +238,13 @@ int RunRepeatBench(RepeatBenchArgs args) {
       "(tracking {:.0f} % of frames)\n"
       "  OpenCV ORB + BFMatcher + findHomography, same frames and window: {:.2f} ms\n"
       "  global localization: 100 kf {:.2f} ms, 1000 kf {:.2f} ms, 10000 kf {}\n"
-      "  peak memory of `retrace repeat` on 1000 keyframes: {:.1f} MB\n"
+      "  peak memory repeating 1000 keyframes: {:.1f} MB (the library alone), {:.1f} MB (`retrace repeat`)\n"
       "  route size: {:.0f} bytes per keyframe ({:.0f} features median, no thumbnails)\n",
       source, out["step_ms"].get<double>(), 100 * out["tracked_fraction"].get<double>(),
       out["opencv_pipeline_ms"].get<double>(), out["global_ms_100"].get<double>(),
       out["global_ms_1000"].get<double>(),
       out.contains("global_ms_10000") ? fmt::format("{:.2f} ms", out["global_ms_10000"].get<double>()) : "skipped",
-      rss, bytes_per_keyframe, out["keyframe_features_median"].get<double>());
+      rss, rss_cli, bytes_per_keyframe, out["keyframe_features_median"].get<double>());
   return kExitOk;
 }
 

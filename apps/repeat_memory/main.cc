@@ -1,0 +1,93 @@
+// retrace-repeat-memory ROUTE FRAMES_DIR [START_SEGMENT]
+//
+// Repeats a route over a folder of JPEG frames with the retrace library and
+// nothing else, and prints one JSON object with the process's peak resident
+// memory. This is what an on-board process needs to repeat the route, the
+// figure the seed paper gives (66 MB); `retrace bench repeat` runs it.
+//
+// Why not `retrace repeat` itself: the CLI links OpenCV's imgcodecs,
+// videoio and highgui for its plots, videos and image folders, and Debian's
+// builds of them load ~270 shared libraries (GDAL, GDCM, ffmpeg, GStreamer,
+// poppler ...) worth ~68 MB resident before main() runs. A flying process
+// takes frames from its camera driver; this one decodes them with
+// libjpeg-turbo, as the library does its thumbnails.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "retrace/core/jpeg.h"
+#include "retrace/repeat/repeat_engine.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+double PeakResidentMb() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;  // kB
+  }
+  return -1;
+}
+
+int Fail(const std::string& message) {
+  std::fprintf(stderr, "retrace-repeat-memory: %s\n", message.c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 3 || argc > 4) {
+    std::fprintf(stderr, "usage: retrace-repeat-memory ROUTE FRAMES_DIR [START_SEGMENT]\n"
+                         "  repeats ROUTE over the .jpg frames of FRAMES_DIR (taught size, name order)\n"
+                         "  and prints {\"peak_rss_mb\": ...} as JSON\n");
+    return 2;
+  }
+  std::vector<fs::path> frames;
+  std::error_code error;
+  for (const auto& entry : fs::directory_iterator(argv[2], error)) {
+    std::string extension = entry.path().extension().string();
+    std::transform(extension.begin(), extension.end(), extension.begin(), ::tolower);
+    if (extension == ".jpg" || extension == ".jpeg") frames.push_back(entry.path());
+  }
+  if (error) return Fail(std::string(argv[2]) + ": " + error.message());
+  if (frames.empty()) return Fail(std::string(argv[2]) + " holds no .jpg frames");
+  std::sort(frames.begin(), frames.end());
+
+  retrace::LoadedRoute route;
+  retrace::Status status = retrace::LoadRoute(argv[1], &route);
+  if (!status.ok()) return Fail(status.ToString());
+  const int keyframes = route.keyframes.size();
+  const double heading = route.heading_deg.front();
+  const double altitude = route.altitude_m.front();
+  retrace::RepeatEngine engine;
+  status = engine.Load(std::move(route));
+  if (status.ok()) {
+    status = argc == 4 ? engine.Start(std::stoi(argv[3])) : engine.Start();
+  }
+  if (!status.ok()) return Fail(status.ToString());
+
+  int tracked = 0, most_resident = 0;
+  std::vector<std::uint8_t> jpeg;
+  cv::Mat frame;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    std::ifstream file(frames[i], std::ios::binary);
+    jpeg.assign(std::istreambuf_iterator<char>(file), {});
+    status = retrace::DecodeJpeg(jpeg, &frame);
+    if (!status.ok()) return Fail(frames[i].string() + ": " + status.ToString());
+    const retrace::RepeatStep step = engine.Step(frame, {0.05 * static_cast<double>(i), heading, altitude});
+    if (!step.status.ok()) return Fail(frames[i].string() + ": " + step.status.ToString());
+    tracked += step.state == retrace::RepeatState::kTracking ? 1 : 0;
+    most_resident = std::max(most_resident, engine.route().keyframes.resident());
+  }
+  std::printf("{\"peak_rss_mb\": %.2f, \"keyframes\": %d, \"frames\": %zu, \"tracked\": %d, "
+              "\"most_keyframes_in_memory\": %d}\n",
+              PeakResidentMb(), keyframes, frames.size(), tracked, most_resident);
+  return 0;
+}
