@@ -49,12 +49,18 @@ HWY_INLINE void ForEachVector(std::size_t n, std::size_t lanes, const Body& body
   }
 }
 
-// The first octave (sampling step 1) is ~80% of all samples. With the box
-// corners as compile-time column offsets, its 32 loads address off 10 row
-// pointers; the generic loop below needs 32 pointers, more than x86 has
-// registers, and spills.
-template <int kSize>
-void HessianRowStep1(const std::int32_t* table, std::size_t stride, int y0, int count, float* out) {
+// One scale of one octave with its filter size and sampling step known at
+// compile time. Every box corner then sits at a row pointer plus a column
+// offset: a compile-time displacement in the first octave (step 1, ~80% of
+// all samples) and, in the phased layout of a coarser octave, the corner's
+// phase (p x phase_stride, at most step - 1 distinct values) plus a
+// compile-time displacement. That is 10 row pointers and a few phase
+// offsets where the generic loop below needs 32 corner pointers, more than
+// x86 has registers: it spills, and ran the coarser octaves at half the
+// first octave's speed per sample.
+template <int kSize, int kStep>
+void HessianRowPhased(const PhasedIntegral& integral, const std::int32_t* table, std::size_t stride, int y0,
+                      int count, float* out) {
   static constexpr HessianBoxes kBoxes = MakeHessianBoxes(kSize);
   const hn::ScalableTag<std::int32_t> di;
   const hn::ScalableTag<float> df;
@@ -62,11 +68,16 @@ void HessianRowStep1(const std::int32_t* table, std::size_t stride, int y0, int 
   const auto n = static_cast<std::size_t>(count);
   if (n < lanes) {
     for (std::size_t j = 0; j < n; ++j) {
-      out[j] = HessianDeterminantAt(table, stride, kBoxes, static_cast<int>(j), y0);
+      out[j] = HessianDeterminantAt(table, stride, kBoxes, static_cast<int>(j) * kStep, y0);
     }
     return;
   }
-  auto row = [&](int y) { return table + static_cast<std::size_t>(y0 + y) * stride; };
+  const std::size_t phase_stride = integral.phase_stride;
+  // Entries from a row's start to pixel column x of sample 0.
+  auto column = [phase_stride](int x) {
+    return static_cast<std::size_t>(x % kStep) * phase_stride + static_cast<std::size_t>(x / kStep);
+  };
+  auto row = [&](int y) { return integral.data + static_cast<std::size_t>(y0 + y) * integral.row_stride; };
   const std::int32_t* xx_top = row(kBoxes.dxx[0].y0);
   const std::int32_t* xx_bottom = row(kBoxes.dxx[0].y1);
   const std::int32_t* yy_rows[4] = {row(kBoxes.dyy[0].y0), row(kBoxes.dyy[1].y0),
@@ -78,8 +89,9 @@ void HessianRowStep1(const std::int32_t* table, std::size_t stride, int y0, int 
   const auto weight = hn::Set(df, kDxyWeightSquared);
   auto box = [&](const std::int32_t* top, const std::int32_t* bottom, int x0, int x1,
                  std::size_t j) HWY_ATTR {
-    return hn::Add(hn::Sub(hn::LoadU(di, bottom + j + x1), hn::LoadU(di, bottom + j + x0)),
-                   hn::Sub(hn::LoadU(di, top + j + x0), hn::LoadU(di, top + j + x1)));
+    const std::size_t c0 = column(x0) + j, c1 = column(x1) + j;
+    return hn::Add(hn::Sub(hn::LoadU(di, bottom + c1), hn::LoadU(di, bottom + c0)),
+                   hn::Sub(hn::LoadU(di, top + c0), hn::LoadU(di, top + c1)));
   };
   auto compute = [&](std::size_t j) HWY_ATTR {
     constexpr WeightedBox kXx = kBoxes.dxx[0], kXm = kBoxes.dxx[1];
@@ -103,25 +115,33 @@ void HessianRowStep1(const std::int32_t* table, std::size_t stride, int y0, int 
   ForEachVector(n, lanes, compute);
 }
 
-// Runs the specialised first-octave kernel when `size` is one it was
-// instantiated for (9 + 6 l, l = 0 .. 9: up to 8 layers per octave).
-template <int... kLayers>
-bool HessianRowStep1BySize(std::integer_sequence<int, kLayers...>, int size,
-                           const std::int32_t* table, std::size_t stride, int y0, int count,
-                           float* out) {
-  return ((size == 9 + 6 * kLayers
-               ? (HessianRowStep1<9 + 6 * kLayers>(table, stride, y0, count, out), true)
+// Runs the specialised kernel when (size, step) is one it was instantiated
+// for: the first octave up to 8 layers per octave (9 + 6 l, l = 0 .. 9),
+// octaves 2-4 of the default scale space (up to 3 layers, l = 0 .. 4).
+template <int kStep, int... kLayers>
+bool HessianRowPhasedBySize(std::integer_sequence<int, kLayers...>, int size, const PhasedIntegral& integral,
+                            const std::int32_t* table, std::size_t stride, int y0, int count, float* out) {
+  return ((size == (9 + 6 * kLayers) * kStep
+               ? (HessianRowPhased<(9 + 6 * kLayers) * kStep, kStep>(integral, table, stride, y0, count, out), true)
                : false) ||
           ...);
+}
+
+bool HessianRowSpecialised(const PhasedIntegral& integral, const std::int32_t* table, std::size_t stride,
+                           int size, int y0, int count, float* out) {
+  switch (integral.step) {
+    case 1: return HessianRowPhasedBySize<1>(std::make_integer_sequence<int, 10>(), size, integral, table, stride, y0, count, out);
+    case 2: return HessianRowPhasedBySize<2>(std::make_integer_sequence<int, 5>(), size, integral, table, stride, y0, count, out);
+    case 4: return HessianRowPhasedBySize<4>(std::make_integer_sequence<int, 5>(), size, integral, table, stride, y0, count, out);
+    case 8: return HessianRowPhasedBySize<8>(std::make_integer_sequence<int, 5>(), size, integral, table, stride, y0, count, out);
+    default: return false;
+  }
 }
 
 void HessianDeterminantRowImpl(const PhasedIntegral& integral, const std::int32_t* table,
                                std::size_t stride, const HessianBoxes& boxes, int y0, int count,
                                float* out) {
-  if (integral.step == 1 && HessianRowStep1BySize(std::make_integer_sequence<int, 10>(), boxes.size,
-                                                  table, stride, y0, count, out)) {
-    return;
-  }
+  if (HessianRowSpecialised(integral, table, stride, boxes.size, y0, count, out)) return;
   const hn::ScalableTag<std::int32_t> di;
   const hn::ScalableTag<float> df;
   const std::size_t lanes = hn::Lanes(di);
@@ -189,8 +209,13 @@ int LocalMaximaColumnsImpl(const float* const (&rows)[3][3], int begin, int end,
       if (hn::AllFalse(df, is_max)) break;
     }
     if (hn::AllFalse(df, is_max)) continue;
-    for (int k = j; k < j + lanes; ++k) {
-      if (IsLocalMaximum(rows, k, threshold)) columns[found++] = k;
+    // The mask already holds all 26 comparisons: read its lanes off rather
+    // than re-testing every lane in scalar code, whose branches on noisy
+    // responses mispredict (5 % of detection time on leuvenA).
+    std::uint8_t bits[HWY_MAX_BYTES / sizeof(float) / 8 + 8] = {};
+    hn::StoreMaskBits(df, is_max, bits);
+    for (int k = 0; k < lanes; ++k) {
+      if ((bits[k / 8] >> (k % 8)) & 1) columns[found++] = j + k;
     }
   }
   for (; j < end; ++j) {

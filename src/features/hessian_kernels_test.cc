@@ -103,7 +103,9 @@ TEST(HessianKernels, EveryTargetMatchesScalarReference) {
       std::vector<std::int32_t> storage;
       const PhasedIntegral phased = MakePhasedIntegral(integral.data(), integral.stride(),
                                                        integral.width(), integral.height(), step, &storage);
-      for (int size : {9, 27, 30, 66}) {
+      // Each step meets a size it has a specialised kernel for (9 + 6 l) x step
+      // and one it has not.
+      for (int size : {9, 27, 30, 36, 66, 72}) {
         const HessianBoxes boxes = MakeHessianBoxes(size);
         const int count = 1 + (integral.width() - size) / step;
         std::vector<float> row(static_cast<std::size_t>(count));
