@@ -20,20 +20,12 @@
 #include <vector>
 
 #include "retrace/core/jpeg.h"
+#include "retrace/core/process_memory.h"
 #include "retrace/repeat/repeat_engine.h"
 
 namespace {
 
 namespace fs = std::filesystem;
-
-double PeakResidentMb() {
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line)) {
-    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;  // kB
-  }
-  return -1;
-}
 
 int Fail(const std::string& message) {
   std::fprintf(stderr, "retrace-repeat-memory: %s\n", message.c_str());
@@ -88,6 +80,6 @@ int main(int argc, char** argv) {
   }
   std::printf("{\"peak_rss_mb\": %.2f, \"keyframes\": %d, \"frames\": %zu, \"tracked\": %d, "
               "\"most_keyframes_in_memory\": %d}\n",
-              PeakResidentMb(), keyframes, frames.size(), tracked, most_resident);
+              retrace::PeakResidentMb(), keyframes, frames.size(), tracked, most_resident);
   return 0;
 }

@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 
 #include <fmt/format.h>
@@ -51,15 +50,6 @@ Status ReadImageAtSize(const std::string& path, cv::Size size, cv::Mat* image) {
              image->cols > size.width ? cv::INTER_AREA : cv::INTER_LINEAR);
   *image = std::move(scaled);
   return Status::Ok();
-}
-
-double PeakResidentMb() {
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line)) {
-    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;  // kB
-  }
-  return -1;
 }
 
 Status ListImages(const std::string& directory, std::vector<std::string>* paths) {

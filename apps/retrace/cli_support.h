@@ -30,10 +30,6 @@ Status ReadImage(const std::string& path, cv::Mat* image);
 // (else the field of view differs and no scale makes the images comparable).
 Status ReadImageAtSize(const std::string& path, cv::Size size, cv::Mat* image);
 
-// Peak resident memory of this process in MB (VmHWM of /proc/self/status;
-// unlike getrusage it starts afresh at exec), or -1 where unavailable.
-double PeakResidentMb();
-
 // `count` images of a folder taken every `step` files from `offset` (cycling
 // when the folder is short), in grey and resized to `size`: route and
 // query frames for the benchmarks.

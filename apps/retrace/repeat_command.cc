@@ -13,6 +13,7 @@
 #include "apps/retrace/plots.h"
 #include "apps/retrace/route_commands.h"
 #include "apps/retrace/telemetry_csv.h"
+#include "retrace/core/process_memory.h"
 #include "retrace/core/statistics.h"
 #include "retrace/repeat/repeat_engine.h"
 
