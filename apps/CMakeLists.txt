@@ -33,6 +33,9 @@ target_link_libraries(retrace_cli PRIVATE retrace::sim retrace::repeat retrace::
 install(TARGETS retrace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(RETRACE_BUILD_TESTS)
+  retrace_add_test(heading_registration_test
+    SOURCES retrace/heading_registration_test.cc retrace/heading_registration.cc
+    DEPS retrace::matching retrace::features opencv_features2d)
   # The CLI's contract with users: exit codes, messages and JSON keys.
   add_test(NAME cli_features_json
     COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_test

@@ -126,7 +126,13 @@ double EstimateShift(const Detected& a, const Detected& b,
       best_sum = window_sum;
     }
   }
-  return best_sum / static_cast<double>(best_count);
+  const double mode = best_sum / static_cast<double>(best_count);
+  if (!(args.refine > 0)) return mode;
+  const auto lo = std::lower_bound(dx.begin(), dx.end(), mode - args.refine);
+  const auto hi = std::upper_bound(dx.begin(), dx.end(), mode + args.refine);
+  const auto n = static_cast<std::size_t>(hi - lo);
+  if (n == 0) return mode;
+  return n % 2 ? lo[n / 2] : 0.5 * (lo[n / 2 - 1] + lo[n / 2]);
 }
 
 Detected FromFeatureSet(const FeatureSet& features) {

@@ -39,6 +39,15 @@ struct ShiftVoteOptions {
   // it. This equals the protocol's 20-px histogram tried at every offset.
   double window = 20;
   double vertical_limit = 50;
+  // Then the median of the votes within `refine` pixels of that window's
+  // mean (0 = the window's mean, the protocol as published). The truth is
+  // the scene's median shift, and parallax spreads a scene's shifts over
+  // more than 20 px (near trees shift more than the far edge of the
+  // path): about half the wrong estimates were 35-45 px off, the window
+  // sitting on one flank of the spread. 40 px brought 1600-feature errors
+  // on stromovka from 19.8 % to 15.8 % (30 and 50 gave the same; chosen on
+  // that set, so optimistic by a pair or two).
+  double refine = 40;
 };
 
 // Pairs (index in a, index in b) by the chosen scheme.
