@@ -92,6 +92,7 @@ struct FastHessianDetector::Impl {
     std::vector<std::int32_t> phases;  // the octave's phased copy of the table
     std::vector<ScaleLayer> layers;    // layers_per_octave + 2
     std::vector<float> ring;           // 3 det rows per layer
+    std::vector<internal::DxyRowCache> dxy;  // per layer (hessian_kernels.h)
     std::vector<int> candidates;
     internal::PhasedIntegral phased;  // view of `phases` (or of the table)
     int ring_cols = 0;
@@ -145,6 +146,12 @@ void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int oct
   ws.ring_cols = cols;
   ws.ring.resize(static_cast<std::size_t>(layer_count) * 3 * static_cast<std::size_t>(cols));
   candidates.resize(static_cast<std::size_t>(cols));
+  ws.dxy.resize(static_cast<std::size_t>(layer_count));
+  for (int l = 0; l < layer_count; ++l) {
+    const ScaleLayer& layer = layers[static_cast<std::size_t>(l)];
+    const int count = std::max(0, std::min(layer.samples_x, cols - layer.margin));
+    ws.dxy[static_cast<std::size_t>(l)].Reset(layer.boxes.size + 1, static_cast<std::size_t>(count));
+  }
 
   // A middle layer's maxima need a full 3x3x3 neighbourhood in the layer
   // above, the largest filter (OpenCV's margin, so the same points qualify).
@@ -164,7 +171,8 @@ void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int oct
       const int count = std::min(layer.samples_x, cols - layer.margin);
       std::fill(dst, dst + layer.margin, 0.0f);
       internal::HessianDeterminantRow(phased, table.data(), table.stride(), layer.boxes,
-                                      origin * step, count, dst + layer.margin);
+                                      origin * step, count, dst + layer.margin,
+                                      &ws.dxy[static_cast<std::size_t>(l)]);
       std::fill(dst + layer.margin + count, dst + cols, 0.0f);
     }
   };

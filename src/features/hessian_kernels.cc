@@ -60,7 +60,7 @@ HWY_INLINE void ForEachVector(std::size_t n, std::size_t lanes, const Body& body
 // first octave's speed per sample.
 template <int kSize, int kStep>
 void HessianRowPhased(const PhasedIntegral& integral, const std::int32_t* table, std::size_t stride, int y0,
-                      int count, float* out) {
+                      int count, float* out, DxyRowCache* cache) {
   static constexpr HessianBoxes kBoxes = MakeHessianBoxes(kSize);
   const hn::ScalableTag<std::int32_t> di;
   const hn::ScalableTag<float> df;
@@ -93,20 +93,45 @@ void HessianRowPhased(const PhasedIntegral& integral, const std::int32_t* table,
     return hn::Add(hn::Sub(hn::LoadU(di, bottom + c1), hn::LoadU(di, bottom + c0)),
                    hn::Sub(hn::LoadU(di, top + c0), hn::LoadU(di, top + c1)));
   };
+  constexpr WeightedBox kQ0 = kBoxes.dxy[0], kQ1 = kBoxes.dxy[1];
+  // Dxy through the cache: the combination rows C(ya), C(yb), C(yc), C(yd).
+  const std::int32_t* dxy_rows[4] = {};
+  if (cache != nullptr) {
+    const int slots = kSize + 1;
+    const int offsets[4] = {kBoxes.dxy[0].y0, kBoxes.dxy[0].y1, kBoxes.dxy[2].y0, kBoxes.dxy[2].y1};
+    for (int k = 0; k < 4; ++k) {
+      const int y = y0 + offsets[k];
+      const auto slot = static_cast<std::size_t>(y % slots);
+      std::int32_t* c = cache->rows.data() + slot * cache->row_length;
+      if (cache->tags[slot] != y) {
+        const std::int32_t* r = row(offsets[k]);
+        ForEachVector(n, lanes, [&](std::size_t j) HWY_ATTR {
+          const auto left = hn::Sub(hn::LoadU(di, r + column(kQ0.x0) + j), hn::LoadU(di, r + column(kQ0.x1) + j));
+          const auto right = hn::Sub(hn::LoadU(di, r + column(kQ1.x1) + j), hn::LoadU(di, r + column(kQ1.x0) + j));
+          hn::StoreU(hn::Add(left, right), di, c + j);
+        });
+        cache->tags[slot] = y;
+      }
+      dxy_rows[k] = c;
+    }
+  }
   auto compute = [&](std::size_t j) HWY_ATTR {
     constexpr WeightedBox kXx = kBoxes.dxx[0], kXm = kBoxes.dxx[1];
     constexpr WeightedBox kYy = kBoxes.dyy[0];
-    constexpr WeightedBox kQ0 = kBoxes.dxy[0], kQ1 = kBoxes.dxy[1];
     const auto middle_x = box(xx_top, xx_bottom, kXm.x0, kXm.x1, j);
     const auto ixx = hn::Sub(box(xx_top, xx_bottom, kXx.x0, kXx.x1, j),
                              hn::Add(middle_x, hn::Add(middle_x, middle_x)));
     const auto middle_y = box(yy_rows[1], yy_rows[2], kYy.x0, kYy.x1, j);
     const auto iyy = hn::Sub(box(yy_rows[0], yy_rows[3], kYy.x0, kYy.x1, j),
                              hn::Add(middle_y, hn::Add(middle_y, middle_y)));
-    const auto ixy = hn::Add(hn::Sub(box(xy_rows[0], xy_rows[1], kQ0.x0, kQ0.x1, j),
-                                     box(xy_rows[0], xy_rows[1], kQ1.x0, kQ1.x1, j)),
-                             hn::Sub(box(xy_rows[2], xy_rows[3], kQ1.x0, kQ1.x1, j),
-                                     box(xy_rows[2], xy_rows[3], kQ0.x0, kQ0.x1, j)));
+    const auto ixy =
+        cache != nullptr
+            ? hn::Add(hn::Sub(hn::LoadU(di, dxy_rows[0] + j), hn::LoadU(di, dxy_rows[1] + j)),
+                      hn::Sub(hn::LoadU(di, dxy_rows[3] + j), hn::LoadU(di, dxy_rows[2] + j)))
+            : hn::Add(hn::Sub(box(xy_rows[0], xy_rows[1], kQ0.x0, kQ0.x1, j),
+                              box(xy_rows[0], xy_rows[1], kQ1.x0, kQ1.x1, j)),
+                      hn::Sub(box(xy_rows[2], xy_rows[3], kQ1.x0, kQ1.x1, j),
+                              box(xy_rows[2], xy_rows[3], kQ0.x0, kQ0.x1, j)));
     const auto dxx = hn::Mul(hn::ConvertTo(df, ixx), xx_norm);
     const auto dyy = hn::Mul(hn::ConvertTo(df, iyy), xx_norm);
     const auto dxy = hn::Mul(hn::ConvertTo(df, ixy), xy_norm);
@@ -120,28 +145,30 @@ void HessianRowPhased(const PhasedIntegral& integral, const std::int32_t* table,
 // octaves 2-4 of the default scale space (up to 3 layers, l = 0 .. 4).
 template <int kStep, int... kLayers>
 bool HessianRowPhasedBySize(std::integer_sequence<int, kLayers...>, int size, const PhasedIntegral& integral,
-                            const std::int32_t* table, std::size_t stride, int y0, int count, float* out) {
+                            const std::int32_t* table, std::size_t stride, int y0, int count, float* out,
+                            DxyRowCache* cache) {
   return ((size == (9 + 6 * kLayers) * kStep
-               ? (HessianRowPhased<(9 + 6 * kLayers) * kStep, kStep>(integral, table, stride, y0, count, out), true)
+               ? (HessianRowPhased<(9 + 6 * kLayers) * kStep, kStep>(integral, table, stride, y0, count, out, cache),
+                  true)
                : false) ||
           ...);
 }
 
 bool HessianRowSpecialised(const PhasedIntegral& integral, const std::int32_t* table, std::size_t stride,
-                           int size, int y0, int count, float* out) {
+                           int size, int y0, int count, float* out, DxyRowCache* cache) {
   switch (integral.step) {
-    case 1: return HessianRowPhasedBySize<1>(std::make_integer_sequence<int, 10>(), size, integral, table, stride, y0, count, out);
-    case 2: return HessianRowPhasedBySize<2>(std::make_integer_sequence<int, 5>(), size, integral, table, stride, y0, count, out);
-    case 4: return HessianRowPhasedBySize<4>(std::make_integer_sequence<int, 5>(), size, integral, table, stride, y0, count, out);
-    case 8: return HessianRowPhasedBySize<8>(std::make_integer_sequence<int, 5>(), size, integral, table, stride, y0, count, out);
+    case 1: return HessianRowPhasedBySize<1>(std::make_integer_sequence<int, 10>(), size, integral, table, stride, y0, count, out, cache);
+    case 2: return HessianRowPhasedBySize<2>(std::make_integer_sequence<int, 5>(), size, integral, table, stride, y0, count, out, cache);
+    case 4: return HessianRowPhasedBySize<4>(std::make_integer_sequence<int, 5>(), size, integral, table, stride, y0, count, out, cache);
+    case 8: return HessianRowPhasedBySize<8>(std::make_integer_sequence<int, 5>(), size, integral, table, stride, y0, count, out, cache);
     default: return false;
   }
 }
 
 void HessianDeterminantRowImpl(const PhasedIntegral& integral, const std::int32_t* table,
                                std::size_t stride, const HessianBoxes& boxes, int y0, int count,
-                               float* out) {
-  if (HessianRowSpecialised(integral, table, stride, boxes.size, y0, count, out)) return;
+                               float* out, DxyRowCache* cache) {
+  if (HessianRowSpecialised(integral, table, stride, boxes.size, y0, count, out, cache)) return;
   const hn::ScalableTag<std::int32_t> di;
   const hn::ScalableTag<float> df;
   const std::size_t lanes = hn::Lanes(di);
@@ -353,8 +380,8 @@ float HessianTraceAt(const std::int32_t* table, std::size_t stride, const Hessia
 
 void HessianDeterminantRow(const PhasedIntegral& integral, const std::int32_t* table,
                            std::size_t stride, const HessianBoxes& boxes, int y0, int count,
-                           float* out) {
-  HWY_DYNAMIC_DISPATCH(HessianDeterminantRowImpl)(integral, table, stride, boxes, y0, count, out);
+                           float* out, DxyRowCache* cache) {
+  HWY_DYNAMIC_DISPATCH(HessianDeterminantRowImpl)(integral, table, stride, boxes, y0, count, out, cache);
 }
 
 int LocalMaximaColumns(const float* const (&rows)[3][3], int begin, int end, float threshold,

@@ -104,11 +104,34 @@ float HessianDeterminantAt(const std::int32_t* table, std::size_t stride, const 
 float HessianTraceAt(const std::int32_t* table, std::size_t stride, const HessianBoxes& boxes,
                      int x0, int y0);
 
+// The Dxy box filter is separable in the integral image: its four
+// quadrants weigh 16 corners +-1 as (row weight) x (column weight), so
+// Dxy = C(ya) - C(yb) - C(yc) + C(yd) with one row combination
+// C(y)[j] = I(y, a + j) - I(y, b + j) - I(y, c + j) + I(y, d + j). Each C row
+// serves the four det rows that read integral row y: 8 loads and a store
+// per vector instead of 16 loads, where the filter is load-bound. Integer
+// sums wrap exactly, so the regrouping is bit-identical. One cache per
+// scale layer; Reset it before the layer's first row of a frame.
+struct DxyRowCache {
+  std::vector<std::int32_t> rows;  // slots x row_length
+  std::vector<int> tags;           // the integral row each slot holds, -1 = none
+  std::size_t row_length = 0;
+  // Allocation-free once warm (same sizes every frame).
+  void Reset(int slots, std::size_t length) {
+    rows.resize(static_cast<std::size_t>(slots) * length);
+    tags.assign(static_cast<std::size_t>(slots), -1);
+    row_length = length;
+  }
+};
+
 // det(H) for `count` filter origins (j * step, y0), j = 0 .. count - 1,
 // into out[0 .. count). SIMD, dispatched to the best target of this CPU.
+// With a cache (Reset to boxes.size + 1 slots of at least `count` entries),
+// the scale layers with a specialised kernel reuse Dxy row combinations
+// from earlier rows of the frame.
 void HessianDeterminantRow(const PhasedIntegral& integral, const std::int32_t* table,
                            std::size_t stride, const HessianBoxes& boxes, int y0, int count,
-                           float* out);
+                           float* out, DxyRowCache* cache = nullptr);
 
 // True when rows[1][1][j] exceeds `threshold` and all 26 neighbours of the
 // 3x3x3 cell: rows[s][dy] is the det row dy - 1 around the candidate's in

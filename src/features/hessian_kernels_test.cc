@@ -109,13 +109,20 @@ TEST(HessianKernels, EveryTargetMatchesScalarReference) {
         const HessianBoxes boxes = MakeHessianBoxes(size);
         const int count = 1 + (integral.width() - size) / step;
         std::vector<float> row(static_cast<std::size_t>(count));
-        for (int y0 = 0; y0 + size <= integral.height(); y0 += step) {
-          HessianDeterminantRow(phased, integral.data(), integral.stride(), boxes, y0, count, row.data());
-          for (int j = 0; j < count; ++j) {
-            const float expected =
-                HessianDeterminantAt(integral.data(), integral.stride(), boxes, j * step, y0);
-            ASSERT_EQ(row[static_cast<std::size_t>(j)], expected)
-                << hwy::TargetName(target) << " step " << step << " size " << size << " at " << j << "," << y0;
+        // Without and with the Dxy row cache, which carries combinations
+        // from row to row down the frame as the detector does.
+        DxyRowCache cache;
+        for (DxyRowCache* use : {static_cast<DxyRowCache*>(nullptr), &cache}) {
+          cache.Reset(size + 1, static_cast<std::size_t>(count));
+          for (int y0 = 0; y0 + size <= integral.height(); y0 += step) {
+            HessianDeterminantRow(phased, integral.data(), integral.stride(), boxes, y0, count, row.data(), use);
+            for (int j = 0; j < count; ++j) {
+              const float expected =
+                  HessianDeterminantAt(integral.data(), integral.stride(), boxes, j * step, y0);
+              ASSERT_EQ(row[static_cast<std::size_t>(j)], expected)
+                  << hwy::TargetName(target) << " step " << step << " size " << size << " at " << j << ","
+                  << y0 << (use ? " (cached)" : "");
+            }
           }
         }
       }
