@@ -272,7 +272,8 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
       ->check(CLI::IsMember({"ratio", "symmetric", "mutual", "mutual-ratio"}))
       ->capture_default_str();
   cmd->add_option("--ratio", args->vote.ratio, "Nearest/second-nearest ratio")->capture_default_str();
-  cmd->add_option("--refine", args->vote.refine, "Refine the histogram mode to the median of the votes within this many px (0 = the protocol's mode)")
+  cmd->add_option("--refine", args->vote.refine,
+                  "Refine the histogram mode to the median of the votes within this many px (0 = the protocol's mode)")
       ->capture_default_str();
   cmd->add_option("--window", args->vote.window, "Width of the sliding histogram bin, pixels")
       ->check(CLI::PositiveNumber)

@@ -50,6 +50,7 @@ struct ScaleLayer {
   int margin = 0;     // det row/column of filter origin 0: (size / 2) / step
   int samples_y = 0;  // filter origins that fit vertically
   int samples_x = 0;
+  int row_count = 0;  // det columns computed per row: samples_x, clipped to the octave's columns
 };
 
 // Solves the 3x3 system of the quadratic fit around a 3x3x3 maximum
@@ -133,6 +134,7 @@ void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int oct
     layer.margin = (size / 2) / step;
     layer.samples_y = 1 + (height - size) / step;
     layer.samples_x = 1 + (width - size) / step;
+    layer.row_count = std::max(0, std::min(layer.samples_x, cols - layer.margin));
   }
   // Octave 0 reads the table (or a gather of it for a sampling step > 1);
   // every later octave halves the previous octave's phases.
@@ -149,8 +151,7 @@ void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int oct
   ws.dxy.resize(static_cast<std::size_t>(layer_count));
   for (int l = 0; l < layer_count; ++l) {
     const ScaleLayer& layer = layers[static_cast<std::size_t>(l)];
-    const int count = std::max(0, std::min(layer.samples_x, cols - layer.margin));
-    ws.dxy[static_cast<std::size_t>(l)].Reset(layer.boxes.size + 1, static_cast<std::size_t>(count));
+    ws.dxy[static_cast<std::size_t>(l)].Reset(layer.boxes.size + 1, static_cast<std::size_t>(layer.row_count));
   }
 
   // A middle layer's maxima need a full 3x3x3 neighbourhood in the layer
@@ -168,7 +169,7 @@ void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int oct
         std::fill(dst, dst + cols, 0.0f);
         continue;
       }
-      const int count = std::min(layer.samples_x, cols - layer.margin);
+      const int count = layer.row_count;
       std::fill(dst, dst + layer.margin, 0.0f);
       internal::HessianDeterminantRow(phased, table.data(), table.stride(), layer.boxes,
                                       origin * step, count, dst + layer.margin,

@@ -156,11 +156,15 @@ bool HessianRowPhasedBySize(std::integer_sequence<int, kLayers...>, int size, co
 
 bool HessianRowSpecialised(const PhasedIntegral& integral, const std::int32_t* table, std::size_t stride,
                            int size, int y0, int count, float* out, DxyRowCache* cache) {
+  auto run = [&](auto step, auto layers) {
+    return HessianRowPhasedBySize<decltype(step)::value>(layers, size, integral, table, stride, y0, count, out,
+                                                         cache);
+  };
   switch (integral.step) {
-    case 1: return HessianRowPhasedBySize<1>(std::make_integer_sequence<int, 10>(), size, integral, table, stride, y0, count, out, cache);
-    case 2: return HessianRowPhasedBySize<2>(std::make_integer_sequence<int, 5>(), size, integral, table, stride, y0, count, out, cache);
-    case 4: return HessianRowPhasedBySize<4>(std::make_integer_sequence<int, 5>(), size, integral, table, stride, y0, count, out, cache);
-    case 8: return HessianRowPhasedBySize<8>(std::make_integer_sequence<int, 5>(), size, integral, table, stride, y0, count, out, cache);
+    case 1: return run(std::integral_constant<int, 1>(), std::make_integer_sequence<int, 10>());
+    case 2: return run(std::integral_constant<int, 2>(), std::make_integer_sequence<int, 5>());
+    case 4: return run(std::integral_constant<int, 4>(), std::make_integer_sequence<int, 5>());
+    case 8: return run(std::integral_constant<int, 8>(), std::make_integer_sequence<int, 5>());
     default: return false;
   }
 }

@@ -92,7 +92,9 @@ Status KeyframeIndex::Build(const KeyframeSet& keyframes, const KeyframeIndexOpt
   *impl_ = Impl{};
   Status status = options.Check();
   if (!status.ok()) return status;
-  if (keyframes.empty()) return Status::FailedPrecondition("keyframe index: the route has no features to index (no keyframes)");
+  if (keyframes.empty()) {
+    return Status::FailedPrecondition("keyframe index: the route has no features to index (no keyframes)");
+  }
 
   // Sample training descriptors uniformly from the whole route in one pass
   // (reservoir sampling), a keyframe at a time: a route read on demand is

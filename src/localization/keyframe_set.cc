@@ -47,7 +47,6 @@ Status KeyframeSet::Add(FeatureSet features, cv::Mat thumbnail) {
   image_width_ = features.image_width;
   image_height_ = features.image_height;
   keyframes_.push_back(std::make_unique<Entry>(MakeEntry(std::move(features), std::move(thumbnail))));
-  ++resident_;
   return Status::Ok();
 }
 
@@ -76,7 +75,7 @@ void KeyframeSet::Touch(int k) const {
 }
 
 void KeyframeSet::Evict(int keep) const {
-  while (resident_ > cache_keyframes_) {
+  while (static_cast<int>(in_memory_.size()) > cache_keyframes_) {
     std::size_t oldest = in_memory_.size();
     for (std::size_t i = 0; i < in_memory_.size(); ++i) {
       const int k = in_memory_[i];
@@ -89,7 +88,6 @@ void KeyframeSet::Evict(int keep) const {
     if (oldest == in_memory_.size()) return;  // everything left is held
     keyframes_[static_cast<std::size_t>(in_memory_[oldest])].reset();
     in_memory_.erase(in_memory_.begin() + static_cast<std::ptrdiff_t>(oldest));
-    --resident_;
   }
 }
 
@@ -100,7 +98,6 @@ Status KeyframeSet::LoadOne(int k) const {
   status = CheckKeyframe(k, features, image_width_, image_height_);
   if (!status.ok()) return status;
   keyframes_[static_cast<std::size_t>(k)] = std::make_unique<Entry>(MakeEntry(std::move(features), {}));
-  ++resident_;
   in_memory_.push_back(k);
   Touch(k);
   Evict(k);

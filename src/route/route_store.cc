@@ -447,7 +447,7 @@ Status RouteReader::Read(int index, KeyframeRecord* keyframe) const {
   SqliteStatement select;
   status = select.Prepare(impl_->db,
                           "SELECT timestamp, heading_deg, altitude_m, features, thumbnail "
-                                 "FROM keyframes WHERE idx = ?");
+                          "FROM keyframes WHERE idx = ?");
   if (!status.ok()) return status;
   select.Bind(1, static_cast<std::int64_t>(index));
   if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot read keyframe " + std::to_string(index));

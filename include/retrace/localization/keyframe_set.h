@@ -56,7 +56,7 @@ class KeyframeSet {
   Status Load(int count, int image_width, int image_height, KeyframeLoader loader, int cache_keyframes);
   bool on_demand() const { return static_cast<bool>(loader_); }
   // Keyframes whose features are in memory now.
-  int resident() const { return resident_; }
+  int resident() const { return on_demand() ? static_cast<int>(in_memory_.size()) : size(); }
 
   // Brings these keyframes into memory and keeps them there until the next
   // Fetch(): what a localization call does before it matches, so that a
@@ -97,7 +97,6 @@ class KeyframeSet {
   int image_height_ = 0;
   KeyframeLoader loader_;
   int cache_keyframes_ = 0;
-  mutable int resident_ = 0;
   // On-demand sets: which keyframes are in memory, when each was last
   // used (a tick count, for least-recently-used eviction), what Fetch()
   // holds.
