@@ -215,38 +215,54 @@ void HessianDeterminantRowImpl(const PhasedIntegral& integral, const std::int32_
 int LocalMaximaColumnsImpl(const float* const (&rows)[3][3], int begin, int end, float threshold,
                            int* columns) {
   const hn::ScalableTag<float> df;
+  const hn::RebindToSigned<decltype(df)> di;
   const int lanes = static_cast<int>(hn::Lanes(df));
   const auto limit = hn::Set(df, threshold);
+  // The largest of a row's three samples around j, and of three rows.
+  // "Greater than every neighbour" is tested as "greater than their
+  // maximum": a tree of maxima instead of a serial chain of mask ANDs (det
+  // values are finite, so the two agree).
+  auto max3 = [&](const float* row) HWY_ATTR {
+    return hn::Max(hn::Max(hn::LoadU(df, row - 1), hn::LoadU(df, row)), hn::LoadU(df, row + 1));
+  };
+  auto max9 = [&](const float* const (&layer)[3], int at) HWY_ATTR {
+    return hn::Max(hn::Max(max3(layer[0] + at), max3(layer[1] + at)), max3(layer[2] + at));
+  };
+  auto above_own_layer = [&](int at) HWY_ATTR {
+    const float* centre_row = rows[1][1] + at;
+    const auto centre = hn::LoadU(df, centre_row);
+    const auto sides = hn::Max(hn::LoadU(df, centre_row - 1), hn::LoadU(df, centre_row + 1));
+    const auto own = hn::Max(hn::Max(max3(rows[1][0] + at), max3(rows[1][2] + at)), sides);
+    return hn::And(hn::Gt(centre, limit), hn::Gt(centre, own));
+  };
+  // Two passes per chunk of vectors, neither with a data-dependent branch:
+  // about half the vectors hold a sample above a threshold of 200 and a
+  // third a maximum of their own layer, so any branch on them mispredicts
+  // (it cost a fifth of detection). Pass 1 lists the vectors with an own-
+  // layer maximum; pass 2 tests those against the neighbouring scales and
+  // compresses the surviving columns into `columns`.
+  constexpr int kChunk = 64;
+  int listed[kChunk];
   int found = 0;
   int j = begin;
-  for (; j + lanes <= end; j += lanes) {
-    const auto centre = hn::LoadU(df, rows[1][1] + j);
-    auto is_max = hn::Gt(centre, limit);
-    // Almost every sample fails the threshold or its own layer's 3x3 test;
-    // only then are the neighbouring scales read.
-    if (hn::AllFalse(df, is_max)) continue;
-    for (int s : {1, 0, 2}) {
-      for (int dy = 0; dy < 3; ++dy) {
-        const float* row = rows[s][dy] + j;
-        if (s == 1 && dy == 1) {
-          is_max = hn::And(is_max, hn::Gt(centre, hn::LoadU(df, row - 1)));
-          is_max = hn::And(is_max, hn::Gt(centre, hn::LoadU(df, row + 1)));
-        } else {
-          is_max = hn::And(is_max, hn::Gt(centre, hn::LoadU(df, row - 1)));
-          is_max = hn::And(is_max, hn::Gt(centre, hn::LoadU(df, row)));
-          is_max = hn::And(is_max, hn::Gt(centre, hn::LoadU(df, row + 1)));
-        }
-      }
-      if (hn::AllFalse(df, is_max)) break;
+  while (j + lanes <= end) {
+    int count = 0;
+    for (; count < kChunk && j + lanes <= end; j += lanes) {
+      listed[count] = j;
+      count += hn::AllFalse(df, above_own_layer(j)) ? 0 : 1;
     }
-    if (hn::AllFalse(df, is_max)) continue;
-    // The mask already holds all 26 comparisons: read its lanes off rather
-    // than re-testing every lane in scalar code, whose branches on noisy
-    // responses mispredict (5 % of detection time on leuvenA).
-    std::uint8_t bits[HWY_MAX_BYTES / sizeof(float) / 8 + 8] = {};
-    hn::StoreMaskBits(df, is_max, bits);
-    for (int k = 0; k < lanes; ++k) {
-      if ((bits[k / 8] >> (k % 8)) & 1) columns[found++] = j + k;
+    for (int i = 0; i < count; ++i) {
+      const int at = listed[i];
+      const auto centre = hn::LoadU(df, rows[1][1] + at);
+      const auto is_max =
+          hn::And(above_own_layer(at), hn::Gt(centre, hn::Max(max9(rows[0], at), max9(rows[2], at))));
+      // A full vector store: `columns` has room for end - begin entries and
+      // found + lanes <= at + lanes - begin <= end - begin.
+      // Compressed in a register: a compressing store to memory is
+      // microcoded on AMD Zen 4.
+      const auto keep = hn::RebindMask(di, is_max);
+      hn::StoreU(hn::Compress(hn::Iota(di, at), keep), di, columns + found);
+      found += static_cast<int>(hn::CountTrue(di, keep));
     }
   }
   for (; j < end; ++j) {

@@ -1,6 +1,8 @@
 #include "src/features/hessian_kernels.h"
 
+#include <cmath>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <hwy/targets.h>
@@ -127,27 +129,39 @@ TEST(HessianKernels, EveryTargetMatchesScalarReference) {
         }
       }
     }
-    // 3x3x3 maxima: random values with a few planted peaks.
-    std::mt19937 rng(3);
-    std::uniform_real_distribution<float> u(0, 1000);
-    std::vector<float> values(9 * 103);
-    for (float& v : values) v = u(rng);
-    for (int j = 5; j < 100; j += 9) values[4 * 103 + j] = 2000.0f + static_cast<float>(j);
-    const float* rows[3][3];
-    for (int s = 0; s < 3; ++s) {
-      for (int dy = 0; dy < 3; ++dy) rows[s][dy] = values.data() + (s * 3 + dy) * 103;
-    }
-    std::vector<int> columns(103);
-    const int found = LocalMaximaColumns(rows, 1, 102, 800.0f, columns.data());
-    int expected = 0;
-    for (int j = 1; j < 102; ++j) {
-      if (IsLocalMaximum(rows, j, 800.0f)) {
-        ASSERT_LT(expected, found);
-        EXPECT_EQ(columns[static_cast<std::size_t>(expected++)], j);
+    // 3x3x3 maxima: random values with planted peaks, on a short row and on
+    // one longer than the kernel's chunk of 64 vectors, with continuous
+    // values and with a few levels only (ties are not maxima).
+    for (const int width : {103, 2085}) {
+      for (const bool quantised : {false, true}) {
+        std::mt19937 rng(3);
+        std::uniform_real_distribution<float> u(0, 1000);
+        std::vector<float> values(9 * static_cast<std::size_t>(width));
+        for (float& v : values) v = quantised ? std::floor(u(rng) / 250) * 250 : u(rng);
+        const auto centre = [&](int j) -> float& { return values[4 * static_cast<std::size_t>(width) + j]; };
+        for (int j = 5; j < width - 3; j += 9) centre(j) = 2000.0f + static_cast<float>(j);
+        // Ties, which are not maxima: a plateau of two in the layer, and a
+        // peak equalled by the scale below.
+        for (int j = 1; j < width - 3; j += 9) centre(j) = centre(j + 1) = 3000.0f;
+        for (int j = 8; j < width - 3; j += 9) centre(j) = values[static_cast<std::size_t>(width) + j] = 3000.0f;
+        const float* rows[3][3];
+        for (int s = 0; s < 3; ++s) {
+          for (int dy = 0; dy < 3; ++dy) rows[s][dy] = values.data() + (s * 3 + dy) * width;
+        }
+        const float threshold = quantised ? 500.0f : 800.0f;
+        std::vector<int> columns(static_cast<std::size_t>(width));
+        const int found = LocalMaximaColumns(rows, 1, width - 1, threshold, columns.data());
+        int expected = 0;
+        for (int j = 1; j < width - 1; ++j) {
+          if (IsLocalMaximum(rows, j, threshold)) {
+            ASSERT_LT(expected, found) << hwy::TargetName(target) << " width " << width;
+            EXPECT_EQ(columns[static_cast<std::size_t>(expected++)], j) << hwy::TargetName(target);
+          }
+        }
+        EXPECT_EQ(found, expected) << hwy::TargetName(target) << " width " << width;
+        EXPECT_GE(found, (width - 8) / 9);  // the planted peaks at least
       }
     }
-    EXPECT_EQ(found, expected);
-    EXPECT_GE(found, 11);  // the planted peaks at least
   }
   hwy::SetSupportedTargetsForTest(0);
   EXPECT_GE(targets_checked, 2);
