@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include <opencv2/core.hpp>  // Matx::solve is defined in operations.hpp
 
@@ -104,6 +105,26 @@ struct FastHessianDetector::Impl {
     }
   };
   std::vector<OctaveWorkspace> workspaces;
+  std::vector<std::pair<float, std::uint32_t>> order;  // SortStrongestFirst's keys
+  std::vector<Keypoint> sorted;
+
+  // std::sort on (response, index) keys, then one gather: it moves 8 bytes
+  // per swap instead of a 28-byte keypoint and compares floats, not four
+  // fields (sorting took 3 % of detection). Equal responses fall back to
+  // StrongerFirst, so the order is the same total order as before.
+  void SortStrongestFirst(std::vector<Keypoint>* keypoints) {
+    order.resize(keypoints->size());
+    for (std::size_t i = 0; i < keypoints->size(); ++i) {
+      order[i] = {(*keypoints)[i].response, static_cast<std::uint32_t>(i)};
+    }
+    std::sort(order.begin(), order.end(), [keypoints](const auto& a, const auto& b) {
+      if (a.first != b.first) return a.first > b.first;
+      return StrongerFirst((*keypoints)[a.second], (*keypoints)[b.second]);
+    });
+    sorted.resize(keypoints->size());
+    for (std::size_t i = 0; i < order.size(); ++i) sorted[i] = (*keypoints)[order[i].second];
+    std::copy(sorted.begin(), sorted.end(), keypoints->begin());  // the caller keeps its buffer
+  }
 
   void DetectOctave(const IntegralImage& table, int octave, std::vector<Keypoint>* out,
                     DetectionStats* stats);
@@ -297,7 +318,7 @@ DetectionStats FastHessianDetector::Detect(const IntegralImage& integral,
     ++stats.octaves_run;
   }
 
-  std::sort(keypoints->begin(), keypoints->end(), StrongerFirst);
+  impl_->SortStrongestFirst(keypoints);
   if (options.max_keypoints > 0 && keypoints->size() > static_cast<std::size_t>(options.max_keypoints)) {
     stats.dropped_by_cap = static_cast<int>(keypoints->size()) - options.max_keypoints;
     keypoints->resize(static_cast<std::size_t>(options.max_keypoints));
