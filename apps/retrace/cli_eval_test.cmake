@@ -71,6 +71,21 @@ if(NOT pairs EQUAL 6)
   message(FATAL_ERROR "eval heading --first 6 scored ${pairs} pairs")
 endif()
 
+# The GRIEF-style pattern trained on other images (gardens-point) and
+# scored on these: nothing scored was trained on.
+run_json(transfer eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
+  --truth ${stromovka}/winter-displacements.txt --first 4 --no-peers --json --grief-generations 2
+  --grief-train-refs ${gardens}/day_right --grief-train-queries ${gardens}/day_left --grief-train-step 50)
+expect_rate("${transfer}" grief_transfer error_rate)
+expect_rate("${transfer}" grief_transfer error_rate_default_pattern)
+string(JSON train_pairs GET "${transfer}" grief_transfer train_pairs)
+if(train_pairs LESS 1 OR train_pairs GREATER 4)
+  message(FATAL_ERROR "eval heading trained on ${train_pairs} pairs, expected 1-4 (every 50th of 200)")
+endif()
+expect_failure("train refs without queries" "requires"
+  eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
+  --truth ${stromovka}/winter-displacements.txt --grief-generations 1 --grief-train-refs ${gardens}/day_right)
+
 run_json(bench bench localize --keyframes 8 --queries-count 3 --json)
 foreach(key window_ms window_step_ms global_ms global_exhaustive_ms index_build_ms)
   string(JSON value ERROR_VARIABLE json_error GET "${bench}" ${key})

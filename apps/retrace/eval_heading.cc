@@ -42,6 +42,11 @@ struct HeadingArgs {
   double tolerance = 35;
   int kernel = 9;
   int grief_generations = 0;
+  // Train the pattern on other folders instead of cross-validating on
+  // these: pairs of same-named images, their shift estimated with the
+  // default pattern (no truth needed), every grief_train_step-th pair.
+  std::string grief_train_refs, grief_train_queries;
+  int grief_train_step = 1;
   bool per_pair = false;
   bool peers = true;
   int first = 0;
@@ -126,6 +131,17 @@ int RunHeading(const HeadingArgs& args) {
 
   std::vector<TrainingPair> training;
   FastHessianDetector detector(ours_options.detector);
+  auto make_pair = [&detector](const cv::Mat& ref, const cv::Mat& query, double dx, TrainingPair* pair) {
+    pair->a = std::make_shared<IntegralImage>();
+    pair->b = std::make_shared<IntegralImage>();
+    Status made = pair->a->Compute(ref);
+    if (made.ok()) made = pair->b->Compute(query);
+    if (!made.ok()) return made;
+    detector.Detect(*pair->a, &pair->keypoints_a);
+    detector.Detect(*pair->b, &pair->keypoints_b);
+    pair->dx = dx;
+    return Status::Ok();
+  };
   {
     ProgressBar progress("pairs", static_cast<int>(count));
     for (std::size_t i = 0; i < count; ++i) {
@@ -135,14 +151,8 @@ int RunHeading(const HeadingArgs& args) {
       if (!status.ok()) return Fail(status);
       if (args.grief_generations > 0) {
         TrainingPair pair;
-        pair.a = std::make_shared<IntegralImage>();
-        pair.b = std::make_shared<IntegralImage>();
-        status = pair.a->Compute(ref);
-        if (status.ok()) status = pair.b->Compute(query);
+        status = make_pair(ref, query, truth[i], &pair);
         if (!status.ok()) return Fail(status);
-        detector.Detect(*pair.a, &pair.keypoints_a);
-        detector.Detect(*pair.b, &pair.keypoints_b);
-        pair.dx = truth[i];
         training.push_back(std::move(pair));
       }
       for (Tally& t : tallies) {
@@ -175,7 +185,51 @@ int RunHeading(const HeadingArgs& args) {
   };
   nlohmann::json out = figures(tallies[0]);
   for (std::size_t k = 1; k < tallies.size(); ++k) out[tallies[k].name] = figures(tallies[k]);
-  if (args.grief_generations > 0) {
+  if (args.grief_generations > 0 && !args.grief_train_refs.empty()) {
+    // Train on other images, score on these: nothing scored was seen.
+    std::vector<std::string> train_refs, train_queries;
+    status = ListImages(args.grief_train_refs, &train_refs);
+    if (status.ok()) status = ListImages(args.grief_train_queries, &train_queries);
+    if (!status.ok()) return Fail(status.WithContext("--grief-train-refs/--grief-train-queries"));
+    const std::size_t train_count = std::min(train_refs.size(), train_queries.size());
+    GriefOptions grief;
+    grief.generations = args.grief_generations;
+    grief.tolerance = args.tolerance;
+    grief.vote = args.vote;
+    grief.select_by_agreement = true;
+    std::vector<TrainingPair> others;
+    ProgressBar progress("GRIEF training pairs", static_cast<int>(train_count));
+    for (std::size_t i = 0; i < train_count; i += static_cast<std::size_t>(args.grief_train_step)) {
+      cv::Mat ref, query;
+      status = ReadImage(train_refs[i], &ref);
+      if (status.ok()) status = ReadImageAtSize(train_queries[i], ref.size(), &query);
+      TrainingPair pair;
+      if (status.ok()) status = make_pair(ref, query, 0, &pair);
+      if (!status.ok()) return Fail(status);
+      pair.dx = EstimatePairShift(pair, DefaultBriefPattern(), grief);
+      if (std::isfinite(pair.dx)) others.push_back(std::move(pair));
+      for (int k = 0; k < args.grief_train_step; ++k) progress.Advance();
+    }
+    std::cerr << fmt::format("GRIEF: training on {} pairs of {} ({} generations)\n", others.size(),
+                             args.grief_train_refs, grief.generations);
+    const GriefResult trained = TrainGriefPattern(others, DefaultBriefPattern(), grief);
+    if (!trained.status.ok()) return Fail(trained.status);
+    const double error = HeadingErrorRate(training, trained.pattern, grief);
+    out["grief_transfer"] = {{"error_rate", error},
+                             {"pairs", training.size()},
+                             {"train_pairs", others.size()},
+                             {"train_error_start", trained.error_rate_by_generation.front()},
+                             {"train_error_best", trained.error_rate_by_generation[trained.best_generation]},
+                             {"best_generation", trained.best_generation},
+                             {"train_right_fraction_start", trained.right_fraction_by_generation.front()},
+                             {"train_right_fraction_best", trained.right_fraction_by_generation[trained.best_generation]},
+                             {"generations", grief.generations},
+                             {"error_rate_default_pattern", HeadingErrorRate(training, DefaultBriefPattern(), grief)}};
+    if (!args.json) {
+      std::cout << fmt::format("grief    error rate {:5.1f} % over {} pairs (trained on {} pairs of {})\n",
+                               100 * error, training.size(), others.size(), args.grief_train_refs);
+    }
+  } else if (args.grief_generations > 0) {
     // Two-fold cross-validation: a pattern trained on the even places is
     // scored on the odd ones and vice versa, so no place is scored by a
     // pattern that saw it.
@@ -293,6 +347,16 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
                   "Also train a GRIEF-style BRIEF pattern for this many generations and report "
                   "its 2-fold cross-validated error (0 = off)")
       ->check(CLI::NonNegativeNumber);
+  auto* train_refs = cmd->add_option("--grief-train-refs", args->grief_train_refs,
+                                     "Train the GRIEF pattern on these images instead and score it on --refs/"
+                                     "--queries (shifts estimated, no truth needed)");
+  auto* train_queries =
+      cmd->add_option("--grief-train-queries", args->grief_train_queries, "Second views of --grief-train-refs");
+  train_refs->needs(train_queries);
+  train_queries->needs(train_refs);
+  cmd->add_option("--grief-train-step", args->grief_train_step, "Use every N-th training pair")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   cmd->add_option("--first", args->first, "Use only the first N pairs (0 = all)");
   cmd->add_option("--report", args->report, "Folder for heading_shift.png");
   cmd->add_flag("--per-pair", args->per_pair, "Print every pair's estimate and truth on stderr");

@@ -42,6 +42,12 @@ bool Bit(const cv::Mat& descriptors, int row, int test) {
 
 }  // namespace
 
+double EstimatePairShift(const TrainingPair& pair, const BriefPattern& pattern, const GriefOptions& options) {
+  BriefExtractor brief = MakeExtractor(pattern);
+  const PairOutcome outcome = Evaluate(pair, brief, options);
+  return EstimateShift(outcome.a, outcome.b, outcome.matches, options.vote);
+}
+
 double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const BriefPattern& pattern,
                         const GriefOptions& options) {
   if (pairs.empty()) return 0;
@@ -75,10 +81,12 @@ GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const Brie
 
   BriefPattern pattern = start;
   double best_error = 2;
+  double best_right_fraction = -1;
   for (int generation = 0; generation <= options.generations; ++generation) {
     BriefExtractor brief = MakeExtractor(pattern);
     std::vector<double> fitness(kBriefTests, 0.0);
     int wrong = 0;
+    double right_fraction = 0;  // mean over pairs of the share of matches that agree with dx
     for (const TrainingPair& pair : pairs) {
       const PairOutcome outcome = Evaluate(pair, brief, options);
       wrong += outcome.wrong ? 1 : 0;
@@ -95,6 +103,7 @@ GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const Brie
         right_count += right[m] ? 1 : 0;
       }
       const int wrong_count = static_cast<int>(outcome.matches.size()) - right_count;
+      right_fraction += static_cast<double>(right_count) / static_cast<double>(std::max<std::size_t>(outcome.matches.size(), 1));
       for (std::size_t m = 0; m < outcome.matches.size(); ++m) {
         const double weight = right[m] ? 1.0 / std::max(right_count, 1) : -1.0 / std::max(wrong_count, 1);
         for (int t = 0; t < kBriefTests; ++t) {
@@ -106,8 +115,16 @@ GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const Brie
     }
     const double error = static_cast<double>(wrong) / static_cast<double>(pairs.size());
     result.error_rate_by_generation.push_back(error);
-    if (error < best_error) {
+    right_fraction /= static_cast<double>(pairs.size());
+    result.right_fraction_by_generation.push_back(right_fraction);
+    // Fewest wrong estimates first; among equals, the most matches that
+    // agree with the shift.
+    const bool better = options.select_by_agreement
+                            ? right_fraction > best_right_fraction
+                            : error < best_error || (error == best_error && right_fraction > best_right_fraction);
+    if (better) {
       best_error = error;
+      best_right_fraction = right_fraction;
       result.pattern = pattern;
       result.best_generation = generation;
     }

@@ -32,6 +32,11 @@ struct GriefOptions {
   double tolerance = 35;             // a match or an estimate is right within this
   ShiftVoteOptions vote;
   std::uint64_t seed = 20170101;
+  // Keep the generation with the largest share of matches agreeing with
+  // the shifts instead of the one with the fewest wrong estimates: right
+  // when the shifts were estimated with the starting pattern (training on
+  // images without truth), whose own estimates are right by definition.
+  bool select_by_agreement = false;
 };
 
 struct GriefResult {
@@ -39,10 +44,15 @@ struct GriefResult {
   BriefPattern pattern{};  // the generation with the fewest training errors
   int best_generation = 0;
   std::vector<double> error_rate_by_generation;  // on the training pairs
+  std::vector<double> right_fraction_by_generation;  // share of matches agreeing with the shift
 };
 
 GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const BriefPattern& start,
                               const GriefOptions& options);
+
+// The shift x_b - x_a that `pattern` estimates for one pair (NaN when
+// nothing matched).
+double EstimatePairShift(const TrainingPair& pair, const BriefPattern& pattern, const GriefOptions& options);
 
 // Heading error rate of `pattern` on `pairs` (the same protocol).
 double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const BriefPattern& pattern,
