@@ -71,6 +71,17 @@ if(NOT pairs EQUAL 6)
   message(FATAL_ERROR "eval heading --first 6 scored ${pairs} pairs")
 endif()
 
+# Random patterns drawn like the committed one, reported as a spread.
+run_json(draws eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
+  --truth ${stromovka}/winter-displacements.txt --first 4 --no-peers --json --pattern-draws 2)
+foreach(key mean min max)
+  expect_rate("${draws}" pattern_draws ${key})
+endforeach()
+string(JSON draw_count LENGTH "${draws}" pattern_draws error_rates)
+if(NOT draw_count EQUAL 2)
+  message(FATAL_ERROR "--pattern-draws 2 reported ${draw_count} draws: ${draws}")
+endif()
+
 # The GRIEF-style pattern trained on other images (gardens-point) and
 # scored on these: nothing scored was trained on.
 run_json(transfer eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter

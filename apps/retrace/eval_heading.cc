@@ -11,6 +11,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <numeric>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -42,6 +43,7 @@ struct HeadingArgs {
   double tolerance = 35;
   int kernel = 9;
   int grief_generations = 0;
+  int pattern_draws = 0;  // also score retrace with this many random BRIEF patterns
   // Train the pattern on other folders instead of cross-validating on
   // these: pairs of same-named images, their shift estimated with the
   // default pattern (no truth needed), every grief_train_step-th pair.
@@ -63,6 +65,7 @@ struct Tally {
   std::vector<double> abs_errors;
   std::vector<double> estimates;
   double matches = 0;
+  bool pattern_draw = false;  // retrace with a random pattern: reported in aggregate
 };
 
 Status ReadTruth(const std::string& path, std::vector<double>* dx) {
@@ -106,15 +109,25 @@ int RunHeading(const HeadingArgs& args) {
   ours_options.descriptor.kernel_size = args.kernel;
   status = ours_options.Check();
   if (!status.ok()) return Fail(status);
-  auto extractor = std::make_shared<FeatureExtractor>(ours_options);
+  auto ours = [](const FeatureExtractorOptions& options) -> Extract {
+    auto extractor = std::make_shared<FeatureExtractor>(options);
+    return [extractor](const cv::Mat& image, Detected* out) {
+      FeatureSet f;
+      ExtractionStats stats = extractor->Extract(image, &f);
+      if (!stats.status.ok()) return stats.status;
+      *out = FromFeatureSet(f);
+      return Status::Ok();
+    };
+  };
   std::vector<Tally> tallies;
-  tallies.push_back(Tally{"retrace", [extractor](const cv::Mat& image, Detected* out) {
-                       FeatureSet f;
-                       ExtractionStats stats = extractor->Extract(image, &f);
-                       if (!stats.status.ok()) return stats.status;
-                       *out = FromFeatureSet(f);
-                       return Status::Ok();
-                     }, 0, 0, {}, {}, 0});
+  tallies.push_back(Tally{"retrace", ours(ours_options), 0, 0, {}, {}, 0});
+  // The committed pattern is one draw; the same detector and voting with
+  // other draws of its distribution say how much a figure owes to it.
+  for (int k = 1; k <= args.pattern_draws; ++k) {
+    FeatureExtractorOptions drawn = ours_options;
+    drawn.descriptor.pattern = std::make_shared<const BriefPattern>(RandomBriefPattern(static_cast<std::uint64_t>(k)));
+    tallies.push_back(Tally{fmt::format("draw{}", k), ours(drawn), 0, 0, {}, {}, 0, true});
+  }
   if (args.peers) {
     auto opencv = [](cv::Ptr<cv::Feature2D> feature) {
       return [feature](const cv::Mat& image, Detected* out) {
@@ -184,7 +197,23 @@ int RunHeading(const HeadingArgs& args) {
                           {"mean_matches", t.pairs ? t.matches / t.pairs : 0.0}};
   };
   nlohmann::json out = figures(tallies[0]);
-  for (std::size_t k = 1; k < tallies.size(); ++k) out[tallies[k].name] = figures(tallies[k]);
+  std::vector<double> draw_rates;
+  for (std::size_t k = 1; k < tallies.size(); ++k) {
+    if (!tallies[k].pattern_draw) {
+      out[tallies[k].name] = figures(tallies[k]);
+    } else if (tallies[k].pairs > 0) {
+      draw_rates.push_back(static_cast<double>(tallies[k].wrong) / tallies[k].pairs);
+    }
+  }
+  if (!draw_rates.empty()) {
+    const auto [lowest, highest] = std::minmax_element(draw_rates.begin(), draw_rates.end());
+    out["pattern_draws"] = {{"error_rates", draw_rates},
+                            {"seeds", fmt::format("1-{}", draw_rates.size())},
+                            {"mean", std::accumulate(draw_rates.begin(), draw_rates.end(), 0.0) /
+                                         static_cast<double>(draw_rates.size())},
+                            {"min", *lowest},
+                            {"max", *highest}};
+  }
   if (args.grief_generations > 0 && !args.grief_train_refs.empty()) {
     // Train on other images, score on these: nothing scored was seen.
     std::vector<std::string> train_refs, train_queries;
@@ -274,12 +303,20 @@ int RunHeading(const HeadingArgs& args) {
     std::cout << out.dump() << "\n";
   } else {
     for (const Tally& t : tallies) {
+      if (t.pattern_draw) continue;
       const nlohmann::json f = figures(t);
       std::cout << fmt::format("{:<8} error rate {:5.1f} % over {} pairs, median |error| {:.1f} px, "
                                "{:.0f} matches per pair\n",
                                t.name, 100 * f["error_rate"].get<double>(), t.pairs,
                                f["median_abs_error_px"].get<double>(),
                                f["mean_matches"].get<double>());
+    }
+    if (out.contains("pattern_draws")) {
+      const nlohmann::json& d = out["pattern_draws"];
+      std::cout << fmt::format("retrace with {} random BRIEF patterns: error rate mean {:.1f} %, "
+                               "range {:.1f}-{:.1f} %\n",
+                               draw_rates.size(), 100 * d["mean"].get<double>(), 100 * d["min"].get<double>(),
+                               100 * d["max"].get<double>());
     }
   }
   if (!args.report.empty()) {
@@ -293,6 +330,7 @@ int RunHeading(const HeadingArgs& args) {
     }
     series.push_back(truth_series);
     for (std::size_t k = 0; k < tallies.size(); ++k) {
+      if (tallies[k].pattern_draw) continue;
       Series s{tallies[k].name, {}, {}, SeriesColour(static_cast<int>(k))};
       for (std::size_t i = 0; i < count; ++i) {
         s.x.push_back(static_cast<double>(i));
@@ -357,6 +395,10 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
   cmd->add_option("--grief-train-step", args->grief_train_step, "Use every N-th training pair")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  cmd->add_option("--pattern-draws", args->pattern_draws,
+                  "Also score retrace with this many random BRIEF patterns (seeds 1..N) drawn like the "
+                  "committed one, and report their spread")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--first", args->first, "Use only the first N pairs (0 = all)");
   cmd->add_option("--report", args->report, "Folder for heading_shift.png");
   cmd->add_flag("--per-pair", args->per_pair, "Print every pair's estimate and truth on stderr");

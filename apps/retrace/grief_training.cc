@@ -69,15 +69,6 @@ GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const Brie
     return result;
   }
   std::mt19937_64 random(options.seed);
-  // New tests come from the distribution of the starting pattern, G II.
-  std::normal_distribution<double> offset(0, 48.0 / 5.0);
-  auto draw = [&]() {
-    auto one = [&]() {
-      return static_cast<std::int8_t>(
-          std::clamp(std::lround(offset(random)), -long{kBriefPatternRadius}, long{kBriefPatternRadius}));
-    };
-    return BriefTest{one(), one(), one(), one()};
-  };
 
   BriefPattern pattern = start;
   double best_error = 2;
@@ -133,7 +124,9 @@ GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const Brie
     std::iota(order.begin(), order.end(), 0);
     std::partial_sort(order.begin(), order.begin() + options.replaced_per_generation, order.end(),
                       [&](int x, int y) { return fitness[x] < fitness[y]; });
-    for (int r = 0; r < options.replaced_per_generation; ++r) pattern[order[r]] = draw();
+    // New tests come from the distribution of the default pattern, G II.
+    const BriefPattern fresh = RandomBriefPattern(random());
+    for (int r = 0; r < options.replaced_per_generation; ++r) pattern[order[r]] = fresh[r];
   }
   return result;
 }

@@ -1,8 +1,10 @@
 #include "retrace/features/brief.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numbers>
+#include <random>
 #include <string>
 
 #include "retrace/features/integral_image.h"
@@ -38,6 +40,26 @@ Status BriefOptions::Check() const {
 }
 
 const BriefPattern& DefaultBriefPattern() { return internal::kBriefPattern; }
+
+BriefPattern RandomBriefPattern(std::uint64_t seed) {
+  std::mt19937_64 random(seed);
+  auto uniform = [&random] {  // in (0, 1]: 53 random bits
+    return (static_cast<double>(random() >> 11) + 1.0) * 0x1.0p-53;
+  };
+  auto coordinate = [&] {
+    const double sigma = 48.0 / 5.0;
+    const double gauss = std::sqrt(-2.0 * std::log(uniform())) * std::cos(2.0 * std::numbers::pi * uniform());
+    return static_cast<std::int8_t>(
+        std::clamp(std::lround(sigma * gauss), -long{kBriefPatternRadius}, long{kBriefPatternRadius}));
+  };
+  BriefPattern pattern;
+  for (BriefTest& test : pattern) {
+    do {
+      test = {coordinate(), coordinate(), coordinate(), coordinate()};
+    } while (test.x1 == test.x2 && test.y1 == test.y2);
+  }
+  return pattern;
+}
 
 namespace {
 

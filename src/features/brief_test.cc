@@ -34,9 +34,11 @@ Descriptor ReferenceDescriptor(const IntegralImage& integral, int x, int y, int 
   return d;
 }
 
-TEST(BriefPattern, IsTheDocumentedGaussianDraw) {
+// Every coordinate inside the radius, no degenerate test, and the
+// documented Gaussian: mean 0, sigma 48 / 5.
+void ExpectDocumentedGaussianDraw(const BriefPattern& pattern) {
   double sum = 0, sum2 = 0;
-  for (const internal::BriefTest& t : internal::kBriefPattern) {
+  for (const BriefTest& t : pattern) {
     for (int v : {t.x1, t.y1, t.x2, t.y2}) {
       EXPECT_LE(std::abs(v), internal::kBriefPatternRadius);
       sum += v;
@@ -49,6 +51,19 @@ TEST(BriefPattern, IsTheDocumentedGaussianDraw) {
   const double sigma = std::sqrt(sum2 / n - mean * mean);
   EXPECT_NEAR(mean, 0.0, 1.0);
   EXPECT_NEAR(sigma, 48.0 / 5.0, 1.0);
+}
+
+TEST(BriefPattern, IsTheDocumentedGaussianDraw) { ExpectDocumentedGaussianDraw(internal::kBriefPattern); }
+
+TEST(BriefPattern, RandomDrawsFollowTheSameDistribution) {
+  for (std::uint64_t seed : {1u, 2u, 3u, 20160527u}) {
+    SCOPED_TRACE(seed);
+    const BriefPattern pattern = RandomBriefPattern(seed);
+    ExpectDocumentedGaussianDraw(pattern);
+    EXPECT_EQ(pattern, RandomBriefPattern(seed)) << "a seed must always give the same pattern";
+    EXPECT_NE(pattern, DefaultBriefPattern());
+  }
+  EXPECT_NE(RandomBriefPattern(1), RandomBriefPattern(2));
 }
 
 TEST(BriefOptions, DefaultsAreThePapersAndChecked) {

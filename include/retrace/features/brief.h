@@ -30,6 +30,15 @@ using BriefPattern = std::array<BriefTest, kBriefTests>;
 // radius, seed 20160527 (tools/generate_brief_pattern.py).
 const BriefPattern& DefaultBriefPattern();
 
+// Another draw from the default pattern's distribution (G II, sigma =
+// 48 / 5, clipped to the radius, no test comparing a point with itself),
+// the same for a seed on every platform (mt19937_64 and Box-Muller, not
+// the standard library's unspecified normal_distribution). For measuring
+// how much a result owes to the one committed draw, and for redrawing
+// tests in pattern training. Descriptors of different patterns do not
+// compare.
+BriefPattern RandomBriefPattern(std::uint64_t seed);
+
 // Options of the BRIEF descriptor (Calonder et al., ECCV 2010 / TPAMI 2012).
 // Defaults are the seed paper's Table 2: 32 bytes, patch 48, kernel 9.
 struct BriefOptions {
