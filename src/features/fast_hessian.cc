@@ -229,9 +229,6 @@ void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int oct
         kp.size = static_cast<float>(size);
         kp.response = value;
         kp.octave = octave;
-        const float trace =
-            internal::HessianTraceAt(table.data(), table.stride(), layer.boxes, origin_x, origin_y);
-        kp.laplacian = (trace > 0) - (trace < 0);
         const int scale_step = size - layers[static_cast<std::size_t>(l - 1)].boxes.size;
         if (!InterpolateMaximum(n, step, scale_step, &kp)) {
           ++stats->rejected_interpolation;
@@ -245,6 +242,10 @@ void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int oct
             continue;
           }
         }
+        // Only for the points kept: the trace reads 32 scattered corners.
+        const float trace =
+            internal::HessianTraceAt(table.data(), table.stride(), layer.boxes, origin_x, origin_y);
+        kp.laplacian = (trace > 0) - (trace < 0);
         out->push_back(kp);
       }
     }
