@@ -13,6 +13,7 @@
 #include "retrace/features/feature_extractor.h"
 #include "retrace/features/integral_image.h"
 #include "retrace/features/opencv_interop.h"
+#include "retrace/features/star_detector.h"
 #include "retrace/matching/hamming_matcher.h"
 
 namespace {
@@ -64,6 +65,18 @@ void BM_FastHessian640x480(benchmark::State& state) {
   state.counters["keypoints"] = static_cast<double>(keypoints.size());
 }
 BENCHMARK(BM_FastHessian640x480)->Unit(benchmark::kMillisecond);
+
+// The heading evaluation's alternative detector, capped like it (1600).
+void BM_Star640x480(benchmark::State& state) {
+  if (SkipWithoutImage(state)) return;
+  retrace::StarOptions options;
+  options.max_keypoints = 1600;
+  retrace::StarDetector detector(options);
+  std::vector<retrace::Keypoint> keypoints;
+  for (auto _ : state) detector.Detect(Image(), &keypoints);
+  state.counters["keypoints"] = static_cast<double>(keypoints.size());
+}
+BENCHMARK(BM_Star640x480)->Unit(benchmark::kMillisecond);
 
 void BM_Brief32(benchmark::State& state) {
   if (SkipWithoutImage(state)) return;

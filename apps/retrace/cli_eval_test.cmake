@@ -82,6 +82,19 @@ if(NOT draw_count EQUAL 2)
   message(FATAL_ERROR "--pattern-draws 2 reported ${draw_count} draws: ${draws}")
 endif()
 
+# The STAR (CenSurE) detector in place of Fast-Hessian, BRIEF unchanged.
+run_json(star_json eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
+  --truth ${stromovka}/winter-displacements.txt --first 4 --no-peers --json --detector star)
+expect_rate("${star_json}" error_rate)
+string(JSON star_detector GET "${star_json}" detector)
+string(JSON star_matches GET "${star_json}" mean_matches)
+if(NOT star_detector STREQUAL "star" OR star_matches LESS_EQUAL 0)
+  message(FATAL_ERROR "eval heading --detector star: detector ${star_detector}, ${star_matches} matches")
+endif()
+expect_failure("unknown detector" "detector"
+  eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
+  --truth ${stromovka}/winter-displacements.txt --detector harris)
+
 # The GRIEF-style pattern trained on other images (gardens-point) and
 # scored on these: nothing scored was trained on.
 run_json(transfer eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter

@@ -63,3 +63,16 @@ string(REPEAT "0 " 64 pixels)
 file(WRITE ${WORK}/tiny.pgm "P2\n8 8\n255\n${pixels}\n")
 expect_failure("tiny image" "at least" features ${WORK}/tiny.pgm)
 
+
+# The STAR detector: capped like Fast-Hessian, and upright only.
+execute_process(COMMAND ${RETRACE} features ${sample} --detector star --max-keypoints 500 --json
+  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "retrace features --detector star failed (${rc}): ${err}")
+endif()
+string(JSON star_keypoints GET "${out}" keypoints)
+string(JSON star_name GET "${out}" detector)
+if(NOT star_keypoints EQUAL 500 OR NOT star_name STREQUAL "star")
+  message(FATAL_ERROR "features --detector star --max-keypoints 500: ${out}")
+endif()
+expect_failure("oriented STAR" "upright" features ${sample} --detector star --oriented)

@@ -27,6 +27,7 @@
 #include "apps/retrace/heading_registration.h"
 #include "apps/retrace/plots.h"
 #include "retrace/features/feature_extractor.h"
+#include "retrace/features/star_detector.h"
 #include "retrace/matching/hamming_matcher.h"
 
 namespace retrace::cli {
@@ -39,10 +40,12 @@ struct HeadingArgs {
   std::string report;
   ShiftVoteOptions vote;
   int features = 1600;
+  std::string detector = "fast-hessian";  // or "star"
   double threshold = 100;  // Hessian threshold: low enough to reach `features`
   double tolerance = 35;
   int kernel = 9;
   int grief_generations = 0;
+  std::uint64_t grief_seed = GriefOptions{}.seed;
   int pattern_draws = 0;  // also score retrace with this many random BRIEF patterns
   // Train the pattern on other folders instead of cross-validating on
   // these: pairs of same-named images, their shift estimated with the
@@ -109,7 +112,23 @@ int RunHeading(const HeadingArgs& args) {
   ours_options.descriptor.kernel_size = args.kernel;
   status = ours_options.Check();
   if (!status.ok()) return Fail(status);
-  auto ours = [](const FeatureExtractorOptions& options) -> Extract {
+  StarOptions star_options;
+  star_options.max_keypoints = args.features;
+  const bool star = args.detector == "star";
+  auto ours = [star, &star_options](const FeatureExtractorOptions& options) -> Extract {
+    if (star) {
+      auto detector = std::make_shared<StarDetector>(star_options);
+      auto brief = std::make_shared<BriefExtractor>(options.descriptor);
+      return [detector, brief](const cv::Mat& image, Detected* out) {
+        FeatureSet f;
+        StarDetectionStats detected = detector->Detect(image, &f.keypoints);
+        if (!detected.status.ok()) return detected.status;
+        DescribeStats described = brief->Compute(image, &f.keypoints, &f.descriptors);
+        if (!described.status.ok()) return described.status;
+        *out = FromFeatureSet(f);
+        return Status::Ok();
+      };
+    }
     auto extractor = std::make_shared<FeatureExtractor>(options);
     return [extractor](const cv::Mat& image, Detected* out) {
       FeatureSet f;
@@ -144,14 +163,21 @@ int RunHeading(const HeadingArgs& args) {
 
   std::vector<TrainingPair> training;
   FastHessianDetector detector(ours_options.detector);
-  auto make_pair = [&detector](const cv::Mat& ref, const cv::Mat& query, double dx, TrainingPair* pair) {
+  StarDetector star_detector(star_options);
+  auto make_pair = [&](const cv::Mat& ref, const cv::Mat& query, double dx, TrainingPair* pair) {
     pair->a = std::make_shared<IntegralImage>();
     pair->b = std::make_shared<IntegralImage>();
     Status made = pair->a->Compute(ref);
     if (made.ok()) made = pair->b->Compute(query);
     if (!made.ok()) return made;
-    detector.Detect(*pair->a, &pair->keypoints_a);
-    detector.Detect(*pair->b, &pair->keypoints_b);
+    if (star) {
+      made = star_detector.Detect(ref, &pair->keypoints_a).status;
+      if (made.ok()) made = star_detector.Detect(query, &pair->keypoints_b).status;
+      if (!made.ok()) return made;
+    } else {
+      detector.Detect(*pair->a, &pair->keypoints_a);
+      detector.Detect(*pair->b, &pair->keypoints_b);
+    }
     pair->dx = dx;
     return Status::Ok();
   };
@@ -225,6 +251,8 @@ int RunHeading(const HeadingArgs& args) {
     grief.generations = args.grief_generations;
     grief.tolerance = args.tolerance;
     grief.vote = args.vote;
+    grief.descriptor = ours_options.descriptor;
+    grief.seed = args.grief_seed;
     grief.select_by_agreement = true;
     std::vector<TrainingPair> others;
     ProgressBar progress("GRIEF training pairs", static_cast<int>(train_count));
@@ -253,7 +281,8 @@ int RunHeading(const HeadingArgs& args) {
                              {"train_right_fraction_start", trained.right_fraction_by_generation.front()},
                              {"train_right_fraction_best", trained.right_fraction_by_generation[trained.best_generation]},
                              {"generations", grief.generations},
-                             {"error_rate_default_pattern", HeadingErrorRate(training, DefaultBriefPattern(), grief)}};
+                             {"seed", grief.seed},
+                             {"error_rate_default_pattern", out["error_rate"]}};
     if (!args.json) {
       std::cout << fmt::format("grief    error rate {:5.1f} % over {} pairs (trained on {} pairs of {})\n",
                                100 * error, training.size(), others.size(), args.grief_train_refs);
@@ -268,6 +297,8 @@ int RunHeading(const HeadingArgs& args) {
     grief.generations = args.grief_generations;
     grief.tolerance = args.tolerance;
     grief.vote = args.vote;
+    grief.descriptor = ours_options.descriptor;
+    grief.seed = args.grief_seed;
     double held_out_wrong = 0;
     nlohmann::json fold_json = nlohmann::json::array();
     for (int f = 0; f < 2; ++f) {
@@ -287,6 +318,7 @@ int RunHeading(const HeadingArgs& args) {
     out["grief_cv"] = {{"error_rate", held_out_wrong / static_cast<double>(training.size())},
                        {"pairs", training.size()},
                        {"generations", grief.generations},
+                       {"seed", grief.seed},
                        {"folds", fold_json}};
     if (!args.json) {
       std::cout << fmt::format("grief    error rate {:5.1f} % over {} pairs (2-fold cross-validated)\n",
@@ -298,6 +330,7 @@ int RunHeading(const HeadingArgs& args) {
   out["window_px"] = args.vote.window;
   out["refine_px"] = args.vote.refine;
   out["features"] = args.features;
+  out["detector"] = args.detector;
   out["tolerance_px"] = args.tolerance;
   if (args.json) {
     std::cout << out.dump() << "\n";
@@ -358,6 +391,11 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
   cmd->add_option("--features", args->features, "Features per image (all detectors)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  cmd->add_option("--detector", args->detector,
+                  "retrace's detector: fast-hessian (SURF's, the seed paper's) or star (CenSurE, "
+                  "OpenCV StarDetector's filters)")
+      ->check(CLI::IsMember({"fast-hessian", "star"}))
+      ->capture_default_str();
   cmd->add_option("--threshold", args->threshold, "Hessian threshold of retrace's detector")
       ->capture_default_str();
   cmd->add_option("--matching", args->vote.matching, "ratio, symmetric, mutual or mutual-ratio")
@@ -385,6 +423,9 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
                   "Also train a GRIEF-style BRIEF pattern for this many generations and report "
                   "its 2-fold cross-validated error (0 = off)")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--grief-seed", args->grief_seed,
+                  "Seed of the GRIEF search (which tests are redrawn, and how)")
+      ->capture_default_str();
   auto* train_refs = cmd->add_option("--grief-train-refs", args->grief_train_refs,
                                      "Train the GRIEF pattern on these images instead and score it on --refs/"
                                      "--queries (shifts estimated, no truth needed)");

@@ -11,6 +11,7 @@
 
 #include "apps/retrace/cli_support.h"
 #include "retrace/features/feature_extractor.h"
+#include "retrace/features/star_detector.h"
 
 namespace retrace::cli {
 namespace {
@@ -19,6 +20,7 @@ struct FeaturesArgs {
   std::string image;
   std::string draw;
   std::string out;
+  std::string detector = "fast-hessian";  // or "star"
   double threshold = FastHessianOptions{}.hessian_threshold;
   int max_keypoints = 0;
   bool oriented = false;
@@ -61,17 +63,67 @@ Status DrawKeypoints(const cv::Mat& gray, const FeatureSet& features, const std:
   return Status::Ok();
 }
 
-int RunFeatures(const FeaturesArgs& args) {
-  cv::Mat image;
-  if (Status status = ReadImage(args.image, &image); !status.ok()) return Fail(status);
+// What one extraction did, whichever detector ran.
+struct Extraction {
+  Status status;
+  int detected = 0;
+  int described = 0;
+  int dropped_border = 0;
+  double integral_ms = 0;  // Fast-Hessian only: STAR builds its tables inside detection
+  double detect_ms = 0;
+  double brief_ms = 0;
+  double total_ms = 0;
+};
+
+Extraction Extract(const FeaturesArgs& args, const cv::Mat& image, FeatureSet* features) {
+  Extraction out;
+  if (args.detector == "star") {
+    if (args.oriented) {
+      out.status = Status::InvalidArgument("--oriented needs --detector fast-hessian: STAR keypoints are upright");
+      return out;
+    }
+    StarOptions star;
+    star.max_keypoints = args.max_keypoints;
+    StarDetector detector(star);
+    const StarDetectionStats detection = detector.Detect(image, &features->keypoints);
+    if (!detection.status.ok()) {
+      out.status = detection.status;
+      return out;
+    }
+    BriefExtractor brief;
+    const DescribeStats description = brief.Compute(image, &features->keypoints, &features->descriptors);
+    out.status = description.status;
+    out.detected = detection.keypoints;
+    out.described = description.described;
+    out.dropped_border = description.dropped_border;
+    out.detect_ms = detection.milliseconds;
+    out.brief_ms = description.milliseconds;
+    out.total_ms = out.detect_ms + out.brief_ms;
+    return out;
+  }
   FeatureExtractorOptions options;
   options.detector.hessian_threshold = args.threshold;
   options.detector.max_keypoints = args.max_keypoints;
   options.detector.upright = !args.oriented;
   options.descriptor.steered = args.oriented;
   FeatureExtractor extractor(options);
+  const ExtractionStats stats = extractor.Extract(image, features);
+  out.status = stats.status;
+  out.detected = stats.detection.keypoints;
+  out.described = stats.description.described;
+  out.dropped_border = stats.description.dropped_border;
+  out.integral_ms = stats.integral_milliseconds;
+  out.detect_ms = stats.detection.milliseconds;
+  out.brief_ms = stats.description.milliseconds;
+  out.total_ms = stats.total_milliseconds;
+  return out;
+}
+
+int RunFeatures(const FeaturesArgs& args) {
+  cv::Mat image;
+  if (Status status = ReadImage(args.image, &image); !status.ok()) return Fail(status);
   FeatureSet features;
-  const ExtractionStats stats = extractor.Extract(image, &features);
+  const Extraction stats = Extract(args, image, &features);
   if (!stats.status.ok()) return Fail(stats.status.message() + " (" + args.image + ")");
 
   if (!args.draw.empty()) {
@@ -99,21 +151,25 @@ int RunFeatures(const FeaturesArgs& args) {
                           {"width", image.cols},
                           {"height", image.rows},
                           {"keypoints", features.size()},
-                          {"detected", stats.detection.keypoints},
-                          {"dropped_border", stats.description.dropped_border},
-                          {"integral_ms", stats.integral_milliseconds},
-                          {"detect_ms", stats.detection.milliseconds},
-                          {"brief_ms", stats.description.milliseconds},
-                          {"total_ms", stats.total_milliseconds}};
+                          {"detector", args.detector},
+                          {"detected", stats.detected},
+                          {"dropped_border", stats.dropped_border},
+                          {"integral_ms", stats.integral_ms},
+                          {"detect_ms", stats.detect_ms},
+                          {"brief_ms", stats.brief_ms},
+                          {"total_ms", stats.total_ms}};
     std::cout << out.dump() << "\n";
   } else {
+    const std::string detector =
+        args.detector == "star" ? std::string("STAR") : fmt::format("Fast-Hessian, threshold {}", args.threshold);
     std::cout << fmt::format(
-        "{}: {}x{}\n  detected  {:6d} keypoints in {:7.3f} ms (Fast-Hessian, threshold {})\n"
+        "{}: {}x{}\n  detected  {:6d} keypoints in {:7.3f} ms ({})\n"
         "  described {:6d} keypoints in {:7.3f} ms (BRIEF-32; {} too close to the border)\n"
-        "  total {:.3f} ms including the integral image ({:.3f} ms)\n",
-        args.image, image.cols, image.rows, stats.detection.keypoints, stats.detection.milliseconds,
-        args.threshold, stats.description.described, stats.description.milliseconds,
-        stats.description.dropped_border, stats.total_milliseconds, stats.integral_milliseconds);
+        "  total {:.3f} ms{}\n",
+        args.image, image.cols, image.rows, stats.detected, stats.detect_ms, detector, stats.described,
+        stats.brief_ms, stats.dropped_border, stats.total_ms,
+        args.detector == "star" ? std::string()
+                                : fmt::format(" including the integral image ({:.3f} ms)", stats.integral_ms));
     if (!args.draw.empty()) std::cout << "  drew keypoints to " << args.draw << "\n";
     if (!args.out.empty()) std::cout << "  wrote keypoints and descriptors to " << args.out << "\n";
   }
@@ -128,7 +184,11 @@ void AddFeaturesCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("image", args->image, "Image file (any format OpenCV reads)")->required();
   cmd->add_option("--draw", args->draw, "Write a PNG with the keypoints drawn at their size");
   cmd->add_option("--out", args->out, "Write every keypoint and its descriptor (64 hex digits) as JSON");
-  cmd->add_option("--threshold", args->threshold, "Hessian threshold (paper: 200)")->capture_default_str();
+  cmd->add_option("--detector", args->detector, "fast-hessian (SURF's, the paper's) or star (CenSurE)")
+      ->check(CLI::IsMember({"fast-hessian", "star"}))
+      ->capture_default_str();
+  cmd->add_option("--threshold", args->threshold, "Hessian threshold (paper: 200; Fast-Hessian only)")
+      ->capture_default_str();
   cmd->add_option("--max-keypoints", args->max_keypoints, "Keep the strongest N keypoints (0 = all)")
       ->capture_default_str();
   cmd->add_flag("--oriented", args->oriented, "Assign SURF orientations and steer BRIEF (default: upright)");

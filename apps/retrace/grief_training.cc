@@ -30,10 +30,11 @@ PairOutcome Evaluate(const TrainingPair& pair, BriefExtractor& brief, const Grie
   return out;
 }
 
-BriefExtractor MakeExtractor(const BriefPattern& pattern) {
-  BriefOptions options;
-  options.pattern = std::make_shared<const BriefPattern>(pattern);
-  return BriefExtractor(options);
+// The caller's descriptor (its smoothing box included) with `pattern`'s tests.
+BriefExtractor MakeExtractor(const BriefPattern& pattern, const GriefOptions& options) {
+  BriefOptions descriptor = options.descriptor;
+  descriptor.pattern = std::make_shared<const BriefPattern>(pattern);
+  return BriefExtractor(descriptor);
 }
 
 bool Bit(const cv::Mat& descriptors, int row, int test) {
@@ -43,7 +44,7 @@ bool Bit(const cv::Mat& descriptors, int row, int test) {
 }  // namespace
 
 double EstimatePairShift(const TrainingPair& pair, const BriefPattern& pattern, const GriefOptions& options) {
-  BriefExtractor brief = MakeExtractor(pattern);
+  BriefExtractor brief = MakeExtractor(pattern, options);
   const PairOutcome outcome = Evaluate(pair, brief, options);
   return EstimateShift(outcome.a, outcome.b, outcome.matches, options.vote);
 }
@@ -51,7 +52,7 @@ double EstimatePairShift(const TrainingPair& pair, const BriefPattern& pattern, 
 double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const BriefPattern& pattern,
                         const GriefOptions& options) {
   if (pairs.empty()) return 0;
-  BriefExtractor brief = MakeExtractor(pattern);
+  BriefExtractor brief = MakeExtractor(pattern, options);
   int wrong = 0;
   for (const TrainingPair& pair : pairs) wrong += Evaluate(pair, brief, options).wrong ? 1 : 0;
   return static_cast<double>(wrong) / static_cast<double>(pairs.size());
@@ -74,7 +75,7 @@ GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const Brie
   double best_error = 2;
   double best_right_fraction = -1;
   for (int generation = 0; generation <= options.generations; ++generation) {
-    BriefExtractor brief = MakeExtractor(pattern);
+    BriefExtractor brief = MakeExtractor(pattern, options);
     std::vector<double> fitness(kBriefTests, 0.0);
     int wrong = 0;
     double right_fraction = 0;  // mean over pairs of the share of matches that agree with dx

@@ -31,6 +31,9 @@ struct GriefOptions {
   int replaced_per_generation = 10;  // of 256 tests
   double tolerance = 35;             // a match or an estimate is right within this
   ShiftVoteOptions vote;
+  // The descriptor being trained; its `pattern` is ignored (the candidate
+  // pattern replaces it), everything else applies.
+  BriefOptions descriptor;
   std::uint64_t seed = 20170101;
   // Keep the generation with the largest share of matches agreeing with
   // the shifts instead of the one with the fewest wrong estimates: right
@@ -41,7 +44,9 @@ struct GriefOptions {
 
 struct GriefResult {
   Status status;
-  BriefPattern pattern{};  // the generation with the fewest training errors
+  // The generation kept: fewest training errors, or the largest share of
+  // agreeing matches with select_by_agreement.
+  BriefPattern pattern{};
   int best_generation = 0;
   std::vector<double> error_rate_by_generation;  // on the training pairs
   std::vector<double> right_fraction_by_generation;  // share of matches agreeing with the shift

@@ -6,6 +6,8 @@ retrace_add_module(features
     surf_orientation.cc
     brief.cc
     brief_pattern.cc
+    diamond_integral.cc
+    star_detector.cc
     feature_extractor.cc
     opencv_interop.cc
   DEPS retrace::core opencv_core
@@ -21,6 +23,7 @@ if(RETRACE_BUILD_TESTS)
       hessian_kernels_test.cc
       brief_test.cc
       feature_extractor_test.cc
+      star_detector_test.cc
       ../testing/test_data.cc
       ../testing/allocation_counter.cc
     DEPS retrace::features hwy::hwy opencv_features2d opencv_imgcodecs opencv_calib3d)
