@@ -108,21 +108,28 @@ struct FastHessianDetector::Impl {
   std::vector<std::pair<float, std::uint32_t>> order;  // SortStrongestFirst's keys
   std::vector<Keypoint> sorted;
 
-  // std::sort on (response, index) keys, then one gather: it moves 8 bytes
-  // per swap instead of a 28-byte keypoint and compares floats, not four
-  // fields (sorting took 3 % of detection). Equal responses fall back to
-  // StrongerFirst, so the order is the same total order as before.
-  void SortStrongestFirst(std::vector<Keypoint>* keypoints) {
+  // Sorts on (response, index) keys, then one gather: it moves 8 bytes per
+  // swap instead of a 28-byte keypoint and compares floats, not four fields
+  // (sorting took 3 % of detection). Equal responses fall back to
+  // StrongerFirst, so the order is the same total order as before. Keeps
+  // the first `keep` (0 = all): with a cap, nth_element picks them and only
+  // they are sorted and gathered.
+  void SortStrongestFirst(std::vector<Keypoint>* keypoints, std::size_t keep) {
     order.resize(keypoints->size());
     for (std::size_t i = 0; i < keypoints->size(); ++i) {
       order[i] = {(*keypoints)[i].response, static_cast<std::uint32_t>(i)};
     }
-    std::sort(order.begin(), order.end(), [keypoints](const auto& a, const auto& b) {
+    auto stronger = [keypoints](const auto& a, const auto& b) {
       if (a.first != b.first) return a.first > b.first;
       return StrongerFirst((*keypoints)[a.second], (*keypoints)[b.second]);
-    });
-    sorted.resize(keypoints->size());
-    for (std::size_t i = 0; i < order.size(); ++i) sorted[i] = (*keypoints)[order[i].second];
+    };
+    if (keep == 0 || keep > order.size()) keep = order.size();
+    const auto kept_end = order.begin() + static_cast<std::ptrdiff_t>(keep);
+    if (kept_end != order.end()) std::nth_element(order.begin(), kept_end, order.end(), stronger);
+    std::sort(order.begin(), kept_end, stronger);
+    sorted.resize(keep);
+    for (std::size_t i = 0; i < keep; ++i) sorted[i] = (*keypoints)[order[i].second];
+    keypoints->resize(keep);
     std::copy(sorted.begin(), sorted.end(), keypoints->begin());  // the caller keeps its buffer
   }
 
@@ -319,11 +326,10 @@ DetectionStats FastHessianDetector::Detect(const IntegralImage& integral,
     ++stats.octaves_run;
   }
 
-  impl_->SortStrongestFirst(keypoints);
   if (options.max_keypoints > 0 && keypoints->size() > static_cast<std::size_t>(options.max_keypoints)) {
     stats.dropped_by_cap = static_cast<int>(keypoints->size()) - options.max_keypoints;
-    keypoints->resize(static_cast<std::size_t>(options.max_keypoints));
   }
+  impl_->SortStrongestFirst(keypoints, static_cast<std::size_t>(options.max_keypoints));
   // Orientation does not change the response, so only the kept points pay.
   if (!options.upright) internal::AssignSurfOrientations(integral, keypoints);
   stats.keypoints = static_cast<int>(keypoints->size());
