@@ -12,6 +12,7 @@ add_executable(retrace_cli
   retrace/eval_localize.cc
   retrace/eval_heading.cc
   retrace/heading_registration.cc
+  retrace/image_shift.cc
   retrace/grief_training.cc
   retrace/bench_localize.cc
   retrace/telemetry_csv.cc
@@ -34,8 +35,9 @@ install(TARGETS retrace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(RETRACE_BUILD_TESTS)
   retrace_add_test(heading_registration_test
-    SOURCES retrace/heading_registration_test.cc retrace/heading_registration.cc
-    DEPS retrace::matching retrace::features opencv_features2d)
+    SOURCES retrace/heading_registration_test.cc retrace/image_shift_test.cc retrace/heading_registration.cc
+      retrace/image_shift.cc
+    DEPS retrace::matching retrace::features opencv_features2d opencv_imgproc fmt::fmt)
   # The CLI's contract with users: exit codes, messages and JSON keys.
   add_test(NAME cli_features_json
     COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_test

@@ -95,6 +95,16 @@ expect_failure("unknown detector" "detector"
   eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
   --truth ${stromovka}/winter-displacements.txt --detector harris)
 
+# Feature votes fused with the whole-image cue, which is also scored alone.
+run_json(fused eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
+  --truth ${stromovka}/winter-displacements.txt --first 4 --no-peers --json --image-weight 4)
+expect_rate("${fused}" error_rate)
+expect_rate("${fused}" image error_rate)
+string(JSON fused_weight GET "${fused}" image_weight)
+if(NOT fused_weight EQUAL 4)
+  message(FATAL_ERROR "eval heading --image-weight 4 reported weight ${fused_weight}")
+endif()
+
 # The GRIEF-style pattern trained on other images (gardens-point) and
 # scored on these: nothing scored was trained on.
 run_json(transfer eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter

@@ -164,7 +164,11 @@ int RunHeading(const HeadingArgs& args) {
   std::vector<TrainingPair> training;
   FastHessianDetector detector(ours_options.detector);
   StarDetector star_detector(star_options);
+  const bool fuse_image = args.vote.image_weight > 0;
   auto make_pair = [&](const cv::Mat& ref, const cv::Mat& query, double dx, TrainingPair* pair) {
+    if (fuse_image) {
+      if (Status curve = ComputeShiftCurve(ref, query, ImageShiftOptions{}, &pair->image); !curve.ok()) return curve;
+    }
     pair->a = std::make_shared<IntegralImage>();
     pair->b = std::make_shared<IntegralImage>();
     Status made = pair->a->Compute(ref);
@@ -181,6 +185,8 @@ int RunHeading(const HeadingArgs& args) {
     pair->dx = dx;
     return Status::Ok();
   };
+  // The whole image alone, as the cue fused in with --image-weight.
+  Tally image_only{"image", nullptr, 0, 0, {}, {}, 0};
   {
     ProgressBar progress("pairs", static_cast<int>(count));
     for (std::size_t i = 0; i < count; ++i) {
@@ -188,6 +194,16 @@ int RunHeading(const HeadingArgs& args) {
       status = ReadImage(refs[i], &ref);
       if (status.ok()) status = ReadImageAtSize(queries[i], ref.size(), &query);
       if (!status.ok()) return Fail(status);
+      ShiftCurve curve;
+      if (fuse_image) {
+        status = ComputeShiftCurve(ref, query, ImageShiftOptions{}, &curve);
+        if (!status.ok()) return Fail(status.WithContext(refs[i]));
+        const double error = std::abs(curve.Peak() - truth[i]);
+        image_only.wrong += error > args.tolerance ? 1 : 0;
+        image_only.abs_errors.push_back(error);
+        image_only.estimates.push_back(curve.Peak());
+        ++image_only.pairs;
+      }
       if (args.grief_generations > 0) {
         TrainingPair pair;
         status = make_pair(ref, query, truth[i], &pair);
@@ -200,7 +216,7 @@ int RunHeading(const HeadingArgs& args) {
         if (status.ok()) status = t.extract(query, &b);
         if (!status.ok()) return Fail(status.WithContext(t.name));
         const auto pairs = MatchForHeading(a, b, args.vote);
-        const double estimate = EstimateShift(a, b, pairs, args.vote);
+        const double estimate = EstimateShift(a, b, pairs, args.vote, &curve);
         const double error = std::isfinite(estimate) ? std::abs(estimate - truth[i]) : 1e9;
         t.wrong += error > args.tolerance ? 1 : 0;
         if (args.per_pair) {
@@ -223,6 +239,7 @@ int RunHeading(const HeadingArgs& args) {
                           {"mean_matches", t.pairs ? t.matches / t.pairs : 0.0}};
   };
   nlohmann::json out = figures(tallies[0]);
+  if (fuse_image) out["image"] = figures(image_only);
   std::vector<double> draw_rates;
   for (std::size_t k = 1; k < tallies.size(); ++k) {
     if (!tallies[k].pattern_draw) {
@@ -329,6 +346,7 @@ int RunHeading(const HeadingArgs& args) {
   out["ratio"] = args.vote.ratio;
   out["window_px"] = args.vote.window;
   out["refine_px"] = args.vote.refine;
+  out["image_weight"] = args.vote.image_weight;
   out["features"] = args.features;
   out["detector"] = args.detector;
   out["tolerance_px"] = args.tolerance;
@@ -343,6 +361,11 @@ int RunHeading(const HeadingArgs& args) {
                                t.name, 100 * f["error_rate"].get<double>(), t.pairs,
                                f["median_abs_error_px"].get<double>(),
                                f["mean_matches"].get<double>());
+    }
+    if (fuse_image) {
+      std::cout << fmt::format("(feature figures above fused with the whole image at weight {}; the whole "
+                               "image alone: error rate {:5.1f} %)\n",
+                               args.vote.image_weight, 100 * out["image"]["error_rate"].get<double>());
     }
     if (out.contains("pattern_draws")) {
       const nlohmann::json& d = out["pattern_draws"];
@@ -411,6 +434,11 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
   cmd->add_option("--vertical-limit", args->vote.vertical_limit,
                   "Ignore matches whose vertical displacement reaches this many pixels")
       ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--image-weight", args->vote.image_weight,
+                  "Fuse a whole-image cue (NCC of the query's centre per shift) with the feature votes at "
+                  "this weight (0 = features only, the protocol; 4 was best on stromovka)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   cmd->add_option("--kernel", args->kernel, "BRIEF smoothing box side of retrace's descriptor")
       ->capture_default_str();

@@ -25,7 +25,7 @@ PairOutcome Evaluate(const TrainingPair& pair, BriefExtractor& brief, const Grie
   out.a = describe(*pair.a, pair.keypoints_a);
   out.b = describe(*pair.b, pair.keypoints_b);
   out.matches = MatchForHeading(out.a, out.b, options.vote);
-  const double estimate = EstimateShift(out.a, out.b, out.matches, options.vote);
+  const double estimate = EstimateShift(out.a, out.b, out.matches, options.vote, &pair.image);
   out.wrong = !(std::abs(estimate - pair.dx) <= options.tolerance);
   return out;
 }
@@ -46,7 +46,7 @@ bool Bit(const cv::Mat& descriptors, int row, int test) {
 double EstimatePairShift(const TrainingPair& pair, const BriefPattern& pattern, const GriefOptions& options) {
   BriefExtractor brief = MakeExtractor(pattern, options);
   const PairOutcome outcome = Evaluate(pair, brief, options);
-  return EstimateShift(outcome.a, outcome.b, outcome.matches, options.vote);
+  return EstimateShift(outcome.a, outcome.b, outcome.matches, options.vote, &pair.image);
 }
 
 double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const BriefPattern& pattern,

@@ -24,6 +24,7 @@ struct TrainingPair {
   std::shared_ptr<IntegralImage> a, b;
   std::vector<Keypoint> keypoints_a, keypoints_b;
   double dx = 0;  // true shift x_b - x_a
+  ShiftCurve image;  // the whole-image cue, used when vote.image_weight > 0
 };
 
 struct GriefOptions {

@@ -106,16 +106,55 @@ std::vector<std::pair<int, int>> MatchForHeading(const Detected& a, const Detect
   return pairs;
 }
 
-double EstimateShift(const Detected& a, const Detected& b,
-                     const std::vector<std::pair<int, int>>& pairs, const ShiftVoteOptions& args) {
+namespace {
+
+// The median of the sorted votes within `radius` of `centre`, or centre.
+double MedianNear(const std::vector<double>& sorted, double centre, double radius) {
+  const auto lo = std::lower_bound(sorted.begin(), sorted.end(), centre - radius);
+  const auto hi = std::upper_bound(sorted.begin(), sorted.end(), centre + radius);
+  const auto n = static_cast<std::size_t>(hi - lo);
+  if (n == 0) return centre;
+  return n % 2 ? lo[n / 2] : 0.5 * (lo[n / 2 - 1] + lo[n / 2]);
+}
+
+// Feature votes and the whole-image curve on one 1-px grid of shifts.
+double FusedShift(const std::vector<double>& sorted, const ShiftCurve& image, const ShiftVoteOptions& args) {
+  double low = image.dx.front(), high = image.dx.back();
+  if (!sorted.empty()) {
+    low = std::min(low, sorted.front());
+    high = std::max(high, sorted.back());
+  }
+  const double half = args.window / 2;
+  auto votes = [&](double x) {
+    return static_cast<double>(std::lower_bound(sorted.begin(), sorted.end(), x + half) -
+                               std::lower_bound(sorted.begin(), sorted.end(), x - half));
+  };
+  double most = 1;
+  for (double x = std::floor(low); x <= high; x += 1) most = std::max(most, votes(x));
+  double best = low, best_score = -1;
+  for (double x = std::floor(low); x <= high; x += 1) {
+    const double score = votes(x) / most + args.image_weight * image.At(x);
+    if (score > best_score) {
+      best_score = score;
+      best = x;
+    }
+  }
+  return args.refine > 0 ? MedianNear(sorted, best, args.refine) : best;
+}
+
+}  // namespace
+
+double EstimateShift(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
+                     const ShiftVoteOptions& args, const ShiftCurve* image) {
   std::vector<double> dx;
   dx.reserve(pairs.size());
   for (const auto& [i, j] : pairs) {
     const cv::Point2f d = b.points[j] - a.points[i];
     if (std::abs(d.y) < args.vertical_limit) dx.push_back(d.x);
   }
-  if (dx.empty()) return std::nan("");
   std::sort(dx.begin(), dx.end());
+  if (args.image_weight > 0 && image != nullptr && !image->empty()) return FusedShift(dx, *image, args);
+  if (dx.empty()) return std::nan("");
   std::size_t best_count = 0, first = 0;
   double window_sum = 0, best_sum = 0;
   for (std::size_t last = 0; last < dx.size(); ++last) {
@@ -128,11 +167,7 @@ double EstimateShift(const Detected& a, const Detected& b,
   }
   const double mode = best_sum / static_cast<double>(best_count);
   if (!(args.refine > 0)) return mode;
-  const auto lo = std::lower_bound(dx.begin(), dx.end(), mode - args.refine);
-  const auto hi = std::upper_bound(dx.begin(), dx.end(), mode + args.refine);
-  const auto n = static_cast<std::size_t>(hi - lo);
-  if (n == 0) return mode;
-  return n % 2 ? lo[n / 2] : 0.5 * (lo[n / 2 - 1] + lo[n / 2]);
+  return MedianNear(dx, mode, args.refine);
 }
 
 Detected FromFeatureSet(const FeatureSet& features) {

@@ -10,6 +10,7 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "apps/retrace/image_shift.h"
 #include "retrace/features/feature_extractor.h"
 
 namespace retrace::cli {
@@ -48,14 +49,21 @@ struct ShiftVoteOptions {
   // on stromovka from 19.8 % to 15.8 % (30 and 50 gave the same; chosen on
   // that set, so optimistic by a pair or two).
   double refine = 40;
+  // Weight of the whole-image cue (image_shift.h) against the feature
+  // votes; 0 = features only, the protocol. With a weight w, the shift is
+  // the argmax over dx of votes(dx) / max votes + w * NCC(dx), votes(dx)
+  // counting matches within window / 2 of dx, then refined as above.
+  // Chosen on stromovka (see docs/localization.md): 4.
+  double image_weight = 0;
 };
 
 // Pairs (index in a, index in b) by the chosen scheme.
 std::vector<std::pair<int, int>> MatchForHeading(const Detected& a, const Detected& b,
                                                  const ShiftVoteOptions& options);
 
-// The shift x_b - x_a of the scene, or NaN when nothing matched.
-double EstimateShift(const Detected& a, const Detected& b,
-                     const std::vector<std::pair<int, int>>& pairs, const ShiftVoteOptions& options);
+// The shift x_b - x_a of the scene, or NaN when nothing matched. `image`
+// (the two images' ShiftCurve) is fused in when options.image_weight > 0.
+double EstimateShift(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
+                     const ShiftVoteOptions& options, const ShiftCurve* image = nullptr);
 
 }  // namespace retrace::cli

@@ -1,0 +1,49 @@
+#pragma once
+
+// A whole-image cue for heading registration (retrace's addition to the
+// Krajnik et al. protocol): how well the centre of the second image
+// correlates with the first at each horizontal shift. Features and the
+// whole image fail on different places across seasons (matched features
+// need texture that survives snow; the layout of trunks, sky gaps and the
+// path survives where texture does not), which is why the seed paper's own
+// difference rate (Eq. 11) beat every feature method at place recognition
+// on stromovka. EstimateShift fuses this curve with the feature votes.
+
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "retrace/core/status.h"
+
+namespace retrace::cli {
+
+struct ImageShiftOptions {
+  // Both images are area-averaged to this fraction of their size first:
+  // the layout is coarse, and 4-px steps are far below the 35-px tolerance.
+  double scale = 0.25;
+  // The template: this central fraction of the second image's width and
+  // height. Shifts up to (1 - template_width) / 2 of the width are found
+  // (30 %, 307 px of stromovka's 1024; its largest is 276), vertical ones
+  // up to (1 - template_height) / 2 of the height (camera pitch).
+  double template_width = 0.4;
+  double template_height = 0.6;
+};
+
+// NCC (mean-centred, cv::TM_CCOEFF_NORMED) per horizontal shift, the best
+// over vertical shifts: score[k] at shift dx[k] = x_b - x_a in pixels of
+// the full images, dx ascending.
+struct ShiftCurve {
+  std::vector<double> dx;
+  std::vector<double> score;
+  bool empty() const { return dx.empty(); }
+  // Linear interpolation, negative correlations as 0 (no evidence rather
+  // than evidence against), 0 outside the searched range.
+  double At(double shift) const;
+  // The shift of the highest score (NaN when empty).
+  double Peak() const;
+};
+
+// `a` and `b`: 8-bit images of the same size (grey or colour).
+Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOptions& options, ShiftCurve* out);
+
+}  // namespace retrace::cli
