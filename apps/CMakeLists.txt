@@ -36,8 +36,8 @@ install(TARGETS retrace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 if(RETRACE_BUILD_TESTS)
   retrace_add_test(heading_registration_test
     SOURCES retrace/heading_registration_test.cc retrace/image_shift_test.cc retrace/heading_registration.cc
-      retrace/image_shift.cc
-    DEPS retrace::matching retrace::features opencv_features2d opencv_imgproc fmt::fmt)
+      retrace/image_shift.cc ${PROJECT_SOURCE_DIR}/src/testing/test_data.cc
+    DEPS retrace::matching retrace::features opencv_features2d opencv_imgproc opencv_imgcodecs fmt::fmt)
   # The CLI's contract with users: exit codes, messages and JSON keys.
   add_test(NAME cli_features_json
     COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_test

@@ -6,19 +6,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "apps/retrace/heading_registration.h"
+#include "src/testing/test_data.h"
 
 namespace retrace::cli {
 namespace {
 
-cv::Mat Scene(int width, int height) {
-  cv::RNG rng(3);
-  cv::Mat noise(height, width, CV_8UC1);
-  rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
-  cv::Mat scene;
-  cv::GaussianBlur(noise, scene, cv::Size(0, 0), 6.0);
-  cv::normalize(scene, scene, 0, 255, cv::NORM_MINMAX);
-  return scene;
-}
+cv::Mat Scene(int width, int height) { return testing::BlurredNoise(width, height, 3, 6.0); }
 
 // The view of `world` from a camera whose picture of it moved by (dx, dy).
 cv::Mat View(const cv::Mat& world, int dx, int dy, int width, int height) {

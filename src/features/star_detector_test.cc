@@ -11,20 +11,13 @@
 #include <opencv2/imgproc.hpp>
 
 #include "src/features/diamond_integral.h"
+#include "src/testing/test_data.h"
 
 namespace retrace {
 namespace {
 
-// A textured scene: blurred noise, so extrema exist at every scale.
-cv::Mat TexturedScene(int width, int height, int seed) {
-  cv::RNG rng(static_cast<std::uint64_t>(seed));
-  cv::Mat noise(height, width, CV_8UC1);
-  rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
-  cv::Mat scene;
-  cv::GaussianBlur(noise, scene, cv::Size(0, 0), 3.0);
-  cv::normalize(scene, scene, 0, 255, cv::NORM_MINMAX);
-  return scene;
-}
+// A textured scene, so extrema exist at every scale.
+cv::Mat TexturedScene(int width, int height, int seed) { return testing::BlurredNoise(width, height, seed, 3.0); }
 
 std::uint64_t BruteDiamond(const cv::Mat& image, int cx, int cy, int m) {
   std::uint64_t sum = 0;

@@ -1,15 +1,27 @@
 #include "src/testing/test_data.h"
 
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "retrace/features/fast_hessian.h"
 
 namespace retrace::testing {
+
+cv::Mat BlurredNoise(int width, int height, int seed, double sigma) {
+  cv::RNG rng(static_cast<std::uint64_t>(seed));
+  cv::Mat noise(height, width, CV_8UC1);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+  cv::Mat blurred;
+  cv::GaussianBlur(noise, blurred, cv::Size(0, 0), sigma);
+  cv::normalize(blurred, blurred, 0, 255, cv::NORM_MINMAX);
+  return blurred;
+}
 
 std::optional<std::string> OpenCvSampleDir() {
   if (const char* env = std::getenv("RETRACE_OPENCV_SAMPLES"); env != nullptr && *env != '\0') {

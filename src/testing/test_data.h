@@ -25,6 +25,10 @@ cv::Mat LoadOpenCvSample(const std::string& name);
 // Message for GTEST_SKIP when an opencv-doc sample is missing.
 std::string MissingSampleMessage(const std::string& name);
 
+// Uniform noise blurred by a Gaussian of `sigma` px and stretched to
+// 0-255: texture at every scale above sigma, the same for the same seed.
+cv::Mat BlurredNoise(int width, int height, int seed, double sigma);
+
 // Keypoints of `image` and of its quarter turn clockwise that are the same
 // scene point: (x, y) maps to (rows - 1 - y, x), size within 2 px. Returns
 // (index in a, index in b) pairs. The quarter turn is exact (no resampling),
