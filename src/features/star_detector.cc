@@ -257,9 +257,12 @@ StarDetectionStats StarDetector::Detect(const cv::Mat& image, std::vector<Keypoi
       keypoints->push_back(k);
     }
   }
-  // Found in row-major order, so a stable sort leaves ties by y, then x.
-  std::stable_sort(keypoints->begin(), keypoints->end(),
-                   [](const Keypoint& a, const Keypoint& b) { return a.response > b.response; });
+  // Ties by y, then x, spelled out: std::stable_sort would allocate a
+  // buffer on every frame.
+  std::sort(keypoints->begin(), keypoints->end(), [](const Keypoint& a, const Keypoint& b) {
+    if (a.response != b.response) return a.response > b.response;
+    return a.y != b.y ? a.y < b.y : a.x < b.x;
+  });
   if (o.max_keypoints > 0 && static_cast<int>(keypoints->size()) > o.max_keypoints) {
     stats.dropped_by_cap = static_cast<int>(keypoints->size()) - o.max_keypoints;
     keypoints->resize(static_cast<std::size_t>(o.max_keypoints));
