@@ -165,9 +165,13 @@ int RunHeading(const HeadingArgs& args) {
   FastHessianDetector detector(ours_options.detector);
   StarDetector star_detector(star_options);
   const bool fuse_image = args.vote.image_weight > 0;
-  auto make_pair = [&](const cv::Mat& ref, const cv::Mat& query, double dx, TrainingPair* pair) {
-    if (fuse_image) {
-      if (Status curve = ComputeShiftCurve(ref, query, ImageShiftOptions{}, &pair->image); !curve.ok()) return curve;
+  // `curve`: the pair's whole-image cue when already computed, else null.
+  auto make_pair = [&](const cv::Mat& ref, const cv::Mat& query, double dx, const ShiftCurve* curve,
+                       TrainingPair* pair) {
+    if (curve != nullptr) {
+      pair->image = *curve;
+    } else if (fuse_image) {
+      if (Status made = ComputeShiftCurve(ref, query, ImageShiftOptions{}, &pair->image); !made.ok()) return made;
     }
     pair->a = std::make_shared<IntegralImage>();
     pair->b = std::make_shared<IntegralImage>();
@@ -206,7 +210,7 @@ int RunHeading(const HeadingArgs& args) {
       }
       if (args.grief_generations > 0) {
         TrainingPair pair;
-        status = make_pair(ref, query, truth[i], &pair);
+        status = make_pair(ref, query, truth[i], &curve, &pair);
         if (!status.ok()) return Fail(status);
         training.push_back(std::move(pair));
       }
@@ -278,7 +282,7 @@ int RunHeading(const HeadingArgs& args) {
       status = ReadImage(train_refs[i], &ref);
       if (status.ok()) status = ReadImageAtSize(train_queries[i], ref.size(), &query);
       TrainingPair pair;
-      if (status.ok()) status = make_pair(ref, query, 0, &pair);
+      if (status.ok()) status = make_pair(ref, query, 0, nullptr, &pair);
       if (!status.ok()) return Fail(status);
       pair.dx = EstimatePairShift(pair, DefaultBriefPattern(), grief);
       if (std::isfinite(pair.dx)) others.push_back(std::move(pair));
