@@ -202,10 +202,11 @@ int RunHeading(const HeadingArgs& args) {
       if (fuse_image) {
         status = ComputeShiftCurve(ref, query, ImageShiftOptions{}, &curve);
         if (!status.ok()) return Fail(status.WithContext(refs[i]));
-        const double error = std::abs(curve.Peak() - truth[i]);
+        const double peak = curve.Peak();
+        const double error = std::abs(peak - truth[i]);
         image_only.wrong += error > args.tolerance ? 1 : 0;
         image_only.abs_errors.push_back(error);
-        image_only.estimates.push_back(curve.Peak());
+        image_only.estimates.push_back(peak);
         ++image_only.pairs;
       }
       if (args.grief_generations > 0) {

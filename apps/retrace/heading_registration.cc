@@ -124,16 +124,19 @@ double FusedShift(const std::vector<double>& sorted, const ShiftCurve& image, co
     low = std::min(low, sorted.front());
     high = std::max(high, sorted.back());
   }
+  // Matches within window / 2 of each shift, counted once for both passes.
   const double half = args.window / 2;
-  auto votes = [&](double x) {
-    return static_cast<double>(std::lower_bound(sorted.begin(), sorted.end(), x + half) -
-                               std::lower_bound(sorted.begin(), sorted.end(), x - half));
-  };
-  double most = 1;
-  for (double x = std::floor(low); x <= high; x += 1) most = std::max(most, votes(x));
+  const double start = std::floor(low);
+  std::vector<double> votes;
+  for (double x = start; x <= high; x += 1) {
+    votes.push_back(static_cast<double>(std::lower_bound(sorted.begin(), sorted.end(), x + half) -
+                                        std::lower_bound(sorted.begin(), sorted.end(), x - half)));
+  }
+  const double most = std::max(1.0, *std::max_element(votes.begin(), votes.end()));
   double best = low, best_score = -1;
-  for (double x = std::floor(low); x <= high; x += 1) {
-    const double score = votes(x) / most + args.image_weight * image.At(x);
+  for (std::size_t k = 0; k < votes.size(); ++k) {
+    const double x = start + static_cast<double>(k);
+    const double score = votes[k] / most + args.image_weight * image.At(x);
     if (score > best_score) {
       best_score = score;
       best = x;

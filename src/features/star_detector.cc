@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "retrace/core/image.h"
 #include "retrace/features/integral_image.h"
@@ -75,8 +77,24 @@ struct StarDetector::Impl {
   cv::Mat response;  // CV_32F
   cv::Mat filter;    // CV_8U
   std::vector<float> star_rows;  // one row of sums per distinct star
+  // Inner stars 2, 4, 8 and 16 are also outer stars of smaller filters, so
+  // each distinct star is summed once per row (11 instead of 16 of them):
+  // their half-sizes, and for each filter the rows of its outer and inner
+  // star. Fixed by the options, so worked out once.
+  std::vector<int> star_half_sizes;
+  std::vector<std::pair<std::size_t, std::size_t>> filter_stars;  // (outer, inner) row
 
-  explicit Impl(const StarOptions& o) : options(o), options_status(o.Check()) {}
+  explicit Impl(const StarOptions& o) : options(o), options_status(o.Check()) {
+    auto row_of = [this](int n) {
+      auto at = std::find(star_half_sizes.begin(), star_half_sizes.end(), n);
+      if (at == star_half_sizes.end()) at = star_half_sizes.insert(at, n);
+      return static_cast<std::size_t>(at - star_half_sizes.begin());
+    };
+    for (int f = 0; f < FilterCount(o.max_size); ++f) {
+      const std::size_t outer = row_of(kOuterHalfSizes[f]);
+      filter_stars.emplace_back(outer, row_of(kOuterHalfSizes[f] / 2));
+    }
+  }
 
   // Sum of the star of half-size n centred on x0 .. x0 + count - 1 in row y.
   void StarSums(int y, int x0, int count, int n, float* out) const {
@@ -103,39 +121,30 @@ struct StarDetector::Impl {
     }
   }
 
-  void ComputeResponses(int filters, int border) {
+  void ComputeResponses(int border) {
     const int width = integral.width();
     const int height = integral.height();
     response.create(height, width, CV_32F);
     filter.create(height, width, CV_8U);
     response.setTo(0);
     filter.setTo(kNotComputed);
-    const int count = width - 2 * border;
-    // Inner stars 2, 4, 8 and 16 are also outer stars of smaller filters:
-    // each distinct star is summed once per row (11 instead of 16 of them).
-    std::vector<int> half_sizes;
-    for (int f = 0; f < filters; ++f) {
-      for (int n : {kOuterHalfSizes[f], kOuterHalfSizes[f] / 2}) {
-        if (std::find(half_sizes.begin(), half_sizes.end(), n) == half_sizes.end()) half_sizes.push_back(n);
-      }
-    }
-    star_rows.resize(half_sizes.size() * static_cast<std::size_t>(count));
-    auto star_row = [&](int n) {
-      const auto at = std::find(half_sizes.begin(), half_sizes.end(), n) - half_sizes.begin();
-      return star_rows.data() + static_cast<std::size_t>(at) * static_cast<std::size_t>(count);
-    };
+    const auto count = static_cast<std::size_t>(width - 2 * border);
+    star_rows.resize(star_half_sizes.size() * count);
+    auto star_row = [&](std::size_t row) { return star_rows.data() + row * count; };
     for (int y = border; y < height - border; ++y) {
-      for (int n : half_sizes) StarSums(y, border, count, n, star_row(n));
+      for (std::size_t k = 0; k < star_half_sizes.size(); ++k) {
+        StarSums(y, border, static_cast<int>(count), star_half_sizes[k], star_row(k));
+      }
       float* best = response.ptr<float>(y) + border;
       std::uint8_t* best_filter = filter.ptr<std::uint8_t>(y) + border;
-      for (int f = 0; f < filters; ++f) {
+      for (std::size_t f = 0; f < filter_stars.size(); ++f) {
         const int outer = kOuterHalfSizes[f];
-        const float* outer_sum = star_row(outer);
-        const float* inner_sum = star_row(outer / 2);
+        const float* outer_sum = star_row(filter_stars[f].first);
+        const float* inner_sum = star_row(filter_stars[f].second);
         const double inner_area = StarArea(outer / 2);
         const auto ring_weight = static_cast<float>(1 / (StarArea(outer) - inner_area));
         const auto inner_weight = static_cast<float>(1 / inner_area);
-        for (int i = 0; i < count; ++i) {
+        for (std::size_t i = 0; i < count; ++i) {
           // Ring mean - inner mean: positive where the centre is darker.
           const float value = (outer_sum[i] - inner_sum[i]) * ring_weight - inner_sum[i] * inner_weight;
           if (f == 0 || value * value > best[i] * best[i]) {
@@ -235,7 +244,7 @@ StarDetectionStats StarDetector::Detect(const cv::Mat& image, std::vector<Keypoi
     return stats;
   }
   impl.diamonds.Compute(gray);
-  impl.ComputeResponses(FilterCount(o.max_size), border);
+  impl.ComputeResponses(border);
 
   const auto threshold = static_cast<float>(o.response_threshold);
   for (int y = margin; y < gray.rows - margin; ++y) {
@@ -258,14 +267,20 @@ StarDetectionStats StarDetector::Detect(const cv::Mat& image, std::vector<Keypoi
     }
   }
   // Ties by y, then x, spelled out: std::stable_sort would allocate a
-  // buffer on every frame.
-  std::sort(keypoints->begin(), keypoints->end(), [](const Keypoint& a, const Keypoint& b) {
+  // buffer on every frame. With a cap, nth_element picks the kept points
+  // and only they are sorted, as in Fast-Hessian.
+  auto stronger = [](const Keypoint& a, const Keypoint& b) {
     if (a.response != b.response) return a.response > b.response;
     return a.y != b.y ? a.y < b.y : a.x < b.x;
-  });
+  };
   if (o.max_keypoints > 0 && static_cast<int>(keypoints->size()) > o.max_keypoints) {
     stats.dropped_by_cap = static_cast<int>(keypoints->size()) - o.max_keypoints;
-    keypoints->resize(static_cast<std::size_t>(o.max_keypoints));
+    const auto kept_end = keypoints->begin() + o.max_keypoints;
+    std::nth_element(keypoints->begin(), kept_end, keypoints->end(), stronger);
+    keypoints->erase(kept_end, keypoints->end());
+    std::sort(keypoints->begin(), keypoints->end(), stronger);
+  } else {
+    std::sort(keypoints->begin(), keypoints->end(), stronger);
   }
   stats.keypoints = static_cast<int>(keypoints->size());
   stats.milliseconds = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
