@@ -14,6 +14,7 @@ add_executable(retrace_cli
   retrace/heading_registration.cc
   retrace/image_shift.cc
   retrace/grief_training.cc
+  retrace/eval_heading_grief.cc
   retrace/bench_localize.cc
   retrace/telemetry_csv.cc
   retrace/teach_command.cc
@@ -35,8 +36,9 @@ install(TARGETS retrace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(RETRACE_BUILD_TESTS)
   retrace_add_test(heading_registration_test
-    SOURCES retrace/heading_registration_test.cc retrace/image_shift_test.cc retrace/heading_registration.cc
-      retrace/image_shift.cc ${PROJECT_SOURCE_DIR}/src/testing/test_data.cc
+    SOURCES retrace/heading_registration_test.cc retrace/image_shift_test.cc retrace/grief_training_test.cc
+      retrace/heading_registration.cc retrace/image_shift.cc retrace/grief_training.cc
+      ${PROJECT_SOURCE_DIR}/src/testing/test_data.cc
     DEPS retrace::matching retrace::features opencv_features2d opencv_imgproc opencv_imgcodecs fmt::fmt)
   # The CLI's contract with users: exit codes, messages and JSON keys.
   add_test(NAME cli_features_json

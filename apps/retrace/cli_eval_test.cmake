@@ -82,6 +82,23 @@ if(NOT draw_count EQUAL 2)
   message(FATAL_ERROR "--pattern-draws 2 reported ${draw_count} draws: ${draws}")
 endif()
 
+# A pattern ensemble pools the votes of three matchings, the committed
+# pattern's among them: more matches than that pattern's alone above.
+run_json(ensemble eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
+  --truth ${stromovka}/winter-displacements.txt --first 4 --no-peers --json --patterns 3 --pattern-draws 1)
+expect_rate("${ensemble}" error_rate)
+expect_rate("${ensemble}" pattern_draws mean)
+string(JSON ensemble_patterns GET "${ensemble}" patterns)
+string(JSON ensemble_matches GET "${ensemble}" mean_matches)
+string(JSON single_matches GET "${draws}" mean_matches)
+if(NOT ensemble_patterns EQUAL 3 OR ensemble_matches LESS_EQUAL single_matches)
+  message(FATAL_ERROR "--patterns 3: ${ensemble_patterns} patterns, ${ensemble_matches} matches per pair "
+                      "against ${single_matches} with one pattern")
+endif()
+expect_failure("no patterns" "patterns"
+  eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
+  --truth ${stromovka}/winter-displacements.txt --patterns 0)
+
 # The STAR (CenSurE) detector in place of Fast-Hessian, BRIEF unchanged.
 run_json(star_json eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
   --truth ${stromovka}/winter-displacements.txt --first 4 --no-peers --json --detector star)

@@ -23,6 +23,7 @@
 #include "apps/retrace/bench_support.h"
 #include "apps/retrace/cli_support.h"
 #include "apps/retrace/eval_command.h"
+#include "apps/retrace/eval_heading_grief.h"
 #include "apps/retrace/grief_training.h"
 #include "apps/retrace/heading_registration.h"
 #include "apps/retrace/plots.h"
@@ -44,6 +45,9 @@ struct HeadingArgs {
   double threshold = 100;  // Hessian threshold: low enough to reach `features`
   double tolerance = 35;
   int kernel = 9;
+  // BRIEF patterns per image: the committed one plus patterns - 1 drawn
+  // ones, each matched on its own, their votes pooled (EstimateShiftFromVotes).
+  int patterns = 1;
   int grief_generations = 0;
   std::uint64_t grief_seed = GriefOptions{}.seed;
   int pattern_draws = 0;  // also score retrace with this many random BRIEF patterns
@@ -58,7 +62,10 @@ struct HeadingArgs {
   bool json = false;
 };
 
-using Extract = std::function<Status(const cv::Mat&, Detected*)>;
+// One image's features as one or more views: a detector's keypoints
+// described by each BRIEF pattern of an ensemble, or a peer's one set.
+// View k of one image is matched only with view k of the other.
+using Extract = std::function<Status(const cv::Mat&, std::vector<Detected>*)>;
 
 struct Tally {
   std::string name;
@@ -115,45 +122,55 @@ int RunHeading(const HeadingArgs& args) {
   StarOptions star_options;
   star_options.max_keypoints = args.features;
   const bool star = args.detector == "star";
-  auto ours = [star, &star_options](const FeatureExtractorOptions& options) -> Extract {
-    if (star) {
-      auto detector = std::make_shared<StarDetector>(star_options);
-      auto brief = std::make_shared<BriefExtractor>(options.descriptor);
-      return [detector, brief](const cv::Mat& image, Detected* out) {
-        FeatureSet f;
-        StarDetectionStats detected = detector->Detect(image, &f.keypoints);
-        if (!detected.status.ok()) return detected.status;
-        DescribeStats described = brief->Compute(image, &f.keypoints, &f.descriptors);
-        if (!described.status.ok()) return described.status;
-        *out = FromFeatureSet(f);
-        return Status::Ok();
-      };
+  // One detection and one integral image per image, then each pattern.
+  auto ours = [star, &star_options, &ours_options](const std::vector<BriefPattern>& patterns) -> Extract {
+    auto integral = std::make_shared<IntegralImage>();
+    auto star_detector = std::make_shared<StarDetector>(star_options);
+    auto fast_hessian = std::make_shared<FastHessianDetector>(ours_options.detector);
+    auto briefs = std::make_shared<std::vector<BriefExtractor>>();
+    for (const BriefPattern& pattern : patterns) {
+      BriefOptions options = ours_options.descriptor;
+      options.pattern = std::make_shared<const BriefPattern>(pattern);
+      briefs->emplace_back(options);
     }
-    auto extractor = std::make_shared<FeatureExtractor>(options);
-    return [extractor](const cv::Mat& image, Detected* out) {
-      FeatureSet f;
-      ExtractionStats stats = extractor->Extract(image, &f);
-      if (!stats.status.ok()) return stats.status;
-      *out = FromFeatureSet(f);
+    return [star, integral, star_detector, fast_hessian, briefs](const cv::Mat& image, std::vector<Detected>* out) {
+      out->clear();
+      Status made = integral->Compute(image);
+      if (!made.ok()) return made;
+      std::vector<Keypoint> keypoints;
+      // STAR sums its own diamond tables from the image.
+      made = star ? star_detector->Detect(image, &keypoints).status
+                  : fast_hessian->Detect(*integral, &keypoints).status;
+      if (!made.ok()) return made;
+      for (BriefExtractor& brief : *briefs) {
+        // Every pattern drops the same border keypoints (the margin is the
+        // radius plus the kernel), so the views share their points.
+        FeatureSet view;
+        view.keypoints = keypoints;
+        DescribeStats described = brief.Compute(*integral, &view.keypoints, &view.descriptors);
+        if (!described.status.ok()) return described.status;
+        out->push_back(FromFeatureSet(view));
+      }
       return Status::Ok();
     };
   };
   std::vector<Tally> tallies;
-  tallies.push_back(Tally{"retrace", ours(ours_options), 0, 0, {}, {}, 0});
+  tallies.push_back(Tally{"retrace", ours(PatternEnsemble(DefaultBriefPattern(), args.patterns, kEnsembleSeedBase)), 0, 0, {}, {}, 0});
   // The committed pattern is one draw; the same detector and voting with
-  // other draws of its distribution say how much a figure owes to it.
-  for (int k = 1; k <= args.pattern_draws; ++k) {
-    FeatureExtractorOptions drawn = ours_options;
-    drawn.descriptor.pattern = std::make_shared<const BriefPattern>(RandomBriefPattern(static_cast<std::uint64_t>(k)));
-    tallies.push_back(Tally{fmt::format("draw{}", k), ours(drawn), 0, 0, {}, {}, 0, true});
+  // other draws of its distribution say how much a figure owes to it. With
+  // an ensemble, each draw is a whole ensemble (seeds (j-1)K+1 ... jK).
+  for (int j = 1; j <= args.pattern_draws; ++j) {
+    const auto base = static_cast<std::uint64_t>((j - 1) * args.patterns);
+    tallies.push_back(Tally{fmt::format("draw{}", j), ours(PatternEnsemble(RandomBriefPattern(base + 1), args.patterns, base + 1)),
+                            0, 0, {}, {}, 0, true});
   }
   if (args.peers) {
     auto opencv = [](cv::Ptr<cv::Feature2D> feature) {
-      return [feature](const cv::Mat& image, Detected* out) {
+      return [feature](const cv::Mat& image, std::vector<Detected>* out) {
         std::vector<cv::KeyPoint> keypoints;
-        feature->detectAndCompute(image, cv::noArray(), keypoints, out->descriptors);
-        out->points.clear();
-        for (const cv::KeyPoint& k : keypoints) out->points.push_back(k.pt);
+        out->assign(1, Detected{});
+        feature->detectAndCompute(image, cv::noArray(), keypoints, out->front().descriptors);
+        for (const cv::KeyPoint& k : keypoints) out->front().points.push_back(k.pt);
         return Status::Ok();
       };
     };
@@ -216,12 +233,18 @@ int RunHeading(const HeadingArgs& args) {
         training.push_back(std::move(pair));
       }
       for (Tally& t : tallies) {
-        Detected a, b;
+        std::vector<Detected> a, b;
         status = t.extract(ref, &a);
         if (status.ok()) status = t.extract(query, &b);
         if (!status.ok()) return Fail(status.WithContext(t.name));
-        const auto pairs = MatchForHeading(a, b, args.vote);
-        const double estimate = EstimateShift(a, b, pairs, args.vote, &curve);
+        std::vector<double> votes;
+        std::size_t matched = 0;
+        for (std::size_t k = 0; k < a.size(); ++k) {
+          const auto pairs = MatchForHeading(a[k], b[k], args.vote);
+          AppendVotes(a[k], b[k], pairs, args.vote, &votes);
+          matched += pairs.size();
+        }
+        const double estimate = EstimateShiftFromVotes(std::move(votes), args.vote, &curve);
         const double error = std::isfinite(estimate) ? std::abs(estimate - truth[i]) : 1e9;
         t.wrong += error > args.tolerance ? 1 : 0;
         if (args.per_pair) {
@@ -230,7 +253,7 @@ int RunHeading(const HeadingArgs& args) {
         }
         t.abs_errors.push_back(error);
         t.estimates.push_back(estimate);
-        t.matches += static_cast<double>(pairs.size());
+        t.matches += static_cast<double>(matched);
         ++t.pairs;
       }
       progress.Advance();
@@ -262,96 +285,29 @@ int RunHeading(const HeadingArgs& args) {
                             {"min", *lowest},
                             {"max", *highest}};
   }
-  if (args.grief_generations > 0 && !args.grief_train_refs.empty()) {
-    // Train on other images, score on these: nothing scored was seen.
-    std::vector<std::string> train_refs, train_queries;
-    status = ListImages(args.grief_train_refs, &train_refs);
-    if (status.ok()) status = ListImages(args.grief_train_queries, &train_queries);
-    if (!status.ok()) return Fail(status.WithContext("--grief-train-refs/--grief-train-queries"));
-    const std::size_t train_count = std::min(train_refs.size(), train_queries.size());
-    GriefOptions grief;
-    grief.generations = args.grief_generations;
-    grief.tolerance = args.tolerance;
-    grief.vote = args.vote;
-    grief.descriptor = ours_options.descriptor;
-    grief.seed = args.grief_seed;
-    grief.select_by_agreement = true;
-    std::vector<TrainingPair> others;
-    ProgressBar progress("GRIEF training pairs", static_cast<int>(train_count));
-    for (std::size_t i = 0; i < train_count; i += static_cast<std::size_t>(args.grief_train_step)) {
-      cv::Mat ref, query;
-      status = ReadImage(train_refs[i], &ref);
-      if (status.ok()) status = ReadImageAtSize(train_queries[i], ref.size(), &query);
-      TrainingPair pair;
-      if (status.ok()) status = make_pair(ref, query, 0, nullptr, &pair);
-      if (!status.ok()) return Fail(status);
-      pair.dx = EstimatePairShift(pair, DefaultBriefPattern(), grief);
-      if (std::isfinite(pair.dx)) others.push_back(std::move(pair));
-      for (int k = 0; k < args.grief_train_step; ++k) progress.Advance();
-    }
-    std::cerr << fmt::format("GRIEF: training on {} pairs of {} ({} generations)\n", others.size(),
-                             args.grief_train_refs, grief.generations);
-    const GriefResult trained = TrainGriefPattern(others, DefaultBriefPattern(), grief);
-    if (!trained.status.ok()) return Fail(trained.status);
-    const double error = HeadingErrorRate(training, trained.pattern, grief);
-    out["grief_transfer"] = {{"error_rate", error},
-                             {"pairs", training.size()},
-                             {"train_pairs", others.size()},
-                             {"train_error_start", trained.error_rate_by_generation.front()},
-                             {"train_error_best", trained.error_rate_by_generation[trained.best_generation]},
-                             {"best_generation", trained.best_generation},
-                             {"train_right_fraction_start", trained.right_fraction_by_generation.front()},
-                             {"train_right_fraction_best", trained.right_fraction_by_generation[trained.best_generation]},
-                             {"generations", grief.generations},
-                             {"seed", grief.seed},
-                             {"error_rate_default_pattern", out["error_rate"]}};
-    if (!args.json) {
-      std::cout << fmt::format("grief    error rate {:5.1f} % over {} pairs (trained on {} pairs of {})\n",
-                               100 * error, training.size(), others.size(), args.grief_train_refs);
-    }
-  } else if (args.grief_generations > 0) {
-    // Two-fold cross-validation: a pattern trained on the even places is
-    // scored on the odd ones and vice versa, so no place is scored by a
-    // pattern that saw it.
-    std::vector<TrainingPair> folds[2];
-    for (std::size_t i = 0; i < training.size(); ++i) folds[i % 2].push_back(training[i]);
-    GriefOptions grief;
-    grief.generations = args.grief_generations;
-    grief.tolerance = args.tolerance;
-    grief.vote = args.vote;
-    grief.descriptor = ours_options.descriptor;
-    grief.seed = args.grief_seed;
-    double held_out_wrong = 0;
-    nlohmann::json fold_json = nlohmann::json::array();
-    for (int f = 0; f < 2; ++f) {
-      std::cerr << fmt::format("GRIEF: training on fold {} ({} pairs, {} generations)\n", f,
-                               folds[f].size(), grief.generations);
-      const GriefResult trained = TrainGriefPattern(folds[f], DefaultBriefPattern(), grief);
-      if (!trained.status.ok()) return Fail(trained.status);
-      const double held_out = HeadingErrorRate(folds[1 - f], trained.pattern, grief);
-      const double baseline = HeadingErrorRate(folds[1 - f], DefaultBriefPattern(), grief);
-      held_out_wrong += held_out * static_cast<double>(folds[1 - f].size());
-      fold_json.push_back({{"train_error_start", trained.error_rate_by_generation.front()},
-                           {"train_error_best", trained.error_rate_by_generation[trained.best_generation]},
-                           {"best_generation", trained.best_generation},
-                           {"held_out_error", held_out},
-                           {"held_out_error_default_pattern", baseline}});
-    }
-    out["grief_cv"] = {{"error_rate", held_out_wrong / static_cast<double>(training.size())},
-                       {"pairs", training.size()},
-                       {"generations", grief.generations},
-                       {"seed", grief.seed},
-                       {"folds", fold_json}};
-    if (!args.json) {
-      std::cout << fmt::format("grief    error rate {:5.1f} % over {} pairs (2-fold cross-validated)\n",
-                               100 * out["grief_cv"]["error_rate"].get<double>(), training.size());
-    }
+  if (args.grief_generations > 0) {
+    GriefEvaluation grief;
+    grief.options.generations = args.grief_generations;
+    grief.options.tolerance = args.tolerance;
+    grief.options.vote = args.vote;
+    grief.options.descriptor = ours_options.descriptor;
+    grief.options.seed = args.grief_seed;
+    grief.patterns = args.patterns;
+    grief.train_refs = args.grief_train_refs;
+    grief.train_queries = args.grief_train_queries;
+    grief.train_step = args.grief_train_step;
+    auto make_training_pair = [&](const cv::Mat& ref, const cv::Mat& query, TrainingPair* pair) {
+      return make_pair(ref, query, 0, nullptr, pair);
+    };
+    status = EvaluateGrief(grief, training, make_training_pair, !args.json, &out);
+    if (!status.ok()) return Fail(status);
   }
   out["matching"] = args.vote.matching;
   out["ratio"] = args.vote.ratio;
   out["window_px"] = args.vote.window;
   out["refine_px"] = args.vote.refine;
   out["image_weight"] = args.vote.image_weight;
+  out["patterns"] = args.patterns;
   out["features"] = args.features;
   out["detector"] = args.detector;
   out["tolerance_px"] = args.tolerance;
@@ -444,6 +400,11 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
                   "Fuse a whole-image cue (NCC of the query's centre per shift) with the feature votes at "
                   "this weight (0 = features only, the protocol; 4 was best on stromovka)")
       ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--patterns", args->patterns,
+                  "BRIEF patterns per image: the committed one and N - 1 random ones, each matched on its "
+                  "own, their votes pooled (1 = the protocol)")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd->add_option("--kernel", args->kernel, "BRIEF smoothing box side of retrace's descriptor")
       ->capture_default_str();

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numeric>
 #include <random>
+#include <utility>
 
 namespace retrace::cli {
 namespace {
@@ -14,7 +15,8 @@ struct PairOutcome {
   std::vector<std::pair<int, int>> matches;
 };
 
-PairOutcome Evaluate(const TrainingPair& pair, BriefExtractor& brief, const GriefOptions& options) {
+// Describes both views with `brief` and matches them; `wrong` unset.
+PairOutcome Describe(const TrainingPair& pair, BriefExtractor& brief, const GriefOptions& options) {
   PairOutcome out;
   auto describe = [&](const IntegralImage& integral, std::vector<Keypoint> keypoints) {
     FeatureSet f;
@@ -25,6 +27,11 @@ PairOutcome Evaluate(const TrainingPair& pair, BriefExtractor& brief, const Grie
   out.a = describe(*pair.a, pair.keypoints_a);
   out.b = describe(*pair.b, pair.keypoints_b);
   out.matches = MatchForHeading(out.a, out.b, options.vote);
+  return out;
+}
+
+PairOutcome Evaluate(const TrainingPair& pair, BriefExtractor& brief, const GriefOptions& options) {
+  PairOutcome out = Describe(pair, brief, options);
   const double estimate = EstimateShift(out.a, out.b, out.matches, options.vote, &pair.image);
   out.wrong = !(std::abs(estimate - pair.dx) <= options.tolerance);
   return out;
@@ -55,6 +62,24 @@ double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const BriefPatte
   BriefExtractor brief = MakeExtractor(pattern, options);
   int wrong = 0;
   for (const TrainingPair& pair : pairs) wrong += Evaluate(pair, brief, options).wrong ? 1 : 0;
+  return static_cast<double>(wrong) / static_cast<double>(pairs.size());
+}
+
+double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const std::vector<BriefPattern>& patterns,
+                        const GriefOptions& options) {
+  if (pairs.empty() || patterns.empty()) return 0;
+  std::vector<BriefExtractor> briefs;
+  for (const BriefPattern& pattern : patterns) briefs.push_back(MakeExtractor(pattern, options));
+  int wrong = 0;
+  for (const TrainingPair& pair : pairs) {
+    std::vector<double> votes;
+    for (BriefExtractor& brief : briefs) {
+      const PairOutcome outcome = Describe(pair, brief, options);
+      AppendVotes(outcome.a, outcome.b, outcome.matches, options.vote, &votes);
+    }
+    const double estimate = EstimateShiftFromVotes(std::move(votes), options.vote, &pair.image);
+    wrong += std::abs(estimate - pair.dx) <= options.tolerance ? 0 : 1;
+  }
   return static_cast<double>(wrong) / static_cast<double>(pairs.size());
 }
 
@@ -130,6 +155,25 @@ GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const Brie
     for (int r = 0; r < options.replaced_per_generation; ++r) pattern[order[r]] = fresh[r];
   }
   return result;
+}
+
+std::vector<GriefResult> TrainGriefEnsemble(const std::vector<TrainingPair>& pairs,
+                                            const std::vector<BriefPattern>& starts, const GriefOptions& options) {
+  std::vector<GriefResult> out;
+  if (starts.empty()) {
+    out.emplace_back().status = Status::InvalidArgument("GRIEF: an ensemble needs at least one start pattern");
+    return out;
+  }
+  for (std::size_t k = 0; k < starts.size(); ++k) {
+    GriefOptions member = options;
+    member.seed = options.seed + k;
+    out.push_back(TrainGriefPattern(pairs, starts[k], member));
+    if (!out.back().status.ok()) {
+      out.front().status = out.back().status;
+      break;
+    }
+  }
+  return out;
 }
 
 }  // namespace retrace::cli

@@ -56,12 +56,23 @@ struct GriefResult {
 GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const BriefPattern& start,
                               const GriefOptions& options);
 
+// One search per start pattern (a pattern ensemble trained member by
+// member), the k-th seeded options.seed + k. Never empty; when a search
+// fails, the first result carries its status.
+std::vector<GriefResult> TrainGriefEnsemble(const std::vector<TrainingPair>& pairs,
+                                            const std::vector<BriefPattern>& starts, const GriefOptions& options);
+
 // The shift x_b - x_a that `pattern` estimates for one pair (NaN when
 // nothing matched).
 double EstimatePairShift(const TrainingPair& pair, const BriefPattern& pattern, const GriefOptions& options);
 
 // Heading error rate of `pattern` on `pairs` (the same protocol).
 double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const BriefPattern& pattern,
+                        const GriefOptions& options);
+
+// The same for an ensemble: each pattern matched on its own, the votes of
+// all pooled (EstimateShiftFromVotes).
+double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const std::vector<BriefPattern>& patterns,
                         const GriefOptions& options);
 
 }  // namespace retrace::cli

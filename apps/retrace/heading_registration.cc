@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <span>
+#include <utility>
 
 #include <opencv2/features2d.hpp>
 
@@ -147,14 +148,23 @@ double FusedShift(const std::vector<double>& sorted, const ShiftCurve& image, co
 
 }  // namespace
 
+void AppendVotes(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
+                 const ShiftVoteOptions& args, std::vector<double>* dx) {
+  for (const auto& [i, j] : pairs) {
+    const cv::Point2f d = b.points[j] - a.points[i];
+    if (std::abs(d.y) < args.vertical_limit) dx->push_back(d.x);
+  }
+}
+
 double EstimateShift(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
                      const ShiftVoteOptions& args, const ShiftCurve* image) {
   std::vector<double> dx;
   dx.reserve(pairs.size());
-  for (const auto& [i, j] : pairs) {
-    const cv::Point2f d = b.points[j] - a.points[i];
-    if (std::abs(d.y) < args.vertical_limit) dx.push_back(d.x);
-  }
+  AppendVotes(a, b, pairs, args, &dx);
+  return EstimateShiftFromVotes(std::move(dx), args, image);
+}
+
+double EstimateShiftFromVotes(std::vector<double> dx, const ShiftVoteOptions& args, const ShiftCurve* image) {
   std::sort(dx.begin(), dx.end());
   if (args.image_weight > 0 && image != nullptr && !image->empty()) return FusedShift(dx, *image, args);
   if (dx.empty()) return std::nan("");
@@ -171,6 +181,12 @@ double EstimateShift(const Detected& a, const Detected& b, const std::vector<std
   const double mode = best_sum / static_cast<double>(best_count);
   if (!(args.refine > 0)) return mode;
   return MedianNear(dx, mode, args.refine);
+}
+
+std::vector<BriefPattern> PatternEnsemble(const BriefPattern& first, int count, std::uint64_t seed_base) {
+  std::vector<BriefPattern> out{first};
+  for (int k = 1; k < count; ++k) out.push_back(RandomBriefPattern(seed_base + static_cast<std::uint64_t>(k)));
+  return out;
 }
 
 Detected FromFeatureSet(const FeatureSet& features) {

@@ -4,6 +4,7 @@
 // RAS 2017): match features, then vote for the horizontal shift of the
 // scene. Shared by `retrace eval heading` and the GRIEF pattern training.
 
+#include <cstdint>
 #include <string>
 #include <utility>
 #include <vector>
@@ -57,6 +58,17 @@ struct ShiftVoteOptions {
   double image_weight = 0;
 };
 
+// A BRIEF pattern ensemble: `first` and count - 1 random patterns, seeds
+// seed_base + 1 ... seed_base + count - 1. Wrong matches depend on the
+// pattern and right ones do not, so votes pooled over an ensemble's
+// matchings (EstimateShiftFromVotes) outvote each pattern's own wrong
+// clusters.
+std::vector<BriefPattern> PatternEnsemble(const BriefPattern& first, int count, std::uint64_t seed_base);
+
+// The committed ensemble's seed base: far above the seeds `eval heading
+// --pattern-draws` uses, so the two never share a pattern.
+inline constexpr std::uint64_t kEnsembleSeedBase = 1'000'000;
+
 // Pairs (index in a, index in b) by the chosen scheme.
 std::vector<std::pair<int, int>> MatchForHeading(const Detected& a, const Detected& b,
                                                  const ShiftVoteOptions& options);
@@ -65,5 +77,16 @@ std::vector<std::pair<int, int>> MatchForHeading(const Detected& a, const Detect
 // (the two images' ShiftCurve) is fused in when options.image_weight > 0.
 double EstimateShift(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
                      const ShiftVoteOptions& options, const ShiftCurve* image = nullptr);
+
+// The horizontal displacements x_b - x_a of the pairs whose vertical one
+// stays below options.vertical_limit, appended to *dx: the votes.
+void AppendVotes(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
+                 const ShiftVoteOptions& options, std::vector<double>* dx);
+
+// EstimateShift on votes pooled from several matchings of one pair of
+// images (a pattern ensemble: the same keypoints described by several BRIEF
+// patterns, each matched on its own). `dx` need not be sorted.
+double EstimateShiftFromVotes(std::vector<double> dx, const ShiftVoteOptions& options,
+                              const ShiftCurve* image = nullptr);
 
 }  // namespace retrace::cli

@@ -49,5 +49,33 @@ TEST(EstimateShift, IgnoresVerticalOutliersAndSaysWhenNothingMatched) {
   EXPECT_NEAR(EstimateShift(a, b, pairs, options), 30, 1e-9);
 }
 
+TEST(EstimateShiftFromVotes, PooledMatchingsOutvoteEachOnesOwnWrongCluster) {
+  // Two patterns describing the same keypoints: both match the scene's
+  // true shift (40 px) three times, and each has its own denser cluster of
+  // wrong matches, which alone would win. Wrong matches depend on the
+  // pattern, right ones do not, so pooling the votes finds the scene.
+  ShiftVoteOptions options;
+  options.refine = 0;
+  const std::vector<double> first = {39, 40, 41, -100, -101, -102, -103};
+  const std::vector<double> second = {40, 41, 42, 200, 201, 202, 203};
+  EXPECT_NEAR(ShiftOf(first, options), -101.5, 1e-9);
+  EXPECT_NEAR(ShiftOf(second, options), 201.5, 1e-9);
+  std::vector<double> pooled = first;
+  pooled.insert(pooled.end(), second.begin(), second.end());
+  EXPECT_NEAR(EstimateShiftFromVotes(pooled, options), (39 + 40 + 41 + 40 + 41 + 42) / 6.0, 1e-9);
+  EXPECT_TRUE(std::isnan(EstimateShiftFromVotes({}, options)));
+}
+
+TEST(AppendVotes, AppendsTheHorizontalShiftsWithinTheVerticalLimit) {
+  ShiftVoteOptions options;
+  options.vertical_limit = 50;
+  Detected a, b;
+  a.points = {{10, 10}, {10, 10}, {10, 10}};
+  b.points = {{25, 59.9f}, {-5, 60}, {70, -30}};  // vertical 49.9, 50 (rejected), -40
+  std::vector<double> votes = {7};
+  AppendVotes(a, b, {{0, 0}, {1, 1}, {2, 2}}, options, &votes);
+  EXPECT_EQ(votes, (std::vector<double>{7, 15, 60}));
+}
+
 }  // namespace
 }  // namespace retrace::cli
