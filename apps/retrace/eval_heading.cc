@@ -67,6 +67,13 @@ struct HeadingArgs {
 // View k of one image is matched only with view k of the other.
 using Extract = std::function<Status(const cv::Mat&, std::vector<Detected>*)>;
 
+// retrace's keypoints for this run: STAR from the image (it sums its own
+// diamond tables) or Fast-Hessian on the image's integral image.
+Status DetectOurs(bool star, StarDetector& star_detector, FastHessianDetector& fast_hessian, const cv::Mat& image,
+                  const IntegralImage& integral, std::vector<Keypoint>* keypoints) {
+  return star ? star_detector.Detect(image, keypoints).status : fast_hessian.Detect(integral, keypoints).status;
+}
+
 struct Tally {
   std::string name;
   Extract extract;
@@ -138,9 +145,7 @@ int RunHeading(const HeadingArgs& args) {
       Status made = integral->Compute(image);
       if (!made.ok()) return made;
       std::vector<Keypoint> keypoints;
-      // STAR sums its own diamond tables from the image.
-      made = star ? star_detector->Detect(image, &keypoints).status
-                  : fast_hessian->Detect(*integral, &keypoints).status;
+      made = DetectOurs(star, *star_detector, *fast_hessian, image, *integral, &keypoints);
       if (!made.ok()) return made;
       for (BriefExtractor& brief : *briefs) {
         // Every pattern drops the same border keypoints (the margin is the
@@ -194,15 +199,9 @@ int RunHeading(const HeadingArgs& args) {
     pair->b = std::make_shared<IntegralImage>();
     Status made = pair->a->Compute(ref);
     if (made.ok()) made = pair->b->Compute(query);
+    if (made.ok()) made = DetectOurs(star, star_detector, detector, ref, *pair->a, &pair->keypoints_a);
+    if (made.ok()) made = DetectOurs(star, star_detector, detector, query, *pair->b, &pair->keypoints_b);
     if (!made.ok()) return made;
-    if (star) {
-      made = star_detector.Detect(ref, &pair->keypoints_a).status;
-      if (made.ok()) made = star_detector.Detect(query, &pair->keypoints_b).status;
-      if (!made.ok()) return made;
-    } else {
-      detector.Detect(*pair->a, &pair->keypoints_a);
-      detector.Detect(*pair->b, &pair->keypoints_b);
-    }
     pair->dx = dx;
     return Status::Ok();
   };

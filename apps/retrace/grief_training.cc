@@ -52,17 +52,13 @@ bool Bit(const cv::Mat& descriptors, int row, int test) {
 
 double EstimatePairShift(const TrainingPair& pair, const BriefPattern& pattern, const GriefOptions& options) {
   BriefExtractor brief = MakeExtractor(pattern, options);
-  const PairOutcome outcome = Evaluate(pair, brief, options);
+  const PairOutcome outcome = Describe(pair, brief, options);
   return EstimateShift(outcome.a, outcome.b, outcome.matches, options.vote, &pair.image);
 }
 
 double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const BriefPattern& pattern,
                         const GriefOptions& options) {
-  if (pairs.empty()) return 0;
-  BriefExtractor brief = MakeExtractor(pattern, options);
-  int wrong = 0;
-  for (const TrainingPair& pair : pairs) wrong += Evaluate(pair, brief, options).wrong ? 1 : 0;
-  return static_cast<double>(wrong) / static_cast<double>(pairs.size());
+  return HeadingErrorRate(pairs, std::vector<BriefPattern>{pattern}, options);
 }
 
 double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const std::vector<BriefPattern>& patterns,

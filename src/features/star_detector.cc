@@ -278,10 +278,8 @@ StarDetectionStats StarDetector::Detect(const cv::Mat& image, std::vector<Keypoi
     const auto kept_end = keypoints->begin() + o.max_keypoints;
     std::nth_element(keypoints->begin(), kept_end, keypoints->end(), stronger);
     keypoints->erase(kept_end, keypoints->end());
-    std::sort(keypoints->begin(), keypoints->end(), stronger);
-  } else {
-    std::sort(keypoints->begin(), keypoints->end(), stronger);
   }
+  std::sort(keypoints->begin(), keypoints->end(), stronger);
   stats.keypoints = static_cast<int>(keypoints->size());
   stats.milliseconds = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return stats;
