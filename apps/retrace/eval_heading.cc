@@ -83,6 +83,11 @@ struct Tally {
   std::vector<double> estimates;
   double matches = 0;
   bool pattern_draw = false;  // retrace with a random pattern: reported in aggregate
+  // With the whole-image cue fused in: pairs the feature votes alone get
+  // wrong, and pairs both cues alone get wrong. The second bounds every
+  // rule that picks one cue per pair: no confidence measure can fix them.
+  int features_wrong = 0;
+  int both_cues_wrong = 0;
 };
 
 Status ReadTruth(const std::string& path, std::vector<double>* dx) {
@@ -215,12 +220,14 @@ int RunHeading(const HeadingArgs& args) {
       if (status.ok()) status = ReadImageAtSize(queries[i], ref.size(), &query);
       if (!status.ok()) return Fail(status);
       ShiftCurve curve;
+      bool image_wrong = false;
       if (fuse_image) {
         status = ComputeShiftCurve(ref, query, ImageShiftOptions{}, &curve);
         if (!status.ok()) return Fail(status.WithContext(refs[i]));
         const double peak = curve.Peak();
         const double error = std::abs(peak - truth[i]);
-        image_only.wrong += error > args.tolerance ? 1 : 0;
+        image_wrong = error > args.tolerance;
+        image_only.wrong += image_wrong ? 1 : 0;
         image_only.abs_errors.push_back(error);
         image_only.estimates.push_back(peak);
         ++image_only.pairs;
@@ -243,6 +250,14 @@ int RunHeading(const HeadingArgs& args) {
           AppendVotes(a[k], b[k], pairs, args.vote, &votes);
           matched += pairs.size();
         }
+        if (fuse_image) {
+          ShiftVoteOptions features_only = args.vote;
+          features_only.image_weight = 0;
+          const double alone = EstimateShiftFromVotes(votes, features_only);
+          const bool wrong = !(std::abs(alone - truth[i]) <= args.tolerance);  // NaN: wrong
+          t.features_wrong += wrong ? 1 : 0;
+          t.both_cues_wrong += wrong && image_wrong ? 1 : 0;
+        }
         const double estimate = EstimateShiftFromVotes(std::move(votes), args.vote, &curve);
         const double error = std::isfinite(estimate) ? std::abs(estimate - truth[i]) : 1e9;
         t.wrong += error > args.tolerance ? 1 : 0;
@@ -259,30 +274,40 @@ int RunHeading(const HeadingArgs& args) {
     }
   }
 
-  auto figures = [](const Tally& t) {
-    return nlohmann::json{{"error_rate", t.pairs ? static_cast<double>(t.wrong) / t.pairs : 0.0},
-                          {"pairs", t.pairs},
-                          {"median_abs_error_px", Median(t.abs_errors)},
-                          {"mean_matches", t.pairs ? t.matches / t.pairs : 0.0}};
+  auto rate = [](int wrong, const Tally& t) { return t.pairs ? static_cast<double>(wrong) / t.pairs : 0.0; };
+  auto figures = [&](const Tally& t) {
+    nlohmann::json f{{"error_rate", rate(t.wrong, t)},
+                     {"pairs", t.pairs},
+                     {"median_abs_error_px", Median(t.abs_errors)},
+                     {"mean_matches", t.pairs ? t.matches / t.pairs : 0.0}};
+    if (fuse_image && &t != &image_only) {
+      f["features_only_error_rate"] = rate(t.features_wrong, t);
+      f["either_cue_bound"] = rate(t.both_cues_wrong, t);
+    }
+    return f;
   };
   nlohmann::json out = figures(tallies[0]);
   if (fuse_image) out["image"] = figures(image_only);
-  std::vector<double> draw_rates;
+  std::vector<double> draw_rates, draw_bounds;
   for (std::size_t k = 1; k < tallies.size(); ++k) {
     if (!tallies[k].pattern_draw) {
       out[tallies[k].name] = figures(tallies[k]);
     } else if (tallies[k].pairs > 0) {
-      draw_rates.push_back(static_cast<double>(tallies[k].wrong) / tallies[k].pairs);
+      draw_rates.push_back(rate(tallies[k].wrong, tallies[k]));
+      draw_bounds.push_back(rate(tallies[k].both_cues_wrong, tallies[k]));
     }
   }
+  auto mean = [](const std::vector<double>& v) {
+    return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+  };
   if (!draw_rates.empty()) {
     const auto [lowest, highest] = std::minmax_element(draw_rates.begin(), draw_rates.end());
     out["pattern_draws"] = {{"error_rates", draw_rates},
                             {"seeds", fmt::format("1-{}", draw_rates.size())},
-                            {"mean", std::accumulate(draw_rates.begin(), draw_rates.end(), 0.0) /
-                                         static_cast<double>(draw_rates.size())},
+                            {"mean", mean(draw_rates)},
                             {"min", *lowest},
                             {"max", *highest}};
+    if (fuse_image) out["pattern_draws"]["either_cue_bound_mean"] = mean(draw_bounds);
   }
   if (args.grief_generations > 0) {
     GriefEvaluation grief;
@@ -324,8 +349,11 @@ int RunHeading(const HeadingArgs& args) {
     }
     if (fuse_image) {
       std::cout << fmt::format("(feature figures above fused with the whole image at weight {}; the whole "
-                               "image alone: error rate {:5.1f} %)\n",
-                               args.vote.image_weight, 100 * out["image"]["error_rate"].get<double>());
+                               "image alone: error rate {:5.1f} %; retrace's features alone {:5.1f} %; wrong "
+                               "for both alone, the bound of any per-pair choice of cue: {:5.1f} %)\n",
+                               args.vote.image_weight, 100 * out["image"]["error_rate"].get<double>(),
+                               100 * out["features_only_error_rate"].get<double>(),
+                               100 * out["either_cue_bound"].get<double>());
     }
     if (out.contains("pattern_draws")) {
       const nlohmann::json& d = out["pattern_draws"];
