@@ -131,6 +131,10 @@ if(NOT fused_weight EQUAL 4)
   message(FATAL_ERROR "eval heading --image-weight 4 reported weight ${fused_weight}")
 endif()
 
+expect_failure("negative sky weight" "sky-weight"
+  eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
+  --truth ${stromovka}/winter-displacements.txt --sky-weight -1)
+
 # The GRIEF-style pattern trained on other images (gardens-point) and
 # scored on these: nothing scored was trained on.
 run_json(transfer eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter

@@ -40,6 +40,7 @@ struct HeadingArgs {
   std::string truth;
   std::string report;
   ShiftVoteOptions vote;
+  ImageShiftOptions image_shift;  // the whole-image cue fused in with vote.image_weight
   int features = 1600;
   std::string detector = "fast-hessian";  // or "star"
   double threshold = 100;  // Hessian threshold: low enough to reach `features`
@@ -198,7 +199,7 @@ int RunHeading(const HeadingArgs& args) {
     if (curve != nullptr) {
       pair->image = *curve;
     } else if (fuse_image) {
-      if (Status made = ComputeShiftCurve(ref, query, ImageShiftOptions{}, &pair->image); !made.ok()) return made;
+      if (Status made = ComputeShiftCurve(ref, query, args.image_shift, &pair->image); !made.ok()) return made;
     }
     pair->a = std::make_shared<IntegralImage>();
     pair->b = std::make_shared<IntegralImage>();
@@ -222,7 +223,7 @@ int RunHeading(const HeadingArgs& args) {
       ShiftCurve curve;
       bool image_wrong = false;
       if (fuse_image) {
-        status = ComputeShiftCurve(ref, query, ImageShiftOptions{}, &curve);
+        status = ComputeShiftCurve(ref, query, args.image_shift, &curve);
         if (!status.ok()) return Fail(status.WithContext(refs[i]));
         const double peak = curve.Peak();
         const double error = std::abs(peak - truth[i]);
@@ -331,6 +332,7 @@ int RunHeading(const HeadingArgs& args) {
   out["window_px"] = args.vote.window;
   out["refine_px"] = args.vote.refine;
   out["image_weight"] = args.vote.image_weight;
+  out["sky_weight"] = args.image_shift.sky_weight;
   out["patterns"] = args.patterns;
   out["features"] = args.features;
   out["detector"] = args.detector;
@@ -427,6 +429,11 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
                   "Fuse a whole-image cue (NCC of the query's centre per shift) with the feature votes at "
                   "this weight (0 = features only, the protocol; 4 was best on stromovka)")
       ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--sky-weight", args->image_shift.sky_weight,
+                  "Weight of the sky-profile correlation inside the whole-image cue (0 = the template "
+                  "correlation alone)")
+      ->check(CLI::Range(0.0, 100.0))
       ->capture_default_str();
   cmd->add_option("--patterns", args->patterns,
                   "BRIEF patterns per image: the committed one and N - 1 random ones, each matched on its "

@@ -28,13 +28,61 @@ double ShiftCurve::Peak() const {
   return dx[static_cast<std::size_t>(std::max_element(score.begin(), score.end()) - score.begin())];
 }
 
+std::vector<double> SkyColumnProfile(const cv::Mat& gray, const ImageShiftOptions& options) {
+  std::vector<double> profile(static_cast<std::size_t>(gray.cols), 0.0);
+  const int rows = static_cast<int>(gray.rows * options.sky_top_fraction);
+  if (rows <= 0) return profile;
+  cv::Mat top, mean, mean_of_squares;
+  gray.rowRange(0, rows).convertTo(top, CV_32F);
+  cv::blur(top, mean, {5, 5});
+  cv::blur(top.mul(top), mean_of_squares, {5, 5});
+  const double max_variance = options.sky_max_deviation * options.sky_max_deviation;
+  for (int y = 0; y < rows; ++y) {
+    const float* value = top.ptr<float>(y);
+    const float* m = mean.ptr<float>(y);
+    const float* m2 = mean_of_squares.ptr<float>(y);
+    for (int x = 0; x < gray.cols; ++x) {
+      const double variance = static_cast<double>(m2[x]) - static_cast<double>(m[x]) * m[x];
+      if (value[x] >= options.sky_min_brightness && variance < max_variance) profile[x] += 1;
+    }
+  }
+  return profile;
+}
+
+namespace {
+
+// Pearson correlation of b's profile with a's moved by `shift` columns, over
+// their overlap; 0 when that is under half the width or either is flat (no
+// sky, or sky everywhere: no evidence either way).
+double ProfileCorrelation(const std::vector<double>& a, const std::vector<double>& b, int shift) {
+  const int width = static_cast<int>(a.size());
+  double sa = 0, sb = 0, sab = 0, saa = 0, sbb = 0;
+  int n = 0;
+  for (int x = std::max(0, shift); x < std::min(width, width + shift); ++x) {
+    const double u = a[static_cast<std::size_t>(x - shift)], v = b[static_cast<std::size_t>(x)];
+    sa += u;
+    sb += v;
+    sab += u * v;
+    saa += u * u;
+    sbb += v * v;
+    ++n;
+  }
+  if (2 * n < width) return 0;
+  const double covariance = sab - sa * sb / n, va = saa - sa * sa / n, vb = sbb - sb * sb / n;
+  return va > 1e-9 && vb > 1e-9 ? covariance / std::sqrt(va * vb) : 0;
+}
+
+}  // namespace
+
 Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOptions& options, ShiftCurve* out) {
   out->dx.clear();
   out->score.clear();
   if (!(options.scale > 0 && options.scale <= 1) || !(options.template_width > 0 && options.template_width < 1) ||
-      !(options.template_height > 0 && options.template_height <= 1)) {
+      !(options.template_height > 0 && options.template_height <= 1) || !(options.sky_weight >= 0) ||
+      !(options.sky_top_fraction > 0 && options.sky_top_fraction <= 1) || !(options.sky_max_deviation > 0)) {
     return Status::InvalidArgument("image shift: scale must be in (0, 1], template_width in (0, 1), "
-                                   "template_height in (0, 1]");
+                                   "template_height in (0, 1], sky_weight >= 0, sky_top_fraction in (0, 1], "
+                                   "sky_max_deviation > 0");
   }
   if (Status status = CheckImage8U(a, 1, 1); !status.ok()) return status.WithContext("image shift");
   if (Status status = CheckImage8U(b, 1, 1); !status.ok()) return status.WithContext("image shift");
@@ -61,6 +109,14 @@ Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOpt
     for (int r = 0; r < correlation.rows; ++r) best = std::max(best, static_cast<double>(correlation.at<float>(r, c)));
     out->dx.push_back((centre.x - c) / options.scale);
     out->score.push_back(std::isfinite(best) ? best : 0.0);
+  }
+  if (options.sky_weight > 0) {
+    const std::vector<double> sky_a = SkyColumnProfile(small_a, options), sky_b = SkyColumnProfile(small_b, options);
+    for (std::size_t k = 0; k < out->dx.size(); ++k) {
+      const int shift = static_cast<int>(std::lround(out->dx[k] * options.scale));
+      out->score[k] = std::max(0.0, out->score[k]) +
+                      options.sky_weight * std::max(0.0, ProfileCorrelation(sky_a, sky_b, shift));
+    }
   }
   return Status::Ok();
 }

@@ -27,6 +27,25 @@ struct ImageShiftOptions {
   // up to (1 - template_height) / 2 of the height (camera pitch).
   double template_width = 0.4;
   double template_height = 0.6;
+  // The sky cue, added to the correlation with this weight (0 = off): how
+  // well the two images' sky column profiles (SkyColumnProfile) correlate
+  // at each shift. Foliage and snow change every texture, but gaps in the
+  // canopy and the sky above the path keep their place; overexposed summer
+  // skies, which leave the template nothing to correlate, are exactly such
+  // gaps. On stromovka it lowers the whole image's own error from 27.7 to
+  // 20.8 % and the best fused configuration's (STAR, image weight 3, 8
+  // patterns) from 9.8 to 6.8 % on average over 8 draws
+  // (docs/localization.md). The weight (0.1, 0.17, 0.25, 0.33, 0.5 tried)
+  // and the two thresholds (180 / 16, 200 / 12, 220 / 8, 240 / 4, and no
+  // flatness test) were chosen on those pairs: optimistic by a pair or so.
+  double sky_weight = 0.25;
+  // Sky: a pixel of the top `sky_top_fraction` of the image (at `scale`)
+  // at least this bright (8-bit grey) whose 5x5 neighbourhood's standard
+  // deviation stays below sky_max_deviation: bright and flat, not snow on
+  // a branch or a sunlit leaf.
+  double sky_min_brightness = 220;
+  double sky_max_deviation = 8;
+  double sky_top_fraction = 0.6;
 };
 
 // NCC (mean-centred, cv::TM_CCOEFF_NORMED) per horizontal shift, the best
@@ -43,7 +62,13 @@ struct ShiftCurve {
   double Peak() const;
 };
 
-// `a` and `b`: 8-bit images of the same size (grey or colour).
+// Sky pixels per column (see ImageShiftOptions) of an 8-bit grey image
+// already at the cue's scale.
+std::vector<double> SkyColumnProfile(const cv::Mat& gray, const ImageShiftOptions& options);
+
+// `a` and `b`: 8-bit images of the same size (grey or colour). With
+// options.sky_weight > 0 the score is max(0, NCC) + sky_weight x max(0,
+// the sky profiles' correlation) instead of the NCC alone.
 Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOptions& options, ShiftCurve* out);
 
 }  // namespace retrace::cli

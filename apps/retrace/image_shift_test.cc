@@ -1,6 +1,7 @@
 #include "apps/retrace/image_shift.h"
 
 #include <cmath>
+#include <cstdint>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -52,8 +53,72 @@ TEST(ShiftCurve, RefusesMismatchedSizesAndBadOptions) {
   bad.template_width = 1.0;
   status = ComputeShiftCurve(world, world, bad, &curve);
   EXPECT_NE(status.message().find("template_width"), std::string::npos);
+  ImageShiftOptions negative_sky;
+  negative_sky.sky_weight = -1;
+  EXPECT_NE(ComputeShiftCurve(world, world, negative_sky, &curve).message().find("sky_weight"), std::string::npos);
   EXPECT_FALSE(ComputeShiftCurve(cv::Mat(), world, ImageShiftOptions{}, &curve).ok());
   EXPECT_TRUE(curve.empty());
+}
+
+// Two "seasons" of one place: unrelated texture everywhere (foliage and
+// snow), the same bright, flat gaps in the canopy, moved by dx.
+cv::Mat Season(int seed, int dx, int width, int height) {
+  cv::Mat image = testing::BlurredNoise(width, height, seed, 2.0);
+  image = image * 0.6;  // texture stays below the sky's brightness
+  for (const int gap : {150, 420, 610}) {
+    const int left = gap + dx, gap_width = gap == 420 ? 70 : 30;
+    const int depth = gap == 150 ? height / 3 : height / 2;
+    image(cv::Rect(left, 0, gap_width, depth)).setTo(250);
+  }
+  return image;
+}
+
+TEST(SkyColumnProfile, CountsBrightFlatPixelsInTheTopPartOnly) {
+  const int width = 64, height = 40;
+  cv::Mat gray(height, width, CV_8U, cv::Scalar(90));
+  gray(cv::Rect(0, 0, 16, height)).setTo(250);  // sky from top to bottom
+  for (int y = 0; y < height; ++y) {            // bright but textured: snow on branches
+    for (int x = 24; x < 40; ++x) gray.at<std::uint8_t>(y, x) = ((x + y) % 2) ? 255 : 150;
+  }
+  gray(cv::Rect(48, 30, 16, 10)).setTo(250);    // bright and flat, but below the top part
+  ImageShiftOptions options;
+  options.sky_top_fraction = 0.5;
+  const std::vector<double> profile = SkyColumnProfile(gray, options);
+  ASSERT_EQ(profile.size(), static_cast<std::size_t>(width));
+  EXPECT_EQ(profile[5], 20);   // the top half's 20 rows
+  EXPECT_EQ(profile[32], 0);
+  EXPECT_EQ(profile[56], 0);
+  EXPECT_EQ(profile[44], 0);   // plain ground
+}
+
+TEST(ShiftCurve, TheSkyFindsTheShiftWhereTheTextureChanged) {
+  const int width = 800, height = 300;
+  for (const int dx : {-120, 60, 160}) {
+    const cv::Mat summer = Season(3, 0, width, height), winter = Season(11, dx, width, height);
+    ImageShiftOptions with_sky;
+    with_sky.sky_weight = 1;
+    ShiftCurve curve;
+    ASSERT_TRUE(ComputeShiftCurve(summer, winter, with_sky, &curve).ok());
+    EXPECT_NEAR(curve.Peak(), dx, 8.5) << "dx " << dx;
+    ImageShiftOptions without_sky;
+    without_sky.sky_weight = 0;
+    ShiftCurve plain;
+    ASSERT_TRUE(ComputeShiftCurve(summer, winter, without_sky, &plain).ok());
+    // The sky term is the only difference, at most its weight, and on its
+    // own it peaks at the shift too.
+    double best_sky = -1, best_sky_dx = 0;
+    for (std::size_t k = 0; k < curve.dx.size(); ++k) {
+      const double sky = curve.score[k] - std::max(0.0, plain.score[k]);
+      EXPECT_GE(sky, -1e-9);
+      EXPECT_LE(sky, with_sky.sky_weight + 1e-9);
+      if (sky > best_sky) {
+        best_sky = sky;
+        best_sky_dx = curve.dx[k];
+      }
+    }
+    EXPECT_NEAR(best_sky_dx, dx, 8.5) << "dx " << dx;
+    EXPECT_GT(best_sky, 0.8);
+  }
 }
 
 TEST(EstimateShift, TheWholeImageOutvotesADenserWrongCluster) {
