@@ -131,6 +131,7 @@ int RunHeading(const HeadingArgs& args) {
   ours_options.detector.max_keypoints = args.features;
   ours_options.descriptor.kernel_size = args.kernel;
   status = ours_options.Check();
+  if (status.ok()) status = args.image_shift.Check();
   if (!status.ok()) return Fail(status);
   StarOptions star_options;
   star_options.max_keypoints = args.features;

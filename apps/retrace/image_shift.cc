@@ -28,6 +28,17 @@ double ShiftCurve::Peak() const {
   return dx[static_cast<std::size_t>(std::max_element(score.begin(), score.end()) - score.begin())];
 }
 
+Status ImageShiftOptions::Check() const {
+  if (!(scale > 0 && scale <= 1) || !(template_width > 0 && template_width < 1) ||
+      !(template_height > 0 && template_height <= 1) || !(sky_weight >= 0) ||
+      !(sky_top_fraction > 0 && sky_top_fraction <= 1) || !(sky_max_deviation > 0)) {
+    return Status::InvalidArgument("image shift: scale must be in (0, 1], template_width in (0, 1), "
+                                   "template_height in (0, 1], sky_weight >= 0, sky_top_fraction in (0, 1], "
+                                   "sky_max_deviation > 0");
+  }
+  return Status::Ok();
+}
+
 std::vector<double> SkyColumnProfile(const cv::Mat& gray, const ImageShiftOptions& options) {
   std::vector<double> profile(static_cast<std::size_t>(gray.cols), 0.0);
   const int rows = static_cast<int>(gray.rows * options.sky_top_fraction);
@@ -77,13 +88,7 @@ double ProfileCorrelation(const std::vector<double>& a, const std::vector<double
 Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOptions& options, ShiftCurve* out) {
   out->dx.clear();
   out->score.clear();
-  if (!(options.scale > 0 && options.scale <= 1) || !(options.template_width > 0 && options.template_width < 1) ||
-      !(options.template_height > 0 && options.template_height <= 1) || !(options.sky_weight >= 0) ||
-      !(options.sky_top_fraction > 0 && options.sky_top_fraction <= 1) || !(options.sky_max_deviation > 0)) {
-    return Status::InvalidArgument("image shift: scale must be in (0, 1], template_width in (0, 1), "
-                                   "template_height in (0, 1], sky_weight >= 0, sky_top_fraction in (0, 1], "
-                                   "sky_max_deviation > 0");
-  }
+  if (Status status = options.Check(); !status.ok()) return status;
   if (Status status = CheckImage8U(a, 1, 1); !status.ok()) return status.WithContext("image shift");
   if (Status status = CheckImage8U(b, 1, 1); !status.ok()) return status.WithContext("image shift");
   if (a.size() != b.size()) {

@@ -46,6 +46,9 @@ struct ImageShiftOptions {
   double sky_min_brightness = 220;
   double sky_max_deviation = 8;
   double sky_top_fraction = 0.6;
+
+  // OK, or InvalidArgument naming the fields out of range.
+  Status Check() const;
 };
 
 // NCC (mean-centred, cv::TM_CCOEFF_NORMED) per horizontal shift, the best
