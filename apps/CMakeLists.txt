@@ -30,7 +30,7 @@ if(TARGET retrace_ros_bag)
   target_compile_definitions(retrace_cli PRIVATE RETRACE_HAVE_ROS_BAG)
 endif()
 target_include_directories(retrace_cli PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(retrace_cli PRIVATE retrace::sim retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching
+target_link_libraries(retrace_cli PRIVATE retrace::sim retrace::navigator retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching
   CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt
   opencv_imgcodecs opencv_imgproc opencv_features2d opencv_videoio retrace_build_settings)
 install(TARGETS retrace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
@@ -62,5 +62,5 @@ endif()
 add_executable(retrace_repeat_memory repeat_memory/main.cc)
 set_target_properties(retrace_repeat_memory PROPERTIES OUTPUT_NAME retrace-repeat-memory
   RUNTIME_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:retrace_cli>)
-target_link_libraries(retrace_repeat_memory PRIVATE retrace::repeat retrace_build_settings)
+target_link_libraries(retrace_repeat_memory PRIVATE retrace::navigator retrace_build_settings)
 install(TARGETS retrace_repeat_memory RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -2,11 +2,11 @@
 # outside this folder; bag_import.h is ROS-free for the CLI.
 find_package(nlohmann_json 3 REQUIRED)
 
-# ROS-free: the node's mode machine, testable without a ROS master.
-add_library(retrace_ros_navigator STATIC src/navigator.cc)
+# ROS-free and C++20: the node's parameters made into NavigatorOptions
+# (the navigator itself is the library's, retrace::navigator).
+add_library(retrace_ros_navigator STATIC src/navigator_tuning.cc)
 target_include_directories(retrace_ros_navigator PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(retrace_ros_navigator PUBLIC retrace::repeat retrace::route PRIVATE opencv_imgproc
-  retrace_build_settings)
+target_link_libraries(retrace_ros_navigator PUBLIC retrace::navigator PRIVATE retrace_build_settings)
 
 add_library(retrace_ros_conversions STATIC src/conversions.cc)
 target_include_directories(retrace_ros_conversions PUBLIC ${PROJECT_SOURCE_DIR})
@@ -21,7 +21,7 @@ target_link_libraries(retrace_ros_bag_reader PUBLIC opencv_core PRIVATE retrace_
   opencv_imgproc retrace_build_settings)
 add_library(retrace_ros_bag STATIC src/bag_import.cc)
 target_include_directories(retrace_ros_bag PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(retrace_ros_bag PUBLIC retrace::route PRIVATE retrace_ros_bag_reader retrace_build_settings)
+target_link_libraries(retrace_ros_bag PUBLIC retrace::navigator PRIVATE retrace_ros_bag_reader retrace_build_settings)
 
 add_executable(retrace_node src/retrace_node_main.cc src/retrace_node.cc)
 target_link_libraries(retrace_node PRIVATE retrace_ros_navigator retrace_ros_conversions
@@ -32,6 +32,9 @@ target_link_libraries(retrace_sim_node PRIVATE retrace::sim retrace_ros_conversi
 
 # See cmake/RetraceRos.cmake: ROS 1 headers do not compile as C++20.
 set(ros_facing retrace_ros_conversions retrace_ros_bag_reader retrace_node retrace_sim_node)
+if(RETRACE_BUILD_TESTS)
+  list(APPEND ros_facing ros_navigator_test)  # its header promises C++17
+endif()
 if(RETRACE_BUILD_TESTS AND RETRACE_BUILD_APPS)
   list(APPEND ros_facing ros_graph_test)
 endif()
@@ -46,8 +49,8 @@ install(DIRECTORY launch DESTINATION ${CMAKE_INSTALL_DATADIR}/retrace)
 
 if(RETRACE_BUILD_TESTS)
   # ctest names start "ros.": `ctest -R '^ros\.'` runs them all.
-  retrace_add_test(ros_navigator_test PREFIX "ros." SOURCES src/navigator_test.cc
-    DEPS retrace_ros_navigator retrace::sim)
+  retrace_add_test(ros_navigator_test PREFIX "ros." SOURCES src/navigator_tuning_test.cc
+    DEPS retrace_ros_navigator)
   find_program(RETRACE_ROSLAUNCH roslaunch)
   if(RETRACE_ROSLAUNCH)
     add_test(NAME ros.launch_files

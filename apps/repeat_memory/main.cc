@@ -13,6 +13,7 @@
 // libjpeg-turbo, as the library does its thumbnails.
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -21,7 +22,7 @@
 
 #include "retrace/core/jpeg.h"
 #include "retrace/core/process_memory.h"
-#include "retrace/repeat/repeat_engine.h"
+#include "retrace/navigator/navigator.h"
 
 namespace {
 
@@ -52,18 +53,24 @@ int main(int argc, char** argv) {
   if (frames.empty()) return Fail(std::string(argv[2]) + " holds no .jpg frames");
   std::sort(frames.begin(), frames.end());
 
-  retrace::LoadedRoute route;
-  retrace::Status status = retrace::LoadRoute(argv[1], &route);
-  if (!status.ok()) return Fail(status.ToString());
-  const int keyframes = route.keyframes.size();
-  const double heading = route.heading_deg.front();
-  const double altitude = route.altitude_m.front();
-  retrace::RepeatEngine engine;
-  status = engine.Load(std::move(route));
-  if (status.ok()) {
-    status = argc == 4 ? engine.Start(std::stoi(argv[3])) : engine.Start();
+  int start_segment = -1;
+  if (argc == 4) {
+    char* end = nullptr;
+    const long parsed = std::strtol(argv[3], &end, 10);
+    if (end == argv[3] || *end != '\0' || parsed < 0 || parsed > 1000000) {
+      return Fail(std::string("START_SEGMENT must be a segment number, not '") + argv[3] + "'");
+    }
+    start_segment = static_cast<int>(parsed);
   }
+  // The navigator a flying process runs, with the library's defaults.
+  retrace::Navigator navigator;
+  retrace::Status status = start_segment >= 0 ? navigator.StartRepeat(argv[1], start_segment)
+                                              : navigator.StartRepeat(argv[1]);
   if (!status.ok()) return Fail(status.ToString());
+  const retrace::RepeatRouteSummary route = *navigator.repeat_route();
+  const int keyframes = route.keyframes;
+  const double heading = route.start_heading_deg;
+  const double altitude = route.start_altitude_m;
 
   int tracked = 0, most_resident = 0;
   std::vector<std::uint8_t> jpeg;
@@ -73,10 +80,12 @@ int main(int argc, char** argv) {
     jpeg.assign(std::istreambuf_iterator<char>(file), {});
     status = retrace::DecodeJpeg(jpeg, &frame);
     if (!status.ok()) return Fail(frames[i].string() + ": " + status.ToString());
-    const retrace::RepeatStep step = engine.Step(frame, {0.05 * static_cast<double>(i), heading, altitude});
+    const double t = 0.05 * static_cast<double>(i);
+    navigator.OnTelemetry({t, heading, altitude});
+    const retrace::FrameResult step = navigator.OnFrame(frame, t);
     if (!step.status.ok()) return Fail(frames[i].string() + ": " + step.status.ToString());
     tracked += step.state == retrace::RepeatState::kTracking ? 1 : 0;
-    most_resident = std::max(most_resident, engine.route().keyframes.resident());
+    most_resident = std::max(most_resident, step.keyframes_in_memory);
   }
   std::printf("{\"peak_rss_mb\": %.2f, \"keyframes\": %d, \"frames\": %zu, \"tracked\": %d, "
               "\"most_keyframes_in_memory\": %d}\n",

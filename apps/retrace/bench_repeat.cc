@@ -21,6 +21,7 @@
 #include "apps/retrace/bench_command.h"
 #include "apps/retrace/bench_support.h"
 #include "apps/retrace/cli_support.h"
+#include "retrace/navigator/navigator.h"
 #include "retrace/repeat/repeat_engine.h"
 
 namespace retrace::cli {
@@ -124,21 +125,20 @@ int RunRepeatBench(RepeatBenchArgs args) {
   }
 
   // One repeat step: detect, describe, match the window, filter, localize, control.
-  LoadedRoute loaded;
-  status = LoadRoute(route100, &loaded);
-  if (!status.ok()) return Fail(status);
-  RepeatEngine engine;
-  status = engine.Load(std::move(loaded));
-  if (status.ok()) status = engine.Start(0);
+  // Through the navigator, as in flight (frame normalization and the
+  // velocity loop included).
+  Navigator navigator;
+  status = navigator.StartRepeat(route100, 0);
   if (!status.ok()) return Fail(status);
   std::vector<double> step_ms, tracking_ms;
   int tracked = 0;
   for (int i = 0; i < args.frames; ++i) {
-    const RepeatStep step = engine.Step(query_frames[i], {0.05 * i, 90, 1.5});
+    navigator.OnTelemetry({0.05 * i, 90, 1.5});
+    const FrameResult step = navigator.OnFrame(query_frames[i], 0.05 * i);
     if (!step.status.ok()) return Fail(step.status);
-    step_ms.push_back(step.total_milliseconds);
+    step_ms.push_back(step.milliseconds);
     tracked += step.state == RepeatState::kTracking ? 1 : 0;
-    if (step.state == RepeatState::kTracking) tracking_ms.push_back(step.total_milliseconds);
+    if (step.state == RepeatState::kTracking) tracking_ms.push_back(step.milliseconds);
   }
 
   // The OpenCV-only peer on the same frames: ORB, BFMatcher with crossCheck

@@ -1,5 +1,6 @@
-// `retrace repeat`: replays a recorded flight through the repeat engine,
-// frame by frame, and writes what it decided.
+// `retrace repeat`: replays a recorded flight through the navigator (the
+// repeat engine and its velocity loop, as in flight), frame by frame, and
+// writes what it decided.
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -15,7 +16,9 @@
 #include "apps/retrace/telemetry_csv.h"
 #include "retrace/core/process_memory.h"
 #include "retrace/core/statistics.h"
-#include "retrace/repeat/repeat_engine.h"
+#include "retrace/core/angles.h"
+#include "retrace/navigator/navigator.h"
+#include "retrace/navigator/navigator_options.h"
 
 namespace retrace::cli {
 namespace {
@@ -31,45 +34,46 @@ struct RepeatArgs {
   bool json = false;
 };
 
-int RunRepeat(const RepeatArgs& args) {
-  LoadedRoute route;
-  Status status = LoadRoute(args.route, &route);
-  if (!status.ok()) return Fail(status);
-  const cv::Size taught(route.info.image_width, route.info.image_height);
-  const double taught_heading = route.heading_deg.front();
-  const double taught_altitude = route.altitude_m.front();
-
-  // Frames: the telemetry rows when given, else every image of the folder.
-  std::vector<TelemetryRow> rows;
-  if (!args.telemetry.empty()) {
-    status = ReadTelemetryCsv(args.telemetry, &rows);
-    if (!status.ok()) return Fail(status);
-  } else {
-    std::vector<std::string> paths;
-    status = ListImages(args.images, &paths);
-    if (!status.ok()) return Fail(status.WithContext("--images"));
-    for (std::size_t i = 0; i < paths.size(); ++i) {
-      TelemetryRow row;
-      row.image = std::filesystem::path(paths[i]).filename().string();
-      // Without telemetry the vehicle is taken to hold the heading and
-      // height taught at the start: only the visual terms steer.
-      row.telemetry = {0.05 * static_cast<double>(i), taught_heading, taught_altitude};
-      row.line = static_cast<int>(i) + 1;
-      rows.push_back(row);
-    }
-  }
-
-  RepeatOptions options;
-  options.min_matches = args.min_matches;
-  options.confident_matches = std::max(options.confident_matches, args.min_matches);
+NavigatorOptions RepeatNavigatorOptions(const RepeatArgs& args) {
+  NavigatorOptions options;
+  RepeatOptions& repeat = options.repeat;
+  repeat.min_matches = args.min_matches;
+  repeat.confident_matches = std::max(repeat.confident_matches, args.min_matches);
   if (args.paper) {
-    options.localizer.method = LocalizationMethod::kMethodIII;
-    options.sequential = false;
+    repeat.localizer.method = LocalizationMethod::kMethodIII;
+    repeat.sequential = false;
   }
-  RepeatEngine engine;
-  status = engine.Load(std::move(route), options);
+  return options;
+}
+
+// The frames to replay: the telemetry rows when given, else every image of
+// the folder with the heading and height taught at the start (only the
+// visual terms steer then).
+Status ReplayRows(const RepeatArgs& args, const RepeatRouteSummary& route, std::vector<TelemetryRow>* rows) {
+  if (!args.telemetry.empty()) return ReadTelemetryCsv(args.telemetry, rows);
+  std::vector<std::string> paths;
+  Status status = ListImages(args.images, &paths);
+  if (!status.ok()) return status.WithContext("--images");
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    TelemetryRow row;
+    row.image = std::filesystem::path(paths[i]).filename().string();
+    row.telemetry = {0.05 * static_cast<double>(i), route.start_heading_deg, route.start_altitude_m};
+    row.line = static_cast<int>(i) + 1;
+    rows->push_back(row);
+  }
+  return Status::Ok();
+}
+
+int RunRepeat(const RepeatArgs& args) {
+  Navigator navigator(RepeatNavigatorOptions(args));
+  Status status = navigator.Check();
   if (!status.ok()) return Fail(status);
-  status = args.start_segment >= 0 ? engine.Start(args.start_segment) : engine.Start();
+  status = args.start_segment >= 0 ? navigator.StartRepeat(args.route, args.start_segment)
+                                   : navigator.StartRepeat(args.route);
+  if (!status.ok()) return Fail(status);
+  const RepeatRouteSummary route = *navigator.repeat_route();
+  std::vector<TelemetryRow> rows;
+  status = ReplayRows(args, route, &rows);
   if (!status.ok()) return Fail(status);
 
   std::error_code error;
@@ -87,29 +91,35 @@ int RunRepeat(const RepeatArgs& args) {
   std::map<std::string, int> states;
   std::vector<double> step_ms;
   int errors = 0;
+  RepeatState final_state = RepeatState::kRelocalizing;
+  int final_segment = -1;
   {
     ProgressBar progress("repeat", static_cast<int>(rows.size()));
     for (std::size_t i = 0; i < rows.size(); ++i) {
       progress.Advance();
       const TelemetryRow& row = rows[i];
       cv::Mat image;
-      status = ReadImageAtSize((std::filesystem::path(args.images) / row.image).string(), taught, &image);
-      RepeatStep step;
+      status = ReadImage((std::filesystem::path(args.images) / row.image).string(), &image);
+      FrameResult step;
       if (status.ok()) {
-        step = engine.Step(image, row.telemetry);
+        navigator.OnTelemetry(row.telemetry);
+        step = navigator.OnFrame(image, row.telemetry.timestamp);
       } else {
         step.status = status;
+        step.state = final_state;
+        step.segment = final_segment;
       }
+      final_state = step.state;
+      final_segment = step.segment;
       const std::string message = step.status.ok() ? "" : step.status.message();
       errors += step.status.ok() ? 0 : 1;
       ++states[RepeatStateName(step.state)];
-      if (step.status.ok()) step_ms.push_back(step.total_milliseconds);
+      if (step.status.ok()) step_ms.push_back(step.milliseconds);
       csv << fmt::format("{},{},{},{},{:.4f},{},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},{:.2f},\"{}\"\n", i,
                          row.image, RepeatStateName(step.state), step.segment, step.entropy,
-                         step.start_matches.after_ransac, step.end_matches.after_ransac,
-                         step.desired_heading_deg, step.desired_height_m, step.forward_speed_mps,
-                         step.control.visual_heading_correction_deg, step.control.visual_height_correction_m,
-                         step.total_milliseconds, message);
+                         step.start_matches, step.end_matches, step.desired_heading_deg, step.desired_height_m,
+                         step.forward_speed_mps, step.visual_heading_correction_deg,
+                         step.visual_height_correction_m, step.milliseconds, message);
       const double t = static_cast<double>(i);
       segment.x.push_back(t);
       segment.y.push_back(step.segment);
@@ -133,17 +143,17 @@ int RunRepeat(const RepeatArgs& args) {
   if (!status.ok()) return Fail(status);
   const double median = Median(step_ms);
   nlohmann::json out = {{"frames", segment.x.size()},  {"errors", errors},
-                        {"states", states},            {"final_state", RepeatStateName(engine.state())},
+                        {"states", states},            {"final_state", RepeatStateName(final_state)},
                         {"final_segment", segment.y.empty() ? -1 : segment.y.back()},
-                        {"segments", engine.segment_count()}, {"step_ms", median},
+                        {"segments", route.segments}, {"step_ms", median},
                         {"peak_rss_mb", PeakResidentMb()}};
   if (args.json) {
     std::cout << out.dump() << "\n";
   } else {
     std::cout << fmt::format("{} frames, {} errors, final state {} in segment {} of {}; median step {:.2f} ms\n"
                              "wrote {}/repeat.csv, segments.png, commands.png\n",
-                             segment.x.size(), errors, RepeatStateName(engine.state()),
-                             out["final_segment"].get<double>(), engine.segment_count(), median, args.out);
+                             segment.x.size(), errors, RepeatStateName(final_state),
+                             out["final_segment"].get<double>(), route.segments, median, args.out);
   }
   return kExitOk;
 }

@@ -28,13 +28,19 @@ struct SimArgs {
   std::string scenarios = "all";
   double min_match_fraction = 0.13;  // about 55 keyframes on the default route, as the paper's
   double eta1 = FunnelLaneOptions{}.eta1;
+  int camera_width = sim::CameraOptions{}.width;
+  int camera_height = sim::CameraOptions{}.height;
+  double diagonal_fov_deg = sim::CameraOptions{}.diagonal_fov_deg;
   bool json = false;
 };
 
 Status Options(const SimArgs& args, sim::SimOptions* options) {
-  options->repeat.cruise_speed_mps = 1.0;
-  options->teach.min_match_fraction = args.min_match_fraction;
-  options->repeat.control.eta1 = args.eta1;
+  options->navigator.repeat.cruise_speed_mps = 1.0;
+  options->navigator.teach.min_match_fraction = args.min_match_fraction;
+  options->navigator.repeat.control.eta1 = args.eta1;
+  options->camera.width = args.camera_width;
+  options->camera.height = args.camera_height;
+  options->camera.diagonal_fov_deg = args.diagonal_fov_deg;
   if (!args.world_file.empty()) {
     Status status = sim::ReadWorldOptions(args.world_file, &options->world);
     if (!status.ok()) return status;
@@ -196,6 +202,15 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
       ->capture_default_str();
   cmd->add_option("--eta1", args->eta1, "Repeat: trust in vision against the magnetometer (Eq. 14)")
       ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd->add_option("--camera-width", args->camera_width, "Camera width (px)")
+      ->check(CLI::Range(64, 4096))
+      ->capture_default_str();
+  cmd->add_option("--camera-height", args->camera_height, "Camera height (px)")
+      ->check(CLI::Range(48, 4096))
+      ->capture_default_str();
+  cmd->add_option("--diagonal-fov", args->diagonal_fov_deg, "Camera's diagonal field of view (degrees)")
+      ->check(CLI::Range(10.0, 170.0))
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print JSON with the metrics");
 }

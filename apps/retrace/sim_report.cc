@@ -57,7 +57,9 @@ nlohmann::json RepeatMetrics(const sim::RepeatRun& run) {
           {"yaw_error_mean_deg", run.yaw_error_mean_deg},
           {"yaw_rms_deg", run.yaw_rms_deg},
           {"recovery_s", run.recovery_s},
-          {"render_fps", run.render_fps}};
+          {"render_fps", run.render_fps},
+          {"unusable_frames", run.unusable_frames},
+          {"first_unusable_reason", run.first_unusable_reason}};
 }
 
 namespace {

@@ -5,13 +5,13 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "apps/retrace/cli_support.h"
 #include "apps/retrace/route_commands.h"
 #include "apps/retrace/telemetry_csv.h"
-#include "retrace/route/teach_recorder.h"
+#include "retrace/navigator/navigator.h"
+#include "retrace/navigator/navigator_options.h"
 #ifdef RETRACE_HAVE_ROS_BAG
 #include "retrace_ros/bag_import.h"
 #endif
@@ -43,6 +43,27 @@ int Report(const TeachArgs& args, int frames, int skipped, int keyframes) {
   return kExitOk;
 }
 
+// The teach navigator with the command line's keyframe options.
+std::unique_ptr<Navigator> TeachNavigator(const TeachArgs& args) {
+  NavigatorOptions options;
+  options.teach = args.options;
+  return std::make_unique<Navigator>(options);
+}
+
+// Stops the teach and reports it; `failure` (when not OK) is the reason the
+// flight ended early, with what the route kept.
+int FinishTeach(const TeachArgs& args, Navigator* navigator, const Status& failure, int skipped) {
+  TeachTotals totals;
+  const Status finished = navigator->StopTeach(&totals);
+  if (!failure.ok()) {
+    return Fail(failure.message() + " (" + std::to_string(totals.keyframes) + " keyframes kept in " + args.out + ")");
+  }
+  if (!finished.ok()) {
+    return Fail(finished.message() + " (" + std::to_string(totals.keyframes) + " keyframes kept in " + args.out + ")");
+  }
+  return Report(args, totals.frames, skipped, totals.keyframes);
+}
+
 // A recorded ROS flight: frames and telemetry from the bag's topics.
 int RunBagTeach(const TeachArgs& args) {
 #ifdef RETRACE_HAVE_ROS_BAG
@@ -54,16 +75,13 @@ int RunBagTeach(const TeachArgs& args) {
   Status status = options.Check();
   if (!status.ok()) return Fail(status);
   if (!std::filesystem::exists(args.bag)) return Fail("no such bag file: " + args.bag);
-  TeachRecorder teach;
-  RouteInfo info;
-  info.metadata["source"] = args.bag;
-  info.metadata["image_topic"] = options.image_topic;
-  status = teach.Start(args.out, args.options, info, args.overwrite);
+  const std::unique_ptr<Navigator> navigator = TeachNavigator(args);
+  status = navigator->StartTeach(args.out, args.overwrite, {{"source", args.bag}, {"image_topic", options.image_topic}});
   if (!status.ok()) return Fail(status);
   ros_adapter::BagImportResult result;
   {
     std::unique_ptr<ProgressBar> progress;
-    result = ros_adapter::ImportBag(options, &teach, [&](int, int total) {
+    result = ros_adapter::ImportBag(options, navigator.get(), [&](int, int total) {
       if (!progress) progress = std::make_unique<ProgressBar>("teach (bag)", total);
       progress->Advance();
     });
@@ -71,12 +89,13 @@ int RunBagTeach(const TeachArgs& args) {
   if (!result.first_skip_reason.empty()) {
     std::cerr << fmt::format("{} frame(s) skipped; the first because: {}\n", result.skipped, result.first_skip_reason);
   }
-  const Status finished = teach.Finish();
+  TeachTotals totals;
+  const Status finished = navigator->StopTeach(&totals);
   if (!result.status.ok()) {
-    return Fail(result.status.message() + " (" + std::to_string(teach.keyframes()) + " keyframes kept in " + args.out + ")");
+    return Fail(result.status.message() + " (" + std::to_string(totals.keyframes) + " keyframes kept in " + args.out + ")");
   }
   if (!finished.ok()) return Fail(finished);
-  return Report(args, result.frames, result.skipped, teach.keyframes());
+  return Report(args, result.frames, result.skipped, totals.keyframes);
 #else
   return Fail("this retrace was built without ROS (RETRACE_ROS=OFF), so it cannot read " + args.bag +
               "; install ROS 1 (scripts/retrace.sh does) and rebuild");
@@ -100,14 +119,13 @@ int RunTeach(const TeachArgs& args) {
     if (!std::filesystem::exists(args.video)) return Fail("no such video file: " + args.video);
     if (!video.open(args.video)) return Fail(args.video + " is not a video OpenCV can read");
   }
-  TeachRecorder teach;
-  RouteInfo info;
-  info.metadata["source"] = args.video.empty() ? args.images : args.video;
-  info.metadata["telemetry"] = args.telemetry;
-  status = teach.Start(args.out, args.options, info, args.overwrite);
+  const std::unique_ptr<Navigator> navigator = TeachNavigator(args);
+  status = navigator->StartTeach(args.out, args.overwrite,
+                                 {{"source", args.video.empty() ? args.images : args.video}, {"telemetry", args.telemetry}});
   if (!status.ok()) return Fail(status);
 
   int skipped = 0, video_frame = -1;
+  Status failure;
   cv::Mat frame;
   {
     ProgressBar progress("teach", static_cast<int>(rows.size()));
@@ -131,7 +149,7 @@ int RunTeach(const TeachArgs& args) {
           std::cerr << fmt::format("\nline {}: the video ends before frame {}\n", row.line, wanted);
           break;
         }
-        cv::cvtColor(frame, image, cv::COLOR_BGR2GRAY);
+        image = frame;  // the navigator makes it grey
       } else {
         status = ReadImage((std::filesystem::path(args.images) / row.image).string(), &image);
         if (!status.ok()) {
@@ -140,26 +158,27 @@ int RunTeach(const TeachArgs& args) {
           continue;
         }
       }
-      const TeachStep step = teach.Offer(image, row.telemetry);
+      navigator->OnTelemetry(row.telemetry);
+      const FrameResult step = navigator->OnFrame(image, row.telemetry.timestamp);
       if (args.verbose && step.status.ok()) {
         std::cerr << fmt::format("\n{}: {} features, match fraction {:.3f}, D {:.4f}{}", row.image,
                                  step.features, step.match_fraction, step.difference_rate,
-                                 step.keyframe_added ? fmt::format(" -> keyframe {} ({})", step.keyframe_index, step.reason)
-                                                     : std::string());
+                                 step.keyframe_added
+                                     ? fmt::format(" -> keyframe {} ({})", step.keyframe_index, step.keyframe_reason)
+                                     : std::string());
       }
       if (!step.status.ok()) {
         std::cerr << "\nline " << row.line << ": " << step.status.message() << "\n";
         ++skipped;
         // A failed write (disk full) ends the teach; committed keyframes stay.
-        if (step.status.code() == StatusCode::kIoError) break;
+        if (step.status.code() == StatusCode::kIoError) {
+          failure = step.status;
+          break;
+        }
       }
     }
   }
-  const int frames = teach.frames();
-  status = teach.Finish();
-  const int keyframes = teach.keyframes();
-  if (!status.ok()) return Fail(status.message() + " (" + std::to_string(keyframes) + " keyframes kept in " + args.out + ")");
-  return Report(args, frames, skipped, keyframes);
+  return FinishTeach(args, navigator.get(), failure, skipped);
 }
 
 }  // namespace

@@ -2,7 +2,7 @@
 
 namespace retrace::ros_adapter {
 
-BagImportResult ImportBag(const BagImportOptions& options, TeachRecorder* recorder,
+BagImportResult ImportBag(const BagImportOptions& options, Navigator* navigator,
                           const std::function<void(int, int)>& progress) {
   BagImportResult result;
   BagReadCallbacks callbacks;
@@ -16,7 +16,8 @@ BagImportResult ImportBag(const BagImportOptions& options, TeachRecorder* record
     if (progress) progress(done, total);
   };
   callbacks.frame = [&](const BagFrame& frame) {
-    const TeachStep step = recorder->Offer(frame.grey, {frame.time_s, frame.heading_deg, frame.altitude_m});
+    navigator->OnTelemetry({frame.time_s, frame.heading_deg, frame.altitude_m});
+    const FrameResult step = navigator->OnFrame(frame.grey, frame.time_s);
     if (step.status.ok()) {
       ++result.offered;
       return Status::Ok();

@@ -34,7 +34,7 @@ Status ReadParams(const ros::NodeHandle& p, NodeParams* params) {
   p.param("frame_timeout", params->frame_timeout_s, params->frame_timeout_s);
   if (!(params->frame_timeout_s > 0)) return Status::InvalidArgument("~frame_timeout must be > 0 s");
   // Unset parameters keep the library's defaults.
-  NavigatorOptions& n = params->navigator;
+  NavigatorTuning& n = params->navigator;
   auto optional = [&p](const char* name, std::optional<double>* value) {
     double v = 0;
     if (p.getParam(name, v)) *value = v;
@@ -45,7 +45,9 @@ Status ReadParams(const ros::NodeHandle& p, NodeParams* params) {
   optional("min_match_fraction", &n.min_match_fraction);
   optional("yaw_gain", &n.yaw_gain_per_s);
   optional("climb_gain", &n.climb_gain_per_s);
-  p.param("max_telemetry_age", n.max_telemetry_age_s, n.max_telemetry_age_s);
+  optional("max_telemetry_age", &n.max_telemetry_age_s);
+  std::string frame_fit;
+  if (p.getParam("frame_fit", frame_fit)) n.frame_fit = frame_fit;
   if (params->heading_type != "imu" && params->heading_type != "float64") {
     return Status::InvalidArgument("~heading_type must be 'imu' or 'float64', not '" + params->heading_type + "'");
   }
@@ -55,15 +57,25 @@ Status ReadParams(const ros::NodeHandle& p, NodeParams* params) {
   if (params->mode != "idle" && params->mode != "teach" && params->mode != "repeat") {
     return Status::InvalidArgument("~mode must be 'idle', 'teach' or 'repeat', not '" + params->mode + "'");
   }
-  return Navigator(n).Check();
+  Status status;
+  MakeNavigator(n, &status);
+  return status;
 }
 
 RetraceNode::RetraceNode(ros::NodeHandle node, ros::NodeHandle private_node, NodeParams params)
     : node_(std::move(node)),
       private_node_(std::move(private_node)),
       params_(std::move(params)),
-      navigator_(params_.navigator),
-      transport_(node_) {}
+      transport_(node_) {
+  Status status;
+  navigator_ = MakeNavigator(params_.navigator, &status);
+  // ReadParams refused what cannot make a navigator; a node built from
+  // unchecked parameters still gets one, with the defaults.
+  if (navigator_ == nullptr) {
+    ROS_ERROR("retrace: %s; using the defaults", status.message().c_str());
+    navigator_ = std::make_unique<Navigator>();
+  }
+}
 
 RetraceNode::~RetraceNode() {
   {
@@ -74,7 +86,7 @@ RetraceNode::~RetraceNode() {
   if (worker_.joinable()) worker_.join();
   // A route being taught is closed with its last frame as the final
   // keyframe: a node shut down mid-teach keeps what it recorded.
-  if (navigator_.mode() == Mode::kTeaching) navigator_.StopTeach();
+  if (navigator_->mode() == NavigatorMode::kTeaching) navigator_->StopTeach();
 }
 
 Status RetraceNode::Start() {
@@ -91,22 +103,22 @@ Status RetraceNode::Start() {
   if (params_.heading_type == "imu") {
     heading_subscriber_ = node_.subscribe<sensor_msgs::Imu>(
         params_.heading_topic, 1, [this](const sensor_msgs::ImuConstPtr& m) {
-          navigator_.OnHeading(CompassFromImu(*m), StampOrNow(m->header.stamp).toSec());
+          navigator_->OnHeading(CompassFromImu(*m), StampOrNow(m->header.stamp).toSec());
         });
   } else {
     heading_subscriber_ = node_.subscribe<std_msgs::Float64>(
         params_.heading_topic, 1,
-        [this](const std_msgs::Float64ConstPtr& m) { navigator_.OnHeading(m->data, ros::Time::now().toSec()); });
+        [this](const std_msgs::Float64ConstPtr& m) { navigator_->OnHeading(m->data, ros::Time::now().toSec()); });
   }
   if (params_.altitude_type == "range") {
     altitude_subscriber_ = node_.subscribe<sensor_msgs::Range>(
         params_.altitude_topic, 1, [this](const sensor_msgs::RangeConstPtr& m) {
-          navigator_.OnAltitude(m->range, StampOrNow(m->header.stamp).toSec());
+          navigator_->OnAltitude(m->range, StampOrNow(m->header.stamp).toSec());
         });
   } else {
     altitude_subscriber_ = node_.subscribe<std_msgs::Float64>(
         params_.altitude_topic, 1,
-        [this](const std_msgs::Float64ConstPtr& m) { navigator_.OnAltitude(m->data, ros::Time::now().toSec()); });
+        [this](const std_msgs::Float64ConstPtr& m) { navigator_->OnAltitude(m->data, ros::Time::now().toSec()); });
   }
   auto serve = [this](const char* name, std::function<Status()> action) {
     services_.push_back(private_node_.advertiseService<std_srvs::Trigger::Request, std_srvs::Trigger::Response>(
@@ -116,26 +128,26 @@ Status RetraceNode::Start() {
   };
   serve("start_teach", [this] {
     private_node_.getParam("route", params_.route);  // `rosparam set` between flights
-    return navigator_.StartTeach(params_.route, params_.overwrite);
+    return navigator_->StartTeach(params_.route, params_.overwrite, {{"source", "retrace_node"}});
   });
-  serve("stop_teach", [this] { return navigator_.StopTeach(); });
+  serve("stop_teach", [this] { return navigator_->StopTeach(); });
   serve("start_repeat", [this] {
     private_node_.getParam("route", params_.route);
-    return navigator_.StartRepeat(params_.route);
+    return navigator_->StartRepeat(params_.route);
   });
   serve("stop_repeat", [this] {
-    Status status = navigator_.StopRepeat();
+    Status status = navigator_->StopRepeat();
     if (status.ok()) PublishHover();
     return status;
   });
-  serve("relocalize", [this] { return navigator_.Relocalize(); });
+  serve("relocalize", [this] { return navigator_->Relocalize(); });
   worker_ = std::thread([this] { Work(); });
   last_frame_wall_s_ = ros::WallTime::now().toSec();
   watchdog_ = node_.createWallTimer(ros::WallDuration(params_.frame_timeout_s),
                                     [this](const ros::WallTimerEvent&) { CheckFramesArrive(); });
 
-  if (params_.mode == "teach") return navigator_.StartTeach(params_.route, params_.overwrite);
-  if (params_.mode == "repeat") return navigator_.StartRepeat(params_.route);
+  if (params_.mode == "teach") return navigator_->StartTeach(params_.route, params_.overwrite, {{"source", "retrace_node"}});
+  if (params_.mode == "repeat") return navigator_->StartRepeat(params_.route);
   return Status::Ok();
 }
 
@@ -143,7 +155,7 @@ bool RetraceNode::Service(const char* name, const std::function<Status()>& actio
                           std_srvs::Trigger::Response& response) {
   const Status status = action();
   response.success = status.ok();
-  response.message = status.ok() ? std::string(name) + ": done, now " + ModeName(navigator_.mode())
+  response.message = status.ok() ? std::string(name) + ": done, now " + NavigatorModeName(navigator_->mode())
                                  : std::string(name) + ": " + status.message();
   if (!status.ok()) ROS_ERROR("retrace %s", response.message.c_str());
   return true;  // the call itself worked; `success` says whether the action did
@@ -165,9 +177,9 @@ void RetraceNode::OnCompressed(const sensor_msgs::CompressedImageConstPtr& messa
 
 void RetraceNode::CheckFramesArrive() {
   const double silent_s = ros::WallTime::now().toSec() - last_frame_wall_s_;
-  const Mode mode = navigator_.mode();
-  if (mode == Mode::kIdle || silent_s < params_.frame_timeout_s) return;
-  if (mode == Mode::kRepeating) PublishHover();
+  const NavigatorMode mode = navigator_->mode();
+  if (mode == NavigatorMode::kIdle || silent_s < params_.frame_timeout_s) return;
+  if (mode == NavigatorMode::kRepeating) PublishHover();
   const std::string topic = params_.compressed ? params_.image_topic + "/compressed" : params_.image_topic;
   PublishError("no camera frames on " + node_.resolveName(topic) + " for " + std::to_string(silent_s) +
                " s; is the camera publishing?");
@@ -206,20 +218,20 @@ void RetraceNode::Process(const Frame& frame) {
   }
   last_width_ = frame.image.cols;
   last_height_ = frame.image.rows;
-  const FrameResult result = navigator_.OnFrame(frame.image, frame.stamp.toSec());
+  const FrameResult result = navigator_->OnFrame(frame.image, frame.stamp.toSec());
   if (result.has_command) {
-    geometry_msgs::Twist twist;  // hover unless the step produced a command
-    if (result.status.ok()) {
-      twist.linear.x = result.forward_mps;
-      twist.linear.z = result.vertical_mps;
-      twist.angular.z = -result.yaw_rate_dps * M_PI / 180;  // ROS: counter-clockwise positive
-    }
+    // The navigator's command: zero (hover) for a frame it could not use.
+    geometry_msgs::Twist twist;
+    twist.linear.x = result.command.forward_mps;
+    twist.linear.y = -result.command.lateral_mps;              // ROS (REP 103): + = left
+    twist.linear.z = result.command.vertical_mps;
+    twist.angular.z = -result.command.yaw_rate_dps * M_PI / 180;  // ROS: counter-clockwise positive
     cmd_vel_.publish(twist);
   }
   const double latency_ms = (ros::Time::now() - frame.stamp).toSec() * 1000;
   const double processing_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   if (!result.status.ok()) ROS_ERROR_THROTTLE(2, "retrace: %s", result.status.message().c_str());
-  if (result.mode != Mode::kIdle) {
+  if (result.mode != NavigatorMode::kIdle) {
     PublishStatus(result, latency_ms, processing_ms);
     if (debug_image_.getNumSubscribers() > 0) PublishDebugImage(frame, result);
   }
@@ -230,7 +242,7 @@ void RetraceNode::PublishHover() { cmd_vel_.publish(geometry_msgs::Twist()); }
 void RetraceNode::PublishStatus(const FrameResult& result, double latency_ms, double processing_ms) {
   latencies_ms_.push_back(latency_ms);
   if (latencies_ms_.size() > 100) latencies_ms_.pop_front();
-  nlohmann::json status = {{"mode", ModeName(result.mode)},
+  nlohmann::json status = {{"mode", NavigatorModeName(result.mode)},
                            {"ok", result.status.ok()},
                            {"message", result.status.message()},
                            {"frames", frames_.load()},
@@ -238,16 +250,16 @@ void RetraceNode::PublishStatus(const FrameResult& result, double latency_ms, do
                            {"latency_ms", latency_ms},
                            {"latency_median_ms", Median({latencies_ms_.begin(), latencies_ms_.end()})},
                            {"processing_ms", processing_ms}};
-  if (result.mode == Mode::kRepeating) {
-    status["state"] = result.state;
+  if (result.mode == NavigatorMode::kRepeating) {
+    status["state"] = RepeatStateName(result.state);
     status["segment"] = result.segment;
     status["candidates"] = result.candidates;
     status["scores"] = result.scores;
     status["entropy"] = result.entropy;
     status["matches"] = result.matched_points.size();
-    status["forward_mps"] = result.forward_mps;
-    status["yaw_rate_dps"] = result.yaw_rate_dps;
-    status["vertical_mps"] = result.vertical_mps;
+    status["forward_mps"] = result.command.forward_mps;
+    status["yaw_rate_dps"] = result.command.yaw_rate_dps;
+    status["vertical_mps"] = result.command.vertical_mps;
   } else {
     status["state"] = "teaching";
     status["keyframes"] = result.keyframes;
@@ -262,7 +274,7 @@ void RetraceNode::PublishStatus(const FrameResult& result, double latency_ms, do
 void RetraceNode::PublishError(const std::string& text) {
   ROS_ERROR_THROTTLE(2, "retrace: %s", text.c_str());
   std_msgs::String message;
-  message.data = nlohmann::json{{"mode", ModeName(navigator_.mode())}, {"ok", false}, {"message", text}}.dump();
+  message.data = nlohmann::json{{"mode", NavigatorModeName(navigator_->mode())}, {"ok", false}, {"message", text}}.dump();
   status_.publish(message);
 }
 
@@ -270,17 +282,20 @@ void RetraceNode::PublishDebugImage(const Frame& frame, const FrameResult& resul
   cv_bridge::CvImage debug;
   debug.header.stamp = frame.stamp;
   debug.encoding = "bgr8";
-  if (frame.image.channels() == 1) {
-    cv::cvtColor(frame.image, debug.image, cv::COLOR_GRAY2BGR);
+  // The matches are in the pixels of the frame the navigator saw (the
+  // route's camera size), so they are drawn on that frame.
+  const cv::Mat& seen = result.frame.empty() ? frame.image : result.frame;
+  if (seen.channels() == 1) {
+    cv::cvtColor(seen, debug.image, cv::COLOR_GRAY2BGR);
   } else {
-    debug.image = frame.image.clone();
+    debug.image = seen.clone();
   }
   for (std::size_t i = 0; i < result.matched_points.size() && i < result.keyframe_points.size(); ++i) {
     cv::line(debug.image, result.keyframe_points[i], result.matched_points[i], {255, 160, 0}, 1, cv::LINE_AA);
     cv::circle(debug.image, result.matched_points[i], 3, {0, 230, 255}, 1, cv::LINE_AA);
   }
-  const std::string text = result.mode == Mode::kRepeating
-                               ? result.state + "  segment " + std::to_string(result.segment)
+  const std::string text = result.mode == NavigatorMode::kRepeating
+                               ? std::string(RepeatStateName(result.state)) + "  segment " + std::to_string(result.segment)
                                : "teaching  keyframes " + std::to_string(result.keyframes);
   cv::putText(debug.image, text, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {255, 255, 255}, 1, cv::LINE_AA);
   debug_image_.publish(debug.toImageMsg());

@@ -1,4 +1,4 @@
-// retrace_node: the ROS 1 adapter around the Navigator (Fig. 19 of the seed
+// retrace_node: the ROS 1 adapter around retrace::Navigator (Fig. 19 of the seed
 // paper: image feedback in, velocity commands out). The callbacks only
 // store the newest frame and telemetry; one worker thread processes the
 // newest frame and drops the ones it could not get to, so a slow frame
@@ -25,7 +25,7 @@
 #include <std_msgs/Float64.h>
 #include <std_srvs/Trigger.h>
 
-#include "ros/src/navigator.h"  // C++17-clean: the only way in to retrace
+#include "ros/src/navigator_tuning.h"  // C++17-clean: the only way in to retrace
 
 namespace retrace::ros_adapter {
 
@@ -42,7 +42,7 @@ struct NodeParams {
   std::string route;          // route file for teach and repeat
   std::string mode = "idle";  // at start-up: "idle", "teach" or "repeat"
   bool overwrite = false;     // teach: replace an existing route file
-  NavigatorOptions navigator;
+  NavigatorTuning navigator;
   // Teaching or repeating with no camera frame for this long (wall clock):
   // an error status naming the topic, and in repeat a hover command, once
   // per period until frames come back.
@@ -84,7 +84,7 @@ class RetraceNode {
 
   ros::NodeHandle node_, private_node_;
   NodeParams params_;
-  Navigator navigator_;
+  std::unique_ptr<Navigator> navigator_;  // made by ReadParams' tuning; never null after construction
   image_transport::ImageTransport transport_;
   image_transport::Subscriber image_subscriber_;
   ros::Subscriber compressed_subscriber_, heading_subscriber_, altitude_subscriber_;

@@ -43,6 +43,17 @@ int main(int argc, char** argv) {
   p.param("imu_topic", imu_topic, imu_topic);
   p.param("range_topic", range_topic, range_topic);
   p.param("cmd_vel_topic", cmd_vel_topic, cmd_vel_topic);
+  // The camera: the AR.Drone's 640x360 by default; another size tests a
+  // navigator flying a route taught with another camera mode.
+  CameraOptions camera;
+  p.param("width", camera.width, camera.width);
+  p.param("height", camera.height, camera.height);
+  p.param("diagonal_fov", camera.diagonal_fov_deg, camera.diagonal_fov_deg);
+  if (!(camera.width >= 64 && camera.width <= 4096 && camera.height >= 48 && camera.height <= 4096)) {
+    ROS_FATAL("retrace_sim_node: ~width and ~height must be in [64, 4096] x [48, 4096], not %dx%d", camera.width,
+              camera.height);
+    return 2;
+  }
   if (!(rate_hz >= 1 && rate_hz <= 200)) {
     ROS_FATAL("retrace_sim_node: ~rate must be in [1, 200] Hz, not %g", rate_hz);
     return 2;
@@ -55,14 +66,15 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const retrace::Status checked = world_options.Check();
+  retrace::Status checked = world_options.Check();
+  if (checked.ok()) checked = camera.Check();
   if (!checked.ok()) {
     ROS_FATAL("retrace_sim_node: %s", checked.message().c_str());
     return 2;
   }
   const World world(world_options);
   Renderer renderer;
-  const retrace::Status status = renderer.Init(world);
+  const retrace::Status status = renderer.Init(world, camera);
   if (!status.ok()) {
     ROS_FATAL("retrace_sim_node: %s", status.message().c_str());
     return 1;
@@ -93,7 +105,7 @@ int main(int argc, char** argv) {
   while (ros::ok()) {
     ros::spinOnce();
     const QuadrotorState& s = vehicle.state();
-    VelocityCommand velocity;
+    retrace::VelocityCommand velocity;
     if (autopilot) {
       velocity = pilot.Command(s);
       if (pilot.done() && !reported_done) {

@@ -95,19 +95,31 @@ class RosGraph : public ::testing::Test {
     return trigger.response.success;
   }
 
+  void FlyTheShortRoute(const std::string& teach_args, const std::vector<std::string>& sim_node_args);
+
   std::string folder_;
   sim::World world_;
   sim::Renderer renderer_;
 };
 
-TEST_F(RosGraph, TheSimulatorFliesTheShortRouteThroughRosTopics) {
-  // Teach with `retrace sim teach`; repeat through ROS: sim node -> topics ->
-  // retrace_node -> cmd_vel -> sim node.
+// The diagonal field of view that gives a width x height camera the same
+// horizontal view as the simulator's default camera at 640x480 (92 degrees
+// diagonal): a 16:9 mode reading fewer rows of the same sensor.
+double SameHorizontalViewFov(int width, int height) {
+  const double taught_focal = 400 / std::tan(46 * M_PI / 180);  // half of 640x480's diagonal
+  const double focal = taught_focal * width / 640;
+  return 2 * std::atan(std::hypot(width, height) / 2 / focal) * 180 / M_PI;
+}
+
+// Teaches the short route with `retrace sim teach` (teach_args), then
+// repeats it through ROS: sim node -> topics -> retrace_node -> cmd_vel ->
+// sim node, the sim node started with `sim_node_args`.
+void RosGraph::FlyTheShortRoute(const std::string& teach_args, const std::vector<std::string>& sim_node_args) {
   const std::string world_file = folder_ + "/world.json";
   nlohmann::json world = {{"route", nlohmann::json::array()}};
   for (const sim::Vec3& w : kShortRoute) world["route"].push_back({w.x, w.y, w.z});
   std::ofstream(world_file) << world.dump();
-  ASSERT_TRUE(RunCli("sim teach --world " + world_file + " --out " + folder_ + "/teach", folder_, nullptr));
+  ASSERT_TRUE(RunCli("sim teach --world " + world_file + " --out " + folder_ + "/teach " + teach_args, folder_, nullptr));
   const std::string route = folder_ + "/teach/route.db";
   ASSERT_TRUE(std::filesystem::exists(route)) << "retrace sim teach wrote no route";
   const std::vector<sim::Vec3> taught = ReadTaughtPath(folder_ + "/teach/teach_truth.csv");
@@ -116,10 +128,12 @@ TEST_F(RosGraph, TheSimulatorFliesTheShortRouteThroughRosTopics) {
   std::vector<std::string> states;
   double latency_median_ms = 0;
   long frames = 0, dropped = 0;
+  std::string last_error;
   ros::NodeHandle node;
   ros::Subscriber status = node.subscribe<std_msgs::String>("retrace_node/status", 50, [&](const std_msgs::StringConstPtr& m) {
     const nlohmann::json j = nlohmann::json::parse(m->data);
     if (j.contains("state")) states.push_back(j["state"].get<std::string>());
+    if (!j.value("ok", true)) last_error = j.value("message", "");
     latency_median_ms = j.value("latency_median_ms", 0.0);
     frames = j.value("frames", 0L);
     dropped = j.value("dropped_frames", 0L);
@@ -131,7 +145,9 @@ TEST_F(RosGraph, TheSimulatorFliesTheShortRouteThroughRosTopics) {
     ++poses;
   });
   ros_test::ChildProcess sim_node, retrace_node;
-  ASSERT_TRUE(sim_node.Start({RETRACE_SIM_NODE, "_world:=" + world_file}, folder_ + "/sim_node.log"));
+  std::vector<std::string> sim_command = {RETRACE_SIM_NODE, "_world:=" + world_file};
+  sim_command.insert(sim_command.end(), sim_node_args.begin(), sim_node_args.end());
+  ASSERT_TRUE(sim_node.Start(sim_command, folder_ + "/sim_node.log"));
   ASSERT_TRUE(retrace_node.Start({RETRACE_NODE, "_route:=" + route, "_mode:=repeat", "_cruise_speed:=1.0"},
                                  folder_ + "/retrace_node.log"));
   const auto deadline = Clock::now() + std::chrono::seconds(150);
@@ -142,7 +158,8 @@ TEST_F(RosGraph, TheSimulatorFliesTheShortRouteThroughRosTopics) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   ASSERT_FALSE(states.empty()) << "no status from retrace_node";
-  EXPECT_EQ(states.back(), "finished") << "the repeat through ROS did not reach the end of the route";
+  EXPECT_EQ(states.back(), "finished") << "the repeat through ROS did not reach the end of the route; last error: "
+                                       << last_error;
   EXPECT_GT(poses, 100);
   EXPECT_LT(cross_max, 1.5) << "cross-track error through ROS";
   std::cout << "ros loop: " << frames << " frames, " << dropped << " dropped, image-to-cmd_vel latency median "
@@ -150,6 +167,15 @@ TEST_F(RosGraph, TheSimulatorFliesTheShortRouteThroughRosTopics) {
   RecordProperty("latency_median_ms", std::to_string(latency_median_ms));
   EXPECT_EQ(retrace_node.Stop(), 0) << "retrace_node shuts down cleanly on SIGINT";
   sim_node.Stop();
+}
+
+TEST_F(RosGraph, TheSimulatorFliesTheShortRouteThroughRosTopics) { FlyTheShortRoute("", {}); }
+
+TEST_F(RosGraph, ARouteTaughtAt640x480FliesFromA1280x720CameraTopic) {
+  // The navigator brings every frame to the route's camera size; the 16:9
+  // camera has the taught camera's horizontal view (FrameFit::kMatchWidth).
+  FlyTheShortRoute("--camera-width 640 --camera-height 480",
+                   {"_width:=1280", "_height:=720", "_diagonal_fov:=" + std::to_string(SameHorizontalViewFov(1280, 720))});
 }
 
 TEST_F(RosGraph, ServicesAndBadInputAnswerWithMessagesNotCrashes) {
@@ -194,7 +220,10 @@ TEST_F(RosGraph, ServicesAndBadInputAnswerWithMessagesNotCrashes) {
   for (int i = 0; i < 30; ++i) {
     cv::Mat grey;
     ASSERT_TRUE(renderer_.Render({{start.x, start.y + 0.4 * i, start.z}, 0}, &grey).ok());
-    if (i >= 10 && i < 13) cv::resize(grey, grey, {320, 180});  // a camera mode change mid-flight
+    // A camera mode change mid-flight: the navigator brings 320x180 frames
+    // to the route's 640x360; 640x40 cannot be fitted and is refused.
+    if (i >= 10 && i < 13) cv::resize(grey, grey, {320, 180});
+    if (i >= 13 && i < 15) grey = grey.rowRange(160, 200).clone();
     std_msgs::Float64 h, a;
     h.data = 0;
     a.data = start.z;
@@ -211,10 +240,11 @@ TEST_F(RosGraph, ServicesAndBadInputAnswerWithMessagesNotCrashes) {
   ASSERT_TRUE(retrace_node.running()) << "bad input must not crash the node";
   bool size_error = false, encoding_error = false;
   for (const std::string& e : errors) {
-    size_error = size_error || e.find("320x180") != std::string::npos;
+    EXPECT_EQ(e.find("320x180"), std::string::npos) << "a frame of the route's shape is scaled, not refused: " << e;
+    size_error = size_error || e.find("640x40") != std::string::npos;
     encoding_error = encoding_error || e.find("weird8") != std::string::npos;
   }
-  EXPECT_TRUE(size_error) << "a frame of another size is reported";
+  EXPECT_TRUE(size_error) << "a frame that cannot be fitted to the route's size is reported";
   EXPECT_TRUE(encoding_error) << "an unreadable encoding is reported";
   ASSERT_TRUE(Call("retrace_node/stop_teach", &message)) << message;
   nlohmann::json inspected;

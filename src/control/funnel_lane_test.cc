@@ -160,13 +160,5 @@ TEST(FunnelLaneController, RejectsBadInput) {
   EXPECT_NE(o.Check().message().find("eta1"), std::string::npos);
 }
 
-TEST(Angles, WrapAndDifferOnTheCircle) {
-  EXPECT_DOUBLE_EQ(WrapDegrees360(-10), 350);
-  EXPECT_DOUBLE_EQ(WrapDegrees360(720), 0);
-  EXPECT_DOUBLE_EQ(AngleDifferenceDegrees(10, 350), 20);
-  EXPECT_DOUBLE_EQ(AngleDifferenceDegrees(350, 10), -20);
-  EXPECT_NEAR(CircularMeanDegrees(350, 10), 0, 1e-12);
-}
-
 }  // namespace
 }  // namespace retrace

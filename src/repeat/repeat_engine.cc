@@ -216,6 +216,7 @@ RepeatEngine& RepeatEngine::operator=(RepeatEngine&&) noexcept = default;
 const LoadedRoute& RepeatEngine::route() const { return impl_->route; }
 int RepeatEngine::segment_count() const { return impl_->segments(); }
 RepeatState RepeatEngine::state() const { return impl_->state; }
+int RepeatEngine::segment() const { return impl_->segment; }
 void RepeatEngine::Relocalize() { impl_->state = RepeatState::kRelocalizing; }
 
 Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
@@ -434,29 +435,6 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
   }
   step.total_milliseconds = Ms(start);
   return step;
-}
-
-Status VelocityGains::Check() const {
-  if (!(yaw_per_s >= 0) || !(climb_per_s >= 0)) return Status::InvalidArgument("velocity gains must be >= 0");
-  if (!(max_yaw_rate_dps > 0) || !(max_climb_mps > 0)) {
-    return Status::InvalidArgument("velocity limits must be > 0");
-  }
-  return Status::Ok();
-}
-
-VelocitySetpoint ToVelocitySetpoint(const RepeatStep& step, const Telemetry& telemetry, const VelocityGains& gains) {
-  VelocitySetpoint setpoint;
-  // No usable frame or telemetry: hover rather than act on stale numbers.
-  if (!step.status.ok() || !std::isfinite(telemetry.heading_deg) || !std::isfinite(telemetry.altitude_m)) {
-    return setpoint;
-  }
-  setpoint.forward_mps = step.forward_speed_mps;
-  setpoint.yaw_rate_dps =
-      std::clamp(gains.yaw_per_s * AngleDifferenceDegrees(step.desired_heading_deg, telemetry.heading_deg),
-                 -gains.max_yaw_rate_dps, gains.max_yaw_rate_dps);
-  setpoint.vertical_mps = std::clamp(gains.climb_per_s * (step.desired_height_m - telemetry.altitude_m),
-                                     -gains.max_climb_mps, gains.max_climb_mps);
-  return setpoint;
 }
 
 }  // namespace retrace

@@ -5,7 +5,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 retrace_add_module(sim
   SOURCES world.cc world_mesh.cc renderer.cc vehicle.cc simulation.cc
-  DEPS retrace::repeat retrace::route retrace::control retrace::core opencv_core
+  DEPS retrace::navigator retrace::repeat retrace::route retrace::control retrace::core opencv_core
   PRIVATE_DEPS OpenGL::OpenGL OpenGL::EGL nlohmann_json::nlohmann_json opencv_imgproc)
 
 if(RETRACE_BUILD_TESTS)

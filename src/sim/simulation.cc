@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 
+#include "retrace/core/angles.h"
 #include "retrace/core/statistics.h"
+#include "retrace/navigator/navigator.h"
 
 namespace retrace::sim {
 namespace {
@@ -17,9 +20,7 @@ Status SimOptions::Check() const {
   Status status = world.Check();
   if (status.ok()) status = camera.Check();
   if (status.ok()) status = vehicle.Check();
-  if (status.ok()) status = teach.Check();
-  if (status.ok()) status = repeat.Check();
-  if (status.ok()) status = gains.Check();
+  if (status.ok()) status = navigator.Check();
   if (!status.ok()) return status.WithContext("simulator");
   if (!(frame_rate_hz >= 1 && frame_rate_hz <= 200)) return Status::InvalidArgument("simulator: frame_rate_hz in [1, 200]");
   if (!(teach_speed_mps > 0) || !(timeout_s > 0)) return Status::InvalidArgument("simulator: speeds and timeout must be > 0");
@@ -84,75 +85,58 @@ std::vector<Box> OccludersAt(const World& world, const std::vector<Sample>& taug
   return boxes;
 }
 
-TeachRun SimulateTeach(const SimOptions& options, const std::string& route_path) {
-  TeachRun run;
-  run.status = options.Check();
-  if (!run.status.ok()) return run;
-  const World world(options.world);
-  Renderer renderer;
-  run.status = renderer.Init(world, options.camera);
-  if (!run.status.ok()) return run;
-  Quadrotor vehicle(&world, options.vehicle);
-  Sensors sensors(options.sensors);
-  ScriptedPilot pilot(world.route(), options.teach_speed_mps);
-  vehicle.Reset(pilot.Start());
-  TeachRecorder teach;
-  RouteInfo info;
-  info.metadata = {{"source", "retrace simulator"}, {"world_seed", std::to_string(options.world.seed)}};
-  run.status = teach.Start(route_path, options.teach, info, /*overwrite=*/true);
-  if (!run.status.ok()) return run;
+namespace {
 
-  const double dt = 1.0 / options.frame_rate_hz;
-  std::vector<double> render_ms;
-  cv::Mat grey;
-  for (double t = 0; t < options.timeout_s; t += dt) {
-    const QuadrotorState& s = vehicle.state();
-    const VelocityCommand command = pilot.Command(s);
-    if (pilot.done()) break;
+// What a teach and a repeat flight share: the world, its camera, the
+// vehicle and its sensors, and the navigator flying it.
+class Flight {
+ public:
+  Status Init(const SimOptions& options) {
+    options_ = options;
+    Status status = options.Check();
+    if (!status.ok()) return status;
+    world_ = std::make_unique<World>(options.world);
+    status = renderer_.Init(*world_, options.camera);
+    if (!status.ok()) return status;
+    vehicle_ = std::make_unique<Quadrotor>(world_.get(), options.vehicle);
+    sensors_ = Sensors(options.sensors);
+    navigator_ = std::make_unique<Navigator>(options.navigator);
+    return navigator_->Check();
+  }
+  double dt() const { return 1.0 / options_.frame_rate_hz; }
+  const World& world() const { return *world_; }
+  Renderer& renderer() { return renderer_; }
+  Quadrotor& vehicle() { return *vehicle_; }
+  Navigator& navigator() { return *navigator_; }
+  double render_ms() const { return render_ms_; }
+
+  // One camera period at time t: render what the vehicle sees, read its
+  // sensors, and give both to the navigator, as a real vehicle's drivers do.
+  FrameResult Sense(double t, const std::vector<Box>& occluders, Status* render_status) {
+    const QuadrotorState& s = vehicle_->state();
     const auto render_start = Clock::now();
-    run.status = renderer.Render({s.position, s.heading_deg}, &grey);
-    if (!run.status.ok()) return run;
-    render_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - render_start).count());
+    *render_status = renderer_.Render({s.position, s.heading_deg}, &frame_, nullptr, occluders);
+    render_ms_ = std::chrono::duration<double, std::milli>(Clock::now() - render_start).count();
+    if (!render_status->ok()) return {};
     double heading = 0, altitude = 0;
-    sensors.Read(s, dt, &heading, &altitude);
-    const TeachStep step = teach.Offer(grey, {t, heading, altitude});
-    if (!step.status.ok()) {
-      run.status = step.status;
-      return run;
-    }
-    run.path.push_back({t, s.position, s.heading_deg, teach.keyframes() - 1, "teach"});
-    ++run.frames;
-    vehicle.Step(command, dt);
+    sensors_.Read(s, dt(), &heading, &altitude);
+    navigator_->OnTelemetry({t, heading, altitude});
+    return navigator_->OnFrame(frame_, t);
   }
-  run.status = teach.Finish();
-  run.keyframes = teach.keyframes();
-  run.render_ms = Median(render_ms);
-  return run;
-}
 
-RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_path,
-                         const std::vector<Sample>& taught, Scenario scenario) {
-  RepeatRun run;
-  run.scenario = scenario;
-  run.status = options.Check();
-  if (!run.status.ok()) return run;
-  if (taught.size() < 2) {
-    run.status = Status::InvalidArgument("simulator: the taught path is empty");
-    return run;
-  }
-  const World world(options.world);
-  Renderer renderer;
-  run.status = renderer.Init(world, options.camera);
-  if (!run.status.ok()) return run;
-  LoadedRoute route;
-  run.status = LoadRoute(route_path, &route);
-  if (!run.status.ok()) return run;
-  RepeatEngine engine;
-  run.status = engine.Load(std::move(route), options.repeat);
-  if (!run.status.ok()) return run;
+ private:
+  SimOptions options_;
+  std::unique_ptr<World> world_;
+  Renderer renderer_;
+  std::unique_ptr<Quadrotor> vehicle_;
+  Sensors sensors_;
+  std::unique_ptr<Navigator> navigator_;
+  cv::Mat frame_;
+  double render_ms_ = 0;
+};
 
-  Quadrotor vehicle(&world, options.vehicle);
-  Sensors sensors(options.sensors);
+// Where a scenario starts the repeat.
+QuadrotorState RepeatStart(const std::vector<Sample>& taught, Scenario scenario) {
   QuadrotorState start;
   start.position = taught.front().position;
   start.heading_deg = taught.front().heading_deg;
@@ -167,46 +151,96 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
     start.position = middle.position;
     start.heading_deg = middle.heading_deg;
   }
-  vehicle.Reset(start);
-  run.status = scenario == Scenario::kKidnapped ? engine.Start() : engine.Start(0);
-  if (run.status.ok() && scenario == Scenario::kLighting) run.status = renderer.SetLighting(ChangedLighting());
+  return start;
+}
+
+}  // namespace
+
+TeachRun SimulateTeach(const SimOptions& options, const std::string& route_path) {
+  TeachRun run;
+  Flight flight;
+  run.status = flight.Init(options);
   if (!run.status.ok()) return run;
+  ScriptedPilot pilot(flight.world().route(), options.teach_speed_mps);
+  flight.vehicle().Reset(pilot.Start());
+  run.status = flight.navigator().StartTeach(
+      route_path, /*overwrite=*/true,
+      {{"source", "retrace simulator"}, {"world_seed", std::to_string(options.world.seed)}});
+  if (!run.status.ok()) return run;
+
+  const double dt = flight.dt();
+  std::vector<double> render_ms;
+  for (double t = 0; t < options.timeout_s; t += dt) {
+    const QuadrotorState& s = flight.vehicle().state();
+    const VelocityCommand command = pilot.Command(s);
+    if (pilot.done()) break;
+    const FrameResult frame = flight.Sense(t, {}, &run.status);
+    if (!run.status.ok()) return run;
+    render_ms.push_back(flight.render_ms());
+    // The scripted pilot's frames are all usable: one that is not is a
+    // fault worth stopping for, not a frame to skip.
+    if (!frame.status.ok()) {
+      run.status = frame.status;
+      return run;
+    }
+    run.path.push_back({t, s.position, s.heading_deg, frame.keyframes - 1, "teach"});
+    ++run.frames;
+    flight.vehicle().Step(command, dt);
+  }
+  TeachTotals totals;
+  run.status = flight.navigator().StopTeach(&totals);
+  run.keyframes = totals.keyframes;
+  run.render_ms = Median(render_ms);
+  return run;
+}
+
+RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_path,
+                         const std::vector<Sample>& taught, Scenario scenario) {
+  RepeatRun run;
+  run.scenario = scenario;
+  if (taught.size() < 2) {
+    run.status = Status::InvalidArgument("simulator: the taught path is empty");
+    return run;
+  }
+  Flight flight;
+  run.status = flight.Init(options);
+  if (!run.status.ok()) return run;
+  flight.vehicle().Reset(RepeatStart(taught, scenario));
+  // A kidnapped vehicle does not know its segment: global localization.
+  run.status = scenario == Scenario::kKidnapped ? flight.navigator().StartRepeat(route_path)
+                                                : flight.navigator().StartRepeat(route_path, 0);
+  if (run.status.ok() && scenario == Scenario::kLighting) run.status = flight.renderer().SetLighting(ChangedLighting());
+  if (!run.status.ok()) return run;
+  const int segments = flight.navigator().repeat_route()->segments;
 
   std::vector<Vec3> taught_path;
   for (const Sample& sample : taught) taught_path.push_back(sample.position);
-  const double dt = 1.0 / options.frame_rate_hz;
+  const double dt = flight.dt();
   const double kick_time = taught.back().time_s * 0.4;
   bool kicked = false;
   // The collision's disturbance is the kick; the others' is the start.
   double disturbed_at = scenario == Scenario::kNominal || scenario == Scenario::kCollision ? -1 : 0;
   double on_path_since = -1;
   std::vector<double> step_ms;
-  cv::Mat grey;
   const auto wall_start = Clock::now();
   double render_s = 0;
   int next_snapshot = 0;
   double t = 0;
   for (; t < options.timeout_s; t += dt) {
-    const QuadrotorState& s = vehicle.state();
+    const QuadrotorState& s = flight.vehicle().state();
     if (scenario == Scenario::kCollision && !kicked && t >= kick_time) {
-      vehicle.Kick(90);
+      flight.vehicle().Kick(90);
       kicked = true;
       disturbed_at = t;
       on_path_since = -1;
     }
-    const auto render_start = Clock::now();
-    run.status = renderer.Render({s.position, s.heading_deg}, &grey, nullptr,
-                                 scenario == Scenario::kOccluders ? OccludersAt(world, taught, t) : std::vector<Box>{});
+    const FrameResult step = flight.Sense(
+        t, scenario == Scenario::kOccluders ? OccludersAt(flight.world(), taught, t) : std::vector<Box>{},
+        &run.status);
     if (!run.status.ok()) return run;
-    render_s += std::chrono::duration<double>(Clock::now() - render_start).count();
-    double heading = 0, altitude = 0;
-    sensors.Read(s, dt, &heading, &altitude);
-    const RepeatStep step = engine.Step(grey, {t, heading, altitude});
-    if (!step.status.ok()) {
-      run.status = step.status;
-      return run;
-    }
-    step_ms.push_back(step.total_milliseconds);
+    render_s += flight.render_ms() / 1000;
+    if (!step.status.ok() && run.unusable_frames++ == 0) run.first_unusable_reason = step.status.message();
+    step_ms.push_back(step.milliseconds);
     ++run.frames;
     std::size_t nearest = 0;
     const double cross = DistanceToPath(taught_path, s.position.x, s.position.y, &nearest);
@@ -214,8 +248,8 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
     run.altitude_error_m.push_back(s.position.z - taught[nearest].position.z);
     run.yaw_error_deg.push_back(AngleDifferenceDegrees(s.heading_deg, taught[nearest].heading_deg));
     if (next_snapshot < options.snapshots && step.state == RepeatState::kTracking &&
-        step.segment >= (next_snapshot * engine.segment_count()) / options.snapshots) {
-      run.snapshots.push_back({t, step.segment, grey.clone(), step.matched_points, step.keyframe_points});
+        step.segment >= (next_snapshot * segments) / options.snapshots) {
+      run.snapshots.push_back({t, step.segment, step.frame.clone(), step.matched_points, step.keyframe_points});
       ++next_snapshot;
     }
     run.path.push_back({t, s.position, s.heading_deg, step.segment, RepeatStateName(step.state)});
@@ -236,12 +270,7 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
       run.completed = true;
       break;
     }
-    const VelocitySetpoint setpoint = ToVelocitySetpoint(step, {t, heading, altitude}, options.gains);
-    VelocityCommand command;
-    command.forward_mps = setpoint.forward_mps;
-    command.yaw_rate_dps = setpoint.yaw_rate_dps;
-    command.vertical_mps = setpoint.vertical_mps;
-    vehicle.Step(command, dt);
+    flight.vehicle().Step(step.command, dt);
   }
   run.time_s = t;
   const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();

@@ -2,6 +2,7 @@
 
 #include <span>
 
+#include "retrace/core/angles.h"
 #include "retrace/core/status.h"
 #include "retrace/features/feature_extractor.h"
 #include "retrace/localization/match_filter.h"
@@ -91,10 +92,5 @@ class FunnelLaneController {
  private:
   FunnelLaneOptions options_;
 };
-
-// Angle helpers, compass degrees.
-double WrapDegrees360(double degrees);          // to [0, 360)
-double AngleDifferenceDegrees(double to, double from);  // to - from in (-180, 180]
-double CircularMeanDegrees(double a, double b);
 
 }  // namespace retrace

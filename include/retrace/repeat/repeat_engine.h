@@ -13,6 +13,7 @@
 #include "retrace/localization/keyframe_index.h"
 #include "retrace/localization/segment_localizer.h"
 #include "retrace/localization/sequential_localizer.h"
+#include "retrace/repeat/repeat_state.h"
 #include "retrace/route/route_store.h"
 #include "retrace/route/teach_recorder.h"
 
@@ -46,14 +47,6 @@ struct RouteLoadOptions {
 // features as `options` says. A route of fewer than 2 keyframes (no
 // segment) is refused with a message.
 Status LoadRoute(const std::string& path, LoadedRoute* route, const RouteLoadOptions& options = {});
-
-enum class RepeatState {
-  kTracking,      // localized in a window around the current segment
-  kRelocalizing,  // localizing over the whole route (start, or lost too long)
-  kLost,          // too few matches: flying on the taught heading and height
-  kFinished,      // reached the last keyframe: stop
-};
-const char* RepeatStateName(RepeatState state);
 
 // Where psi_0 and Z_0 of Eq. 14 and 17 come from. The paper takes them
 // from "the start and the end of the segment"; kSegmentMean reads that as
@@ -183,29 +176,10 @@ struct RepeatStep {
   double total_milliseconds = 0;
 };
 
-// From the engine's desired heading and height (Eq. 14, 17) to the
-// velocity set-point a quadrotor's inner loop takes (the AR.Drone's, or
-// the simulator's): proportional yaw rate and climb rate, the forward
-// speed as the engine chose it. Kept beside the engine so that every
-// vehicle adapter (simulator, ROS node) flies the same loop.
-struct VelocityGains {
-  double yaw_per_s = 1.5;    // deg/s of yaw rate per degree of heading error
-  double climb_per_s = 1.0;  // m/s of climb per metre of height error
-  double max_yaw_rate_dps = 90;
-  double max_climb_mps = 1;
-  Status Check() const;
-};
-struct VelocitySetpoint {
-  double forward_mps = 0;
-  double vertical_mps = 0;  // + = up
-  double yaw_rate_dps = 0;  // + = clockwise (compass headings grow clockwise)
-};
-VelocitySetpoint ToVelocitySetpoint(const RepeatStep& step, const Telemetry& telemetry,
-                                    const VelocityGains& gains = {});
-
 // Algorithm 3 of the seed paper: localize, then steer by the funnel lane
 // towards the end of the current segment, frame after frame. The same
-// object serves the simulator, the offline replay and the ROS node. Not
+// object serves every vehicle through the Navigator (navigator/), which
+// turns its desired heading and height into velocity set-points. Not
 // thread-safe.
 class RepeatEngine {
  public:
@@ -227,6 +201,7 @@ class RepeatEngine {
   const LoadedRoute& route() const;
   int segment_count() const;
   RepeatState state() const;
+  int segment() const;  // the current segment; -1 before the first localization
 
  private:
   struct Impl;

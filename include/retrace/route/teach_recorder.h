@@ -6,19 +6,13 @@
 #include <opencv2/core/mat.hpp>
 
 #include "retrace/core/status.h"
+#include "retrace/core/telemetry.h"
 #include "retrace/features/feature_extractor.h"
 #include "retrace/localization/difference_rate.h"
 #include "retrace/localization/match_filter.h"
 #include "retrace/route/route_store.h"
 
 namespace retrace {
-
-// What the vehicle's sensors said when a frame was taken.
-struct Telemetry {
-  double timestamp = 0;    // seconds, increasing
-  double heading_deg = 0;  // magnetometer, compass degrees
-  double altitude_m = 0;   // altimeter
-};
 
 // Keyframe selection. The seed paper chooses references so that successive
 // ones differ enough for localization (Section 4.4.2) without saying how;

@@ -7,8 +7,7 @@
 #include <opencv2/core/types.hpp>
 
 #include "retrace/core/status.h"
-#include "retrace/repeat/repeat_engine.h"
-#include "retrace/route/teach_recorder.h"
+#include "retrace/navigator/navigator_options.h"
 #include "retrace/sim/renderer.h"
 #include "retrace/sim/vehicle.h"
 #include "retrace/sim/world.h"
@@ -17,6 +16,8 @@ namespace retrace::sim {
 
 // Everything a simulated flight is made of. The navigator sees only the
 // camera frames and the noisy sensors; ground truth is logged beside it.
+// Teach and repeat fly through the same retrace::Navigator as a real
+// vehicle (the ROS node, `retrace fly`), with `navigator`'s options.
 struct SimOptions {
   WorldOptions world;
   CameraOptions camera;
@@ -24,11 +25,7 @@ struct SimOptions {
   SensorOptions sensors;
   double frame_rate_hz = 20;  // simulated camera rate (the AR.Drone's feed)
   double teach_speed_mps = 1.0;
-  TeachOptions teach;
-  RepeatOptions repeat;
-  // From the engine's desired heading / height to the inner loop's yaw
-  // rate and climb rate (the ROS node uses the same).
-  VelocityGains gains;
+  NavigatorOptions navigator;
   double timeout_s = 900;
   // Frames kept with their matches for the report (the paper's Fig. 20),
   // spread evenly over the route's segments.
@@ -52,8 +49,8 @@ struct TeachRun {
   double render_ms = 0;      // median
 };
 
-// The scripted pilot flies the world's waypoints and records the route
-// through the same TeachRecorder a real flight uses.
+// The scripted pilot flies the world's waypoints while the navigator
+// records the route, as in a real teach flight.
 TeachRun SimulateTeach(const SimOptions& options, const std::string& route_path);
 
 enum class Scenario {
@@ -92,7 +89,11 @@ struct RepeatRun {
   double time_s = 0;
   int frames = 0;
   double control_rate_hz = 0;  // frames processed per wall-clock second
-  double step_ms = 0;          // median engine step
+  double step_ms = 0;          // median Navigator::OnFrame
+  // Frames the navigator could not use (it hovered and said why): 0 in a
+  // sound flight; the first reason is kept.
+  int unusable_frames = 0;
+  std::string first_unusable_reason;
   double cross_track_mean_m = 0, cross_track_p95_m = 0, cross_track_max_m = 0;
   double altitude_rms_m = 0;
   double yaw_error_mean_deg = 0;
@@ -107,7 +108,8 @@ struct RepeatRun {
   std::vector<Snapshot> snapshots;
 };
 
-// Runs the repeat engine in the loop: render, Step(), command the vehicle.
+// Runs the navigator in the loop: render, read the sensors, OnFrame(),
+// command the vehicle.
 RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_path,
                          const std::vector<Sample>& taught, Scenario scenario);
 

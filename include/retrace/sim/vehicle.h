@@ -5,18 +5,10 @@
 #include <vector>
 
 #include "retrace/core/status.h"
+#include "retrace/core/velocity_command.h"
 #include "retrace/sim/world.h"
 
 namespace retrace::sim {
-
-// What the AR.Drone's own inner loop accepts: body-frame velocities and a
-// yaw rate.
-struct VelocityCommand {
-  double forward_mps = 0;
-  double lateral_mps = 0;   // + = right
-  double vertical_mps = 0;  // + = up
-  double yaw_rate_dps = 0;  // + = clockwise (compass)
-};
 
 struct QuadrotorOptions {
   // First-order lags of the inner loop, seconds.

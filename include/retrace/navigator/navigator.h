@@ -1,0 +1,138 @@
+#pragma once
+
+// The one navigator every vehicle flies: the simulator, `retrace teach` and
+// `retrace repeat`, the ROS node. It holds the mode machine (idle / teach /
+// repeat), keeps the newest telemetry with its stamp, brings each camera
+// frame to the route's form (grey, the route's camera size), hands it to the
+// TeachRecorder or the RepeatEngine, and turns the engine's desired heading
+// and height into one velocity set-point. A frame it cannot use gets one
+// policy everywhere: while repeating, hover (a zero command), with the
+// reason in the result.
+//
+// This header is valid C++17 and includes only C++17-clean retrace headers:
+// ROS 1's message headers do not compile as C++20, so the ROS adapter sees
+// retrace through here. The options (navigator_options.h) are C++20; the
+// ROS adapter builds them in a C++20 file of its own.
+
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+#include <opencv2/core/types.hpp>
+
+#include "retrace/core/status.h"
+#include "retrace/core/telemetry.h"
+#include "retrace/core/velocity_command.h"
+#include "retrace/repeat/repeat_state.h"
+
+namespace retrace {
+
+struct NavigatorOptions;  // navigator_options.h
+
+enum class NavigatorMode { kIdle, kTeaching, kRepeating };
+// "idle", "teaching", "repeating".
+const char* NavigatorModeName(NavigatorMode mode);
+
+// The route being repeated, as an adapter needs to know it.
+struct RepeatRouteSummary {
+  int keyframes = 0;
+  int segments = 0;
+  int image_width = 0;  // the route's camera size: frames are brought to it
+  int image_height = 0;
+  double start_heading_deg = 0, start_altitude_m = 0;  // the first keyframe's
+  double end_heading_deg = 0, end_altitude_m = 0;      // the last keyframe's
+};
+
+// What a finished teach holds.
+struct TeachTotals {
+  int frames = 0;     // offered
+  int keyframes = 0;  // committed, the final one included
+};
+
+// The navigator's report on one frame.
+struct FrameResult {
+  Status status;  // not OK: the frame was not used; repeating, `command` is hover (zero)
+  NavigatorMode mode = NavigatorMode::kIdle;
+  bool has_command = false;  // repeating: send `command` to the vehicle
+  VelocityCommand command;
+  // The grey frame of the route's size the recorder or engine saw; it
+  // shares the navigator's buffers, so it is valid until the next
+  // OnFrame(): clone() it to keep it. Empty when the frame was refused.
+  cv::Mat frame;
+  double milliseconds = 0;  // the whole OnFrame()
+
+  // Repeating (RepeatStep, flattened).
+  RepeatState state = RepeatState::kRelocalizing;
+  int segment = -1;
+  bool relocalized = false;  // this frame ran a global localization
+  std::vector<int> candidates;
+  std::vector<double> scores;
+  double entropy = 0;
+  int start_matches = 0, end_matches = 0;  // Algorithm 2's survivors with the segment's keyframes
+  double size_ratio = 0;
+  // The end keyframe's surviving matches (the paper's Fig. 20), in `frame`'s
+  // pixels and in the keyframe's, pairwise.
+  std::vector<cv::Point2f> matched_points, keyframe_points;
+  double desired_heading_deg = 0, desired_height_m = 0, forward_speed_mps = 0;
+  double visual_heading_correction_deg = 0, visual_height_correction_m = 0;
+  double exposure_gain = 1;
+  int keyframes_in_memory = 0;  // of a route read on demand (RouteLoadOptions::cache_keyframes)
+
+  // Teaching (TeachStep).
+  int keyframes = 0;
+  bool keyframe_added = false;
+  int keyframe_index = -1;
+  const char* keyframe_reason = "";  // "first", "matches", "difference", "every-n", "end"
+  int features = 0;
+  double match_fraction = 0;
+  double difference_rate = 0;
+};
+
+// Thread-safe: camera, telemetry and service callbacks may call in from
+// different threads. Frames are processed one at a time; telemetry has a
+// lock of its own, so the heading and altitude callbacks never wait behind
+// a frame.
+class Navigator {
+ public:
+  Navigator();  // the library's documented defaults
+  explicit Navigator(const NavigatorOptions& options);
+  ~Navigator();
+  Navigator(const Navigator&) = delete;
+  Navigator& operator=(const Navigator&) = delete;
+
+  // Says what is wrong with an option before any flight starts.
+  Status Check() const;
+
+  // Teach: frames go to a TeachRecorder writing `route_path`; `metadata` is
+  // stored with the route (source, pilot, place ...).
+  Status StartTeach(const std::string& route_path, bool overwrite,
+                    const std::map<std::string, std::string>& metadata = {});
+  // Commits the final keyframe and closes the file.
+  Status StopTeach(TeachTotals* totals = nullptr);
+  // Repeat: loads the route (outside the frame lock: a long route does not
+  // hold frames up). Without a start segment the first frame localizes over
+  // the whole route (Algorithm 3, lines 4-6).
+  Status StartRepeat(const std::string& route_path, std::optional<int> start_segment = std::nullopt);
+  Status StopRepeat();
+  Status Relocalize();
+
+  void OnHeading(double heading_deg, double stamp_s);
+  void OnAltitude(double altitude_m, double stamp_s);
+  void OnTelemetry(const Telemetry& telemetry);  // both, at telemetry.timestamp
+  // One camera frame (8-bit grey, BGR or BGRA, any size the route's camera
+  // size can be fitted from) taken at stamp_s.
+  FrameResult OnFrame(const cv::Mat& image, double stamp_s);
+
+  NavigatorMode mode() const;
+  // The route being repeated; nullopt when not repeating.
+  std::optional<RepeatRouteSummary> repeat_route() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace retrace

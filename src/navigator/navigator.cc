@@ -1,0 +1,311 @@
+#include "retrace/navigator/navigator.h"
+
+#include <chrono>
+#include <cmath>
+#include <mutex>
+
+#include "retrace/navigator/navigator_options.h"
+
+namespace retrace {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::string NotWhile(const char* action, NavigatorMode mode) {
+  return std::string("cannot ") + action + " while " + NavigatorModeName(mode) + "; stop first";
+}
+
+void CopyTeachStep(const TeachStep& step, FrameResult* result) {
+  result->status = step.status;
+  result->keyframe_added = step.keyframe_added;
+  result->keyframe_index = step.keyframe_index;
+  result->keyframe_reason = step.reason;
+  result->features = step.features;
+  result->match_fraction = step.match_fraction;
+  result->difference_rate = step.difference_rate;
+}
+
+void CopyRepeatStep(RepeatStep&& step, FrameResult* result) {
+  result->status = std::move(step.status);
+  result->state = step.state;
+  result->segment = step.segment;
+  result->relocalized = step.relocalized;
+  result->candidates = std::move(step.candidates);
+  result->scores = std::move(step.scores);
+  result->entropy = step.entropy;
+  result->start_matches = step.start_matches.after_ransac;
+  result->end_matches = step.end_matches.after_ransac;
+  result->size_ratio = step.size_ratio;
+  result->matched_points = std::move(step.matched_points);
+  result->keyframe_points = std::move(step.keyframe_points);
+  result->desired_heading_deg = step.desired_heading_deg;
+  result->desired_height_m = step.desired_height_m;
+  result->forward_speed_mps = step.forward_speed_mps;
+  result->visual_heading_correction_deg = step.control.visual_heading_correction_deg;
+  result->visual_height_correction_m = step.control.visual_height_correction_m;
+  result->exposure_gain = step.exposure_gain;
+}
+
+}  // namespace
+
+const char* NavigatorModeName(NavigatorMode mode) {
+  switch (mode) {
+    case NavigatorMode::kIdle: return "idle";
+    case NavigatorMode::kTeaching: return "teaching";
+    case NavigatorMode::kRepeating: return "repeating";
+  }
+  return "unknown";
+}
+
+Status NavigatorOptions::Check() const {
+  Status status = teach.Check();
+  if (status.ok()) status = repeat.Check();
+  if (status.ok()) status = load.Check();
+  if (status.ok()) status = gains.Check();
+  if (status.ok()) status = frames.Check();
+  if (!status.ok()) return status.WithContext("navigator");
+  if (!(max_telemetry_age_s > 0)) {
+    return Status::InvalidArgument("navigator: max_telemetry_age must be > 0 s, got " +
+                                   std::to_string(max_telemetry_age_s));
+  }
+  return Status::Ok();
+}
+
+// The newest heading and altitude with their stamps, behind a lock of their
+// own so that sensor callbacks never wait behind a frame.
+class TelemetryLatch {
+ public:
+  explicit TelemetryLatch(double max_age_s) : max_age_s_(max_age_s) {}
+  void SetHeading(double heading_deg, double stamp_s) {
+    std::lock_guard lock(mutex_);
+    heading_ = {heading_deg, stamp_s};
+  }
+  void SetAltitude(double altitude_m, double stamp_s) {
+    std::lock_guard lock(mutex_);
+    altitude_ = {altitude_m, stamp_s};
+  }
+  // The telemetry for a frame taken at stamp_s, or why there is none.
+  Status At(double stamp_s, Telemetry* telemetry) const {
+    std::lock_guard lock(mutex_);
+    Status status = CheckReading("heading", heading_, stamp_s);
+    if (status.ok()) status = CheckReading("altitude", altitude_, stamp_s);
+    *telemetry = {stamp_s, heading_.value, altitude_.value};
+    return status;
+  }
+
+ private:
+  struct Reading {
+    double value = 0;
+    double stamp = -1;  // < 0: none yet
+  };
+  Status CheckReading(const char* what, const Reading& reading, double stamp_s) const {
+    if (reading.stamp < 0) return Status::FailedPrecondition(std::string("no ") + what + " received yet");
+    const double age = std::abs(stamp_s - reading.stamp);
+    if (!(age <= max_age_s_)) {
+      return Status::FailedPrecondition(std::string("the last ") + what + " is " + std::to_string(age) +
+                                        " s away from the frame");
+    }
+    if (!std::isfinite(reading.value)) {
+      return Status::InvalidArgument(std::string("the ") + what + " is not a finite number");
+    }
+    return Status::Ok();
+  }
+  double max_age_s_;
+  mutable std::mutex mutex_;
+  Reading heading_, altitude_;
+};
+
+struct Navigator::Impl {
+  explicit Impl(const NavigatorOptions& o) : options(o), latest(o.max_telemetry_age_s), normalizer(o.frames) {}
+
+  NavigatorOptions options;
+  TelemetryLatch latest;
+  // Held for a whole frame and for every mode change.
+  mutable std::mutex mutex;
+  NavigatorMode mode = NavigatorMode::kIdle;
+  std::unique_ptr<TeachRecorder> recorder;  // a new one per teach
+  RepeatEngine engine;
+  RepeatRouteSummary route;
+  FrameNormalizer normalizer;
+  int teach_width = 0, teach_height = 0;  // the first taught frame's size
+  double last_frame_stamp = -1;
+
+  void Teach(const cv::Mat& image, const Telemetry& telemetry, FrameResult* result);
+  void Repeat(const cv::Mat& image, const Telemetry& telemetry, FrameResult* result);
+};
+
+Navigator::Navigator() : Navigator(NavigatorOptions{}) {}
+Navigator::Navigator(const NavigatorOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+Navigator::~Navigator() = default;
+
+Status Navigator::Check() const { return impl_->options.Check(); }
+
+NavigatorMode Navigator::mode() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->mode;
+}
+
+std::optional<RepeatRouteSummary> Navigator::repeat_route() const {
+  std::lock_guard lock(impl_->mutex);
+  if (impl_->mode != NavigatorMode::kRepeating) return std::nullopt;
+  return impl_->route;
+}
+
+Status Navigator::StartTeach(const std::string& route_path, bool overwrite,
+                             const std::map<std::string, std::string>& metadata) {
+  Impl& impl = *impl_;
+  std::lock_guard lock(impl.mutex);
+  if (impl.mode != NavigatorMode::kIdle) return Status::FailedPrecondition(NotWhile("start teaching", impl.mode));
+  if (route_path.empty()) return Status::InvalidArgument("no route file given");
+  Status status = impl.options.Check();
+  if (!status.ok()) return status;
+  RouteInfo info;
+  info.metadata = metadata;
+  auto recorder = std::make_unique<TeachRecorder>();
+  status = recorder->Start(route_path, impl.options.teach, info, overwrite);
+  if (!status.ok()) return status;
+  impl.recorder = std::move(recorder);
+  impl.teach_width = impl.teach_height = 0;
+  impl.last_frame_stamp = -1;
+  impl.mode = NavigatorMode::kTeaching;
+  return Status::Ok();
+}
+
+Status Navigator::StopTeach(TeachTotals* totals) {
+  Impl& impl = *impl_;
+  std::lock_guard lock(impl.mutex);
+  if (impl.mode != NavigatorMode::kTeaching) {
+    return Status::FailedPrecondition(std::string("not teaching (") + NavigatorModeName(impl.mode) + ")");
+  }
+  impl.mode = NavigatorMode::kIdle;
+  const Status status = impl.recorder->Finish();
+  if (totals != nullptr) *totals = {impl.recorder->frames(), impl.recorder->keyframes()};
+  impl.recorder.reset();
+  return status;
+}
+
+Status Navigator::StartRepeat(const std::string& route_path, std::optional<int> start_segment) {
+  Impl& impl = *impl_;
+  {
+    std::lock_guard lock(impl.mutex);
+    if (impl.mode != NavigatorMode::kIdle) return Status::FailedPrecondition(NotWhile("start repeating", impl.mode));
+  }
+  if (route_path.empty()) return Status::InvalidArgument("no route file given");
+  Status status = impl.options.Check();
+  if (!status.ok()) return status;
+  LoadedRoute loaded;
+  RepeatEngine engine;
+  status = LoadRoute(route_path, &loaded, impl.options.load);
+  if (!status.ok()) return status;
+  RepeatRouteSummary route;
+  route.keyframes = loaded.keyframes.size();
+  route.segments = loaded.keyframes.segment_count();
+  route.image_width = loaded.info.image_width;
+  route.image_height = loaded.info.image_height;
+  route.start_heading_deg = loaded.heading_deg.front();
+  route.start_altitude_m = loaded.altitude_m.front();
+  route.end_heading_deg = loaded.heading_deg.back();
+  route.end_altitude_m = loaded.altitude_m.back();
+  status = engine.Load(std::move(loaded), impl.options.repeat);
+  if (status.ok()) status = engine.Start(start_segment);
+  if (!status.ok()) return status;
+  std::lock_guard lock(impl.mutex);
+  // A teach may have started while the route loaded.
+  if (impl.mode != NavigatorMode::kIdle) return Status::FailedPrecondition(NotWhile("start repeating", impl.mode));
+  impl.engine = std::move(engine);
+  impl.route = route;
+  impl.last_frame_stamp = -1;
+  impl.mode = NavigatorMode::kRepeating;
+  return Status::Ok();
+}
+
+Status Navigator::StopRepeat() {
+  Impl& impl = *impl_;
+  std::lock_guard lock(impl.mutex);
+  if (impl.mode != NavigatorMode::kRepeating) {
+    return Status::FailedPrecondition(std::string("not repeating (") + NavigatorModeName(impl.mode) + ")");
+  }
+  impl.mode = NavigatorMode::kIdle;
+  impl.engine = RepeatEngine();  // frees the route's features
+  return Status::Ok();
+}
+
+Status Navigator::Relocalize() {
+  Impl& impl = *impl_;
+  std::lock_guard lock(impl.mutex);
+  if (impl.mode != NavigatorMode::kRepeating) {
+    return Status::FailedPrecondition(std::string("relocalize needs a repeat running (") +
+                                      NavigatorModeName(impl.mode) + ")");
+  }
+  impl.engine.Relocalize();
+  return Status::Ok();
+}
+
+void Navigator::OnHeading(double heading_deg, double stamp_s) { impl_->latest.SetHeading(heading_deg, stamp_s); }
+void Navigator::OnAltitude(double altitude_m, double stamp_s) { impl_->latest.SetAltitude(altitude_m, stamp_s); }
+void Navigator::OnTelemetry(const Telemetry& telemetry) {
+  impl_->latest.SetHeading(telemetry.heading_deg, telemetry.timestamp);
+  impl_->latest.SetAltitude(telemetry.altitude_m, telemetry.timestamp);
+}
+
+FrameResult Navigator::OnFrame(const cv::Mat& image, double stamp_s) {
+  const auto start = Clock::now();
+  Impl& impl = *impl_;
+  std::lock_guard lock(impl.mutex);
+  FrameResult result;
+  result.mode = impl.mode;
+  if (impl.mode == NavigatorMode::kIdle) return result;
+  result.has_command = impl.mode == NavigatorMode::kRepeating;  // hover unless the engine says otherwise
+  if (impl.mode == NavigatorMode::kRepeating) {  // where it was, for a frame that is refused
+    result.state = impl.engine.state();
+    result.segment = impl.engine.segment();
+  }
+  if (!std::isfinite(stamp_s) || stamp_s <= impl.last_frame_stamp) {
+    result.status = Status::InvalidArgument("frame stamps must increase (" + std::to_string(stamp_s) + " after " +
+                                            std::to_string(impl.last_frame_stamp) + "); frame dropped");
+  } else {
+    impl.last_frame_stamp = stamp_s;
+    Telemetry telemetry;
+    result.status = impl.latest.At(stamp_s, &telemetry);
+    if (result.status.ok()) {
+      if (impl.mode == NavigatorMode::kTeaching) {
+        impl.Teach(image, telemetry, &result);
+      } else {
+        impl.Repeat(image, telemetry, &result);
+      }
+    }
+  }
+  if (!result.status.ok()) result.command = {};
+  result.milliseconds = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  return result;
+}
+
+void Navigator::Impl::Teach(const cv::Mat& image, const Telemetry& telemetry, FrameResult* result) {
+  // A route has one camera size, the first frame's: later frames of
+  // another size are brought to it like repeat frames are.
+  const bool first = teach_width == 0;
+  result->status = first ? normalizer.Normalize(image, image.cols, image.rows, &result->frame)
+                         : normalizer.Normalize(image, teach_width, teach_height, &result->frame);
+  if (!result->status.ok()) return;
+  const TeachStep step = recorder->Offer(result->frame, telemetry);
+  CopyTeachStep(step, result);
+  if (step.status.ok() && first) {
+    teach_width = result->frame.cols;
+    teach_height = result->frame.rows;
+  }
+  result->keyframes = recorder->keyframes();
+}
+
+void Navigator::Impl::Repeat(const cv::Mat& image, const Telemetry& telemetry, FrameResult* result) {
+  result->status = normalizer.Normalize(image, route.image_width, route.image_height, &result->frame);
+  if (!result->status.ok()) return;
+  RepeatStep step = engine.Step(result->frame, telemetry);
+  CopyRepeatStep(std::move(step), result);
+  result->keyframes_in_memory = engine.route().keyframes.resident();
+  if (result->status.ok()) {
+    result->command = ToVelocityCommand(result->desired_heading_deg, result->desired_height_m,
+                                        result->forward_speed_mps, telemetry, options.gains);
+  }
+}
+
+}  // namespace retrace

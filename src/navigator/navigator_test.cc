@@ -1,0 +1,181 @@
+#include "retrace/navigator/navigator.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "retrace/navigator/navigator_options.h"
+#include "retrace/route/route_store.h"
+#include "src/testing/synthetic_flight.h"
+#include "src/testing/test_data.h"
+
+namespace retrace {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kFrames = 40;
+constexpr double kHeading = 90, kAltitude = 2;
+
+// A zoom flight into graf1.png (forward motion: features grow), taught and
+// repeated through the navigator as every vehicle does.
+class NavigatorFlight : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    scene_ = testing::LoadOpenCvSample("graf1.png");
+    if (scene_.empty()) GTEST_SKIP() << testing::MissingSampleMessage("graf1.png");
+    route_ = (fs::temp_directory_path() / ("retrace_navigator_" + std::to_string(getpid()) + ".route")).string();
+    fs::remove(route_);
+  }
+  void TearDown() override {
+    if (!route_.empty()) fs::remove(route_);
+  }
+  cv::Mat Frame(int i, cv::Size size = {640, 480}) const { return testing::FlightFrame(scene_, i, size, 0.02); }
+  static NavigatorOptions SmallIndex() {
+    NavigatorOptions options;
+    options.repeat.index.vocabulary_size = 512;
+    options.repeat.index.training_descriptors = 5000;
+    return options;
+  }
+  void Teach(Navigator* navigator, const std::string& path) {
+    ASSERT_TRUE(navigator->StartTeach(path, false, {{"source", "navigator test"}}).ok());
+    for (int i = 0; i < kFrames; ++i) {
+      const double t = 0.05 * i;
+      navigator->OnTelemetry({t, kHeading, kAltitude});
+      const FrameResult result = navigator->OnFrame(Frame(i), t);
+      ASSERT_TRUE(result.status.ok()) << result.status.ToString();
+      EXPECT_FALSE(result.has_command) << "teaching never commands the vehicle";
+      EXPECT_EQ(result.mode, NavigatorMode::kTeaching);
+    }
+    TeachTotals totals;
+    ASSERT_TRUE(navigator->StopTeach(&totals).ok());
+    EXPECT_EQ(totals.frames, kFrames);
+    EXPECT_GE(totals.keyframes, 3);
+  }
+  // Repeats from the start with frames of `size`; returns the last result.
+  FrameResult Repeat(Navigator* navigator, cv::Size size, double heading, int* commanded) {
+    EXPECT_TRUE(navigator->StartRepeat(route_, 0).ok());
+    FrameResult result;
+    for (int i = 0; i < kFrames + 20; ++i) {
+      const double t = 100 + 0.05 * i;
+      navigator->OnTelemetry({t, heading, kAltitude});
+      result = navigator->OnFrame(Frame(std::min(i, kFrames - 1), size), t);
+      EXPECT_TRUE(result.status.ok()) << result.status.ToString();
+      EXPECT_TRUE(result.has_command);
+      EXPECT_EQ(result.frame.size(), cv::Size(640, 480)) << "brought to the route's camera size";
+      *commanded += result.command.forward_mps > 0 ? 1 : 0;
+      if (result.state == RepeatState::kFinished) break;
+    }
+    return result;
+  }
+  cv::Mat scene_;
+  std::string route_;
+};
+
+TEST(NavigatorOptionsCheck, NamesTheBadOptionBeforeAFlight) {
+  NavigatorOptions options;
+  options.repeat.control.eta1 = 1.5;
+  Navigator navigator(options);
+  EXPECT_NE(navigator.Check().message().find("eta1"), std::string::npos) << navigator.Check().message();
+  EXPECT_FALSE(navigator.StartTeach("/tmp/x.route", true).ok());
+  options = {};
+  options.max_telemetry_age_s = 0;
+  EXPECT_NE(Navigator(options).Check().message().find("max_telemetry_age"), std::string::npos);
+  options = {};
+  options.frames.min_coverage = 2;
+  EXPECT_NE(Navigator(options).Check().message().find("min_coverage"), std::string::npos);
+  EXPECT_TRUE(Navigator().Check().ok());
+}
+
+TEST_F(NavigatorFlight, ServicesInTheWrongStateSayWhy) {
+  Navigator navigator;
+  EXPECT_EQ(navigator.StopTeach().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(navigator.StopRepeat().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(navigator.Relocalize().message().find("needs a repeat"), std::string::npos);
+  EXPECT_NE(navigator.StartTeach("", false).message().find("no route file"), std::string::npos);
+  const Status missing = navigator.StartRepeat("/nonexistent/flight.route");
+  EXPECT_NE(missing.message().find("/nonexistent/flight.route"), std::string::npos) << missing.message();
+  EXPECT_EQ(navigator.mode(), NavigatorMode::kIdle);
+  EXPECT_FALSE(navigator.OnFrame(Frame(0), 0).has_command) << "idle: no commands";
+  ASSERT_TRUE(navigator.StartTeach(route_, false).ok());
+  EXPECT_NE(navigator.StartRepeat(route_).message().find("while teaching"), std::string::npos);
+  EXPECT_FALSE(navigator.repeat_route().has_value());
+  const FrameResult no_telemetry = navigator.OnFrame(Frame(0), 0);
+  EXPECT_NE(no_telemetry.status.message().find("no heading"), std::string::npos) << no_telemetry.status.message();
+}
+
+TEST_F(NavigatorFlight, RepeatsToTheEndAndHoversOnEveryFrameItCannotUse) {
+  Navigator navigator(SmallIndex());
+  Teach(&navigator, route_);
+  int commanded = 0;
+  const FrameResult end = Repeat(&navigator, {640, 480}, kHeading + 10, &commanded);
+  EXPECT_EQ(end.state, RepeatState::kFinished);
+  EXPECT_GT(commanded, kFrames / 2);
+  const std::optional<RepeatRouteSummary> route = navigator.repeat_route();
+  ASSERT_TRUE(route.has_value());
+  EXPECT_EQ(route->image_width, 640);
+  EXPECT_DOUBLE_EQ(route->start_heading_deg, kHeading);
+
+  ASSERT_TRUE(navigator.StartTeach(route_ + ".x", false).code() == StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(navigator.StopRepeat().ok());
+  ASSERT_TRUE(navigator.StartRepeat(route_, 0).ok());
+  double t = 200;
+  navigator.OnTelemetry({t, kHeading + 10, kAltitude});
+  FrameResult turning = navigator.OnFrame(Frame(1), t);
+  ASSERT_TRUE(turning.status.ok()) << turning.status.ToString();
+  EXPECT_LT(turning.command.yaw_rate_dps, 0) << "turns back left towards the taught heading";
+  // Stale telemetry, NaN, stamps going backwards, a frame that cannot be
+  // fitted: each is a hover with its reason.
+  auto expect_hover = [](const FrameResult& r, const char* reason) {
+    EXPECT_NE(r.status.message().find(reason), std::string::npos) << reason << ": " << r.status.message();
+    EXPECT_TRUE(r.has_command);
+    EXPECT_EQ(r.command.forward_mps, 0);
+    EXPECT_EQ(r.command.yaw_rate_dps, 0);
+    EXPECT_EQ(r.command.vertical_mps, 0);
+  };
+  expect_hover(navigator.OnFrame(Frame(2), t + 5), "away from the frame");
+  navigator.OnHeading(std::nan(""), t + 6);
+  navigator.OnAltitude(kAltitude, t + 6);
+  expect_hover(navigator.OnFrame(Frame(2), t + 6), "heading is not a finite");
+  navigator.OnTelemetry({t + 7, kHeading, kAltitude});
+  expect_hover(navigator.OnFrame(Frame(2), t + 5.5), "stamps must increase");
+  expect_hover(navigator.OnFrame(Frame(2, {640, 60}), t + 7), "640x60");
+  const FrameResult refused = navigator.OnFrame(cv::Mat(4, 4, CV_32F), t + 7.1);
+  expect_hover(refused, "depth");
+  EXPECT_EQ(refused.segment, 0) << "a refused frame still says where the engine is";
+  navigator.OnTelemetry({t + 8, kHeading, kAltitude});
+  cv::Mat colour;
+  cv::cvtColor(Frame(2), colour, cv::COLOR_GRAY2BGR);
+  EXPECT_TRUE(navigator.OnFrame(colour, t + 8).status.ok()) << "colour frames are made grey";
+  ASSERT_TRUE(navigator.StopRepeat().ok());
+  EXPECT_FALSE(navigator.OnFrame(Frame(2), t + 9).has_command) << "idle: no commands";
+}
+
+TEST_F(NavigatorFlight, FliesARouteTaughtAt640x480FromA1280x720Camera) {
+  Navigator navigator(SmallIndex());
+  Teach(&navigator, route_);
+  int commanded = 0;
+  const FrameResult end = Repeat(&navigator, {1280, 720}, kHeading, &commanded);
+  EXPECT_EQ(end.state, RepeatState::kFinished) << "the 16:9 camera sees the taught view's middle rows";
+  EXPECT_GT(commanded, kFrames / 2);
+}
+
+TEST_F(NavigatorFlight, TeachesASecondRouteInTheSameNavigator) {
+  Navigator navigator;
+  Teach(&navigator, route_);
+  const std::string second = route_ + ".second";
+  fs::remove(second);
+  Teach(&navigator, second);
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(second).ok());
+  EXPECT_GE(reader.keyframes(), 3);
+  EXPECT_EQ(reader.info().metadata.at("source"), "navigator test");
+  fs::remove(second);
+}
+
+}  // namespace
+}  // namespace retrace
