@@ -11,10 +11,6 @@ add_executable(retrace_cli
   retrace/eval_command.cc
   retrace/eval_localize.cc
   retrace/eval_heading.cc
-  retrace/heading_registration.cc
-  retrace/image_shift.cc
-  retrace/orientation_shift.cc
-  retrace/grief_training.cc
   retrace/eval_heading_grief.cc
   retrace/bench_localize.cc
   retrace/telemetry_csv.cc
@@ -30,17 +26,12 @@ if(TARGET retrace_ros_bag)
   target_compile_definitions(retrace_cli PRIVATE RETRACE_HAVE_ROS_BAG)
 endif()
 target_include_directories(retrace_cli PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(retrace_cli PRIVATE retrace::sim retrace::navigator retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching
+target_link_libraries(retrace_cli PRIVATE retrace::sim retrace::navigator retrace::heading retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching
   CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt
   opencv_imgcodecs opencv_imgproc opencv_features2d opencv_videoio retrace_build_settings)
 install(TARGETS retrace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(RETRACE_BUILD_TESTS)
-  retrace_add_test(heading_registration_test
-    SOURCES retrace/heading_registration_test.cc retrace/image_shift_test.cc retrace/grief_training_test.cc
-      retrace/heading_registration.cc retrace/image_shift.cc retrace/orientation_shift.cc retrace/grief_training.cc
-      ${PROJECT_SOURCE_DIR}/src/testing/test_data.cc
-    DEPS retrace::matching retrace::features opencv_features2d opencv_imgproc opencv_imgcodecs fmt::fmt)
   # The CLI's contract with users: exit codes, messages and JSON keys.
   add_test(NAME cli_features_json
     COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_test

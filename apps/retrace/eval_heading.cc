@@ -24,8 +24,8 @@
 #include "apps/retrace/cli_support.h"
 #include "apps/retrace/eval_command.h"
 #include "apps/retrace/eval_heading_grief.h"
-#include "apps/retrace/grief_training.h"
-#include "apps/retrace/heading_registration.h"
+#include "retrace/heading/grief_training.h"
+#include "retrace/heading/heading_registration.h"
 #include "apps/retrace/plots.h"
 #include "retrace/features/feature_extractor.h"
 #include "retrace/features/star_detector.h"
@@ -40,6 +40,7 @@ struct HeadingArgs {
   std::string truth;
   std::string report;
   ShiftVoteOptions vote;
+  std::string matching = HeadingMatchingName(ShiftVoteOptions{}.matching);  // parsed into vote.matching
   ImageShiftOptions image_shift;  // the whole-image cue fused in with vote.image_weight
   int features = 1600;
   std::string detector = "fast-hessian";  // or "star"
@@ -110,7 +111,11 @@ Status ReadTruth(const std::string& path, std::vector<double>* dx) {
   return Status::Ok();
 }
 
-int RunHeading(const HeadingArgs& args) {
+int RunHeading(HeadingArgs args) {
+  if (!ParseHeadingMatching(args.matching, &args.vote.matching)) {
+    return Fail("--matching must be ratio, symmetric, mutual or mutual-ratio, not '" + args.matching + "'");
+  }
+  if (Status checked = args.vote.Check(); !checked.ok()) return Fail(checked);
   std::vector<std::string> refs, queries;
   Status status = ListImages(args.refs, &refs);
   if (!status.ok()) return Fail(status.WithContext("--refs"));
@@ -328,7 +333,7 @@ int RunHeading(const HeadingArgs& args) {
     status = EvaluateGrief(grief, training, make_training_pair, !args.json, &out);
     if (!status.ok()) return Fail(status);
   }
-  out["matching"] = args.vote.matching;
+  out["matching"] = HeadingMatchingName(args.vote.matching);
   out["ratio"] = args.vote.ratio;
   out["window_px"] = args.vote.window;
   out["refine_px"] = args.vote.refine;
@@ -414,7 +419,7 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--threshold", args->threshold, "Hessian threshold of retrace's detector")
       ->capture_default_str();
-  cmd->add_option("--matching", args->vote.matching, "ratio, symmetric, mutual or mutual-ratio")
+  cmd->add_option("--matching", args->matching, "ratio, symmetric, mutual or mutual-ratio")
       ->check(CLI::IsMember({"ratio", "symmetric", "mutual", "mutual-ratio"}))
       ->capture_default_str();
   cmd->add_option("--ratio", args->vote.ratio, "Nearest/second-nearest ratio")->capture_default_str();

@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core/mat.hpp>
 
-#include "apps/retrace/grief_training.h"
+#include "retrace/heading/grief_training.h"
 #include "retrace/core/status.h"
 
 namespace retrace::cli {

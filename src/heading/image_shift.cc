@@ -1,16 +1,17 @@
-#include "apps/retrace/image_shift.h"
+#include "retrace/heading/image_shift.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
+#include <string>
 
-#include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 
-#include "apps/retrace/orientation_shift.h"
+#include "retrace/heading/orientation_shift.h"
 #include "retrace/core/image.h"
 
-namespace retrace::cli {
+namespace retrace {
 
 double ShiftCurve::At(double shift) const {
   if (dx.empty() || shift < dx.front() || shift > dx.back()) return 0;
@@ -73,6 +74,15 @@ std::vector<double> SkyColumnProfile(const cv::Mat& gray, const ImageShiftOption
 
 namespace {
 
+std::string SizeText(const cv::Mat& image) { return std::to_string(image.cols) + "x" + std::to_string(image.rows); }
+
+// Shortest decimal form ("0.25", not "0.250000").
+std::string Number(double value) {
+  std::ostringstream out;
+  out << value;
+  return out.str();
+}
+
 // Pearson correlation of b's profile with a's moved by `shift` columns, over
 // their overlap; 0 when that is under half the width or either is flat (no
 // sky, or sky everywhere: no evidence either way).
@@ -103,8 +113,8 @@ Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOpt
   if (Status status = CheckImage8U(a, 1, 1); !status.ok()) return status.WithContext("image shift");
   if (Status status = CheckImage8U(b, 1, 1); !status.ok()) return status.WithContext("image shift");
   if (a.size() != b.size()) {
-    return Status::InvalidArgument(fmt::format("image shift: the images differ in size ({}x{} vs {}x{})", a.cols,
-                                               a.rows, b.cols, b.rows));
+    return Status::InvalidArgument("image shift: the images differ in size (" + SizeText(a) + " vs " + SizeText(b) +
+                                   ")");
   }
   cv::Mat buffer_a, buffer_b, small_a, small_b;
   const cv::Mat& gray_a = AsGray8(a, &buffer_a);
@@ -114,8 +124,8 @@ Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOpt
   const int width = static_cast<int>(small_b.cols * options.template_width);
   const int height = static_cast<int>(small_b.rows * options.template_height);
   if (width < 4 || height < 4) {
-    return Status::InvalidArgument(fmt::format("image shift: {}x{} is too small for a template at scale {}", a.cols,
-                                               a.rows, options.scale));
+    return Status::InvalidArgument("image shift: " + SizeText(a) + " is too small for a template at scale " +
+                                   Number(options.scale));
   }
   const cv::Rect centre((small_b.cols - width) / 2, (small_b.rows - height) / 2, width, height);
   // The template's placements give every term its grid of shifts, whether
@@ -137,9 +147,9 @@ Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOpt
     const ShiftCurve orientation = OrientationShiftCurve(ComputeOrientationGrid(half_a, options),
                                                          ComputeOrientationGrid(half_b, options), options);
     if (orientation.empty()) {
-      return Status::InvalidArgument(fmt::format("image shift: {}x{} is too small for orientation cells of {} px at "
-                                                 "scale {}", a.cols, a.rows, options.orientation_cell,
-                                                 options.orientation_scale));
+      return Status::InvalidArgument("image shift: " + SizeText(a) + " is too small for orientation cells of " +
+                                     std::to_string(options.orientation_cell) + " px at scale " +
+                                     Number(options.orientation_scale));
     }
     for (std::size_t k = 0; k < out->dx.size(); ++k) out->score[k] += options.orientation_weight * orientation.At(out->dx[k]);
   }
@@ -153,4 +163,4 @@ Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOpt
   return Status::Ok();
 }
 
-}  // namespace retrace::cli
+}  // namespace retrace

@@ -1,4 +1,4 @@
-#include "apps/retrace/heading_registration.h"
+#include "retrace/heading/heading_registration.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 
 #include "retrace/matching/hamming_matcher.h"
 
-namespace retrace::cli {
+namespace retrace {
 
 namespace {
 
@@ -75,9 +75,43 @@ bool PassesRatio(const BestTwoMatch& m, double ratio) {
 
 }  // namespace
 
+const char* HeadingMatchingName(HeadingMatching matching) {
+  switch (matching) {
+    case HeadingMatching::kRatio: return "ratio";
+    case HeadingMatching::kSymmetric: return "symmetric";
+    case HeadingMatching::kMutual: return "mutual";
+    case HeadingMatching::kMutualRatio: return "mutual-ratio";
+  }
+  return "unknown";
+}
+
+bool ParseHeadingMatching(std::string_view name, HeadingMatching* matching) {
+  for (HeadingMatching m : {HeadingMatching::kRatio, HeadingMatching::kSymmetric, HeadingMatching::kMutual,
+                            HeadingMatching::kMutualRatio}) {
+    if (name == HeadingMatchingName(m)) {
+      *matching = m;
+      return true;
+    }
+  }
+  return false;
+}
+
+Status ShiftVoteOptions::Check() const {
+  if (!(ratio > 0 && ratio <= 1)) return Status::InvalidArgument("shift vote: ratio must be in (0, 1]");
+  if (!(window > 0 && window < 1e6)) return Status::InvalidArgument("shift vote: window must be > 0 px");
+  if (!(vertical_limit > 0 && vertical_limit < 1e6)) {
+    return Status::InvalidArgument("shift vote: vertical_limit must be > 0 px");
+  }
+  if (!(refine >= 0 && refine < 1e6)) return Status::InvalidArgument("shift vote: refine must be >= 0 px (0 = off)");
+  if (!(image_weight >= 0 && image_weight < 1e6)) {
+    return Status::InvalidArgument("shift vote: image_weight must be >= 0 (0 = features only)");
+  }
+  return Status::Ok();
+}
+
 std::vector<std::pair<int, int>> MatchForHeading(const Detected& a, const Detected& b,
                                                  const ShiftVoteOptions& options) {
-  const std::string& scheme = options.matching;
+  const HeadingMatching scheme = options.matching;
   const double ratio = options.ratio;
   const bool same_sign = options.same_sign;
   const bool by_sign = same_sign && !a.sign.empty() && !b.sign.empty();
@@ -90,15 +124,20 @@ std::vector<std::pair<int, int>> MatchForHeading(const Detected& a, const Detect
     const int j = ab[i].best_train;
     if (j < 0) continue;
     const bool mutual = ba[j].best_train == i;
-    if (scheme == "ratio" || scheme == "symmetric") {
-      if (PassesRatio(ab[i], ratio)) pairs.emplace_back(i, j);
-    } else if (scheme == "mutual") {
-      if (mutual) pairs.emplace_back(i, j);
-    } else if (mutual && PassesRatio(ab[i], ratio) && PassesRatio(ba[j], ratio)) {
-      pairs.emplace_back(i, j);
+    switch (scheme) {
+      case HeadingMatching::kRatio:
+      case HeadingMatching::kSymmetric:
+        if (PassesRatio(ab[i], ratio)) pairs.emplace_back(i, j);
+        break;
+      case HeadingMatching::kMutual:
+        if (mutual) pairs.emplace_back(i, j);
+        break;
+      case HeadingMatching::kMutualRatio:
+        if (mutual && PassesRatio(ab[i], ratio) && PassesRatio(ba[j], ratio)) pairs.emplace_back(i, j);
+        break;
     }
   }
-  if (scheme == "symmetric") {
+  if (scheme == HeadingMatching::kSymmetric) {
     for (int j = 0; j < static_cast<int>(ba.size()); ++j) {
       const int i = ba[j].best_train;
       if (i >= 0 && PassesRatio(ba[j], ratio) && ab[i].best_train != j) pairs.emplace_back(i, j);
@@ -202,4 +241,4 @@ Detected FromFeatureSet(const FeatureSet& features) {
   return out;
 }
 
-}  // namespace retrace::cli
+}  // namespace retrace

@@ -1,4 +1,4 @@
-#include "apps/retrace/grief_training.h"
+#include "retrace/heading/grief_training.h"
 
 #include <memory>
 
@@ -7,7 +7,7 @@
 #include "retrace/features/fast_hessian.h"
 #include "src/testing/test_data.h"
 
-namespace retrace::cli {
+namespace retrace {
 namespace {
 
 // One place seen twice, the second view's scene moved by `dx` px, the
@@ -78,4 +78,4 @@ TEST(TrainGriefEnsemble, TrainsEveryStartWithItsOwnSeed) {
 }
 
 }  // namespace
-}  // namespace retrace::cli
+}  // namespace retrace

@@ -2,19 +2,21 @@
 
 // Heading registration between two photos of one place (Krajnik et al.,
 // RAS 2017): match features, then vote for the horizontal shift of the
-// scene. Shared by `retrace eval heading` and the GRIEF pattern training.
+// scene. Used by `retrace eval heading` and the GRIEF pattern training.
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
 
-#include "apps/retrace/image_shift.h"
+#include "retrace/heading/image_shift.h"
+#include "retrace/core/status.h"
 #include "retrace/features/feature_extractor.h"
 
-namespace retrace::cli {
+namespace retrace {
 
 // Features of one image in a form every matcher below takes.
 struct Detected {
@@ -25,13 +27,20 @@ struct Detected {
 
 Detected FromFeatureSet(const FeatureSet& features);
 
+// How features are paired for the vote.
+enum class HeadingMatching {
+  kRatio,        // a -> b nearest neighbours passing the ratio test (the protocol's own, with its 0.95)
+  kSymmetric,    // those, plus b -> a ones passing it in their own direction
+  kMutual,       // cross-checked nearest neighbours, no ratio test
+  kMutualRatio,  // cross-checked and passing the ratio test both ways
+};
+// "ratio", "symmetric", "mutual", "mutual-ratio".
+const char* HeadingMatchingName(HeadingMatching matching);
+// False (and *matching untouched) for a name that is none of those.
+bool ParseHeadingMatching(std::string_view name, HeadingMatching* matching);
+
 struct ShiftVoteOptions {
-  // ratio      a -> b nearest neighbours passing the ratio test (the
-  //            protocol's own scheme, with its 0.95);
-  // symmetric  those, plus b -> a ones passing it in their own direction;
-  // mutual     cross-checked nearest neighbours, no ratio test;
-  // mutual-ratio  cross-checked and passing the ratio test both ways.
-  std::string matching = "ratio";
+  HeadingMatching matching = HeadingMatching::kRatio;
   double ratio = 0.95;  // nearest < ratio x second-nearest
   bool same_sign = false;  // match only equal Laplacian signs (retrace features)
   // Histogram voting over horizontal displacement with the bins free to
@@ -57,6 +66,8 @@ struct ShiftVoteOptions {
   // Chosen on stromovka (see docs/localization.md): 6 with the default
   // cue (gradient orientations and sky), 3-4 with the intensity template.
   double image_weight = 0;
+  // OK, or InvalidArgument naming the field out of range.
+  Status Check() const;
 };
 
 // A BRIEF pattern ensemble: `first` and count - 1 random patterns, seeds
@@ -90,4 +101,4 @@ void AppendVotes(const Detected& a, const Detected& b, const std::vector<std::pa
 double EstimateShiftFromVotes(std::vector<double> dx, const ShiftVoteOptions& options,
                               const ShiftCurve* image = nullptr);
 
-}  // namespace retrace::cli
+}  // namespace retrace

@@ -10,13 +10,13 @@
 #include <memory>
 #include <vector>
 
-#include "apps/retrace/heading_registration.h"
+#include "retrace/heading/heading_registration.h"
 #include "retrace/core/status.h"
 #include "retrace/features/brief.h"
 #include "retrace/features/integral_image.h"
 #include "retrace/features/keypoint.h"
 
-namespace retrace::cli {
+namespace retrace {
 
 // One place seen twice, detected once; descriptors are recomputed for
 // every candidate pattern.
@@ -41,6 +41,8 @@ struct GriefOptions {
   // when the shifts were estimated with the starting pattern (training on
   // images without truth), whose own estimates are right by definition.
   bool select_by_agreement = false;
+  // OK, or InvalidArgument naming the field out of range.
+  Status Check() const;
 };
 
 struct GriefResult {
@@ -75,4 +77,4 @@ double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const BriefPatte
 double HeadingErrorRate(const std::vector<TrainingPair>& pairs, const std::vector<BriefPattern>& patterns,
                         const GriefOptions& options);
 
-}  // namespace retrace::cli
+}  // namespace retrace

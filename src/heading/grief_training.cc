@@ -1,4 +1,4 @@
-#include "apps/retrace/grief_training.h"
+#include "retrace/heading/grief_training.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,20 @@
 #include <random>
 #include <utility>
 
-namespace retrace::cli {
+namespace retrace {
+
+Status GriefOptions::Check() const {
+  if (generations < 1 || generations > 100000) {
+    return Status::InvalidArgument("GRIEF: generations must be in [1, 100000]");
+  }
+  if (replaced_per_generation < 1 || replaced_per_generation > 256) {
+    return Status::InvalidArgument("GRIEF: replaced_per_generation must be in [1, 256] (of 256 tests)");
+  }
+  if (!(tolerance > 0)) return Status::InvalidArgument("GRIEF: tolerance must be > 0 px");
+  Status status = vote.Check();
+  if (status.ok()) status = descriptor.Check();
+  return status.ok() ? status : status.WithContext("GRIEF");
+}
 namespace {
 
 struct PairOutcome {
@@ -86,10 +99,8 @@ GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const Brie
     result.status = Status::InvalidArgument("GRIEF: no training pairs");
     return result;
   }
-  if (options.replaced_per_generation < 1 || options.replaced_per_generation > kBriefTests) {
-    result.status = Status::InvalidArgument("GRIEF: replaced_per_generation must be in [1, 256]");
-    return result;
-  }
+  result.status = options.Check();
+  if (!result.status.ok()) return result;
   std::mt19937_64 random(options.seed);
 
   BriefPattern pattern = start;
@@ -172,4 +183,4 @@ std::vector<GriefResult> TrainGriefEnsemble(const std::vector<TrainingPair>& pai
   return out;
 }
 
-}  // namespace retrace::cli
+}  // namespace retrace

@@ -15,9 +15,9 @@
 
 #include <opencv2/core/mat.hpp>
 
-#include "apps/retrace/image_shift.h"
+#include "retrace/heading/image_shift.h"
 
-namespace retrace::cli {
+namespace retrace {
 
 // One CV_32F cell grid per orientation bin, rows x cols cells.
 struct OrientationGrid {
@@ -44,4 +44,4 @@ OrientationGrid ComputeOrientationGrid(const cv::Mat& gray, const ImageShiftOpti
 // grids are too small for a template.
 ShiftCurve OrientationShiftCurve(const OrientationGrid& a, const OrientationGrid& b, const ImageShiftOptions& options);
 
-}  // namespace retrace::cli
+}  // namespace retrace

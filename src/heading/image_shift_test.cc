@@ -1,4 +1,4 @@
-#include "apps/retrace/image_shift.h"
+#include "retrace/heading/image_shift.h"
 
 #include <cmath>
 #include <cstdint>
@@ -6,11 +6,11 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "apps/retrace/heading_registration.h"
-#include "apps/retrace/orientation_shift.h"
+#include "retrace/heading/heading_registration.h"
+#include "retrace/heading/orientation_shift.h"
 #include "src/testing/test_data.h"
 
-namespace retrace::cli {
+namespace retrace {
 namespace {
 
 cv::Mat Scene(int width, int height) { return testing::BlurredNoise(width, height, 3, 6.0); }
@@ -245,4 +245,4 @@ TEST(EstimateShift, TheWholeImageOutvotesADenserWrongCluster) {
 }
 
 }  // namespace
-}  // namespace retrace::cli
+}  // namespace retrace

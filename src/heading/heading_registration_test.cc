@@ -1,10 +1,11 @@
-#include "apps/retrace/heading_registration.h"
+#include "retrace/heading/heading_registration.h"
 
 #include <cmath>
+#include <cstdint>
 
 #include <gtest/gtest.h>
 
-namespace retrace::cli {
+namespace retrace {
 namespace {
 
 // Matched points whose horizontal shifts are `shifts` (one pair each).
@@ -77,5 +78,47 @@ TEST(AppendVotes, AppendsTheHorizontalShiftsWithinTheVerticalLimit) {
   EXPECT_EQ(votes, (std::vector<double>{7, 15, 60}));
 }
 
+TEST(ShiftVoteOptions, NamesEveryMatchingSchemeAndRefusesWhatIsOutOfRange) {
+  for (HeadingMatching m : {HeadingMatching::kRatio, HeadingMatching::kSymmetric, HeadingMatching::kMutual,
+                            HeadingMatching::kMutualRatio}) {
+    HeadingMatching parsed = HeadingMatching::kRatio;
+    ASSERT_TRUE(ParseHeadingMatching(HeadingMatchingName(m), &parsed)) << HeadingMatchingName(m);
+    EXPECT_EQ(parsed, m);
+  }
+  HeadingMatching untouched = HeadingMatching::kMutual;
+  EXPECT_FALSE(ParseHeadingMatching("mutual_ratio", &untouched)) << "an unknown scheme is an error, not a default";
+  EXPECT_EQ(untouched, HeadingMatching::kMutual);
+  EXPECT_TRUE(ShiftVoteOptions{}.Check().ok());
+  auto refused = [](void (*change)(ShiftVoteOptions*), const char* field) {
+    ShiftVoteOptions options;
+    change(&options);
+    const Status status = options.Check();
+    EXPECT_NE(status.message().find(field), std::string::npos) << field << ": " << status.message();
+  };
+  refused([](ShiftVoteOptions* o) { o->ratio = -1; }, "ratio");
+  refused([](ShiftVoteOptions* o) { o->ratio = std::nan(""); }, "ratio");
+  refused([](ShiftVoteOptions* o) { o->window = std::nan(""); }, "window");
+  refused([](ShiftVoteOptions* o) { o->refine = -5; }, "refine");
+  refused([](ShiftVoteOptions* o) { o->vertical_limit = 0; }, "vertical_limit");
+  refused([](ShiftVoteOptions* o) { o->image_weight = -1; }, "image_weight");
+}
+
+TEST(MatchForHeading, MutualSchemesKeepOnlyCrossCheckedPairs) {
+  // a0 and a1 both look most like b0; only a0 is b0's nearest.
+  Detected a, b;
+  a.descriptors = cv::Mat::zeros(2, 32, CV_8U);
+  b.descriptors = cv::Mat::zeros(2, 32, CV_8U);
+  a.descriptors.at<std::uint8_t>(1, 0) = 0x01;  // a1: 1 bit from b0
+  b.descriptors.row(1).setTo(0xFF);            // b1: far from everything
+  ShiftVoteOptions options;
+  options.ratio = 1;
+  options.matching = HeadingMatching::kRatio;
+  EXPECT_EQ(MatchForHeading(a, b, options).size(), 2u);
+  options.matching = HeadingMatching::kMutual;
+  const auto mutual = MatchForHeading(a, b, options);
+  ASSERT_EQ(mutual.size(), 1u);
+  EXPECT_EQ(mutual[0], std::make_pair(0, 0));
+}
+
 }  // namespace
-}  // namespace retrace::cli
+}  // namespace retrace

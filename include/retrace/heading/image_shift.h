@@ -15,7 +15,7 @@
 
 #include "retrace/core/status.h"
 
-namespace retrace::cli {
+namespace retrace {
 
 struct ImageShiftOptions {
   // Both images are area-averaged to this fraction of their size first:
@@ -100,4 +100,4 @@ std::vector<double> SkyColumnProfile(const cv::Mat& gray, const ImageShiftOption
 // even when ncc_weight is 0).
 Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOptions& options, ShiftCurve* out);
 
-}  // namespace retrace::cli
+}  // namespace retrace

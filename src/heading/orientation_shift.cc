@@ -1,4 +1,4 @@
-#include "apps/retrace/orientation_shift.h"
+#include "retrace/heading/orientation_shift.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-namespace retrace::cli {
+namespace retrace {
 
 // Our own cells rather than cv::HOGDescriptor: its blocks concatenate four
 // cells each (36 values at every block position, four times the work of the
@@ -123,4 +123,4 @@ ShiftCurve OrientationShiftCurve(const OrientationGrid& a, const OrientationGrid
   return out;
 }
 
-}  // namespace retrace::cli
+}  // namespace retrace
