@@ -23,6 +23,7 @@
 #include "apps/retrace/cli_support.h"
 #include "retrace/navigator/navigator.h"
 #include "retrace/repeat/repeat_engine.h"
+#include "retrace/route/teach_recorder.h"
 
 namespace retrace::cli {
 namespace {

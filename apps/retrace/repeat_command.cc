@@ -38,10 +38,10 @@ NavigatorOptions RepeatNavigatorOptions(const RepeatArgs& args) {
   NavigatorOptions options;
   RepeatOptions& repeat = options.repeat;
   repeat.min_matches = args.min_matches;
-  repeat.confident_matches = std::max(repeat.confident_matches, args.min_matches);
+  repeat.speed.confident_matches = std::max(repeat.speed.confident_matches, args.min_matches);
   if (args.paper) {
-    repeat.localizer.method = LocalizationMethod::kMethodIII;
-    repeat.sequential = false;
+    repeat.tracking.localizer.method = LocalizationMethod::kMethodIII;
+    repeat.tracking.sequential = false;
   }
   return options;
 }

@@ -35,7 +35,7 @@ struct SimArgs {
 };
 
 Status Options(const SimArgs& args, sim::SimOptions* options) {
-  options->navigator.repeat.cruise_speed_mps = 1.0;
+  options->navigator.repeat.speed.cruise_speed_mps = 1.0;
   options->navigator.teach.min_match_fraction = args.min_match_fraction;
   options->navigator.repeat.control.eta1 = args.eta1;
   options->camera.width = args.camera_width;

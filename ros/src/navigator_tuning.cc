@@ -6,7 +6,7 @@ namespace retrace::ros_adapter {
 
 std::unique_ptr<Navigator> MakeNavigator(const NavigatorTuning& tuning, Status* status) {
   NavigatorOptions options;
-  if (tuning.cruise_speed_mps) options.repeat.cruise_speed_mps = *tuning.cruise_speed_mps;
+  if (tuning.cruise_speed_mps) options.repeat.speed.cruise_speed_mps = *tuning.cruise_speed_mps;
   if (tuning.eta1) options.repeat.control.eta1 = *tuning.eta1;
   if (tuning.eta2) options.repeat.control.eta2 = *tuning.eta2;
   if (tuning.min_match_fraction) options.teach.min_match_fraction = *tuning.min_match_fraction;

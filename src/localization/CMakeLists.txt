@@ -4,6 +4,7 @@ retrace_add_module(localization
     keyframe_set.cc
     segment_localizer.cc
     sequential_localizer.cc
+    segment_tracker.cc
     difference_rate.cc
     keyframe_index.cc
   DEPS retrace::matching retrace::features retrace::core opencv_core
@@ -16,6 +17,7 @@ if(RETRACE_BUILD_TESTS)
       segment_localizer_test.cc
       keyframe_set_test.cc
       sequential_localizer_test.cc
+      segment_tracker_test.cc
       difference_rate_test.cc
       ../testing/synthetic_route.cc
       ../testing/test_data.cc

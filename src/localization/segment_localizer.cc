@@ -262,6 +262,19 @@ LocalizationResult SegmentLocalizer::Localize(const FeatureSet& current,
   return result;
 }
 
+Status SegmentLocalizer::LastEvidence(int segment, SegmentEvidence* evidence, std::vector<FilteredMatch>* end_matches) {
+  const std::vector<int>& scored = impl_->segments;
+  if (!std::binary_search(scored.begin(), scored.end(), segment)) {
+    return Status::FailedPrecondition("segment " + std::to_string(segment) + " was not scored by the last localization");
+  }
+  *evidence = impl_->Evidence(segment);
+  const KeyframeWork& end = impl_->Work(segment + 1);
+  const bool plain = impl_->options.method == LocalizationMethod::kMethodI;
+  end_matches->assign(plain ? end.plain_matches.begin() : end.end_matches.begin(),
+                      plain ? end.plain_matches.end() : end.end_matches.end());
+  return Status::Ok();
+}
+
 void SegmentLocalizer::SetIndex(const KeyframeIndex* index) { impl_->index = index; }
 
 LocalizationResult SegmentLocalizer::LocalizeGlobal(const FeatureSet& current) {

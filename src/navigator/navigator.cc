@@ -202,10 +202,10 @@ Status Navigator::StartRepeat(const std::string& route_path, std::optional<int> 
   route.segments = loaded.keyframes.segment_count();
   route.image_width = loaded.info.image_width;
   route.image_height = loaded.info.image_height;
-  route.start_heading_deg = loaded.heading_deg.front();
-  route.start_altitude_m = loaded.altitude_m.front();
-  route.end_heading_deg = loaded.heading_deg.back();
-  route.end_altitude_m = loaded.altitude_m.back();
+  route.start_heading_deg = loaded.meta.front().heading_deg;
+  route.start_altitude_m = loaded.meta.front().altitude_m;
+  route.end_heading_deg = loaded.meta.back().heading_deg;
+  route.end_altitude_m = loaded.meta.back().altitude_m;
   status = engine.Load(std::move(loaded), impl.options.repeat);
   if (status.ok()) status = engine.Start(start_segment);
   if (!status.ok()) return status;

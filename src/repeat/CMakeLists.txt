@@ -1,9 +1,9 @@
 retrace_add_module(repeat
-  SOURCES repeat_engine.cc
+  SOURCES repeat_engine.cc exposure_compensator.cc sensor_targets.cc speed_policy.cc reach_detector.cc
   DEPS retrace::route retrace::control retrace::localization retrace::features retrace::core)
 
 if(RETRACE_BUILD_TESTS)
   retrace_add_test(repeat_test
-    SOURCES repeat_engine_test.cc ../testing/test_data.cc ../testing/synthetic_flight.cc
+    SOURCES repeat_engine_test.cc repeat_parts_test.cc ../testing/test_data.cc ../testing/synthetic_flight.cc
     DEPS retrace::repeat opencv_imgproc opencv_imgcodecs)
 endif()

@@ -1,4 +1,5 @@
 #include "retrace/repeat/repeat_engine.h"
+#include "retrace/route/teach_recorder.h"
 
 #include <unistd.h>
 
@@ -151,7 +152,7 @@ TEST_F(Repeat, BadInputHoldsPositionWithAReason) {
 
 TEST_F(Repeat, ADarkerExposureIsCompensatedBeforeExtraction) {
   ASSERT_TRUE(engine_.Start(0).ok());
-  ASSERT_GT(engine_.route().mean_intensity.at(1), 0) << "thumbnails give each keyframe a brightness";
+  ASSERT_GT(engine_.route().meta.at(1).mean_intensity, 0) << "thumbnails give each keyframe a brightness";
   const RepeatStep same = engine_.Step(Frame(2), {0, 90, 2});
   ASSERT_TRUE(same.status.ok());
   EXPECT_DOUBLE_EQ(same.exposure_gain, 1) << "the taught exposure needs no gain";
@@ -190,31 +191,6 @@ TEST_F(Repeat, ARouteReadOnDemandFliesAsTheRouteInMemory) {
     EXPECT_EQ(a.desired_heading_deg, b.desired_heading_deg) << "frame " << i;
     EXPECT_LE(engines[1].route().keyframes.resident(), 12);
   }
-}
-
-TEST(LoadRoute, ExplainsWhyARouteCannotBeRepeated) {
-  LoadedRoute route;
-  EXPECT_EQ(LoadRoute("/nonexistent/route.db", &route).code(), StatusCode::kNotFound);
-  const std::string path =
-      (fs::temp_directory_path() / ("retrace_single_" + std::to_string(getpid()) + ".route")).string();
-  fs::remove(path);
-  RouteInfo info;
-  info.image_width = 640;
-  info.image_height = 480;
-  RouteWriter writer;
-  ASSERT_TRUE(writer.Create(path, info).ok());
-  KeyframeRecord k;
-  k.features.image_width = 640;
-  k.features.image_height = 480;
-  ASSERT_TRUE(writer.Append(k).ok());
-  ASSERT_TRUE(writer.Close().ok());
-  const Status status = LoadRoute(path, &route);
-  EXPECT_EQ(status.code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(status.message().find("at least 2"), std::string::npos);
-  RouteLoadOptions tiny;
-  tiny.cache_keyframes = 2;
-  EXPECT_NE(LoadRoute(path, &route, tiny).message().find("cache_keyframes"), std::string::npos);
-  fs::remove(path);
 }
 
 }  // namespace

@@ -156,7 +156,7 @@ TEST_F(SimRendering, AShortRouteIsTaughtAndRepeated) {
   SimOptions options;
   options.world.route = {{0, -40, 2.0}, {3, -28, 2.2}, {0, -16, 2.5}};
   options.camera.noise_sigma = 1.0;
-  options.navigator.repeat.cruise_speed_mps = 1.0;
+  options.navigator.repeat.speed.cruise_speed_mps = 1.0;
   options.timeout_s = 120;  // the route takes about 30 s; a broken navigator fails fast
   const std::string route =
       (std::filesystem::temp_directory_path() / ("retrace_sim_" + std::to_string(getpid()) + ".route")).string();

@@ -112,6 +112,13 @@ class SegmentLocalizer {
   // paper's window of 3-4 keyframes is radius 1 (Section 7).
   LocalizationResult LocalizeWindow(const FeatureSet& current, int center, int radius);
 
+  // What the last Localize / LocalizeGlobal / LocalizeWindow call found for
+  // `segment`, one of its candidates: its evidence and the matches with its
+  // end keyframe that survived Algorithm 2. A tracker that prefers another
+  // candidate than the best one steers by these without localizing again.
+  // FailedPrecondition when the last call did not score `segment`.
+  Status LastEvidence(int segment, SegmentEvidence* evidence, std::vector<FilteredMatch>* end_matches);
+
   // The evidence of the given segments with both the plain and the sized
   // filter chains, so that every method can be scored from one pass (eval).
   Status ComputeEvidence(const FeatureSet& current, std::span<const int> segments,

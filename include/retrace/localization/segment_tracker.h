@@ -1,0 +1,90 @@
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include "retrace/core/status.h"
+#include "retrace/localization/keyframe_index.h"
+#include "retrace/localization/keyframe_set.h"
+#include "retrace/localization/segment_localizer.h"
+#include "retrace/localization/sequential_localizer.h"
+
+namespace retrace {
+
+// Which segment of the route the vehicle is in, frame after frame
+// (Algorithm 3, lines 4-11): the localizer scores a window of segments
+// around the current one (or the whole route when asked), the sequential
+// filter weighs that against where the vehicle was, and a hysteresis keeps
+// boundary noise from moving the estimate backwards.
+struct SegmentTrackerOptions {
+  // How segments are scored. retrace's default is its inlier count with the
+  // sequential filter; the paper's configuration is kMethodIII with
+  // sequential = false.
+  LocalizerOptions localizer = [] {
+    LocalizerOptions o;
+    o.method = LocalizationMethod::kInlierCount;
+    return o;
+  }();
+  bool sequential = true;
+  // At a 20 Hz camera the vehicle stays in its segment for many frames, so
+  // the motion model favours staying (the localization eval, one query per
+  // segment, uses SequentialOptions' own even split).
+  SequentialOptions sequential_options = [] {
+    SequentialOptions o;
+    o.stay = 0.8;
+    o.advance = 0.18;
+    o.skip = 0.01;
+    o.back = 0.01;
+    return o;
+  }();
+  // Window of segments around the current one (Section 7: "segments 4, 5
+  // and 6" when at 5, i.e. radius 1: 3-4 keyframes).
+  int window_radius = 1;
+  // While tracking, the estimate moves back to an earlier segment only
+  // after the localizer has preferred it this many frames in a row (a real
+  // setback, such as the paper's collision, persists; boundary noise does
+  // not).
+  int backtrack_frames = 3;
+  Status Check() const;
+};
+
+struct TrackedSegment {
+  Status status;
+  bool global = false;  // this frame scored the whole route (or the index's candidates)
+  int segment = -1;     // the chosen segment; -1 when nothing matched
+  // The localizer's scores over its candidates; `end_matches` and
+  // `evidence` are the chosen segment's (its end keyframe's surviving
+  // matches steer the funnel lane).
+  LocalizationResult localization;
+  SegmentEvidence evidence;
+};
+
+class SegmentTracker {
+ public:
+  // `keyframes` and `index` (may be null: exhaustive global search) must
+  // outlive the tracker.
+  SegmentTracker(const KeyframeSet* keyframes, const KeyframeIndex* index, SegmentTrackerOptions options = {});
+  ~SegmentTracker();
+  SegmentTracker(SegmentTracker&&) noexcept;
+  SegmentTracker& operator=(SegmentTracker&&) noexcept;
+
+  // Forgets the past: a known start segment, or none (uniform belief).
+  Status Start(std::optional<int> segment);
+  // One frame's features. `segment` is where the vehicle is believed to be
+  // (-1: unknown); `global` asks for the whole route regardless. One
+  // localization per frame, except where the filter prefers a segment the
+  // global search did not score: that one is scored on its own.
+  TrackedSegment Track(const FeatureSet& current, int segment, bool global);
+  // The vehicle moved on to `segment` without the localizer saying so (its
+  // end keyframe was reached): the belief starts there.
+  void MoveTo(int segment);
+
+ private:
+  const KeyframeSet* keyframes_;
+  SegmentTrackerOptions options_;
+  SegmentLocalizer localizer_;
+  SequentialLocalizer sequential_;
+  int backtrack_votes_ = 0;
+};
+
+}  // namespace retrace

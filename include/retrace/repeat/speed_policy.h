@@ -1,0 +1,45 @@
+#pragma once
+
+#include "retrace/core/status.h"
+
+namespace retrace {
+
+// How fast the repeat flies forward: cruise when the match count is at
+// least confident_matches, down to min_speed at the lost threshold; slower
+// while turning and where the route itself turned.
+struct SpeedPolicyOptions {
+  double cruise_speed_mps = 0.6;
+  double min_speed_mps = 0.1;  // also the speed while lost
+  int confident_matches = 40;
+  // Speed factor cos(min(turn_slowdown x heading error, 90 degrees)): 3
+  // halves the speed at a 20-degree correction and stops the vehicle to
+  // turn beyond 30, as the pilot did: flying on while rotating carries the
+  // vehicle wide of a turn that was taught on the spot. 0 = never slow down.
+  double turn_slowdown = 3;
+  // Where the route itself turns, keep the teacher's pace: a segment taught
+  // turning at r degrees per second is flown at max(min_turn_speed_factor,
+  // 1 - r / full_turn_rate_dps) of the speed. Keyframes of a turn lie close
+  // together and the localizer needs a few frames per segment to move on,
+  // so flying through them at cruise speed carries the vehicle wide of the
+  // corner (seen in the simulator: 2 m and 7 m overshoots that the
+  // distant-feature funnel lane never takes back). 0 = off.
+  double full_turn_rate_dps = 30;
+  double min_turn_speed_factor = 0.2;
+  Status Check() const;
+};
+
+class SpeedPolicy {
+ public:
+  explicit SpeedPolicy(SpeedPolicyOptions options = {}) : options_(options) {}
+  // `matches` with the segment's end keyframe, `min_matches` the count
+  // below which the vehicle is lost; the heading correction the controller
+  // asks for and the rate at which the segment was taught turning.
+  double ForwardSpeed(int matches, int min_matches, double heading_correction_deg, double taught_turn_rate_dps) const;
+  double lost_speed() const { return options_.min_speed_mps; }
+  const SpeedPolicyOptions& options() const { return options_; }
+
+ private:
+  SpeedPolicyOptions options_;
+};
+
+}  // namespace retrace

@@ -1,0 +1,79 @@
+#include "retrace/localization/segment_tracker.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "src/testing/synthetic_route.h"
+
+namespace retrace {
+namespace {
+
+using testing::CameraPose;
+using testing::RenderView;
+
+// Keyframes every 2 m along a straight corridor: segment k lies between
+// z = 2k and z = 2k + 2 (10 segments).
+class TrackedRoute : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    scene_ = testing::MakeCorridorScene(3000, 12, 5, 4, 90, 1);
+    for (int k = 0; k <= 10; ++k) ASSERT_TRUE(keyframes_.Add(View(2.0 * k)).ok());
+  }
+  FeatureSet View(double z) { return RenderView(scene_, CameraPose{0, 0, z, 0}, noise_, random_).features; }
+
+  testing::SyntheticScene scene_;
+  testing::ViewNoise noise_;
+  std::mt19937_64 random_{3};
+  KeyframeSet keyframes_;
+};
+
+TEST_F(TrackedRoute, FollowsTheVehicleThroughAWindowAndSteersByTheChosenSegment) {
+  SegmentTracker tracker(&keyframes_, nullptr);
+  ASSERT_TRUE(tracker.Start(0).ok());
+  int segment = 0, frames = 0, steered = 0;
+  for (double z = 0.5; z < 19.5; z += 0.5, ++frames) {
+    const TrackedSegment t = tracker.Track(View(z), segment, false);
+    ASSERT_TRUE(t.status.ok()) << t.status.ToString();
+    EXPECT_FALSE(t.global);
+    EXPECT_LE(t.localization.candidates.size(), 3u) << "a window of radius 1";
+    ASSERT_GE(t.segment, 0);
+    EXPECT_NEAR(t.segment, static_cast<int>(z / 2), 1) << "z = " << z;
+    EXPECT_EQ(t.evidence.segment, t.segment) << "the evidence is the chosen segment's";
+    steered += t.localization.end_matches.empty() ? 0 : 1;
+    segment = t.segment;
+  }
+  EXPECT_GE(segment, 8);
+  EXPECT_GE(steered, frames * 9 / 10) << "the chosen segment's end matches come back to steer by";
+}
+
+TEST_F(TrackedRoute, AnUnknownStartIsFoundOverTheWholeRoute) {
+  SegmentTracker tracker(&keyframes_, nullptr);
+  ASSERT_TRUE(tracker.Start(std::nullopt).ok());
+  const TrackedSegment t = tracker.Track(View(13), -1, false);
+  ASSERT_TRUE(t.status.ok());
+  EXPECT_TRUE(t.global);
+  EXPECT_EQ(t.localization.candidates.size(), 10u);
+  EXPECT_EQ(t.segment, 6);
+}
+
+TEST_F(TrackedRoute, MovesBackOnlyAfterSeveralFramesAgree) {
+  SegmentTrackerOptions options;
+  options.sequential = false;  // the localizer alone, so only the hysteresis holds the estimate
+  SegmentTracker tracker(&keyframes_, nullptr, options);
+  ASSERT_TRUE(tracker.Start(5).ok());
+  // The vehicle is really in segment 4 (a setback): the first two frames
+  // keep 5, the third moves back.
+  for (int frame = 0; frame < 3; ++frame) {
+    const TrackedSegment t = tracker.Track(View(9), 5, false);
+    ASSERT_TRUE(t.status.ok());
+    EXPECT_EQ(t.localization.best_segment, 4);
+    EXPECT_EQ(t.segment, frame < 2 ? 5 : 4) << "frame " << frame;
+    EXPECT_EQ(t.evidence.segment, t.segment);
+  }
+  options.backtrack_frames = 0;
+  EXPECT_NE(options.Check().message().find("backtrack_frames"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace retrace

@@ -1,0 +1,33 @@
+#include "retrace/repeat/sensor_targets.h"
+
+#include <cmath>
+
+#include "retrace/core/angles.h"
+
+namespace retrace {
+
+Status SensorTargetOptions::Check() const {
+  if (!(turn_rate_dps >= 0)) return Status::InvalidArgument("sensor targets: turn_rate_dps must be >= 0");
+  return Status::Ok();
+}
+
+double TaughtTurnRate(const std::vector<KeyframeMeta>& meta, int s) {
+  const double dt = meta[s + 1].timestamp - meta[s].timestamp;
+  if (!(dt > 0) || !std::isfinite(dt)) return 0;
+  return std::abs(AngleDifferenceDegrees(meta[s + 1].heading_deg, meta[s].heading_deg)) / dt;
+}
+
+SensorTargets SegmentSensorTargets(const std::vector<KeyframeMeta>& meta, int s, const SensorTargetOptions& options) {
+  bool end_keyframe = false;
+  switch (options.target) {
+    case SensorTarget::kEndKeyframe: end_keyframe = true; break;
+    case SensorTarget::kSegmentMean: end_keyframe = false; break;
+    case SensorTarget::kTurnAware: end_keyframe = TaughtTurnRate(meta, s) > options.turn_rate_dps; break;
+  }
+  const KeyframeMeta& a = meta[s];
+  const KeyframeMeta& b = meta[s + 1];
+  if (end_keyframe) return {b.heading_deg, b.altitude_m};
+  return {CircularMeanDegrees(a.heading_deg, b.heading_deg), 0.5 * (a.altitude_m + b.altitude_m)};
+}
+
+}  // namespace retrace

@@ -1,0 +1,33 @@
+#include "retrace/repeat/speed_policy.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace retrace {
+
+Status SpeedPolicyOptions::Check() const {
+  if (!(cruise_speed_mps >= min_speed_mps && min_speed_mps >= 0)) {
+    return Status::InvalidArgument("speed: need cruise_speed_mps >= min_speed_mps >= 0");
+  }
+  if (!(turn_slowdown >= 0)) return Status::InvalidArgument("speed: turn_slowdown must be >= 0");
+  if (!(full_turn_rate_dps >= 0)) return Status::InvalidArgument("speed: full_turn_rate_dps must be >= 0");
+  if (!(min_turn_speed_factor > 0 && min_turn_speed_factor <= 1)) {
+    return Status::InvalidArgument("speed: min_turn_speed_factor must be in (0, 1]");
+  }
+  return Status::Ok();
+}
+
+double SpeedPolicy::ForwardSpeed(int matches, int min_matches, double heading_correction_deg,
+                                 double taught_turn_rate_dps) const {
+  const SpeedPolicyOptions& o = options_;
+  const double confidence = std::clamp(
+      static_cast<double>(matches - min_matches) / std::max(1, o.confident_matches - min_matches), 0.0, 1.0);
+  double speed = o.min_speed_mps + confidence * (o.cruise_speed_mps - o.min_speed_mps);
+  speed *= std::cos(std::min(std::abs(heading_correction_deg) * o.turn_slowdown, 90.0) * M_PI / 180);
+  if (o.full_turn_rate_dps > 0) {
+    speed *= std::clamp(1 - taught_turn_rate_dps / o.full_turn_rate_dps, o.min_turn_speed_factor, 1.0);
+  }
+  return speed;
+}
+
+}  // namespace retrace
