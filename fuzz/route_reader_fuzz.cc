@@ -1,7 +1,9 @@
 // libFuzzer target for everything that reads a route file: the keyframe
-// feature codec (fed the bytes directly) and the whole reader (the bytes
-// written to a file and opened as a route, every keyframe read). Bad bytes
-// must give a Status, never a crash, a hang or an out-of-bounds read.
+// feature codec and the stored index's word lists (fed the bytes
+// directly), and the whole reader (the bytes written to a file and opened
+// as a route: every keyframe, the metadata query, the stored index, which
+// is then restored). Bad bytes must give a Status, never a crash, a hang or
+// an out-of-bounds read.
 #include <unistd.h>
 
 #include <cstdint>
@@ -9,14 +11,21 @@
 #include <filesystem>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "retrace/route/route_store.h"
 #include "src/route/feature_codec.h"
+#include "src/route/index_codec.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  // First byte chooses the target, so one corpus covers both.
+  // First byte chooses the target, so one corpus covers all three.
   const std::span<const std::uint8_t> bytes(data + 1, size - 1);
+  if (data[0] % 4 == 3) {
+    std::vector<std::vector<std::uint16_t>> words;
+    (void)retrace::internal::DecodeKeyframeWords(bytes, data[0] >> 2, &words);
+    return 0;
+  }
   if (data[0] & 1) {
     retrace::FeatureSet features;
     const retrace::Status status = retrace::internal::DecodeFeatures(bytes, &features);
@@ -35,6 +44,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (int k = 0; k < reader.keyframes() && k < 64; ++k) {
       retrace::KeyframeRecord keyframe;
       (void)reader.Read(k, &keyframe);
+    }
+    std::vector<retrace::KeyframeMeta> meta;
+    (void)reader.ReadAllMeta(&meta);
+    retrace::KeyframeIndexData stored;
+    if (reader.ReadIndex(&stored).ok()) {
+      retrace::KeyframeIndex index;
+      (void)index.Restore(stored);
     }
   }
   return 0;

@@ -5,6 +5,8 @@
 // work on the same frames.
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 
 #include <filesystem>
@@ -54,6 +56,67 @@ double ChildPeakRssMb(const std::string& command) {
 }
 
 std::string Quoted(const fs::path& path) { return "'" + path.string() + "'"; }
+
+// `count` keyframes tiled from `records`, written as a route file (no
+// stored index: what a route taught before indexes were stored looks like).
+Status WriteTiledRoute(const std::string& path, const RouteInfo& info, const std::vector<KeyframeRecord>& records,
+                       int count) {
+  RouteWriter writer;
+  Status status = writer.Create(path, info);
+  for (int k = 0; status.ok() && k < count; ++k) {
+    KeyframeRecord r = records[k % records.size()];
+    r.timestamp = 0.1 * k;
+    status = writer.Append(r);
+  }
+  return status.ok() ? writer.Close() : status;
+}
+
+// Route open to the first localized frame, as a vehicle starts a repeat
+// from an unknown place: the navigator loads the route (its stored index
+// included) and localizes the first frame over the whole route.
+struct StartTiming {
+  Status status;
+  double ms = 0;
+  bool localized = false;
+};
+StartTiming TimeStart(const std::string& route, const cv::Mat& frame) {
+  StartTiming timing;
+  const auto start = std::chrono::steady_clock::now();
+  Navigator navigator;
+  timing.status = navigator.StartRepeat(route);
+  if (!timing.status.ok()) return timing;
+  navigator.OnTelemetry({0, 90, 1.5});
+  const FrameResult first = navigator.OnFrame(frame, 0);
+  timing.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  timing.status = first.status;
+  timing.localized = first.segment >= 0;
+  return timing;
+}
+
+// The first start of a route without a stored index (it is built and
+// stored then), and the median and range of three starts after it.
+Status MeasureStart(const std::string& route, const cv::Mat& frame, int size, nlohmann::json* out) {
+  StartTiming first = TimeStart(route, frame);
+  if (!first.status.ok()) return first.status;
+  std::vector<double> ms;
+  bool localized = true;
+  for (int run = 0; run < 3; ++run) {
+    const StartTiming t = TimeStart(route, frame);
+    if (!t.status.ok()) return t.status;
+    ms.push_back(t.ms);
+    localized = localized && t.localized;
+  }
+  (*out)[fmt::format("start_ms_{}", size)] = Median(ms);
+  (*out)[fmt::format("start_ms_{}_range", size)] = {*std::min_element(ms.begin(), ms.end()),
+                                                     *std::max_element(ms.begin(), ms.end())};
+  (*out)[fmt::format("first_start_ms_{}", size)] = first.ms;
+  (*out)[fmt::format("start_localized_{}", size)] = localized;
+  std::cerr << fmt::format("start over {} keyframes: {:.1f} ms (range {:.1f}-{:.1f}); the first, building and "
+                           "storing the index: {:.0f} ms\n",
+                           size, Median(ms), *std::min_element(ms.begin(), ms.end()),
+                           *std::max_element(ms.begin(), ms.end()), first.ms);
+  return Status::Ok();
+}
 
 int RunRepeatBench(RepeatBenchArgs args) {
   const std::string shared = SharedDataDir();
@@ -113,17 +176,24 @@ int RunRepeatBench(RepeatBenchArgs args) {
     if (!status.ok()) return Fail(status);
   }
   const std::string route1000 = (work / "route1000.db").string();
+  status = WriteTiledRoute(route1000, reader.info(), records, 1000);
+  if (!status.ok()) return Fail(status);
+
+  // Start-up: the taught 100-keyframe route (its index stored at teach) and
+  // a 10 000-keyframe one (stored at its first start).
+  nlohmann::json out;
   {
-    RouteWriter writer;
-    status = writer.Create(route1000, reader.info());
-    for (int k = 0; status.ok() && k < 1000; ++k) {
-      KeyframeRecord r = records[k % records.size()];
-      r.timestamp = 0.1 * k;
-      status = writer.Append(r);
-    }
-    if (status.ok()) status = writer.Close();
-    if (!status.ok()) return Fail(status);
+    KeyframeIndexData stored;
+    if (!reader.ReadIndex(&stored).ok()) std::cerr << "note: the taught route stores no index\n";
   }
+  status = MeasureStart(route100, query_frames[0], 100, &out);
+  if (status.ok() && !args.skip_10000) {
+    const std::string route10000 = (work / "route10000.db").string();
+    status = WriteTiledRoute(route10000, reader.info(), records, 10000);
+    if (status.ok()) status = MeasureStart(route10000, query_frames[0], 10000, &out);
+    fs::remove(route10000);
+  }
+  if (!status.ok()) return Fail(status);
 
   // One repeat step: detect, describe, match the window, filter, localize, control.
   // Through the navigator, as in flight (frame normalization and the
@@ -169,7 +239,6 @@ int RunRepeatBench(RepeatBenchArgs args) {
   }
 
   // Global localization as the route grows (tiled, keyframe index).
-  nlohmann::json out;
   FeatureExtractor extractor;
   std::vector<FeatureSet> query_features(std::min(args.frames, 10));
   for (std::size_t q = 0; q < query_features.size(); ++q) extractor.Extract(query_frames[q], &query_features[q]);
@@ -239,12 +308,15 @@ int RunRepeatBench(RepeatBenchArgs args) {
       "(tracking {:.0f} % of frames)\n"
       "  OpenCV ORB + BFMatcher + findHomography, same frames and window: {:.2f} ms\n"
       "  global localization: 100 kf {:.2f} ms, 1000 kf {:.2f} ms, 10000 kf {}\n"
+      "  route open to first localized frame: 100 kf {:.1f} ms, 10000 kf {}\n"
       "  peak memory repeating 1000 keyframes: {:.1f} MB (the library alone), {:.1f} MB (`retrace repeat`)\n"
       "  route size: {:.0f} bytes per keyframe ({:.0f} features median, no thumbnails)\n",
       source, out["step_ms"].get<double>(), 100 * out["tracked_fraction"].get<double>(),
       out["opencv_pipeline_ms"].get<double>(), out["global_ms_100"].get<double>(),
       out["global_ms_1000"].get<double>(),
       out.contains("global_ms_10000") ? fmt::format("{:.2f} ms", out["global_ms_10000"].get<double>()) : "skipped",
+      out["start_ms_100"].get<double>(),
+      out.contains("start_ms_10000") ? fmt::format("{:.1f} ms", out["start_ms_10000"].get<double>()) : "skipped",
       rss, rss_cli, bytes_per_keyframe, out["keyframe_features_median"].get<double>());
   return kExitOk;
 }

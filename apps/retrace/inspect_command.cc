@@ -100,11 +100,22 @@ int RunInspect(const InspectArgs& args) {
       {"altitude_max_m", n ? altitude_max : 0.0},
       {"options", options},
       {"metadata", info.metadata},
+      {"schema_version", reader.schema_version()},
   };
+  {
+    // The stored keyframe index: "stored (N words)", "none" (built and
+    // stored at the first repeat), or why it would not be used.
+    KeyframeIndexData index;
+    const Status stored = reader.ReadIndex(&index);
+    out["keyframe_index"] = stored.ok() ? "stored (" + std::to_string(index.vocabulary.size()) + " words)"
+                            : stored.code() == StatusCode::kNotFound ? std::string("none")
+                                                                     : "unusable: " + stored.message();
+  }
   nlohmann::json list = nlohmann::json::array();
   for (const KeyframeRecord& k : keyframes) {
     list.push_back({{"index", k.index}, {"timestamp", k.timestamp}, {"heading_deg", k.heading_deg},
-                    {"altitude_m", k.altitude_m}, {"features", k.features.size()}});
+                    {"altitude_m", k.altitude_m}, {"features", k.features.size()},
+                    {"mean_intensity", k.mean_intensity}});
   }
   out["keyframe_list"] = list;
   if (!args.contact_sheet.empty()) {
@@ -118,13 +129,15 @@ int RunInspect(const InspectArgs& args) {
   std::cout << fmt::format(
       "{}\n  {} keyframes ({} segments) over {:.1f} s, taught {} at {}x{}\n"
       "  features per keyframe: min {}, median {}, max {}\n  altitude {:.2f} ... {:.2f} m\n"
-      "  {} bytes ({:.1f} KB per keyframe); detector threshold {}, {} octaves, BRIEF kernel {}, {} pattern\n",
+      "  {} bytes ({:.1f} KB per keyframe); detector threshold {}, {} octaves, BRIEF kernel {}, {} pattern\n"
+      "  route schema {}; keyframe index: {}\n",
       args.route, n, std::max(0, n - 1), duration, info.created, info.image_width, info.image_height,
       out["features_min"].get<int>(), out["features_median"].get<int>(), out["features_max"].get<int>(),
       out["altitude_min_m"].get<double>(), out["altitude_max_m"].get<double>(), bytes,
       out["bytes_per_keyframe"].get<double>() / 1024, info.extractor.detector.hessian_threshold,
       info.extractor.detector.octaves, info.extractor.descriptor.kernel_size,
-      info.extractor.descriptor.pattern ? "custom" : "default");
+      info.extractor.descriptor.pattern ? "custom" : "default", reader.schema_version(),
+      out["keyframe_index"].get<std::string>());
   std::cout << "  keyframe  time(s)  heading  altitude  features\n";
   for (const KeyframeRecord& k : keyframes) {
     std::cout << fmt::format("  {:8}  {:7.2f}  {:7.1f}  {:8.2f}  {:8}\n", k.index, k.timestamp, k.heading_deg,

@@ -45,6 +45,9 @@ struct KeyframeIndex::Impl {
     int keyframe;
     float weight;
   };
+  KeyframeIndexOptions options;
+  std::vector<Descriptor> vocabulary;
+  std::vector<std::vector<std::uint16_t>> keyframe_words;  // sorted word ids per keyframe, for Export
   HammingMatcher words;  // the vocabulary, packed for assignment
   std::vector<float> idf;
   std::vector<std::vector<Posting>> postings;  // word -> keyframes holding it
@@ -148,37 +151,78 @@ Status KeyframeIndex::Build(const KeyframeSet& keyframes, const KeyframeIndexOpt
       centres[w] = members > 0 ? Majority(votes, members) : sample[pick(random)];
     }
   }
+  // Every keyframe's words, with the vocabulary just learnt.
   impl_->words.SetTrain(centres);
-  impl_->word_count = word_count;
-  impl_->keyframe_count = keyframes.size();
-
-  // idf = log(N / n_w), n_w = keyframes holding word w.
-  impl_->idf.assign(word_count, 1.0f);
-  std::vector<std::vector<int>> words_of(keyframes.size());
-  std::vector<int> holders(word_count, 0);
+  std::vector<std::vector<std::uint16_t>> keyframe_words(keyframes.size());
+  std::vector<int> words;
   for (int k = 0; k < keyframes.size(); ++k) {
     const int one[] = {k};
     status = keyframes.Fetch(one);
     if (!status.ok()) return status.WithContext("keyframe index");
     if (keyframes.matcher(k).train_size() == 0) continue;
-    impl_->Words(keyframes.descriptors(k), &words_of[k]);
-    std::vector<int> distinct = words_of[k];
-    distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
-    for (int word : distinct) ++holders[word];
+    impl_->Words(keyframes.descriptors(k), &words);
+    keyframe_words[k].assign(words.begin(), words.end());
   }
-  for (int w = 0; w < word_count; ++w) {
-    impl_->idf[w] = holders[w] > 0
-                        ? static_cast<float>(std::log(static_cast<double>(keyframes.size()) / holders[w]))
-                        : 0.0f;
-  }
-  impl_->postings.assign(word_count, {});
-  std::vector<std::pair<int, float>> bag;
-  for (int k = 0; k < keyframes.size(); ++k) {
-    impl_->BagOfWords(words_of[k], &bag);
-    for (const auto& [word, weight] : bag) impl_->postings[word].push_back({k, weight});
-  }
+  KeyframeIndexData data{options, std::move(centres), std::move(keyframe_words)};
+  status = Restore(data);
+  if (!status.ok()) return status;
+  impl_->keyframe_words = std::move(data.keyframe_words);  // for Export: a built index is stored next
   return Status::Ok();
 }
+
+Status KeyframeIndex::Export(KeyframeIndexData* data) const {
+  if (!built() || impl_->keyframe_words.empty()) {
+    return Status::FailedPrecondition("keyframe index: only an index Build() made can be exported");
+  }
+  *data = {impl_->options, impl_->vocabulary, impl_->keyframe_words};
+  return Status::Ok();
+}
+
+Status KeyframeIndex::Restore(const KeyframeIndexData& data) {
+  *impl_ = Impl{};
+  const int word_count = static_cast<int>(data.vocabulary.size());
+  const int keyframe_count = static_cast<int>(data.keyframe_words.size());
+  if (word_count < 1 || word_count > 1 << 16) {
+    return Status::CorruptData("keyframe index: " + std::to_string(word_count) + " words (1-65536 expected)");
+  }
+  if (keyframe_count < 1) return Status::CorruptData("keyframe index: no keyframes");
+  for (int k = 0; k < keyframe_count; ++k) {
+    const std::vector<std::uint16_t>& list = data.keyframe_words[k];
+    if (!std::is_sorted(list.begin(), list.end()) || (!list.empty() && list.back() >= word_count)) {
+      return Status::CorruptData("keyframe index: keyframe " + std::to_string(k) +
+                                 "'s words are unsorted or outside the vocabulary");
+    }
+  }
+  Impl& impl = *impl_;
+  impl.words.SetTrain(data.vocabulary);
+  impl.word_count = word_count;
+  impl.keyframe_count = keyframe_count;
+  // idf = log(N / n_w), n_w = keyframes holding word w.
+  std::vector<int> holders(word_count, 0);
+  for (const std::vector<std::uint16_t>& list : data.keyframe_words) {
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      if (i == 0 || list[i] != list[i - 1]) ++holders[list[i]];
+    }
+  }
+  impl.idf.assign(word_count, 0.0f);
+  for (int w = 0; w < word_count; ++w) {
+    impl.idf[w] = holders[w] > 0 ? static_cast<float>(std::log(static_cast<double>(keyframe_count) / holders[w]))
+                                 : 0.0f;
+  }
+  impl.postings.assign(word_count, {});
+  std::vector<int> sorted;
+  std::vector<std::pair<int, float>> bag;
+  for (int k = 0; k < keyframe_count; ++k) {
+    sorted.assign(data.keyframe_words[k].begin(), data.keyframe_words[k].end());
+    impl.BagOfWords(sorted, &bag);
+    for (const auto& [word, weight] : bag) impl.postings[word].push_back({k, weight});
+  }
+  impl.options = data.options;
+  impl.vocabulary = data.vocabulary;
+  return Status::Ok();
+}
+
+const KeyframeIndexOptions& KeyframeIndex::options() const { return impl_->options; }
 
 Status KeyframeIndex::Score(const FeatureSet& current, std::vector<double>* scores) const {
   if (!built()) return Status::FailedPrecondition("keyframe index: Build() was not called");

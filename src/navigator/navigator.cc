@@ -162,7 +162,9 @@ Status Navigator::StartTeach(const std::string& route_path, bool overwrite,
   RouteInfo info;
   info.metadata = metadata;
   auto recorder = std::make_unique<TeachRecorder>();
-  status = recorder->Start(route_path, impl.options.teach, info, overwrite);
+  TeachOptions teach = impl.options.teach;
+  teach.index = impl.options.repeat.index;  // stored with the route: the one its repeats will use
+  status = recorder->Start(route_path, teach, info, overwrite);
   if (!status.ok()) return status;
   impl.recorder = std::move(recorder);
   impl.teach_width = impl.teach_height = 0;
@@ -195,7 +197,9 @@ Status Navigator::StartRepeat(const std::string& route_path, std::optional<int> 
   if (!status.ok()) return status;
   LoadedRoute loaded;
   RepeatEngine engine;
-  status = LoadRoute(route_path, &loaded, impl.options.load);
+  RouteLoadOptions load = impl.options.load;
+  load.index = impl.options.repeat.index;  // the index the engine will use
+  status = LoadRoute(route_path, &loaded, load);
   if (!status.ok()) return status;
   RepeatRouteSummary route;
   route.keyframes = loaded.keyframes.size();

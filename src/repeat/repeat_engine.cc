@@ -103,8 +103,15 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
     known += m.mean_intensity > 0 ? 1 : 0;
   }
   impl.route_mean_intensity = known > 0 ? impl.route_mean_intensity / known : 0;
-  status = impl.index.Build(impl.route.keyframes, options.index);
-  if (!status.ok()) return status.WithContext("repeat");
+  // The route's own index when it was made with these options (LoadRoute
+  // restores the stored one); else one is built here.
+  if (impl.route.index.built() && impl.route.index.keyframes() == impl.route.size() &&
+      impl.route.index.options() == options.index) {
+    impl.index = std::move(impl.route.index);
+  } else {
+    status = impl.index.Build(impl.route.keyframes, options.index);
+    if (!status.ok()) return status.WithContext("repeat");
+  }
   impl.tracker = std::make_unique<SegmentTracker>(&impl.route.keyframes, &impl.index, options.tracking);
   impl.controller = FunnelLaneController(options.control);
   // The route says how its features were made; repeat makes them the same way.

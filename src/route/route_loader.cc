@@ -9,11 +9,64 @@
 namespace retrace {
 namespace {
 
-// A thumbnail that does not decode only costs exposure compensation.
-double ThumbnailMean(const std::vector<std::uint8_t>& jpeg) {
-  cv::Mat thumbnail;
-  if (jpeg.empty() || !DecodeJpeg(jpeg, &thumbnail).ok()) return 0;
-  return cv::mean(thumbnail)[0];
+// A schema-1 route stores no brightness: its thumbnails' mean grey levels
+// are what its repeats compared frames with. A thumbnail that does not
+// decode only costs exposure compensation (0 = unknown).
+Status ThumbnailMeans(const RouteReader& reader, std::vector<KeyframeMeta>* meta) {
+  std::vector<std::uint8_t> jpeg;
+  for (int k = 0; k < static_cast<int>(meta->size()); ++k) {
+    Status status = reader.ReadThumbnail(k, &jpeg);
+    if (!status.ok()) return status;
+    cv::Mat thumbnail;
+    if (!jpeg.empty() && DecodeJpeg(jpeg, &thumbnail).ok()) (*meta)[k].mean_intensity = cv::mean(thumbnail)[0];
+  }
+  return Status::Ok();
+}
+
+Status LoadFeatures(const std::shared_ptr<RouteReader>& reader, const std::string& path,
+                    const RouteLoadOptions& options, LoadedRoute* route) {
+  const int count = reader->keyframes();
+  if (options.cache_keyframes > 0 && count > options.cache_keyframes) {
+    return route->keyframes.Load(
+        count, route->info.image_width, route->info.image_height,
+        [reader, path](int k, FeatureSet* features) { return reader->ReadFeatures(k, features).WithContext(path); },
+        options.cache_keyframes);
+  }
+  for (int k = 0; k < count; ++k) {
+    FeatureSet features;
+    Status status = reader->ReadFeatures(k, &features);
+    if (status.ok()) status = route->keyframes.Add(std::move(features));
+    if (!status.ok()) return status;
+  }
+  return Status::Ok();
+}
+
+// The stored index when it was made with the options asked for; else one
+// built now and, where the file can be written, stored for next time.
+Status LoadIndex(const RouteReader& reader, const std::string& path, const RouteLoadOptions& options,
+                 LoadedRoute* route) {
+  KeyframeIndexData stored;
+  Status status = reader.ReadIndex(&stored);
+  if (status.ok() && stored.options == options.index) {
+    status = route->index.Restore(stored);
+    if (status.ok()) return status;
+  }
+  if (status.code() == StatusCode::kCorruptData) {
+    route->notes.push_back("the stored keyframe index was not used: " + status.message());
+  } else if (status.ok()) {
+    route->notes.push_back("the stored keyframe index was made with other options; built another");
+  }
+  status = route->index.Build(route->keyframes, options.index);
+  if (!status.ok() || !options.cache_index) return status;
+  KeyframeIndexData built;
+  std::vector<double> means;
+  for (const KeyframeMeta& m : route->meta) means.push_back(m.mean_intensity);
+  Status cached = route->index.Export(&built);
+  if (cached.ok()) cached = CacheRouteIndex(path, built, means);
+  route->notes.push_back(cached.ok() ? "built the keyframe index and stored it in the route for the next start"
+                                     : "built the keyframe index; could not store it in the route (" +
+                                           cached.message() + ")");
+  return Status::Ok();
 }
 
 }  // namespace
@@ -23,7 +76,8 @@ Status RouteLoadOptions::Check() const {
     return Status::InvalidArgument("route loading: cache_keyframes must be 0 (all) or >= 4 (a window), got " +
                                    std::to_string(cache_keyframes));
   }
-  return Status::Ok();
+  Status status = index.Check();
+  return status.ok() ? status : status.WithContext("route loading");
 }
 
 Status LoadRoute(const std::string& path, LoadedRoute* route, const RouteLoadOptions& options) {
@@ -39,27 +93,11 @@ Status LoadRoute(const std::string& path, LoadedRoute* route, const RouteLoadOpt
                                       " keyframe(s); a route needs at least 2 to be repeated");
   }
   route->info = reader->info();
-  const bool on_demand = options.cache_keyframes > 0 && count > options.cache_keyframes;
-  route->meta.reserve(static_cast<std::size_t>(count));
-  for (int k = 0; k < count; ++k) {
-    KeyframeRecord record;
-    status = reader->Read(k, &record);
-    if (!status.ok()) return status.WithContext(path);
-    route->meta.push_back(
-        {record.timestamp, record.heading_deg, record.altitude_m, ThumbnailMean(record.thumbnail_jpeg)});
-    if (!on_demand) {
-      status = route->keyframes.Add(std::move(record.features));
-      if (!status.ok()) return status.WithContext(path);
-    }
-  }
-  if (on_demand) {
-    status = route->keyframes.Load(
-        count, route->info.image_width, route->info.image_height,
-        [reader, path](int k, FeatureSet* features) { return reader->ReadFeatures(k, features).WithContext(path); },
-        options.cache_keyframes);
-    if (!status.ok()) return status.WithContext(path);
-  }
-  return Status::Ok();
+  status = reader->ReadAllMeta(&route->meta);
+  if (status.ok() && reader->schema_version() < 2) status = ThumbnailMeans(*reader, &route->meta);
+  if (status.ok()) status = LoadFeatures(reader, path, options, route);
+  if (status.ok() && options.build_index) status = LoadIndex(*reader, path, options, route);
+  return status.WithContext(path);
 }
 
 }  // namespace retrace

@@ -6,15 +6,21 @@
 
 #include <gtest/gtest.h>
 
+#include <sqlite3.h>
+
 #include "retrace/core/jpeg.h"
+#include "retrace/route/teach_recorder.h"
+#include "src/route/index_codec.h"
+#include "src/testing/synthetic_flight.h"
+#include "src/testing/test_data.h"
 
 namespace retrace {
 namespace {
 
 namespace fs = std::filesystem;
 
-// A route of `count` keyframes without features, each with its telemetry and
-// a flat thumbnail of grey level 40 + 10 k.
+// A route of `count` keyframes without features, each with its telemetry, a
+// flat thumbnail of grey level 40 + 10 k and that brightness.
 std::string WriteRoute(int count) {
   const std::string path =
       (fs::temp_directory_path() / ("retrace_loader_" + std::to_string(getpid()) + ".route")).string();
@@ -32,6 +38,7 @@ std::string WriteRoute(int count) {
     record.features.image_width = 640;
     record.features.image_height = 480;
     EXPECT_TRUE(EncodeJpeg(cv::Mat(24, 32, CV_8U, cv::Scalar(40 + 10 * k)), 90, &record.thumbnail_jpeg).ok());
+    record.mean_intensity = 40 + 10 * k;
     EXPECT_TRUE(writer.Append(record).ok());
   }
   EXPECT_TRUE(writer.Close().ok());
@@ -43,6 +50,7 @@ TEST(LoadRoute, KeepsOneMetaRecordPerKeyframe) {
   for (int cache : {0, 4}) {
     RouteLoadOptions options;
     options.cache_keyframes = cache;
+    options.build_index = false;  // these keyframes have no features to index
     LoadedRoute route;
     ASSERT_TRUE(LoadRoute(path, &route, options).ok());
     ASSERT_EQ(route.size(), 6);
@@ -69,6 +77,158 @@ TEST(LoadRoute, ExplainsWhyARouteCannotBeRepeated) {
   tiny.cache_keyframes = 2;
   EXPECT_NE(LoadRoute(path, &route, tiny).message().find("cache_keyframes"), std::string::npos);
   fs::remove(path);
+}
+
+KeyframeIndexOptions SmallIndex() {
+  KeyframeIndexOptions options;
+  options.vocabulary_size = 512;
+  options.training_descriptors = 5000;
+  return options;
+}
+
+// A real route: a zoom flight into graf1.png, its index stored at Finish().
+class TaughtRoute : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const cv::Mat scene = testing::LoadOpenCvSample("graf1.png");
+    if (scene.empty()) GTEST_SKIP() << testing::MissingSampleMessage("graf1.png");
+    path_ = (fs::temp_directory_path() / ("retrace_indexed_" + std::to_string(getpid()) + ".route")).string();
+    fs::remove(path_);
+    TeachOptions options;
+    options.index = SmallIndex();
+    TeachRecorder teach;
+    ASSERT_TRUE(teach.Start(path_, options).ok());
+    for (int i = 0; i < 30; ++i) {
+      ASSERT_TRUE(teach.Offer(testing::FlightFrame(scene, i, {640, 480}), {0.05 * i, 90, 2}).status.ok());
+    }
+    ASSERT_TRUE(teach.Finish().ok());
+    query_ = testing::FlightFrame(scene, 17, {640, 480});
+  }
+  void TearDown() override {
+    if (!path_.empty()) fs::remove(path_);
+  }
+  void Sql(const std::string& sql) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+    char* error = nullptr;
+    EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &error), SQLITE_OK) << (error ? error : "");
+    sqlite3_free(error);
+    sqlite3_close(db);
+  }
+  std::vector<double> Scores(const KeyframeIndex& index) {
+    FeatureSet features;
+    EXPECT_TRUE(FeatureExtractor().Extract(query_, &features).status.ok());
+    std::vector<double> scores;
+    EXPECT_TRUE(index.Score(features, &scores).ok());
+    return scores;
+  }
+  RouteLoadOptions Load() const {
+    RouteLoadOptions options;
+    options.index = SmallIndex();
+    return options;
+  }
+  std::string path_;
+  cv::Mat query_;
+};
+
+TEST_F(TaughtRoute, TheIndexStoredAtTeachIsRestoredAndScoresAsOneBuiltNow) {
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  EXPECT_EQ(reader.schema_version(), kRouteSchemaVersion);
+  KeyframeIndexData stored;
+  ASSERT_TRUE(reader.ReadIndex(&stored).ok());
+  EXPECT_EQ(stored.options, SmallIndex());
+  EXPECT_EQ(static_cast<int>(stored.keyframe_words.size()), reader.keyframes());
+  LoadedRoute route;
+  ASSERT_TRUE(LoadRoute(path_, &route, Load()).ok());
+  EXPECT_TRUE(route.notes.empty()) << route.notes.front();
+  ASSERT_TRUE(route.index.built());
+  KeyframeIndex built;
+  ASSERT_TRUE(built.Build(route.keyframes, SmallIndex()).ok());
+  EXPECT_EQ(Scores(route.index), Scores(built)) << "a restored index scores exactly as a built one";
+  for (const KeyframeMeta& m : route.meta) EXPECT_GT(m.mean_intensity, 0) << "the brightness is stored at teach";
+  // Other options: built again, noted, and the stored one left alone.
+  RouteLoadOptions other = Load();
+  other.index.vocabulary_size = 256;
+  other.cache_index = false;
+  ASSERT_TRUE(LoadRoute(path_, &route, other).ok());
+  ASSERT_EQ(route.notes.size(), 1u);
+  EXPECT_NE(route.notes[0].find("other options"), std::string::npos) << route.notes[0];
+  EXPECT_EQ(route.index.vocabulary_size(), 256);
+}
+
+TEST_F(TaughtRoute, ARouteOfSchema1IsUpgradedAtItsFirstLoad) {
+  LoadedRoute before;
+  ASSERT_TRUE(LoadRoute(path_, &before, Load()).ok());
+  Sql("DROP TABLE keyframe_index; ALTER TABLE keyframes DROP COLUMN mean_intensity; PRAGMA user_version = 1;");
+  {
+    RouteReader old;
+    ASSERT_TRUE(old.Open(path_).ok());
+    EXPECT_EQ(old.schema_version(), 1);
+    KeyframeIndexData none;
+    EXPECT_EQ(old.ReadIndex(&none).code(), StatusCode::kNotFound);
+  }
+  LoadedRoute first;
+  ASSERT_TRUE(LoadRoute(path_, &first, Load()).ok());
+  ASSERT_EQ(first.notes.size(), 1u);
+  EXPECT_NE(first.notes[0].find("stored it in the route"), std::string::npos) << first.notes[0];
+  for (std::size_t k = 0; k < first.meta.size(); ++k) {
+    EXPECT_DOUBLE_EQ(first.meta[k].mean_intensity, before.meta[k].mean_intensity)
+        << "keyframe " << k << ": the thumbnail's brightness, as stored at teach";
+  }
+  RouteReader upgraded;
+  ASSERT_TRUE(upgraded.Open(path_).ok());
+  EXPECT_EQ(upgraded.schema_version(), 2);
+  LoadedRoute second;
+  ASSERT_TRUE(LoadRoute(path_, &second, Load()).ok());
+  EXPECT_TRUE(second.notes.empty()) << "the second start restores what the first stored";
+  for (std::size_t k = 0; k < second.meta.size(); ++k) {
+    EXPECT_DOUBLE_EQ(second.meta[k].mean_intensity, before.meta[k].mean_intensity);
+  }
+  EXPECT_EQ(Scores(second.index), Scores(before.index));
+}
+
+TEST_F(TaughtRoute, ACorruptStoredIndexIsRefusedThenBuiltAgain) {
+  Sql("UPDATE keyframe_index SET words = x'05000000010002'");
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  KeyframeIndexData stored;
+  EXPECT_EQ(reader.ReadIndex(&stored).code(), StatusCode::kCorruptData);
+  LoadedRoute route;
+  RouteLoadOptions options = Load();
+  options.cache_index = false;
+  ASSERT_TRUE(LoadRoute(path_, &route, options).ok());
+  ASSERT_FALSE(route.notes.empty());
+  EXPECT_NE(route.notes[0].find("not used"), std::string::npos) << route.notes[0];
+  EXPECT_TRUE(route.index.built());
+  Sql("UPDATE keyframe_index SET options = '512 5000 8'");
+  EXPECT_EQ(reader.ReadIndex(&stored).code(), StatusCode::kCorruptData);
+}
+
+TEST(IndexCodec, RefusesForgedWordLists) {
+  std::vector<std::uint8_t> bytes;
+  internal::EncodeKeyframeWords({{1, 2, 3}, {}, {7}}, &bytes);
+  std::vector<std::vector<std::uint16_t>> words;
+  ASSERT_TRUE(internal::DecodeKeyframeWords(bytes, 3, &words).ok());
+  EXPECT_EQ(words, (std::vector<std::vector<std::uint16_t>>{{1, 2, 3}, {}, {7}}));
+  EXPECT_EQ(internal::DecodeKeyframeWords(bytes, 2, &words).code(), StatusCode::kCorruptData) << "bytes left over";
+  EXPECT_EQ(internal::DecodeKeyframeWords(bytes, 4, &words).code(), StatusCode::kCorruptData) << "too few lists";
+  EXPECT_EQ(internal::DecodeKeyframeWords(bytes, 1 << 30, &words).code(), StatusCode::kCorruptData)
+      << "a forged keyframe count allocates nothing";
+  const std::vector<std::uint8_t> huge = {0xFF, 0xFF, 0xFF, 0x7F, 1, 0};
+  EXPECT_EQ(internal::DecodeKeyframeWords(huge, 1, &words).code(), StatusCode::kCorruptData);
+  std::vector<Descriptor> vocabulary;
+  EXPECT_FALSE(internal::DecodeVocabulary(std::vector<std::uint8_t>(33), &vocabulary).ok());
+  KeyframeIndexOptions options;
+  EXPECT_TRUE(internal::DecodeIndexOptions(internal::EncodeIndexOptions(SmallIndex()), &options).ok());
+  EXPECT_EQ(options, SmallIndex());
+  EXPECT_FALSE(internal::DecodeIndexOptions("512 5000 8 1 extra", &options).ok());
+  EXPECT_FALSE(internal::DecodeIndexOptions("1 5000 8 1", &options).ok()) << "a vocabulary of 1 word";
+  KeyframeIndex index;
+  EXPECT_EQ(index.Restore({SmallIndex(), std::vector<Descriptor>(4), {{1, 9}}}).code(), StatusCode::kCorruptData)
+      << "a word id outside the vocabulary";
+  EXPECT_EQ(index.Restore({SmallIndex(), std::vector<Descriptor>(4), {{2, 1}}}).code(), StatusCode::kCorruptData)
+      << "unsorted words";
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "src/route/feature_codec.h"
+#include "src/route/index_codec.h"
 #include "src/route/sqlite.h"
 
 namespace retrace {
@@ -26,8 +27,44 @@ CREATE TABLE keyframes(
   heading_deg REAL NOT NULL,
   altitude_m REAL NOT NULL,
   features BLOB NOT NULL,
-  thumbnail BLOB);
+  thumbnail BLOB,
+  mean_intensity REAL);
+CREATE TABLE keyframe_index(
+  id INTEGER PRIMARY KEY CHECK (id = 0),
+  keyframes INTEGER NOT NULL,
+  options TEXT NOT NULL,
+  vocabulary BLOB NOT NULL,
+  words BLOB NOT NULL);
 )sql";
+
+// What schema 2 added to a schema-1 file (CacheRouteIndex).
+constexpr const char* kUpgradeFrom1 = R"sql(
+ALTER TABLE keyframes ADD COLUMN mean_intensity REAL;
+CREATE TABLE keyframe_index(
+  id INTEGER PRIMARY KEY CHECK (id = 0),
+  keyframes INTEGER NOT NULL,
+  options TEXT NOT NULL,
+  vocabulary BLOB NOT NULL,
+  words BLOB NOT NULL);
+PRAGMA user_version = 2;
+)sql";
+
+// One row, replaced whole: the index always matches the keyframes it names.
+Status WriteIndexRow(const SqliteDatabase& db, const KeyframeIndexData& index) {
+  std::vector<std::uint8_t> vocabulary, words;
+  internal::EncodeVocabulary(index.vocabulary, &vocabulary);
+  internal::EncodeKeyframeWords(index.keyframe_words, &words);
+  SqliteStatement insert;
+  Status status = insert.Prepare(db, "INSERT OR REPLACE INTO keyframe_index(id, keyframes, options, vocabulary, words) "
+                                     "VALUES (0, ?, ?, ?, ?)");
+  if (!status.ok()) return status;
+  insert.Bind(1, static_cast<std::int64_t>(index.keyframe_words.size()));
+  insert.Bind(2, internal::EncodeIndexOptions(index.options));
+  insert.Bind(3, std::span<const std::uint8_t>(vocabulary));
+  insert.Bind(4, std::span<const std::uint8_t>(words));
+  if (insert.Step() != SQLITE_DONE) return db.Error("cannot store the keyframe index");
+  return Status::Ok();
+}
 
 std::string PatternHex(const BriefPattern& pattern) {
   static const char* kHex = "0123456789abcdef";
@@ -279,12 +316,16 @@ Status RouteWriter::Create(const std::string& path, const RouteInfo& info, bool 
   if (!status.ok()) return status;
   return impl_->insert.Prepare(impl_->db,
                                "INSERT INTO keyframes(idx, timestamp, heading_deg, altitude_m, "
-                               "features, thumbnail) VALUES (?, ?, ?, ?, ?, ?)");
+                               "features, thumbnail, mean_intensity) VALUES (?, ?, ?, ?, ?, ?, ?)");
 }
 
 Status RouteWriter::Append(const KeyframeRecord& keyframe) {
   Impl& impl = *impl_;
   if (!impl.db.is_open()) return Status::FailedPrecondition("route: Create() was not called (or it failed)");
+  if (!(keyframe.mean_intensity >= 0 && keyframe.mean_intensity <= 255)) {
+    return Status::InvalidArgument("keyframe " + std::to_string(impl.keyframes) +
+                                   ": mean_intensity must be a grey level in [0, 255]; not recorded");
+  }
   for (auto [name, value] : {std::pair{"timestamp", keyframe.timestamp},
                              {"heading", keyframe.heading_deg}, {"altitude", keyframe.altitude_m}}) {
     if (!std::isfinite(value)) {
@@ -315,6 +356,7 @@ Status RouteWriter::Append(const KeyframeRecord& keyframe) {
   impl.insert.Bind(4, keyframe.altitude_m);
   impl.insert.Bind(5, std::span<const std::uint8_t>(blob));
   impl.insert.Bind(6, std::span<const std::uint8_t>(keyframe.thumbnail_jpeg));
+  impl.insert.Bind(7, keyframe.mean_intensity);
   const int rc = impl.insert.Step();
   impl.insert.Reset();
   if (rc != SQLITE_DONE) {
@@ -332,6 +374,21 @@ Status RouteWriter::Append(const KeyframeRecord& keyframe) {
   return Status::Ok();
 }
 
+Status RouteWriter::WriteIndex(const KeyframeIndexData& index) {
+  Impl& impl = *impl_;
+  if (!impl.db.is_open()) return Status::FailedPrecondition("route: Create() was not called (or it failed)");
+  if (static_cast<int>(index.keyframe_words.size()) != impl.keyframes) {
+    return Status::InvalidArgument("route: the index covers " + std::to_string(index.keyframe_words.size()) +
+                                   " keyframes but the route has " + std::to_string(impl.keyframes));
+  }
+  Status status = impl.db.Execute("BEGIN IMMEDIATE");
+  if (!status.ok()) return status;
+  status = WriteIndexRow(impl.db, index);
+  if (status.ok()) status = impl.db.Execute("COMMIT");
+  if (!status.ok()) impl.db.Execute("ROLLBACK");
+  return status;
+}
+
 Status RouteWriter::Close() {
   Impl& impl = *impl_;
   if (!impl.db.is_open()) return Status::Ok();
@@ -344,10 +401,26 @@ Status RouteWriter::Close() {
 
 // ---------------------------------------------------------------- reader
 
+namespace {
+
+// A keyframe's brightness: NULL (a keyframe a schema-1 route had when it was
+// upgraded) is unknown, anything but a grey level is corrupt.
+Status ReadMean(const SqliteStatement& select, int column, int index, double* mean) {
+  *mean = select.ColumnIsNull(column) ? 0 : select.ColumnDouble(column);
+  if (!(*mean >= 0 && *mean <= 255)) {
+    *mean = 0;
+    return Status::CorruptData("keyframe " + std::to_string(index) + "'s mean_intensity is not a grey level");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 struct RouteReader::Impl {
   SqliteDatabase db;
   RouteInfo info;
   int keyframes = 0;
+  int version = 0;
 
   Status CheckIndex(int index) const;
   Status DecodeChecked(int index, std::span<const std::uint8_t> blob, FeatureSet* features) const;
@@ -359,6 +432,7 @@ RouteReader::RouteReader(RouteReader&&) noexcept = default;
 RouteReader& RouteReader::operator=(RouteReader&&) noexcept = default;
 const RouteInfo& RouteReader::info() const { return impl_->info; }
 int RouteReader::keyframes() const { return impl_->keyframes; }
+int RouteReader::schema_version() const { return impl_->version; }
 
 Status RouteReader::Open(const std::string& path) {
   impl_ = std::make_unique<Impl>();
@@ -388,6 +462,7 @@ Status RouteReader::Open(const std::string& path) {
                                       std::to_string(kRouteSchemaVersion) + "); upgrade retrace");
   }
   if (version < 1) return Status::CorruptData(path + " has no route schema version");
+  impl_->version = static_cast<int>(version);
   SqliteStatement meta;
   status = meta.Prepare(impl_->db, "SELECT key, value FROM meta");
   if (!status.ok()) return Status::CorruptData(path + ": the route header is unreadable (" + status.message() + ")");
@@ -445,9 +520,10 @@ Status RouteReader::Read(int index, KeyframeRecord* keyframe) const {
   Status status = impl_->CheckIndex(index);
   if (!status.ok()) return status;
   SqliteStatement select;
-  status = select.Prepare(impl_->db,
-                          "SELECT timestamp, heading_deg, altitude_m, features, thumbnail "
-                          "FROM keyframes WHERE idx = ?");
+  status = select.Prepare(impl_->db, impl_->version >= 2 ? "SELECT timestamp, heading_deg, altitude_m, features, "
+                                                           "thumbnail, mean_intensity FROM keyframes WHERE idx = ?"
+                                                         : "SELECT timestamp, heading_deg, altitude_m, features, "
+                                                           "thumbnail, 0 FROM keyframes WHERE idx = ?");
   if (!status.ok()) return status;
   select.Bind(1, static_cast<std::int64_t>(index));
   if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot read keyframe " + std::to_string(index));
@@ -462,7 +538,127 @@ Status RouteReader::Read(int index, KeyframeRecord* keyframe) const {
   }
   const auto thumbnail = select.ColumnBlob(4);
   keyframe->thumbnail_jpeg.assign(thumbnail.begin(), thumbnail.end());
+  return ReadMean(select, 5, index, &keyframe->mean_intensity);
+}
+
+Status RouteReader::ReadAllMeta(std::vector<KeyframeMeta>* meta) const {
+  meta->clear();
+  if (!impl_->db.is_open()) return Status::FailedPrecondition("route: Open() was not called (or it failed)");
+  SqliteStatement select;
+  Status status = select.Prepare(impl_->db, impl_->version >= 2
+                                                ? "SELECT idx, timestamp, heading_deg, altitude_m, mean_intensity "
+                                                  "FROM keyframes ORDER BY idx"
+                                                : "SELECT idx, timestamp, heading_deg, altitude_m, 0 "
+                                                  "FROM keyframes ORDER BY idx");
+  if (!status.ok()) return status;
+  meta->reserve(static_cast<std::size_t>(impl_->keyframes));
+  int rc;
+  while ((rc = select.Step()) == SQLITE_ROW) {
+    const int index = static_cast<int>(select.ColumnInt(0));
+    if (index != static_cast<int>(meta->size())) {
+      return Status::CorruptData("keyframe numbers have gaps at " + std::to_string(meta->size()));
+    }
+    KeyframeMeta m{select.ColumnDouble(1), select.ColumnDouble(2), select.ColumnDouble(3), 0};
+    for (double v : {m.timestamp, m.heading_deg, m.altitude_m}) {
+      if (!std::isfinite(v)) return Status::CorruptData("keyframe " + std::to_string(index) + " has non-finite telemetry");
+    }
+    status = ReadMean(select, 4, index, &m.mean_intensity);
+    if (!status.ok()) return status;
+    meta->push_back(m);
+  }
+  if (rc != SQLITE_DONE) return impl_->db.Error("cannot read the keyframes' metadata");
+  if (static_cast<int>(meta->size()) != impl_->keyframes) {
+    return Status::CorruptData("the route changed while it was read (" + std::to_string(meta->size()) + " of " +
+                               std::to_string(impl_->keyframes) + " keyframes)");
+  }
   return Status::Ok();
+}
+
+Status RouteReader::ReadThumbnail(int index, std::vector<std::uint8_t>* jpeg) const {
+  jpeg->clear();
+  Status status = impl_->CheckIndex(index);
+  if (!status.ok()) return status;
+  SqliteStatement select;
+  status = select.Prepare(impl_->db, "SELECT thumbnail FROM keyframes WHERE idx = ?");
+  if (!status.ok()) return status;
+  select.Bind(1, static_cast<std::int64_t>(index));
+  if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot read keyframe " + std::to_string(index));
+  const auto blob = select.ColumnBlob(0);
+  jpeg->assign(blob.begin(), blob.end());
+  return Status::Ok();
+}
+
+Status RouteReader::ReadIndex(KeyframeIndexData* index) const {
+  *index = KeyframeIndexData{};
+  if (!impl_->db.is_open()) return Status::FailedPrecondition("route: Open() was not called (or it failed)");
+  if (impl_->version < 2) return Status::NotFound("the route (schema 1) stores no keyframe index");
+  SqliteStatement select;
+  Status status = select.Prepare(impl_->db, "SELECT keyframes, options, vocabulary, words FROM keyframe_index WHERE id = 0");
+  if (!status.ok()) return Status::CorruptData("the keyframe index table is unreadable (" + status.message() + ")");
+  const int rc = select.Step();
+  if (rc == SQLITE_DONE) return Status::NotFound("the route stores no keyframe index (its teach did not finish)");
+  if (rc != SQLITE_ROW) return impl_->db.Error("cannot read the keyframe index");
+  const std::int64_t keyframes = select.ColumnInt(0);
+  if (keyframes != impl_->keyframes) {
+    return Status::CorruptData("the stored keyframe index covers " + std::to_string(keyframes) +
+                               " keyframes but the route has " + std::to_string(impl_->keyframes));
+  }
+  status = internal::DecodeIndexOptions(select.ColumnText(1), &index->options);
+  if (status.ok()) status = internal::DecodeVocabulary(select.ColumnBlob(2), &index->vocabulary);
+  if (status.ok()) status = internal::DecodeKeyframeWords(select.ColumnBlob(3), impl_->keyframes, &index->keyframe_words);
+  if (!status.ok()) *index = KeyframeIndexData{};
+  return status;
+}
+
+Status CacheRouteIndex(const std::string& path, const KeyframeIndexData& index,
+                       const std::vector<double>& mean_intensity) {
+  SqliteDatabase db;
+  Status status = db.Open(path, SQLITE_OPEN_READWRITE);
+  if (!status.ok()) return status;
+  std::int64_t application_id = 0, version = 0;
+  status = PragmaInt(db, "application_id", &application_id);
+  if (status.ok()) status = PragmaInt(db, "user_version", &version);
+  if (!status.ok()) return status;
+  if (application_id != kApplicationId || version < 1 || version > kRouteSchemaVersion) {
+    return Status::FailedPrecondition(path + " is not a route this retrace can upgrade");
+  }
+  status = db.Execute("BEGIN IMMEDIATE");
+  if (!status.ok()) return status;
+  auto fail = [&db](Status error) {
+    db.Execute("ROLLBACK");
+    return error;
+  };
+  SqliteStatement count;
+  status = count.Prepare(db, "SELECT COUNT(*) FROM keyframes");
+  if (!status.ok() || count.Step() != SQLITE_ROW) return fail(db.Error("cannot count keyframes"));
+  const std::int64_t keyframes = count.ColumnInt(0);
+  count.Finalize();
+  if (keyframes != static_cast<std::int64_t>(index.keyframe_words.size())) {
+    return fail(Status::FailedPrecondition(path + " changed: it has " + std::to_string(keyframes) +
+                                           " keyframes, the index covers " +
+                                           std::to_string(index.keyframe_words.size())));
+  }
+  if (version == 1) {
+    if (mean_intensity.size() != index.keyframe_words.size()) {
+      return fail(Status::InvalidArgument("route upgrade: one brightness per keyframe is needed"));
+    }
+    status = db.Execute(kUpgradeFrom1);
+    if (!status.ok()) return fail(status);
+    SqliteStatement update;
+    status = update.Prepare(db, "UPDATE keyframes SET mean_intensity = ? WHERE idx = ?");
+    if (!status.ok()) return fail(status);
+    for (std::size_t k = 0; k < mean_intensity.size(); ++k) {
+      update.Bind(1, mean_intensity[k]);
+      update.Bind(2, static_cast<std::int64_t>(k));
+      if (update.Step() != SQLITE_DONE) return fail(db.Error("cannot store keyframe " + std::to_string(k) + "'s brightness"));
+      update.Reset();
+    }
+  }
+  status = WriteIndexRow(db, index);
+  if (!status.ok()) return fail(status);
+  status = db.Execute("COMMIT");
+  if (!status.ok()) return fail(status);
+  return db.Execute("PRAGMA wal_checkpoint(TRUNCATE)");
 }
 
 }  // namespace retrace

@@ -9,6 +9,7 @@
 #include "retrace/core/image.h"
 #include "retrace/core/jpeg.h"
 #include "retrace/matching/hamming_matcher.h"
+#include "retrace/route/route_loader.h"
 
 namespace retrace {
 
@@ -32,8 +33,23 @@ Status TeachOptions::Check() const {
   if (thumbnails && (thumbnail_width < 16 || thumbnail_quality < 1 || thumbnail_quality > 100)) {
     return Status::InvalidArgument("teach: thumbnail_width must be >= 16 and quality in [1, 100]");
   }
+  status = index.Check();
+  if (!status.ok()) return status.WithContext("teach");
   return Status::Ok();
 }
+
+namespace {
+
+// The brightness a repeat compares frames with: the stored thumbnail's (the
+// picture `retrace inspect` shows, and what routes without a stored
+// brightness are given at load), else the frame's.
+double MeanIntensity(const cv::Mat& image, const std::vector<std::uint8_t>& thumbnail_jpeg) {
+  cv::Mat thumbnail;
+  if (!thumbnail_jpeg.empty() && DecodeJpeg(thumbnail_jpeg, &thumbnail).ok()) return cv::mean(thumbnail)[0];
+  return cv::mean(image)[0];
+}
+
+}  // namespace
 
 struct TeachRecorder::Impl {
   TeachOptions options;
@@ -58,6 +74,17 @@ struct TeachRecorder::Impl {
   std::vector<BestTwoMatch> nearest;
   std::vector<FilteredMatch> survivors;
 
+  // The keyframe index over the keyframes as stored, in the route (best
+  // effort: see Finish()).
+  void StoreIndex() {
+    RouteLoadOptions load;
+    load.index = options.index;
+    load.cache_index = false;  // the writer holds the file; it stores the index itself
+    LoadedRoute route;
+    KeyframeIndexData index;
+    if (LoadRoute(path, &route, load).ok() && route.index.Export(&index).ok()) writer.WriteIndex(index);
+  }
+
   Status Commit(const FeatureSet& features, const cv::Mat& image, const Telemetry& telemetry,
                 const cv::Mat& thumbnail) {
     KeyframeRecord record;
@@ -72,6 +99,7 @@ struct TeachRecorder::Impl {
       Status encoded = EncodeJpeg(small, options.thumbnail_quality, &record.thumbnail_jpeg);
       if (!encoded.ok()) return encoded.WithContext("teach: keyframe thumbnail");
     }
+    record.mean_intensity = MeanIntensity(image, record.thumbnail_jpeg);
     Status status = writer.Append(record);
     if (!status.ok()) return status;
     keyframe = features;
@@ -213,6 +241,7 @@ Status TeachRecorder::Finish() {
     status = impl.Commit(impl.last, impl.last_image, impl.last_telemetry, impl.last_thumbnail);
   }
   const int keyframes = impl.writer.keyframes();
+  if (status.ok() && keyframes >= 2 && impl.options.store_index) impl.StoreIndex();
   Status closed = impl.writer.Close();
   if (!status.ok()) return status;
   if (!closed.ok()) return closed;

@@ -29,6 +29,18 @@ struct KeyframeIndexOptions {
   int training_iterations = 8;
   std::uint64_t seed = 20160527;
   Status Check() const;
+  bool operator==(const KeyframeIndexOptions&) const = default;
+};
+
+// What an index is made of, to store with the route so that a repeat starts
+// without training the vocabulary again (1.8 s at 100 keyframes, 20 s at
+// 10 000): the options it was trained with, the words, and each keyframe's
+// descriptors as word ids (sorted). idf weights and posting lists follow
+// from these in one counting pass.
+struct KeyframeIndexData {
+  KeyframeIndexOptions options;
+  std::vector<Descriptor> vocabulary;
+  std::vector<std::vector<std::uint16_t>> keyframe_words;  // one list per keyframe
 };
 
 struct KeyframeScore {
@@ -45,8 +57,17 @@ class KeyframeIndex {
 
   // Learns the vocabulary from the route and indexes every keyframe.
   Status Build(const KeyframeSet& keyframes, const KeyframeIndexOptions& options = {});
+  // The index Build() made, as data to store; an index restored from it
+  // scores exactly as the one built. (A restored index keeps no per-keyframe
+  // words, 2 bytes a feature, so it cannot be exported again.)
+  Status Export(KeyframeIndexData* data) const;
+  // An index from stored data, checked (every word id within the
+  // vocabulary, at least one keyframe): a corrupt cache is refused, never
+  // trusted.
+  Status Restore(const KeyframeIndexData& data);
 
   bool built() const;
+  const KeyframeIndexOptions& options() const;
   int keyframes() const;
   int vocabulary_size() const;
 

@@ -4,26 +4,23 @@
 #include <vector>
 
 #include "retrace/core/status.h"
+#include "retrace/localization/keyframe_index.h"
 #include "retrace/localization/keyframe_set.h"
 #include "retrace/route/route_store.h"
 
 namespace retrace {
-
-// What a repeat needs of one keyframe besides its features.
-struct KeyframeMeta {
-  double timestamp = 0;    // seconds, the teach clock
-  double heading_deg = 0;  // magnetometer, compass degrees
-  double altitude_m = 0;   // altimeter
-  // Mean grey level of the keyframe's thumbnail, for exposure
-  // compensation; 0 = unknown (no thumbnail, or one that does not decode).
-  double mean_intensity = 0;
-};
 
 // A taught route in memory, ready to repeat.
 struct LoadedRoute {
   RouteInfo info;
   KeyframeSet keyframes;
   std::vector<KeyframeMeta> meta;  // one per keyframe
+  // The keyframe index for global localization: the one stored with the
+  // route, or built here (RouteLoadOptions::build_index).
+  KeyframeIndex index;
+  // What the load did that a user may want to know (an index built and
+  // cached, or not cached and why; an old route upgraded).
+  std::vector<std::string> notes;
   int size() const { return keyframes.size(); }
 };
 
@@ -35,13 +32,22 @@ struct RouteLoadOptions {
   // holds both with room to spare while a 1000-keyframe route costs the
   // memory of 24, not 60 MB. 0 = keep every keyframe in memory.
   int cache_keyframes = 24;
+  // The keyframe index: restored from the route when it stores one made
+  // with these options, else built (1.8 s at 100 keyframes, 20 s at
+  // 10 000) and, with cache_index, stored in the route file for the next
+  // start (a route file that cannot be written is only noted).
+  bool build_index = true;
+  KeyframeIndexOptions index;
+  bool cache_index = true;
   Status Check() const;
 };
 
-// Reads and checks every keyframe of a route file (a corrupt record fails
-// here, not in flight), keeping their metadata and as many of their
-// features as `options` says. A route of fewer than 2 keyframes (no
-// segment) is refused with a message.
+// Reads a route file for repeat: every keyframe's metadata in one query,
+// the features of as many keyframes as `options` says (each read once; a
+// corrupt record fails here, not in flight), and the keyframe index. A
+// route of fewer than 2 keyframes (no segment) is refused with a message.
+// A route taught before schema 2 gets each keyframe's brightness from its
+// thumbnail, and is upgraded in place when its index is cached.
 Status LoadRoute(const std::string& path, LoadedRoute* route, const RouteLoadOptions& options = {});
 
 }  // namespace retrace

@@ -8,6 +8,7 @@
 
 #include "retrace/core/status.h"
 #include "retrace/features/feature_extractor.h"
+#include "retrace/localization/keyframe_index.h"
 
 namespace retrace {
 
@@ -33,6 +34,18 @@ struct KeyframeRecord {
   double altitude_m = 0;   // altimeter
   FeatureSet features;     // keypoints (x, y, size, response, octave, sign, angle) + BRIEF
   std::vector<std::uint8_t> thumbnail_jpeg;  // small, for inspection; may be empty
+  // Mean grey level of the keyframe as stored (its thumbnail's, else the
+  // frame's), for exposure compensation in repeat; 0 = unknown.
+  double mean_intensity = 0;
+};
+
+// A keyframe without its features: what a repeat needs of every keyframe
+// at start-up, read for the whole route in one query.
+struct KeyframeMeta {
+  double timestamp = 0;    // seconds, the teach clock
+  double heading_deg = 0;  // magnetometer, compass degrees
+  double altitude_m = 0;   // altimeter
+  double mean_intensity = 0;  // see KeyframeRecord; 0 = unknown
 };
 
 // Why a route cannot be repeated with these options: which setting differs
@@ -60,6 +73,9 @@ class RouteWriter {
   // nothing of it is written and earlier keyframes are untouched.
   Status Append(const KeyframeRecord& keyframe);
   int keyframes() const;
+  // Stores the route's keyframe index (built from the keyframes committed
+  // so far), replacing an earlier one, so that repeat need not train it.
+  Status WriteIndex(const KeyframeIndexData& index);
   // Checkpoints the WAL into the main file and closes it.
   Status Close();
 
@@ -82,6 +98,15 @@ class RouteReader {
   Status Open(const std::string& path);
   const RouteInfo& info() const;
   int keyframes() const;
+  int schema_version() const;  // 1: no brightness column, no stored index
+  // Every keyframe's metadata in one query (mean_intensity 0 in a schema-1
+  // route: it has none; ReadThumbnail gives what to compute it from).
+  Status ReadAllMeta(std::vector<KeyframeMeta>* meta) const;
+  Status ReadThumbnail(int index, std::vector<std::uint8_t>* jpeg) const;
+  // The stored keyframe index: NotFound when the route has none (schema 1,
+  // or a teach killed before it finished), CorruptData when it does not
+  // decode or does not cover every keyframe.
+  Status ReadIndex(KeyframeIndexData* index) const;
   // Reads keyframe `index` (0 ... keyframes() - 1); a corrupt record is
   // reported, not trusted.
   Status Read(int index, KeyframeRecord* keyframe) const;
@@ -94,7 +119,15 @@ class RouteReader {
   std::unique_ptr<Impl> impl_;
 };
 
-// The schema version this retrace writes and reads.
-inline constexpr int kRouteSchemaVersion = 1;
+// Stores `index` in an existing route file (a route taught before indexes
+// were stored, found at its first repeat), upgrading a schema-1 file in the
+// same transaction: the brightness column (`mean_intensity`, one per
+// keyframe) is added and the schema becomes 2. Nothing changes on failure.
+Status CacheRouteIndex(const std::string& path, const KeyframeIndexData& index,
+                       const std::vector<double>& mean_intensity);
+
+// The schema version this retrace writes; it reads 1 and 2. 2 added each
+// keyframe's mean_intensity and the keyframe_index table.
+inline constexpr int kRouteSchemaVersion = 2;
 
 }  // namespace retrace

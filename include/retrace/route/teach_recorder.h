@@ -9,6 +9,7 @@
 #include "retrace/core/telemetry.h"
 #include "retrace/features/feature_extractor.h"
 #include "retrace/localization/difference_rate.h"
+#include "retrace/localization/keyframe_index.h"
 #include "retrace/localization/match_filter.h"
 #include "retrace/route/route_store.h"
 
@@ -40,6 +41,11 @@ struct TeachOptions {
   bool thumbnails = true;
   int thumbnail_width = 160;
   int thumbnail_quality = 75;
+  // Finish() builds the route's keyframe index and stores it with the
+  // route, so that a repeat starts without training it (RouteLoadOptions).
+  // `index` should be the one repeat will use (the Navigator sees to it).
+  bool store_index = true;
+  KeyframeIndexOptions index;
   Status Check() const;
 };
 
@@ -70,7 +76,9 @@ class TeachRecorder {
                bool overwrite = false);
   TeachStep Offer(const cv::Mat& image, const Telemetry& telemetry);
   // Commits the last frame as the route's final keyframe (the end of the
-  // last segment) unless it already is one, and closes the file.
+  // last segment) unless it already is one, stores the keyframe index and
+  // closes the file. An index that cannot be built or stored does not fail
+  // the teach: the first repeat builds it.
   Status Finish();
   int keyframes() const;
   int frames() const;
