@@ -5,6 +5,8 @@
 #include <cv_bridge/cv_bridge.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "retrace/core/image.h"
+
 namespace retrace::ros_adapter {
 
 double CompassFromImu(const sensor_msgs::Imu& imu) {
@@ -31,13 +33,33 @@ sensor_msgs::Image MessageFromGrey(const cv::Mat& grey, const ros::Time& stamp, 
   return message;
 }
 
+// The declared size against the bytes the message holds, before cv_bridge
+// builds a cv::Mat over them (a forged height x step would read past the
+// data or allocate gigabytes).
+Status CheckDeclaredSize(const sensor_msgs::Image& message) {
+  const std::uint64_t width = message.width, height = message.height, step = message.step;
+  const std::string size = std::to_string(width) + "x" + std::to_string(height);
+  if (width == 0 || height == 0) return Status::InvalidArgument("camera frame of " + size + " pixels: empty");
+  if (width * height > static_cast<std::uint64_t>(kMaxImagePixels)) {
+    return Status::InvalidArgument("camera frame of " + size + " pixels: more than the " +
+                                   std::to_string(kMaxImagePixels / 1000000) + " MP retrace accepts");
+  }
+  if (step < width || step * height > message.data.size()) {
+    return Status::InvalidArgument("camera frame of " + size + " pixels, step " + std::to_string(step) + ", but " +
+                                   std::to_string(message.data.size()) + " bytes of data");
+  }
+  return Status::Ok();
+}
+
 Status FrameFromMessage(const sensor_msgs::Image& message, cv::Mat* image) {
+  const Status declared = CheckDeclaredSize(message);
+  if (!declared.ok()) return declared;
   try {
     const bool grey = message.encoding == "mono8";
     // A copy: the frame outlives the message on the worker thread.
     *image = cv_bridge::toCvCopy(message, grey ? "mono8" : "bgr8")->image;
     return Status::Ok();
-  } catch (const cv_bridge::Exception& e) {
+  } catch (const std::exception& e) {  // cv_bridge::Exception, cv::Exception, std::bad_alloc ...
     return Status::InvalidArgument("camera frame with encoding '" + message.encoding + "' cannot be read: " + e.what());
   }
 }
@@ -45,7 +67,7 @@ Status FrameFromMessage(const sensor_msgs::Image& message, cv::Mat* image) {
 Status FrameFromMessage(const sensor_msgs::CompressedImage& message, cv::Mat* image) {
   try {
     *image = cv::imdecode(message.data, cv::IMREAD_GRAYSCALE);
-  } catch (const cv::Exception&) {
+  } catch (const std::exception&) {
     image->release();
   }
   if (image->empty()) return Status::InvalidArgument("compressed camera frame (" + message.format + ") cannot be decoded");

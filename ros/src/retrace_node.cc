@@ -18,6 +18,20 @@ namespace {
 // A message stamp, or the time it arrived where the publisher left it empty.
 ros::Time StampOrNow(const ros::Time& stamp) { return stamp.isZero() ? ros::Time::now() : stamp; }
 
+// Runs one callback's body so that nothing escapes into ROS's spinner: an
+// exception (a bad message OpenCV or ROS itself throws on) becomes an error
+// on ~status, and the node goes on.
+template <class Body>
+void Guarded(const char* where, const Body& body, const std::function<void(const std::string&)>& report) {
+  try {
+    body();
+  } catch (const std::exception& e) {
+    report(std::string(where) + ": " + e.what());
+  } catch (...) {
+    report(std::string(where) + ": an unknown exception");
+  }
+}
+
 }  // namespace
 
 Status ReadParams(const ros::NodeHandle& p, NodeParams* params) {
@@ -103,22 +117,30 @@ Status RetraceNode::Start() {
   if (params_.heading_type == "imu") {
     heading_subscriber_ = node_.subscribe<sensor_msgs::Imu>(
         params_.heading_topic, 1, [this](const sensor_msgs::ImuConstPtr& m) {
-          navigator_->OnHeading(CompassFromImu(*m), StampOrNow(m->header.stamp).toSec());
+          Guarded("heading", [&] { navigator_->OnHeading(CompassFromImu(*m), StampOrNow(m->header.stamp).toSec()); },
+                  [this](const std::string& e) { PublishError(e); });
         });
   } else {
     heading_subscriber_ = node_.subscribe<std_msgs::Float64>(
         params_.heading_topic, 1,
-        [this](const std_msgs::Float64ConstPtr& m) { navigator_->OnHeading(m->data, ros::Time::now().toSec()); });
+        [this](const std_msgs::Float64ConstPtr& m) {
+          Guarded("heading", [&] { navigator_->OnHeading(m->data, ros::Time::now().toSec()); },
+                  [this](const std::string& e) { PublishError(e); });
+        });
   }
   if (params_.altitude_type == "range") {
     altitude_subscriber_ = node_.subscribe<sensor_msgs::Range>(
         params_.altitude_topic, 1, [this](const sensor_msgs::RangeConstPtr& m) {
-          navigator_->OnAltitude(m->range, StampOrNow(m->header.stamp).toSec());
+          Guarded("altitude", [&] { navigator_->OnAltitude(m->range, StampOrNow(m->header.stamp).toSec()); },
+                  [this](const std::string& e) { PublishError(e); });
         });
   } else {
     altitude_subscriber_ = node_.subscribe<std_msgs::Float64>(
         params_.altitude_topic, 1,
-        [this](const std_msgs::Float64ConstPtr& m) { navigator_->OnAltitude(m->data, ros::Time::now().toSec()); });
+        [this](const std_msgs::Float64ConstPtr& m) {
+          Guarded("altitude", [&] { navigator_->OnAltitude(m->data, ros::Time::now().toSec()); },
+                  [this](const std::string& e) { PublishError(e); });
+        });
   }
   auto serve = [this](const char* name, std::function<Status()> action) {
     services_.push_back(private_node_.advertiseService<std_srvs::Trigger::Request, std_srvs::Trigger::Response>(
@@ -143,8 +165,9 @@ Status RetraceNode::Start() {
   serve("relocalize", [this] { return navigator_->Relocalize(); });
   worker_ = std::thread([this] { Work(); });
   last_frame_wall_s_ = ros::WallTime::now().toSec();
-  watchdog_ = node_.createWallTimer(ros::WallDuration(params_.frame_timeout_s),
-                                    [this](const ros::WallTimerEvent&) { CheckFramesArrive(); });
+  watchdog_ = node_.createWallTimer(ros::WallDuration(params_.frame_timeout_s), [this](const ros::WallTimerEvent&) {
+    Guarded("camera watchdog", [&] { CheckFramesArrive(); }, [this](const std::string& e) { PublishError(e); });
+  });
 
   if (params_.mode == "teach") return navigator_->StartTeach(params_.route, params_.overwrite, {{"source", "retrace_node"}});
   if (params_.mode == "repeat") return navigator_->StartRepeat(params_.route);
@@ -153,7 +176,8 @@ Status RetraceNode::Start() {
 
 bool RetraceNode::Service(const char* name, const std::function<Status()>& action,
                           std_srvs::Trigger::Response& response) {
-  const Status status = action();
+  Status status;
+  Guarded(name, [&] { status = action(); }, [&status](const std::string& e) { status = Status::Internal(e); });
   response.success = status.ok();
   response.message = status.ok() ? std::string(name) + ": done, now " + NavigatorModeName(navigator_->mode())
                                  : std::string(name) + ": " + status.message();
@@ -172,8 +196,12 @@ void RetraceNode::Receive(const Message& message) {
   }
 }
 
-void RetraceNode::OnImage(const sensor_msgs::ImageConstPtr& message) { Receive(*message); }
-void RetraceNode::OnCompressed(const sensor_msgs::CompressedImageConstPtr& message) { Receive(*message); }
+void RetraceNode::OnImage(const sensor_msgs::ImageConstPtr& message) {
+  Guarded("camera frame", [&] { Receive(*message); }, [this](const std::string& e) { PublishError(e); });
+}
+void RetraceNode::OnCompressed(const sensor_msgs::CompressedImageConstPtr& message) {
+  Guarded("camera frame", [&] { Receive(*message); }, [this](const std::string& e) { PublishError(e); });
+}
 
 void RetraceNode::CheckFramesArrive() {
   const double silent_s = ros::WallTime::now().toSec() - last_frame_wall_s_;
@@ -205,7 +233,10 @@ void RetraceNode::Work() {
       frame = std::move(*slot_);
       slot_.reset();
     }
-    Process(frame);
+    Guarded("frame processing", [&] { Process(frame); }, [this](const std::string& e) {
+      if (navigator_->mode() == NavigatorMode::kRepeating) PublishHover();
+      PublishError(e);
+    });
   }
 }
 
@@ -228,7 +259,9 @@ void RetraceNode::Process(const Frame& frame) {
     twist.angular.z = -result.command.yaw_rate_dps * M_PI / 180;  // ROS: counter-clockwise positive
     cmd_vel_.publish(twist);
   }
-  const double latency_ms = (ros::Time::now() - frame.stamp).toSec() * 1000;
+  // In doubles: a stamp far from now (a broken clock, a forged message)
+  // would overflow ros::Duration, which throws.
+  const double latency_ms = (ros::Time::now().toSec() - frame.stamp.toSec()) * 1000;
   const double processing_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   if (!result.status.ok()) ROS_ERROR_THROTTLE(2, "retrace: %s", result.status.message().c_str());
   if (result.mode != NavigatorMode::kIdle) {

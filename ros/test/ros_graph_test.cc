@@ -231,6 +231,11 @@ TEST_F(RosGraph, ServicesAndBadInputAnswerWithMessagesNotCrashes) {
     altitude.publish(a);
     sensor_msgs::Image frame = MessageFromGrey(grey, ros::Time::now());
     if (i == 20) frame.encoding = "weird8";
+    if (i == 22) {  // a forged header: 65536 x 65536 and no pixels
+      frame.height = frame.width = frame.step = 65536;
+      frame.data.clear();
+    }
+    if (i == 24) frame.header.stamp = ros::Time(4000000000u, 0);  // a clock 90 years ahead
     image.publish(frame);
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     ros::spinOnce();
@@ -238,14 +243,16 @@ TEST_F(RosGraph, ServicesAndBadInputAnswerWithMessagesNotCrashes) {
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   ros::spinOnce();
   ASSERT_TRUE(retrace_node.running()) << "bad input must not crash the node";
-  bool size_error = false, encoding_error = false;
+  bool size_error = false, encoding_error = false, forged_error = false;
   for (const std::string& e : errors) {
     EXPECT_EQ(e.find("320x180"), std::string::npos) << "a frame of the route's shape is scaled, not refused: " << e;
     size_error = size_error || e.find("640x40") != std::string::npos;
     encoding_error = encoding_error || e.find("weird8") != std::string::npos;
+    forged_error = forged_error || e.find("65536x65536") != std::string::npos;
   }
   EXPECT_TRUE(size_error) << "a frame that cannot be fitted to the route's size is reported";
   EXPECT_TRUE(encoding_error) << "an unreadable encoding is reported";
+  EXPECT_TRUE(forged_error) << "a header that claims more pixels than it carries is reported";
   ASSERT_TRUE(Call("retrace_node/stop_teach", &message)) << message;
   nlohmann::json inspected;
   ASSERT_TRUE(RunCli("inspect " + route + " --json", folder_, &inspected));

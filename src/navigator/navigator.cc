@@ -4,6 +4,7 @@
 #include <cmath>
 #include <mutex>
 
+#include "retrace/core/angles.h"
 #include "retrace/navigator/navigator_options.h"
 
 namespace retrace {
@@ -71,6 +72,14 @@ Status NavigatorOptions::Check() const {
   return Status::Ok();
 }
 
+// Plausibility bounds. A heading is any angle (it is wrapped), but beyond
+// ten turns it is a corrupt reading, not an angle; altitudes beyond 10 km
+// either way are no small drone's; stamps beyond 1e10 s (the year 2286) or
+// negative beyond that are not times.
+constexpr double kMaxHeadingMagnitudeDeg = 3600;
+constexpr double kMaxAltitudeMagnitudeM = 10000;
+constexpr double kMaxStampS = 1e10;
+
 // The newest heading and altitude with their stamps, behind a lock of their
 // own so that sensor callbacks never wait behind a frame.
 class TelemetryLatch {
@@ -84,12 +93,13 @@ class TelemetryLatch {
     std::lock_guard lock(mutex_);
     altitude_ = {altitude_m, stamp_s};
   }
-  // The telemetry for a frame taken at stamp_s, or why there is none.
+  // The telemetry for a frame taken at stamp_s, or why there is none. The
+  // heading comes back wrapped into [0, 360).
   Status At(double stamp_s, Telemetry* telemetry) const {
     std::lock_guard lock(mutex_);
-    Status status = CheckReading("heading", heading_, stamp_s);
-    if (status.ok()) status = CheckReading("altitude", altitude_, stamp_s);
-    *telemetry = {stamp_s, heading_.value, altitude_.value};
+    Status status = CheckReading("heading", heading_, stamp_s, kMaxHeadingMagnitudeDeg);
+    if (status.ok()) status = CheckReading("altitude", altitude_, stamp_s, kMaxAltitudeMagnitudeM);
+    *telemetry = {stamp_s, status.ok() ? WrapDegrees360(heading_.value) : heading_.value, altitude_.value};
     return status;
   }
 
@@ -98,8 +108,12 @@ class TelemetryLatch {
     double value = 0;
     double stamp = -1;  // < 0: none yet
   };
-  Status CheckReading(const char* what, const Reading& reading, double stamp_s) const {
+  Status CheckReading(const char* what, const Reading& reading, double stamp_s, double max_magnitude) const {
     if (reading.stamp < 0) return Status::FailedPrecondition(std::string("no ") + what + " received yet");
+    if (!std::isfinite(reading.stamp) || std::abs(reading.stamp) > kMaxStampS) {
+      return Status::InvalidArgument(std::string("the ") + what + "'s stamp (" + std::to_string(reading.stamp) +
+                                     " s) is not a time");
+    }
     const double age = std::abs(stamp_s - reading.stamp);
     if (!(age <= max_age_s_)) {
       return Status::FailedPrecondition(std::string("the last ") + what + " is " + std::to_string(age) +
@@ -107,6 +121,11 @@ class TelemetryLatch {
     }
     if (!std::isfinite(reading.value)) {
       return Status::InvalidArgument(std::string("the ") + what + " is not a finite number");
+    }
+    if (std::abs(reading.value) > max_magnitude) {
+      return Status::InvalidArgument(std::string("the ") + what + " reads " + std::to_string(reading.value) +
+                                     ", beyond +-" + std::to_string(static_cast<int>(max_magnitude)) +
+                                     ": a broken sensor, not a reading");
     }
     return Status::Ok();
   }
@@ -264,13 +283,18 @@ FrameResult Navigator::OnFrame(const cv::Mat& image, double stamp_s) {
     result.state = impl.engine.state();
     result.segment = impl.engine.segment();
   }
-  if (!std::isfinite(stamp_s) || stamp_s <= impl.last_frame_stamp) {
+  if (!std::isfinite(stamp_s) || std::abs(stamp_s) > kMaxStampS) {
+    result.status = Status::InvalidArgument("the frame's stamp (" + std::to_string(stamp_s) +
+                                            " s) is not a time; frame dropped");
+  } else if (stamp_s <= impl.last_frame_stamp) {
     result.status = Status::InvalidArgument("frame stamps must increase (" + std::to_string(stamp_s) + " after " +
                                             std::to_string(impl.last_frame_stamp) + "); frame dropped");
   } else {
-    impl.last_frame_stamp = stamp_s;
     Telemetry telemetry;
     result.status = impl.latest.At(stamp_s, &telemetry);
+    // Only a frame with telemetry of its time moves the clock on: one with
+    // a forged or broken stamp far ahead must not block every frame after it.
+    if (result.status.ok()) impl.last_frame_stamp = stamp_s;
     if (result.status.ok()) {
       if (impl.mode == NavigatorMode::kTeaching) {
         impl.Teach(image, telemetry, &result);

@@ -142,11 +142,22 @@ TEST_F(NavigatorFlight, RepeatsToTheEndAndHoversOnEveryFrameItCannotUse) {
   navigator.OnAltitude(kAltitude, t + 6);
   expect_hover(navigator.OnFrame(Frame(2), t + 6), "heading is not a finite");
   navigator.OnTelemetry({t + 7, kHeading, kAltitude});
-  expect_hover(navigator.OnFrame(Frame(2), t + 5.5), "stamps must increase");
+  expect_hover(navigator.OnFrame(Frame(2), t - 1), "stamps must increase");  // before the last frame used
   expect_hover(navigator.OnFrame(Frame(2, {640, 60}), t + 7), "640x60");
   const FrameResult refused = navigator.OnFrame(cv::Mat(4, 4, CV_32F), t + 7.1);
   expect_hover(refused, "depth");
   EXPECT_EQ(refused.segment, 0) << "a refused frame still says where the engine is";
+  // Readings no sensor gives: refused with the reading named, never flown on.
+  navigator.OnTelemetry({t + 7.2, 1e300, kAltitude});
+  expect_hover(navigator.OnFrame(Frame(2), t + 7.2), "a broken sensor");
+  navigator.OnTelemetry({t + 7.3, kHeading, -1e300});
+  expect_hover(navigator.OnFrame(Frame(2), t + 7.3), "altitude reads");
+  expect_hover(navigator.OnFrame(Frame(2), 5e300), "not a time");
+  expect_hover(navigator.OnFrame(Frame(2), 4e9), "away from the frame");  // a clock 90 years ahead
+  navigator.OnTelemetry({t + 7.4, kHeading - 720, kAltitude});  // two turns below: the same heading
+  const FrameResult wrapped = navigator.OnFrame(Frame(2), t + 7.4);
+  EXPECT_TRUE(wrapped.status.ok()) << wrapped.status.ToString();
+  EXPECT_LT(std::abs(wrapped.command.yaw_rate_dps), 30) << "-630 degrees is read as 90";
   navigator.OnTelemetry({t + 8, kHeading, kAltitude});
   cv::Mat colour;
   cv::cvtColor(Frame(2), colour, cv::COLOR_GRAY2BGR);

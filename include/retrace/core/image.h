@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstdint>
 #include <string_view>
 
 #include <opencv2/core/mat.hpp>
@@ -7,6 +8,12 @@
 #include "retrace/core/status.h"
 
 namespace retrace {
+
+// The most pixels retrace decodes or accepts in one image: 50 MP, above an
+// 8K frame (33 MP) and any drone camera's stills, far below an image bomb
+// (a 60000 x 60000 header is 3.6 GP). Decoders check a declared size
+// against it before they allocate.
+inline constexpr std::int64_t kMaxImagePixels = 50'000'000;
 
 // Checks that `image` is something the feature engine can read: non-empty,
 // 8 bits per channel, 1, 3 or 4 channels (grey, BGR, BGRA), and at least
