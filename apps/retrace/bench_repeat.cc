@@ -73,48 +73,58 @@ Status WriteTiledRoute(const std::string& path, const RouteInfo& info, const std
 
 // Route open to the first localized frame, as a vehicle starts a repeat
 // from an unknown place: the navigator loads the route (its stored index
-// included) and localizes the first frame over the whole route.
+// included) and localizes frames over the whole route until one is placed
+// in a segment (at most 10 frames).
 struct StartTiming {
   Status status;
-  double ms = 0;
-  bool localized = false;
+  double first_frame_ms = 0;  // route open to the first frame's result
+  double localized_ms = -1;   // route open to the first localized frame; -1 = none in 10
+  int frames = 0;             // frames it took
 };
-StartTiming TimeStart(const std::string& route, const cv::Mat& frame) {
+StartTiming TimeStart(const std::string& route, const std::vector<cv::Mat>& frames) {
   StartTiming timing;
   const auto start = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count(); };
   Navigator navigator;
   timing.status = navigator.StartRepeat(route);
-  if (!timing.status.ok()) return timing;
-  navigator.OnTelemetry({0, 90, 1.5});
-  const FrameResult first = navigator.OnFrame(frame, 0);
-  timing.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  timing.status = first.status;
-  timing.localized = first.segment >= 0;
+  for (int i = 0; timing.status.ok() && i < std::min<int>(10, static_cast<int>(frames.size())); ++i) {
+    navigator.OnTelemetry({0.05 * i, 90, 1.5});
+    const FrameResult result = navigator.OnFrame(frames[i], 0.05 * i);
+    timing.status = result.status;
+    if (i == 0) timing.first_frame_ms = elapsed();
+    if (result.segment >= 0) {
+      timing.localized_ms = elapsed();
+      timing.frames = i + 1;
+      break;
+    }
+  }
   return timing;
 }
 
 // The first start of a route without a stored index (it is built and
 // stored then), and the median and range of three starts after it.
-Status MeasureStart(const std::string& route, const cv::Mat& frame, int size, nlohmann::json* out) {
-  StartTiming first = TimeStart(route, frame);
+Status MeasureStart(const std::string& route, const std::vector<cv::Mat>& frames, int size, nlohmann::json* out) {
+  const StartTiming first = TimeStart(route, frames);
   if (!first.status.ok()) return first.status;
-  std::vector<double> ms;
-  bool localized = true;
+  std::vector<double> ms, localized_ms;
+  int frames_needed = 0;
   for (int run = 0; run < 3; ++run) {
-    const StartTiming t = TimeStart(route, frame);
+    const StartTiming t = TimeStart(route, frames);
     if (!t.status.ok()) return t.status;
-    ms.push_back(t.ms);
-    localized = localized && t.localized;
+    ms.push_back(t.first_frame_ms);
+    localized_ms.push_back(t.localized_ms);
+    frames_needed = t.frames;
   }
+  const auto [low, high] = std::minmax_element(ms.begin(), ms.end());
   (*out)[fmt::format("start_ms_{}", size)] = Median(ms);
-  (*out)[fmt::format("start_ms_{}_range", size)] = {*std::min_element(ms.begin(), ms.end()),
-                                                     *std::max_element(ms.begin(), ms.end())};
-  (*out)[fmt::format("first_start_ms_{}", size)] = first.ms;
-  (*out)[fmt::format("start_localized_{}", size)] = localized;
-  std::cerr << fmt::format("start over {} keyframes: {:.1f} ms (range {:.1f}-{:.1f}); the first, building and "
-                           "storing the index: {:.0f} ms\n",
-                           size, Median(ms), *std::min_element(ms.begin(), ms.end()),
-                           *std::max_element(ms.begin(), ms.end()), first.ms);
+  (*out)[fmt::format("start_ms_{}_range", size)] = {*low, *high};
+  (*out)[fmt::format("start_localized_ms_{}", size)] = Median(localized_ms);
+  (*out)[fmt::format("start_localized_frames_{}", size)] = frames_needed;
+  (*out)[fmt::format("first_start_ms_{}", size)] = first.first_frame_ms;
+  std::cerr << fmt::format("start over {} keyframes: first frame's global localization {:.1f} ms after route open "
+                           "(range {:.1f}-{:.1f}), localized after {} frame(s) in {:.1f} ms; the first start (which "
+                           "builds and stores the index where the route has none): {:.0f} ms\n",
+                           size, Median(ms), *low, *high, frames_needed, Median(localized_ms), first.first_frame_ms);
   return Status::Ok();
 }
 
@@ -186,11 +196,11 @@ int RunRepeatBench(RepeatBenchArgs args) {
     KeyframeIndexData stored;
     if (!reader.ReadIndex(&stored).ok()) std::cerr << "note: the taught route stores no index\n";
   }
-  status = MeasureStart(route100, query_frames[0], 100, &out);
+  status = MeasureStart(route100, query_frames, 100, &out);
   if (status.ok() && !args.skip_10000) {
     const std::string route10000 = (work / "route10000.db").string();
     status = WriteTiledRoute(route10000, reader.info(), records, 10000);
-    if (status.ok()) status = MeasureStart(route10000, query_frames[0], 10000, &out);
+    if (status.ok()) status = MeasureStart(route10000, query_frames, 10000, &out);
     fs::remove(route10000);
   }
   if (!status.ok()) return Fail(status);

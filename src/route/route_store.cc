@@ -19,6 +19,10 @@ using internal::SqliteStatement;
 // 'RTRC': marks an SQLite file as a retrace route.
 constexpr std::int64_t kApplicationId = 0x52545243;
 
+// mean_intensity stands before the blobs: a column after a 40 KB blob lies
+// in its overflow pages, so reading every keyframe's metadata would read the
+// whole file (400 MB at 10 000 keyframes). An upgraded schema-1 file has it
+// last (ALTER TABLE appends), which only makes its start slower.
 constexpr const char* kSchema = R"sql(
 CREATE TABLE meta(key TEXT PRIMARY KEY NOT NULL, value TEXT NOT NULL) WITHOUT ROWID;
 CREATE TABLE keyframes(
@@ -26,9 +30,9 @@ CREATE TABLE keyframes(
   timestamp REAL NOT NULL,
   heading_deg REAL NOT NULL,
   altitude_m REAL NOT NULL,
+  mean_intensity REAL,
   features BLOB NOT NULL,
-  thumbnail BLOB,
-  mean_intensity REAL);
+  thumbnail BLOB);
 CREATE TABLE keyframe_index(
   id INTEGER PRIMARY KEY CHECK (id = 0),
   keyframes INTEGER NOT NULL,
