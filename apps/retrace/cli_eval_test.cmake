@@ -21,6 +21,15 @@ file(WRITE ${WORK}/bad-truth.txt "12 3\nnot numbers\n")
 file(MAKE_DIRECTORY ${WORK}/empty)
 expect_failure("empty folder" "holds no image files" eval localize --refs ${WORK}/empty --queries ${WORK}/empty)
 
+# eval heading --pairs: what is wrong with the file, named.
+file(WRITE ${WORK}/bad-pairs.txt "# REF QUERY dx dy\na.jpg b.jpg 12\n")
+expect_failure("short pairs line" "line 2: expected 'REF QUERY dx dy'" eval heading --pairs ${WORK}/bad-pairs.txt)
+expect_failure("missing pairs" "cannot open --pairs" eval heading --pairs ${WORK}/none.txt)
+expect_failure("pairs and folders" "drop --refs" eval heading --pairs ${WORK}/bad-pairs.txt --refs ${WORK})
+expect_failure("no pairs at all" "or --pairs FILE" eval heading --refs ${WORK})
+expect_failure("unknown matching" "--matching" eval heading --pairs ${WORK}/bad-pairs.txt --matching best)
+expect_failure("negative ratio" "ratio" eval heading --pairs ${WORK}/bad-pairs.txt --ratio -1)
+
 set(gardens ${DATA}/gardens-point)
 set(stromovka ${DATA}/stromovka-seasons)
 if(NOT EXISTS ${gardens}/day_right OR NOT EXISTS ${stromovka}/summer)
@@ -111,6 +120,16 @@ endif()
 expect_failure("unknown detector" "detector"
   eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
   --truth ${stromovka}/winter-displacements.txt --detector harris)
+
+# A pairs file (planetarium-months lists 330 month pairs): its first 5.
+if(EXISTS ${DATA}/planetarium-months/pairs.txt)
+  run_json(pairs eval heading --pairs ${DATA}/planetarium-months/pairs.txt --first 5 --no-peers --json)
+  expect_rate("${pairs}" error_rate)
+  string(JSON pairs_count GET "${pairs}" pairs)
+  if(NOT pairs_count EQUAL 5)
+    message(FATAL_ERROR "eval heading --pairs --first 5 scored ${pairs_count} pairs")
+  endif()
+endif()
 
 # Feature votes fused with the whole-image cue, which is also scored alone.
 run_json(fused eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter

@@ -38,6 +38,7 @@ struct HeadingArgs {
   std::string refs;
   std::string queries;
   std::string truth;
+  std::string pairs;  // instead of refs / queries / truth: lines "REF QUERY dx dy"
   std::string report;
   ShiftVoteOptions vote;
   std::string matching = HeadingMatchingName(ShiftVoteOptions{}.matching);  // parsed into vote.matching
@@ -111,18 +112,62 @@ Status ReadTruth(const std::string& path, std::vector<double>* dx) {
   return Status::Ok();
 }
 
+// A pairs file: one "REF QUERY dx dy" per line, the paths relative to the
+// file's folder (planetarium-months/pairs.txt); '#' starts a comment.
+Status ReadPairs(const std::string& path, std::vector<std::string>* refs, std::vector<std::string>* queries,
+                 std::vector<double>* dx) {
+  std::ifstream in(path);
+  if (!in) return Status::NotFound("cannot open --pairs " + path);
+  const std::filesystem::path folder = std::filesystem::path(path).parent_path();
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    const std::size_t hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::istringstream fields(line);
+    std::string ref, query, rest;
+    double x = 0, y = 0;
+    if (!(fields >> ref >> query >> x >> y) || !std::isfinite(x) || !std::isfinite(y) || (fields >> rest)) {
+      return Status::CorruptData(fmt::format("{} line {}: expected 'REF QUERY dx dy', got '{}'", path, number, line));
+    }
+    refs->push_back((folder / ref).string());
+    queries->push_back((folder / query).string());
+    dx->push_back(x);
+  }
+  if (dx->empty()) return Status::CorruptData(path + " lists no pairs");
+  return Status::Ok();
+}
+
+// The pairs to score: a pairs file, or a folder of references and one of
+// queries in the same order with a displacement file.
+Status ReadHeadingPairs(const HeadingArgs& args, std::vector<std::string>* refs, std::vector<std::string>* queries,
+                        std::vector<double>* truth) {
+  if (!args.pairs.empty()) {
+    if (!args.refs.empty() || !args.queries.empty() || !args.truth.empty()) {
+      return Status::InvalidArgument("--pairs lists the images and their shifts; drop --refs, --queries and --truth");
+    }
+    return ReadPairs(args.pairs, refs, queries, truth);
+  }
+  if (args.refs.empty() || args.queries.empty() || args.truth.empty()) {
+    return Status::InvalidArgument("give --refs, --queries and --truth, or --pairs FILE");
+  }
+  Status status = ListImages(args.refs, refs);
+  if (!status.ok()) return status.WithContext("--refs");
+  status = ListImages(args.queries, queries);
+  if (!status.ok()) return status.WithContext("--queries");
+  return ReadTruth(args.truth, truth);
+}
+
 int RunHeading(HeadingArgs args) {
   if (!ParseHeadingMatching(args.matching, &args.vote.matching)) {
     return Fail("--matching must be ratio, symmetric, mutual or mutual-ratio, not '" + args.matching + "'");
   }
   if (Status checked = args.vote.Check(); !checked.ok()) return Fail(checked);
   std::vector<std::string> refs, queries;
-  Status status = ListImages(args.refs, &refs);
-  if (!status.ok()) return Fail(status.WithContext("--refs"));
-  status = ListImages(args.queries, &queries);
-  if (!status.ok()) return Fail(status.WithContext("--queries"));
   std::vector<double> truth;
-  status = ReadTruth(args.truth, &truth);
+  Status status = ReadHeadingPairs(args, &refs, &queries, &truth);
   if (!status.ok()) return Fail(status);
   std::size_t count = std::min({refs.size(), queries.size(), truth.size()});
   if (args.first > 0) count = std::min<std::size_t>(count, args.first);
@@ -406,9 +451,11 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
   auto args = std::make_shared<HeadingArgs>();
   CLI::App* cmd = eval.add_subcommand(
       "heading", "Heading registration between two seasons (Krajnik et al. protocol)");
-  cmd->add_option("--refs", args->refs, "Folder of reference images")->required();
-  cmd->add_option("--queries", args->queries, "Folder of query images, same order")->required();
-  cmd->add_option("--truth", args->truth, "Text file, line i = 'dx dy' of pair i")->required();
+  cmd->add_option("--refs", args->refs, "Folder of reference images");
+  cmd->add_option("--queries", args->queries, "Folder of query images, same order");
+  cmd->add_option("--truth", args->truth, "Text file, line i = 'dx dy' of pair i");
+  cmd->add_option("--pairs", args->pairs,
+                  "Instead of the three above: lines 'REF QUERY dx dy', paths relative to the file");
   cmd->add_option("--features", args->features, "Features per image (all detectors)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
