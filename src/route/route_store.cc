@@ -427,6 +427,8 @@ struct RouteReader::Impl {
   int version = 0;
 
   Status CheckIndex(int index) const;
+  // One column of keyframe `index`, stepped to its row.
+  Status SelectColumn(int index, const char* column, SqliteStatement* select) const;
   Status DecodeChecked(int index, std::span<const std::uint8_t> blob, FeatureSet* features) const;
 };
 
@@ -496,6 +498,16 @@ Status RouteReader::Impl::CheckIndex(int index) const {
   return Status::Ok();
 }
 
+Status RouteReader::Impl::SelectColumn(int index, const char* column, SqliteStatement* select) const {
+  Status status = CheckIndex(index);
+  if (!status.ok()) return status;
+  status = select->Prepare(db, std::string("SELECT ") + column + " FROM keyframes WHERE idx = ?");
+  if (!status.ok()) return status;
+  select->Bind(1, static_cast<std::int64_t>(index));
+  if (select->Step() != SQLITE_ROW) return db.Error("cannot read keyframe " + std::to_string(index));
+  return Status::Ok();
+}
+
 Status RouteReader::Impl::DecodeChecked(int index, std::span<const std::uint8_t> blob, FeatureSet* features) const {
   Status status = internal::DecodeFeatures(blob, features);
   if (!status.ok()) return status.WithContext("keyframe " + std::to_string(index));
@@ -507,13 +519,9 @@ Status RouteReader::Impl::DecodeChecked(int index, std::span<const std::uint8_t>
 
 Status RouteReader::ReadFeatures(int index, FeatureSet* features) const {
   *features = FeatureSet{};
-  Status status = impl_->CheckIndex(index);
-  if (!status.ok()) return status;
   SqliteStatement select;
-  status = select.Prepare(impl_->db, "SELECT features FROM keyframes WHERE idx = ?");
+  Status status = impl_->SelectColumn(index, "features", &select);
   if (!status.ok()) return status;
-  select.Bind(1, static_cast<std::int64_t>(index));
-  if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot read keyframe " + std::to_string(index));
   status = impl_->DecodeChecked(index, select.ColumnBlob(0), features);
   if (!status.ok()) *features = FeatureSet{};  // never half a keyframe
   return status;
@@ -580,13 +588,9 @@ Status RouteReader::ReadAllMeta(std::vector<KeyframeMeta>* meta) const {
 
 Status RouteReader::ReadThumbnail(int index, std::vector<std::uint8_t>* jpeg) const {
   jpeg->clear();
-  Status status = impl_->CheckIndex(index);
-  if (!status.ok()) return status;
   SqliteStatement select;
-  status = select.Prepare(impl_->db, "SELECT thumbnail FROM keyframes WHERE idx = ?");
+  Status status = impl_->SelectColumn(index, "thumbnail", &select);
   if (!status.ok()) return status;
-  select.Bind(1, static_cast<std::int64_t>(index));
-  if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot read keyframe " + std::to_string(index));
   const auto blob = select.ColumnBlob(0);
   jpeg->assign(blob.begin(), blob.end());
   return Status::Ok();
