@@ -95,7 +95,7 @@ class RosGraph : public ::testing::Test {
     return trigger.response.success;
   }
 
-  void FlyTheShortRoute(const std::string& teach_args, const std::vector<std::string>& sim_node_args);
+  void FlyTheShortRoute(const std::string& teach_args, const std::vector<std::string>& sim_node_args, int deadline_s);
 
   std::string folder_;
   sim::World world_;
@@ -114,7 +114,8 @@ double SameHorizontalViewFov(int width, int height) {
 // Teaches the short route with `retrace sim teach` (teach_args), then
 // repeats it through ROS: sim node -> topics -> retrace_node -> cmd_vel ->
 // sim node, the sim node started with `sim_node_args`.
-void RosGraph::FlyTheShortRoute(const std::string& teach_args, const std::vector<std::string>& sim_node_args) {
+void RosGraph::FlyTheShortRoute(const std::string& teach_args, const std::vector<std::string>& sim_node_args,
+                                int deadline_s) {
   const std::string world_file = folder_ + "/world.json";
   nlohmann::json world = {{"route", nlohmann::json::array()}};
   for (const sim::Vec3& w : kShortRoute) world["route"].push_back({w.x, w.y, w.z});
@@ -150,7 +151,7 @@ void RosGraph::FlyTheShortRoute(const std::string& teach_args, const std::vector
   ASSERT_TRUE(sim_node.Start(sim_command, folder_ + "/sim_node.log"));
   ASSERT_TRUE(retrace_node.Start({RETRACE_NODE, "_route:=" + route, "_mode:=repeat", "_cruise_speed:=1.0"},
                                  folder_ + "/retrace_node.log"));
-  const auto deadline = Clock::now() + std::chrono::seconds(150);
+  const auto deadline = Clock::now() + std::chrono::seconds(deadline_s);
   while (Clock::now() < deadline && (states.empty() || states.back() != "finished")) {
     ros::spinOnce();
     ASSERT_TRUE(sim_node.running()) << "the sim node died; see " << folder_ << "/sim_node.log";
@@ -169,13 +170,17 @@ void RosGraph::FlyTheShortRoute(const std::string& teach_args, const std::vector
   sim_node.Stop();
 }
 
-TEST_F(RosGraph, TheSimulatorFliesTheShortRouteThroughRosTopics) { FlyTheShortRoute("", {}); }
+TEST_F(RosGraph, TheSimulatorFliesTheShortRouteThroughRosTopics) { FlyTheShortRoute("", {}, 150); }
 
 TEST_F(RosGraph, ARouteTaughtAt640x480FliesFromA1280x720CameraTopic) {
   // The navigator brings every frame to the route's camera size; the 16:9
   // camera has the taught camera's horizontal view (FrameFit::kMatchWidth).
+  // llvmpipe renders 1280x720 at a quarter of the default's rate, and the
+  // simulated clock runs slower than the wall's when a frame is late: the
+  // same flight takes up to twice as long on a loaded 2-core machine.
   FlyTheShortRoute("--camera-width 640 --camera-height 480",
-                   {"_width:=1280", "_height:=720", "_diagonal_fov:=" + std::to_string(SameHorizontalViewFov(1280, 720))});
+                   {"_width:=1280", "_height:=720", "_diagonal_fov:=" + std::to_string(SameHorizontalViewFov(1280, 720))},
+                   300);
 }
 
 TEST_F(RosGraph, ServicesAndBadInputAnswerWithMessagesNotCrashes) {
