@@ -6,3 +6,8 @@ add_executable(localization_bench localization_bench.cc ../src/testing/synthetic
 target_include_directories(localization_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(localization_bench PRIVATE retrace::localization benchmark::benchmark
   retrace_build_settings)
+
+add_executable(heading_bench heading_bench.cc ../src/testing/test_data.cc)
+target_include_directories(heading_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(heading_bench PRIVATE retrace::heading benchmark::benchmark opencv_imgproc opencv_imgcodecs
+  retrace_build_settings)

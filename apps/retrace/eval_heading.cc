@@ -25,6 +25,7 @@
 #include "apps/retrace/eval_command.h"
 #include "apps/retrace/eval_heading_grief.h"
 #include "retrace/heading/grief_training.h"
+#include "retrace/heading/heading_cue.h"
 #include "retrace/heading/heading_registration.h"
 #include "apps/retrace/plots.h"
 #include "retrace/features/feature_extractor.h"
@@ -43,6 +44,9 @@ struct HeadingArgs {
   ShiftVoteOptions vote;
   std::string matching = HeadingMatchingName(ShiftVoteOptions{}.matching);  // parsed into vote.matching
   ImageShiftOptions image_shift;  // the whole-image cue fused in with vote.image_weight
+  // The cue from the reference's stored form (what a route keeps of a
+  // keyframe, heading_cue.h) instead of from the reference image.
+  bool stored_cue = false;
   int features = 1600;
   std::string detector = "fast-hessian";  // or "star"
   double threshold = 100;  // Hessian threshold: low enough to reach `features`
@@ -75,6 +79,19 @@ using Extract = std::function<Status(const cv::Mat&, std::vector<Detected>*)>;
 Status DetectOurs(bool star, StarDetector& star_detector, FastHessianDetector& fast_hessian, const cv::Mat& image,
                   const IntegralImage& integral, std::vector<Keypoint>* keypoints) {
   return star ? star_detector.Detect(image, keypoints).status : fast_hessian.Detect(integral, keypoints).status;
+}
+
+// The whole-image cue as a repeat computes it: the reference encoded as a
+// route stores a keyframe's cue, decoded, and compared with the query's.
+Status StoredCueCurve(const cv::Mat& ref, const cv::Mat& query, const ImageShiftOptions& options, ShiftCurve* curve) {
+  ImageCue keyframe, frame;
+  std::vector<std::uint8_t> stored;
+  Status status = MakeImageCue(ref, options, &keyframe);
+  if (status.ok()) status = EncodeImageCue(keyframe, options, &stored);
+  if (status.ok()) status = DecodeImageCue(stored, options, &keyframe);
+  if (status.ok()) status = MakeImageCue(query, options, &frame);
+  if (status.ok()) status = CompareImageCues(keyframe, frame, options, curve);
+  return status;
 }
 
 struct Tally {
@@ -274,7 +291,8 @@ int RunHeading(HeadingArgs args) {
       ShiftCurve curve;
       bool image_wrong = false;
       if (fuse_image) {
-        status = ComputeShiftCurve(ref, query, args.image_shift, &curve);
+        status = args.stored_cue ? StoredCueCurve(ref, query, args.image_shift, &curve)
+                                 : ComputeShiftCurve(ref, query, args.image_shift, &curve);
         if (!status.ok()) return Fail(status.WithContext(refs[i]));
         const double peak = curve.Peak();
         const double error = std::abs(peak - truth[i]);
@@ -499,6 +517,9 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
                   "Weight of the sky-profile correlation inside the whole-image cue")
       ->check(CLI::Range(0.0, 100.0))
       ->capture_default_str();
+  cmd->add_flag("--stored-cue", args->stored_cue,
+                "Compute the whole-image cue from the reference's stored form (quantized, as a route keeps "
+                "it for each keyframe) instead of from the reference image");
   cmd->add_option("--patterns", args->patterns,
                   "BRIEF patterns per image: the committed one and N - 1 random ones, each matched on its "
                   "own, their votes pooled (1 = the protocol)")

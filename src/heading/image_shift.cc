@@ -3,13 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <string>
 
 #include <opencv2/imgproc.hpp>
 
-#include "retrace/heading/orientation_shift.h"
 #include "retrace/core/image.h"
+#include "retrace/heading/heading_cue.h"
+#include "src/heading/cue_internal.h"
 
 namespace retrace {
 
@@ -76,34 +76,6 @@ namespace {
 
 std::string SizeText(const cv::Mat& image) { return std::to_string(image.cols) + "x" + std::to_string(image.rows); }
 
-// Shortest decimal form ("0.25", not "0.250000").
-std::string Number(double value) {
-  std::ostringstream out;
-  out << value;
-  return out.str();
-}
-
-// Pearson correlation of b's profile with a's moved by `shift` columns, over
-// their overlap; 0 when that is under half the width or either is flat (no
-// sky, or sky everywhere: no evidence either way).
-double ProfileCorrelation(const std::vector<double>& a, const std::vector<double>& b, int shift) {
-  const int width = static_cast<int>(a.size());
-  double sa = 0, sb = 0, sab = 0, saa = 0, sbb = 0;
-  int n = 0;
-  for (int x = std::max(0, shift); x < std::min(width, width + shift); ++x) {
-    const double u = a[static_cast<std::size_t>(x - shift)], v = b[static_cast<std::size_t>(x)];
-    sa += u;
-    sb += v;
-    sab += u * v;
-    saa += u * u;
-    sbb += v * v;
-    ++n;
-  }
-  if (2 * n < width) return 0;
-  const double covariance = sab - sa * sb / n, va = saa - sa * sa / n, vb = sbb - sb * sb / n;
-  return va > 1e-9 && vb > 1e-9 ? covariance / std::sqrt(va * vb) : 0;
-}
-
 }  // namespace
 
 Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOptions& options, ShiftCurve* out) {
@@ -116,51 +88,27 @@ Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOpt
     return Status::InvalidArgument("image shift: the images differ in size (" + SizeText(a) + " vs " + SizeText(b) +
                                    ")");
   }
-  cv::Mat buffer_a, buffer_b, small_a, small_b;
-  const cv::Mat& gray_a = AsGray8(a, &buffer_a);
-  const cv::Mat& gray_b = AsGray8(b, &buffer_b);
-  cv::resize(gray_a, small_a, {}, options.scale, options.scale, cv::INTER_AREA);
-  cv::resize(gray_b, small_b, {}, options.scale, options.scale, cv::INTER_AREA);
-  const int width = static_cast<int>(small_b.cols * options.template_width);
-  const int height = static_cast<int>(small_b.rows * options.template_height);
-  if (width < 4 || height < 4) {
-    return Status::InvalidArgument("image shift: " + SizeText(a) + " is too small for a template at scale " +
-                                   Number(options.scale));
-  }
-  const cv::Rect centre((small_b.cols - width) / 2, (small_b.rows - height) / 2, width, height);
-  // The template's placements give every term its grid of shifts, whether
-  // or not its NCC is wanted.
-  cv::Mat correlation;
-  if (options.ncc_weight > 0) cv::matchTemplate(small_a, small_b(centre), correlation, cv::TM_CCOEFF_NORMED);
-  // Column c places the template's left edge at x = c in a: the scene
-  // moved by centre.x - c (scaled) from a to b. Ascending dx = descending c.
-  for (int c = small_a.cols - width; c >= 0; --c) {
-    double best = 0;
-    for (int r = 0; r < correlation.rows; ++r) best = std::max(best, static_cast<double>(correlation.at<float>(r, c)));
-    out->dx.push_back((centre.x - c) / options.scale);
-    out->score.push_back(options.ncc_weight * (std::isfinite(best) ? best : 0.0));
-  }
-  if (options.orientation_weight > 0) {
-    cv::Mat half_a, half_b;
-    cv::resize(gray_a, half_a, {}, options.orientation_scale, options.orientation_scale, cv::INTER_AREA);
-    cv::resize(gray_b, half_b, {}, options.orientation_scale, options.orientation_scale, cv::INTER_AREA);
-    const ShiftCurve orientation = OrientationShiftCurve(ComputeOrientationGrid(half_a, options),
-                                                         ComputeOrientationGrid(half_b, options), options);
-    if (orientation.empty()) {
-      return Status::InvalidArgument("image shift: " + SizeText(a) + " is too small for orientation cells of " +
-                                     std::to_string(options.orientation_cell) + " px at scale " +
-                                     Number(options.orientation_scale));
-    }
-    for (std::size_t k = 0; k < out->dx.size(); ++k) out->score[k] += options.orientation_weight * orientation.At(out->dx[k]);
-  }
-  if (options.sky_weight > 0) {
-    const std::vector<double> sky_a = SkyColumnProfile(small_a, options), sky_b = SkyColumnProfile(small_b, options);
+  ImageCue cue_a, cue_b;
+  cv::Mat small_a, small_b;
+  if (Status status = internal::MakeCueOfAnyImage(a, options, &cue_a, &small_a); !status.ok()) return status;
+  if (Status status = internal::MakeCueOfAnyImage(b, options, &cue_b, &small_b); !status.ok()) return status;
+  *out = TemplateShifts(cue_b.small_width, cue_b.small_height, options);
+  if (options.ncc_weight > 0) {
+    const int width = static_cast<int>(small_b.cols * options.template_width);
+    const int height = static_cast<int>(small_b.rows * options.template_height);
+    const cv::Rect centre((small_b.cols - width) / 2, (small_b.rows - height) / 2, width, height);
+    cv::Mat correlation;
+    cv::matchTemplate(small_a, small_b(centre), correlation, cv::TM_CCOEFF_NORMED);
+    // Column c places the template's left edge at x = c in a: shift k of
+    // the ascending dx is column cols - 1 - k.
     for (std::size_t k = 0; k < out->dx.size(); ++k) {
-      const int shift = static_cast<int>(std::lround(out->dx[k] * options.scale));
-      out->score[k] += options.sky_weight * std::max(0.0, ProfileCorrelation(sky_a, sky_b, shift));
+      const int c = correlation.cols - 1 - static_cast<int>(k);
+      double best = 0;
+      for (int r = 0; r < correlation.rows; ++r) best = std::max(best, static_cast<double>(correlation.at<float>(r, c)));
+      out->score[k] = options.ncc_weight * (std::isfinite(best) ? best : 0.0);
     }
   }
-  return Status::Ok();
+  return AddCueTerms(cue_a, cue_b, options, out);
 }
 
 }  // namespace retrace
