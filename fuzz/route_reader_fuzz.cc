@@ -1,6 +1,6 @@
 // libFuzzer target for everything that reads a route file: the keyframe
-// feature codec and the stored index's word lists (fed the bytes
-// directly), and the whole reader (the bytes written to a file and opened
+// feature codec, the stored index's word lists and the heading cue codec
+// (fed the bytes directly), and the whole reader (the bytes written to a file and opened
 // as a route: every keyframe, the metadata query, the stored index, which
 // is then restored). Bad bytes must give a Status, never a crash, a hang or
 // an out-of-bounds read.
@@ -13,14 +13,23 @@
 #include <string>
 #include <vector>
 
+#include "retrace/heading/heading_cue.h"
 #include "retrace/route/route_store.h"
 #include "src/route/feature_codec.h"
 #include "src/route/index_codec.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  // First byte chooses the target, so one corpus covers all three.
+  // First byte chooses the target, so one corpus covers all four.
   const std::span<const std::uint8_t> bytes(data + 1, size - 1);
+  if (data[0] % 8 == 2) {
+    retrace::ImageCue cue;
+    if (retrace::DecodeImageCue(bytes, retrace::ImageShiftOptions{}, &cue).ok()) {
+      retrace::ShiftCurve curve;
+      (void)retrace::CompareImageCues(cue, cue, retrace::ImageShiftOptions{}, &curve);
+    }
+    return 0;
+  }
   if (data[0] % 4 == 3) {
     std::vector<std::vector<std::uint16_t>> words;
     (void)retrace::internal::DecodeKeyframeWords(bytes, data[0] >> 2, &words);
@@ -44,6 +53,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (int k = 0; k < reader.keyframes() && k < 64; ++k) {
       retrace::KeyframeRecord keyframe;
       (void)reader.Read(k, &keyframe);
+      retrace::ImageCue cue;
+      if (!keyframe.heading_cue.empty()) (void)retrace::DecodeImageCue(keyframe.heading_cue, {}, &cue);
     }
     std::vector<retrace::KeyframeMeta> meta;
     (void)reader.ReadAllMeta(&meta);

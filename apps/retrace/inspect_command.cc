@@ -111,6 +111,12 @@ int RunInspect(const InspectArgs& args) {
                             : stored.code() == StatusCode::kNotFound ? std::string("none")
                                                                      : "unusable: " + stored.message();
   }
+  {
+    int cues = 0;
+    status = reader.CountHeadingCues(&cues);
+    if (!status.ok()) return Fail(status);
+    out["heading_cues"] = cues;
+  }
   nlohmann::json list = nlohmann::json::array();
   for (const KeyframeRecord& k : keyframes) {
     list.push_back({{"index", k.index}, {"timestamp", k.timestamp}, {"heading_deg", k.heading_deg},
@@ -130,14 +136,14 @@ int RunInspect(const InspectArgs& args) {
       "{}\n  {} keyframes ({} segments) over {:.1f} s, taught {} at {}x{}\n"
       "  features per keyframe: min {}, median {}, max {}\n  altitude {:.2f} ... {:.2f} m\n"
       "  {} bytes ({:.1f} KB per keyframe); detector threshold {}, {} octaves, BRIEF kernel {}, {} pattern\n"
-      "  route schema {}; keyframe index: {}\n",
+      "  route schema {}; keyframe index: {}; heading cues: {} of {} keyframes\n",
       args.route, n, std::max(0, n - 1), duration, info.created, info.image_width, info.image_height,
       out["features_min"].get<int>(), out["features_median"].get<int>(), out["features_max"].get<int>(),
       out["altitude_min_m"].get<double>(), out["altitude_max_m"].get<double>(), bytes,
       out["bytes_per_keyframe"].get<double>() / 1024, info.extractor.detector.hessian_threshold,
       info.extractor.detector.octaves, info.extractor.descriptor.kernel_size,
       info.extractor.descriptor.pattern ? "custom" : "default", reader.schema_version(),
-      out["keyframe_index"].get<std::string>());
+      out["keyframe_index"].get<std::string>(), out["heading_cues"].get<int>(), n);
   std::cout << "  keyframe  time(s)  heading  altitude  features\n";
   for (const KeyframeRecord& k : keyframes) {
     std::cout << fmt::format("  {:8}  {:7.2f}  {:7.1f}  {:8.2f}  {:8}\n", k.index, k.timestamp, k.heading_deg,

@@ -69,7 +69,51 @@ Status LoadIndex(const RouteReader& reader, const std::string& path, const Route
   return Status::Ok();
 }
 
+// The cues are read when a repeat needs one; only their count is read here.
+Status AttachHeadingCues(const std::shared_ptr<RouteReader>& reader, const std::string& path, LoadedRoute* route) {
+  int stored = 0;
+  Status status = reader->CountHeadingCues(&stored);
+  if (!status.ok()) return status;
+  if (stored == 0) {
+    route->notes.push_back("the route stores no heading cues (taught before route schema 3, or without them): "
+                           "its repeats steer by features and sensors alone");
+    return Status::Ok();
+  }
+  if (stored < route->size()) {
+    route->notes.push_back(std::to_string(route->size() - stored) + " of " + std::to_string(route->size()) +
+                           " keyframes have no heading cue");
+  }
+  route->heading_cues = RouteHeadingCues(stored, [reader, path](int k, std::vector<std::uint8_t>* bytes) {
+    return reader->ReadHeadingCue(k, bytes).WithContext(path);
+  });
+  return Status::Ok();
+}
+
 }  // namespace
+
+Status RouteHeadingCues::Get(int keyframe, const ImageShiftOptions& options, const ImageCue** cue) const {
+  *cue = nullptr;
+  if (!SameCueLayout(options, cached_options_)) {
+    cached_.clear();
+    cached_options_ = options;
+  }
+  for (const auto& [k, cached] : cached_) {
+    if (k == keyframe) {
+      *cue = &cached;
+      return Status::Ok();
+    }
+  }
+  if (!available()) return Status::NotFound("the route stores no heading cues");
+  std::vector<std::uint8_t> bytes;
+  Status status = reader_(keyframe, &bytes);
+  ImageCue decoded;
+  if (status.ok()) status = DecodeImageCue(bytes, options, &decoded);
+  if (!status.ok()) return status.WithContext("keyframe " + std::to_string(keyframe));
+  if (cached_.size() >= kCached) cached_.pop_back();
+  cached_.emplace_front(keyframe, std::move(decoded));
+  *cue = &cached_.front().second;
+  return Status::Ok();
+}
 
 Status RouteLoadOptions::Check() const {
   if (cache_keyframes != 0 && cache_keyframes < 4) {
@@ -97,6 +141,7 @@ Status LoadRoute(const std::string& path, LoadedRoute* route, const RouteLoadOpt
   if (status.ok() && reader->schema_version() < 2) status = ThumbnailMeans(*reader, &route->meta);
   if (status.ok()) status = LoadFeatures(reader, path, options, route);
   if (status.ok() && options.build_index) status = LoadIndex(*reader, path, options, route);
+  if (status.ok()) status = AttachHeadingCues(reader, path, route);
   return status.WithContext(path);
 }
 

@@ -9,6 +9,7 @@
 #include <sqlite3.h>
 
 #include "retrace/core/jpeg.h"
+#include "retrace/heading/heading_cue.h"
 #include "retrace/route/teach_recorder.h"
 #include "src/route/index_codec.h"
 #include "src/testing/synthetic_flight.h"
@@ -170,8 +171,10 @@ TEST_F(TaughtRoute, ARouteOfSchema1IsUpgradedAtItsFirstLoad) {
   }
   LoadedRoute first;
   ASSERT_TRUE(LoadRoute(path_, &first, Load()).ok());
-  ASSERT_EQ(first.notes.size(), 1u);
+  ASSERT_EQ(first.notes.size(), 2u);
   EXPECT_NE(first.notes[0].find("stored it in the route"), std::string::npos) << first.notes[0];
+  EXPECT_NE(first.notes[1].find("no heading cues"), std::string::npos) << first.notes[1];
+  EXPECT_FALSE(first.heading_cues.available()) << "a schema-1 route has none, though the table is still there";
   for (std::size_t k = 0; k < first.meta.size(); ++k) {
     EXPECT_DOUBLE_EQ(first.meta[k].mean_intensity, before.meta[k].mean_intensity)
         << "keyframe " << k << ": the thumbnail's brightness, as stored at teach";
@@ -181,11 +184,72 @@ TEST_F(TaughtRoute, ARouteOfSchema1IsUpgradedAtItsFirstLoad) {
   EXPECT_EQ(upgraded.schema_version(), 2);
   LoadedRoute second;
   ASSERT_TRUE(LoadRoute(path_, &second, Load()).ok());
-  EXPECT_TRUE(second.notes.empty()) << "the second start restores what the first stored";
+  ASSERT_EQ(second.notes.size(), 1u) << "the second start restores what the first stored";
+  EXPECT_NE(second.notes[0].find("no heading cues"), std::string::npos) << second.notes[0];
   for (std::size_t k = 0; k < second.meta.size(); ++k) {
     EXPECT_DOUBLE_EQ(second.meta[k].mean_intensity, before.meta[k].mean_intensity);
   }
   EXPECT_EQ(Scores(second.index), Scores(before.index));
+}
+
+TEST_F(TaughtRoute, EveryKeyframeStoresItsHeadingCue) {
+  LoadedRoute route;
+  ASSERT_TRUE(LoadRoute(path_, &route, Load()).ok());
+  ASSERT_TRUE(route.heading_cues.available());
+  EXPECT_EQ(route.heading_cues.stored(), route.size());
+  const ImageShiftOptions options;
+  for (int k = 0; k < route.size(); ++k) {
+    const ImageCue* cue = nullptr;
+    ASSERT_TRUE(route.heading_cues.Get(k, options, &cue).ok()) << "keyframe " << k;
+    EXPECT_EQ(cue->image_width, 640);
+    EXPECT_EQ(cue->image_height, 480);
+  }
+  // The first frame is the first keyframe: its stored cue finds it unmoved,
+  // and its sky profile is stored exactly.
+  const cv::Mat first = testing::FlightFrame(testing::LoadOpenCvSample("graf1.png"), 0, {640, 480});
+  ImageCue frame;
+  ASSERT_TRUE(MakeImageCue(first, options, &frame).ok());
+  const ImageCue* stored = nullptr;
+  ASSERT_TRUE(route.heading_cues.Get(0, options, &stored).ok());
+  EXPECT_EQ(stored->sky, frame.sky);
+  ShiftCurve curve;
+  ASSERT_TRUE(CompareImageCues(*stored, frame, options, &curve).ok());
+  EXPECT_NEAR(curve.Peak(), 0, 8.5);
+  EXPECT_GT(curve.At(curve.Peak()), 0.9);
+
+  ImageShiftOptions other = options;
+  other.orientation_bins = 12;
+  EXPECT_EQ(route.heading_cues.Get(1, other, &stored).code(), StatusCode::kFailedPrecondition);
+  Sql("UPDATE keyframe_cues SET cue = substr(cue, 1, 100) WHERE idx = 2");
+  LoadedRoute damaged;
+  ASSERT_TRUE(LoadRoute(path_, &damaged, Load()).ok());
+  const Status status = damaged.heading_cues.Get(2, options, &stored);
+  EXPECT_EQ(status.code(), StatusCode::kCorruptData);
+  EXPECT_NE(status.message().find("keyframe 2"), std::string::npos) << status.message();
+  EXPECT_EQ(stored, nullptr);
+  EXPECT_TRUE(damaged.heading_cues.Get(3, options, &stored).ok()) << "one damaged cue spoils no other";
+}
+
+TEST(LoadRoute, ARouteTaughtWithoutHeadingCuesSaysSo) {
+  const cv::Mat scene = testing::LoadOpenCvSample("graf1.png");
+  if (scene.empty()) GTEST_SKIP() << testing::MissingSampleMessage("graf1.png");
+  const std::string path = (fs::temp_directory_path() / ("retrace_nocue_" + std::to_string(getpid()) + ".route")).string();
+  fs::remove(path);
+  TeachOptions options;
+  options.index = SmallIndex();
+  options.store_heading_cue = false;
+  TeachRecorder teach;
+  ASSERT_TRUE(teach.Start(path, options).ok());
+  for (int i = 0; i < 6; ++i) ASSERT_TRUE(teach.Offer(testing::FlightFrame(scene, i, {320, 240}), {0.1 * i, 0, 2}).status.ok());
+  ASSERT_TRUE(teach.Finish().ok());
+  LoadedRoute route;
+  RouteLoadOptions load;
+  load.index = SmallIndex();
+  ASSERT_TRUE(LoadRoute(path, &route, load).ok());
+  EXPECT_FALSE(route.heading_cues.available());
+  ASSERT_EQ(route.notes.size(), 1u);
+  EXPECT_NE(route.notes[0].find("no heading cues"), std::string::npos) << route.notes[0];
+  fs::remove(path);
 }
 
 TEST_F(TaughtRoute, ACorruptStoredIndexIsRefusedThenBuiltAgain) {

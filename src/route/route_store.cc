@@ -39,6 +39,7 @@ CREATE TABLE keyframe_index(
   options TEXT NOT NULL,
   vocabulary BLOB NOT NULL,
   words BLOB NOT NULL);
+CREATE TABLE keyframe_cues(idx INTEGER PRIMARY KEY, cue BLOB NOT NULL);
 )sql";
 
 // What schema 2 added to a schema-1 file (CacheRouteIndex).
@@ -256,6 +257,7 @@ Status CheckRouteCompatible(const RouteInfo& route, const FeatureExtractorOption
 struct RouteWriter::Impl {
   SqliteDatabase db;
   SqliteStatement insert;
+  SqliteStatement insert_cue;
   RouteInfo info;
   int keyframes = 0;
   double last_timestamp = -INFINITY;
@@ -318,9 +320,11 @@ Status RouteWriter::Create(const std::string& path, const RouteInfo& info, bool 
   }
   status = impl_->db.Execute("COMMIT");
   if (!status.ok()) return status;
-  return impl_->insert.Prepare(impl_->db,
-                               "INSERT INTO keyframes(idx, timestamp, heading_deg, altitude_m, "
-                               "features, thumbnail, mean_intensity) VALUES (?, ?, ?, ?, ?, ?, ?)");
+  status = impl_->insert.Prepare(impl_->db,
+                                 "INSERT INTO keyframes(idx, timestamp, heading_deg, altitude_m, "
+                                 "features, thumbnail, mean_intensity) VALUES (?, ?, ?, ?, ?, ?, ?)");
+  if (!status.ok()) return status;
+  return impl_->insert_cue.Prepare(impl_->db, "INSERT INTO keyframe_cues(idx, cue) VALUES (?, ?)");
 }
 
 Status RouteWriter::Append(const KeyframeRecord& keyframe) {
@@ -361,8 +365,14 @@ Status RouteWriter::Append(const KeyframeRecord& keyframe) {
   impl.insert.Bind(5, std::span<const std::uint8_t>(blob));
   impl.insert.Bind(6, std::span<const std::uint8_t>(keyframe.thumbnail_jpeg));
   impl.insert.Bind(7, keyframe.mean_intensity);
-  const int rc = impl.insert.Step();
+  int rc = impl.insert.Step();
   impl.insert.Reset();
+  if (rc == SQLITE_DONE && !keyframe.heading_cue.empty()) {
+    impl.insert_cue.Bind(1, static_cast<std::int64_t>(impl.keyframes));
+    impl.insert_cue.Bind(2, std::span<const std::uint8_t>(keyframe.heading_cue));
+    rc = impl.insert_cue.Step();
+    impl.insert_cue.Reset();
+  }
   if (rc != SQLITE_DONE) {
     status = impl.db.Error("cannot record keyframe " + std::to_string(impl.keyframes));
     impl.db.Execute("ROLLBACK");
@@ -397,6 +407,7 @@ Status RouteWriter::Close() {
   Impl& impl = *impl_;
   if (!impl.db.is_open()) return Status::Ok();
   impl.insert.Finalize();
+  impl.insert_cue.Finalize();
   // Fold the WAL into the main file so the route is one self-contained file.
   Status status = impl.db.Execute("PRAGMA wal_checkpoint(TRUNCATE); PRAGMA journal_mode = DELETE;");
   impl.db.Close();
@@ -550,7 +561,10 @@ Status RouteReader::Read(int index, KeyframeRecord* keyframe) const {
   }
   const auto thumbnail = select.ColumnBlob(4);
   keyframe->thumbnail_jpeg.assign(thumbnail.begin(), thumbnail.end());
-  return ReadMean(select, 5, index, &keyframe->mean_intensity);
+  status = ReadMean(select, 5, index, &keyframe->mean_intensity);
+  if (!status.ok()) return status;
+  status = ReadHeadingCue(index, &keyframe->heading_cue);
+  return status.code() == StatusCode::kNotFound ? Status::Ok() : status;
 }
 
 Status RouteReader::ReadAllMeta(std::vector<KeyframeMeta>* meta) const {
@@ -593,6 +607,38 @@ Status RouteReader::ReadThumbnail(int index, std::vector<std::uint8_t>* jpeg) co
   if (!status.ok()) return status;
   const auto blob = select.ColumnBlob(0);
   jpeg->assign(blob.begin(), blob.end());
+  return Status::Ok();
+}
+
+Status RouteReader::ReadHeadingCue(int index, std::vector<std::uint8_t>* cue) const {
+  cue->clear();
+  Status status = impl_->CheckIndex(index);
+  if (!status.ok()) return status;
+  if (impl_->version < 3) {
+    return Status::NotFound("the route (schema " + std::to_string(impl_->version) + ") stores no heading cues");
+  }
+  SqliteStatement select;
+  status = select.Prepare(impl_->db, "SELECT cue FROM keyframe_cues WHERE idx = ?");
+  if (!status.ok()) return Status::CorruptData("the heading cue table is unreadable (" + status.message() + ")");
+  select.Bind(1, static_cast<std::int64_t>(index));
+  const int rc = select.Step();
+  if (rc == SQLITE_DONE) return Status::NotFound("keyframe " + std::to_string(index) + " has no heading cue");
+  if (rc != SQLITE_ROW) return impl_->db.Error("cannot read keyframe " + std::to_string(index) + "'s heading cue");
+  const auto blob = select.ColumnBlob(0);
+  cue->assign(blob.begin(), blob.end());
+  return Status::Ok();
+}
+
+Status RouteReader::CountHeadingCues(int* count) const {
+  *count = 0;
+  if (!impl_->db.is_open()) return Status::FailedPrecondition("route: Open() was not called (or it failed)");
+  if (impl_->version < 3) return Status::Ok();
+  SqliteStatement select;
+  Status status = select.Prepare(impl_->db, "SELECT COUNT(*) FROM keyframe_cues WHERE idx >= 0 AND idx < ?");
+  if (!status.ok()) return Status::CorruptData("the heading cue table is unreadable (" + status.message() + ")");
+  select.Bind(1, static_cast<std::int64_t>(impl_->keyframes));
+  if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot count the heading cues");
+  *count = static_cast<int>(select.ColumnInt(0));
   return Status::Ok();
 }
 

@@ -62,6 +62,7 @@ class RouteFile : public ::testing::Test {
     k.altitude_m = 1.5 + 0.1 * i;
     k.features = RandomFeatures(300, static_cast<std::uint64_t>(i) + 1);
     k.thumbnail_jpeg = {0xFF, 0xD8, static_cast<std::uint8_t>(i)};
+    if (i % 2 == 0) k.heading_cue = {'R', 'H', 'C', '1', static_cast<std::uint8_t>(i)};  // odd ones have none
     return k;
   }
   fs::path dir_;
@@ -105,6 +106,9 @@ TEST_F(RouteFile, RoundTripsKeyframesAndSettings) {
   RouteReader reader;
   ASSERT_TRUE(reader.Open(path_).ok());
   EXPECT_EQ(reader.keyframes(), 4);
+  int cues = 0;
+  ASSERT_TRUE(reader.CountHeadingCues(&cues).ok());
+  EXPECT_EQ(cues, 2);
   EXPECT_EQ(reader.info().image_width, 640);
   EXPECT_EQ(reader.info().metadata.at("pilot"), "ana");
   EXPECT_DOUBLE_EQ(reader.info().extractor.detector.hessian_threshold, 350);
@@ -118,6 +122,10 @@ TEST_F(RouteFile, RoundTripsKeyframesAndSettings) {
     EXPECT_DOUBLE_EQ(k.heading_deg, expected.heading_deg);
     EXPECT_DOUBLE_EQ(k.altitude_m, expected.altitude_m);
     EXPECT_EQ(k.thumbnail_jpeg, expected.thumbnail_jpeg);
+    EXPECT_EQ(k.heading_cue, expected.heading_cue) << "keyframe " << i;
+    std::vector<std::uint8_t> cue;
+    EXPECT_EQ(reader.ReadHeadingCue(i, &cue).code(), i % 2 == 0 ? StatusCode::kOk : StatusCode::kNotFound);
+    EXPECT_EQ(cue, expected.heading_cue);
     ExpectSameFeatures(expected.features, k.features);
     FeatureSet alone;
     ASSERT_TRUE(reader.ReadFeatures(i, &alone).ok());

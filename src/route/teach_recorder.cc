@@ -8,6 +8,7 @@
 
 #include "retrace/core/image.h"
 #include "retrace/core/jpeg.h"
+#include "retrace/heading/heading_cue.h"
 #include "retrace/matching/hamming_matcher.h"
 #include "retrace/route/route_loader.h"
 
@@ -35,6 +36,13 @@ Status TeachOptions::Check() const {
   }
   status = index.Check();
   if (!status.ok()) return status.WithContext("teach");
+  if (store_heading_cue) {
+    status = heading_cue.Check();
+    if (!status.ok()) return status.WithContext("teach: heading_cue");
+    if (heading_cue.ncc_weight > 0) {
+      return Status::InvalidArgument("teach: heading_cue.ncc_weight must be 0 (a stored cue carries no NCC term)");
+    }
+  }
   return Status::Ok();
 }
 
@@ -100,6 +108,15 @@ struct TeachRecorder::Impl {
       if (!encoded.ok()) return encoded.WithContext("teach: keyframe thumbnail");
     }
     record.mean_intensity = MeanIntensity(image, record.thumbnail_jpeg);
+    if (options.store_heading_cue) {
+      ImageCue cue;
+      Status made = MakeImageCue(image, options.heading_cue, &cue);
+      if (made.ok()) made = EncodeImageCue(cue, options.heading_cue, &record.heading_cue);
+      if (!made.ok()) {
+        return made.WithContext("teach: keyframe heading cue (TeachOptions::store_heading_cue off teaches "
+                                "without one)");
+      }
+    }
     Status status = writer.Append(record);
     if (!status.ok()) return status;
     keyframe = features;

@@ -1,14 +1,44 @@
 #pragma once
 
+#include <cstdint>
+#include <deque>
+#include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "retrace/core/status.h"
+#include "retrace/heading/heading_cue.h"
 #include "retrace/localization/keyframe_index.h"
 #include "retrace/localization/keyframe_set.h"
 #include "retrace/route/route_store.h"
 
 namespace retrace {
+
+// The heading cues a route stores (one per keyframe, schema 3), read from
+// the file when a repeat asks for one: 32 KB each at 640x360, so a route
+// keeps none in memory but the last few asked for. Not thread-safe.
+class RouteHeadingCues {
+ public:
+  using Reader = std::function<Status(int keyframe, std::vector<std::uint8_t>* bytes)>;
+  RouteHeadingCues() = default;
+  // `stored` keyframes of the route have a cue, read through `reader`.
+  RouteHeadingCues(int stored, Reader reader) : stored_(stored), reader_(std::move(reader)) {}
+  int stored() const { return stored_; }
+  bool available() const { return stored_ > 0 && static_cast<bool>(reader_); }
+  // Keyframe k's cue, decoded for `options`; the pointer stays valid until
+  // kCached other keyframes were asked for. NotFound (none for k),
+  // CorruptData (damaged), FailedPrecondition (made with other options).
+  Status Get(int keyframe, const ImageShiftOptions& options, const ImageCue** cue) const;
+
+  static constexpr std::size_t kCached = 4;
+
+ private:
+  int stored_ = 0;
+  Reader reader_;
+  mutable std::deque<std::pair<int, ImageCue>> cached_;  // newest first
+  mutable ImageShiftOptions cached_options_;  // what cached_ was decoded for
+};
 
 // A taught route in memory, ready to repeat.
 struct LoadedRoute {
@@ -18,6 +48,7 @@ struct LoadedRoute {
   // The keyframe index for global localization: the one stored with the
   // route, or built here (RouteLoadOptions::build_index).
   KeyframeIndex index;
+  RouteHeadingCues heading_cues;
   // What the load did that a user may want to know (an index built and
   // cached, or not cached and why; an old route upgraded).
   std::vector<std::string> notes;
@@ -47,7 +78,9 @@ struct RouteLoadOptions {
 // corrupt record fails here, not in flight), and the keyframe index. A
 // route of fewer than 2 keyframes (no segment) is refused with a message.
 // A route taught before schema 2 gets each keyframe's brightness from its
-// thumbnail, and is upgraded in place when its index is cached.
+// thumbnail, and is upgraded in place when its index is cached. Heading
+// cues are counted, not read (RouteHeadingCues reads them when asked); a
+// route without them is noted.
 Status LoadRoute(const std::string& path, LoadedRoute* route, const RouteLoadOptions& options = {});
 
 }  // namespace retrace

@@ -37,6 +37,9 @@ struct KeyframeRecord {
   // Mean grey level of the keyframe as stored (its thumbnail's, else the
   // frame's), for exposure compensation in repeat; 0 = unknown.
   double mean_intensity = 0;
+  // What the whole-image heading cue needs of the keyframe (EncodeImageCue,
+  // heading/heading_cue.h), committed with it; empty = none (schema 3).
+  std::vector<std::uint8_t> heading_cue;
 };
 
 // A keyframe without its features: what a repeat needs of every keyframe
@@ -107,8 +110,14 @@ class RouteReader {
   // or a teach killed before it finished), CorruptData when it does not
   // decode or does not cover every keyframe.
   Status ReadIndex(KeyframeIndexData* index) const;
-  // Reads keyframe `index` (0 ... keyframes() - 1); a corrupt record is
-  // reported, not trusted.
+  // Keyframe `index`'s stored heading cue (bytes of EncodeImageCue):
+  // NotFound when the route has none for it (schema < 3, or taught with
+  // TeachOptions::store_heading_cue off).
+  Status ReadHeadingCue(int index, std::vector<std::uint8_t>* cue) const;
+  // Keyframes with a stored heading cue (0 before schema 3).
+  Status CountHeadingCues(int* count) const;
+  // Reads keyframe `index` (0 ... keyframes() - 1), its heading cue
+  // included; a corrupt record is reported, not trusted.
   Status Read(int index, KeyframeRecord* keyframe) const;
   // Only keyframe `index`'s features: what a route repeated on demand reads
   // when localization needs a keyframe.
@@ -126,8 +135,9 @@ class RouteReader {
 Status CacheRouteIndex(const std::string& path, const KeyframeIndexData& index,
                        const std::vector<double>& mean_intensity);
 
-// The schema version this retrace writes; it reads 1 and 2. 2 added each
-// keyframe's mean_intensity and the keyframe_index table.
-inline constexpr int kRouteSchemaVersion = 2;
+// The schema version this retrace writes; it reads 1 to 3. 2 added each
+// keyframe's mean_intensity and the keyframe_index table, 3 the
+// keyframe_cues table (one heading cue per keyframe).
+inline constexpr int kRouteSchemaVersion = 3;
 
 }  // namespace retrace

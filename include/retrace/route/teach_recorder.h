@@ -8,6 +8,7 @@
 #include "retrace/core/status.h"
 #include "retrace/core/telemetry.h"
 #include "retrace/features/feature_extractor.h"
+#include "retrace/heading/image_shift.h"
 #include "retrace/localization/difference_rate.h"
 #include "retrace/localization/keyframe_index.h"
 #include "retrace/localization/match_filter.h"
@@ -46,6 +47,13 @@ struct TeachOptions {
   // `index` should be the one repeat will use (the Navigator sees to it).
   bool store_index = true;
   KeyframeIndexOptions index;
+  // Each keyframe's whole-image heading cue (heading/heading_cue.h), stored
+  // with it so that a repeat can check its heading against the keyframe's
+  // whole view for 0.5-0.8 ms a comparison (docs/teach_repeat.md): about
+  // 32 KB a keyframe at 640x360. `heading_cue` should be the cue options
+  // repeat will use (the Navigator sees to it); it carries no NCC term.
+  bool store_heading_cue = true;
+  ImageShiftOptions heading_cue;
   Status Check() const;
 };
 
