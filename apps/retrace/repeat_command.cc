@@ -83,7 +83,7 @@ int RunRepeat(const RepeatArgs& args) {
   if (!csv) return Fail("cannot write " + (dir / "repeat.csv").string());
   csv << "frame,image,state,segment,entropy,start_matches,end_matches,desired_heading_deg,"
          "desired_height_m,forward_speed_mps,visual_heading_correction_deg,visual_height_correction_m,"
-         "ms,error\n";
+         "heading_source,heading_cue_deg,heading_cue_score,ms,error\n";
   Series segment{"segment", {}, {}, SeriesColour(0)};
   Series heading{"desired heading - current (deg)", {}, {}, SeriesColour(1)};
   Series height{"desired height - current (m x 10)", {}, {}, SeriesColour(2)};
@@ -115,11 +115,12 @@ int RunRepeat(const RepeatArgs& args) {
       errors += step.status.ok() ? 0 : 1;
       ++states[RepeatStateName(step.state)];
       if (step.status.ok()) step_ms.push_back(step.milliseconds);
-      csv << fmt::format("{},{},{},{},{:.4f},{},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},{:.2f},\"{}\"\n", i,
-                         row.image, RepeatStateName(step.state), step.segment, step.entropy,
+      csv << fmt::format("{},{},{},{},{:.4f},{},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.3f},{:.3f},{:.2f},\"{}\"\n",
+                         i, row.image, RepeatStateName(step.state), step.segment, step.entropy,
                          step.start_matches, step.end_matches, step.desired_heading_deg, step.desired_height_m,
                          step.forward_speed_mps, step.visual_heading_correction_deg,
-                         step.visual_height_correction_m, step.milliseconds, message);
+                         step.visual_height_correction_m, step.heading_source, step.heading_cue_deg,
+                         step.heading_cue_score, step.milliseconds, message);
       const double t = static_cast<double>(i);
       segment.x.push_back(t);
       segment.y.push_back(step.segment);

@@ -28,6 +28,8 @@ struct SimArgs {
   std::string scenarios = "all";
   double min_match_fraction = 0.13;  // about 55 keyframes on the default route, as the paper's
   double eta1 = FunnelLaneOptions{}.eta1;
+  bool heading_cue = true;
+  int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   int camera_width = sim::CameraOptions{}.width;
   int camera_height = sim::CameraOptions{}.height;
   double diagonal_fov_deg = sim::CameraOptions{}.diagonal_fov_deg;
@@ -38,6 +40,8 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.speed.cruise_speed_mps = 1.0;
   options->navigator.teach.min_match_fraction = args.min_match_fraction;
   options->navigator.repeat.control.eta1 = args.eta1;
+  options->navigator.repeat.heading.enabled = args.heading_cue;
+  options->navigator.repeat.heading.check_below_matches = args.cue_check_below_matches;
   options->camera.width = args.camera_width;
   options->camera.height = args.camera_height;
   options->camera.diagonal_fov_deg = args.diagonal_fov_deg;
@@ -202,6 +206,14 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
       ->capture_default_str();
   cmd->add_option("--eta1", args->eta1, "Repeat: trust in vision against the magnetometer (Eq. 14)")
       ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd->add_flag("!--no-heading-cue", args->heading_cue,
+                "Repeat: steer by features and sensors alone, never by the whole-image heading cue (the "
+                "teach still stores it)");
+  cmd->add_option("--cue-check-below-matches", args->cue_check_below_matches,
+                  "Repeat: tracking on fewer matches than this, the heading cue checks the funnel lane (0 = "
+                  "only while lost)")
+      ->check(CLI::Range(0, 100000))
       ->capture_default_str();
   cmd->add_option("--camera-width", args->camera_width, "Camera width (px)")
       ->check(CLI::Range(64, 4096))

@@ -59,6 +59,7 @@ nlohmann::json RepeatMetrics(const sim::RepeatRun& run) {
           {"recovery_s", run.recovery_s},
           {"render_fps", run.render_fps},
           {"unusable_frames", run.unusable_frames},
+          {"image_cue_frames", run.image_cue_frames},
           {"first_unusable_reason", run.first_unusable_reason}};
 }
 

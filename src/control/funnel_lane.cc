@@ -44,6 +44,13 @@ double FunnelFeatureTerm(double u_current, double u_destination, double gamma) {
   return 0;
 }
 
+double BlendHeadingDegrees(double heading_now_deg, double visual_correction_deg, double psi0_deg, double eta1) {
+  // Eq. 14 on the circle, relative to the current heading.
+  const double visual_target = heading_now_deg + visual_correction_deg;
+  return WrapDegrees360(heading_now_deg + eta1 * AngleDifferenceDegrees(visual_target, heading_now_deg) +
+                        (1 - eta1) * AngleDifferenceDegrees(psi0_deg, heading_now_deg));
+}
+
 FunnelLaneController::FunnelLaneController(FunnelLaneOptions options) : options_(options) {}
 
 double FunnelLaneController::Gamma1(int width, int height) const {
@@ -103,11 +110,8 @@ FunnelLaneCommand FunnelLaneController::Compute(const FeatureSet& current,
   }
   const double eta1 = command.features > 0 ? options_.eta1 : 0.0;
   const double eta2 = command.features > 0 ? options_.eta2 : 0.0;
-  // Eq. 14 on the circle, relative to the current heading.
-  const double visual_target = heading_now_deg + command.visual_heading_correction_deg;
-  command.desired_heading_deg = WrapDegrees360(
-      heading_now_deg + eta1 * AngleDifferenceDegrees(visual_target, heading_now_deg) +
-      (1 - eta1) * AngleDifferenceDegrees(psi0_deg, heading_now_deg));
+  command.desired_heading_deg =
+      BlendHeadingDegrees(heading_now_deg, command.visual_heading_correction_deg, psi0_deg, eta1);
   // Eq. 17.
   command.desired_height_m =
       eta2 * (height_now_m + command.visual_height_correction_m) + (1 - eta2) * z0_m;

@@ -44,6 +44,11 @@ void CopyRepeatStep(RepeatStep&& step, FrameResult* result) {
   result->forward_speed_mps = step.forward_speed_mps;
   result->visual_heading_correction_deg = step.control.visual_heading_correction_deg;
   result->visual_height_correction_m = step.control.visual_height_correction_m;
+  result->heading_source = HeadingSourceName(step.heading_source);
+  result->heading_cue_keyframe = step.heading_cue.keyframe;
+  result->heading_cue_deg = step.heading_cue.correction_deg;
+  result->heading_cue_score = step.heading_cue.score;
+  result->heading_cue_confident = step.heading_cue.confident;
   result->exposure_gain = step.exposure_gain;
 }
 
@@ -183,6 +188,7 @@ Status Navigator::StartTeach(const std::string& route_path, bool overwrite,
   auto recorder = std::make_unique<TeachRecorder>();
   TeachOptions teach = impl.options.teach;
   teach.index = impl.options.repeat.index;  // stored with the route: the one its repeats will use
+  teach.heading_cue = impl.options.repeat.heading.cue;  // likewise the heading cue
   status = recorder->Start(route_path, teach, info, overwrite);
   if (!status.ok()) return status;
   impl.recorder = std::move(recorder);

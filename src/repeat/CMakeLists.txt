@@ -1,6 +1,6 @@
 retrace_add_module(repeat
-  SOURCES repeat_engine.cc exposure_compensator.cc sensor_targets.cc speed_policy.cc reach_detector.cc
-  DEPS retrace::route retrace::control retrace::localization retrace::features retrace::core)
+  SOURCES repeat_engine.cc exposure_compensator.cc sensor_targets.cc speed_policy.cc reach_detector.cc heading_guide.cc
+  DEPS retrace::route retrace::heading retrace::control retrace::localization retrace::features retrace::core)
 
 if(RETRACE_BUILD_TESTS)
   retrace_add_test(repeat_test

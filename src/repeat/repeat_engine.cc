@@ -27,9 +27,18 @@ const char* RepeatStateName(RepeatState state) {
   return "unknown";
 }
 
+const char* HeadingSourceName(HeadingSource source) {
+  switch (source) {
+    case HeadingSource::kFunnelLane: return "funnel-lane";
+    case HeadingSource::kSensors: return "sensors";
+    case HeadingSource::kImageCue: return "image-cue";
+  }
+  return "unknown";
+}
+
 Status RepeatOptions::Check() const {
   for (const Status& status : {tracking.Check(), index.Check(), control.Check(), targets.Check(), speed.Check(),
-                               reach.Check(), exposure.Check()}) {
+                               reach.Check(), exposure.Check(), heading.Check()}) {
     if (!status.ok()) return status.WithContext("repeat");
   }
   if (min_matches < 4) return Status::InvalidArgument("repeat: min_matches must be >= 4");
@@ -52,6 +61,7 @@ struct RepeatEngine::Impl {
   ExposureCompensator exposure;
   SpeedPolicy speed;
   ReachDetector reach;
+  HeadingGuide guide;
   bool loaded = false;
   bool started = false;
   RepeatState state = RepeatState::kRelocalizing;
@@ -68,9 +78,15 @@ struct RepeatEngine::Impl {
                ? route.meta[static_cast<std::size_t>(segment + 1)].mean_intensity
                : route_mean_intensity;
   }
-  void Lost(const Telemetry& telemetry, RepeatStep* step);
+  void Lost(int candidate, const Telemetry& telemetry, RepeatStep* step);
+  void CheckHeading(int chosen, double psi0_deg, const Telemetry& telemetry, RepeatStep* step);
   void Tracking(int chosen, const std::vector<FilteredMatch>& end_matches, const Telemetry& telemetry,
                 RepeatStep* step);
+  // The cue's reading of keyframe k for this frame.
+  HeadingCueReading ReadCue(int keyframe) {
+    return guide.Read(route.heading_cues, keyframe,
+                      controller.Gamma1(route.info.image_width, route.info.image_height));
+  }
 };
 
 RepeatEngine::RepeatEngine() : impl_(std::make_unique<Impl>()) {}
@@ -119,6 +135,7 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
   impl.exposure = ExposureCompensator(options.exposure);
   impl.speed = SpeedPolicy(options.speed);
   impl.reach = ReachDetector(options.reach);
+  impl.guide = HeadingGuide(options.heading);
   impl.loaded = true;
   return Status::Ok();
 }
@@ -179,6 +196,7 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
         std::to_string(impl.route.info.image_height) + "; scale frames to the taught size"));
   }
   const cv::Mat& frame = impl.exposure.Apply(image, impl.ExposureReference(), &step.exposure_gain);
+  impl.guide.SetFrame(frame);
   const ExtractionStats extraction = impl.extractor.Extract(frame, &impl.features);
   if (!extraction.status.ok()) return hold(extraction.status);
   step.extract_milliseconds = extraction.total_milliseconds;
@@ -200,7 +218,7 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
     step.end_matches = e.end_sized.candidates > 0 ? e.end_sized : e.end_plain;
   }
   if (chosen < 0 || matches < impl.options.min_matches) {
-    impl.Lost(telemetry, &step);
+    impl.Lost(chosen, telemetry, &step);
   } else {
     impl.Tracking(chosen, tracked.localization.end_matches, telemetry, &step);
     if (!step.control.status.ok()) return hold(step.control.status);
@@ -211,8 +229,11 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
 
 // Too few matches: fly the taught heading and height of the last known
 // segment (Eq. 14, 17 with only the sensor terms) until features reappear,
-// and after a while localize over the whole route again.
-void RepeatEngine::Impl::Lost(const Telemetry& telemetry, RepeatStep* step) {
+// and after a while localize over the whole route again. The heading's
+// visual term comes from the whole-image cue when it is confident: against
+// the segment's end keyframe, or while relocalizing the end keyframe of
+// the segment the global search liked best (`candidate`, -1: none).
+void RepeatEngine::Impl::Lost(int candidate, const Telemetry& telemetry, RepeatStep* step) {
   ++lost_frames;
   const int s = segment >= 0 ? segment : 0;
   state = lost_frames >= options.relocalize_after_lost_frames || segment < 0 ? RepeatState::kRelocalizing
@@ -222,9 +243,24 @@ void RepeatEngine::Impl::Lost(const Telemetry& telemetry, RepeatStep* step) {
   const SensorTargets targets = SegmentSensorTargets(route.meta, s, options.targets);
   step->control = controller.Compute(features, route.keyframes.features(s + 1), {}, telemetry.heading_deg,
                                      telemetry.altitude_m, targets.heading_deg, targets.altitude_m);
+  step->heading_source = HeadingSource::kSensors;
   step->desired_heading_deg = step->control.desired_heading_deg;
   step->desired_height_m = step->control.desired_height_m;
   step->forward_speed_mps = speed.lost_speed();
+  if (!options.heading.enabled || !route.heading_cues.available()) return;
+  int aim = s;
+  step->heading_cue = ReadCue(s + 1);
+  if (!step->heading_cue.confident && state == RepeatState::kRelocalizing && candidate >= 0 && candidate != s) {
+    aim = candidate;
+    step->heading_cue = ReadCue(candidate + 1);
+  }
+  if (!step->heading_cue.confident) return;
+  // Eq. 14 with the cue as the visual term and the psi_0 of the segment
+  // whose keyframe it matched.
+  step->heading_source = HeadingSource::kImageCue;
+  step->desired_heading_deg =
+      BlendHeadingDegrees(telemetry.heading_deg, step->heading_cue.correction_deg,
+                          SegmentSensorTargets(route.meta, aim, options.targets).heading_deg, controller.options().eta1);
 }
 
 // Localized in `chosen`: move there, check whether its end keyframe is
@@ -262,8 +298,10 @@ void RepeatEngine::Impl::Tracking(int chosen, const std::vector<FilteredMatch>& 
   step->control = controller.Compute(features, end_keyframe, end_matches, telemetry.heading_deg, telemetry.altitude_m,
                                      targets.heading_deg, targets.altitude_m);
   if (!step->control.status.ok()) return;
+  step->heading_source = HeadingSource::kFunnelLane;
   step->desired_heading_deg = step->control.desired_heading_deg;
   step->desired_height_m = step->control.desired_height_m;
+  CheckHeading(chosen, targets.heading_deg, telemetry, step);
   if (state == RepeatState::kFinished) {
     step->forward_speed_mps = 0;
     return;
@@ -272,6 +310,26 @@ void RepeatEngine::Impl::Tracking(int chosen, const std::vector<FilteredMatch>& 
       speed.ForwardSpeed(static_cast<int>(end_matches.size()), options.min_matches,
                          AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg),
                          TaughtTurnRate(route.meta, chosen));
+}
+
+// On few matches a handful of wrong ones can swing the funnel lane's mean
+// (Eq. 14); the whole view cannot be swung that way. When the cue is
+// confident and disagrees by more than max_disagreement_deg, it replaces
+// the funnel lane's visual term.
+void RepeatEngine::Impl::CheckHeading(int chosen, double psi0_deg, const Telemetry& telemetry, RepeatStep* step) {
+  if (!options.heading.enabled || step->control.features >= options.heading.check_below_matches ||
+      !route.heading_cues.available()) {
+    return;
+  }
+  step->heading_cue = ReadCue(chosen + 1);
+  if (!step->heading_cue.confident ||
+      std::abs(step->heading_cue.correction_deg - step->control.visual_heading_correction_deg) <=
+          options.heading.max_disagreement_deg) {
+    return;
+  }
+  step->heading_source = HeadingSource::kImageCue;
+  step->desired_heading_deg = BlendHeadingDegrees(telemetry.heading_deg, step->heading_cue.correction_deg, psi0_deg,
+                                                  controller.options().eta1);
 }
 
 }  // namespace retrace

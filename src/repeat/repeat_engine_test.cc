@@ -125,6 +125,43 @@ TEST_F(Repeat, LostFramesFlyTheTaughtHeadingThenRelocalize) {
   EXPECT_EQ(step.state, RepeatState::kTracking);
 }
 
+// With every frame lost (a match threshold no frame reaches), the
+// whole-image cue steers: the camera sees 40 scene px right of the taught
+// view, the scene sits left in the frame, and the cue turns left, as the
+// funnel lane does on the same frames (AnOffsetFlightIsSteeredBack).
+TEST_F(Repeat, WhileLostTheWholeImageCueSteers) {
+  LoadedRoute route;
+  ASSERT_TRUE(LoadRoute(*path_, &route).ok());
+  ASSERT_TRUE(route.heading_cues.available()) << "the teach stores a cue per keyframe";
+  RepeatOptions options;
+  options.index.vocabulary_size = 512;
+  options.index.training_descriptors = 5000;
+  options.min_matches = options.speed.confident_matches = 100000;
+  RepeatEngine engine;
+  ASSERT_TRUE(engine.Load(std::move(route), options).ok());
+  for (const double dx : {40.0, -40.0}) {
+    ASSERT_TRUE(engine.Start(1).ok());
+    const RepeatStep step = engine.Step(Frame(8, dx, 0), {0, 90, 2});
+    ASSERT_TRUE(step.status.ok()) << step.status.ToString();
+    ASSERT_EQ(step.state, RepeatState::kLost);
+    ASSERT_TRUE(step.heading_cue.status.ok()) << step.heading_cue.status.ToString();
+    EXPECT_EQ(step.heading_cue.keyframe, 2) << "the end keyframe of segment 1";
+    ASSERT_TRUE(step.heading_cue.confident) << "score " << step.heading_cue.score;
+    EXPECT_EQ(step.heading_source, HeadingSource::kImageCue);
+    // Half the cue's correction (eta1 = 0.5) from heading 90 = psi_0.
+    EXPECT_GT(std::abs(step.heading_cue.correction_deg), 1.0);
+    EXPECT_LT(std::abs(step.heading_cue.correction_deg), 10.0);
+    EXPECT_EQ(step.heading_cue.correction_deg < 0, dx > 0) << "dx " << dx;
+    EXPECT_NEAR(step.desired_heading_deg, 90 + 0.5 * step.heading_cue.correction_deg, 1e-9);
+  }
+  // A view the cue cannot place leaves psi_0 alone.
+  ASSERT_TRUE(engine.Start(1).ok());
+  const RepeatStep blank = engine.Step(testing::BlurredNoise(640, 480, 99, 3.0), {0, 45, 2});
+  EXPECT_FALSE(blank.heading_cue.confident) << "score " << blank.heading_cue.score;
+  EXPECT_EQ(blank.heading_source, HeadingSource::kSensors);
+  EXPECT_NEAR(blank.desired_heading_deg, 90, 1e-9);
+}
+
 TEST_F(Repeat, AKidnappedStartIsFoundGlobally) {
   ASSERT_TRUE(engine_.Start().ok());
   const RepeatStep step = engine_.Step(Frame(kFrames / 2), {0, 90, 2});

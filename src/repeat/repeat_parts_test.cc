@@ -1,10 +1,13 @@
 // The repeat engine's parts on their own: exposure, psi_0 / Z_0, speed and
-// reach detection.
+// reach detection, the heading guide.
 #include <cmath>
 
 #include <gtest/gtest.h>
 
+#include "src/testing/test_data.h"
+
 #include "retrace/repeat/exposure_compensator.h"
+#include "retrace/repeat/heading_guide.h"
 #include "retrace/repeat/reach_detector.h"
 #include "retrace/repeat/sensor_targets.h"
 #include "retrace/repeat/speed_policy.h"
@@ -93,6 +96,75 @@ TEST(ReachDetector, NeedsGrownFeaturesOnEnoughMatchesForSeveralFrames) {
   ReachOptions bad;
   bad.frames = 0;
   EXPECT_FALSE(bad.Check().ok());
+}
+
+// Cues of views of one textured world: `dx` moves the scene right in the view.
+class HeadingGuideTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    world_ = testing::BlurredNoise(1400, 700, 21, 5.0);
+    ImageCue cue;
+    ASSERT_TRUE(MakeImageCue(View(0), ImageShiftOptions{}, &cue).ok());
+    ASSERT_TRUE(EncodeImageCue(cue, ImageShiftOptions{}, &stored_).ok());
+    cues_ = RouteHeadingCues(1, [this](int k, std::vector<std::uint8_t>* bytes) {
+      if (k != 0) return Status::NotFound("keyframe " + std::to_string(k) + " has no heading cue");
+      *bytes = stored_;
+      return Status::Ok();
+    });
+  }
+  cv::Mat View(int dx) const { return world_(cv::Rect(380 - dx, 170, 640, 360)).clone(); }
+  cv::Mat world_;
+  std::vector<std::uint8_t> stored_;
+  RouteHeadingCues cues_;
+};
+
+TEST_F(HeadingGuideTest, ReadsTheTurnThatAlignsTheViewWithTheKeyframe) {
+  HeadingGuide guide;
+  const double deg_per_px = 0.1;
+  for (const int dx : {-100, -30, 0, 60, 150}) {
+    const cv::Mat frame = View(dx);
+    guide.SetFrame(frame);
+    const HeadingCueReading reading = guide.Read(cues_, 0, deg_per_px);
+    ASSERT_TRUE(reading.status.ok()) << reading.status.ToString();
+    EXPECT_TRUE(reading.confident) << "dx " << dx << " score " << reading.score;
+    // The scene sits right of the keyframe's view: the camera is turned left of it, turn right.
+    EXPECT_NEAR(reading.correction_deg, dx * deg_per_px, 0.85) << "dx " << dx;
+  }
+}
+
+TEST_F(HeadingGuideTest, SaysWhyItHasNoReading) {
+  HeadingGuide guide;
+  const cv::Mat other = testing::BlurredNoise(640, 360, 77, 5.0);
+  guide.SetFrame(other);
+  HeadingCueReading reading = guide.Read(cues_, 0, 0.1);
+  EXPECT_TRUE(reading.status.ok());
+  EXPECT_FALSE(reading.confident) << "another place: score " << reading.score;
+  EXPECT_LT(reading.score, HeadingGuideOptions{}.min_score);
+  reading = guide.Read(cues_, 3, 0.1);
+  EXPECT_EQ(reading.status.code(), StatusCode::kNotFound);
+  EXPECT_NE(reading.status.message().find("keyframe 3"), std::string::npos) << reading.status.message();
+  EXPECT_FALSE(guide.Read(RouteHeadingCues{}, 0, 0.1).status.ok()) << "a route without cues";
+  const cv::Mat small(20, 20, CV_8U, cv::Scalar(9));
+  guide.SetFrame(small);
+  EXPECT_EQ(guide.Read(cues_, 0, 0.1).status.code(), StatusCode::kInvalidArgument) << "a frame of another size";
+  HeadingGuideOptions off;
+  off.enabled = false;
+  HeadingGuide disabled(off);
+  disabled.SetFrame(other);
+  EXPECT_FALSE(disabled.Read(cues_, 0, 0.1).status.ok());
+}
+
+TEST(HeadingGuideOptions, CheckNamesTheField) {
+  HeadingGuideOptions options;
+  EXPECT_TRUE(options.Check().ok());
+  options.min_score = std::nan("");
+  EXPECT_NE(options.Check().message().find("min_score"), std::string::npos);
+  options = {};
+  options.max_disagreement_deg = 270;
+  EXPECT_NE(options.Check().message().find("max_disagreement_deg"), std::string::npos);
+  options = {};
+  options.cue.ncc_weight = 1;
+  EXPECT_NE(options.Check().message().find("ncc_weight"), std::string::npos);
 }
 
 }  // namespace

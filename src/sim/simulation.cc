@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <string_view>
 
 #include "retrace/core/angles.h"
 #include "retrace/core/statistics.h"
@@ -240,6 +241,7 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
     if (!run.status.ok()) return run;
     render_s += flight.render_ms() / 1000;
     if (!step.status.ok() && run.unusable_frames++ == 0) run.first_unusable_reason = step.status.message();
+    run.image_cue_frames += std::string_view(step.heading_source) == "image-cue" ? 1 : 0;
     step_ms.push_back(step.milliseconds);
     ++run.frames;
     std::size_t nearest = 0;

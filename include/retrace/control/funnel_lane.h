@@ -71,6 +71,12 @@ double FunnelSignedDistance(double u_current, double u_destination);
 // in units of gamma.
 double FunnelFeatureTerm(double u_current, double u_destination, double gamma);
 
+// Eq. 14 as retrace reads it (see above): the desired heading from the
+// current one, a visual correction (degrees, + = turn right) trusted with
+// eta1, and the taught psi_0. Also the blend for a visual correction that
+// is not the funnel lane's (the whole-image heading cue, repeat/).
+double BlendHeadingDegrees(double heading_now_deg, double visual_correction_deg, double psi0_deg, double eta1);
+
 class FunnelLaneController {
  public:
   explicit FunnelLaneController(FunnelLaneOptions options = {});

@@ -78,6 +78,13 @@ struct FrameResult {
   std::vector<cv::Point2f> matched_points, keyframe_points;
   double desired_heading_deg = 0, desired_height_m = 0, forward_speed_mps = 0;
   double visual_heading_correction_deg = 0, visual_height_correction_m = 0;
+  // Where the heading's visual term came from ("funnel-lane", "sensors",
+  // "image-cue": HeadingSourceName), and the whole-image cue's reading when
+  // one was taken (keyframe -1: none this frame).
+  const char* heading_source = "sensors";
+  int heading_cue_keyframe = -1;
+  double heading_cue_deg = 0, heading_cue_score = 0;
+  bool heading_cue_confident = false;
   double exposure_gain = 1;
   int keyframes_in_memory = 0;  // of a route read on demand (RouteLoadOptions::cache_keyframes)
 

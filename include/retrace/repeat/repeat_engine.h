@@ -14,6 +14,7 @@
 #include "retrace/localization/keyframe_index.h"
 #include "retrace/localization/segment_tracker.h"
 #include "retrace/repeat/exposure_compensator.h"
+#include "retrace/repeat/heading_guide.h"
 #include "retrace/repeat/reach_detector.h"
 #include "retrace/repeat/repeat_state.h"
 #include "retrace/repeat/sensor_targets.h"
@@ -34,18 +35,29 @@ struct RepeatOptions {
   SpeedPolicyOptions speed;
   ReachOptions reach;
   ExposureOptions exposure;
+  // The whole-image heading cue while lost or relocalizing, and as a check
+  // on a funnel lane with few matches (a route without cues flies without).
+  HeadingGuideOptions heading;
   // Lost handling: fewer surviving matches with the segment's end keyframe
   // than this makes the frame "lost" (6: on the gardens-point walk repeated
   // from the other side of the path, 12 left 40 % of frames lost while 5-6
   // tracked 99 % of them within one segment); after relocalize_after_lost_frames
   // lost frames in a row, localize over the whole route again. While lost,
   // the vehicle flies the taught heading and height of the last known
-  // segment (Eq. 14, 17 with only the sensor terms) at the speed policy's
-  // lowest speed.
+  // segment (Eq. 14, 17 with only the sensor terms; the heading cue, when
+  // confident, as the visual term) at the speed policy's lowest speed.
   int min_matches = 6;
   int relocalize_after_lost_frames = 10;
   Status Check() const;
 };
+
+// Where a step's visual heading term came from.
+enum class HeadingSource {
+  kFunnelLane,  // the matched features (Eq. 13)
+  kSensors,     // none: psi_0 alone (lost, no confident cue)
+  kImageCue,    // the whole-image cue (lost, or it overruled a funnel lane on few matches)
+};
+const char* HeadingSourceName(HeadingSource source);  // "funnel-lane", "sensors", "image-cue"
 
 struct RepeatStep {
   Status status;  // not OK: this frame could not be used; the command is "hold"
@@ -65,6 +77,9 @@ struct RepeatStep {
   std::vector<cv::Point2f> matched_points;
   std::vector<cv::Point2f> keyframe_points;
   FunnelLaneCommand control;
+  HeadingSource heading_source = HeadingSource::kSensors;
+  // The cue's reading when one was taken this frame (keyframe -1: none).
+  HeadingCueReading heading_cue;
   double desired_heading_deg = 0;
   double desired_height_m = 0;
   double forward_speed_mps = 0;

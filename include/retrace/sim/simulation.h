@@ -94,6 +94,8 @@ struct RepeatRun {
   // sound flight; the first reason is kept.
   int unusable_frames = 0;
   std::string first_unusable_reason;
+  // Frames whose heading the whole-image cue steered (RepeatStep::heading_source).
+  int image_cue_frames = 0;
   double cross_track_mean_m = 0, cross_track_p95_m = 0, cross_track_max_m = 0;
   double altitude_rms_m = 0;
   double yaw_error_mean_deg = 0;
