@@ -106,7 +106,7 @@ class HeadingGuideTest : public ::testing::Test {
     ImageCue cue;
     ASSERT_TRUE(MakeImageCue(View(0), ImageShiftOptions{}, &cue).ok());
     ASSERT_TRUE(EncodeImageCue(cue, ImageShiftOptions{}, &stored_).ok());
-    cues_ = RouteHeadingCues(1, [this](int k, std::vector<std::uint8_t>* bytes) {
+    cues_ = RouteHeadingCues([this](int k, std::vector<std::uint8_t>* bytes) {
       if (k != 0) return Status::NotFound("keyframe " + std::to_string(k) + " has no heading cue");
       *bytes = stored_;
       return Status::Ok();

@@ -2,9 +2,7 @@
 
 #include <memory>
 
-#include <opencv2/core.hpp>
-
-#include "retrace/core/jpeg.h"
+#include "src/route/brightness.h"
 
 namespace retrace {
 namespace {
@@ -17,8 +15,7 @@ Status ThumbnailMeans(const RouteReader& reader, std::vector<KeyframeMeta>* meta
   for (int k = 0; k < static_cast<int>(meta->size()); ++k) {
     Status status = reader.ReadThumbnail(k, &jpeg);
     if (!status.ok()) return status;
-    cv::Mat thumbnail;
-    if (!jpeg.empty() && DecodeJpeg(jpeg, &thumbnail).ok()) (*meta)[k].mean_intensity = cv::mean(thumbnail)[0];
+    internal::ThumbnailMeanIntensity(jpeg, &(*meta)[k].mean_intensity);
   }
   return Status::Ok();
 }
@@ -69,21 +66,21 @@ Status LoadIndex(const RouteReader& reader, const std::string& path, const Route
   return Status::Ok();
 }
 
-// The cues are read when a repeat needs one; only their count is read here.
+// The cues are read when a repeat needs one. Here only whether there are
+// any: a keyframe and its cue are committed in one transaction and a teach
+// stores a cue for every keyframe or for none, so counting them (a scan of
+// the whole table, 30 ms at 10 000 keyframes) would only slow the start; a
+// missing or damaged cue is reported when it is read.
 Status AttachHeadingCues(const std::shared_ptr<RouteReader>& reader, const std::string& path, LoadedRoute* route) {
-  int stored = 0;
-  Status status = reader->CountHeadingCues(&stored);
+  bool any = false;
+  Status status = reader->HasHeadingCues(&any);
   if (!status.ok()) return status;
-  if (stored == 0) {
+  if (!any) {
     route->notes.push_back("the route stores no heading cues (taught before route schema 3, or without them): "
                            "its repeats steer by features and sensors alone");
     return Status::Ok();
   }
-  if (stored < route->size()) {
-    route->notes.push_back(std::to_string(route->size() - stored) + " of " + std::to_string(route->size()) +
-                           " keyframes have no heading cue");
-  }
-  route->heading_cues = RouteHeadingCues(stored, [reader, path](int k, std::vector<std::uint8_t>* bytes) {
+  route->heading_cues = RouteHeadingCues([reader, path](int k, std::vector<std::uint8_t>* bytes) {
     return reader->ReadHeadingCue(k, bytes).WithContext(path);
   });
   return Status::Ok();

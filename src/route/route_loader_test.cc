@@ -196,7 +196,11 @@ TEST_F(TaughtRoute, EveryKeyframeStoresItsHeadingCue) {
   LoadedRoute route;
   ASSERT_TRUE(LoadRoute(path_, &route, Load()).ok());
   ASSERT_TRUE(route.heading_cues.available());
-  EXPECT_EQ(route.heading_cues.stored(), route.size());
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  int with_cue = 0;
+  ASSERT_TRUE(reader.CountHeadingCues(&with_cue).ok());
+  EXPECT_EQ(with_cue, route.size());
   const ImageShiftOptions options;
   for (int k = 0; k < route.size(); ++k) {
     const ImageCue* cue = nullptr;

@@ -642,6 +642,19 @@ Status RouteReader::CountHeadingCues(int* count) const {
   return Status::Ok();
 }
 
+Status RouteReader::HasHeadingCues(bool* any) const {
+  *any = false;
+  if (!impl_->db.is_open()) return Status::FailedPrecondition("route: Open() was not called (or it failed)");
+  if (impl_->version < 3) return Status::Ok();
+  SqliteStatement select;
+  Status status = select.Prepare(impl_->db, "SELECT EXISTS(SELECT 1 FROM keyframe_cues WHERE idx >= 0 AND idx < ?)");
+  if (!status.ok()) return Status::CorruptData("the heading cue table is unreadable (" + status.message() + ")");
+  select.Bind(1, static_cast<std::int64_t>(impl_->keyframes));
+  if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot read the heading cue table");
+  *any = select.ColumnInt(0) != 0;
+  return Status::Ok();
+}
+
 Status RouteReader::ReadIndex(KeyframeIndexData* index) const {
   *index = KeyframeIndexData{};
   if (!impl_->db.is_open()) return Status::FailedPrecondition("route: Open() was not called (or it failed)");

@@ -22,10 +22,9 @@ class RouteHeadingCues {
  public:
   using Reader = std::function<Status(int keyframe, std::vector<std::uint8_t>* bytes)>;
   RouteHeadingCues() = default;
-  // `stored` keyframes of the route have a cue, read through `reader`.
-  RouteHeadingCues(int stored, Reader reader) : stored_(stored), reader_(std::move(reader)) {}
-  int stored() const { return stored_; }
-  bool available() const { return stored_ > 0 && static_cast<bool>(reader_); }
+  // The route's cues, read through `reader`.
+  explicit RouteHeadingCues(Reader reader) : reader_(std::move(reader)) {}
+  bool available() const { return static_cast<bool>(reader_); }
   // Keyframe k's cue, decoded for `options`; the pointer stays valid until
   // kCached other keyframes were asked for. NotFound (none for k),
   // CorruptData (damaged), FailedPrecondition (made with other options).
@@ -34,7 +33,6 @@ class RouteHeadingCues {
   static constexpr std::size_t kCached = 4;
 
  private:
-  int stored_ = 0;
   Reader reader_;
   mutable std::deque<std::pair<int, ImageCue>> cached_;  // newest first
   mutable ImageShiftOptions cached_options_;  // what cached_ was decoded for

@@ -114,8 +114,11 @@ class RouteReader {
   // NotFound when the route has none for it (schema < 3, or taught with
   // TeachOptions::store_heading_cue off).
   Status ReadHeadingCue(int index, std::vector<std::uint8_t>* cue) const;
-  // Keyframes with a stored heading cue (0 before schema 3).
+  // Keyframes with a stored heading cue (0 before schema 3); reads the
+  // whole cue table.
   Status CountHeadingCues(int* count) const;
+  // Whether any keyframe has a stored heading cue, without the scan.
+  Status HasHeadingCues(bool* any) const;
   // Reads keyframe `index` (0 ... keyframes() - 1), its heading cue
   // included; a corrupt record is reported, not trusted.
   Status Read(int index, KeyframeRecord* keyframe) const;
