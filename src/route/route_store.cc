@@ -33,26 +33,21 @@ CREATE TABLE keyframes(
   mean_intensity REAL,
   features BLOB NOT NULL,
   thumbnail BLOB);
-CREATE TABLE keyframe_index(
-  id INTEGER PRIMARY KEY CHECK (id = 0),
-  keyframes INTEGER NOT NULL,
-  options TEXT NOT NULL,
-  vocabulary BLOB NOT NULL,
-  words BLOB NOT NULL);
 CREATE TABLE keyframe_cues(idx INTEGER PRIMARY KEY, cue BLOB NOT NULL);
 )sql";
 
-// What schema 2 added to a schema-1 file (CacheRouteIndex).
-constexpr const char* kUpgradeFrom1 = R"sql(
-ALTER TABLE keyframes ADD COLUMN mean_intensity REAL;
+// Part of kSchema, and of what schema 2 added to a schema-1 file.
+constexpr const char* kIndexTable = R"sql(
 CREATE TABLE keyframe_index(
   id INTEGER PRIMARY KEY CHECK (id = 0),
   keyframes INTEGER NOT NULL,
   options TEXT NOT NULL,
   vocabulary BLOB NOT NULL,
   words BLOB NOT NULL);
-PRAGMA user_version = 2;
 )sql";
+
+// What schema 2 added to a schema-1 file (CacheRouteIndex), kIndexTable besides.
+constexpr const char* kUpgradeFrom1 = "ALTER TABLE keyframes ADD COLUMN mean_intensity REAL;";
 
 // One row, replaced whole: the index always matches the keyframes it names.
 Status WriteIndexRow(const SqliteDatabase& db, const KeyframeIndexData& index) {
@@ -300,7 +295,8 @@ Status RouteWriter::Create(const std::string& path, const RouteInfo& info, bool 
   impl_->info.created = NowIso8601();
   if (impl_->info.retrace_version.empty()) impl_->info.retrace_version = "0.1.0";
   status = impl_->db.Execute("BEGIN IMMEDIATE; PRAGMA application_id = " + std::to_string(kApplicationId) +
-                             "; PRAGMA user_version = " + std::to_string(kRouteSchemaVersion) + ";" + kSchema);
+                             "; PRAGMA user_version = " + std::to_string(kRouteSchemaVersion) + ";" + kSchema +
+                             kIndexTable);
   if (!status.ok()) {
     impl_->db.Execute("ROLLBACK");
     return status;
@@ -709,7 +705,7 @@ Status CacheRouteIndex(const std::string& path, const KeyframeIndexData& index,
     if (mean_intensity.size() != index.keyframe_words.size()) {
       return fail(Status::InvalidArgument("route upgrade: one brightness per keyframe is needed"));
     }
-    status = db.Execute(kUpgradeFrom1);
+    status = db.Execute(std::string(kUpgradeFrom1) + kIndexTable + "PRAGMA user_version = 2;");
     if (!status.ok()) return fail(status);
     SqliteStatement update;
     status = update.Prepare(db, "UPDATE keyframes SET mean_intensity = ? WHERE idx = ?");
