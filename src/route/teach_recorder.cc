@@ -11,6 +11,7 @@
 #include "retrace/heading/heading_cue.h"
 #include "retrace/matching/hamming_matcher.h"
 #include "retrace/route/route_loader.h"
+#include "src/route/brightness.h"
 
 namespace retrace {
 
@@ -48,13 +49,11 @@ Status TeachOptions::Check() const {
 
 namespace {
 
-// The brightness a repeat compares frames with: the stored thumbnail's (the
-// picture `retrace inspect` shows, and what routes without a stored
-// brightness are given at load), else the frame's.
+// The brightness a repeat compares frames with: the stored thumbnail's,
+// else the frame's (internal::ThumbnailMeanIntensity).
 double MeanIntensity(const cv::Mat& image, const std::vector<std::uint8_t>& thumbnail_jpeg) {
-  cv::Mat thumbnail;
-  if (!thumbnail_jpeg.empty() && DecodeJpeg(thumbnail_jpeg, &thumbnail).ok()) return cv::mean(thumbnail)[0];
-  return cv::mean(image)[0];
+  double mean = 0;
+  return internal::ThumbnailMeanIntensity(thumbnail_jpeg, &mean) ? mean : cv::mean(image)[0];
 }
 
 }  // namespace

@@ -1,0 +1,15 @@
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace retrace::internal {
+
+// The brightness a repeat compares a keyframe's frames with
+// (KeyframeRecord::mean_intensity): the mean grey level of its stored
+// thumbnail, the picture `retrace inspect` shows. Teach writes it (falling
+// back to the frame's own mean), and a schema-1 route, which stores none,
+// gets it at load. False, *mean untouched, without a thumbnail that decodes.
+bool ThumbnailMeanIntensity(const std::vector<std::uint8_t>& jpeg, double* mean);
+
+}  // namespace retrace::internal
