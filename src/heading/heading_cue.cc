@@ -71,18 +71,6 @@ Status MakeCueOfAnyImage(const cv::Mat& image, const ImageShiftOptions& options,
   return Status::Ok();
 }
 
-}  // namespace internal
-
-Status MakeImageCue(const cv::Mat& image, const ImageShiftOptions& options, ImageCue* cue) {
-  if (options.ncc_weight > 0) {
-    *cue = ImageCue{};
-    return Status::InvalidArgument("heading cue: a cue carries the orientation and sky terms only; its intensity "
-                                   "NCC term (ncc_weight > 0) needs both images (ComputeShiftCurve)");
-  }
-  cv::Mat small;
-  return internal::MakeCueOfAnyImage(image, options, cue, &small);
-}
-
 ShiftCurve TemplateShifts(int small_width, int small_height, const ImageShiftOptions& options) {
   ShiftCurve curve;
   const int width = static_cast<int>(small_width * options.template_width);
@@ -124,13 +112,25 @@ Status AddCueTerms(const ImageCue& a, const ImageCue& b, const ImageShiftOptions
   return Status::Ok();
 }
 
+}  // namespace internal
+
+Status MakeImageCue(const cv::Mat& image, const ImageShiftOptions& options, ImageCue* cue) {
+  if (options.ncc_weight > 0) {
+    *cue = ImageCue{};
+    return Status::InvalidArgument("heading cue: a cue carries the orientation and sky terms only; its intensity "
+                                   "NCC term (ncc_weight > 0) needs both images (ComputeShiftCurve)");
+  }
+  cv::Mat small;
+  return internal::MakeCueOfAnyImage(image, options, cue, &small);
+}
+
 Status CompareImageCues(const ImageCue& a, const ImageCue& b, const ImageShiftOptions& options, ShiftCurve* out) {
   out->dx.clear();
   out->score.clear();
   if (Status status = options.Check(); !status.ok()) return status;
   if (a.image_width == 0 || b.image_width == 0) return Status::InvalidArgument("heading cue: an empty cue");
-  *out = TemplateShifts(b.small_width, b.small_height, options);
-  Status status = AddCueTerms(a, b, options, out);
+  *out = internal::TemplateShifts(b.small_width, b.small_height, options);
+  Status status = internal::AddCueTerms(a, b, options, out);
   if (!status.ok()) *out = ShiftCurve{};
   return status;
 }
@@ -238,8 +238,7 @@ Status DecodeImageCue(std::span<const std::uint8_t> bytes, const ImageShiftOptio
   }
   const auto [width, height, small_width, small_height, rows, cols, bins] = sizes;
   const bool no_cells = rows == 0 || cols == 0;
-  if (width == 0 || height == 0 || width > kMaxSide || height > kMaxSide || small_width > width ||
-      small_height > height || rows > height || cols > width || (bins == 0) != no_cells ||
+  if (width == 0 || height == 0 || width > kMaxSide || height > kMaxSide || (bins == 0) != no_cells ||
       (bins != 0 && bins != static_cast<std::uint32_t>(options.orientation_bins))) {
     return Status::CorruptData("heading cue: impossible sizes in the header");
   }

@@ -92,7 +92,7 @@ Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOpt
   cv::Mat small_a, small_b;
   if (Status status = internal::MakeCueOfAnyImage(a, options, &cue_a, &small_a); !status.ok()) return status;
   if (Status status = internal::MakeCueOfAnyImage(b, options, &cue_b, &small_b); !status.ok()) return status;
-  *out = TemplateShifts(cue_b.small_width, cue_b.small_height, options);
+  *out = internal::TemplateShifts(cue_b.small_width, cue_b.small_height, options);
   if (options.ncc_weight > 0) {
     const int width = static_cast<int>(small_b.cols * options.template_width);
     const int height = static_cast<int>(small_b.rows * options.template_height);
@@ -108,7 +108,7 @@ Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOpt
       out->score[k] = options.ncc_weight * (std::isfinite(best) ? best : 0.0);
     }
   }
-  return AddCueTerms(cue_a, cue_b, options, out);
+  return internal::AddCueTerms(cue_a, cue_b, options, out);
 }
 
 }  // namespace retrace

@@ -42,15 +42,6 @@ Status MakeImageCue(const cv::Mat& image, const ImageShiftOptions& options, Imag
 // one size made with these options.
 Status CompareImageCues(const ImageCue& a, const ImageCue& b, const ImageShiftOptions& options, ShiftCurve* out);
 
-// The curve's shifts and the orientation and sky terms, added to out->score
-// (filled on out->dx by the caller: ComputeShiftCurve's NCC term, or 0).
-// The shared arithmetic of ComputeShiftCurve and CompareImageCues.
-Status AddCueTerms(const ImageCue& a, const ImageCue& b, const ImageShiftOptions& options, ShiftCurve* out);
-
-// The shifts of the template's placements (dx ascending) for images whose
-// scaled size is small_width x small_height, scores 0.
-ShiftCurve TemplateShifts(int small_width, int small_height, const ImageShiftOptions& options);
-
 // True when cues made with `a` and with `b` hold the same values (the
 // scales, the orientation cells and the sky thresholds agree; weights and
 // template sizes only matter when comparing).
