@@ -2,19 +2,44 @@
 // (heading/heading_cue.h): making a live frame's cue (once per frame), and
 // comparing it with a keyframe's stored cue (decode + correlation: what a
 // repeat pays per keyframe it checks; issue 17 asks <= 2 ms). The images
-// are blurred noise: the cost depends on the size, not the content.
+// are opencv-doc's graf1 / graf3 / home scaled to each size: the cost
+// depends on the content too (a real image's flat patches and edges made
+// the frame's cue 1.6x slower than blurred noise), so blurred noise is
+// only the fallback where opencv-doc is not installed.
 #include <benchmark/benchmark.h>
 
 #include <vector>
+
+#include <opencv2/imgproc.hpp>
 
 #include "retrace/heading/heading_cue.h"
 #include "src/testing/test_data.h"
 
 namespace {
 
-cv::Mat Image(int width, int height, int seed) { return retrace::testing::BlurredNoise(width, height, seed, 4.0); }
+cv::Mat Image(int width, int height, int seed) {
+  static const char* const kSamples[] = {"graf1.png", "graf3.png", "home.jpg"};
+  cv::Mat sample = retrace::testing::LoadOpenCvSample(kSamples[seed % 3]);
+  if (sample.empty()) return retrace::testing::BlurredNoise(width, height, seed, 4.0);
+  cv::resize(sample, sample, {width, height}, 0, 0, cv::INTER_AREA);
+  return sample;
+}
 
+// As a repeat makes it: its working buffers kept from frame to frame.
 void BM_MakeFrameCue(benchmark::State& state) {
+  const cv::Mat image = Image(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), 1);
+  const retrace::ImageShiftOptions options;
+  retrace::ImageCue cue;
+  retrace::ImageCueScratch scratch;
+  for (auto _ : state) {
+    if (!retrace::MakeImageCue(image, options, &cue, &scratch).ok()) state.SkipWithError("MakeImageCue failed");
+    benchmark::DoNotOptimize(cue);
+  }
+}
+BENCHMARK(BM_MakeFrameCue)->Args({640, 360})->Args({640, 480})->Args({1024, 384})->Unit(benchmark::kMillisecond);
+
+// One cue with buffers of its own (teach, eval): what the buffers save.
+void BM_MakeOneCue(benchmark::State& state) {
   const cv::Mat image = Image(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), 1);
   const retrace::ImageShiftOptions options;
   retrace::ImageCue cue;
@@ -23,7 +48,7 @@ void BM_MakeFrameCue(benchmark::State& state) {
     benchmark::DoNotOptimize(cue);
   }
 }
-BENCHMARK(BM_MakeFrameCue)->Args({640, 360})->Args({640, 480})->Args({1024, 384})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MakeOneCue)->Args({640, 360})->Args({640, 480})->Args({1024, 384})->Unit(benchmark::kMillisecond);
 
 void BM_CompareStoredCue(benchmark::State& state) {
   const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));

@@ -7,9 +7,11 @@
 
 namespace retrace::internal {
 
-// MakeImageCue without its refusal of an NCC term: also returns the image
-// at options.scale, which that term correlates (ComputeShiftCurve).
-Status MakeCueOfAnyImage(const cv::Mat& image, const ImageShiftOptions& options, ImageCue* cue, cv::Mat* small);
+// MakeImageCue without its refusal of an NCC term: also leaves the image at
+// options.scale in scratch->small, which that term correlates
+// (ComputeShiftCurve).
+Status MakeCueOfAnyImage(const cv::Mat& image, const ImageShiftOptions& options, ImageCue* cue,
+                         ImageCueScratch* scratch);
 
 // The shifts of the template's placements (dx ascending) for images whose
 // scaled size is small_width x small_height, scores 0.

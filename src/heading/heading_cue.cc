@@ -49,25 +49,26 @@ double ProfileCorrelation(const std::vector<double>& a, const std::vector<double
 
 namespace internal {
 
-Status MakeCueOfAnyImage(const cv::Mat& image, const ImageShiftOptions& options, ImageCue* cue, cv::Mat* small) {
+Status MakeCueOfAnyImage(const cv::Mat& image, const ImageShiftOptions& options, ImageCue* cue,
+                         ImageCueScratch* scratch) {
   *cue = ImageCue{};
   if (Status status = options.Check(); !status.ok()) return status;
   if (Status status = CheckImage8U(image, 1, 1); !status.ok()) return status.WithContext("image shift");
-  cv::Mat buffer, half;
-  const cv::Mat& gray = AsGray8(image, &buffer);
-  cv::resize(gray, *small, {}, options.scale, options.scale, cv::INTER_AREA);
-  if (static_cast<int>(small->cols * options.template_width) < 4 ||
-      static_cast<int>(small->rows * options.template_height) < 4) {
+  const cv::Mat& gray = AsGray8(image, &scratch->gray);
+  cv::Mat& small = scratch->small;
+  cv::resize(gray, small, {}, options.scale, options.scale, cv::INTER_AREA);
+  if (static_cast<int>(small.cols * options.template_width) < 4 ||
+      static_cast<int>(small.rows * options.template_height) < 4) {
     return Status::InvalidArgument("image shift: " + Size(image.cols, image.rows) +
                                    " is too small for a template at scale " + Number(options.scale));
   }
-  cv::resize(gray, half, {}, options.orientation_scale, options.orientation_scale, cv::INTER_AREA);
+  cv::resize(gray, scratch->half, {}, options.orientation_scale, options.orientation_scale, cv::INTER_AREA);
   cue->image_width = image.cols;
   cue->image_height = image.rows;
-  cue->small_width = small->cols;
-  cue->small_height = small->rows;
-  cue->grid = ComputeOrientationGrid(half, options);
-  cue->sky = SkyColumnProfile(*small, options);
+  cue->small_width = small.cols;
+  cue->small_height = small.rows;
+  cue->grid = ComputeOrientationGrid(scratch->half, options, &scratch->orientation);
+  cue->sky = SkyColumnProfile(small, options);
   return Status::Ok();
 }
 
@@ -115,13 +116,17 @@ Status AddCueTerms(const ImageCue& a, const ImageCue& b, const ImageShiftOptions
 }  // namespace internal
 
 Status MakeImageCue(const cv::Mat& image, const ImageShiftOptions& options, ImageCue* cue) {
+  ImageCueScratch scratch;
+  return MakeImageCue(image, options, cue, &scratch);
+}
+
+Status MakeImageCue(const cv::Mat& image, const ImageShiftOptions& options, ImageCue* cue, ImageCueScratch* scratch) {
   if (options.ncc_weight > 0) {
     *cue = ImageCue{};
     return Status::InvalidArgument("heading cue: a cue carries the orientation and sky terms only; its intensity "
                                    "NCC term (ncc_weight > 0) needs both images (ComputeShiftCurve)");
   }
-  cv::Mat small;
-  return internal::MakeCueOfAnyImage(image, options, cue, &small);
+  return internal::MakeCueOfAnyImage(image, options, cue, scratch);
 }
 
 Status CompareImageCues(const ImageCue& a, const ImageCue& b, const ImageShiftOptions& options, ShiftCurve* out) {

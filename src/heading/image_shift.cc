@@ -89,9 +89,10 @@ Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOpt
                                    ")");
   }
   ImageCue cue_a, cue_b;
-  cv::Mat small_a, small_b;
-  if (Status status = internal::MakeCueOfAnyImage(a, options, &cue_a, &small_a); !status.ok()) return status;
-  if (Status status = internal::MakeCueOfAnyImage(b, options, &cue_b, &small_b); !status.ok()) return status;
+  ImageCueScratch scratch_a, scratch_b;
+  if (Status status = internal::MakeCueOfAnyImage(a, options, &cue_a, &scratch_a); !status.ok()) return status;
+  if (Status status = internal::MakeCueOfAnyImage(b, options, &cue_b, &scratch_b); !status.ok()) return status;
+  const cv::Mat &small_a = scratch_a.small, &small_b = scratch_b.small;
   *out = internal::TemplateShifts(cue_b.small_width, cue_b.small_height, options);
   if (options.ncc_weight > 0) {
     const int width = static_cast<int>(small_b.cols * options.template_width);

@@ -99,6 +99,22 @@ TEST(OrientationGrid, VotesEdgesIntoTheirOrientationAndIgnoresWhichSideIsBright)
   for (const cv::Mat& bin : sky.bins) EXPECT_EQ(cv::countNonZero(bin), 0);
 }
 
+TEST(OrientationGrid, ReusedScratchGivesTheGridOfFreshBuffers) {
+  // A repeat keeps one scratch from frame to frame; a frame of another
+  // size, or another frame, must not see what the last one left in it.
+  const ImageShiftOptions options;
+  OrientationScratch scratch;
+  for (const cv::Mat& image : {Scene(120, 80), Bars(96, 64, 16, 4, true), Scene(160, 96), Scene(120, 80)}) {
+    const OrientationGrid fresh = ComputeOrientationGrid(image, options);
+    const OrientationGrid reused = ComputeOrientationGrid(image, options, &scratch);
+    ASSERT_EQ(fresh.bins.size(), reused.bins.size());
+    for (std::size_t k = 0; k < fresh.bins.size(); ++k) {
+      ASSERT_EQ(fresh.bins[k].size(), reused.bins[k].size());
+      EXPECT_EQ(cv::norm(fresh.bins[k], reused.bins[k], cv::NORM_INF), 0) << "bin " << k;
+    }
+  }
+}
+
 TEST(ShiftCurve, OrientationFindsTheShiftWhereTheContrastInverted) {
   // Winter: the summer scene moved by dx, every edge's contrast reversed
   // (dark trunks before snow instead of lit ones before foliage). Intensity

@@ -8,15 +8,64 @@
 
 namespace retrace {
 
+namespace {
+
+// One row's votes: for each pixel its lower bin (of the two its unsigned
+// orientation lies between), the bin above, and the magnitude split
+// between them linearly. Separate from the scatter into histograms so that
+// the compiler can vectorize this part (it is most of a frame's cue), in
+// float: cv::cartToPolar's angles are only float-accurate anyway.
+void ComputeRowVotes(const float* magnitude, const float* angle, int width, int bins, OrientationScratch* scratch) {
+  scratch->low_bin.resize(width);
+  scratch->high_bin.resize(width);
+  scratch->low_weight.resize(width);
+  scratch->high_weight.resize(width);
+  int* low = scratch->low_bin.data();
+  int* high = scratch->high_bin.data();
+  float* low_weight = scratch->low_weight.data();
+  float* high_weight = scratch->high_weight.data();
+  const float pi = std::numbers::pi_v<float>, bins_per_radian = static_cast<float>(bins) / pi;
+  for (int x = 0; x < width; ++x) {
+    // Unsigned: a bright-to-dark edge and a dark-to-bright one are one
+    // bin. Twice, as a float angle can round up to 2 pi.
+    float a = angle[x];
+    a -= a >= pi ? pi : 0.0f;
+    a -= a >= pi ? pi : 0.0f;
+    // In bin widths from the first bin's centre, >= -0.5: truncating
+    // position + 1 is flooring it.
+    const float position = a * bins_per_radian - 0.5f;
+    const int below = static_cast<int>(position + 1.0f) - 1;
+    float t = position - static_cast<float>(below);
+    t = t < 0.0f ? 0.0f : t;
+    t = t > 1.0f ? 1.0f : t;
+    // A flat pixel votes nothing.
+    const float v = magnitude[x] < 1e-3f ? 0.0f : magnitude[x];
+    const int above = below + 1;
+    low[x] = below + (below < 0 ? bins : 0);
+    high[x] = above - (above >= bins ? bins : 0);
+    low_weight[x] = v * (1 - t);
+    high_weight[x] = v * t;
+  }
+}
+
+}  // namespace
+
 // Our own cells rather than cv::HOGDescriptor: its blocks concatenate four
 // cells each (36 values at every block position, four times the work of the
 // correlation below), and with them the fused heading scored 6.3-6.6 %
 // instead of 4.5-6.2 % on stromovka (image weights 4-6, sky 0.17-0.25).
 OrientationGrid ComputeOrientationGrid(const cv::Mat& gray, const ImageShiftOptions& options) {
+  OrientationScratch scratch;
+  return ComputeOrientationGrid(gray, options, &scratch);
+}
+
+OrientationGrid ComputeOrientationGrid(const cv::Mat& gray, const ImageShiftOptions& options,
+                                       OrientationScratch* scratch) {
   const int bins = options.orientation_bins, cell = options.orientation_cell, stride = options.orientation_stride;
   OrientationGrid grid;
   if (gray.empty() || gray.cols < cell || gray.rows < cell) return grid;
-  cv::Mat image, gx, gy, magnitude, angle;
+  cv::Mat &image = scratch->image, &gx = scratch->gx, &gy = scratch->gy;
+  cv::Mat &magnitude = scratch->magnitude, &angle = scratch->angle;
   gray.convertTo(image, CV_32F);
   // The centred [-1 0 1] derivative, unsmoothed: Dalal and Triggs found any
   // smoothing before it costs detection rate.
@@ -29,25 +78,21 @@ OrientationGrid ComputeOrientationGrid(const cv::Mat& gray, const ImageShiftOpti
   const int m = cell / stride;
   const int rows = (image.rows - cell) / stride + 1, cols = (image.cols - cell) / stride + 1;
   const int block_rows = rows + m - 1, block_cols = cols + m - 1;
-  std::vector<float> blocks(static_cast<std::size_t>(block_rows) * block_cols * bins, 0.0f);
-  const double bin_width = std::numbers::pi / bins;
+  std::vector<float>& blocks = scratch->blocks;
+  blocks.assign(static_cast<std::size_t>(block_rows) * block_cols * bins, 0.0f);
   for (int y = 0; y < block_rows * stride; ++y) {
-    const float* magnitude_row = magnitude.ptr<float>(y);
-    const float* angle_row = angle.ptr<float>(y);
+    const int width = block_cols * stride;
+    ComputeRowVotes(magnitude.ptr<float>(y), angle.ptr<float>(y), width, bins, scratch);
     float* block_row = &blocks[static_cast<std::size_t>(y / stride) * block_cols * bins];
-    for (int x = 0; x < block_cols * stride; ++x) {
-      const float v = magnitude_row[x];
-      if (v < 1e-3f) continue;
-      // Unsigned: a bright-to-dark edge and a dark-to-bright one are one bin.
-      const double position = std::fmod(static_cast<double>(angle_row[x]), std::numbers::pi) / bin_width - 0.5;
-      const int low = static_cast<int>(std::floor(position));
-      const auto t = static_cast<float>(position - low);
+    for (int x = 0; x < width; ++x) {
       float* histogram = block_row + static_cast<std::size_t>(x / stride) * bins;
-      histogram[(low + bins) % bins] += v * (1 - t);
-      histogram[(low + 1) % bins] += v * t;
+      histogram[scratch->low_bin[x]] += scratch->low_weight[x];
+      histogram[scratch->high_bin[x]] += scratch->high_weight[x];
     }
   }
-  cv::Mat energy = cv::Mat::zeros(rows, cols, CV_32F);
+  cv::Mat& energy = scratch->energy;
+  energy.create(rows, cols, CV_32F);
+  energy.setTo(0);
   for (int k = 0; k < bins; ++k) {
     cv::Mat cells = cv::Mat::zeros(rows, cols, CV_32F);
     for (int r = 0; r < rows; ++r) {
@@ -68,7 +113,7 @@ OrientationGrid ComputeOrientationGrid(const cv::Mat& gray, const ImageShiftOpti
   for (int r = 0; r <= 2 * m; r += m) {
     for (int c = 0; c <= 2 * m; c += m) neighbourhood.at<float>(r, c) = 1;
   }
-  cv::Mat block_energy, norm;
+  cv::Mat &block_energy = scratch->block_energy, &norm = scratch->norm;
   cv::filter2D(energy, block_energy, -1, neighbourhood, {-1, -1}, 0, cv::BORDER_CONSTANT);
   const double floor = 0.01 * cell * cell * 255;
   cv::sqrt((block_energy + floor) * (4.0 / 9.0), norm);

@@ -1,5 +1,6 @@
 #include "retrace/repeat/heading_guide.h"
 
+#include <chrono>
 #include <cmath>
 
 namespace retrace {
@@ -25,6 +26,13 @@ void HeadingGuide::SetFrame(const cv::Mat& frame) {
 }
 
 HeadingCueReading HeadingGuide::Read(const RouteHeadingCues& cues, int keyframe, double deg_per_px) {
+  const auto start = std::chrono::steady_clock::now();
+  HeadingCueReading reading = Compare(cues, keyframe, deg_per_px);
+  reading.milliseconds = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return reading;
+}
+
+HeadingCueReading HeadingGuide::Compare(const RouteHeadingCues& cues, int keyframe, double deg_per_px) {
   HeadingCueReading reading;
   reading.keyframe = keyframe;
   if (!options_.enabled) {
@@ -35,7 +43,7 @@ HeadingCueReading HeadingGuide::Read(const RouteHeadingCues& cues, int keyframe,
   reading.status = cues.Get(keyframe, options_.cue, &stored);
   if (!reading.status.ok()) return reading;
   if (!frame_made_) {
-    frame_status_ = MakeImageCue(frame_, options_.cue, &frame_cue_);
+    frame_status_ = MakeImageCue(frame_, options_.cue, &frame_cue_, &scratch_);
     frame_made_ = true;
   }
   reading.status = frame_status_;

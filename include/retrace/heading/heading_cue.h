@@ -36,6 +36,14 @@ struct ImageCue {
 // NCC term (ncc_weight > 0) or the image is too small for the cue.
 Status MakeImageCue(const cv::Mat& image, const ImageShiftOptions& options, ImageCue* cue);
 
+// The working buffers of MakeImageCue, for a caller making one cue per
+// frame (see OrientationScratch): the same cue, without fresh pages.
+struct ImageCueScratch {
+  cv::Mat gray, small, half;
+  OrientationScratch orientation;
+};
+Status MakeImageCue(const cv::Mat& image, const ImageShiftOptions& options, ImageCue* cue, ImageCueScratch* scratch);
+
 // The cue's curve between `a` (searched: the keyframe) and the centre of
 // `b` (the live frame), dx = x_b - x_a in pixels of the full images, as
 // ComputeShiftCurve(image_a, image_b). Both cues must come from images of

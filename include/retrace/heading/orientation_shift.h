@@ -36,6 +36,19 @@ struct OrientationGrid {
 // at zero instead of dividing zero by zero.
 OrientationGrid ComputeOrientationGrid(const cv::Mat& gray, const ImageShiftOptions& options);
 
+// The working planes of ComputeOrientationGrid (gradients, angles, block
+// histograms: ~2 MB at 640x480), kept by a caller that makes a grid per
+// frame. Fresh pages for them cost more than the arithmetic itself
+// (docs/teach_repeat.md), so a flight allocates them once.
+struct OrientationScratch {
+  cv::Mat image, gx, gy, magnitude, angle, energy, block_energy, norm;
+  std::vector<float> blocks;
+  std::vector<int> low_bin, high_bin;  // one row's votes
+  std::vector<float> low_weight, high_weight;
+};
+OrientationGrid ComputeOrientationGrid(const cv::Mat& gray, const ImageShiftOptions& options,
+                                       OrientationScratch* scratch);
+
 // The correlation (Pearson, over every cell and bin) of the centre of b's
 // grid (template_width x template_height of it, like the intensity
 // template) with a's grid at each horizontal shift, the best over vertical

@@ -41,6 +41,10 @@ struct HeadingCueReading {
   int keyframe = -1;
   double correction_deg = 0;  // the turn that aligns the view with the keyframe's; + = right
   double score = 0;           // the curve's peak
+  // This reading's cost: fetching and decoding the stored cue (when not
+  // cached), the frame's own cue (on the frame's first reading) and the
+  // comparison.
+  double milliseconds = 0;
 };
 
 // Not thread-safe; one per repeat.
@@ -56,9 +60,11 @@ class HeadingGuide {
   HeadingCueReading Read(const RouteHeadingCues& cues, int keyframe, double deg_per_px);
 
  private:
+  HeadingCueReading Compare(const RouteHeadingCues& cues, int keyframe, double deg_per_px);
   HeadingGuideOptions options_;
   cv::Mat frame_;  // a header sharing the caller's pixels
   ImageCue frame_cue_;
+  ImageCueScratch scratch_;  // kept from frame to frame
   Status frame_status_;
   bool frame_made_ = false;
 };
