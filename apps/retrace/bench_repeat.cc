@@ -211,7 +211,7 @@ int RunRepeatBench(RepeatBenchArgs args) {
   Navigator navigator;
   status = navigator.StartRepeat(route100, 0);
   if (!status.ok()) return Fail(status);
-  std::vector<double> step_ms, tracking_ms;
+  std::vector<double> step_ms, tracking_ms, cue_ms;
   int tracked = 0;
   for (int i = 0; i < args.frames; ++i) {
     navigator.OnTelemetry({0.05 * i, 90, 1.5});
@@ -220,6 +220,7 @@ int RunRepeatBench(RepeatBenchArgs args) {
     step_ms.push_back(step.milliseconds);
     tracked += step.state == RepeatState::kTracking ? 1 : 0;
     if (step.state == RepeatState::kTracking) tracking_ms.push_back(step.milliseconds);
+    if (step.heading_cue_keyframe >= 0) cue_ms.push_back(step.heading_cue_milliseconds);
   }
 
   // The OpenCV-only peer on the same frames: ORB, BFMatcher with crossCheck
@@ -299,6 +300,11 @@ int RunRepeatBench(RepeatBenchArgs args) {
   out["source"] = source;
   out["step_ms"] = Median(step_ms);
   out["step_ms_tracking"] = Median(tracking_ms);
+  // The whole-image heading cue's share: how often a step read it and what
+  // those readings cost (the frame's cue, the stored one's decoding, the
+  // comparison).
+  out["heading_cue_fraction"] = static_cast<double>(cue_ms.size()) / args.frames;
+  out["heading_cue_ms"] = cue_ms.empty() ? 0.0 : Median(cue_ms);
   out["opencv_pipeline_ms"] = Median(opencv_ms);
   out["tracked_fraction"] = static_cast<double>(tracked) / args.frames;
   out["rss_mb_1000"] = rss;
@@ -315,13 +321,14 @@ int RunRepeatBench(RepeatBenchArgs args) {
   }
   std::cout << fmt::format(
       "{}\n  repeat step (detect, describe, window match, filter, localize, control): {:.2f} ms median "
-      "(tracking {:.0f} % of frames)\n"
+      "(tracking {:.0f} % of frames; the heading cue read in {:.0f} %, {:.2f} ms median)\n"
       "  OpenCV ORB + BFMatcher + findHomography, same frames and window: {:.2f} ms\n"
       "  global localization: 100 kf {:.2f} ms, 1000 kf {:.2f} ms, 10000 kf {}\n"
       "  route open to first localized frame: 100 kf {:.1f} ms, 10000 kf {}\n"
       "  peak memory repeating 1000 keyframes: {:.1f} MB (the library alone), {:.1f} MB (`retrace repeat`)\n"
       "  route size: {:.0f} bytes per keyframe ({:.0f} features median, no thumbnails)\n",
       source, out["step_ms"].get<double>(), 100 * out["tracked_fraction"].get<double>(),
+      100 * out["heading_cue_fraction"].get<double>(), out["heading_cue_ms"].get<double>(),
       out["opencv_pipeline_ms"].get<double>(), out["global_ms_100"].get<double>(),
       out["global_ms_1000"].get<double>(),
       out.contains("global_ms_10000") ? fmt::format("{:.2f} ms", out["global_ms_10000"].get<double>()) : "skipped",

@@ -49,6 +49,7 @@ void CopyRepeatStep(RepeatStep&& step, FrameResult* result) {
   result->heading_cue_deg = step.heading_cue.correction_deg;
   result->heading_cue_score = step.heading_cue.score;
   result->heading_cue_confident = step.heading_cue.confident;
+  result->heading_cue_milliseconds = step.heading_milliseconds;
   result->exposure_gain = step.exposure_gain;
 }
 

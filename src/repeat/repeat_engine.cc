@@ -83,9 +83,11 @@ struct RepeatEngine::Impl {
   void Tracking(int chosen, const std::vector<FilteredMatch>& end_matches, const Telemetry& telemetry,
                 RepeatStep* step);
   // The cue's reading of keyframe k for this frame.
-  HeadingCueReading ReadCue(int keyframe) {
-    return guide.Read(route.heading_cues, keyframe,
-                      controller.Gamma1(route.info.image_width, route.info.image_height));
+  HeadingCueReading ReadCue(int keyframe, RepeatStep* step) {
+    HeadingCueReading reading =
+        guide.Read(route.heading_cues, keyframe, controller.Gamma1(route.info.image_width, route.info.image_height));
+    step->heading_milliseconds += reading.milliseconds;
+    return reading;
   }
 };
 
@@ -249,10 +251,10 @@ void RepeatEngine::Impl::Lost(int candidate, const Telemetry& telemetry, RepeatS
   step->forward_speed_mps = speed.lost_speed();
   if (!options.heading.enabled || !route.heading_cues.available()) return;
   int aim = s;
-  step->heading_cue = ReadCue(s + 1);
+  step->heading_cue = ReadCue(s + 1, step);
   if (!step->heading_cue.confident && state == RepeatState::kRelocalizing && candidate >= 0 && candidate != s) {
     aim = candidate;
-    step->heading_cue = ReadCue(candidate + 1);
+    step->heading_cue = ReadCue(candidate + 1, step);
   }
   if (!step->heading_cue.confident) return;
   // Eq. 14 with the cue as the visual term and the psi_0 of the segment
@@ -321,7 +323,7 @@ void RepeatEngine::Impl::CheckHeading(int chosen, double psi0_deg, const Telemet
       !route.heading_cues.available()) {
     return;
   }
-  step->heading_cue = ReadCue(chosen + 1);
+  step->heading_cue = ReadCue(chosen + 1, step);
   if (!step->heading_cue.confident ||
       std::abs(step->heading_cue.correction_deg - step->control.visual_heading_correction_deg) <=
           options.heading.max_disagreement_deg) {

@@ -85,6 +85,7 @@ struct FrameResult {
   int heading_cue_keyframe = -1;
   double heading_cue_deg = 0, heading_cue_score = 0;
   bool heading_cue_confident = false;
+  double heading_cue_milliseconds = 0;  // every cue reading of this frame
   double exposure_gain = 1;
   int keyframes_in_memory = 0;  // of a route read on demand (RouteLoadOptions::cache_keyframes)
 

@@ -86,6 +86,7 @@ struct RepeatStep {
   double exposure_gain = 1;  // applied to this frame before extraction
   double extract_milliseconds = 0;
   double localize_milliseconds = 0;
+  double heading_milliseconds = 0;  // every heading cue reading of the step
   double total_milliseconds = 0;
 };
 
