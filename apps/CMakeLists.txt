@@ -44,6 +44,15 @@ if(RETRACE_BUILD_TESTS)
     COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_route_test
       -DDATA=${RETRACE_SHARED_DATA} -P ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_route_test.cmake)
   set_tests_properties(cli_teach_repeat_inspect PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP:")
+  # Hostile input (issue 20), crafted at test time.
+  add_executable(write_hostile_inputs testing/write_hostile_inputs.cc ../src/testing/test_data.cc)
+  target_include_directories(write_hostile_inputs PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(write_hostile_inputs PRIVATE retrace::route retrace::core opencv_imgcodecs opencv_imgproc
+    retrace_build_settings)
+  add_test(NAME cli_hostile_inputs
+    COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWRITER=$<TARGET_FILE:write_hostile_inputs>
+      -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_hostile_test -P ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_hostile_test.cmake)
+  set_tests_properties(cli_hostile_inputs PROPERTIES TIMEOUT 60)
   set_tests_properties(cli_eval_real_data PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP:"
     ENVIRONMENT "RETRACE_SHARED_DATA=${RETRACE_SHARED_DATA}")
 endif()

@@ -1,4 +1,6 @@
-// libFuzzer target for everything that reads a route file: the keyframe
+// libFuzzer target for the image-header reader (every decoder path checks
+// a declared size with it first), and for everything that reads a route
+// file: the keyframe
 // feature codec, the stored index's word lists and the heading cue codec
 // (fed the bytes directly), and the whole reader (the bytes written to a file and opened
 // as a route: every keyframe, the metadata query, the stored index, which
@@ -13,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "retrace/core/image_header.h"
+#include "retrace/core/jpeg.h"
 #include "retrace/heading/heading_cue.h"
 #include "retrace/route/route_store.h"
 #include "src/route/feature_codec.h"
@@ -28,6 +32,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       retrace::ShiftCurve curve;
       (void)retrace::CompareImageCues(cue, cue, retrace::ImageShiftOptions{}, &curve);
     }
+    return 0;
+  }
+  if (data[0] % 8 == 4) {
+    retrace::ImageHeader header;
+    if (retrace::ReadImageHeader(bytes.data(), bytes.size(), &header).ok() &&
+        (header.width <= 0 || header.height <= 0)) {
+      __builtin_trap();
+    }
+    // A JPEG within a small limit is decoded too: the limit must hold.
+    cv::Mat image;
+    if (retrace::DecodeJpeg(bytes, &image, true, 1 << 20).ok() && image.total() > (1u << 20)) __builtin_trap();
     return 0;
   }
   if (data[0] % 4 == 3) {

@@ -33,7 +33,7 @@ target_link_libraries(retrace_sim_node PRIVATE retrace::sim retrace_ros_conversi
 # See cmake/RetraceRos.cmake: ROS 1 headers do not compile as C++20.
 set(ros_facing retrace_ros_conversions retrace_ros_bag_reader retrace_node retrace_sim_node)
 if(RETRACE_BUILD_TESTS)
-  list(APPEND ros_facing ros_navigator_test)  # its header promises C++17
+  list(APPEND ros_facing ros_navigator_test ros_conversions_test)  # their headers promise C++17
 endif()
 if(RETRACE_BUILD_TESTS AND RETRACE_BUILD_APPS)
   list(APPEND ros_facing ros_graph_test)
@@ -51,6 +51,8 @@ if(RETRACE_BUILD_TESTS)
   # ctest names start "ros.": `ctest -R '^ros\.'` runs them all.
   retrace_add_test(ros_navigator_test PREFIX "ros." SOURCES src/navigator_tuning_test.cc
     DEPS retrace_ros_navigator)
+  retrace_add_test(ros_conversions_test PREFIX "ros." SOURCES src/conversions_test.cc
+    DEPS retrace_ros_conversions opencv_imgcodecs)
   find_program(RETRACE_ROSLAUNCH roslaunch)
   if(RETRACE_ROSLAUNCH)
     add_test(NAME ros.launch_files

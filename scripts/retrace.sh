@@ -59,6 +59,9 @@ fuzz_route_reader() {
   ./build/release/apps/retrace teach --images "$samples" --telemetry build/fuzz/seed/telemetry.csv \
     --out build/fuzz/seed/seed.route --every-n 1 >/dev/null
   { printf '\x00'; cat build/fuzz/seed/seed.route; } > "$corpus/seed-route"
+  # Image headers (selector 4): a JPEG and a PNG.
+  { printf '\x04'; cat "$samples/LinuxLogo.jpg"; } > "$corpus/seed-jpeg"
+  { printf '\x04'; cat "$samples/templ.png"; } > "$corpus/seed-png"
   ASAN_OPTIONS=detect_leaks=1 ./build/fuzz/fuzz/route_reader_fuzz -max_total_time="$seconds" -timeout=10 \
     -rss_limit_mb=2048 -print_final_stats=1 "$corpus"
 }

@@ -44,10 +44,15 @@ int main(int argc, char** argv) {
   }
   std::vector<fs::path> frames;
   std::error_code error;
-  for (const auto& entry : fs::directory_iterator(argv[2], error)) {
-    std::string extension = entry.path().extension().string();
+  // Error codes throughout (the range-for's ++ throws); a folder named
+  // like a frame is no frame.
+  for (fs::directory_iterator it(argv[2], error), end; !error && it != end; it.increment(error)) {
+    std::string extension = it->path().extension().string();
     std::transform(extension.begin(), extension.end(), extension.begin(), ::tolower);
-    if (extension == ".jpg" || extension == ".jpeg") frames.push_back(entry.path());
+    std::error_code entry_error;
+    if ((extension == ".jpg" || extension == ".jpeg") && it->is_regular_file(entry_error)) {
+      frames.push_back(it->path());
+    }
   }
   if (error) return Fail(std::string(argv[2]) + ": " + error.message());
   if (frames.empty()) return Fail(std::string(argv[2]) + " holds no .jpg frames");
@@ -76,8 +81,17 @@ int main(int argc, char** argv) {
   std::vector<std::uint8_t> jpeg;
   cv::Mat frame;
   for (std::size_t i = 0; i < frames.size(); ++i) {
+    std::error_code size_error;
+    const std::uintmax_t size = fs::file_size(frames[i], size_error);
+    // No frame of kMaxImagePixels compresses to more than this.
+    if (size_error || size > (std::uintmax_t{retrace::kMaxImagePixels} << 3)) {
+      return Fail(frames[i].string() + ": cannot read it, or too large for a frame");
+    }
     std::ifstream file(frames[i], std::ios::binary);
-    jpeg.assign(std::istreambuf_iterator<char>(file), {});
+    jpeg.resize(size);
+    if (!file.read(reinterpret_cast<char*>(jpeg.data()), static_cast<std::streamsize>(size))) {
+      return Fail(frames[i].string() + ": cannot read it");
+    }
     status = retrace::DecodeJpeg(jpeg, &frame);
     if (!status.ok()) return Fail(frames[i].string() + ": " + status.ToString());
     const double t = 0.05 * static_cast<double>(i);

@@ -7,12 +7,17 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 
 #include <fmt/format.h>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "retrace/core/image.h"
+#include "retrace/core/image_header.h"
+#include "retrace/core/jpeg.h"
 
 namespace retrace::cli {
 
@@ -23,13 +28,68 @@ int Fail(const std::string& message) {
 
 int Fail(const Status& status) { return Fail(status.message()); }
 
-Status ReadImage(const std::string& path, cv::Mat* image) {
+namespace {
+
+std::int64_t max_image_pixels = kMaxImagePixels;
+
+// A file larger than any image of kMaxImagePixels could be (16-bit RGBA,
+// uncompressed, with room for metadata) is not read into memory.
+constexpr std::uintmax_t kMaxImageFileBytes = std::uintmax_t{kMaxImagePixels} * 8 + (64u << 20);
+
+Status ReadFileBytes(const std::string& path, std::vector<std::uint8_t>* bytes) {
+  namespace fs = std::filesystem;
   std::error_code error;
-  if (!std::filesystem::exists(path, error)) return Status::NotFound("no such file: " + path);
-  if (std::filesystem::is_directory(path, error)) return Status::InvalidArgument(path + " is a directory, not an image");
-  *image = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  const fs::file_status status = fs::status(path, error);
+  if (status.type() == fs::file_type::not_found) return Status::NotFound("no such file: " + path);
+  if (error) return Status::IoError("cannot read " + path + ": " + error.message());
+  if (fs::is_directory(status)) return Status::InvalidArgument(path + " is a directory, not an image");
+  if (!fs::is_regular_file(status)) return Status::InvalidArgument(path + " is not a regular file");
+  const std::uintmax_t size = fs::file_size(path, error);
+  if (error) return Status::IoError("cannot read " + path + ": " + error.message());
+  if (size > kMaxImageFileBytes) {
+    return Status::InvalidArgument(fmt::format("{} is {} MB, larger than any image of {} MP can be", path,
+                                               size >> 20, kMaxImagePixels / 1000000));
+  }
+  std::ifstream in(path, std::ios::binary);
+  bytes->resize(size);
+  if (!in || !in.read(reinterpret_cast<char*>(bytes->data()), static_cast<std::streamsize>(size))) {
+    return Status::IoError("cannot read " + path);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+std::int64_t MaxImagePixels() { return max_image_pixels; }
+void SetMaxImagePixels(std::int64_t pixels) { max_image_pixels = std::clamp<std::int64_t>(pixels, 1, kMaxImagePixels); }
+
+Status ReadImage(const std::string& path, cv::Mat* image) {
+  image->release();
+  std::vector<std::uint8_t> bytes;
+  Status status = ReadFileBytes(path, &bytes);
+  if (!status.ok()) return status;
+  ImageHeader header;
+  status = ReadImageHeader(bytes.data(), bytes.size(), &header);
+  if (!status.ok()) return Status(status.code(), path + " is not an image retrace can read: " + status.message());
+  status = CheckImagePixels(header.width, header.height, MaxImagePixels(), path);
+  if (!status.ok()) return status;
+  if (header.format == ImageFormat::kJpeg) {
+    status = DecodeJpeg(bytes, image, true, MaxImagePixels());
+    return status.ok() ? status : Status(status.code(), path + ": " + status.message());
+  }
+  try {
+    *image = cv::imdecode(bytes, cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception& e) {
+    image->release();
+    return Status::CorruptData(path + " cannot be decoded: " + e.what());
+  }
   if (image->empty()) {
     return Status::CorruptData(path + " is not an image OpenCV can decode (corrupt, truncated, or another format)");
+  }
+  if (image->cols != header.width || image->rows != header.height) {
+    const std::string declared = fmt::format("{}x{}", header.width, header.height);
+    image->release();
+    return Status::CorruptData(path + " decodes to another size than its header declares (" + declared + ")");
   }
   return Status::Ok();
 }
@@ -56,21 +116,26 @@ Status ListImages(const std::string& directory, std::vector<std::string>* paths)
   namespace fs = std::filesystem;
   paths->clear();
   std::error_code error;
-  if (!fs::exists(directory, error)) return Status::NotFound("no such folder: " + directory);
-  if (!fs::is_directory(directory, error)) {
-    return Status::InvalidArgument(directory + " is a file, not a folder of images");
-  }
-  static const char* const kExtensions[] = {".png", ".jpg", ".jpeg", ".bmp",
-                                            ".tif", ".tiff", ".pgm", ".ppm"};
-  for (const fs::directory_entry& entry : fs::directory_iterator(directory, error)) {
-    if (!entry.is_regular_file()) continue;
-    std::string extension = entry.path().extension().string();
+  const fs::file_status status = fs::status(directory, error);
+  if (status.type() == fs::file_type::not_found) return Status::NotFound("no such folder: " + directory);
+  if (error) return Status::IoError("cannot read " + directory + ": " + error.message());
+  if (!fs::is_directory(status)) return Status::InvalidArgument(directory + " is a file, not a folder of images");
+  static const char* const kExtensions[] = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"};
+  // Iterated with error codes throughout: the range-for's ++ throws.
+  for (fs::directory_iterator it(directory, error), end; !error && it != end; it.increment(error)) {
+    std::string extension = it->path().extension().string();
     std::transform(extension.begin(), extension.end(), extension.begin(),
                    [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    if (std::find(std::begin(kExtensions), std::end(kExtensions), extension) !=
-        std::end(kExtensions)) {
-      paths->push_back(entry.path().string());
+    if (std::find(std::begin(kExtensions), std::end(kExtensions), extension) == std::end(kExtensions)) continue;
+    std::error_code entry_error;
+    const bool regular = it->is_regular_file(entry_error);
+    // An image name that is a symlink loop, a dangling link or a folder is
+    // named: skipping it would drop a frame without a word.
+    if (entry_error) {
+      return Status::IoError("cannot read " + it->path().string() + ": " + entry_error.message());
     }
+    if (!regular) return Status::InvalidArgument(it->path().string() + " is not a regular file");
+    paths->push_back(it->path().string());
   }
   if (error) return Status::IoError("cannot list " + directory + ": " + error.message());
   if (paths->empty()) return Status::NotFound(directory + " holds no image files");

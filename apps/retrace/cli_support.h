@@ -1,6 +1,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -20,8 +21,16 @@ int Fail(const std::string& message);
 int Fail(const Status& status);
 
 // Reads an image for the feature engine, in grey. A missing file, a
-// directory, or bytes OpenCV cannot decode each get their own message.
+// directory, or bytes OpenCV cannot decode each get their own message. The
+// size the file's header declares is checked against MaxImagePixels()
+// before anything is decoded (core/image_header.h); JPEGs are decoded by
+// TurboJPEG, which refuses a truncated one (imgcodecs only warns).
 Status ReadImage(const std::string& path, cv::Mat* image);
+
+// The pixel limit of ReadImage: kMaxImagePixels unless the user lowered it
+// (`retrace --max-image-megapixels`).
+std::int64_t MaxImagePixels();
+void SetMaxImagePixels(std::int64_t pixels);
 
 // Reads an image in grey and scales it to `size` (the taught resolution)
 // when it differs: repeat may run a camera mode other than teach's, and

@@ -7,7 +7,7 @@ include(${CMAKE_CURRENT_LIST_DIR}/cli_test_support.cmake)
 
 expect_failure("missing file" "no such file" features ${WORK}/does-not-exist.png)
 file(WRITE ${WORK}/not-an-image.png "this is text, not a PNG")
-expect_failure("corrupt image" "not an image OpenCV can decode" features ${WORK}/not-an-image.png)
+expect_failure("corrupt image" "is not an image retrace can read" features ${WORK}/not-an-image.png)
 expect_failure("directory" "is a directory" features ${WORK})
 expect_failure("no subcommand" "subcommand" )
 # The simulator's input errors (the closed loop itself is tested in sim_test).

@@ -12,6 +12,7 @@
 
 #include "apps/retrace/cli_support.h"
 #include "apps/retrace/route_commands.h"
+#include "retrace/core/jpeg.h"
 #include "retrace/route/route_store.h"
 
 namespace retrace::cli {
@@ -23,7 +24,18 @@ struct InspectArgs {
   bool json = false;
 };
 
-Status WriteContactSheet(const std::string& path, const std::vector<KeyframeRecord>& keyframes) {
+// `max_thumbnail_pixels`: the route's camera size; a thumbnail is never
+// larger, and one whose header says otherwise is damage, not decoded.
+Status WriteContactSheet(const std::string& path, const std::vector<KeyframeRecord>& keyframes,
+                         std::int64_t max_thumbnail_pixels) {
+  if (!cv::haveImageWriter(path)) {
+    return Status::InvalidArgument("cannot write " + path + ": OpenCV has no writer for that extension (use .png "
+                                   "or .jpg)");
+  }
+  if (keyframes.empty()) {
+    return Status::FailedPrecondition("the route has no keyframes (its teach recorded none), so there is no "
+                                      "contact sheet to draw");
+  }
   constexpr int kColumns = 8, kCell = 160, kLabel = 18;
   const int rows = (static_cast<int>(keyframes.size()) + kColumns - 1) / kColumns;
   const int cell_height = kCell * 3 / 4 + kLabel;
@@ -32,8 +44,9 @@ Status WriteContactSheet(const std::string& path, const std::vector<KeyframeReco
     const int x = static_cast<int>(i % kColumns) * kCell;
     const int y = static_cast<int>(i / kColumns) * cell_height;
     cv::Mat thumb;
-    if (!keyframes[i].thumbnail_jpeg.empty()) thumb = cv::imdecode(keyframes[i].thumbnail_jpeg, cv::IMREAD_COLOR);
-    if (!thumb.empty()) {
+    const bool decoded = !keyframes[i].thumbnail_jpeg.empty() &&
+                         DecodeJpeg(keyframes[i].thumbnail_jpeg, &thumb, false, max_thumbnail_pixels).ok();
+    if (decoded) {
       cv::Mat fitted;
       cv::resize(thumb, fitted, {kCell - 4, kCell * 3 / 4 - 4});
       fitted.copyTo(sheet(cv::Rect(x + 2, y + 2, fitted.cols, fitted.rows)));
@@ -48,7 +61,11 @@ Status WriteContactSheet(const std::string& path, const std::vector<KeyframeReco
     cv::putText(sheet, label, {x + 4, y + cell_height - 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
                 cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   }
-  if (!cv::imwrite(path, sheet)) return Status::IoError("cannot write " + path);
+  try {
+    if (!cv::imwrite(path, sheet)) return Status::IoError("cannot write " + path);
+  } catch (const cv::Exception& e) {
+    return Status::IoError("cannot write " + path + ": " + e.what());
+  }
   return Status::Ok();
 }
 
@@ -125,7 +142,8 @@ int RunInspect(const InspectArgs& args) {
   }
   out["keyframe_list"] = list;
   if (!args.contact_sheet.empty()) {
-    status = WriteContactSheet(args.contact_sheet, keyframes);
+    status = WriteContactSheet(args.contact_sheet, keyframes,
+                               std::int64_t{reader.info().image_width} * reader.info().image_height);
     if (!status.ok()) return Fail(status);
   }
   if (args.json) {

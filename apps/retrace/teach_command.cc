@@ -8,6 +8,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "apps/retrace/cli_support.h"
+#include "retrace/core/image_header.h"
 #include "apps/retrace/route_commands.h"
 #include "apps/retrace/telemetry_csv.h"
 #include "retrace/navigator/navigator.h"
@@ -118,6 +119,12 @@ int RunTeach(const TeachArgs& args) {
   if (!args.video.empty()) {
     if (!std::filesystem::exists(args.video)) return Fail("no such video file: " + args.video);
     if (!video.open(args.video)) return Fail(args.video + " is not a video OpenCV can read");
+    // The container's frame size, before a frame is decoded (a forged
+    // header would have the decoder allocate what it claims).
+    status = CheckImagePixels(static_cast<std::int64_t>(video.get(cv::CAP_PROP_FRAME_WIDTH)),
+                              static_cast<std::int64_t>(video.get(cv::CAP_PROP_FRAME_HEIGHT)), MaxImagePixels(),
+                              args.video + "'s frames");
+    if (!status.ok()) return Fail(status);
   }
   const std::unique_ptr<Navigator> navigator = TeachNavigator(args);
   status = navigator->StartTeach(args.out, args.overwrite,

@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "retrace/core/image.h"
+#include "retrace/core/image_header.h"
 
 namespace retrace::ros_adapter {
 
@@ -64,13 +65,21 @@ Status FrameFromMessage(const sensor_msgs::Image& message, cv::Mat* image) {
   }
 }
 
+// The size the stream's header declares, checked before anything is
+// decoded: a few kilobytes can declare gigapixels.
 Status FrameFromMessage(const sensor_msgs::CompressedImage& message, cv::Mat* image) {
+  image->release();
+  const std::string what = "compressed camera frame (" + message.format + ")";
+  ImageHeader header;
+  Status status = ReadImageHeader(message.data.data(), message.data.size(), &header);
+  if (status.ok()) status = CheckImagePixels(header.width, header.height, kMaxImagePixels, what);
+  if (!status.ok()) return Status::InvalidArgument(what + ": " + status.message());
   try {
     *image = cv::imdecode(message.data, cv::IMREAD_GRAYSCALE);
   } catch (const std::exception&) {
     image->release();
   }
-  if (image->empty()) return Status::InvalidArgument("compressed camera frame (" + message.format + ") cannot be decoded");
+  if (image->empty()) return Status::InvalidArgument(what + " cannot be decoded");
   return Status::Ok();
 }
 

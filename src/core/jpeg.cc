@@ -47,19 +47,44 @@ Status EncodeJpeg(const cv::Mat& image, int quality, std::vector<std::uint8_t>* 
   return Status::Ok();
 }
 
-Status DecodeJpeg(std::span<const std::uint8_t> jpeg, cv::Mat* image, bool grey) {
-  *image = cv::Mat();
+namespace {
+
+Status HeaderSize(void* handle, std::span<const std::uint8_t> jpeg, int* width, int* height) {
+  *width = *height = 0;
   if (jpeg.empty()) return Status::InvalidArgument("JPEG: no data");
-  Handle handle(tjInitDecompress());
-  if (!handle) return Status::Internal("JPEG: cannot start the decoder: " + Why(nullptr));
-  int width = 0, height = 0, subsampling = 0, colorspace = 0;
+  int subsampling = 0, colorspace = 0;
   // TurboJPEG takes a non-const pointer but only reads it.
   auto* data = const_cast<unsigned char*>(jpeg.data());
-  const auto size = static_cast<unsigned long>(jpeg.size());
-  if (tjDecompressHeader3(handle.get(), data, size, &width, &height, &subsampling, &colorspace) != 0) {
-    return Status::CorruptData("JPEG: not a JPEG stream (" + Why(handle.get()) + ")");
+  if (tjDecompressHeader3(handle, data, static_cast<unsigned long>(jpeg.size()), width, height, &subsampling,
+                          &colorspace) != 0) {
+    return Status::CorruptData("JPEG: not a JPEG stream (" + Why(handle) + ")");
   }
-  if (width <= 0 || height <= 0) return Status::CorruptData("JPEG: the header gives no image size");
+  if (*width <= 0 || *height <= 0) return Status::CorruptData("JPEG: the header gives no image size");
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status ReadJpegSize(std::span<const std::uint8_t> jpeg, int* width, int* height) {
+  Handle handle(tjInitDecompress());
+  if (!handle) return Status::Internal("JPEG: cannot start the decoder: " + Why(nullptr));
+  return HeaderSize(handle.get(), jpeg, width, height);
+}
+
+Status DecodeJpeg(std::span<const std::uint8_t> jpeg, cv::Mat* image, bool grey, std::int64_t max_pixels) {
+  *image = cv::Mat();
+  Handle handle(tjInitDecompress());
+  if (!handle) return Status::Internal("JPEG: cannot start the decoder: " + Why(nullptr));
+  int width = 0, height = 0;
+  Status status = HeaderSize(handle.get(), jpeg, &width, &height);
+  if (!status.ok()) return status;
+  if (static_cast<std::int64_t>(width) * height > max_pixels) {
+    return Status::InvalidArgument("JPEG: the header declares " + std::to_string(width) + "x" +
+                                   std::to_string(height) + " pixels, more than the limit of " +
+                                   std::to_string(max_pixels));
+  }
+  auto* data = const_cast<unsigned char*>(jpeg.data());
+  const auto size = static_cast<unsigned long>(jpeg.size());
   cv::Mat out(height, width, grey ? CV_8UC1 : CV_8UC3);
   if (tjDecompress2(handle.get(), data, size, out.data, width, 0, height, grey ? TJPF_GRAY : TJPF_BGR,
                     TJFLAG_ACCURATEDCT) != 0) {

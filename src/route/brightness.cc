@@ -6,9 +6,9 @@
 
 namespace retrace::internal {
 
-bool ThumbnailMeanIntensity(const std::vector<std::uint8_t>& jpeg, double* mean) {
+bool ThumbnailMeanIntensity(const std::vector<std::uint8_t>& jpeg, std::int64_t max_pixels, double* mean) {
   cv::Mat thumbnail;
-  if (jpeg.empty() || !DecodeJpeg(jpeg, &thumbnail).ok()) return false;
+  if (jpeg.empty() || !DecodeJpeg(jpeg, &thumbnail, true, max_pixels).ok()) return false;
   *mean = cv::mean(thumbnail)[0];
   return true;
 }

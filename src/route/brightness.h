@@ -9,7 +9,9 @@ namespace retrace::internal {
 // (KeyframeRecord::mean_intensity): the mean grey level of its stored
 // thumbnail, the picture `retrace inspect` shows. Teach writes it (falling
 // back to the frame's own mean), and a schema-1 route, which stores none,
-// gets it at load. False, *mean untouched, without a thumbnail that decodes.
-bool ThumbnailMeanIntensity(const std::vector<std::uint8_t>& jpeg, double* mean);
+// gets it at load. False, *mean untouched, without a thumbnail that decodes
+// within `max_pixels` (the route's camera size: a thumbnail is never
+// larger, and a header saying otherwise is damage, not decoded).
+bool ThumbnailMeanIntensity(const std::vector<std::uint8_t>& jpeg, std::int64_t max_pixels, double* mean);
 
 }  // namespace retrace::internal

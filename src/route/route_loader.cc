@@ -12,10 +12,11 @@ namespace {
 // decode only costs exposure compensation (0 = unknown).
 Status ThumbnailMeans(const RouteReader& reader, std::vector<KeyframeMeta>* meta) {
   std::vector<std::uint8_t> jpeg;
+  const std::int64_t camera_pixels = std::int64_t{reader.info().image_width} * reader.info().image_height;
   for (int k = 0; k < static_cast<int>(meta->size()); ++k) {
     Status status = reader.ReadThumbnail(k, &jpeg);
     if (!status.ok()) return status;
-    internal::ThumbnailMeanIntensity(jpeg, &(*meta)[k].mean_intensity);
+    internal::ThumbnailMeanIntensity(jpeg, camera_pixels, &(*meta)[k].mean_intensity);
   }
   return Status::Ok();
 }

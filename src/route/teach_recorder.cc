@@ -53,7 +53,8 @@ namespace {
 // else the frame's (internal::ThumbnailMeanIntensity).
 double MeanIntensity(const cv::Mat& image, const std::vector<std::uint8_t>& thumbnail_jpeg) {
   double mean = 0;
-  return internal::ThumbnailMeanIntensity(thumbnail_jpeg, &mean) ? mean : cv::mean(image)[0];
+  const auto pixels = static_cast<std::int64_t>(image.total());
+  return internal::ThumbnailMeanIntensity(thumbnail_jpeg, pixels, &mean) ? mean : cv::mean(image)[0];
 }
 
 }  // namespace

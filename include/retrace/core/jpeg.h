@@ -6,6 +6,7 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "retrace/core/image.h"
 #include "retrace/core/status.h"
 
 namespace retrace {
@@ -22,7 +23,12 @@ namespace retrace {
 Status EncodeJpeg(const cv::Mat& image, int quality, std::vector<std::uint8_t>* jpeg);
 
 // Decodes a JPEG to 8-bit grey (`grey`) or BGR. A truncated or corrupt
-// stream is an error, never a partial image.
-Status DecodeJpeg(std::span<const std::uint8_t> jpeg, cv::Mat* image, bool grey = true);
+// stream is an error, never a partial image; so is a header declaring more
+// than max_pixels, refused before anything is allocated.
+Status DecodeJpeg(std::span<const std::uint8_t> jpeg, cv::Mat* image, bool grey = true,
+                  std::int64_t max_pixels = kMaxImagePixels);
+
+// The width and height a JPEG's header declares, without decoding.
+Status ReadJpegSize(std::span<const std::uint8_t> jpeg, int* width, int* height);
 
 }  // namespace retrace

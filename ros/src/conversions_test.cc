@@ -1,0 +1,57 @@
+// The adapter's message checks, without a ROS graph: forged sizes and
+// image bombs in camera messages must be refused before cv_bridge or a
+// decoder allocates what they claim (issue 20).
+#include "ros/src/conversions.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+namespace retrace::ros_adapter {
+namespace {
+
+sensor_msgs::CompressedImage Compressed(const std::string& extension, const cv::Mat& image) {
+  sensor_msgs::CompressedImage message;
+  message.format = extension.substr(1);
+  EXPECT_TRUE(cv::imencode(extension, image, message.data));
+  return message;
+}
+
+TEST(CompressedFrame, DecodesARealFrame) {
+  cv::Mat frame;
+  ASSERT_TRUE(FrameFromMessage(Compressed(".png", cv::Mat(48, 64, CV_8UC1, cv::Scalar(5))), &frame).ok());
+  EXPECT_EQ(frame.size(), cv::Size(64, 48));
+}
+
+TEST(CompressedFrame, AnImageBombIsRefusedFromItsHeader) {
+  // A 16x16 PNG whose IHDR declares 60000 x 60000: 3.6 GP from 70 bytes.
+  sensor_msgs::CompressedImage bomb = Compressed(".png", cv::Mat(16, 16, CV_8UC1, cv::Scalar(5)));
+  for (int at : {16, 20}) {
+    bomb.data[at] = 0;
+    bomb.data[at + 1] = 0;
+    bomb.data[at + 2] = 0xEA;
+    bomb.data[at + 3] = 0x60;
+  }
+  cv::Mat frame;
+  const Status status = FrameFromMessage(bomb, &frame);
+  EXPECT_EQ(status.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("60000x60000"), std::string::npos) << status.message();
+  EXPECT_TRUE(frame.empty());
+  sensor_msgs::CompressedImage garbage;
+  garbage.format = "jpeg";
+  garbage.data = {1, 2, 3};
+  EXPECT_FALSE(FrameFromMessage(garbage, &frame).ok());
+}
+
+TEST(RawFrame, AForgedSizeIsRefusedBeforeCvBridge) {
+  sensor_msgs::Image message;
+  message.encoding = "mono8";
+  message.width = message.height = message.step = 65536;  // and no data
+  cv::Mat frame;
+  EXPECT_EQ(FrameFromMessage(message, &frame).code(), StatusCode::kInvalidArgument);
+  message.width = message.step = 1u << 31;
+  message.height = 2;
+  EXPECT_EQ(FrameFromMessage(message, &frame).code(), StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace retrace::ros_adapter
