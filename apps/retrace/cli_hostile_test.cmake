@@ -25,3 +25,35 @@ expect_failure("a folder named like a frame" "is not a regular file"
 expect_failure("contact sheet of an empty route" "no keyframes" inspect ${WORK}/empty.route --contact-sheet ${WORK}/s.png)
 expect_failure("contact sheet of an unknown format" "no writer for that extension"
   inspect ${WORK}/empty.route --contact-sheet ${WORK}/s.xyz)
+expect_failure("a negative start segment" "--start-segment" repeat --route ${WORK}/empty.route --images ${WORK}/loop
+  --start-segment -3)
+expect_failure("eval heading: a pattern bomb" "--patterns" eval heading --refs ${WORK}/loop --queries ${WORK}/loop
+  --truth ${WORK}/none.txt --patterns 100000)
+
+# repeat.csv stays a table when a frame's name holds a comma or a quote.
+set(samples /usr/share/doc/opencv-doc/examples/data)
+if(NOT EXISTS ${samples}/leuvenA.jpg)
+  message(STATUS "SKIP: opencv-doc missing; the repeat.csv check needs its leuven images")
+  return()
+endif()
+file(MAKE_DIRECTORY ${WORK}/taught ${WORK}/flown)
+file(COPY ${samples}/leuvenA.jpg ${samples}/leuvenB.jpg DESTINATION ${WORK}/taught)
+file(COPY_FILE ${samples}/leuvenA.jpg "${WORK}/flown/a,first.jpg")
+file(COPY_FILE ${samples}/leuvenB.jpg "${WORK}/flown/b\"second.jpg")
+file(WRITE ${WORK}/taught.csv "image,timestamp,heading_deg,altitude_m\nleuvenA.jpg,0,90,1.5\nleuvenB.jpg,1,91,1.6\n")
+# An empty argument does not survive expect_failure's ARGN, so directly.
+execute_process(COMMAND ${RETRACE} teach --images ${WORK}/taught --telemetry ${WORK}/taught.csv --out ""
+  RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(NOT rc EQUAL 1 OR NOT err MATCHES "no route file given")
+  message(FATAL_ERROR "teach --out '': expected exit 1 and 'no route file given', got ${rc}: ${err}")
+endif()
+run_json(teach teach --images ${WORK}/taught --telemetry ${WORK}/taught.csv --out ${WORK}/leuven.route --every-n 1
+  --overwrite --json)
+run_json(repeat repeat --route ${WORK}/leuven.route --images ${WORK}/flown --out ${WORK}/repeat --start-segment 0 --json)
+file(STRINGS ${WORK}/repeat/repeat.csv lines)
+list(GET lines 0 header)
+list(GET lines 1 first)
+list(GET lines 2 second)
+if(NOT first MATCHES "^0,\"a,first.jpg\"," OR NOT second MATCHES "^1,\"b\"\"second.jpg\",")
+  message(FATAL_ERROR "repeat.csv does not quote the frame names:\n${first}\n${second}")
+endif()

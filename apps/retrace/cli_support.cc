@@ -21,6 +21,19 @@
 
 namespace retrace::cli {
 
+std::string CsvQuoted(const std::string& text) {
+  std::string quoted = "\"";
+  for (const char c : text) {
+    if (c == '"') quoted += '"';
+    quoted += c;
+  }
+  return quoted + "\"";
+}
+
+std::string CsvField(const std::string& text) {
+  return text.find_first_of(",\"\r\n") == std::string::npos ? text : CsvQuoted(text);
+}
+
 int Fail(const std::string& message) {
   std::cerr << "retrace: " << message << "\n";
   return kExitFailure;

@@ -16,6 +16,12 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;  // the work failed (bad input, I/O)
 inline constexpr int kExitUsage = 2;    // the command line was wrong (CLI11)
 
+// A CSV field as RFC 4180 writes it: quoted (inner quotes doubled) when it
+// holds a comma, a quote or a line break, as it is otherwise. CsvQuoted
+// always quotes (free text such as an error message).
+std::string CsvField(const std::string& text);
+std::string CsvQuoted(const std::string& text);
+
 // Prints "retrace: <message>" to stderr and returns kExitFailure.
 int Fail(const std::string& message);
 int Fail(const Status& status);

@@ -523,7 +523,7 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
   cmd->add_option("--patterns", args->patterns,
                   "BRIEF patterns per image: the committed one and N - 1 random ones, each matched on its "
                   "own, their votes pooled (1 = the protocol)")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(1, 64))
       ->capture_default_str();
   cmd->add_option("--kernel", args->kernel, "BRIEF smoothing box side of retrace's descriptor")
       ->capture_default_str();
@@ -535,7 +535,7 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
   cmd->add_option("--grief-generations", args->grief_generations,
                   "Also train a GRIEF-style BRIEF pattern for this many generations and report "
                   "its 2-fold cross-validated error (0 = off)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, 100000));
   cmd->add_option("--grief-seed", args->grief_seed,
                   "Seed of the GRIEF search (which tests are redrawn, and how)")
       ->capture_default_str();
@@ -552,7 +552,7 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
   cmd->add_option("--pattern-draws", args->pattern_draws,
                   "Also score retrace with this many random BRIEF patterns (seeds 1..N) drawn like the "
                   "committed one, and report their spread")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, 1000));
   cmd->add_option("--first", args->first, "Use only the first N pairs (0 = all)");
   cmd->add_option("--report", args->report, "Folder for heading_shift.png");
   cmd->add_flag("--per-pair", args->per_pair, "Print every pair's estimate and truth on stderr");

@@ -115,12 +115,12 @@ int RunRepeat(const RepeatArgs& args) {
       errors += step.status.ok() ? 0 : 1;
       ++states[RepeatStateName(step.state)];
       if (step.status.ok()) step_ms.push_back(step.milliseconds);
-      csv << fmt::format("{},{},{},{},{:.4f},{},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.3f},{:.3f},{:.2f},\"{}\"\n",
-                         i, row.image, RepeatStateName(step.state), step.segment, step.entropy,
+      csv << fmt::format("{},{},{},{},{:.4f},{},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.3f},{:.3f},{:.2f},{}\n",
+                         i, CsvField(row.image), RepeatStateName(step.state), step.segment, step.entropy,
                          step.start_matches, step.end_matches, step.desired_heading_deg, step.desired_height_m,
                          step.forward_speed_mps, step.visual_heading_correction_deg,
                          step.visual_height_correction_m, step.heading_source, step.heading_cue_deg,
-                         step.heading_cue_score, step.milliseconds, message);
+                         step.heading_cue_score, step.milliseconds, CsvQuoted(message));
       const double t = static_cast<double>(i);
       segment.x.push_back(t);
       segment.y.push_back(step.segment);
@@ -169,7 +169,8 @@ void AddRepeatCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--telemetry", args->telemetry,
                   "CSV image,timestamp,heading_deg,altitude_m (default: every image, taught heading/height)");
   cmd->add_option("--out", args->out, "Folder for repeat.csv, segments.png, commands.png")->capture_default_str();
-  cmd->add_option("--start-segment", args->start_segment, "Known start segment (default: localize globally)");
+  cmd->add_option("--start-segment", args->start_segment, "Known start segment (default: localize globally)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--min-matches", args->min_matches,
                   "Fewer surviving matches with the segment's end keyframe than this = lost")
       ->check(CLI::Range(4, 100000))

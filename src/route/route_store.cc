@@ -1,11 +1,15 @@
 #include "retrace/route/route_store.h"
 
+#include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
+#include "retrace/core/image.h"
 #include "src/route/feature_codec.h"
 #include "src/route/index_codec.h"
 #include "src/route/sqlite.h"
@@ -147,6 +151,18 @@ Status MetaToInfo(const std::map<std::string, std::string>& meta, RouteInfo* inf
         {"descriptor.kernel_size", &kernel}, {"descriptor.steered", &steered}}) {
     Status status = number(key, value);
     if (!status.ok()) return status;
+    // Every setting but the threshold becomes an int: a crafted 1e10
+    // would wrap (or be undefined) in the cast.
+    if (value != &threshold && (*value < -1e9 || *value > 1e9 || *value != std::floor(*value))) {
+      return Status::CorruptData(std::string("route setting '") + key + "' is not a whole number of a sane size: " +
+                                 meta.at(key));
+    }
+  }
+  // The camera size sets every frame's resize: a forged one (65535 x
+  // 24576) would make each frame gigapixels.
+  if (width < 1 || height < 1 || width * height > static_cast<double>(kMaxImagePixels)) {
+    return Status::CorruptData("route's camera size " + meta.at("image_width") + "x" + meta.at("image_height") +
+                               " is not a camera's (1 to " + std::to_string(kMaxImagePixels / 1000000) + " MP)");
   }
   info->image_width = static_cast<int>(width);
   info->image_height = static_cast<int>(height);
@@ -185,6 +201,27 @@ Status MetaToInfo(const std::map<std::string, std::string>& meta, RouteInfo* inf
   info->retrace_version = text("retrace_version");
   for (const auto& [key, value] : meta) {
     if (key.rfind("meta.", 0) == 0) info->metadata[key.substr(5)] = value;
+  }
+  return Status::Ok();
+}
+
+// Overwriting removes only what is a route (or an empty file, which holds
+// nothing): never a folder, nor a file of another application.
+Status CheckReplaceable(const std::string& path) {
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(path, error)) {
+    return Status::FailedPrecondition(path + " is not a file (a folder?); --overwrite replaces only a route");
+  }
+  if (std::filesystem::file_size(path, error) == 0 && !error) return Status::Ok();
+  // The SQLite header (sqlite.org/fileformat.html): its 16-byte magic, and
+  // the application id, big-endian, at offset 68.
+  std::ifstream in(path, std::ios::binary);
+  std::array<char, 72> head{};
+  in.read(head.data(), head.size());
+  std::int64_t id = 0;
+  for (int i = 68; i < 72; ++i) id = (id << 8) | static_cast<unsigned char>(head[i]);
+  if (!in || std::memcmp(head.data(), "SQLite format 3", 16) != 0 || id != kApplicationId) {
+    return Status::FailedPrecondition(path + " is not a retrace route; --overwrite replaces only a route");
   }
   return Status::Ok();
 }
@@ -269,11 +306,13 @@ int RouteWriter::keyframes() const { return impl_->keyframes; }
 Status RouteWriter::Create(const std::string& path, const RouteInfo& info, bool overwrite) {
   Close();
   impl_ = std::make_unique<Impl>();
-  if (info.image_width <= 0 || info.image_height <= 0) {
-    return Status::InvalidArgument("route: the camera resolution must be set (got " +
-                                   std::to_string(info.image_width) + "x" +
-                                   std::to_string(info.image_height) + ")");
+  if (info.image_width <= 0 || info.image_height <= 0 ||
+      std::int64_t{info.image_width} * info.image_height > kMaxImagePixels) {
+    return Status::InvalidArgument("route: the camera resolution must be set, up to " +
+                                   std::to_string(kMaxImagePixels / 1000000) + " MP (got " +
+                                   std::to_string(info.image_width) + "x" + std::to_string(info.image_height) + ")");
   }
+  if (path.empty()) return Status::InvalidArgument("route: no file name given");
   Status status = info.extractor.Check();
   if (!status.ok()) return status.WithContext("route");
   std::error_code error;
@@ -282,6 +321,8 @@ Status RouteWriter::Create(const std::string& path, const RouteInfo& info, bool 
       return Status::FailedPrecondition(path + " already exists; it may hold a recorded route, so "
                                                "retrace will not overwrite it (choose another name)");
     }
+    status = CheckReplaceable(path);
+    if (!status.ok()) return status;
     for (const std::string& file : {path, path + "-wal", path + "-shm"}) std::filesystem::remove(file, error);
   }
   status = impl_->db.Open(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);

@@ -217,6 +217,57 @@ TEST_F(RouteFile, OpeningSaysWhatIsWrong) {
   EXPECT_NE(status.message().find("newer retrace"), std::string::npos) << status.ToString();
 }
 
+TEST_F(RouteFile, ForgedSettingsAreRefusedNotCast) {
+  RouteWriter writer;
+  ASSERT_TRUE(writer.Create(path_, info_).ok());
+  ASSERT_TRUE(writer.Append(Keyframe(0)).ok());
+  ASSERT_TRUE(writer.Close().ok());
+  struct Forgery {
+    const char* sql;
+    const char* message;
+  };
+  for (const Forgery& f :
+       {Forgery{"UPDATE meta SET value = '65535' WHERE key = 'image_width'; "
+                "UPDATE meta SET value = '24576' WHERE key = 'image_height';",
+                "camera size 65535x24576"},
+        Forgery{"UPDATE meta SET value = '1e10' WHERE key = 'detector.octaves';", "detector.octaves"},
+        Forgery{"UPDATE meta SET value = '2.5' WHERE key = 'descriptor.bytes';", "descriptor.bytes"}}) {
+    const std::string copy = (dir_ / "forged.db").string();
+    fs::copy_file(path_, copy, fs::copy_options::overwrite_existing);
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(copy.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, f.sql, nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+    RouteReader reader;
+    const Status status = reader.Open(copy);
+    EXPECT_EQ(status.code(), StatusCode::kCorruptData) << f.sql;
+    EXPECT_NE(status.message().find(f.message), std::string::npos) << status.ToString();
+  }
+}
+
+TEST_F(RouteFile, OverwriteReplacesOnlyARoute) {
+  RouteWriter writer;
+  EXPECT_EQ(writer.Create("", info_).code(), StatusCode::kInvalidArgument);
+  const fs::path folder = dir_ / "a-folder";
+  fs::create_directories(folder);
+  EXPECT_EQ(writer.Create(folder.string(), info_, /*overwrite=*/true).code(), StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(fs::is_directory(folder)) << "a folder in the way stays";
+  const std::string notes = (dir_ / "notes.db").string();
+  std::ofstream(notes) << "a file of someone else's, named like a route";
+  const Status refused = writer.Create(notes, info_, /*overwrite=*/true);
+  EXPECT_EQ(refused.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(refused.message().find("not a retrace route"), std::string::npos) << refused.ToString();
+  EXPECT_TRUE(fs::exists(notes));
+  const std::string empty = (dir_ / "empty.db").string();
+  std::ofstream{empty};
+  EXPECT_TRUE(writer.Create(empty, info_, /*overwrite=*/true).ok()) << "an empty file holds nothing to lose";
+  ASSERT_TRUE(writer.Close().ok());
+  RouteInfo huge = info_;
+  huge.image_width = 65535;
+  huge.image_height = 24576;
+  EXPECT_EQ(writer.Create((dir_ / "huge.db").string(), huge).code(), StatusCode::kInvalidArgument);
+}
+
 TEST_F(RouteFile, ACorruptKeyframeIsReportedNotTrusted) {
   RouteWriter writer;
   ASSERT_TRUE(writer.Create(path_, info_).ok());
