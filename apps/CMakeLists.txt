@@ -44,6 +44,8 @@ if(RETRACE_BUILD_TESTS)
     COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_route_test
       -DDATA=${RETRACE_SHARED_DATA} -P ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_route_test.cmake)
   set_tests_properties(cli_teach_repeat_inspect PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP:")
+  retrace_add_test(telemetry_csv_test SOURCES retrace/telemetry_csv_test.cc retrace/telemetry_csv.cc
+    DEPS retrace::core)
   # Hostile input (issue 20), crafted at test time.
   add_executable(write_hostile_inputs testing/write_hostile_inputs.cc ../src/testing/test_data.cc)
   target_include_directories(write_hostile_inputs PRIVATE ${PROJECT_SOURCE_DIR})

@@ -1,5 +1,6 @@
 // libFuzzer target for the image-header reader (every decoder path checks
-// a declared size with it first), and for everything that reads a route
+// a declared size with it first), the CLI's telemetry CSV reader, and for
+// everything that reads a route
 // file: the keyframe
 // feature codec, the stored index's word lists and the heading cue codec
 // (fed the bytes directly), and the whole reader (the bytes written to a file and opened
@@ -8,6 +9,7 @@
 // an out-of-bounds read.
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/retrace/telemetry_csv.h"
 #include "retrace/core/image_header.h"
 #include "retrace/core/jpeg.h"
 #include "retrace/heading/heading_cue.h"
@@ -43,6 +46,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     // A JPEG within a small limit is decoded too: the limit must hold.
     cv::Mat image;
     if (retrace::DecodeJpeg(bytes, &image, true, 1 << 20).ok() && image.total() > (1u << 20)) __builtin_trap();
+    return 0;
+  }
+  if (data[0] % 8 == 6) {
+    std::vector<retrace::cli::TelemetryRow> rows;
+    const std::string_view text(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+    if (retrace::cli::ParseTelemetryCsv(text, "fuzz.csv", &rows).ok()) {
+      for (const retrace::cli::TelemetryRow& row : rows) {
+        const double h = row.telemetry.heading_deg;
+        if (!std::isnan(h) && !(h >= 0 && h < 360)) __builtin_trap();
+      }
+    }
     return 0;
   }
   if (data[0] % 4 == 3) {

@@ -62,6 +62,8 @@ fuzz_route_reader() {
   # Image headers (selector 4): a JPEG and a PNG.
   { printf '\x04'; cat "$samples/LinuxLogo.jpg"; } > "$corpus/seed-jpeg"
   { printf '\x04'; cat "$samples/templ.png"; } > "$corpus/seed-png"
+  # Telemetry CSV (selector 6).
+  { printf '\x06'; cat build/fuzz/seed/telemetry.csv; } > "$corpus/seed-telemetry"
   ASAN_OPTIONS=detect_leaks=1 ./build/fuzz/fuzz/route_reader_fuzz -max_total_time="$seconds" -timeout=10 \
     -rss_limit_mb=2048 -print_final_stats=1 "$corpus"
 }
