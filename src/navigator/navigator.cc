@@ -1,11 +1,13 @@
 #include "retrace/navigator/navigator.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <mutex>
 
 #include "retrace/core/angles.h"
 #include "retrace/navigator/navigator_options.h"
+#include "retrace/route/route_store.h"
 
 namespace retrace {
 namespace {
@@ -51,6 +53,16 @@ void CopyRepeatStep(RepeatStep&& step, FrameResult* result) {
   result->heading_cue_confident = step.heading_cue.confident;
   result->heading_cue_milliseconds = step.heading_milliseconds;
   result->exposure_gain = step.exposure_gain;
+}
+
+// The camera size a route records for frames of `frame` size: the same,
+// or scaled down (aspect kept) to what a route can store.
+cv::Size RouteCameraSize(cv::Size frame) {
+  const int side = std::max(frame.width, frame.height);
+  if (side <= kMaxRouteImageSide) return frame;
+  const double scale = static_cast<double>(kMaxRouteImageSide) / side;
+  return {std::clamp(static_cast<int>(std::lround(frame.width * scale)), 1, kMaxRouteImageSide),
+          std::clamp(static_cast<int>(std::lround(frame.height * scale)), 1, kMaxRouteImageSide)};
 }
 
 }  // namespace
@@ -319,8 +331,8 @@ void Navigator::Impl::Teach(const cv::Mat& image, const Telemetry& telemetry, Fr
   // A route has one camera size, the first frame's: later frames of
   // another size are brought to it like repeat frames are.
   const bool first = teach_width == 0;
-  result->status = first ? normalizer.Normalize(image, image.cols, image.rows, &result->frame)
-                         : normalizer.Normalize(image, teach_width, teach_height, &result->frame);
+  const cv::Size size = first ? RouteCameraSize(image.size()) : cv::Size(teach_width, teach_height);
+  result->status = normalizer.Normalize(image, size.width, size.height, &result->frame);
   if (!result->status.ok()) return;
   const TeachStep step = recorder->Offer(result->frame, telemetry);
   CopyTeachStep(step, result);

@@ -188,5 +188,24 @@ TEST_F(NavigatorFlight, TeachesASecondRouteInTheSameNavigator) {
   fs::remove(second);
 }
 
+TEST_F(NavigatorFlight, TeachesACameraWiderThanARouteStoresAtTheLargestSizeThatFits) {
+  // 6000 x 1500: wider than the feature codec's 4096 px. The route keeps
+  // the view at 4095 x 1024 (aspect kept) instead of failing every frame.
+  Navigator navigator(SmallIndex());
+  ASSERT_TRUE(navigator.StartTeach(route_, false).ok());
+  for (int i = 0; i < 6; ++i) {
+    navigator.OnTelemetry({0.1 * i, kHeading, kAltitude});
+    const FrameResult result = navigator.OnFrame(Frame(i * 6, {6000, 1500}), 0.1 * i);
+    ASSERT_TRUE(result.status.ok()) << result.status.ToString();
+    EXPECT_EQ(result.frame.size(), cv::Size(kMaxRouteImageSide, 1024));
+  }
+  ASSERT_TRUE(navigator.StopTeach().ok());
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(route_).ok());
+  EXPECT_EQ(reader.info().image_width, kMaxRouteImageSide);
+  EXPECT_EQ(reader.info().image_height, 1024);
+  EXPECT_GE(reader.keyframes(), 2);
+}
+
 }  // namespace
 }  // namespace retrace

@@ -143,4 +143,10 @@ Status CacheRouteIndex(const std::string& path, const KeyframeIndexData& index,
 // keyframe_cues table (one heading cue per keyframe).
 inline constexpr int kRouteSchemaVersion = 3;
 
+// The widest and tallest image a route stores features of: keypoint
+// positions are kept in 1/16 px in 16 bits. A teach of a larger camera is
+// scaled down to fit at its first frame (Navigator), and its repeats are
+// scaled to the route's size like any other camera mode.
+inline constexpr int kMaxRouteImageSide = 4095;
+
 }  // namespace retrace
