@@ -12,6 +12,7 @@
 #include "retrace/core/image.h"
 #include "src/route/feature_codec.h"
 #include "src/route/index_codec.h"
+#include "src/route/route_lock.h"
 #include "src/route/sqlite.h"
 
 namespace retrace {
@@ -287,6 +288,8 @@ Status CheckRouteCompatible(const RouteInfo& route, const FeatureExtractorOption
 // ---------------------------------------------------------------- writer
 
 struct RouteWriter::Impl {
+  internal::RouteFileLock lock;
+  bool replace = false;  // the reserved file holds an old route, replaced at Create
   SqliteDatabase db;
   SqliteStatement insert;
   SqliteStatement insert_cue;
@@ -297,33 +300,56 @@ struct RouteWriter::Impl {
 
 RouteWriter::RouteWriter() : impl_(std::make_unique<Impl>()) {}
 RouteWriter::~RouteWriter() {
-  if (impl_ && impl_->db.is_open()) Close();
+  if (impl_) Close();
 }
 RouteWriter::RouteWriter(RouteWriter&&) noexcept = default;
 RouteWriter& RouteWriter::operator=(RouteWriter&&) noexcept = default;
 int RouteWriter::keyframes() const { return impl_->keyframes; }
 
-Status RouteWriter::Create(const std::string& path, const RouteInfo& info, bool overwrite) {
+Status RouteWriter::Reserve(const std::string& path, bool overwrite) {
   Close();
-  impl_ = std::make_unique<Impl>();
+  if (path.empty()) return Status::InvalidArgument("route: no file name given");
+  std::error_code error;
+  const bool existed = std::filesystem::exists(path, error);
+  if (existed && !overwrite) {
+    return Status::FailedPrecondition(path + " already exists; it may hold a recorded route, so "
+                                             "retrace will not overwrite it (choose another name)");
+  }
+  if (existed) {
+    Status status = CheckReplaceable(path);
+    if (!status.ok()) return status;
+  }
+  Status status = impl_->lock.Acquire(path);
+  if (!status.ok()) return status;
+  impl_->replace = existed;
+  return Status::Ok();
+}
+
+Status RouteWriter::Create(const std::string& path, const RouteInfo& info, bool overwrite) {
+  const bool reserved = impl_->lock.held() && impl_->lock.path() == path && !impl_->db.is_open();
+  if (!reserved) {
+    Close();
+    impl_ = std::make_unique<Impl>();
+  }
   if (info.image_width <= 0 || info.image_height <= 0 ||
       std::int64_t{info.image_width} * info.image_height > kMaxImagePixels) {
     return Status::InvalidArgument("route: the camera resolution must be set, up to " +
                                    std::to_string(kMaxImagePixels / 1000000) + " MP (got " +
                                    std::to_string(info.image_width) + "x" + std::to_string(info.image_height) + ")");
   }
-  if (path.empty()) return Status::InvalidArgument("route: no file name given");
   Status status = info.extractor.Check();
   if (!status.ok()) return status.WithContext("route");
-  std::error_code error;
-  if (std::filesystem::exists(path, error)) {
-    if (!overwrite) {
-      return Status::FailedPrecondition(path + " already exists; it may hold a recorded route, so "
-                                               "retrace will not overwrite it (choose another name)");
-    }
-    status = CheckReplaceable(path);
+  if (!reserved) {
+    status = Reserve(path, overwrite);
     if (!status.ok()) return status;
-    for (const std::string& file : {path, path + "-wal", path + "-shm"}) std::filesystem::remove(file, error);
+  }
+  // The old route goes only now, in place: the file stays the locked one.
+  if (impl_->replace) {
+    status = impl_->lock.Truncate();
+    if (!status.ok()) return status;
+    std::error_code error;
+    for (const std::string& file : {path + "-wal", path + "-shm"}) std::filesystem::remove(file, error);
+    impl_->replace = false;
   }
   status = impl_->db.Open(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
   if (!status.ok()) return status;
@@ -442,12 +468,17 @@ Status RouteWriter::WriteIndex(const KeyframeIndexData& index) {
 
 Status RouteWriter::Close() {
   Impl& impl = *impl_;
-  if (!impl.db.is_open()) return Status::Ok();
+  if (!impl.db.is_open()) {
+    impl.lock.Release();
+    impl.replace = false;
+    return Status::Ok();
+  }
   impl.insert.Finalize();
   impl.insert_cue.Finalize();
   // Fold the WAL into the main file so the route is one self-contained file.
   Status status = impl.db.Execute("PRAGMA wal_checkpoint(TRUNCATE); PRAGMA journal_mode = DELETE;");
   impl.db.Close();
+  impl.lock.Release();
   return status;
 }
 

@@ -268,6 +268,64 @@ TEST_F(RouteFile, OverwriteReplacesOnlyARoute) {
   EXPECT_EQ(writer.Create((dir_ / "huge.db").string(), huge).code(), StatusCode::kInvalidArgument);
 }
 
+TEST_F(RouteFile, OneWriterPerRouteAndTheHolderIsNamed) {
+  RouteWriter first;
+  ASSERT_TRUE(first.Reserve(path_).ok());
+  RouteWriter second;
+  Status refused = second.Reserve(path_, /*overwrite=*/true);
+  EXPECT_EQ(refused.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(refused.message().find("being written by process " + std::to_string(getpid())), std::string::npos)
+      << refused.ToString();
+  EXPECT_EQ(second.Create(path_, info_, /*overwrite=*/true).code(), StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(first.Create(path_, info_).ok());
+  ASSERT_TRUE(first.Append(Keyframe(0)).ok());
+  ASSERT_TRUE(first.Close().ok());
+  // Released: the next writer may replace it, and the old route stays
+  // whole until that writer's Create.
+  ASSERT_TRUE(second.Reserve(path_, /*overwrite=*/true).ok());
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  EXPECT_EQ(reader.keyframes(), 1) << "reserving replaces nothing yet";
+  ASSERT_TRUE(second.Create(path_, info_, /*overwrite=*/true).ok());
+  ASSERT_TRUE(second.Close().ok());
+  ASSERT_TRUE(reader.Open(path_).ok());
+  EXPECT_EQ(reader.keyframes(), 0);
+}
+
+TEST_F(RouteFile, AReservationNeverCreatedLeavesNoFile) {
+  {
+    RouteWriter writer;
+    ASSERT_TRUE(writer.Reserve(path_).ok());
+    EXPECT_TRUE(fs::exists(path_));
+  }
+  EXPECT_FALSE(fs::exists(path_)) << "a teach stopped before its first keyframe leaves nothing behind";
+}
+
+TEST_F(RouteFile, AWriterKilledMidTeachReleasesItsLock) {
+  int ready[2];
+  ASSERT_EQ(pipe(ready), 0);
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    RouteWriter writer;
+    const char ok = writer.Reserve(path_).ok() ? 1 : 0;
+    (void)!write(ready[1], &ok, 1);
+    pause();  // until killed
+    _exit(0);
+  }
+  char ok = 0;
+  ASSERT_EQ(read(ready[0], &ok, 1), 1);
+  ASSERT_EQ(ok, 1);
+  RouteWriter writer;
+  const Status refused = writer.Reserve(path_, /*overwrite=*/true);
+  EXPECT_NE(refused.message().find("process " + std::to_string(child)), std::string::npos) << refused.ToString();
+  kill(child, SIGKILL);
+  waitpid(child, nullptr, 0);
+  EXPECT_TRUE(writer.Reserve(path_, /*overwrite=*/true).ok()) << "the kernel drops a dead writer's lock";
+  close(ready[0]);
+  close(ready[1]);
+}
+
 TEST_F(RouteFile, ACorruptKeyframeIsReportedNotTrusted) {
   RouteWriter writer;
   ASSERT_TRUE(writer.Create(path_, info_).ok());

@@ -139,11 +139,10 @@ Status TeachRecorder::Start(const std::string& path, const TeachOptions& options
   Status status = options.Check();
   if (!status.ok()) return status;
   if (impl_->started) return Status::FailedPrecondition("teach: already recording " + impl_->path);
-  std::error_code error;
-  if (!overwrite && std::filesystem::exists(path, error)) {
-    return Status::FailedPrecondition(path + " already exists; it may hold a recorded route, so "
-                                             "retrace will not overwrite it (choose another name)");
-  }
+  // The file is taken now, not at the first keyframe: a second teach into
+  // it fails here, at once, instead of on every frame of its flight.
+  status = impl_->writer.Reserve(path, overwrite);
+  if (!status.ok()) return status;
   impl_->options = options;
   impl_->info = std::move(info);
   impl_->info.extractor = options.extractor;

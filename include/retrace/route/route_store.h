@@ -69,8 +69,16 @@ class RouteWriter {
   RouteWriter(RouteWriter&&) noexcept;
   RouteWriter& operator=(RouteWriter&&) noexcept;
 
-  // Creates `path`. An existing file is never overwritten unless
-  // `overwrite`: it may hold a recorded flight.
+  // Takes `path` for this writer before the route's first keyframe (a teach
+  // learns the camera size from its first frame): an exclusive lock, so a
+  // second writer fails at once, naming the process that holds it. An
+  // existing file is never overwritten unless `overwrite`, and then only
+  // if it is a route; it is replaced only when Create() runs. The lock is
+  // held until Close(); a reserved file never created is removed again.
+  Status Reserve(const std::string& path, bool overwrite = false);
+  // Creates `path` (reserving it first unless Reserve() did). An existing
+  // file is never overwritten unless `overwrite`: it may hold a recorded
+  // flight.
   Status Create(const std::string& path, const RouteInfo& info, bool overwrite = false);
   // Validates and commits one keyframe; on failure (disk full, bad data)
   // nothing of it is written and earlier keyframes are untouched.
@@ -79,7 +87,7 @@ class RouteWriter {
   // Stores the route's keyframe index (built from the keyframes committed
   // so far), replacing an earlier one, so that repeat need not train it.
   Status WriteIndex(const KeyframeIndexData& index);
-  // Checkpoints the WAL into the main file and closes it.
+  // Checkpoints the WAL into the main file, closes it and releases the lock.
   Status Close();
 
  private:
