@@ -57,3 +57,27 @@ list(GET lines 2 second)
 if(NOT first MATCHES "^0,\"a,first.jpg\"," OR NOT second MATCHES "^1,\"b\"\"second.jpg\",")
   message(FATAL_ERROR "repeat.csv does not quote the frame names:\n${first}\n${second}")
 endif()
+
+# Many bad frames: a few lines and a count, and a teach that recorded
+# nothing says no route was written (and leaves no file).
+set(missing "image,timestamp,heading_deg,altitude_m\n")
+foreach(i RANGE 1 30)
+  string(APPEND missing "missing${i}.jpg,${i},90,1.5\n")
+endforeach()
+file(WRITE ${WORK}/missing.csv "${missing}")
+execute_process(COMMAND ${RETRACE} teach --images ${WORK}/taught --telemetry ${WORK}/missing.csv
+  --out ${WORK}/nothing.route RESULT_VARIABLE rc ERROR_VARIABLE err)
+string(REGEX MATCHALL "no such file" shown "${err}")
+list(LENGTH shown shown_count)
+if(NOT rc EQUAL 1 OR NOT err MATCHES "25 more frame problem" OR NOT err MATCHES "no route was written"
+   OR shown_count GREATER 6 OR EXISTS ${WORK}/nothing.route)
+  message(FATAL_ERROR "teach of 30 missing frames: rc ${rc}, ${shown_count} lines shown:\n${err}")
+endif()
+
+# A repeat whose every frame fails says so first.
+file(MAKE_DIRECTORY ${WORK}/unusable)
+file(COPY ${WORK}/truncated.jpg DESTINATION ${WORK}/unusable)
+expect_failure("a repeat with no usable frame" "none of the 1 frames could be used"
+  repeat --route ${WORK}/leuven.route --images ${WORK}/unusable --out ${WORK}/repeat-unusable)
+file(WRITE ${WORK}/zero.route "")
+expect_failure("an empty route file" "is empty: not a route" inspect ${WORK}/zero.route)

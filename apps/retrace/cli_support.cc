@@ -34,6 +34,17 @@ std::string CsvField(const std::string& text) {
   return text.find_first_of(",\"\r\n") == std::string::npos ? text : CsvQuoted(text);
 }
 
+void FrameProblems::Report(const std::string& message) {
+  if (count_ == 0) first_ = message;
+  if (++count_ <= shown_) std::cerr << "\n" << message << "\n";
+}
+
+void FrameProblems::PrintRest() const {
+  if (count_ > shown_) {
+    std::cerr << fmt::format("... and {} more frame problem(s) like these ({} in all)\n", count_ - shown_, count_);
+  }
+}
+
 int Fail(const std::string& message) {
   std::cerr << "retrace: " << message << "\n";
   return kExitFailure;

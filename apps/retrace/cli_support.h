@@ -22,6 +22,24 @@ inline constexpr int kExitUsage = 2;    // the command line was wrong (CLI11)
 std::string CsvField(const std::string& text);
 std::string CsvQuoted(const std::string& text);
 
+// Per-frame problems of a long run: the first `shown` printed in full, the
+// rest counted, so that a million missing images print a few lines and a
+// count instead of a million lines.
+class FrameProblems {
+ public:
+  explicit FrameProblems(int shown = 5) : shown_(shown) {}
+  void Report(const std::string& message);
+  int count() const { return count_; }
+  const std::string& first() const { return first_; }
+  // "N more like these" on stderr when some were not printed.
+  void PrintRest() const;
+
+ private:
+  int shown_;
+  int count_ = 0;
+  std::string first_;
+};
+
 // Prints "retrace: <message>" to stderr and returns kExitFailure.
 int Fail(const std::string& message);
 int Fail(const Status& status);

@@ -91,6 +91,7 @@ int RunRepeat(const RepeatArgs& args) {
   std::map<std::string, int> states;
   std::vector<double> step_ms;
   int errors = 0;
+  std::string first_error;
   RepeatState final_state = RepeatState::kRelocalizing;
   int final_segment = -1;
   {
@@ -113,6 +114,7 @@ int RunRepeat(const RepeatArgs& args) {
       final_segment = step.segment;
       const std::string message = step.status.ok() ? "" : step.status.message();
       errors += step.status.ok() ? 0 : 1;
+      if (!step.status.ok() && first_error.empty()) first_error = row.image + ": " + message;
       ++states[RepeatStateName(step.state)];
       if (step.status.ok()) step_ms.push_back(step.milliseconds);
       csv << fmt::format("{},{},{},{},{:.4f},{},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.3f},{:.3f},{:.2f},{}\n",
@@ -134,6 +136,14 @@ int RunRepeat(const RepeatArgs& args) {
       }
       if (step.state == RepeatState::kFinished) break;
     }
+  }
+  csv.close();
+  // A run that produced nothing says so first, not through a plot that has
+  // no points to draw.
+  if (errors > 0 && errors == static_cast<int>(segment.x.size())) {
+    return Fail(fmt::format("none of the {} frames could be used; the first because: {} (every frame's reason is in "
+                            "{}/repeat.csv)",
+                            errors, first_error, args.out));
   }
   status = WriteLinePlot((dir / "segments.png").string(), {segment},
                          {"Segment of the route per frame", "frame", "segment"});

@@ -53,16 +53,24 @@ std::unique_ptr<Navigator> TeachNavigator(const TeachArgs& args) {
 
 // Stops the teach and reports it; `failure` (when not OK) is the reason the
 // flight ended early, with what the route kept.
-int FinishTeach(const TeachArgs& args, Navigator* navigator, const Status& failure, int skipped) {
+// What the route file kept, for a teach that ended badly.
+std::string Kept(const TeachArgs& args, const TeachTotals& totals) {
+  if (totals.keyframes == 0) return "no route was written: " + args.out + " was not created";
+  return std::to_string(totals.keyframes) + " keyframes kept in " + args.out;
+}
+
+int FinishTeach(const TeachArgs& args, Navigator* navigator, const Status& failure, const FrameProblems& problems) {
+  problems.PrintRest();
   TeachTotals totals;
   const Status finished = navigator->StopTeach(&totals);
-  if (!failure.ok()) {
-    return Fail(failure.message() + " (" + std::to_string(totals.keyframes) + " keyframes kept in " + args.out + ")");
+  if (!failure.ok()) return Fail(failure.message() + " (" + Kept(args, totals) + ")");
+  if (!finished.ok() && totals.keyframes == 0 && problems.count() > 0) {
+    // Nothing recorded because nothing could be used: say that first.
+    return Fail(fmt::format("no route was written ({} was not created): {} frame problem(s), the first: {}",
+                            args.out, problems.count(), problems.first()));
   }
-  if (!finished.ok()) {
-    return Fail(finished.message() + " (" + std::to_string(totals.keyframes) + " keyframes kept in " + args.out + ")");
-  }
-  return Report(args, totals.frames, skipped, totals.keyframes);
+  if (!finished.ok()) return Fail(finished.message() + " (" + Kept(args, totals) + ")");
+  return Report(args, totals.frames, problems.count(), totals.keyframes);
 }
 
 // A recorded ROS flight: frames and telemetry from the bag's topics.
@@ -131,7 +139,8 @@ int RunTeach(const TeachArgs& args) {
                                  {{"source", args.video.empty() ? args.images : args.video}, {"telemetry", args.telemetry}});
   if (!status.ok()) return Fail(status);
 
-  int skipped = 0, video_frame = -1;
+  FrameProblems problems;
+  int video_frame = -1;
   Status failure;
   cv::Mat frame;
   {
@@ -146,9 +155,8 @@ int RunTeach(const TeachArgs& args) {
         } catch (const std::exception&) {
         }
         if (wanted < 0 || wanted < video_frame) {
-          std::cerr << fmt::format("\nline {}: '{}' is not a frame index after {}; skipped\n", row.line,
-                                   row.image, video_frame);
-          ++skipped;
+          problems.Report(fmt::format("line {}: '{}' is not a frame index after {}; skipped", row.line, row.image,
+                                      video_frame));
           continue;
         }
         while (video_frame < wanted && video.read(frame)) ++video_frame;
@@ -160,8 +168,7 @@ int RunTeach(const TeachArgs& args) {
       } else {
         status = ReadImage((std::filesystem::path(args.images) / row.image).string(), &image);
         if (!status.ok()) {
-          std::cerr << "\nline " << row.line << ": " << status.message() << "; frame skipped\n";
-          ++skipped;
+          problems.Report("line " + std::to_string(row.line) + ": " + status.message() + "; frame skipped");
           continue;
         }
       }
@@ -175,8 +182,7 @@ int RunTeach(const TeachArgs& args) {
                                      : std::string());
       }
       if (!step.status.ok()) {
-        std::cerr << "\nline " << row.line << ": " << step.status.message() << "\n";
-        ++skipped;
+        problems.Report("line " + std::to_string(row.line) + ": " + step.status.message());
         // A failed write (disk full) ends the teach; committed keyframes stay.
         if (step.status.code() == StatusCode::kIoError) {
           failure = step.status;
@@ -185,7 +191,7 @@ int RunTeach(const TeachArgs& args) {
       }
     }
   }
-  return FinishTeach(args, navigator.get(), failure, skipped);
+  return FinishTeach(args, navigator.get(), failure, problems);
 }
 
 }  // namespace

@@ -528,6 +528,12 @@ Status RouteReader::Open(const std::string& path) {
   }
   // Read-write so that a WAL left by a killed teach can be read (SQLite
   // needs its -shm index); nothing is written.
+  // An empty file is no SQLite file of anyone's: most likely a teach
+  // killed before it wrote anything.
+  if (std::filesystem::file_size(path, error) == 0 && !error) {
+    return Status::CorruptData(path + " is empty: not a route (a teach that ended before its first keyframe "
+                                      "leaves such a file)");
+  }
   Status status = impl_->db.Open(path, SQLITE_OPEN_READWRITE);
   if (!status.ok()) status = impl_->db.Open(path, SQLITE_OPEN_READONLY);
   if (!status.ok()) return status;
