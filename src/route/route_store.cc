@@ -308,6 +308,7 @@ int RouteWriter::keyframes() const { return impl_->keyframes; }
 
 Status RouteWriter::Reserve(const std::string& path, bool overwrite) {
   Close();
+  impl_ = std::make_unique<Impl>();  // a new route: nothing of the last one carries over
   if (path.empty()) return Status::InvalidArgument("route: no file name given");
   std::error_code error;
   const bool existed = std::filesystem::exists(path, error);
@@ -327,10 +328,6 @@ Status RouteWriter::Reserve(const std::string& path, bool overwrite) {
 
 Status RouteWriter::Create(const std::string& path, const RouteInfo& info, bool overwrite) {
   const bool reserved = impl_->lock.held() && impl_->lock.path() == path && !impl_->db.is_open();
-  if (!reserved) {
-    Close();
-    impl_ = std::make_unique<Impl>();
-  }
   if (info.image_width <= 0 || info.image_height <= 0 ||
       std::int64_t{info.image_width} * info.image_height > kMaxImagePixels) {
     return Status::InvalidArgument("route: the camera resolution must be set, up to " +

@@ -292,6 +292,25 @@ TEST_F(RouteFile, OneWriterPerRouteAndTheHolderIsNamed) {
   EXPECT_EQ(reader.keyframes(), 0);
 }
 
+TEST_F(RouteFile, AWriterReservedForASecondRouteStartsItAfresh) {
+  RouteWriter writer;
+  ASSERT_TRUE(writer.Create(path_, info_).ok());
+  ASSERT_TRUE(writer.Append(Keyframe(0)).ok());
+  ASSERT_TRUE(writer.Append(Keyframe(1)).ok());
+  ASSERT_TRUE(writer.Close().ok());
+  const std::string second = (dir_ / "second.db").string();
+  ASSERT_TRUE(writer.Reserve(second).ok());
+  ASSERT_TRUE(writer.Create(second, info_).ok());
+  EXPECT_EQ(writer.keyframes(), 0);
+  ASSERT_TRUE(writer.Append(Keyframe(0)).ok()) << "the first route's last timestamp does not carry over";
+  ASSERT_TRUE(writer.Close().ok());
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(second).ok());
+  ASSERT_EQ(reader.keyframes(), 1);
+  KeyframeRecord k;
+  EXPECT_TRUE(reader.Read(0, &k).ok());
+}
+
 TEST_F(RouteFile, AReservationNeverCreatedLeavesNoFile) {
   {
     RouteWriter writer;
