@@ -101,7 +101,7 @@ int RunBagTeach(const TeachArgs& args) {
   TeachTotals totals;
   const Status finished = navigator->StopTeach(&totals);
   if (!result.status.ok()) {
-    return Fail(result.status.message() + " (" + std::to_string(totals.keyframes) + " keyframes kept in " + args.out + ")");
+    return Fail(result.status.message() + " (" + Kept(args, totals) + ")");
   }
   if (!finished.ok()) return Fail(finished);
   return Report(args, result.frames, result.skipped, totals.keyframes);

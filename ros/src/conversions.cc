@@ -40,11 +40,10 @@ sensor_msgs::Image MessageFromGrey(const cv::Mat& grey, const ros::Time& stamp, 
 Status CheckDeclaredSize(const sensor_msgs::Image& message) {
   const std::uint64_t width = message.width, height = message.height, step = message.step;
   const std::string size = std::to_string(width) + "x" + std::to_string(height);
-  if (width == 0 || height == 0) return Status::InvalidArgument("camera frame of " + size + " pixels: empty");
-  if (width * height > static_cast<std::uint64_t>(kMaxImagePixels)) {
-    return Status::InvalidArgument("camera frame of " + size + " pixels: more than the " +
-                                   std::to_string(kMaxImagePixels / 1000000) + " MP retrace accepts");
-  }
+  // Empty, or more pixels than retrace accepts.
+  const Status pixels = CheckImagePixels(static_cast<std::int64_t>(width), static_cast<std::int64_t>(height),
+                                         kMaxImagePixels, "camera frame");
+  if (!pixels.ok()) return pixels;
   if (step < width || step * height > message.data.size()) {
     return Status::InvalidArgument("camera frame of " + size + " pixels, step " + std::to_string(step) + ", but " +
                                    std::to_string(message.data.size()) + " bytes of data");

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "retrace/core/image.h"
+#include "retrace/core/image_header.h"
 
 namespace retrace {
 namespace {
@@ -78,11 +79,8 @@ Status DecodeJpeg(std::span<const std::uint8_t> jpeg, cv::Mat* image, bool grey,
   int width = 0, height = 0;
   Status status = HeaderSize(handle.get(), jpeg, &width, &height);
   if (!status.ok()) return status;
-  if (static_cast<std::int64_t>(width) * height > max_pixels) {
-    return Status::InvalidArgument("JPEG: the header declares " + std::to_string(width) + "x" +
-                                   std::to_string(height) + " pixels, more than the limit of " +
-                                   std::to_string(max_pixels));
-  }
+  status = CheckImagePixels(width, height, max_pixels, "JPEG: the header");
+  if (!status.ok()) return status;
   auto* data = const_cast<unsigned char*>(jpeg.data());
   const auto size = static_cast<unsigned long>(jpeg.size());
   cv::Mat out(height, width, grey ? CV_8UC1 : CV_8UC3);

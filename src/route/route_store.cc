@@ -700,30 +700,43 @@ Status RouteReader::ReadHeadingCue(int index, std::vector<std::uint8_t>* cue) co
   return Status::Ok();
 }
 
-Status RouteReader::CountHeadingCues(int* count) const {
-  *count = 0;
-  if (!impl_->db.is_open()) return Status::FailedPrecondition("route: Open() was not called (or it failed)");
-  if (impl_->version < 3) return Status::Ok();
+namespace {
+
+// One integer from the heading cue table over the route's keyframes (a
+// count, or whether any exists); 0 for a route older than schema 3.
+Status CueTableInteger(const SqliteDatabase& db, int version, int keyframes, const char* sql, const char* what,
+                       std::int64_t* value) {
+  *value = 0;
+  if (!db.is_open()) return Status::FailedPrecondition("route: Open() was not called (or it failed)");
+  if (version < 3) return Status::Ok();
   SqliteStatement select;
-  Status status = select.Prepare(impl_->db, "SELECT COUNT(*) FROM keyframe_cues WHERE idx >= 0 AND idx < ?");
+  Status status = select.Prepare(db, sql);
   if (!status.ok()) return Status::CorruptData("the heading cue table is unreadable (" + status.message() + ")");
-  select.Bind(1, static_cast<std::int64_t>(impl_->keyframes));
-  if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot count the heading cues");
-  *count = static_cast<int>(select.ColumnInt(0));
+  select.Bind(1, static_cast<std::int64_t>(keyframes));
+  if (select.Step() != SQLITE_ROW) return db.Error(what);
+  *value = select.ColumnInt(0);
   return Status::Ok();
 }
 
+}  // namespace
+
+Status RouteReader::CountHeadingCues(int* count) const {
+  std::int64_t value = 0;
+  const Status status =
+      CueTableInteger(impl_->db, impl_->version, impl_->keyframes,
+                      "SELECT COUNT(*) FROM keyframe_cues WHERE idx >= 0 AND idx < ?", "cannot count the heading cues",
+                      &value);
+  *count = static_cast<int>(value);
+  return status;
+}
+
 Status RouteReader::HasHeadingCues(bool* any) const {
-  *any = false;
-  if (!impl_->db.is_open()) return Status::FailedPrecondition("route: Open() was not called (or it failed)");
-  if (impl_->version < 3) return Status::Ok();
-  SqliteStatement select;
-  Status status = select.Prepare(impl_->db, "SELECT EXISTS(SELECT 1 FROM keyframe_cues WHERE idx >= 0 AND idx < ?)");
-  if (!status.ok()) return Status::CorruptData("the heading cue table is unreadable (" + status.message() + ")");
-  select.Bind(1, static_cast<std::int64_t>(impl_->keyframes));
-  if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot read the heading cue table");
-  *any = select.ColumnInt(0) != 0;
-  return Status::Ok();
+  std::int64_t value = 0;
+  const Status status = CueTableInteger(impl_->db, impl_->version, impl_->keyframes,
+                                        "SELECT EXISTS(SELECT 1 FROM keyframe_cues WHERE idx >= 0 AND idx < ?)",
+                                        "cannot read the heading cue table", &value);
+  *any = value != 0;
+  return status;
 }
 
 Status RouteReader::ReadIndex(KeyframeIndexData* index) const {
