@@ -98,8 +98,7 @@ Status ReadImage(const std::string& path, cv::Mat* image) {
   status = CheckImagePixels(header.width, header.height, MaxImagePixels(), path);
   if (!status.ok()) return status;
   if (header.format == ImageFormat::kJpeg) {
-    status = DecodeJpeg(bytes, image, true, MaxImagePixels());
-    return status.ok() ? status : Status(status.code(), path + ": " + status.message());
+    return DecodeJpeg(bytes, image, true, MaxImagePixels()).WithContext(path);
   }
   try {
     *image = cv::imdecode(bytes, cv::IMREAD_GRAYSCALE);
