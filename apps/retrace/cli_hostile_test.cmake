@@ -16,6 +16,8 @@ foreach(bomb bomb.png big.png bomb.jpg)
   expect_failure("${bomb}" "pixels, more than the limit" features ${WORK}/${bomb})
 endforeach()
 expect_failure("a lower limit" "more than the limit of 10000" --max-image-megapixels 0.01 features ${WORK}/truncated.jpg)
+expect_failure("a limit that is not a number" "--max-image-megapixels: must be a number" --max-image-megapixels nan
+  features ${WORK}/truncated.jpg)
 expect_failure("truncated JPEG" "corrupt or truncated" features ${WORK}/truncated.jpg)
 expect_failure("a symlink loop as the image" "Too many levels of symbolic links" features ${WORK}/loop/a.jpg)
 expect_failure("a symlink loop among the frames" "Too many levels of symbolic links"

@@ -1,6 +1,8 @@
 // retrace: the command-line tool. Each subcommand lives in its own file and
 // only uses the public library API.
+#include <cmath>
 #include <iostream>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
@@ -30,8 +32,13 @@ int main(int argc, char** argv) {
                  "Refuse an image file whose header declares more pixels than this (checked before decoding)")
       ->check(CLI::Range(0.01, static_cast<double>(retrace::kMaxImagePixels) / 1e6))
       ->capture_default_str();
-  app.parse_complete_callback(
-      [&max_megapixels] { retrace::cli::SetMaxImagePixels(static_cast<std::int64_t>(max_megapixels * 1e6)); });
+  app.parse_complete_callback([&max_megapixels] {
+    // CLI::Range lets NaN through (every comparison with it is false).
+    if (!std::isfinite(max_megapixels)) {
+      throw CLI::ValidationError("--max-image-megapixels", "must be a number, not " + std::to_string(max_megapixels));
+    }
+    retrace::cli::SetMaxImagePixels(static_cast<std::int64_t>(max_megapixels * 1e6));
+  });
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
