@@ -41,6 +41,8 @@ find_package(hwy REQUIRED)
 # OpenCV's imgcodecs (include/retrace/core/jpeg.h says why).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET GLOBAL libturbojpeg)
+# xxHash's XXH3 checksums every route record (docs/modules.md, route file).
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET GLOBAL libxxhash)
 
 if(RETRACE_BUILD_TESTS)
   enable_testing()

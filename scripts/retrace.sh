@@ -17,7 +17,7 @@ jobs="$(nproc 2>/dev/null || echo 2)"
 packages=(
   build-essential cmake ninja-build pkg-config
   libopencv-dev libhwy-dev libcli11-dev libfmt-dev nlohmann-json3-dev libturbojpeg0-dev
-  libgtest-dev libbenchmark-dev libsqlite3-dev
+  libgtest-dev libbenchmark-dev libsqlite3-dev libxxhash-dev
   clang       # libFuzzer for the route-reader fuzz target
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri  # headless OpenGL (llvmpipe) for the simulator
   opencv-doc  # standard test images: graf1/graf3 + H1to3p.xml, leuvenA/B

@@ -1,9 +1,9 @@
 find_package(SQLite3 REQUIRED)
 
 retrace_add_module(route
-  SOURCES route_store.cc route_lock.cc route_loader.cc brightness.cc feature_codec.cc index_codec.cc sqlite.cc teach_recorder.cc
+  SOURCES route_store.cc route_reader.cc route_schema.cc route_lock.cc record_checksum.cc route_loader.cc brightness.cc feature_codec.cc index_codec.cc sqlite.cc teach_recorder.cc
   DEPS retrace::heading retrace::localization retrace::matching retrace::features retrace::core
-  PRIVATE_DEPS SQLite::SQLite3 opencv_imgproc)
+  PRIVATE_DEPS SQLite::SQLite3 PkgConfig::XXHASH opencv_imgproc)
 
 if(RETRACE_BUILD_TESTS)
   retrace_add_test(route_test

@@ -135,6 +135,11 @@ Status LoadRoute(const std::string& path, LoadedRoute* route, const RouteLoadOpt
                                       " keyframe(s); a route needs at least 2 to be repeated");
   }
   route->info = reader->info();
+  if (!reader->checksummed()) {
+    route->notes.push_back("route schema " + std::to_string(reader->schema_version()) +
+                           " stores no checksums, so damage to the file would go unnoticed; teach the route "
+                           "again to get them");
+  }
   status = reader->ReadAllMeta(&route->meta);
   if (status.ok() && reader->schema_version() < 2) status = ThumbnailMeans(*reader, &route->meta);
   if (status.ok()) status = LoadFeatures(reader, path, options, route);

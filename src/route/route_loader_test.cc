@@ -161,7 +161,10 @@ TEST_F(TaughtRoute, TheIndexStoredAtTeachIsRestoredAndScoresAsOneBuiltNow) {
 TEST_F(TaughtRoute, ARouteOfSchema1IsUpgradedAtItsFirstLoad) {
   LoadedRoute before;
   ASSERT_TRUE(LoadRoute(path_, &before, Load()).ok());
-  Sql("DROP TABLE keyframe_index; ALTER TABLE keyframes DROP COLUMN mean_intensity; PRAGMA user_version = 1;");
+  Sql("DROP TABLE keyframe_index; ALTER TABLE keyframes DROP COLUMN mean_intensity; "
+      "ALTER TABLE keyframes DROP COLUMN fields_checksum; ALTER TABLE keyframes DROP COLUMN features_checksum; "
+      "ALTER TABLE keyframes DROP COLUMN thumbnail_checksum; DELETE FROM meta WHERE key = 'checksum.header'; "
+      "PRAGMA user_version = 1;");
   {
     RouteReader old;
     ASSERT_TRUE(old.Open(path_).ok());
@@ -171,9 +174,10 @@ TEST_F(TaughtRoute, ARouteOfSchema1IsUpgradedAtItsFirstLoad) {
   }
   LoadedRoute first;
   ASSERT_TRUE(LoadRoute(path_, &first, Load()).ok());
-  ASSERT_EQ(first.notes.size(), 2u);
-  EXPECT_NE(first.notes[0].find("stored it in the route"), std::string::npos) << first.notes[0];
-  EXPECT_NE(first.notes[1].find("no heading cues"), std::string::npos) << first.notes[1];
+  ASSERT_EQ(first.notes.size(), 3u);
+  EXPECT_NE(first.notes[0].find("no checksums"), std::string::npos) << first.notes[0];
+  EXPECT_NE(first.notes[1].find("stored it in the route"), std::string::npos) << first.notes[1];
+  EXPECT_NE(first.notes[2].find("no heading cues"), std::string::npos) << first.notes[2];
   EXPECT_FALSE(first.heading_cues.available()) << "a schema-1 route has none, though the table is still there";
   for (std::size_t k = 0; k < first.meta.size(); ++k) {
     EXPECT_DOUBLE_EQ(first.meta[k].mean_intensity, before.meta[k].mean_intensity)
@@ -184,8 +188,8 @@ TEST_F(TaughtRoute, ARouteOfSchema1IsUpgradedAtItsFirstLoad) {
   EXPECT_EQ(upgraded.schema_version(), 2);
   LoadedRoute second;
   ASSERT_TRUE(LoadRoute(path_, &second, Load()).ok());
-  ASSERT_EQ(second.notes.size(), 1u) << "the second start restores what the first stored";
-  EXPECT_NE(second.notes[0].find("no heading cues"), std::string::npos) << second.notes[0];
+  ASSERT_EQ(second.notes.size(), 2u) << "the second start restores what the first stored";
+  EXPECT_NE(second.notes[1].find("no heading cues"), std::string::npos) << second.notes[1];
   for (std::size_t k = 0; k < second.meta.size(); ++k) {
     EXPECT_DOUBLE_EQ(second.meta[k].mean_intensity, before.meta[k].mean_intensity);
   }

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "src/route/feature_codec.h"
+#include "src/route/record_checksum.h"
 
 namespace retrace {
 namespace {
@@ -40,6 +41,33 @@ FeatureSet RandomFeatures(int n, std::uint64_t seed, bool angles = false) {
     f.descriptors.push_back(d);
   }
   return f;
+}
+
+void Sql(const std::string& path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  char* error = nullptr;
+  EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &error), SQLITE_OK) << (error ? error : "") << ": " << sql;
+  sqlite3_free(error);
+  sqlite3_close(db);
+}
+
+// What a forger who knows the format does after changing a setting: the
+// header's checksum made to match again, so the bounds are what is tested.
+void ResignHeader(const std::string& path) {
+  std::map<std::string, std::string> meta;
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* select = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT key, value FROM meta", -1, &select, nullptr), SQLITE_OK);
+  while (sqlite3_step(select) == SQLITE_ROW) {
+    meta[reinterpret_cast<const char*>(sqlite3_column_text(select, 0))] =
+        reinterpret_cast<const char*>(sqlite3_column_text(select, 1));
+  }
+  sqlite3_finalize(select);
+  sqlite3_close(db);
+  Sql(path, "UPDATE meta SET value = '" + std::to_string(internal::ChecksumHeader(meta, "checksum.header")) +
+                "' WHERE key = 'checksum.header'");
 }
 
 class RouteFile : public ::testing::Test {
@@ -234,12 +262,13 @@ TEST_F(RouteFile, ForgedSettingsAreRefusedNotCast) {
         Forgery{"UPDATE meta SET value = '2.5' WHERE key = 'descriptor.bytes';", "descriptor.bytes"}}) {
     const std::string copy = (dir_ / "forged.db").string();
     fs::copy_file(path_, copy, fs::copy_options::overwrite_existing);
-    sqlite3* db = nullptr;
-    ASSERT_EQ(sqlite3_open(copy.c_str(), &db), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(db, f.sql, nullptr, nullptr, nullptr), SQLITE_OK);
-    sqlite3_close(db);
+    Sql(copy, f.sql);
     RouteReader reader;
-    const Status status = reader.Open(copy);
+    Status status = reader.Open(copy);
+    EXPECT_EQ(status.code(), StatusCode::kCorruptData) << f.sql;
+    EXPECT_NE(status.message().find("route header: checksum mismatch"), std::string::npos) << status.ToString();
+    ResignHeader(copy);
+    status = reader.Open(copy);
     EXPECT_EQ(status.code(), StatusCode::kCorruptData) << f.sql;
     EXPECT_NE(status.message().find(f.message), std::string::npos) << status.ToString();
   }
@@ -366,6 +395,135 @@ TEST_F(RouteFile, ACorruptKeyframeIsReportedNotTrusted) {
   FeatureSet features;
   EXPECT_EQ(reader.ReadFeatures(1, &features).code(), StatusCode::kCorruptData);
   EXPECT_TRUE(features.keypoints.empty());
+}
+
+// Each part of a keyframe changed as damage would change it (a value, a
+// byte in a blob, a record moved to another row): found by the read of that
+// part, named, and listed by Verify; the untouched keyframes still read.
+TEST_F(RouteFile, EveryDamagedPartIsFoundAndNamed) {
+  RouteWriter writer;
+  ASSERT_TRUE(writer.Create(path_, info_).ok());
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(writer.Append(Keyframe(i)).ok());
+  ASSERT_TRUE(writer.Close().ok());
+  struct Damage {
+    const char* sql;
+    const char* message;
+  };
+  for (const Damage& d : {
+           Damage{"UPDATE keyframes SET heading_deg = heading_deg + 0.001 WHERE idx = 1", "keyframe 1's telemetry"},
+           Damage{"UPDATE keyframes SET mean_intensity = 12 WHERE idx = 1", "keyframe 1's telemetry"},
+           Damage{"UPDATE keyframes SET timestamp = 'soon' WHERE idx = 1", "keyframe 1's timestamp is not a number"},
+           Damage{"UPDATE keyframes SET features = substr(features, 1, 50) || x'AB' || substr(features, 52) "
+                  "WHERE idx = 1",
+                  "keyframe 1's features"},
+           Damage{"UPDATE keyframes SET features = (SELECT features FROM keyframes WHERE idx = 0) WHERE idx = 1",
+                  "keyframe 1's features"},
+           Damage{"UPDATE keyframes SET thumbnail = x'FFD8AA' WHERE idx = 1", "keyframe 1's thumbnail"},
+           Damage{"UPDATE keyframe_cues SET idx = 1 WHERE idx = 0", "keyframe 1's heading cue"},
+       }) {
+    const std::string copy = (dir_ / "damaged.db").string();
+    fs::copy_file(path_, copy, fs::copy_options::overwrite_existing);
+    Sql(copy, d.sql);
+    RouteReader reader;
+    ASSERT_TRUE(reader.Open(copy).ok()) << d.sql;
+    KeyframeRecord k;
+    EXPECT_TRUE(reader.Read(2, &k).ok()) << d.sql;
+    const Status status = reader.Read(1, &k);
+    EXPECT_EQ(status.code(), StatusCode::kCorruptData) << d.sql;
+    EXPECT_NE(status.message().find(d.message), std::string::npos) << status.ToString();
+    EXPECT_TRUE(k.features.keypoints.empty()) << "never half a keyframe";
+    RouteVerification report;
+    ASSERT_TRUE(reader.Verify(&report).ok());
+    ASSERT_EQ(report.problems.size(), 1u) << d.sql;
+    EXPECT_NE(report.problems[0].find(d.message), std::string::npos) << report.problems[0];
+  }
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  EXPECT_TRUE(reader.checksummed());
+  RouteVerification report;
+  ASSERT_TRUE(reader.Verify(&report).ok());
+  EXPECT_TRUE(report.whole()) << report.problems.front();
+  EXPECT_EQ(report.keyframes, 3);
+  EXPECT_EQ(report.heading_cues, 2);
+}
+
+// The hostile-input finding: of 120 routes with one flipped byte, 49 read
+// without a word. Each flip must now be refused or change nothing read.
+TEST_F(RouteFile, AFlippedByteAnywhereIsRefusedOrHarmless) {
+  RouteWriter writer;
+  ASSERT_TRUE(writer.Create(path_, info_).ok());
+  for (int i = 0; i < 4; ++i) ASSERT_TRUE(writer.Append(Keyframe(i)).ok());
+  ASSERT_TRUE(writer.Close().ok());
+  std::vector<KeyframeRecord> original(4);
+  {
+    RouteReader reader;
+    ASSERT_TRUE(reader.Open(path_).ok());
+    for (int i = 0; i < 4; ++i) ASSERT_TRUE(reader.Read(i, &original[i]).ok());
+  }
+  std::vector<char> bytes(fs::file_size(path_));
+  std::ifstream(path_, std::ios::binary).read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  constexpr int kFlips = 120;
+  int refused = 0;
+  for (int flip = 0; flip < kFlips; ++flip) {
+    // Past the 100-byte SQLite header, whose damage SQLite reports itself.
+    const std::size_t at = 100 + (bytes.size() - 100) * static_cast<std::size_t>(flip) / kFlips + flip % 7;
+    std::vector<char> damaged = bytes;
+    damaged[at] = static_cast<char>(damaged[at] ^ (1 << (flip % 8)));
+    const std::string copy = (dir_ / "flipped.db").string();
+    std::ofstream(copy, std::ios::binary | std::ios::trunc).write(damaged.data(), static_cast<std::streamsize>(damaged.size()));
+    RouteReader reader;
+    if (!reader.Open(copy).ok()) {
+      ++refused;
+      continue;
+    }
+    RouteVerification report;
+    if (!reader.Verify(&report).ok() || !report.whole()) {
+      ++refused;
+      continue;
+    }
+    ASSERT_EQ(reader.keyframes(), 4) << "flip at " << at;
+    for (int i = 0; i < 4; ++i) {
+      KeyframeRecord k;
+      ASSERT_TRUE(reader.Read(i, &k).ok()) << "flip at " << at;
+      EXPECT_EQ(k.timestamp, original[i].timestamp) << "flip at " << at << " changed keyframe " << i;
+      EXPECT_EQ(k.heading_deg, original[i].heading_deg) << "flip at " << at;
+      EXPECT_EQ(k.altitude_m, original[i].altitude_m) << "flip at " << at;
+      EXPECT_EQ(k.thumbnail_jpeg, original[i].thumbnail_jpeg) << "flip at " << at;
+      EXPECT_EQ(k.heading_cue, original[i].heading_cue) << "flip at " << at;
+      ASSERT_EQ(k.features.size(), original[i].features.size()) << "flip at " << at;
+      EXPECT_EQ(k.features.descriptors, original[i].features.descriptors) << "flip at " << at;
+    }
+  }
+  // Most of the file is the keyframes' blobs: most flips must be caught.
+  EXPECT_GT(refused, kFlips / 2);
+}
+
+TEST_F(RouteFile, ARouteWithoutChecksumsStillOpens) {
+  RouteWriter writer;
+  ASSERT_TRUE(writer.Create(path_, info_).ok());
+  for (int i = 0; i < 2; ++i) ASSERT_TRUE(writer.Append(Keyframe(i)).ok());
+  ASSERT_TRUE(writer.Close().ok());
+  // What a schema-3 file holds: no checksum columns, no header checksum.
+  Sql(path_, "ALTER TABLE keyframes DROP COLUMN fields_checksum; ALTER TABLE keyframes DROP COLUMN features_checksum; "
+             "ALTER TABLE keyframes DROP COLUMN thumbnail_checksum; ALTER TABLE keyframe_cues DROP COLUMN checksum; "
+             "ALTER TABLE keyframe_index DROP COLUMN checksum; DELETE FROM meta WHERE key = 'checksum.header'; "
+             "PRAGMA user_version = 3;");
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  EXPECT_FALSE(reader.checksummed());
+  KeyframeRecord k;
+  ASSERT_TRUE(reader.Read(0, &k).ok());
+  EXPECT_EQ(k.heading_cue, Keyframe(0).heading_cue);
+  RouteVerification report;
+  ASSERT_TRUE(reader.Verify(&report).ok());
+  EXPECT_TRUE(report.whole());
+  EXPECT_FALSE(report.checksummed);
+  // Text in a REAL column is refused, checksum or not.
+  Sql(path_, "UPDATE keyframes SET altitude_m = 'high' WHERE idx = 1");
+  ASSERT_TRUE(reader.Open(path_).ok());
+  std::vector<KeyframeMeta> meta;
+  const Status status = reader.ReadAllMeta(&meta);
+  EXPECT_NE(status.message().find("keyframe 1's altitude is not a number"), std::string::npos) << status.ToString();
 }
 
 TEST_F(RouteFile, AProcessKilledMidTeachKeepsEveryCommittedKeyframe) {

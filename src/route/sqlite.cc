@@ -104,5 +104,9 @@ std::span<const std::uint8_t> SqliteStatement::ColumnBlob(int column) const {
 bool SqliteStatement::ColumnIsNull(int column) const {
   return sqlite3_column_type(statement_, column) == SQLITE_NULL;
 }
+bool SqliteStatement::ColumnIsNumber(int column) const {
+  const int type = sqlite3_column_type(statement_, column);
+  return type == SQLITE_INTEGER || type == SQLITE_FLOAT;
+}
 
 }  // namespace retrace::internal

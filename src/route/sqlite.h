@@ -58,6 +58,9 @@ class SqliteStatement {
   std::string ColumnText(int column) const;
   std::span<const std::uint8_t> ColumnBlob(int column) const;
   bool ColumnIsNull(int column) const;
+  // An INTEGER or REAL (SQLite keeps what was stored: a REAL column may
+  // hold text). Ask before reading the value, which converts it.
+  bool ColumnIsNumber(int column) const;
 
  private:
   sqlite3_stmt* statement_ = nullptr;

@@ -95,7 +95,23 @@ class RouteWriter {
   std::unique_ptr<Impl> impl_;
 };
 
+// What RouteReader::Verify found, record by record.
+struct RouteVerification {
+  int schema_version = 0;
+  // Schema 4 and later: every record carries a checksum, so damage is found.
+  // An older route is read whole, which finds only what fails to decode.
+  bool checksummed = false;
+  int keyframes = 0;
+  bool index_stored = false;
+  int heading_cues = 0;
+  // One line per damaged part, naming its keyframe; empty = the route is whole.
+  std::vector<std::string> problems;
+  bool whole() const { return problems.empty(); }
+};
+
 // Reads a route written by RouteWriter (also one a killed teach left).
+// From schema 4 every part read is checked against its checksum, and a
+// part that does not match is CorruptData naming its keyframe.
 class RouteReader {
  public:
   RouteReader();
@@ -110,6 +126,7 @@ class RouteReader {
   const RouteInfo& info() const;
   int keyframes() const;
   int schema_version() const;  // 1: no brightness column, no stored index
+  bool checksummed() const;     // schema >= 4: every record carries a checksum
   // Every keyframe's metadata in one query (mean_intensity 0 in a schema-1
   // route: it has none; ReadThumbnail gives what to compute it from).
   Status ReadAllMeta(std::vector<KeyframeMeta>* meta) const;
@@ -133,6 +150,11 @@ class RouteReader {
   // Only keyframe `index`'s features: what a route repeated on demand reads
   // when localization needs a keyframe.
   Status ReadFeatures(int index, FeatureSet* features) const;
+  // Reads all of the route: SQLite's own integrity check of the file, then
+  // every keyframe (telemetry, features, thumbnail, heading cue) and the
+  // keyframe index, each checked. Damage goes to `report`; the Status is
+  // an error only when the route cannot be read at all.
+  Status Verify(RouteVerification* report) const;
 
  private:
   struct Impl;
@@ -146,10 +168,11 @@ class RouteReader {
 Status CacheRouteIndex(const std::string& path, const KeyframeIndexData& index,
                        const std::vector<double>& mean_intensity);
 
-// The schema version this retrace writes; it reads 1 to 3. 2 added each
+// The schema version this retrace writes; it reads 1 to 4. 2 added each
 // keyframe's mean_intensity and the keyframe_index table, 3 the
-// keyframe_cues table (one heading cue per keyframe).
-inline constexpr int kRouteSchemaVersion = 3;
+// keyframe_cues table (one heading cue per keyframe), 4 a checksum on every
+// record and on the header (src/route/record_checksum.h).
+inline constexpr int kRouteSchemaVersion = 4;
 
 // The widest and tallest image a route stores features of: keypoint
 // positions are kept in 1/16 px in 16 bits. A teach of a larger camera is
