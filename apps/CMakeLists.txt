@@ -7,6 +7,7 @@ add_executable(retrace_cli
   retrace/features_command.cc
   retrace/bench_command.cc
   retrace/cli_support.cc
+  retrace/cli_validators.cc
   retrace/plots.cc
   retrace/eval_command.cc
   retrace/eval_localize.cc

@@ -27,6 +27,15 @@ expect_failure("a folder named like a frame" "is not a regular file"
 expect_failure("contact sheet of an empty route" "no keyframes" inspect ${WORK}/empty.route --contact-sheet ${WORK}/s.png)
 expect_failure("contact sheet of an unknown format" "no writer for that extension"
   inspect ${WORK}/empty.route --contact-sheet ${WORK}/s.xyz)
+# Route integrity: one flipped bit is named, by every command that reads it.
+expect_failure("verify a damaged route" "keyframe 1's features: checksum mismatch" inspect ${WORK}/damaged.route --verify)
+expect_failure("inspect a damaged route" "keyframe 1's features: checksum mismatch" inspect ${WORK}/damaged.route)
+expect_failure("repeat a damaged route" "keyframe 1's features: checksum mismatch" repeat --route ${WORK}/damaged.route
+  --images ${WORK}/loop)
+expect_failure("a NaN option" "--ratio: must be a number from 0 to 1, not 'nan'" eval heading --refs ${WORK}/loop
+  --queries ${WORK}/loop --truth ${WORK}/none.txt --ratio nan)
+expect_failure("a negative option" "must be a number above 0, not '-1'" eval heading --refs ${WORK}/loop
+  --queries ${WORK}/loop --truth ${WORK}/none.txt --tolerance -1)
 expect_failure("a negative start segment" "--start-segment" repeat --route ${WORK}/empty.route --images ${WORK}/loop
   --start-segment -3)
 expect_failure("eval heading: a pattern bomb" "--patterns" eval heading --refs ${WORK}/loop --queries ${WORK}/loop
@@ -51,6 +60,10 @@ if(NOT rc EQUAL 1 OR NOT err MATCHES "no route file given")
 endif()
 run_json(teach teach --images ${WORK}/taught --telemetry ${WORK}/taught.csv --out ${WORK}/leuven.route --every-n 1
   --overwrite --json)
+run_json(verify inspect ${WORK}/leuven.route --verify --json)
+if(NOT verify MATCHES "\"whole\":true" OR NOT verify MATCHES "\"checksummed\":true")
+  message(FATAL_ERROR "inspect --verify of a fresh route: ${verify}")
+endif()
 run_json(repeat repeat --route ${WORK}/leuven.route --images ${WORK}/flown --out ${WORK}/repeat --start-segment 0 --json)
 file(STRINGS ${WORK}/repeat/repeat.csv lines)
 list(GET lines 0 header)

@@ -22,6 +22,7 @@
 
 #include "apps/retrace/bench_support.h"
 #include "apps/retrace/cli_support.h"
+#include "apps/retrace/cli_validators.h"
 #include "apps/retrace/eval_command.h"
 #include "apps/retrace/eval_heading_grief.h"
 #include "retrace/heading/grief_training.h"
@@ -475,7 +476,7 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
   cmd->add_option("--pairs", args->pairs,
                   "Instead of the three above: lines 'REF QUERY dx dy', paths relative to the file");
   cmd->add_option("--features", args->features, "Features per image (all detectors)")
-      ->check(CLI::PositiveNumber)
+      ->check(Positive())
       ->capture_default_str();
   cmd->add_option("--detector", args->detector,
                   "retrace's detector: fast-hessian (SURF's, the seed paper's) or star (CenSurE, "
@@ -483,39 +484,41 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
       ->check(CLI::IsMember({"fast-hessian", "star"}))
       ->capture_default_str();
   cmd->add_option("--threshold", args->threshold, "Hessian threshold of retrace's detector")
+      ->check(NonNegative())
       ->capture_default_str();
   cmd->add_option("--matching", args->matching, "ratio, symmetric, mutual or mutual-ratio")
       ->check(CLI::IsMember({"ratio", "symmetric", "mutual", "mutual-ratio"}))
       ->capture_default_str();
-  cmd->add_option("--ratio", args->vote.ratio, "Nearest/second-nearest ratio")->capture_default_str();
+  cmd->add_option("--ratio", args->vote.ratio, "Nearest/second-nearest ratio")->check(FiniteIn(0, 1))->capture_default_str();
   cmd->add_option("--refine", args->vote.refine,
                   "Refine the histogram mode to the median of the votes within this many px (0 = the protocol's mode)")
+      ->check(NonNegative())
       ->capture_default_str();
   cmd->add_option("--window", args->vote.window, "Width of the sliding histogram bin, pixels")
-      ->check(CLI::PositiveNumber)
+      ->check(Positive())
       ->capture_default_str();
   cmd->add_option("--vertical-limit", args->vote.vertical_limit,
                   "Ignore matches whose vertical displacement reaches this many pixels")
-      ->check(CLI::PositiveNumber)
+      ->check(Positive())
       ->capture_default_str();
   cmd->add_option("--image-weight", args->vote.image_weight,
                   "Fuse a whole-image cue (the query's centre correlated with the reference at each shift) "
                   "with the feature votes at this weight (0 = features only, the protocol; 6 was best on "
                   "stromovka)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(NonNegative())
       ->capture_default_str();
   cmd->add_option("--orientation-weight", args->image_shift.orientation_weight,
                   "Weight of the gradient-orientation (HOG cell) correlation inside the whole-image cue")
-      ->check(CLI::Range(0.0, 100.0))
+      ->check(FiniteIn(0, 100))
       ->capture_default_str();
   cmd->add_option("--ncc-weight", args->image_shift.ncc_weight,
                   "Weight of the intensity template's NCC inside the whole-image cue (the cue before the "
                   "orientation term: --ncc-weight 1 --orientation-weight 0 --sky-weight 0.25)")
-      ->check(CLI::Range(0.0, 100.0))
+      ->check(FiniteIn(0, 100))
       ->capture_default_str();
   cmd->add_option("--sky-weight", args->image_shift.sky_weight,
                   "Weight of the sky-profile correlation inside the whole-image cue")
-      ->check(CLI::Range(0.0, 100.0))
+      ->check(FiniteIn(0, 100))
       ->capture_default_str();
   cmd->add_flag("--stored-cue", args->stored_cue,
                 "Compute the whole-image cue from the reference's stored form (quantized, as a route keeps "
@@ -530,6 +533,7 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
   cmd->add_flag("--same-sign", args->vote.same_sign,
                 "Match retrace's features only to features of the same Laplacian sign");
   cmd->add_option("--tolerance", args->tolerance, "An estimate is wrong beyond this many pixels")
+      ->check(Positive())
       ->capture_default_str();
   cmd->add_flag("!--no-peers", args->peers, "Skip the ORB and SIFT figures");
   cmd->add_option("--grief-generations", args->grief_generations,
@@ -547,7 +551,7 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
   train_refs->needs(train_queries);
   train_queries->needs(train_refs);
   cmd->add_option("--grief-train-step", args->grief_train_step, "Use every N-th training pair")
-      ->check(CLI::PositiveNumber)
+      ->check(Positive())
       ->capture_default_str();
   cmd->add_option("--pattern-draws", args->pattern_draws,
                   "Also score retrace with this many random BRIEF patterns (seeds 1..N) drawn like the "

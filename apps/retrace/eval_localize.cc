@@ -17,6 +17,7 @@
 
 #include "apps/retrace/bench_support.h"
 #include "apps/retrace/cli_support.h"
+#include "apps/retrace/cli_validators.h"
 #include "apps/retrace/eval_command.h"
 #include "apps/retrace/plots.h"
 #include "retrace/features/feature_extractor.h"
@@ -335,7 +336,7 @@ void AddEvalLocalizeCommand(CLI::App& eval, int* exit_code) {
   cmd->add_option("--report", args->report,
                   "Folder for table.md, table.csv and the plots (not written when empty)");
   cmd->add_option("--first", args->first, "Use only the first N images of each folder (0 = all)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegative());
   cmd->add_option("--vocabulary", args->index.vocabulary_size,
                   "Words in the keyframe index used by the 'indexed' mode")
       ->capture_default_str();

@@ -21,8 +21,44 @@ namespace {
 struct InspectArgs {
   std::string route;
   std::string contact_sheet;
+  bool verify = false;
   bool json = false;
 };
+
+// `--verify`: every record read and checked; exits non-zero on any damage.
+int RunVerify(const InspectArgs& args, const RouteReader& reader) {
+  RouteVerification report;
+  const Status status = reader.Verify(&report);
+  if (!status.ok()) return Fail(status);
+  if (args.json) {
+    std::cout << nlohmann::json{{"route", args.route},          {"schema_version", report.schema_version},
+                                {"checksummed", report.checksummed}, {"keyframes", report.keyframes},
+                                {"index_stored", report.index_stored}, {"heading_cues", report.heading_cues},
+                                {"whole", report.whole()},          {"problems", report.problems}}
+                     .dump()
+              << "\n";
+    return report.whole() ? kExitOk : kExitFailure;
+  }
+  constexpr std::size_t kShown = 20;
+  for (std::size_t i = 0; i < report.problems.size() && i < kShown; ++i) {
+    std::cerr << args.route << ": " << report.problems[i] << "\n";
+  }
+  if (report.problems.size() > kShown) {
+    std::cerr << fmt::format("{}: ... and {} more damaged records\n", args.route, report.problems.size() - kShown);
+  }
+  if (!report.whole()) {
+    std::cerr << fmt::format("{}: DAMAGED: {} problem(s) in {} keyframes; teach the route again\n", args.route,
+                             report.problems.size(), report.keyframes);
+    return kExitFailure;
+  }
+  std::cout << fmt::format("{}: whole: {} keyframes, {} heading cues, keyframe index {}; {}\n", args.route,
+                           report.keyframes, report.heading_cues, report.index_stored ? "stored" : "not stored",
+                           report.checksummed ? "every record matches its checksum"
+                                              : fmt::format("route schema {} has no checksums, so only what fails "
+                                                            "to decode could be found",
+                                                            report.schema_version));
+  return kExitOk;
+}
 
 // `max_thumbnail_pixels`: the route's camera size; a thumbnail is never
 // larger, and one whose header says otherwise is damage, not decoded.
@@ -73,6 +109,7 @@ int RunInspect(const InspectArgs& args) {
   RouteReader reader;
   Status status = reader.Open(args.route);
   if (!status.ok()) return Fail(status);
+  if (args.verify) return RunVerify(args, reader);
   std::vector<KeyframeRecord> keyframes(reader.keyframes());
   for (int k = 0; k < reader.keyframes(); ++k) {
     status = reader.Read(k, &keyframes[k]);
@@ -118,6 +155,7 @@ int RunInspect(const InspectArgs& args) {
       {"options", options},
       {"metadata", info.metadata},
       {"schema_version", reader.schema_version()},
+      {"checksummed", reader.checksummed()},
   };
   {
     // The stored keyframe index: "stored (N words)", "none" (built and
@@ -154,13 +192,14 @@ int RunInspect(const InspectArgs& args) {
       "{}\n  {} keyframes ({} segments) over {:.1f} s, taught {} at {}x{}\n"
       "  features per keyframe: min {}, median {}, max {}\n  altitude {:.2f} ... {:.2f} m\n"
       "  {} bytes ({:.1f} KB per keyframe); detector threshold {}, {} octaves, BRIEF kernel {}, {} pattern\n"
-      "  route schema {}; keyframe index: {}; heading cues: {} of {} keyframes\n",
+      "  route schema {} ({}); keyframe index: {}; heading cues: {} of {} keyframes\n",
       args.route, n, std::max(0, n - 1), duration, info.created, info.image_width, info.image_height,
       out["features_min"].get<int>(), out["features_median"].get<int>(), out["features_max"].get<int>(),
       out["altitude_min_m"].get<double>(), out["altitude_max_m"].get<double>(), bytes,
       out["bytes_per_keyframe"].get<double>() / 1024, info.extractor.detector.hessian_threshold,
       info.extractor.detector.octaves, info.extractor.descriptor.kernel_size,
       info.extractor.descriptor.pattern ? "custom" : "default", reader.schema_version(),
+      reader.checksummed() ? "every record checksummed" : "no checksums",
       out["keyframe_index"].get<std::string>(), out["heading_cues"].get<int>(), n);
   std::cout << "  keyframe  time(s)  heading  altitude  features\n";
   for (const KeyframeRecord& k : keyframes) {
@@ -178,6 +217,8 @@ void AddInspectCommand(CLI::App& app, int* exit_code) {
   CLI::App* cmd = app.add_subcommand("inspect", "Summarise a route file");
   cmd->add_option("route", args->route, "Route file")->required();
   cmd->add_option("--contact-sheet", args->contact_sheet, "Write the keyframe thumbnails with their segments to this PNG");
+  cmd->add_flag("--verify", args->verify,
+                "Read every record and check it against its checksum; exit 1 if any is damaged");
   cmd->add_flag("--json", args->json, "Print one JSON object");
   cmd->callback([args, exit_code] { *exit_code = RunInspect(*args); });
 }

@@ -1,6 +1,5 @@
 // retrace: the command-line tool. Each subcommand lives in its own file and
 // only uses the public library API.
-#include <cmath>
 #include <iostream>
 #include <string>
 
@@ -8,6 +7,7 @@
 
 #include "apps/retrace/bench_command.h"
 #include "apps/retrace/cli_support.h"
+#include "apps/retrace/cli_validators.h"
 #include "apps/retrace/eval_command.h"
 #include "apps/retrace/features_command.h"
 #include "apps/retrace/route_commands.h"
@@ -30,13 +30,9 @@ int main(int argc, char** argv) {
   double max_megapixels = static_cast<double>(retrace::kMaxImagePixels) / 1e6;
   app.add_option("--max-image-megapixels", max_megapixels,
                  "Refuse an image file whose header declares more pixels than this (checked before decoding)")
-      ->check(CLI::Range(0.01, static_cast<double>(retrace::kMaxImagePixels) / 1e6))
+      ->check(retrace::cli::FiniteIn(0.01, static_cast<double>(retrace::kMaxImagePixels) / 1e6))
       ->capture_default_str();
   app.parse_complete_callback([&max_megapixels] {
-    // CLI::Range lets NaN through (every comparison with it is false).
-    if (!std::isfinite(max_megapixels)) {
-      throw CLI::ValidationError("--max-image-megapixels", "must be a number, not " + std::to_string(max_megapixels));
-    }
     retrace::cli::SetMaxImagePixels(static_cast<std::int64_t>(max_megapixels * 1e6));
   });
   try {

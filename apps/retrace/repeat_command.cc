@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/retrace/cli_support.h"
+#include "apps/retrace/cli_validators.h"
 #include "apps/retrace/plots.h"
 #include "apps/retrace/route_commands.h"
 #include "apps/retrace/telemetry_csv.h"
@@ -180,7 +181,7 @@ void AddRepeatCommand(CLI::App& app, int* exit_code) {
                   "CSV image,timestamp,heading_deg,altitude_m (default: every image, taught heading/height)");
   cmd->add_option("--out", args->out, "Folder for repeat.csv, segments.png, commands.png")->capture_default_str();
   cmd->add_option("--start-segment", args->start_segment, "Known start segment (default: localize globally)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegative());
   cmd->add_option("--min-matches", args->min_matches,
                   "Fewer surviving matches with the segment's end keyframe than this = lost")
       ->check(CLI::Range(4, 100000))

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/retrace/cli_support.h"
+#include "apps/retrace/cli_validators.h"
 #include "apps/retrace/sim_command.h"
 #include "apps/retrace/sim_report.h"
 #include "retrace/sim/simulation.h"
@@ -205,7 +206,7 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                   "change little, so the simulator keys more densely than a hand-held walk)")
       ->capture_default_str();
   cmd->add_option("--eta1", args->eta1, "Repeat: trust in vision against the magnetometer (Eq. 14)")
-      ->check(CLI::Range(0.0, 1.0))
+      ->check(FiniteIn(0, 1))
       ->capture_default_str();
   cmd->add_flag("!--no-heading-cue", args->heading_cue,
                 "Repeat: steer by features and sensors alone, never by the whole-image heading cue (the "
@@ -222,7 +223,7 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
       ->check(CLI::Range(48, 4096))
       ->capture_default_str();
   cmd->add_option("--diagonal-fov", args->diagonal_fov_deg, "Camera's diagonal field of view (degrees)")
-      ->check(CLI::Range(10.0, 170.0))
+      ->check(FiniteIn(10, 170))
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print JSON with the metrics");
 }

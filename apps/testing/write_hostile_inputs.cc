@@ -1,10 +1,13 @@
 // Writes the hostile inputs of issue 20 into a folder, for
 // cli_hostile_test.cmake to hand to the CLI: image bombs (headers that
 // declare gigapixels over a few bytes), a truncated JPEG, a folder whose
-// images are a symlink loop or a folder, and a route with no keyframes.
+// images are a symlink loop or a folder, a route with no keyframes, and a
+// route with one flipped bit in keyframe 1's features.
 // Made at test time: nothing crafted is stored in the repository.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <iterator>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -52,6 +55,49 @@ std::vector<std::uint8_t> JpegBomb() {
   return jpeg;
 }
 
+retrace::FeatureSet SomeFeatures(int seed) {
+  retrace::FeatureSet features;
+  features.image_width = 640;
+  features.image_height = 480;
+  for (int i = 0; i < 50; ++i) {
+    retrace::Keypoint k;
+    k.x = static_cast<float>(20 + (i * 37 + seed * 11) % 600);
+    k.y = static_cast<float>(20 + (i * 53 + seed * 7) % 440);
+    k.size = 20;
+    k.response = 1000;
+    retrace::Descriptor d;
+    std::uint32_t state = 12345u + 7919u * static_cast<std::uint32_t>(seed) + 104729u * static_cast<std::uint32_t>(i);
+    for (auto& byte : d) {  // a linear congruential stream: no two descriptors alike
+      state = state * 1664525u + 1013904223u;
+      byte = static_cast<std::uint8_t>(state >> 24);
+    }
+    features.keypoints.push_back(k);
+    features.descriptors.push_back(d);
+  }
+  return features;
+}
+
+// A two-keyframe route, then one bit of keyframe 1's 10th descriptor
+// flipped in the file: what a bad sector or a bit flip on an SD card does.
+bool WriteDamagedRoute(const fs::path& path, const retrace::RouteInfo& info) {
+  retrace::RouteWriter writer;
+  if (!writer.Create(path.string(), info).ok()) return false;
+  for (int k = 0; k < 2; ++k) {
+    retrace::KeyframeRecord keyframe;
+    keyframe.timestamp = k;
+    keyframe.features = SomeFeatures(k);
+    if (!writer.Append(keyframe).ok()) return false;
+  }
+  if (!writer.Close().ok()) return false;
+  std::ifstream in(path, std::ios::binary);
+  std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const retrace::Descriptor target = SomeFeatures(1).descriptors[10];
+  auto at = std::search(bytes.begin(), bytes.end(), target.begin(), target.end());
+  if (at == bytes.end()) return false;
+  at[3] ^= 0x10;
+  return Write(path, bytes);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -78,6 +124,7 @@ int main(int argc, char** argv) {
   info.image_height = 480;
   retrace::RouteWriter writer;
   ok = ok && writer.Create((dir / "empty.route").string(), info).ok() && writer.Close().ok();
+  ok = ok && WriteDamagedRoute(dir / "damaged.route", info);
   if (!ok) {
     std::fprintf(stderr, "write_hostile_inputs: could not write %s\n", dir.c_str());
     return 1;
