@@ -7,6 +7,7 @@
 
 #include "retrace/core/image.h"
 #include "retrace/core/image_header.h"
+#include "retrace/core/jpeg.h"
 
 namespace retrace::ros_adapter {
 
@@ -73,6 +74,12 @@ Status FrameFromMessage(const sensor_msgs::CompressedImage& message, cv::Mat* im
   Status status = ReadImageHeader(message.data.data(), message.data.size(), &header);
   if (status.ok()) status = CheckImagePixels(header.width, header.height, kMaxImagePixels, what);
   if (!status.ok()) return Status::InvalidArgument(what + ": " + status.message());
+  if (header.format == ImageFormat::kJpeg) {
+    // TurboJPEG, not imdecode: libjpeg pads a truncated frame with grey
+    // and calls it a warning, and a half frame must never be flown on.
+    status = DecodeJpeg(message.data.data(), message.data.size(), image, true, kMaxImagePixels);
+    return status.ok() ? status : Status::InvalidArgument(what + ": " + status.message());
+  }
   try {
     *image = cv::imdecode(message.data, cv::IMREAD_GRAYSCALE);
   } catch (const std::exception&) {

@@ -42,6 +42,20 @@ TEST(CompressedFrame, AnImageBombIsRefusedFromItsHeader) {
   EXPECT_FALSE(FrameFromMessage(garbage, &frame).ok());
 }
 
+TEST(CompressedFrame, ATruncatedJpegIsRefusedNotPaddedWithGrey) {
+  cv::Mat scene(96, 128, CV_8UC1);
+  cv::randu(scene, 0, 255);
+  sensor_msgs::CompressedImage message = Compressed(".jpg", scene);
+  cv::Mat frame;
+  ASSERT_TRUE(FrameFromMessage(message, &frame).ok());
+  EXPECT_EQ(frame.size(), scene.size());
+  message.data.resize(message.data.size() * 2 / 3);  // the rest of the frame never arrived
+  const Status status = FrameFromMessage(message, &frame);
+  EXPECT_EQ(status.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("truncated"), std::string::npos) << status.message();
+  EXPECT_TRUE(frame.empty());
+}
+
 TEST(RawFrame, AForgedSizeIsRefusedBeforeCvBridge) {
   sensor_msgs::Image message;
   message.encoding = "mono8";

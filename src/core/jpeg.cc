@@ -72,8 +72,10 @@ Status ReadJpegSize(std::span<const std::uint8_t> jpeg, int* width, int* height)
   return HeaderSize(handle.get(), jpeg, width, height);
 }
 
-Status DecodeJpeg(std::span<const std::uint8_t> jpeg, cv::Mat* image, bool grey, std::int64_t max_pixels) {
+Status DecodeJpeg(const std::uint8_t* bytes, std::size_t byte_count, cv::Mat* image, bool grey,
+                  std::int64_t max_pixels) {
   *image = cv::Mat();
+  const std::span<const std::uint8_t> jpeg(bytes, byte_count);
   Handle handle(tjInitDecompress());
   if (!handle) return Status::Internal("JPEG: cannot start the decoder: " + Why(nullptr));
   int width = 0, height = 0;
