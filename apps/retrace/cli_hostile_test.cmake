@@ -96,3 +96,27 @@ expect_failure("a repeat with no usable frame" "none of the 1 frames could be us
   repeat --route ${WORK}/leuven.route --images ${WORK}/unusable --out ${WORK}/repeat-unusable)
 file(WRITE ${WORK}/zero.route "")
 expect_failure("an empty route file" "is empty: not a route" inspect ${WORK}/zero.route)
+
+# A disk that fills mid-teach, on a real small file system where the test
+# may mount one (root, in a container that allows it); route_test covers
+# the same with a file-size limit everywhere. The mount goes before any
+# check can fail, so a failed run leaves no mount behind.
+file(MAKE_DIRECTORY ${WORK}/full)
+execute_process(COMMAND mount -t tmpfs -o size=200k retrace-full ${WORK}/full RESULT_VARIABLE mounted
+  OUTPUT_QUIET ERROR_QUIET)
+if(NOT mounted EQUAL 0)
+  message(STATUS "SKIP (full disk only): cannot mount a 200 KB tmpfs here (needs root)")
+  return()
+endif()
+execute_process(COMMAND ${RETRACE} teach --images ${WORK}/taught --telemetry ${WORK}/taught.csv
+  --out ${WORK}/full/r.route --every-n 1 RESULT_VARIABLE full_rc ERROR_VARIABLE full_err)
+execute_process(COMMAND ${RETRACE} inspect ${WORK}/full/r.route --verify --json RESULT_VARIABLE kept_rc
+  OUTPUT_VARIABLE kept ERROR_VARIABLE kept_err)
+execute_process(COMMAND umount ${WORK}/full)
+if(NOT full_rc EQUAL 1 OR NOT full_err MATCHES "the disk is full" OR NOT full_err MATCHES "1 keyframe kept"
+   OR NOT full_err MATCHES "too few to repeat")
+  message(FATAL_ERROR "teach onto a full disk: rc ${full_rc}:\n${full_err}")
+endif()
+if(NOT kept_rc EQUAL 0 OR NOT kept MATCHES "\"whole\":true" OR NOT kept MATCHES "\"keyframes\":1")
+  message(FATAL_ERROR "the keyframe a full disk let through is not whole (${kept_rc}): ${kept}${kept_err}")
+endif()

@@ -54,9 +54,12 @@ std::unique_ptr<Navigator> TeachNavigator(const TeachArgs& args) {
 // Stops the teach and reports it; `failure` (when not OK) is the reason the
 // flight ended early, with what the route kept.
 // What the route file kept, for a teach that ended badly.
+// What a stopped teach leaves, and whether it can be flown.
 std::string Kept(const TeachArgs& args, const TeachTotals& totals) {
   if (totals.keyframes == 0) return "no route was written: " + args.out + " was not created";
-  return std::to_string(totals.keyframes) + " keyframes kept in " + args.out;
+  const std::string kept = fmt::format("{} keyframe{} kept in {}", totals.keyframes,
+                                       totals.keyframes == 1 ? "" : "s", args.out);
+  return totals.keyframes < 2 ? kept + ", too few to repeat: a route needs 2" : kept;
 }
 
 int FinishTeach(const TeachArgs& args, Navigator* navigator, const Status& failure, const FrameProblems& problems) {

@@ -1,6 +1,25 @@
 #include "src/route/sqlite.h"
 
 namespace retrace::internal {
+namespace {
+
+// One wording per failure, whether it came from sqlite3_exec or a statement.
+Status Describe(const std::string& path, int rc, const std::string& text, const std::string& what) {
+  switch (rc & 0xff) {
+    case SQLITE_NOTADB:
+    case SQLITE_CORRUPT:
+      return Status::CorruptData(path + " is not a readable route file (" + text + ")");
+    case SQLITE_FULL:
+      return Status::IoError(path + ": the disk is full" + (what.empty() ? "" : " (" + what + ")") +
+                             "; every keyframe committed before is kept");
+    case SQLITE_CANTOPEN:
+      return Status::IoError(path + ": " + what + " (" + text + ")");
+    default:
+      return Status::IoError(path + ": " + (what.empty() ? "" : what + ": ") + text);
+  }
+}
+
+}  // namespace
 
 SqliteDatabase::~SqliteDatabase() { Close(); }
 
@@ -28,28 +47,16 @@ Status SqliteDatabase::Execute(const std::string& sql) {
   char* message = nullptr;
   const int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &message);
   if (rc == SQLITE_OK) return Status::Ok();
-  std::string text = message != nullptr ? message : sqlite3_errstr(rc);
+  const std::string text = message != nullptr ? message : sqlite3_errstr(rc);
   sqlite3_free(message);
-  const StatusCode code = (rc & 0xff) == SQLITE_NOTADB || (rc & 0xff) == SQLITE_CORRUPT
-                              ? StatusCode::kCorruptData
-                              : StatusCode::kIoError;
-  return {code, path_ + ": " + text};
+  // sqlite3_exec returns the primary code; the connection knows the extended one.
+  const int code = db_ != nullptr ? sqlite3_extended_errcode(db_) : rc;
+  return Describe(path_, (code & 0xff) == (rc & 0xff) ? code : rc, text, "");
 }
 
 Status SqliteDatabase::Error(const std::string& what) const {
   const int rc = db_ != nullptr ? sqlite3_extended_errcode(db_) : SQLITE_CANTOPEN;
-  const std::string text = db_ != nullptr ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
-  switch (rc & 0xff) {
-    case SQLITE_NOTADB:
-    case SQLITE_CORRUPT:
-      return Status::CorruptData(path_ + " is not a readable route file (" + text + ")");
-    case SQLITE_FULL:
-      return Status::IoError(path_ + ": the disk is full (" + what + "); every keyframe committed before is kept");
-    case SQLITE_CANTOPEN:
-      return Status::IoError(path_ + ": " + what + " (" + text + ")");
-    default:
-      return Status::IoError(path_ + ": " + what + ": " + text);
-  }
+  return Describe(path_, rc, db_ != nullptr ? sqlite3_errmsg(db_) : sqlite3_errstr(rc), what);
 }
 
 SqliteStatement::~SqliteStatement() { Finalize(); }
