@@ -66,6 +66,18 @@ fuzz_route_reader() {
   { printf '\x06'; cat build/fuzz/seed/telemetry.csv; } > "$corpus/seed-telemetry"
   ASAN_OPTIONS=detect_leaks=1 ./build/fuzz/fuzz/route_reader_fuzz -max_total_time="$seconds" -timeout=10 \
     -rss_limit_mb=2048 -print_final_stats=1 "$corpus"
+  # The MAVLink parser, seeded with the golden frames (../shared/mavlink)
+  # when they are there: a third of the route reader's time.
+  local mavlink_corpus=build/fuzz/mavlink-corpus
+  mkdir -p "$mavlink_corpus"
+  if [ -f ../shared/mavlink/vectors.json ]; then
+    local hex
+    hex="$(grep -o '"hex": "[0-9a-f]*"' ../shared/mavlink/vectors.json | cut -d'"' -f4 | tr -d '\n')"
+    # shellcheck disable=SC2059  # the format is the frames' bytes as \xHH escapes
+    printf "\\x07$(sed 's/../\\x&/g' <<< "$hex")" > "$mavlink_corpus/seed-vectors"
+  fi
+  ASAN_OPTIONS=detect_leaks=1 ./build/fuzz/fuzz/mavlink_parser_fuzz -max_total_time="$(( seconds / 3 + 1 ))" \
+    -timeout=10 -rss_limit_mb=1024 -print_final_stats=1 "$mavlink_corpus"
 }
 
 case "${1:-}" in

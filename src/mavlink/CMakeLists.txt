@@ -1,0 +1,12 @@
+# MAVLink v2 (frame.h, messages.h): an adapter-level module; only the vehicle
+# link and the CLI above it include it (docs/modules.md).
+retrace_add_module(mavlink
+  SOURCES frame.cc messages.cc)
+
+if(RETRACE_BUILD_TESTS)
+  find_package(nlohmann_json 3 REQUIRED)
+  retrace_add_test(mavlink_test SOURCES mavlink_test.cc DEPS retrace::mavlink nlohmann_json::nlohmann_json)
+  # The golden frames of an independent implementation (../shared/mavlink).
+  target_compile_definitions(mavlink_test PRIVATE
+    RETRACE_MAVLINK_REFERENCE_DIR="${RETRACE_SHARED_DATA}/../mavlink")
+endif()
