@@ -1,0 +1,152 @@
+#include <cmath>
+
+#include "retrace/core/angles.h"
+#include "retrace/mavlink/messages.h"
+#include "retrace/mavlink/vehicle_link.h"
+
+namespace retrace::mavlink {
+namespace {
+
+// minimal.xml MAV_AUTOPILOT, MAV_TYPE, MAV_SENSOR_ORIENTATION.
+constexpr std::uint8_t kAutopilotArduPilot = 3;
+constexpr std::uint8_t kAutopilotPx4 = 12;
+constexpr std::uint8_t kTypeGcs = 6;
+constexpr std::uint8_t kSensorFacingDown = 25;  // MAV_SENSOR_ROTATION_PITCH_270
+// PX4 main modes (px4_custom_mode.h) and ArduCopter modes (mode.h).
+constexpr std::uint32_t kPx4MainModeOffboard = 6;
+constexpr std::uint32_t kArduCopterGuided = 4;
+// A height beyond this is a broken sensor or a forged message, not a flight.
+constexpr double kMaxPlausibleHeightM = 10000;
+
+std::string Px4ModeName(std::uint32_t custom_mode) {
+  static const char* kNames[] = {"", "MANUAL", "ALTCTL", "POSCTL", "AUTO", "ACRO", "OFFBOARD", "STABILIZED",
+                                 "RATTITUDE"};
+  const std::uint32_t main = (custom_mode >> 16) & 0xFF;
+  return main >= 1 && main <= 8 ? kNames[main] : "PX4 mode " + std::to_string(main);
+}
+
+std::string ArduCopterModeName(std::uint32_t mode) {
+  switch (mode) {
+    case 0: return "STABILIZE";
+    case 2: return "ALT_HOLD";
+    case 3: return "AUTO";
+    case 4: return "GUIDED";
+    case 5: return "LOITER";
+    case 6: return "RTL";
+    case 9: return "LAND";
+    case 16: return "POSHOLD";
+    default: return "ArduCopter mode " + std::to_string(mode);
+  }
+}
+
+bool Plausible(double height_m) { return std::isfinite(height_m) && std::abs(height_m) < kMaxPlausibleHeightM; }
+
+}  // namespace
+
+const char* AutopilotFlavorName(AutopilotFlavor flavor) {
+  switch (flavor) {
+    case AutopilotFlavor::kPx4: return "PX4";
+    case AutopilotFlavor::kArduPilot: return "ArduPilot";
+    case AutopilotFlavor::kUnknown: break;
+  }
+  return "unknown autopilot";
+}
+
+const char* HeightSourceName(HeightSource source) {
+  switch (source) {
+    case HeightSource::kDistanceSensor: return "DISTANCE_SENSOR";
+    case HeightSource::kAltitudeRelative: return "ALTITUDE.altitude_relative";
+    case HeightSource::kLocalPosition: return "LOCAL_POSITION_NED";
+    case HeightSource::kNone: break;
+  }
+  return "none";
+}
+
+Status VehicleLinkOptions::Check() const {
+  auto positive = [](double v) { return std::isfinite(v) && v > 0; };
+  if (!positive(heartbeat_period_s) || heartbeat_period_s > 1) {
+    return Status::InvalidArgument("vehicle link: heartbeat_period_s must be in (0, 1] (MAVLink wants 1 Hz or more)");
+  }
+  if (!positive(link_timeout_s)) return Status::InvalidArgument("vehicle link: link_timeout_s must be > 0");
+  if (!positive(telemetry_max_age_s)) return Status::InvalidArgument("vehicle link: telemetry_max_age_s must be > 0");
+  if (!(min_setpoint_rate_hz >= 2 && min_setpoint_rate_hz <= 1000)) {
+    return Status::InvalidArgument("vehicle link: min_setpoint_rate_hz must be in [2, 1000] (PX4 leaves OFFBOARD "
+                                   "below 2 Hz)");
+  }
+  return Status::Ok();
+}
+
+VehicleTelemetry::VehicleTelemetry(const VehicleLinkOptions& options) : options_(options) {}
+
+bool VehicleTelemetry::FromAutopilot(const Frame& frame) const {
+  return heard_.target_sysid != 0 && frame.header.sysid == heard_.target_sysid &&
+         frame.header.compid == heard_.target_compid;
+}
+
+void VehicleTelemetry::OnFrame(const Frame& frame, double now_s) {
+  Heartbeat heartbeat;
+  if (Decode(frame, &heartbeat)) {
+    // The first autopilot heard is the vehicle; a ground station, another
+    // companion, or a gimbal is not.
+    const bool autopilot = heartbeat.autopilot != kMavAutopilotInvalid && heartbeat.type != kTypeGcs &&
+                           heartbeat.type != kMavTypeOnboardController;
+    if (heard_.target_sysid == 0 && autopilot) {
+      heard_.target_sysid = frame.header.sysid;
+      heard_.target_compid = frame.header.compid;
+    }
+    if (!FromAutopilot(frame)) return;
+    heard_.flavor = heartbeat.autopilot == kAutopilotPx4          ? AutopilotFlavor::kPx4
+                    : heartbeat.autopilot == kAutopilotArduPilot ? AutopilotFlavor::kArduPilot
+                                                                 : AutopilotFlavor::kUnknown;
+    heard_.armed = (heartbeat.base_mode & kModeFlagSafetyArmed) != 0;
+    heard_.custom_mode = heartbeat.custom_mode;
+    const bool px4 = heard_.flavor == AutopilotFlavor::kPx4;
+    heard_.in_control_mode = px4 ? ((heartbeat.custom_mode >> 16) & 0xFF) == kPx4MainModeOffboard
+                                 : heard_.flavor == AutopilotFlavor::kArduPilot &&
+                                       heartbeat.custom_mode == kArduCopterGuided;
+    heard_.mode = px4 ? Px4ModeName(heartbeat.custom_mode)
+                  : heard_.flavor == AutopilotFlavor::kArduPilot ? ArduCopterModeName(heartbeat.custom_mode)
+                                                                 : "mode " + std::to_string(heartbeat.custom_mode);
+    heard_.last_heartbeat_s = now_s;
+    return;
+  }
+  if (!FromAutopilot(frame)) return;
+  Attitude attitude;
+  DistanceSensor range;
+  Altitude altitude;
+  LocalPositionNed local;
+  if (Decode(frame, &attitude)) {
+    if (std::isfinite(attitude.yaw)) heading_ = {WrapDegrees360(attitude.yaw * 180.0 / M_PI), now_s};
+  } else if (Decode(frame, &range)) {
+    const double height = range.current_distance / 100.0;
+    if (range.orientation == kSensorFacingDown && range.current_distance >= range.min_distance &&
+        range.current_distance <= range.max_distance && range.current_distance > 0) {
+      heights_[static_cast<int>(HeightSource::kDistanceSensor)] = {height, now_s};
+    }
+  } else if (Decode(frame, &altitude)) {
+    if (Plausible(altitude.altitude_relative)) {
+      heights_[static_cast<int>(HeightSource::kAltitudeRelative)] = {altitude.altitude_relative, now_s};
+    }
+  } else if (Decode(frame, &local)) {
+    if (Plausible(-local.z)) heights_[static_cast<int>(HeightSource::kLocalPosition)] = {-local.z, now_s};
+  }
+}
+
+VehicleState VehicleTelemetry::State(double now_s) const {
+  VehicleState state = heard_;
+  state.connected = heard_.last_heartbeat_s >= 0 && now_s - heard_.last_heartbeat_s <= options_.link_timeout_s;
+  const auto fresh = [&](const Reading& r) { return now_s - r.stamp_s <= options_.telemetry_max_age_s; };
+  if (fresh(heading_)) state.heading_deg = heading_.value;
+  for (HeightSource source :
+       {HeightSource::kDistanceSensor, HeightSource::kAltitudeRelative, HeightSource::kLocalPosition}) {
+    const Reading& r = heights_[static_cast<int>(source)];
+    if (fresh(r)) {
+      state.height_m = r.value;
+      state.height_source = source;
+      break;
+    }
+  }
+  return state;
+}
+
+}  // namespace retrace::mavlink
