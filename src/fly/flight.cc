@@ -1,0 +1,159 @@
+#include "retrace/fly/flight.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace retrace {
+namespace {
+
+using mavlink::GateAction;
+using mavlink::GateDecision;
+using mavlink::VehicleState;
+
+// PX4 accepts OFFBOARD after set-points have streamed for over a second
+// (PX4 user guide, "Offboard Mode"): a --set-mode request waits this long.
+constexpr double kStreamBeforeModeS = 1.5;
+
+bool Tracking(const FrameResult& result) {
+  return result.status.ok() &&
+         (result.state == RepeatState::kTracking || result.state == RepeatState::kFinished);
+}
+
+}  // namespace
+
+const char* FlightEndName(FlightEnd end) {
+  switch (end) {
+    case FlightEnd::kRunning: return "running";
+    case FlightEnd::kRouteFinished: return "route finished";
+    case FlightEnd::kStopped: return "stopped";
+    case FlightEnd::kPilotTookOver: return "pilot took over";
+    case FlightEnd::kCameraEnded: return "camera ended";
+  }
+  return "?";
+}
+
+Status FlightOptions::Check() const {
+  Status status = gate.Check();
+  if (!status.ok()) return status;
+  if (!(hover_after_stop_s >= 0 && hover_after_stop_s <= 60)) {
+    return Status::InvalidArgument("flight: hover_after_stop_s must be in [0, 60]");
+  }
+  if (!(min_setpoint_rate_hz >= 2 && min_setpoint_rate_hz <= 1000)) {
+    return Status::InvalidArgument("flight: min_setpoint_rate_hz must be in [2, 1000]");
+  }
+  return Status::Ok();
+}
+
+Flight::Flight(Navigator* navigator, mavlink::VehicleLink* link, CameraSource* camera, const FlightOptions& options)
+    : navigator_(navigator), link_(link), camera_(camera), options_(options), gate_(options.gate) {}
+
+FlightTick Flight::Step(std::chrono::milliseconds frame_wait) {
+  FlightTick tick;
+  if (end_ != FlightEnd::kRunning) return tick;
+  tick.now_s = SteadySeconds();
+  const Status polled = link_->Poll(tick.now_s, std::chrono::milliseconds(0));
+  if (!polled.ok()) tick.problem = polled;
+  tick.vehicle = link_->State(tick.now_s);
+  FeedTelemetry(tick.vehicle, tick.now_s);
+  AskForControl(tick.vehicle, tick.now_s);
+  if (!hover_until_s_) TakeFrame(frame_wait, &tick);
+  Send(&tick);
+  if (hover_until_s_ && SteadySeconds() >= *hover_until_s_) {
+    end_ = pending_end_;
+    end_reason_ = pending_reason_;
+  }
+  return tick;
+}
+
+void Flight::RequestStop() { Finish(FlightEnd::kStopped, "stopped by the user", SteadySeconds()); }
+
+void Flight::Finish(FlightEnd end, const std::string& reason, double now_s) {
+  if (hover_until_s_) return;  // the first reason to stop is the one reported
+  hover_until_s_ = now_s + options_.hover_after_stop_s;
+  pending_end_ = end;
+  pending_reason_ = reason;
+}
+
+void Flight::FeedTelemetry(const VehicleState& vehicle, double now_s) {
+  if (vehicle.heading_deg) navigator_->OnHeading(*vehicle.heading_deg, now_s);
+  if (vehicle.height_m) navigator_->OnAltitude(*vehicle.height_m, now_s);
+}
+
+void Flight::AskForControl(const VehicleState& vehicle, double now_s) {
+  if (!vehicle.connected || navigator_->mode() != NavigatorMode::kRepeating) return;
+  if (options_.arm && !asked_arm_ && !vehicle.armed) {
+    asked_arm_ = true;
+    (void)link_->RequestArm(now_s);  // the autopilot's answer shows in its next heartbeat
+  }
+  if (!vehicle.armed || vehicle.in_control_mode) {
+    armed_waiting_since_s_ = -1;
+    return;
+  }
+  if (armed_waiting_since_s_ < 0) armed_waiting_since_s_ = now_s;
+  if (options_.set_mode && !asked_mode_ && now_s - armed_waiting_since_s_ >= kStreamBeforeModeS) {
+    asked_mode_ = true;
+    (void)link_->RequestControlMode(now_s);
+  }
+}
+
+void Flight::TakeFrame(std::chrono::milliseconds frame_wait, FlightTick* tick) {
+  CameraFrame frame;
+  const Status status = camera_->Next(&frame, frame_wait);
+  if (status.code() == StatusCode::kFailedPrecondition) {
+    Finish(FlightEnd::kCameraEnded, status.message(), SteadySeconds());
+    return;
+  }
+  if (!status.ok()) return;  // no frame this turn
+  tick->frame = true;
+  tick->frame_number = frame.number;
+  last_frame_s_ = frame.stamp_s;
+  tick->result = navigator_->OnFrame(frame.image, frame.stamp_s);
+  const FrameResult& result = tick->result;
+  if (result.mode != NavigatorMode::kRepeating) return;
+  if (Tracking(result)) {
+    lost_since_s_ = -1;
+  } else if (lost_since_s_ < 0) {
+    lost_since_s_ = frame.stamp_s;
+  }
+  last_command_ = result.has_command && result.status.ok() ? result.command : VelocityCommand{};
+  if (result.state == RepeatState::kFinished) Finish(FlightEnd::kRouteFinished, "reached the route's end", frame.stamp_s);
+}
+
+GateDecision Flight::Decide(const VehicleState& vehicle, double now_s) {
+  if (navigator_->mode() != NavigatorMode::kRepeating) return {GateAction::kSilent, "teaching: the pilot flies"};
+  mavlink::GateInputs inputs;
+  inputs.vehicle = vehicle;
+  inputs.camera_age_s = last_frame_s_ < 0 ? 1e9 : std::max(0.0, now_s - last_frame_s_);
+  inputs.lost_for_s = lost_since_s_ < 0 ? 0 : std::max(0.0, now_s - lost_since_s_);
+  GateDecision decision = gate_.Decide(inputs);
+  if (gate_.pilot_took_over()) {
+    // No hover of retrace's after a takeover: the pilot flies now.
+    hover_until_s_ = now_s;
+    pending_end_ = FlightEnd::kPilotTookOver;
+    pending_reason_ = decision.reason;
+  } else if (hover_until_s_ && decision.action == GateAction::kCommand) {
+    decision = {GateAction::kHover, pending_reason_ + ": hovering before retrace stops sending"};
+  }
+  return decision;
+}
+
+void Flight::Send(FlightTick* tick) {
+  const double now_s = SteadySeconds();
+  tick->gate = Decide(tick->vehicle, now_s);
+  if (tick->gate.action == GateAction::kSilent) return;
+  // Every frame's command goes out; between frames the last one is sent
+  // again so the autopilot never sees fewer than min_setpoint_rate_hz.
+  const bool due = tick->frame || link_->last_setpoint_s() < 0 ||
+                   now_s - link_->last_setpoint_s() >= 1.0 / options_.min_setpoint_rate_hz;
+  if (!due) return;
+  const VelocityCommand command = tick->gate.action == GateAction::kCommand ? last_command_ : VelocityCommand{};
+  const Status sent = link_->SendVelocity(command, now_s);
+  if (!sent.ok()) {
+    tick->problem = sent;
+    return;
+  }
+  tick->sent = true;
+  tick->sent_command = command;
+}
+
+}  // namespace retrace

@@ -1,0 +1,216 @@
+// The live camera on a real video file (opencv-doc's vtest.avi), and the
+// Flight loop end to end: a route taught from that video, repeated from it
+// through the Navigator, over loopback UDP to a scripted PX4 (heartbeat,
+// ATTITUDE, DISTANCE_SENSOR) that counts the set-points and hands control
+// back to the pilot midway.
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include "retrace/fly/camera_source.h"
+#include "retrace/fly/flight.h"
+#include "retrace/mavlink/messages.h"
+#include "retrace/navigator/navigator_options.h"
+#include "src/testing/test_data.h"
+
+namespace retrace {
+namespace {
+
+namespace fs = std::filesystem;
+using std::chrono::milliseconds;
+
+std::optional<std::string> Video() {
+  const auto dir = testing::OpenCvSampleDir();
+  if (!dir) return std::nullopt;
+  const std::string path = *dir + "/vtest.avi";
+  return fs::exists(path) ? std::optional(path) : std::nullopt;
+}
+
+TEST(CameraSource, ClassifiesSources) {
+  EXPECT_EQ(ClassifyCameraSource("0"), CameraKind::kDeviceIndex);
+  EXPECT_EQ(ClassifyCameraSource("/dev/video2"), CameraKind::kDevicePath);
+  EXPECT_EQ(ClassifyCameraSource("udpsrc port=5600 ! application/x-rtp ! rtph264depay ! avdec_h264 ! appsink"),
+            CameraKind::kGStreamer);
+  EXPECT_EQ(ClassifyCameraSource("rtsp://192.168.1.10:8554/main"), CameraKind::kStream);
+  if (const auto video = Video()) {
+    EXPECT_EQ(ClassifyCameraSource(*video), CameraKind::kFile);
+  }
+}
+
+TEST(CameraSource, AFilePlaysAtItsOwnRateNewestFrameFirst) {
+  const auto video = Video();
+  if (!video) GTEST_SKIP() << testing::MissingSampleMessage("vtest.avi");
+  CameraSource camera;
+  ASSERT_TRUE(camera.Open({*video}).ok());
+  CameraFrame first, frame;
+  ASSERT_TRUE(camera.Next(&first, milliseconds(2000)).ok());
+  EXPECT_EQ(first.image.size(), cv::Size(768, 576));
+  // Taking frames late drops the ones in between: the newest is handed on.
+  std::this_thread::sleep_for(milliseconds(400));
+  ASSERT_TRUE(camera.Next(&frame, milliseconds(2000)).ok());
+  EXPECT_GT(frame.number, first.number + 1);
+  EXPECT_GT(frame.stamp_s, first.stamp_s);
+  const CameraCounters counters = camera.counters();
+  EXPECT_EQ(counters.delivered, 2u);
+  EXPECT_GE(counters.dropped, 1u);
+  // Paced at the file's frame rate: far fewer frames than an unpaced read
+  // would give in the same 0.4 s (vtest.avi is 10 fps).
+  EXPECT_LT(frame.number, 40u);
+}
+
+TEST(CameraSource, SaysWhatCannotBeOpened) {
+  CameraSource camera;
+  Status status = camera.Open({""});
+  EXPECT_EQ(status.code(), StatusCode::kInvalidArgument);
+  status = camera.Open({"/dev/retrace-no-such-camera"});
+  EXPECT_EQ(status.code(), StatusCode::kIoError);
+  EXPECT_NE(status.message().find("retrace-no-such-camera"), std::string::npos) << status.message();
+  const std::string text = (fs::temp_directory_path() / ("retrace_not_video_" + std::to_string(getpid()))).string();
+  std::ofstream(text) << "not a video\n";
+  status = camera.Open({text});
+  EXPECT_FALSE(status.ok());
+  fs::remove(text);
+}
+
+int FreeUdpPort() {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address);
+  socklen_t size = sizeof address;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&address), &size);
+  close(fd);
+  return ntohs(address.sin_port);
+}
+
+// A PX4 as far as the link needs: heartbeats (armed, OFFBOARD until told
+// otherwise), attitude and a downward range finder at 20 Hz; it counts the
+// set-points it receives while in OFFBOARD and after leaving it.
+class ScriptedPx4 {
+ public:
+  explicit ScriptedPx4(const std::string& url) {
+    EXPECT_TRUE(mavlink::OpenTransport(url, &transport_).ok());
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~ScriptedPx4() {
+    stop_ = true;
+    thread_.join();
+  }
+  void LeaveOffboard() { offboard_ = false; }
+  int in_offboard() const { return in_offboard_; }
+  int after_leaving() const { return after_leaving_; }
+
+ private:
+  void Run() {
+    using namespace mavlink;
+    Parser parser(FindMessage);
+    std::uint8_t seq = 0;
+    while (!stop_) {
+      Heartbeat heartbeat;
+      heartbeat.type = 2;
+      heartbeat.autopilot = 12;
+      heartbeat.base_mode = kModeFlagSafetyArmed | kModeFlagCustomModeEnabled;
+      heartbeat.custom_mode = (offboard_ ? 6u : 3u) << 16;
+      Attitude attitude;
+      attitude.yaw = 1.0f;
+      DistanceSensor range;
+      range.min_distance = 10;
+      range.max_distance = 1000;
+      range.current_distance = 150;
+      range.orientation = 25;
+      std::vector<std::uint8_t> bytes = Encode(heartbeat, {seq++, 1, 1});
+      for (const auto& more : {Encode(attitude, {seq++, 1, 1}), Encode(range, {seq++, 1, 1})}) {
+        bytes.insert(bytes.end(), more.begin(), more.end());
+      }
+      (void)transport_->Send(bytes.data(), bytes.size());  // fails until the companion has spoken
+      std::vector<std::uint8_t> received;
+      (void)transport_->Receive(&received, milliseconds(50));
+      std::vector<Frame> frames;
+      parser.Feed(received.data(), received.size(), &frames);
+      for (const Frame& frame : frames) {
+        SetPositionTargetLocalNed target;
+        if (!Decode(frame, &target)) continue;
+        if (offboard_) {
+          ++in_offboard_;
+        } else {
+          ++after_leaving_;
+        }
+      }
+    }
+  }
+  std::unique_ptr<mavlink::Transport> transport_;
+  std::thread thread_;
+  std::atomic<bool> stop_{false}, offboard_{true};
+  std::atomic<int> in_offboard_{0}, after_leaving_{0};
+};
+
+class FlightLoop : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    video_ = Video();
+    if (!video_) GTEST_SKIP() << testing::MissingSampleMessage("vtest.avi");
+    route_ = (fs::temp_directory_path() / ("retrace_fly_test_" + std::to_string(getpid()) + ".route")).string();
+    fs::remove(route_);
+    // The teach: the first 60 frames of the video, read unpaced, a keyframe
+    // every 5 (the camera is static, so the view alone would give two),
+    // heading and height as the scripted autopilot will report them.
+    NavigatorOptions teach;
+    teach.teach.every_n_frames = 5;
+    Navigator teacher(teach);
+    ASSERT_TRUE(teacher.StartTeach(route_, false).ok());
+    CameraSource camera;
+    CameraOptions options{*video_};
+    options.pace_files = false;
+    ASSERT_TRUE(camera.Open(options).ok());
+    CameraFrame frame;
+    for (int i = 0; i < 60 && camera.Next(&frame, milliseconds(2000)).ok(); ++i) {
+      const double t = 0.1 * i;
+      teacher.OnTelemetry({t, 57.3, 1.5});
+      (void)teacher.OnFrame(frame.image, t);
+    }
+    TeachTotals totals;
+    ASSERT_TRUE(teacher.StopTeach(&totals).ok());
+    ASSERT_GE(totals.keyframes, 10);
+  }
+  void TearDown() override { fs::remove(route_); }
+  std::optional<std::string> video_;
+  std::string route_;
+};
+
+TEST_F(FlightLoop, CommandsInOffboardAndStopsTheMomentThePilotTakesOver) {
+  const std::string port = std::to_string(FreeUdpPort());
+  ScriptedPx4 px4("udpin://127.0.0.1:" + port);
+  std::unique_ptr<mavlink::Transport> transport;
+  ASSERT_TRUE(mavlink::OpenTransport("udpout://127.0.0.1:" + port, &transport).ok());
+  mavlink::VehicleLink link(std::move(transport));
+  Navigator navigator;
+  ASSERT_TRUE(navigator.StartRepeat(route_, 0).ok());
+  CameraSource camera;
+  ASSERT_TRUE(camera.Open({*video_}).ok());
+  Flight flight(&navigator, &link, &camera);
+  int frames = 0, commanded = 0;
+  const double start = SteadySeconds();
+  while (flight.end() == FlightEnd::kRunning && SteadySeconds() - start < 20) {
+    const FlightTick tick = flight.Step(milliseconds(20));
+    frames += tick.frame ? 1 : 0;
+    commanded += tick.sent && tick.gate.action == mavlink::GateAction::kCommand ? 1 : 0;
+    if (frames == 15) px4.LeaveOffboard();
+  }
+  EXPECT_EQ(flight.end(), FlightEnd::kPilotTookOver) << flight.end_reason();
+  EXPECT_GT(commanded, 5) << "the repeat commanded the vehicle while it was in OFFBOARD";
+  EXPECT_GT(px4.in_offboard(), 5);
+  // The heartbeat saying POSCTL reaches the link within one of its periods;
+  // what the link had sent before that may still arrive, nothing after.
+  EXPECT_LE(px4.after_leaving(), 5) << "set-points after the pilot took over";
+}
+
+}  // namespace
+}  // namespace retrace
