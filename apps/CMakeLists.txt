@@ -8,6 +8,8 @@ add_executable(retrace_cli
   retrace/bench_command.cc
   retrace/cli_support.cc
   retrace/cli_validators.cc
+  retrace/repeat_csv.cc
+  retrace/fly_command.cc
   retrace/plots.cc
   retrace/eval_command.cc
   retrace/eval_localize.cc
@@ -27,7 +29,7 @@ if(TARGET retrace_ros_bag)
   target_compile_definitions(retrace_cli PRIVATE RETRACE_HAVE_ROS_BAG)
 endif()
 target_include_directories(retrace_cli PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(retrace_cli PRIVATE retrace::sim retrace::navigator retrace::heading retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching
+target_link_libraries(retrace_cli PRIVATE retrace::fly retrace::mavlink retrace::sim retrace::navigator retrace::heading retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching
   CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt
   opencv_imgcodecs opencv_imgproc opencv_features2d opencv_videoio retrace_build_settings)
 install(TARGETS retrace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
@@ -52,6 +54,13 @@ if(RETRACE_BUILD_TESTS)
   target_include_directories(write_hostile_inputs PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(write_hostile_inputs PRIVATE retrace::route retrace::core opencv_imgcodecs opencv_imgproc
     retrace_build_settings)
+  add_executable(scripted_autopilot testing/scripted_autopilot_main.cc ../src/testing/scripted_autopilot.cc)
+  target_include_directories(scripted_autopilot PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(scripted_autopilot PRIVATE retrace::mavlink retrace_build_settings)
+  add_test(NAME cli_fly_dry_run
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_fly_test.sh $<TARGET_FILE:retrace_cli>
+      $<TARGET_FILE:scripted_autopilot> ${CMAKE_CURRENT_BINARY_DIR}/cli_fly_test)
+  set_tests_properties(cli_fly_dry_run PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "SKIP:")
   add_test(NAME cli_hostile_inputs
     COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWRITER=$<TARGET_FILE:write_hostile_inputs>
       -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_hostile_test -P ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_hostile_test.cmake)

@@ -10,6 +10,7 @@
 #include "apps/retrace/cli_validators.h"
 #include "apps/retrace/eval_command.h"
 #include "apps/retrace/features_command.h"
+#include "apps/retrace/fly_command.h"
 #include "apps/retrace/route_commands.h"
 #include "apps/retrace/sim_command.h"
 #include "retrace/core/image.h"
@@ -25,6 +26,7 @@ int main(int argc, char** argv) {
   retrace::cli::AddRepeatCommand(app, &exit_code);
   retrace::cli::AddInspectCommand(app, &exit_code);
   retrace::cli::AddSimCommand(app, &exit_code);
+  retrace::cli::AddFlyCommand(app, &exit_code);
   // Lowers the image-bomb limit for a small board; never raises it past
   // the library's kMaxImagePixels.
   double max_megapixels = static_cast<double>(retrace::kMaxImagePixels) / 1e6;

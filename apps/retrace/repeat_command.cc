@@ -2,7 +2,6 @@
 // repeat engine and its velocity loop, as in flight), frame by frame, and
 // writes what it decided.
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -13,6 +12,7 @@
 #include "apps/retrace/cli_support.h"
 #include "apps/retrace/cli_validators.h"
 #include "apps/retrace/plots.h"
+#include "apps/retrace/repeat_csv.h"
 #include "apps/retrace/route_commands.h"
 #include "apps/retrace/telemetry_csv.h"
 #include "retrace/core/process_memory.h"
@@ -80,11 +80,9 @@ int RunRepeat(const RepeatArgs& args) {
   std::error_code error;
   std::filesystem::create_directories(args.out, error);
   const std::filesystem::path dir(args.out);
-  std::ofstream csv(dir / "repeat.csv");
-  if (!csv) return Fail("cannot write " + (dir / "repeat.csv").string());
-  csv << "frame,image,state,segment,entropy,start_matches,end_matches,desired_heading_deg,"
-         "desired_height_m,forward_speed_mps,visual_heading_correction_deg,visual_height_correction_m,"
-         "heading_source,heading_cue_deg,heading_cue_score,ms,error\n";
+  RepeatCsv csv;
+  status = csv.Open((dir / "repeat.csv").string());
+  if (!status.ok()) return Fail(status);
   Series segment{"segment", {}, {}, SeriesColour(0)};
   Series heading{"desired heading - current (deg)", {}, {}, SeriesColour(1)};
   Series height{"desired height - current (m x 10)", {}, {}, SeriesColour(2)};
@@ -118,12 +116,7 @@ int RunRepeat(const RepeatArgs& args) {
       if (!step.status.ok() && first_error.empty()) first_error = row.image + ": " + message;
       ++states[RepeatStateName(step.state)];
       if (step.status.ok()) step_ms.push_back(step.milliseconds);
-      csv << fmt::format("{},{},{},{},{:.4f},{},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.3f},{:.3f},{:.2f},{}\n",
-                         i, CsvField(row.image), RepeatStateName(step.state), step.segment, step.entropy,
-                         step.start_matches, step.end_matches, step.desired_heading_deg, step.desired_height_m,
-                         step.forward_speed_mps, step.visual_heading_correction_deg,
-                         step.visual_height_correction_m, step.heading_source, step.heading_cue_deg,
-                         step.heading_cue_score, step.milliseconds, CsvQuoted(message));
+      csv.Row(i, row.image, step);
       const double t = static_cast<double>(i);
       segment.x.push_back(t);
       segment.y.push_back(step.segment);
@@ -138,7 +131,7 @@ int RunRepeat(const RepeatArgs& args) {
       if (step.state == RepeatState::kFinished) break;
     }
   }
-  csv.close();
+  csv.Close();
   // A run that produced nothing says so first, not through a plot that has
   // no points to draw.
   if (errors > 0 && errors == static_cast<int>(segment.x.size())) {

@@ -8,8 +8,9 @@
 #include <opencv2/videoio.hpp>
 
 #include "apps/retrace/cli_support.h"
-#include "retrace/core/image_header.h"
+#include "apps/retrace/fly_command.h"
 #include "apps/retrace/route_commands.h"
+#include "retrace/core/image_header.h"
 #include "apps/retrace/telemetry_csv.h"
 #include "retrace/navigator/navigator.h"
 #include "retrace/navigator/navigator_options.h"
@@ -28,6 +29,7 @@ struct TeachArgs {
   std::string out;
   bool overwrite = false;
   TeachOptions options;
+  LiveFlightArgs live;  // --camera and --mavlink: a piloted flight, live
   bool json = false;
   bool verbose = false;
 };
@@ -114,7 +116,35 @@ int RunBagTeach(const TeachArgs& args) {
 #endif
 }
 
+// A piloted flight, live: frames from the camera, heading and height from
+// the autopilot, until Ctrl-C or the camera ends. retrace sends heartbeats
+// only: the pilot flies.
+int RunLiveTeach(const TeachArgs& args) {
+  if (args.live.camera.empty() || args.live.mavlink.empty()) {
+    return Fail("a live teach needs both --camera SRC and --mavlink URL");
+  }
+  if (!args.images.empty() || !args.video.empty() || !args.telemetry.empty() || !args.bag.empty()) {
+    return Fail("--camera/--mavlink bring their own frames and telemetry; drop --images, --video, --telemetry, --bag");
+  }
+  const std::unique_ptr<Navigator> navigator = TeachNavigator(args);
+  std::unique_ptr<mavlink::VehicleLink> link;
+  CameraSource camera;
+  Status status = OpenLiveFlight(args.live, &link, &camera);
+  if (!status.ok()) return Fail(status);
+  status = navigator->StartTeach(args.out, args.overwrite,
+                                 {{"source", args.live.camera}, {"telemetry", args.live.mavlink}});
+  if (!status.ok()) return Fail(status);
+  std::cerr << fmt::format("retrace teach: {} from {} and {}; Ctrl-C ends the route\n", args.out,
+                           camera.Describe(), link->Describe());
+  LiveFlightArgs live = args.live;
+  live.verb = "teach";
+  const LiveFlightResult result = RunLiveFlight(live, navigator.get(), link.get(), &camera, nullptr);
+  result.problems.PrintRest();
+  return FinishTeach(args, navigator.get(), result.failure, result.frame_problems);
+}
+
 int RunTeach(const TeachArgs& args) {
+  if (!args.live.camera.empty() || !args.live.mavlink.empty()) return RunLiveTeach(args);
   if (!args.bag.empty()) {
     if (!args.images.empty() || !args.video.empty() || !args.telemetry.empty()) {
       return Fail("--bag brings its own frames and telemetry; drop --images, --video and --telemetry");
@@ -201,14 +231,17 @@ int RunTeach(const TeachArgs& args) {
 
 void AddTeachCommand(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<TeachArgs>();
-  CLI::App* cmd = app.add_subcommand("teach", "Record a route from a teach flight (images or video + telemetry CSV, or a ROS bag)");
+  CLI::App* cmd = app.add_subcommand(
+      "teach", "Record a route from a teach flight (images or video + telemetry CSV, a ROS bag, or live: camera + MAVLink)");
   cmd->add_option("--images", args->images, "Folder of the flight's images");
   cmd->add_option("--video", args->video, "Video of the flight; the CSV's image column is the frame index");
   cmd->add_option("--telemetry", args->telemetry, "CSV: image,timestamp,heading_deg,altitude_m");
   cmd->add_option("--bag", args->bag, "A recorded ROS flight (rosbag) instead of images + CSV");
+  // --camera and --mavlink (AddLiveFlightOptions, below): a piloted flight, live.
   cmd->add_option("--image-topic", args->image_topic, "Bag: camera topic (default ardrone/front/image_raw)");
   cmd->add_option("--heading-topic", args->heading_topic, "Bag: sensor_msgs/Imu or std_msgs/Float64 degrees (default ardrone/imu)");
   cmd->add_option("--altitude-topic", args->altitude_topic, "Bag: sensor_msgs/Range or std_msgs/Float64 metres (default sonar_height)");
+  AddLiveFlightOptions(cmd, &args->live);
   cmd->add_option("--out", args->out, "Route file to create")->required();
   cmd->add_flag("--overwrite", args->overwrite, "Replace an existing route file");
   cmd->add_option("--min-match-fraction", args->options.min_match_fraction,

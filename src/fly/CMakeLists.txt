@@ -6,6 +6,6 @@ retrace_add_module(fly
   DEPS retrace::navigator retrace::mavlink opencv_videoio)
 
 if(RETRACE_BUILD_TESTS)
-  retrace_add_test(fly_test SOURCES fly_test.cc ../testing/test_data.cc
+  retrace_add_test(fly_test SOURCES fly_test.cc ../testing/test_data.cc ../testing/scripted_autopilot.cc
     DEPS retrace::fly opencv_imgcodecs)
 endif()

@@ -131,7 +131,7 @@ GateDecision Flight::Decide(const VehicleState& vehicle, double now_s) {
     hover_until_s_ = now_s;
     pending_end_ = FlightEnd::kPilotTookOver;
     pending_reason_ = decision.reason;
-  } else if (hover_until_s_ && decision.action == GateAction::kCommand) {
+  } else if (hover_until_s_ && decision.action != GateAction::kSilent) {
     decision = {GateAction::kHover, pending_reason_ + ": hovering before retrace stops sending"};
   }
   return decision;

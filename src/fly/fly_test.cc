@@ -5,7 +5,6 @@
 // back to the pilot midway.
 #include <unistd.h>
 
-#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -16,8 +15,8 @@
 
 #include "retrace/fly/camera_source.h"
 #include "retrace/fly/flight.h"
-#include "retrace/mavlink/messages.h"
 #include "retrace/navigator/navigator_options.h"
+#include "src/testing/scripted_autopilot.h"
 #include "src/testing/test_data.h"
 
 namespace retrace {
@@ -91,67 +90,6 @@ int FreeUdpPort() {
   return ntohs(address.sin_port);
 }
 
-// A PX4 as far as the link needs: heartbeats (armed, OFFBOARD until told
-// otherwise), attitude and a downward range finder at 20 Hz; it counts the
-// set-points it receives while in OFFBOARD and after leaving it.
-class ScriptedPx4 {
- public:
-  explicit ScriptedPx4(const std::string& url) {
-    EXPECT_TRUE(mavlink::OpenTransport(url, &transport_).ok());
-    thread_ = std::thread([this] { Run(); });
-  }
-  ~ScriptedPx4() {
-    stop_ = true;
-    thread_.join();
-  }
-  void LeaveOffboard() { offboard_ = false; }
-  int in_offboard() const { return in_offboard_; }
-  int after_leaving() const { return after_leaving_; }
-
- private:
-  void Run() {
-    using namespace mavlink;
-    Parser parser(FindMessage);
-    std::uint8_t seq = 0;
-    while (!stop_) {
-      Heartbeat heartbeat;
-      heartbeat.type = 2;
-      heartbeat.autopilot = 12;
-      heartbeat.base_mode = kModeFlagSafetyArmed | kModeFlagCustomModeEnabled;
-      heartbeat.custom_mode = (offboard_ ? 6u : 3u) << 16;
-      Attitude attitude;
-      attitude.yaw = 1.0f;
-      DistanceSensor range;
-      range.min_distance = 10;
-      range.max_distance = 1000;
-      range.current_distance = 150;
-      range.orientation = 25;
-      std::vector<std::uint8_t> bytes = Encode(heartbeat, {seq++, 1, 1});
-      for (const auto& more : {Encode(attitude, {seq++, 1, 1}), Encode(range, {seq++, 1, 1})}) {
-        bytes.insert(bytes.end(), more.begin(), more.end());
-      }
-      (void)transport_->Send(bytes.data(), bytes.size());  // fails until the companion has spoken
-      std::vector<std::uint8_t> received;
-      (void)transport_->Receive(&received, milliseconds(50));
-      std::vector<Frame> frames;
-      parser.Feed(received.data(), received.size(), &frames);
-      for (const Frame& frame : frames) {
-        SetPositionTargetLocalNed target;
-        if (!Decode(frame, &target)) continue;
-        if (offboard_) {
-          ++in_offboard_;
-        } else {
-          ++after_leaving_;
-        }
-      }
-    }
-  }
-  std::unique_ptr<mavlink::Transport> transport_;
-  std::thread thread_;
-  std::atomic<bool> stop_{false}, offboard_{true};
-  std::atomic<int> in_offboard_{0}, after_leaving_{0};
-};
-
 class FlightLoop : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -187,7 +125,8 @@ class FlightLoop : public ::testing::Test {
 
 TEST_F(FlightLoop, CommandsInOffboardAndStopsTheMomentThePilotTakesOver) {
   const std::string port = std::to_string(FreeUdpPort());
-  ScriptedPx4 px4("udpin://127.0.0.1:" + port);
+  testing::ScriptedAutopilot px4("udpin://127.0.0.1:" + port);
+  ASSERT_TRUE(px4.opened());
   std::unique_ptr<mavlink::Transport> transport;
   ASSERT_TRUE(mavlink::OpenTransport("udpout://127.0.0.1:" + port, &transport).ok());
   mavlink::VehicleLink link(std::move(transport));
@@ -206,10 +145,10 @@ TEST_F(FlightLoop, CommandsInOffboardAndStopsTheMomentThePilotTakesOver) {
   }
   EXPECT_EQ(flight.end(), FlightEnd::kPilotTookOver) << flight.end_reason();
   EXPECT_GT(commanded, 5) << "the repeat commanded the vehicle while it was in OFFBOARD";
-  EXPECT_GT(px4.in_offboard(), 5);
+  EXPECT_GT(px4.setpoints_in_offboard(), 5);
   // The heartbeat saying POSCTL reaches the link within one of its periods;
   // what the link had sent before that may still arrive, nothing after.
-  EXPECT_LE(px4.after_leaving(), 5) << "set-points after the pilot took over";
+  EXPECT_LE(px4.setpoints_after_leaving(), 5) << "set-points after the pilot took over";
 }
 
 }  // namespace
