@@ -10,8 +10,6 @@
 #include <thread>
 
 #include <gtest/gtest.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 
 #include "retrace/fly/camera_source.h"
 #include "retrace/fly/flight.h"
@@ -78,18 +76,6 @@ TEST(CameraSource, SaysWhatCannotBeOpened) {
   fs::remove(text);
 }
 
-int FreeUdpPort() {
-  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address);
-  socklen_t size = sizeof address;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&address), &size);
-  close(fd);
-  return ntohs(address.sin_port);
-}
-
 class FlightLoop : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -124,7 +110,7 @@ class FlightLoop : public ::testing::Test {
 };
 
 TEST_F(FlightLoop, CommandsInOffboardAndStopsTheMomentThePilotTakesOver) {
-  const std::string port = std::to_string(FreeUdpPort());
+  const std::string port = std::to_string(testing::FreeLoopbackUdpPort());
   testing::ScriptedAutopilot px4("udpin://127.0.0.1:" + port);
   ASSERT_TRUE(px4.opened());
   std::unique_ptr<mavlink::Transport> transport;

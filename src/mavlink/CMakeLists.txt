@@ -7,7 +7,7 @@ retrace_add_module(mavlink
 
 if(RETRACE_BUILD_TESTS)
   find_package(nlohmann_json 3 REQUIRED)
-  retrace_add_test(mavlink_test SOURCES mavlink_test.cc transport_test.cc vehicle_link_test.cc
+  retrace_add_test(mavlink_test SOURCES mavlink_test.cc transport_test.cc vehicle_link_test.cc ../testing/scripted_autopilot.cc
     DEPS retrace::mavlink nlohmann_json::nlohmann_json util)
   # The golden frames of an independent implementation (../shared/mavlink).
   target_compile_definitions(mavlink_test PRIVATE

@@ -7,8 +7,9 @@
 
 #include <array>
 #include <cerrno>
-#include <cstring>
 #include <utility>
+
+#include "src/mavlink/fd_wait.h"
 
 namespace retrace::mavlink::internal {
 namespace {
@@ -30,8 +31,6 @@ constexpr std::array<std::pair<int, speed_t>, 12> kBauds = {{{9600, B9600},
 // A write that does not drain within this is a stalled link, not a slow one.
 constexpr int kWriteTimeoutMs = 200;
 
-std::string Errno() { return std::strerror(errno); }
-
 class SerialTransport final : public Transport {
  public:
   SerialTransport(int fd, std::string url) : fd_(fd), url_(std::move(url)) {}
@@ -47,7 +46,7 @@ class SerialTransport final : public Transport {
         done += static_cast<std::size_t>(wrote);
         continue;
       }
-      if (wrote < 0 && errno != EAGAIN && errno != EINTR) return Status::IoError(url_ + ": " + Errno());
+      if (wrote < 0 && errno != EAGAIN && errno != EINTR) return Status::IoError(url_ + ": " + ErrnoText());
       pollfd wait{fd_, POLLOUT, 0};
       if (poll(&wait, 1, kWriteTimeoutMs) <= 0) {
         return Status::IoError(url_ + ": the device takes no more bytes (stalled for " +
@@ -58,11 +57,10 @@ class SerialTransport final : public Transport {
   }
 
   Status Receive(std::vector<std::uint8_t>* bytes, std::chrono::milliseconds timeout) override {
-    pollfd wait{fd_, POLLIN, 0};
-    const int ready = poll(&wait, 1, static_cast<int>(timeout.count()));
-    if (ready < 0 && errno != EINTR) return Status::IoError(url_ + ": " + Errno());
-    if (ready <= 0) return Status::Ok();
-    if ((wait.revents & (POLLHUP | POLLERR)) != 0 && (wait.revents & POLLIN) == 0) {
+    short events = 0;
+    Status status = WaitReadable(fd_, timeout, url_, &events);
+    if (!status.ok() || events == 0) return status;
+    if ((events & (POLLHUP | POLLERR)) != 0 && (events & POLLIN) == 0) {
       return Status::IoError(url_ + ": the device went away (unplugged?)");
     }
     std::array<std::uint8_t, 4096> buffer{};
@@ -73,7 +71,7 @@ class SerialTransport final : public Transport {
         continue;
       }
       if (got == 0 || errno == EAGAIN || errno == EINTR) return Status::Ok();
-      return Status::IoError(url_ + ": " + Errno());
+      return Status::IoError(url_ + ": " + ErrnoText());
     }
   }
 
@@ -103,12 +101,12 @@ Status OpenSerial(const std::string& url, const TransportSpec& spec, std::unique
   const int fd = open(spec.device.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
   if (fd < 0) {
     const std::string hint = errno == EACCES ? " (is the user in the 'dialout' group?)" : "";
-    return Status::IoError(url + ": cannot open " + spec.device + ": " + Errno() + hint);
+    return Status::IoError(url + ": cannot open " + spec.device + ": " + ErrnoText() + hint);
   }
   auto serial = std::make_unique<SerialTransport>(fd, url);
   termios settings{};
   if (tcgetattr(fd, &settings) != 0) {
-    return Status::InvalidArgument(url + ": " + spec.device + " is not a serial device: " + Errno());
+    return Status::InvalidArgument(url + ": " + spec.device + " is not a serial device: " + ErrnoText());
   }
   cfmakeraw(&settings);  // 8 data bits, no parity, no echo, no line editing
   settings.c_cflag |= CLOCAL | CREAD;
@@ -122,7 +120,7 @@ Status OpenSerial(const std::string& url, const TransportSpec& spec, std::unique
   if (cfsetispeed(&settings, speed) != 0 || cfsetospeed(&settings, speed) != 0 ||
       tcsetattr(fd, TCSANOW, &settings) != 0) {
     return Status::IoError(url + ": cannot set " + spec.device + " to " + std::to_string(spec.baud) + " baud: " +
-                           Errno());
+                           ErrnoText());
   }
   tcflush(fd, TCIOFLUSH);  // bytes from before retrace opened it are stale
   *transport = std::move(serial);

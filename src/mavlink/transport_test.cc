@@ -1,31 +1,18 @@
 // The transports over the real thing: UDP on the loopback interface, and a
 // serial port through a pseudo-terminal (termios on a pty behaves as on a
 // USB serial adapter, baud rate aside).
-#include <netinet/in.h>
 #include <pty.h>
-#include <sys/socket.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
 
 #include "retrace/mavlink/transport.h"
+#include "src/testing/scripted_autopilot.h"
 
 namespace retrace::mavlink {
 namespace {
 
 using std::chrono::milliseconds;
-
-int FreeUdpPort() {
-  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address);
-  socklen_t size = sizeof address;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&address), &size);
-  close(fd);
-  return ntohs(address.sin_port);
-}
 
 // Receives until `want` bytes arrived or a second passed.
 std::vector<std::uint8_t> ReceiveAtLeast(Transport& transport, std::size_t want) {
@@ -62,7 +49,7 @@ TEST(TransportUrl, ParsesEveryFormAndSaysWhatIsWrong) {
 }
 
 TEST(UdpTransport, ListensAnswersTheLastSenderAndRefusesABusyPort) {
-  const std::string port = std::to_string(FreeUdpPort());
+  const std::string port = std::to_string(testing::FreeLoopbackUdpPort());
   std::unique_ptr<Transport> vehicle, companion;
   ASSERT_TRUE(OpenTransport("udpin://127.0.0.1:" + port, &companion).ok());
   const std::uint8_t hello[] = {0xFD, 1, 2, 3};

@@ -9,12 +9,11 @@
 
 #include <array>
 #include <cerrno>
-#include <cstring>
+
+#include "src/mavlink/fd_wait.h"
 
 namespace retrace::mavlink::internal {
 namespace {
-
-std::string Errno() { return std::strerror(errno); }
 
 std::string AddressText(const sockaddr_in& address) {
   char text[INET_ADDRSTRLEN] = {};
@@ -61,15 +60,14 @@ class UdpTransport final : public Transport {
     }
     const ssize_t sent = sendto(fd_, bytes, size, MSG_NOSIGNAL, reinterpret_cast<const sockaddr*>(&peer_),
                                 sizeof peer_);
-    if (sent < 0) return Status::IoError(url_ + ": cannot send to " + AddressText(peer_) + ": " + Errno());
+    if (sent < 0) return Status::IoError(url_ + ": cannot send to " + AddressText(peer_) + ": " + ErrnoText());
     return Status::Ok();
   }
 
   Status Receive(std::vector<std::uint8_t>* bytes, std::chrono::milliseconds timeout) override {
-    pollfd wait{fd_, POLLIN, 0};
-    const int ready = poll(&wait, 1, static_cast<int>(timeout.count()));
-    if (ready < 0 && errno != EINTR) return Status::IoError(url_ + ": " + Errno());
-    if (ready <= 0) return Status::Ok();
+    short events = 0;
+    Status status = WaitReadable(fd_, timeout, url_, &events);
+    if (!status.ok() || events == 0) return status;
     // Every datagram waiting, so a burst is not read one per call.
     for (;;) {
       sockaddr_in from{};
@@ -81,7 +79,7 @@ class UdpTransport final : public Transport {
         // A udpout peer that is not listening (yet) answers with ICMP
         // port-unreachable, reported here: not a broken link.
         if (errno == ECONNREFUSED) return Status::Ok();
-        return Status::IoError(url_ + ": " + Errno());
+        return Status::IoError(url_ + ": " + ErrnoText());
       }
       if (listening_) SetPeer(from);
       bytes->insert(bytes->end(), buffer_.begin(), buffer_.begin() + got);
@@ -109,12 +107,12 @@ Status OpenUdp(const std::string& url, const TransportSpec& spec, std::unique_pt
   Status status = Resolve(spec.host, spec.port, &address);
   if (!status.ok()) return status.WithContext(url);
   const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) return Status::IoError(url + ": cannot make a UDP socket: " + Errno());
+  if (fd < 0) return Status::IoError(url + ": cannot make a UDP socket: " + ErrnoText());
   const bool listening = spec.kind == TransportKind::kUdpIn;
   auto udp = std::make_unique<UdpTransport>(fd, url, listening);
   if (listening) {
     if (bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address) != 0) {
-      const std::string why = errno == EADDRINUSE ? "the port is in use (another retrace, or MAVProxy?)" : Errno();
+      const std::string why = errno == EADDRINUSE ? "the port is in use (another retrace, or MAVProxy?)" : ErrnoText();
       return Status::IoError(url + ": cannot listen on " + AddressText(address) + ": " + why);
     }
   } else {

@@ -2,9 +2,6 @@
 // the codec the golden frames test), and the link itself over loopback UDP
 // against a scripted autopilot (the simulator as a full MAVLink vehicle is
 // issue 19's part 6).
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
 
 #include <cmath>
 
@@ -12,6 +9,7 @@
 
 #include "retrace/mavlink/messages.h"
 #include "retrace/mavlink/vehicle_link.h"
+#include "src/testing/scripted_autopilot.h"
 
 namespace retrace::mavlink {
 namespace {
@@ -162,18 +160,6 @@ TEST(ControlGate, CommandsOnlyArmedInTheControlModeAndStopsForGoodWhenThePilotTa
   EXPECT_EQ(gate.Decide({Flying()}).action, GateAction::kSilent) << "back in OFFBOARD is not a new flight";
 }
 
-int FreeUdpPort() {
-  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address);
-  socklen_t size = sizeof address;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&address), &size);
-  close(fd);
-  return ntohs(address.sin_port);
-}
-
 // Frames the scripted autopilot received, within about a second.
 std::vector<Frame> Received(Transport& autopilot, Parser* parser, std::size_t want) {
   std::vector<Frame> frames;
@@ -186,7 +172,7 @@ std::vector<Frame> Received(Transport& autopilot, Parser* parser, std::size_t wa
 }
 
 TEST(VehicleLink, SpeaksToAnAutopilotOverUdp) {
-  const std::string port = std::to_string(FreeUdpPort());
+  const std::string port = std::to_string(testing::FreeLoopbackUdpPort());
   std::unique_ptr<Transport> autopilot, companion;
   ASSERT_TRUE(OpenTransport("udpin://127.0.0.1:" + port, &autopilot).ok());
   ASSERT_TRUE(OpenTransport("udpout://127.0.0.1:" + port, &companion).ok());

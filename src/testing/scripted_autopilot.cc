@@ -1,10 +1,26 @@
 #include "src/testing/scripted_autopilot.h"
 
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <vector>
 
 #include "retrace/mavlink/messages.h"
 
 namespace retrace::testing {
+
+int FreeLoopbackUdpPort() {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address);
+  socklen_t size = sizeof address;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&address), &size);
+  close(fd);
+  return ntohs(address.sin_port);
+}
 
 ScriptedAutopilot::ScriptedAutopilot(const std::string& url) {
   if (!mavlink::OpenTransport(url, &transport_).ok()) {

@@ -15,6 +15,9 @@
 
 namespace retrace::testing {
 
+// A UDP port on the loopback interface that was free a moment ago.
+int FreeLoopbackUdpPort();
+
 class ScriptedAutopilot {
  public:
   // Serves `url` (e.g. udpin://127.0.0.1:PORT) until destroyed.
