@@ -89,14 +89,15 @@ int PrintRepeat(const SimArgs& args, const sim::RepeatRun& run) {
     std::cout << RepeatMetrics(run).dump() << "\n";
   } else {
     std::cout << fmt::format(
-        "{}: {} in {:.1f} s; cross-track mean {:.2f} m, p95 {:.2f} m, max {:.2f} m; altitude RMS {:.2f} m; "
-        "yaw RMS {:.1f} deg; recovery {:.1f} s; {:.1f} Hz control, step {:.2f} ms, render {:.0f} fps\n"
-        "report: {}/index.html\n",
-        sim::ScenarioName(run.scenario), run.completed ? "completed" : "NOT completed", run.time_s,
+        "{}: {} in {:.1f} s; end error {:.2f} m ({:+.2f} m in height), {:.1f} s beyond 1 m; cross-track mean "
+        "{:.2f} m, p95 {:.2f} m, max {:.2f} m; altitude RMS {:.2f} m; yaw RMS {:.1f} deg; recovery {:.1f} s; "
+        "{:.1f} Hz control, step {:.2f} ms, render {:.0f} fps\nreport: {}/index.html\n",
+        sim::ScenarioName(run.scenario), run.completed ? "completed" : "NOT completed (" + run.verdict.why + ")",
+        run.time_s, run.verdict.end_error_m, run.verdict.end_height_error_m, run.time_outside_1m_s,
         run.cross_track_mean_m, run.cross_track_p95_m, run.cross_track_max_m, run.altitude_rms_m, run.yaw_rms_deg,
         run.recovery_s, run.control_rate_hz, run.step_ms, run.render_fps, dir);
   }
-  return run.completed ? kExitOk : Fail("the simulated repeat did not reach the end of the route");
+  return run.completed ? kExitOk : Fail("the simulated repeat did not complete: " + run.verdict.why);
 }
 
 Status ParseList(const std::string& text, const std::string& what, std::vector<std::string>* items) {
@@ -181,12 +182,15 @@ int Batch(const SimArgs& args) {
   if (args.json) {
     std::cout << rows.dump() << "\n";
   } else {
-    std::cout << fmt::format("{:>6} {:<13} {:>9} {:>11} {:>10} {:>9} {:>8} {:>10} {:>6}\n", "seed", "scenario",
-                             "completed", "xtrack_mean", "xtrack_max", "alt_rms", "yaw_rms", "recovery_s", "fps");
+    std::cout << fmt::format("{:>6} {:<13} {:>13} {:>7} {:>11} {:>10} {:>9} {:>8} {:>10} {:>6}\n", "seed",
+                             "scenario", "completed", "end_m", "xtrack_mean", "xtrack_max", "alt_rms", "yaw_rms",
+                             "recovery_s", "fps");
     for (const nlohmann::json& row : rows) {
-      std::cout << fmt::format("{:>6} {:<13} {:>9} {:>11.2f} {:>10.2f} {:>9.2f} {:>8.1f} {:>10.1f} {:>6.1f}\n",
+      const bool false_finish = row["false_finish"].get<bool>();
+      std::cout << fmt::format("{:>6} {:<13} {:>13} {:>7.2f} {:>11.2f} {:>10.2f} {:>9.2f} {:>8.1f} {:>10.1f} {:>6.1f}\n",
                                row["seed"].get<std::uint64_t>(), row["scenario"].get<std::string>(),
-                               row["completed"].get<bool>() ? "yes" : "NO", row["cross_track_mean_m"].get<double>(),
+                               row["completed"].get<bool>() ? "yes" : false_finish ? "NO (false fin)" : "NO",
+                               row["end_error_m"].get<double>(), row["cross_track_mean_m"].get<double>(),
                                row["cross_track_max_m"].get<double>(), row["altitude_rms_m"].get<double>(),
                                row["yaw_rms_deg"].get<double>(), row["recovery_s"].get<double>(),
                                row["fps"].get<double>());

@@ -46,6 +46,13 @@ Status ReadTruth(const std::string& path, std::vector<sim::Sample>* samples) {
 nlohmann::json RepeatMetrics(const sim::RepeatRun& run) {
   return {{"scenario", sim::ScenarioName(run.scenario)},
           {"completed", run.completed},
+          {"verdict", run.verdict.completed ? "completed" : run.verdict.why},
+          {"finished", run.verdict.finished},
+          {"false_finish", run.verdict.false_finish},
+          {"left_corridor", run.verdict.left_corridor},
+          {"end_error_m", run.verdict.end_error_m},
+          {"end_height_error_m", run.verdict.end_height_error_m},
+          {"time_outside_1m_s", run.time_outside_1m_s},
           {"time_s", run.time_s},
           {"frames", run.frames},
           {"control_rate_hz", run.control_rate_hz},
@@ -138,7 +145,14 @@ Status WriteRepeatReport(const std::string& directory, const std::vector<sim::Sa
   std::ofstream html(dir / "index.html");
   html << "<!doctype html><html><head><meta charset='utf-8'><title>retrace simulated repeat</title>"
           "<style>body{font-family:sans-serif;margin:2em}td,th{padding:4px 10px;text-align:right}</style>"
-          "</head><body><h1>retrace: simulated teach and repeat</h1><table>";
+          "</head><body><h1>retrace: simulated teach and repeat</h1>";
+  // The verdict first, in colour: a false finish must not hide in a table.
+  html << (run.completed ? "<p style='color:#1a7f37;font-size:1.4em'>Completed: stopped "
+                         : "<p style='color:#cf222e;font-size:1.4em;font-weight:bold'>NOT completed: " +
+                               run.verdict.why + ". Stopped ")
+       << fmt::format("{:.2f} m from the taught end ({:+.2f} m in height); {:.1f} s more than 1 m off the path",
+                      run.verdict.end_error_m, run.verdict.end_height_error_m, run.time_outside_1m_s)
+       << "</p><table>";
   for (auto it = metrics.begin(); it != metrics.end(); ++it) {
     html << "<tr><th>" << it.key() << "</th><td>" << it.value().dump() << "</td></tr>";
   }

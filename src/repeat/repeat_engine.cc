@@ -283,7 +283,13 @@ void RepeatEngine::Impl::Tracking(int chosen, const std::vector<FilteredMatch>& 
     step->matched_points.emplace_back(current.x, current.y);
     step->keyframe_points.emplace_back(reference.x, reference.y);
   }
-  if (reach.Update(step->size_ratio, static_cast<int>(end_matches.size()))) {
+  const bool final_keyframe = chosen + 1 >= segments();
+  const int matches = static_cast<int>(end_matches.size());
+  const bool reached =
+      final_keyframe ? reach.UpdateFinal(step->size_ratio, matches,
+                                         ParallaxSpread(features, end_keyframe, end_matches) / features.image_width)
+                     : reach.Update(step->size_ratio, matches);
+  if (reached) {
     if (segment + 1 >= segments()) {
       state = RepeatState::kFinished;
     } else if (options.reach.advance_on_reach) {

@@ -98,6 +98,40 @@ TEST(ReachDetector, NeedsGrownFeaturesOnEnoughMatchesForSeveralFrames) {
   EXPECT_FALSE(bad.Check().ok());
 }
 
+// The route's last keyframe: reached on parallax, not on the size ratio
+// alone (ReachOptions::final_parallax says why).
+TEST(ReachDetector, TheFinalKeyframeNeedsTheParallaxGoneOrPassed) {
+  ReachDetector reach;  // 0.97, 2 frames, 15 matches; parallax 0.003, margin 0.0025
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.008));
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.008)) << "grown, but still parallax: short of the end";
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.0025));
+  EXPECT_TRUE(reach.UpdateFinal(0.98, 50, 0.0028)) << "two frames without parallax";
+  // Passing beside the keyframe: the parallax falls to 0.005 and rises
+  // again; three frames past the closest approach count as the end.
+  for (double p : {0.008, 0.006, 0.005}) EXPECT_FALSE(reach.UpdateFinal(0.98, 50, p));
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.0076));
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.008));
+  EXPECT_TRUE(reach.UpdateFinal(0.98, 50, 0.0085));
+  // Never judged on too few matches or unGrown features.
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateFinal(0.9, 50, 0.0));
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateFinal(0.98, 5, 0.0));
+
+  // The spread ignores a common shift (a heading error) and measures the
+  // offsets' spread around it.
+  FeatureSet current, keyframe;
+  std::vector<FilteredMatch> matches;
+  for (int i = 0; i < 9; ++i) {
+    Keypoint k;
+    k.x = 100.0f + 10.0f * static_cast<float>(i);
+    keyframe.keypoints.push_back(k);
+    k.x += 7.0f + static_cast<float>(i % 3 - 1);  // shifted by 7 px, spread by 1
+    current.keypoints.push_back(k);
+    matches.push_back({i, i, 0});
+  }
+  EXPECT_NEAR(ParallaxSpread(current, keyframe, matches), 1.0, 1e-6);
+  EXPECT_EQ(ParallaxSpread(current, keyframe, {}), 0);
+}
+
 // Cues of views of one textured world: `dx` moves the scene right in the view.
 class HeadingGuideTest : public ::testing::Test {
  protected:

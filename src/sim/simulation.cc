@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string_view>
 
@@ -26,7 +27,41 @@ Status SimOptions::Check() const {
   if (!(frame_rate_hz >= 1 && frame_rate_hz <= 200)) return Status::InvalidArgument("simulator: frame_rate_hz in [1, 200]");
   if (!(teach_speed_mps > 0) || !(timeout_s > 0)) return Status::InvalidArgument("simulator: speeds and timeout must be > 0");
   if (snapshots < 0 || snapshots > 32) return Status::InvalidArgument("simulator: snapshots must be in [0, 32]");
+  return completion.Check();
+}
+
+Status CompletionCriteria::Check() const {
+  for (double v : {end_radius_m, end_height_m, corridor_m}) {
+    if (!(v > 0 && v < 1000)) {
+      return Status::InvalidArgument("simulator: completion radii and corridor must be in (0, 1000) m");
+    }
+  }
   return Status::Ok();
+}
+
+FlightVerdict JudgeFlight(const CompletionCriteria& criteria, bool finished, const Vec3& stopped_at,
+                          const Vec3& taught_end, double max_cross_track_m) {
+  FlightVerdict verdict;
+  verdict.finished = finished;
+  verdict.end_error_m = std::hypot(stopped_at.x - taught_end.x, stopped_at.y - taught_end.y);
+  verdict.end_height_error_m = stopped_at.z - taught_end.z;
+  const bool at_end = verdict.end_error_m <= criteria.end_radius_m &&
+                      std::abs(verdict.end_height_error_m) <= criteria.end_height_m;
+  verdict.false_finish = finished && !at_end;
+  verdict.left_corridor = max_cross_track_m > criteria.corridor_m;
+  char why[200] = "";
+  if (!finished) {
+    std::snprintf(why, sizeof why, "never reached the end (stopped %.2f m from it)", verdict.end_error_m);
+  } else if (verdict.false_finish) {
+    std::snprintf(why, sizeof why, "FALSE FINISH: the engine said finished %.2f m (%+.2f m in height) from the end",
+                  verdict.end_error_m, verdict.end_height_error_m);
+  } else if (verdict.left_corridor) {
+    std::snprintf(why, sizeof why, "left the %.1f m corridor (%.2f m off the taught path)", criteria.corridor_m,
+                  max_cross_track_m);
+  }
+  verdict.why = why;
+  verdict.completed = verdict.why.empty();
+  return verdict;
 }
 
 const char* ScenarioName(Scenario scenario) {
@@ -227,6 +262,7 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
   double render_s = 0;
   int next_snapshot = 0;
   double t = 0;
+  bool finished = false;
   for (; t < options.timeout_s; t += dt) {
     const QuadrotorState& s = flight.vehicle().state();
     if (scenario == Scenario::kCollision && !kicked && t >= kick_time) {
@@ -268,8 +304,9 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
         run.recovery_s = std::max(on_path_since - disturbed_at, dt);
       }
     }
+    if (cross > 1.0) run.time_outside_1m_s += dt;
     if (step.state == RepeatState::kFinished) {
-      run.completed = true;
+      finished = true;
       break;
     }
     flight.vehicle().Step(step.command, dt);
@@ -297,6 +334,9 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
     run.yaw_error_mean_deg = yaw / n;
     run.yaw_rms_deg = std::sqrt(yaw2 / n);
   }
+  run.verdict = JudgeFlight(options.completion, finished, flight.vehicle().state().position, taught.back().position,
+                            run.cross_track_max_m);
+  run.completed = run.verdict.completed;
   return run;
 }
 

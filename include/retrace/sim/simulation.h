@@ -18,6 +18,30 @@ namespace retrace::sim {
 // camera frames and the noisy sensors; ground truth is logged beside it.
 // Teach and repeat fly through the same retrace::Navigator as a real
 // vehicle (the ROS node, `retrace fly`), with `navigator`'s options.
+// Issue 18's honest end: what a repeat must do to count as completed, not
+// merely what the engine says. The engine saying "finished" away from the
+// end is a false finish, and a failure.
+struct CompletionCriteria {
+  double end_radius_m = 1.0;  // horizontal distance from the taught end
+  double end_height_m = 0.5;  // vertical
+  double corridor_m = 3.0;    // never further from the taught path than this
+  Status Check() const;
+};
+
+struct FlightVerdict {
+  bool completed = false;
+  bool finished = false;      // the engine said it reached the end
+  bool false_finish = false;  // it said so outside the end's radius or height
+  bool left_corridor = false;
+  double end_error_m = 0;         // horizontal, where the vehicle stopped
+  double end_height_error_m = 0;  // signed: + above the taught end
+  std::string why;  // what failed; "" when completed
+};
+
+// Judges a repeat by where it stopped and how far it ever strayed.
+FlightVerdict JudgeFlight(const CompletionCriteria& criteria, bool finished, const Vec3& stopped_at,
+                          const Vec3& taught_end, double max_cross_track_m);
+
 struct SimOptions {
   WorldOptions world;
   CameraOptions camera;
@@ -30,6 +54,7 @@ struct SimOptions {
   // Frames kept with their matches for the report (the paper's Fig. 20),
   // spread evenly over the route's segments.
   int snapshots = 4;
+  CompletionCriteria completion;
   Status Check() const;
 };
 
@@ -85,7 +110,11 @@ struct Snapshot {  // one frame of the Fig. 20 strip
 struct RepeatRun {
   Status status;
   Scenario scenario = Scenario::kNominal;
-  bool completed = false;  // reached the end of the last segment
+  // Completed by the honest definition (FlightVerdict): stopped at the
+  // taught end, within the corridor all the way.
+  bool completed = false;
+  FlightVerdict verdict;
+  double time_outside_1m_s = 0;  // cross-track above 1 m
   double time_s = 0;
   int frames = 0;
   double control_rate_hz = 0;  // frames processed per wall-clock second
