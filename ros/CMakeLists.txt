@@ -43,7 +43,9 @@ endif()
 # ROS_PACKAGE_PATH=build/ros roslaunch ros/launch/... finds them.
 configure_file(package.xml ${CMAKE_CURRENT_BINARY_DIR}/package.xml COPYONLY)
 
-install(TARGETS retrace_node retrace_sim_node RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The catkin layout: nodes in lib/<package>/, so `rosrun retrace retrace_node`
+# finds them beside share/retrace/package.xml.
+install(TARGETS retrace_node retrace_sim_node RUNTIME DESTINATION lib/retrace)
 install(FILES package.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/retrace)
 install(DIRECTORY launch DESTINATION ${CMAKE_INSTALL_DATADIR}/retrace)
 

@@ -65,6 +65,15 @@ Status FrameFromMessage(const sensor_msgs::Image& message, cv::Mat* image) {
   }
 }
 
+geometry_msgs::Twist TwistFromCommand(const VelocityCommand& command) {
+  geometry_msgs::Twist twist;
+  twist.linear.x = command.forward_mps;
+  twist.linear.y = -command.lateral_mps;  // REP 103: + = left
+  twist.linear.z = command.vertical_mps;
+  twist.angular.z = -command.yaw_rate_dps * M_PI / 180;  // REP 103: counter-clockwise positive
+  return twist;
+}
+
 // The size the stream's header declares, checked before anything is
 // decoded: a few kilobytes can declare gigapixels.
 Status FrameFromMessage(const sensor_msgs::CompressedImage& message, cv::Mat* image) {

@@ -4,6 +4,7 @@
 #include <string>
 
 #include <geometry_msgs/Quaternion.h>
+#include <geometry_msgs/Twist.h>
 #include <opencv2/core/mat.hpp>
 #include <ros/time.h>
 #include <sensor_msgs/CompressedImage.h>
@@ -11,6 +12,7 @@
 #include <sensor_msgs/Imu.h>
 
 #include "retrace/core/status.h"
+#include "retrace/core/velocity_command.h"
 
 namespace retrace::ros_adapter {
 
@@ -19,6 +21,11 @@ namespace retrace::ros_adapter {
 double CompassFromImu(const sensor_msgs::Imu& imu);
 // The inverse: a level orientation with that compass heading.
 geometry_msgs::Quaternion OrientationFromCompass(double heading_deg);
+
+// retrace's velocity (forward, right, up, compass-clockwise yaw rate in
+// deg/s) as a body-frame REP 103 twist (forward, left, up, counter-clockwise
+// in rad/s), the axes MAVROS and the AR.Drone driver expect.
+geometry_msgs::Twist TwistFromCommand(const VelocityCommand& command);
 
 // A frame as the feature engine takes it: 8-bit grey or BGR; a message it
 // cannot read is an error naming the encoding.

@@ -56,6 +56,14 @@ TEST(CompressedFrame, ATruncatedJpegIsRefusedNotPaddedWithGrey) {
   EXPECT_TRUE(frame.empty());
 }
 
+TEST(Twist, IsRep103BodyFrame) {
+  const geometry_msgs::Twist twist = TwistFromCommand({1.0, 0.5, -0.25, 90.0});
+  EXPECT_DOUBLE_EQ(twist.linear.x, 1.0);
+  EXPECT_DOUBLE_EQ(twist.linear.y, -0.5) << "retrace's right is ROS's -y";
+  EXPECT_DOUBLE_EQ(twist.linear.z, -0.25);
+  EXPECT_NEAR(twist.angular.z, -M_PI / 2, 1e-12) << "a clockwise turn is a negative ROS yaw rate";
+}
+
 TEST(RawFrame, AForgedSizeIsRefusedBeforeCvBridge) {
   sensor_msgs::Image message;
   message.encoding = "mono8";

@@ -42,6 +42,8 @@ Status ReadParams(const ros::NodeHandle& p, NodeParams* params) {
   p.param("altitude_topic", params->altitude_topic, params->altitude_topic);
   p.param("altitude_type", params->altitude_type, params->altitude_type);
   p.param("cmd_vel_topic", params->cmd_vel_topic, params->cmd_vel_topic);
+  p.param("twist_stamped", params->twist_stamped, params->twist_stamped);
+  p.param("cmd_vel_frame_id", params->cmd_vel_frame_id, params->cmd_vel_frame_id);
   p.param("route", params->route, params->route);
   p.param("mode", params->mode, params->mode);
   p.param("overwrite", params->overwrite, params->overwrite);
@@ -104,7 +106,8 @@ RetraceNode::~RetraceNode() {
 }
 
 Status RetraceNode::Start() {
-  cmd_vel_ = node_.advertise<geometry_msgs::Twist>(params_.cmd_vel_topic, 1);
+  cmd_vel_ = params_.twist_stamped ? node_.advertise<geometry_msgs::TwistStamped>(params_.cmd_vel_topic, 1)
+                                   : node_.advertise<geometry_msgs::Twist>(params_.cmd_vel_topic, 1);
   status_ = private_node_.advertise<std_msgs::String>("status", 10);
   image_transport::ImageTransport private_transport(private_node_);
   debug_image_ = private_transport.advertise("debug_image", 1);
@@ -250,15 +253,8 @@ void RetraceNode::Process(const Frame& frame) {
   last_width_ = frame.image.cols;
   last_height_ = frame.image.rows;
   const FrameResult result = navigator_->OnFrame(frame.image, frame.stamp.toSec());
-  if (result.has_command) {
-    // The navigator's command: zero (hover) for a frame it could not use.
-    geometry_msgs::Twist twist;
-    twist.linear.x = result.command.forward_mps;
-    twist.linear.y = -result.command.lateral_mps;              // ROS (REP 103): + = left
-    twist.linear.z = result.command.vertical_mps;
-    twist.angular.z = -result.command.yaw_rate_dps * M_PI / 180;  // ROS: counter-clockwise positive
-    cmd_vel_.publish(twist);
-  }
+  // The navigator's command: zero (hover) for a frame it could not use.
+  if (result.has_command) PublishCommand(result.command, frame.stamp);
   // In doubles: a stamp far from now (a broken clock, a forged message)
   // would overflow ros::Duration, which throws.
   const double latency_ms = (ros::Time::now().toSec() - frame.stamp.toSec()) * 1000;
@@ -270,7 +266,21 @@ void RetraceNode::Process(const Frame& frame) {
   }
 }
 
-void RetraceNode::PublishHover() { cmd_vel_.publish(geometry_msgs::Twist()); }
+void RetraceNode::PublishCommand(const VelocityCommand& command, const ros::Time& stamp) {
+  if (!params_.twist_stamped) {
+    cmd_vel_.publish(TwistFromCommand(command));
+    return;
+  }
+  // REP 147: a body-frame velocity for MAVROS's setpoint_velocity/cmd_vel
+  // (the frame id tells it the axes are the vehicle's).
+  geometry_msgs::TwistStamped stamped;
+  stamped.header.stamp = stamp;
+  stamped.header.frame_id = params_.cmd_vel_frame_id;
+  stamped.twist = TwistFromCommand(command);
+  cmd_vel_.publish(stamped);
+}
+
+void RetraceNode::PublishHover() { PublishCommand({}, ros::Time::now()); }
 
 void RetraceNode::PublishStatus(const FrameResult& result, double latency_ms, double processing_ms) {
   latencies_ms_.push_back(latency_ms);

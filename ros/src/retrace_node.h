@@ -16,6 +16,7 @@
 #include <vector>
 
 #include <geometry_msgs/Twist.h>
+#include <geometry_msgs/TwistStamped.h>
 #include <image_transport/image_transport.h>
 #include <ros/ros.h>
 #include <sensor_msgs/CompressedImage.h>
@@ -39,6 +40,10 @@ struct NodeParams {
   std::string altitude_topic = "sonar_height";
   std::string altitude_type = "range";  // "range" or "float64" (metres)
   std::string cmd_vel_topic = "cmd_vel";
+  // geometry_msgs/TwistStamped instead of Twist (MAVROS's
+  // setpoint_velocity/cmd_vel with a body frame id; docs/ros.md).
+  bool twist_stamped = false;
+  std::string cmd_vel_frame_id = "base_link";
   std::string route;          // route file for teach and repeat
   std::string mode = "idle";  // at start-up: "idle", "teach" or "repeat"
   bool overwrite = false;     // teach: replace an existing route file
@@ -75,6 +80,7 @@ class RetraceNode {
   void Offer(Frame frame);
   void Work();
   void Process(const Frame& frame);
+  void PublishCommand(const VelocityCommand& command, const ros::Time& stamp);
   void PublishHover();
   void CheckFramesArrive();
   void PublishStatus(const FrameResult& result, double latency_ms, double processing_ms);
