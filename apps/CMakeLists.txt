@@ -8,6 +8,7 @@ add_executable(retrace_cli
   retrace/bench_command.cc
   retrace/cli_support.cc
   retrace/cli_validators.cc
+  retrace/child_jobs.cc
   retrace/repeat_csv.cc
   retrace/fly_command.cc
   retrace/plots.cc
@@ -61,6 +62,11 @@ if(RETRACE_BUILD_TESTS)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_fly_test.sh $<TARGET_FILE:retrace_cli>
       $<TARGET_FILE:scripted_autopilot> ${CMAKE_CURRENT_BINARY_DIR}/cli_fly_test)
   set_tests_properties(cli_fly_dry_run PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "SKIP:")
+  # Named Sim*: CI's sanitizer pass runs the simulator's tests apart (llvmpipe).
+  add_test(NAME SimBatch.TwoSeedsInParallelBothComplete
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_sim_batch_test.sh $<TARGET_FILE:retrace_cli>
+      ${CMAKE_CURRENT_BINARY_DIR}/cli_sim_batch_test)
+  set_tests_properties(SimBatch.TwoSeedsInParallelBothComplete PROPERTIES TIMEOUT 900 SKIP_REGULAR_EXPRESSION "SKIP:")
   add_test(NAME cli_hostile_inputs
     COMMAND ${CMAKE_COMMAND} -DRETRACE=$<TARGET_FILE:retrace_cli> -DWRITER=$<TARGET_FILE:write_hostile_inputs>
       -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_hostile_test -P ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_hostile_test.cmake)

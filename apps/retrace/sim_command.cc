@@ -1,14 +1,19 @@
 // `retrace sim teach | repeat | demo | batch`: the closed-loop simulator.
 // The navigator is the same RepeatEngine a real flight uses, fed rendered
 // frames and noisy sensors; ground truth only scores it.
+#include <algorithm>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <memory>
+#include <set>
 #include <sstream>
+#include <thread>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "apps/retrace/child_jobs.h"
 #include "apps/retrace/cli_support.h"
 #include "apps/retrace/cli_validators.h"
 #include "apps/retrace/sim_command.h"
@@ -35,7 +40,24 @@ struct SimArgs {
   int camera_height = sim::CameraOptions{}.height;
   double diagonal_fov_deg = sim::CameraOptions{}.diagonal_fov_deg;
   bool json = false;
+  // batch: flights at once (one process per seed), and a JSON line per
+  // flight as it finishes.
+  int jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  bool jsonl = false;
 };
+
+// The options a batch's child process needs to fly as its parent would.
+std::vector<std::string> CommonArguments(const SimArgs& args) {
+  std::vector<std::string> out = {"--min-match-fraction", fmt::format("{}", args.min_match_fraction),
+                                  "--eta1", fmt::format("{}", args.eta1),
+                                  "--cue-check-below-matches", std::to_string(args.cue_check_below_matches),
+                                  "--camera-width", std::to_string(args.camera_width),
+                                  "--camera-height", std::to_string(args.camera_height),
+                                  "--diagonal-fov", fmt::format("{}", args.diagonal_fov_deg)};
+  if (!args.world_file.empty()) out.insert(out.end(), {"--world", args.world_file});
+  if (!args.heading_cue) out.push_back("--no-heading-cue");
+  return out;
+}
 
 Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.speed.cruise_speed_mps = 1.0;
@@ -142,8 +164,93 @@ Status ParseBatch(const SimArgs& args, std::vector<std::uint64_t>* seeds, std::v
   return status;
 }
 
+// One seed: its teach, then every scenario's repeat; a row per flight to
+// `emit` as each one finishes.
+void FlySeed(const SimArgs& args, sim::SimOptions options, std::uint64_t seed,
+             const std::vector<sim::Scenario>& scenarios, const std::function<void(nlohmann::json)>& emit) {
+  options.world.seed = seed;
+  const std::string out = (fs::path(args.out) / fmt::format("seed-{}", seed)).string();
+  const std::string route = (fs::path(out) / "route.db").string();
+  std::vector<sim::Sample> taught;
+  Status status = Teach(options, out, route, &taught);
+  for (sim::Scenario scenario : scenarios) {
+    sim::RepeatRun run;
+    if (status.ok()) status = Repeat(options, out, route, taught, scenario, &run);
+    // The single-run metrics plus the batch's own keys; `fps` is the whole
+    // loop's rate (render + engine), frames per wall-clock second.
+    nlohmann::json row = RepeatMetrics(run);
+    row["seed"] = seed;
+    row["scenario"] = sim::ScenarioName(scenario);
+    row["completed"] = status.ok() && run.completed;
+    row["fps"] = run.control_rate_hz;
+    if (!status.ok()) row["error"] = status.ToString();
+    emit(row);
+    if (!status.ok() && status.code() == StatusCode::kFailedPrecondition) return;  // no EGL: nothing will run
+    status = Status::Ok();
+  }
+}
+
+// A row for a flight a child process never reported (it crashed, or could
+// not start): a failure with the reason, so nothing is silently missing.
+nlohmann::json MissingRow(std::uint64_t seed, sim::Scenario scenario, const std::string& why) {
+  return {{"seed", seed}, {"scenario", sim::ScenarioName(scenario)}, {"completed", false}, {"error", why},
+          {"verdict", why}, {"false_finish", false}, {"end_error_m", 0.0}, {"cross_track_mean_m", 0.0},
+          {"cross_track_max_m", 0.0}, {"altitude_rms_m", 0.0}, {"yaw_rms_deg", 0.0}, {"recovery_s", 0.0},
+          {"fps", 0.0}};
+}
+
+// The seeds in parallel, one child process (`sim batch --seeds S --jsonl`)
+// each; its stderr goes to OUT/seed-S/batch.log.
+void FlySeedsInParallel(const SimArgs& args, const std::vector<std::uint64_t>& seeds,
+                        const std::vector<sim::Scenario>& scenarios, const std::function<void(nlohmann::json)>& emit) {
+  std::vector<ChildJob> jobs;
+  for (std::uint64_t seed : seeds) {
+    const fs::path folder = fs::path(args.out) / fmt::format("seed-{}", seed);
+    fs::create_directories(folder);
+    ChildJob job;
+    job.argv = {fs::read_symlink("/proc/self/exe").string(), "sim", "batch", "--seeds", std::to_string(seed),
+                "--scenarios", args.scenarios, "--out", args.out, "--jobs", "1", "--jsonl"};
+    for (const std::string& arg : CommonArguments(args)) job.argv.push_back(arg);
+    job.log_path = (folder / "batch.log").string();
+    jobs.push_back(job);
+  }
+  std::vector<std::set<std::string>> reported(seeds.size());
+  const std::vector<ChildOutcome> outcomes = RunChildJobs(jobs, args.jobs, [&](std::size_t job, const std::string& line) {
+    nlohmann::json row = nlohmann::json::parse(line, nullptr, false);
+    if (row.is_discarded() || !row.is_object() || !row.contains("scenario")) return;  // not a row
+    reported[job].insert(row["scenario"].get<std::string>());
+    emit(row);
+  });
+  for (std::size_t job = 0; job < seeds.size(); ++job) {
+    const ChildOutcome& outcome = outcomes[job];
+    const std::string why = !outcome.error.empty() ? outcome.error : fmt::format("exited {}", outcome.exit_code);
+    for (sim::Scenario scenario : scenarios) {
+      if (reported[job].count(sim::ScenarioName(scenario)) == 0) {
+        emit(MissingRow(seeds[job], scenario, "the flight's process did not report it (" + why + "; see " +
+                                                  jobs[job].log_path + ")"));
+      }
+    }
+  }
+}
+
+void PrintBatchTable(const nlohmann::json& rows) {
+  std::cout << fmt::format("{:>6} {:<13} {:>14} {:>7} {:>11} {:>10} {:>9} {:>8} {:>10} {:>6}\n", "seed", "scenario",
+                           "completed", "end_m", "xtrack_mean", "xtrack_max", "alt_rms", "yaw_rms", "recovery_s", "fps");
+  for (const nlohmann::json& row : rows) {
+    const bool completed = row.value("completed", false);
+    const bool false_finish = row.value("false_finish", false);
+    std::cout << fmt::format("{:>6} {:<13} {:>14} {:>7.2f} {:>11.2f} {:>10.2f} {:>9.2f} {:>8.1f} {:>10.1f} {:>6.1f}\n",
+                             row.value("seed", std::uint64_t{0}), row.value("scenario", std::string("?")),
+                             completed ? "yes" : false_finish ? "NO (false fin)" : "NO", row.value("end_error_m", 0.0),
+                             row.value("cross_track_mean_m", 0.0), row.value("cross_track_max_m", 0.0),
+                             row.value("altitude_rms_m", 0.0), row.value("yaw_rms_deg", 0.0),
+                             row.value("recovery_s", 0.0), row.value("fps", 0.0));
+  }
+}
+
 // N seeds x the scenarios: one teach per seed (each seed is its own world),
-// then every scenario's repeat; a summary row per flight.
+// then every scenario's repeat; a row per flight, streamed with --jsonl,
+// and OUT/index.html over all of them.
 int Batch(const SimArgs& args) {
   std::vector<std::uint64_t> seeds;
   std::vector<sim::Scenario> scenarios;
@@ -153,51 +260,27 @@ int Batch(const SimArgs& args) {
   status = Options(args, &options);
   if (!status.ok()) return Fail(status);
   nlohmann::json rows = nlohmann::json::array();
-  ProgressBar progress("sim batch", static_cast<int>(seeds.size() * (scenarios.size() + 1)));
-  for (std::uint64_t seed : seeds) {
-    options.world.seed = seed;
-    const std::string out = (fs::path(args.out) / fmt::format("seed-{}", seed)).string();
-    const std::string route = (fs::path(out) / "route.db").string();
-    std::vector<sim::Sample> taught;
-    status = Teach(options, out, route, &taught);
-    progress.Advance();
-    for (sim::Scenario scenario : scenarios) {
-      sim::RepeatRun run;
-      if (status.ok()) status = Repeat(options, out, route, taught, scenario, &run);
-      progress.Advance();
-      // The single-run metrics plus the batch's own keys; `fps` is the whole
-      // loop's rate (render + engine), frames per wall-clock second.
-      nlohmann::json row = RepeatMetrics(run);
-      row["seed"] = seed;
-      row["scenario"] = sim::ScenarioName(scenario);
-      row["completed"] = status.ok() && run.completed;
-      row["fps"] = run.control_rate_hz;
-      if (!status.ok()) row["error"] = status.ToString();
-      rows.push_back(row);
-      if (!status.ok() && status.code() == StatusCode::kFailedPrecondition) break;  // no EGL: nothing will run
-      status = Status::Ok();
-    }
-  }
-  progress.Finish();
-  if (args.json) {
-    std::cout << rows.dump() << "\n";
+  auto emit = [&](nlohmann::json row) {
+    if (args.jsonl) std::cout << row.dump() << std::endl;  // flushed: a parent reads it as it comes
+    rows.push_back(std::move(row));
+  };
+  if (args.jobs > 1 && seeds.size() > 1) {
+    std::cerr << fmt::format("sim batch: {} seeds x {} scenarios, {} at once (logs in {}/seed-N/batch.log)\n",
+                             seeds.size(), scenarios.size(), std::min<std::size_t>(args.jobs, seeds.size()), args.out);
+    FlySeedsInParallel(args, seeds, scenarios, emit);
   } else {
-    std::cout << fmt::format("{:>6} {:<13} {:>13} {:>7} {:>11} {:>10} {:>9} {:>8} {:>10} {:>6}\n", "seed",
-                             "scenario", "completed", "end_m", "xtrack_mean", "xtrack_max", "alt_rms", "yaw_rms",
-                             "recovery_s", "fps");
-    for (const nlohmann::json& row : rows) {
-      const bool false_finish = row["false_finish"].get<bool>();
-      std::cout << fmt::format("{:>6} {:<13} {:>13} {:>7.2f} {:>11.2f} {:>10.2f} {:>9.2f} {:>8.1f} {:>10.1f} {:>6.1f}\n",
-                               row["seed"].get<std::uint64_t>(), row["scenario"].get<std::string>(),
-                               row["completed"].get<bool>() ? "yes" : false_finish ? "NO (false fin)" : "NO",
-                               row["end_error_m"].get<double>(), row["cross_track_mean_m"].get<double>(),
-                               row["cross_track_max_m"].get<double>(), row["altitude_rms_m"].get<double>(),
-                               row["yaw_rms_deg"].get<double>(), row["recovery_s"].get<double>(),
-                               row["fps"].get<double>());
-    }
+    for (std::uint64_t seed : seeds) FlySeed(args, options, seed, scenarios, emit);
   }
+  if (args.json) std::cout << rows.dump() << "\n";
+  if (!args.json && !args.jsonl) PrintBatchTable(rows);
   int completed = 0;
-  for (const nlohmann::json& row : rows) completed += row["completed"].get<bool>() ? 1 : 0;
+  for (const nlohmann::json& row : rows) completed += row.value("completed", false) ? 1 : 0;
+  // A child's batch (--jsonl --jobs 1) leaves the report to its parent.
+  if (!(args.jsonl && args.jobs == 1 && seeds.size() == 1)) {
+    status = WriteBatchReport(args.out, rows);
+    if (!status.ok()) return Fail(status);
+    std::cerr << fmt::format("sim batch: report {}/index.html\n", args.out);
+  }
   std::cerr << fmt::format("sim batch: {} of {} flights completed\n", completed, rows.size());
   return completed == static_cast<int>(rows.size()) ? kExitOk : Fail("some simulated flights did not complete");
 }
@@ -287,6 +370,10 @@ void AddSimCommand(CLI::App& app, int* exit_code) {
   batch->add_option("--seeds", args->seeds, "World seeds, comma-separated")->capture_default_str();
   batch->add_option("--scenarios", args->scenarios, "all, or a comma-separated list of scenarios")
       ->capture_default_str();
+  batch->add_option("--jobs", args->jobs, "Seeds flown at once, one process each (default: one per core)")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  batch->add_flag("--jsonl", args->jsonl, "Print a JSON line per flight as it finishes");
   batch->callback([args, exit_code] { *exit_code = Batch(*args); });
 }
 

@@ -1,13 +1,17 @@
 #include "apps/retrace/sim_report.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 
 #include "apps/retrace/plots.h"
+#include "retrace/core/statistics.h"
 
 namespace retrace::cli {
 
@@ -163,5 +167,86 @@ Status WriteRepeatReport(const std::string& directory, const std::vector<sim::Sa
   return html ? Status::Ok() : Status::IoError("cannot write " + (dir / "index.html").string());
 }
 
+
+namespace {
+
+double Number(const nlohmann::json& row, const char* key) {
+  return row.contains(key) && row[key].is_number() ? row[key].get<double>() : 0.0;
+}
+
+// Worst first: failures before completions, then by end error and the
+// largest excursion.
+std::vector<const nlohmann::json*> WorstFlights(const nlohmann::json& rows, std::size_t count) {
+  std::vector<const nlohmann::json*> sorted;
+  for (const nlohmann::json& row : rows) sorted.push_back(&row);
+  std::sort(sorted.begin(), sorted.end(), [](const nlohmann::json* a, const nlohmann::json* b) {
+    const bool fa = !(*a)["completed"].get<bool>(), fb = !(*b)["completed"].get<bool>();
+    if (fa != fb) return fa;
+    return Number(*a, "end_error_m") + Number(*a, "cross_track_max_m") >
+           Number(*b, "end_error_m") + Number(*b, "cross_track_max_m");
+  });
+  if (sorted.size() > count) sorted.resize(count);
+  return sorted;
+}
+
+}  // namespace
+
+Status WriteBatchReport(const std::string& out, const nlohmann::json& rows) {
+  const fs::path dir(out);
+  std::map<std::string, std::vector<const nlohmann::json*>> by_scenario;
+  for (const nlohmann::json& row : rows) by_scenario[row["scenario"].get<std::string>()].push_back(&row);
+  std::vector<BoxGroup> end_errors, cross_max;
+  std::ostringstream table;
+  table << "<table><tr><th>scenario</th><th>completed</th><th>false finishes</th><th>end error median (m)</th>"
+           "<th>cross-track mean, median (m)</th><th>cross-track max, worst (m)</th></tr>";
+  for (const auto& [scenario, flights] : by_scenario) {
+    int completed = 0, false_finishes = 0;
+    std::vector<double> end, mean, max;
+    for (const nlohmann::json* row : flights) {
+      completed += (*row)["completed"].get<bool>() ? 1 : 0;
+      false_finishes += row->value("false_finish", false) ? 1 : 0;
+      end.push_back(Number(*row, "end_error_m"));
+      mean.push_back(Number(*row, "cross_track_mean_m"));
+      max.push_back(Number(*row, "cross_track_max_m"));
+    }
+    end_errors.push_back({scenario, end});
+    cross_max.push_back({scenario, max});
+    const bool all = completed == static_cast<int>(flights.size());
+    table << fmt::format("<tr><th>{}</th><td style='color:{}'>{} of {}</td><td style='color:{}'>{}</td><td>{:.2f}</td>"
+                         "<td>{:.2f}</td><td>{:.2f}</td></tr>",
+                         scenario, all ? "#1a7f37" : "#cf222e", completed, flights.size(),
+                         false_finishes > 0 ? "#cf222e" : "inherit", false_finishes, Median(end), Median(mean),
+                         *std::max_element(max.begin(), max.end()));
+  }
+  table << "</table>";
+  Status status = WriteBoxPlot((dir / "box_end_error.png").string(), end_errors,
+                               {"Where each flight stopped, per scenario", "", "end error (m)"}, 800);
+  if (status.ok()) {
+    status = WriteBoxPlot((dir / "box_cross_track_max.png").string(), cross_max,
+                          {"Largest cross-track error, per scenario", "", "error (m)"}, 800);
+  }
+  if (!status.ok()) return status;
+  std::ofstream html(dir / "index.html");
+  html << "<!doctype html><html><head><meta charset='utf-8'><title>retrace simulated batch</title>"
+          "<style>body{font-family:sans-serif;margin:2em}td,th{padding:4px 10px;text-align:right}"
+          "figure{display:inline-block;margin:6px}</style></head><body><h1>retrace: simulated batch</h1>";
+  int completed = 0;
+  for (const nlohmann::json& row : rows) completed += row["completed"].get<bool>() ? 1 : 0;
+  html << fmt::format("<p style='font-size:1.3em;color:{}'>{} of {} flights completed (stopped within 1 m of the "
+                      "taught end, never 3 m off the path)</p>",
+                      completed == static_cast<int>(rows.size()) ? "#1a7f37" : "#cf222e", completed, rows.size())
+       << table.str() << "<p><img src='box_end_error.png'> <img src='box_cross_track_max.png'></p>"
+       << "<h2>The worst flights</h2>";
+  for (const nlohmann::json* row : WorstFlights(rows, 6)) {
+    const std::string seed = std::to_string((*row)["seed"].get<std::uint64_t>());
+    const std::string scenario = (*row)["scenario"].get<std::string>();
+    const std::string folder = "seed-" + seed + "/" + scenario;
+    html << fmt::format("<figure><a href='{0}/index.html'><img src='{0}/top_view.png' width='360'></a><figcaption>"
+                        "seed {1}, {2}: {3}</figcaption></figure>",
+                        folder, seed, scenario, row->value("verdict", std::string("?")));
+  }
+  html << "<p>Every flight's report: seed-N/SCENARIO/index.html</p></body></html>\n";
+  return html ? Status::Ok() : Status::IoError("cannot write " + (dir / "index.html").string());
+}
 
 }  // namespace retrace::cli

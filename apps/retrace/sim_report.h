@@ -21,4 +21,10 @@ nlohmann::json RepeatMetrics(const sim::RepeatRun& run);
 // the errors (Figs. 21-23) and the strip of matched features (Fig. 20).
 Status WriteRepeatReport(const std::string& dir, const std::vector<sim::Sample>& taught, const sim::RepeatRun& run);
 
+// OUT/index.html of a batch: completion per scenario (false finishes
+// counted apart), box plots of the end and cross-track errors per
+// scenario, and the top views of the worst flights. `rows` as `sim batch
+// --json` prints them (seed, scenario, completed, end_error_m ...).
+Status WriteBatchReport(const std::string& out, const nlohmann::json& rows);
+
 }  // namespace retrace::cli

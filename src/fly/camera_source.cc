@@ -134,10 +134,15 @@ Status CameraSource::Open(const CameraOptions& options) {
   impl.kind = ClassifyCameraSource(options.source);
   const std::string what = std::string(CameraKindName(impl.kind)) + " '" + options.source + "'";
   try {
+    // One backend per kind, never CAP_ANY: probing every backend for a
+    // path that is not there loads GStreamer, libusb camera drivers and
+    // more (each leaking a little, and slow), and picks surprising ones.
     switch (impl.kind) {
       case CameraKind::kDeviceIndex: impl.capture.open(std::stoi(options.source), cv::CAP_V4L2); break;
+      case CameraKind::kDevicePath: impl.capture.open(options.source, cv::CAP_V4L2); break;
       case CameraKind::kGStreamer: impl.capture.open(options.source, cv::CAP_GSTREAMER); break;
-      default: impl.capture.open(options.source, cv::CAP_ANY); break;
+      case CameraKind::kFile:
+      case CameraKind::kStream: impl.capture.open(options.source, cv::CAP_FFMPEG); break;
     }
   } catch (const std::exception& e) {
     return Status::IoError("camera: cannot open " + what + ": " + e.what());

@@ -21,7 +21,9 @@ namespace retrace {
 // What a camera source string names: all digits a V4L2 device index; a
 // string with " ! " a GStreamer pipeline (ending in appsink); an existing
 // file a video file (or an .sdp description of an RTP stream); anything with
-// "://" a network stream; else a device path such as /dev/video0.
+// "://" a network stream; else a device path such as /dev/video0. Devices
+// open through V4L2, pipelines through GStreamer, files and streams through
+// FFmpeg.
 enum class CameraKind { kDeviceIndex, kDevicePath, kGStreamer, kFile, kStream };
 const char* CameraKindName(CameraKind kind);
 CameraKind ClassifyCameraSource(const std::string& source);
