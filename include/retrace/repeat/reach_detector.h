@@ -25,12 +25,12 @@ struct ReachOptions {
   bool advance_on_reach = true;
   // The route's last keyframe is where the vehicle stops, and the mean size
   // ratio cannot place it: in a deep scene the distant features, whose size
-  // barely changes, hold it at 0.95-0.97 from 6 m out (the simulator
-  // stopped 2.6-3.9 m short, docs/simulator.md). What does place it is
-  // parallax: the horizontal offsets of the matches from where they sat in
-  // the keyframe, less their median (a heading error shifts them all
-  // alike), shrink to their least at the keyframe. Its 80th percentile, as
-  // a fraction of the image width, must fall to this...
+  // barely changes, hold it near size_ratio metres before the keyframe
+  // (docs/simulator.md, "An honest end"). What does place it is parallax:
+  // the horizontal offsets of the matches from where they sat in the
+  // keyframe, less their median (a heading error shifts them all alike),
+  // shrink to their least at the keyframe. Its 80th percentile, as a
+  // fraction of the image width, must fall to this...
   double final_parallax = 0.003;
   // ... or, should the vehicle pass the keyframe off to one side and never
   // see so little, the end counts as reached once the parallax has risen
