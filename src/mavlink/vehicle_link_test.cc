@@ -94,7 +94,26 @@ TEST(VehicleTelemetry, ReadsModeArmingHeadingAndHeightFromTheAutopilotOnly) {
   EXPECT_FALSE(s.heading_deg.has_value()) << "0.9 s old";
   EXPECT_FALSE(s.height_m.has_value());
   EXPECT_TRUE(s.connected);
-  EXPECT_FALSE(telemetry.State(1.2).connected) << "no heartbeat for 1.2 s";
+  EXPECT_FALSE(telemetry.State(1.4).connected) << "nothing heard for 1.1 s";
+}
+
+// PX4 and ArduPilot send HEARTBEAT at 1 Hz and ATTITUDE much faster: a late
+// heartbeat is not a lost link, a silent autopilot is, and so is one whose
+// heartbeats stopped while its other messages go on.
+TEST(VehicleTelemetry, OneHertzHeartbeatsWithStreamingTelemetryStayConnected) {
+  VehicleTelemetry telemetry;
+  Attitude attitude;
+  for (int i = 0; i <= 60; ++i) {
+    const double t = i * 0.05;
+    if (i % 20 == 0) telemetry.OnFrame(AutopilotHeartbeat(12, kPx4Offboard, true), t + (i == 20 ? 0.15 : 0));
+    telemetry.OnFrame(From(attitude), t);
+    EXPECT_TRUE(telemetry.State(t + 0.04).connected) << "at " << t << " s";
+  }
+  // The last heartbeat came at 3.0 s; ATTITUDE goes on.
+  for (int i = 61; i <= 120; ++i) telemetry.OnFrame(From(attitude), i * 0.05);
+  EXPECT_TRUE(telemetry.State(5.4).connected);
+  EXPECT_FALSE(telemetry.State(5.6).connected) << "no heartbeat for 2.6 s";
+  EXPECT_FALSE(VehicleLinkOptions{.heartbeat_timeout_s = 0.5}.Check().ok()) << "shorter than the link timeout";
 }
 
 TEST(VehicleTelemetry, KnowsArduCopterGuided) {

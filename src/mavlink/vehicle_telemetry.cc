@@ -21,8 +21,13 @@ constexpr double kMaxPlausibleHeightM = 10000;
 std::string Px4ModeName(std::uint32_t custom_mode) {
   static const char* kNames[] = {"", "MANUAL", "ALTCTL", "POSCTL", "AUTO", "ACRO", "OFFBOARD", "STABILIZED",
                                  "RATTITUDE"};
-  const std::uint32_t main = (custom_mode >> 16) & 0xFF;
-  return main >= 1 && main <= 8 ? kNames[main] : "PX4 mode " + std::to_string(main);
+  // AUTO's sub-modes (bits 24-31), which tell Hold from Mission or Land.
+  static const char* kAutoNames[] = {"", "READY", "TAKEOFF", "LOITER", "MISSION", "RTL", "LAND", "", "FOLLOW_TARGET",
+                                     "PRECLAND"};
+  const std::uint32_t main = (custom_mode >> 16) & 0xFF, sub = (custom_mode >> 24) & 0xFF;
+  if (main < 1 || main > 8) return "PX4 mode " + std::to_string(main);
+  if (main == 4 && sub >= 1 && sub <= 9 && *kAutoNames[sub]) return std::string("AUTO.") + kAutoNames[sub];
+  return kNames[main];
 }
 
 std::string ArduCopterModeName(std::uint32_t mode) {
@@ -68,6 +73,9 @@ Status VehicleLinkOptions::Check() const {
     return Status::InvalidArgument("vehicle link: heartbeat_period_s must be in (0, 1] (MAVLink wants 1 Hz or more)");
   }
   if (!positive(link_timeout_s)) return Status::InvalidArgument("vehicle link: link_timeout_s must be > 0");
+  if (!positive(heartbeat_timeout_s) || heartbeat_timeout_s < link_timeout_s) {
+    return Status::InvalidArgument("vehicle link: heartbeat_timeout_s must be at least link_timeout_s");
+  }
   if (!positive(telemetry_max_age_s)) return Status::InvalidArgument("vehicle link: telemetry_max_age_s must be > 0");
   if (!(min_setpoint_rate_hz >= 2 && min_setpoint_rate_hz <= 1000)) {
     return Status::InvalidArgument("vehicle link: min_setpoint_rate_hz must be in [2, 1000] (PX4 leaves OFFBOARD "
@@ -108,9 +116,11 @@ void VehicleTelemetry::OnFrame(const Frame& frame, double now_s) {
                   : heard_.flavor == AutopilotFlavor::kArduPilot ? ArduCopterModeName(heartbeat.custom_mode)
                                                                  : "mode " + std::to_string(heartbeat.custom_mode);
     heard_.last_heartbeat_s = now_s;
+    heard_.last_heard_s = now_s;
     return;
   }
   if (!FromAutopilot(frame)) return;
+  heard_.last_heard_s = now_s;
   Attitude attitude;
   DistanceSensor range;
   Altitude altitude;
@@ -134,7 +144,8 @@ void VehicleTelemetry::OnFrame(const Frame& frame, double now_s) {
 
 VehicleState VehicleTelemetry::State(double now_s) const {
   VehicleState state = heard_;
-  state.connected = heard_.last_heartbeat_s >= 0 && now_s - heard_.last_heartbeat_s <= options_.link_timeout_s;
+  state.connected = heard_.last_heartbeat_s >= 0 && now_s - heard_.last_heard_s <= options_.link_timeout_s &&
+                    now_s - heard_.last_heartbeat_s <= options_.heartbeat_timeout_s;
   const auto fresh = [&](const Reading& r) { return now_s - r.stamp_s <= options_.telemetry_max_age_s; };
   if (fresh(heading_)) state.heading_deg = heading_.value;
   for (HeightSource source :

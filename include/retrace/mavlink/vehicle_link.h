@@ -31,9 +31,14 @@ struct VehicleLinkOptions {
   std::uint8_t sysid = 1;     // the companion shares the vehicle's system id
   std::uint8_t compid = 191;  // MAV_COMP_ID_ONBOARD_COMPUTER
   double heartbeat_period_s = 1.0;  // MAVLink's heartbeat protocol: at least 1 Hz
-  // No autopilot heartbeat for this long: the link is lost (the issue's 1 s;
-  // peers declare loss after 4-5 missed 1 Hz heartbeats, so this is strict).
+  // Nothing from the autopilot for this long: the link is lost (issue 19's
+  // 1 s). Any frame counts, not only heartbeats: PX4 and ArduPilot send
+  // HEARTBEAT at 1 Hz, so a 1 s heartbeat timeout would trip on every late
+  // one, while ATTITUDE streams at 10-50 Hz.
   double link_timeout_s = 1.0;
+  // And no heartbeat for this long: lost too (the mode and armed state are
+  // stale). Two missed 1 Hz heartbeats; peers wait for 4-5 (mavlink.io).
+  double heartbeat_timeout_s = 2.5;
   // A heading or height older than this is not used.
   double telemetry_max_age_s = 0.5;
   // While in control, set-points go out at least this often (PX4 leaves
@@ -45,17 +50,20 @@ struct VehicleLinkOptions {
 // What the autopilot last said. Heading and height are present only when
 // fresh (telemetry_max_age_s).
 struct VehicleState {
-  bool connected = false;  // an autopilot heartbeat within link_timeout_s
+  // The autopilot heard within link_timeout_s, and its heartbeat within
+  // heartbeat_timeout_s.
+  bool connected = false;
   AutopilotFlavor flavor = AutopilotFlavor::kUnknown;
   std::uint8_t target_sysid = 0, target_compid = 0;  // the autopilot, once heard
   bool armed = false;
   bool in_control_mode = false;  // PX4 OFFBOARD or ArduPilot GUIDED
   std::uint32_t custom_mode = 0;
-  std::string mode;  // "OFFBOARD", "GUIDED", "POSCTL", "mode 5" ...
+  std::string mode;  // "OFFBOARD", "GUIDED", "POSCTL", "AUTO.LOITER", "mode 5" ...
   std::optional<double> heading_deg;  // compass, from ATTITUDE.yaw
   std::optional<double> height_m;
   HeightSource height_source = HeightSource::kNone;
   double last_heartbeat_s = -1;
+  double last_heard_s = -1;  // any frame from the autopilot
 };
 
 // Folds the autopilot's messages into a VehicleState. Pure: no I/O, the
