@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <condition_variable>
+#include <cstdlib>
 #include <filesystem>
 #include <mutex>
 #include <optional>
@@ -23,6 +24,28 @@ bool AllDigits(const std::string& text) {
 constexpr double kDefaultFileFps = 30;
 // Fewer frames than this per second from a file's header is not believed.
 constexpr double kMinFileFps = 1, kMaxFileFps = 240;
+// A network stream may take this long to show its first picture (an RTP
+// receiver waits for the next key frame) ...
+constexpr int kStreamOpenTimeoutMs = 15000;
+// ... and a read that gets nothing for this long returns, so that a
+// stalled stream is noticed (and retried) rather than waited on for ever.
+constexpr int kStreamReadTimeoutMs = 1000;
+// Opening a stalled stream again waits this long at a time, so that
+// Close() is never held up for longer.
+constexpr int kStreamReopenTimeoutMs = 5000;
+constexpr auto kStreamRetryPause = std::chrono::milliseconds(50);
+// A stream's read that took longer than this waited out a stall.
+constexpr double kStaleAfterS = 0.5;
+
+// FFmpeg opens an SDP file only with RTP and UDP on its protocol
+// whitelist, which OpenCV passes from this variable (cap_ffmpeg_impl.hpp);
+// no buffering: the navigator wants the newest picture, not a smooth one.
+// A value the user set is kept.
+void AllowRtpForSdp(const std::string& source) {
+  if (std::filesystem::path(source).extension() != ".sdp") return;
+  setenv("OPENCV_FFMPEG_CAPTURE_OPTIONS", "protocol_whitelist;file,rtp,udp|fflags;nobuffer|max_delay;0",
+         /*overwrite=*/0);
+}
 
 }  // namespace
 
@@ -41,7 +64,11 @@ CameraKind ClassifyCameraSource(const std::string& source) {
   if (AllDigits(source)) return CameraKind::kDeviceIndex;
   if (source.find(" ! ") != std::string::npos) return CameraKind::kGStreamer;
   std::error_code error;
-  if (std::filesystem::is_regular_file(source, error)) return CameraKind::kFile;
+  if (std::filesystem::is_regular_file(source, error)) {
+    // An SDP file describes a live RTP stream: it plays as it arrives.
+    const std::filesystem::path path(source);
+    return path.extension() == ".sdp" ? CameraKind::kStream : CameraKind::kFile;
+  }
   if (source.find("://") != std::string::npos) return CameraKind::kStream;
   return CameraKind::kDevicePath;
 }
@@ -75,6 +102,12 @@ struct CameraSource::Impl {
 
   void Read();
   void WaitUntilTaken();
+  // Throws cv::Exception as VideoCapture::open may.
+  void OpenStream(int open_timeout_ms) {
+    AllowRtpForSdp(options.source);
+    capture.open(options.source, cv::CAP_FFMPEG,
+                 {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, open_timeout_ms, cv::CAP_PROP_READ_TIMEOUT_MSEC, kStreamReadTimeoutMs});
+  }
   void Finish(const std::string& why) {
     std::lock_guard lock(mutex);
     ended = why;
@@ -88,15 +121,41 @@ void CameraSource::Impl::Read() {
   while (!stopping) {
     cv::Mat image;
     bool got = false;
+    const double read_start = SteadySeconds();
     try {
       got = capture.read(image);
     } catch (const std::exception& e) {  // cv::Exception from a backend
       Finish(std::string("the source failed: ") + e.what());
       return;
     }
+    if (!got && kind == CameraKind::kStream && !stopping) {
+      // A stream that stalls (a video link dropping out) may come back;
+      // FFmpeg's reader does not resume after its read timeout, so it is
+      // opened again. The flight's camera timeout hovers meanwhile.
+      {
+        std::lock_guard lock(mutex);
+        ++counters.stalls;
+      }
+      std::this_thread::sleep_for(kStreamRetryPause);
+      try {
+        capture.release();
+        OpenStream(kStreamReopenTimeoutMs);
+      } catch (const std::exception&) {
+        // Still stalled: tried again on the next turn.
+      }
+      continue;
+    }
     if (!got) {
       Finish(kind == CameraKind::kFile ? "the video file ended" : "the source stopped delivering frames");
       return;
+    }
+    if (kind == CameraKind::kStream && SteadySeconds() - read_start > kStaleAfterS) {
+      // What a stream hands over after a long wait is what its decoder
+      // held when the packets stopped: a picture of the past, with a
+      // fresh stamp. Steering on it would be flying blind.
+      std::lock_guard lock(mutex);
+      ++counters.stale;
+      continue;
     }
     if (period_s > 0) {  // a file plays as a camera would
       next_due += period_s;
@@ -141,8 +200,8 @@ Status CameraSource::Open(const CameraOptions& options) {
       case CameraKind::kDeviceIndex: impl.capture.open(std::stoi(options.source), cv::CAP_V4L2); break;
       case CameraKind::kDevicePath: impl.capture.open(options.source, cv::CAP_V4L2); break;
       case CameraKind::kGStreamer: impl.capture.open(options.source, cv::CAP_GSTREAMER); break;
-      case CameraKind::kFile:
-      case CameraKind::kStream: impl.capture.open(options.source, cv::CAP_FFMPEG); break;
+      case CameraKind::kFile: impl.capture.open(options.source, cv::CAP_FFMPEG); break;
+      case CameraKind::kStream: impl.OpenStream(kStreamOpenTimeoutMs); break;
     }
   } catch (const std::exception& e) {
     return Status::IoError("camera: cannot open " + what + ": " + e.what());
@@ -153,6 +212,15 @@ Status CameraSource::Open(const CameraOptions& options) {
                              : impl.kind == CameraKind::kDevicePath ? " (no such file or device?)"
                                                                     : "";
     return Status::IoError("camera: cannot open " + what + hint);
+  }
+  // Refused at once rather than frame by frame: a source whose every
+  // frame is too large would otherwise look like a camera that sends nothing.
+  const double width = impl.capture.get(cv::CAP_PROP_FRAME_WIDTH), height = impl.capture.get(cv::CAP_PROP_FRAME_HEIGHT);
+  if (width * height > static_cast<double>(options.max_pixels)) {
+    impl.capture.release();
+    return Status::InvalidArgument("camera: " + what + " delivers " + std::to_string(static_cast<long>(width)) + "x" +
+                                   std::to_string(static_cast<long>(height)) + " frames, over the limit of " +
+                                   std::to_string(options.max_pixels) + " pixels");
   }
   impl.lossless = impl.kind == CameraKind::kFile && !options.pace_files;
   if (impl.kind == CameraKind::kFile && options.pace_files) {

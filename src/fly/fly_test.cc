@@ -76,6 +76,20 @@ TEST(CameraSource, SaysWhatCannotBeOpened) {
   fs::remove(text);
 }
 
+// Frames over the limit are refused when the source opens, not one by one
+// (which would look like a camera that sends nothing).
+TEST(CameraSource, RefusesASourceWhoseFramesAreTooLargeAtOnce) {
+  const auto video = Video();
+  if (!video) GTEST_SKIP() << testing::MissingSampleMessage("vtest.avi");
+  CameraSource camera;
+  CameraOptions options;
+  options.source = *video;
+  options.max_pixels = 100000;  // vtest.avi is 768x576
+  const Status status = camera.Open(options);
+  EXPECT_EQ(status.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("768x576"), std::string::npos) << status.message();
+}
+
 class FlightLoop : public ::testing::Test {
  protected:
   void SetUp() override {

@@ -20,10 +20,10 @@ namespace retrace {
 
 // What a camera source string names: all digits a V4L2 device index; a
 // string with " ! " a GStreamer pipeline (ending in appsink); an existing
-// file a video file (or an .sdp description of an RTP stream); anything with
-// "://" a network stream; else a device path such as /dev/video0. Devices
-// open through V4L2, pipelines through GStreamer, files and streams through
-// FFmpeg.
+// file a video file, but an .sdp file (an RTP stream's description) and
+// anything with "://" a network stream; else a device path such as
+// /dev/video0. Devices open through V4L2, pipelines through GStreamer,
+// files and streams through FFmpeg.
 enum class CameraKind { kDeviceIndex, kDevicePath, kGStreamer, kFile, kStream };
 const char* CameraKindName(CameraKind kind);
 CameraKind ClassifyCameraSource(const std::string& source);
@@ -50,6 +50,8 @@ struct CameraCounters {
   std::uint64_t delivered = 0;  // handed to Next()
   std::uint64_t dropped = 0;    // replaced by a newer one before anyone took them
   std::uint64_t refused = 0;    // empty or over max_pixels
+  std::uint64_t stalls = 0;     // a stream's reads that timed out (it is opened again)
+  std::uint64_t stale = 0;      // a stream's frames that came out of a stall: not handed on
 };
 
 // The clock of frame stamps (and of the flight loop): steady, in seconds.
