@@ -43,6 +43,9 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET GLOBAL libturbojpeg)
 # xxHash's XXH3 checksums every route record (docs/modules.md, route file).
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET GLOBAL libxxhash)
+# FFmpeg's H.264 encoder and RTP muxer: the simulated vehicle's video
+# downlink (src/sim_vehicle). OpenCV's videoio already links these.
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET GLOBAL libavcodec libavformat libavutil)
 
 if(RETRACE_BUILD_TESTS)
   enable_testing()

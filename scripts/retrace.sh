@@ -7,7 +7,9 @@
 #                             under AddressSanitizer + UBSan, then the route
 #                             reader under libFuzzer for a bounded time);
 #                             the ROS tests (ctest names "ros.*") run in the
-#                             Release pass, against a private rosmaster
+#                             Release pass, against a private rosmaster, and
+#                             so do the real-time two-process flights
+#                             ("live.*": a sanitizer's slowdown is no vehicle's)
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -18,6 +20,7 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libopencv-dev libhwy-dev libcli11-dev libfmt-dev nlohmann-json3-dev libturbojpeg0-dev
   libgtest-dev libbenchmark-dev libsqlite3-dev libxxhash-dev
+  libavcodec-dev libavformat-dev libavutil-dev  # H.264 over RTP: the simulated vehicle's video
   clang       # libFuzzer for the route-reader fuzz target
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri  # headless OpenGL (llvmpipe) for the simulator
   opencv-doc  # standard test images: graf1/graf3 + H1to3p.xml, leuvenA/B
@@ -102,7 +105,7 @@ case "${1:-}" in
     # the suppressions name only its libraries, never retrace's.
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
       LSAN_OPTIONS=suppressions="$here/cmake/lsan_suppressions.txt" \
-      ctest --test-dir build/asan --output-on-failure -j "$jobs" -E '^Sim'
+      ctest --test-dir build/asan --output-on-failure -j "$jobs" -E '^(Sim|live\.)'
     # The simulator's tests (suites Sim*): llvmpipe leaks 112 bytes from
     # JIT-compiled code that LeakSanitizer cannot attribute to any library,
     # so no suppression matches; every other sanitizer check stays on.
