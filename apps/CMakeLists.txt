@@ -23,6 +23,7 @@ add_executable(retrace_cli
   retrace/inspect_command.cc
   retrace/bench_repeat.cc
   retrace/sim_command.cc
+  retrace/sim_vehicle_command.cc
   retrace/sim_report.cc)
 set_target_properties(retrace_cli PROPERTIES OUTPUT_NAME retrace)
 if(TARGET retrace_ros_bag)
@@ -30,7 +31,7 @@ if(TARGET retrace_ros_bag)
   target_compile_definitions(retrace_cli PRIVATE RETRACE_HAVE_ROS_BAG)
 endif()
 target_include_directories(retrace_cli PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(retrace_cli PRIVATE retrace::fly retrace::mavlink retrace::sim retrace::navigator retrace::heading retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching
+target_link_libraries(retrace_cli PRIVATE retrace::fly retrace::sim_vehicle retrace::mavlink retrace::sim retrace::navigator retrace::heading retrace::repeat retrace::route retrace::control retrace::localization retrace::features retrace::matching
   CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt
   opencv_imgcodecs opencv_imgproc opencv_features2d opencv_videoio retrace_build_settings)
 install(TARGETS retrace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
@@ -63,6 +64,15 @@ if(RETRACE_BUILD_TESTS)
       $<TARGET_FILE:scripted_autopilot> ${CMAKE_CURRENT_BINARY_DIR}/cli_fly_test)
   set_tests_properties(cli_fly_dry_run PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "SKIP:")
   # Named Sim*: CI's sanitizer pass runs the simulator's tests apart (llvmpipe).
+  # Real time, two processes: run alone in the Release pass (the
+  # sanitizers' slowdown is not a vehicle's; scripts/retrace.sh).
+  foreach(mode nominal faults)
+    add_test(NAME live.SimVehicle.${mode}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_sim_vehicle_test.sh $<TARGET_FILE:retrace_cli> ${mode}
+        ${CMAKE_CURRENT_BINARY_DIR}/cli_sim_vehicle_test_${mode})
+    set_tests_properties(live.SimVehicle.${mode} PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "SKIP:")
+  endforeach()
+
   add_test(NAME SimBatch.TwoSeedsInParallelBothComplete
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_sim_batch_test.sh $<TARGET_FILE:retrace_cli>
       ${CMAKE_CURRENT_BINARY_DIR}/cli_sim_batch_test)

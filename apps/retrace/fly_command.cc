@@ -66,6 +66,16 @@ void PrintStatus(const LiveFlightArgs& args, const FlightTick& tick, const Frame
                            camera.dropped);
 }
 
+// A gate reason without its figures ("no camera frame for 0.52 s" and
+// "... 0.61 s" are one reason).
+std::string ReasonKind(const std::string& reason) {
+  std::string kind;
+  for (char c : reason) {
+    if ((c < '0' || c > '9') && c != '.') kind += c;
+  }
+  return kind;
+}
+
 }  // namespace
 
 Status OpenLiveFlight(const LiveFlightArgs& args, std::unique_ptr<mavlink::VehicleLink>* link, CameraSource* camera) {
@@ -92,6 +102,8 @@ LiveFlightResult RunLiveFlight(const LiveFlightArgs& args, Navigator* navigator,
   const double start = SteadySeconds();
   double next_status = start;
   FrameResult last;
+  mavlink::GateAction last_action = mavlink::GateAction::kSilent;
+  std::string last_reason_kind;
   while (flight.end() == FlightEnd::kRunning) {
     if (g_stop_requested.exchange(false)) flight.RequestStop();
     if (args.max_seconds > 0 && SteadySeconds() - start > args.max_seconds) flight.RequestStop();
@@ -110,6 +122,14 @@ LiveFlightResult RunLiveFlight(const LiveFlightArgs& args, Navigator* navigator,
       result.keyframes = last.keyframes;
     }
     result.setpoints += tick.sent ? 1 : 0;
+    // Each change between commanding, hovering and silence is said at once
+    // (the status line comes only once a second).
+    if (tick.gate.action != last_action || ReasonKind(tick.gate.reason) != last_reason_kind) {
+      last_action = tick.gate.action;
+      last_reason_kind = ReasonKind(tick.gate.reason);
+      std::cerr << fmt::format("{} {:6.1f} s: {}\n", args.verb, SteadySeconds() - start,
+                               tick.gate.reason.empty() ? "commanding" : tick.gate.reason);
+    }
     if (SteadySeconds() >= next_status) {
       PrintStatus(args, tick, last, SteadySeconds() - start, camera->counters(), route ? route->segments : 0);
       next_status += 1.0;
@@ -128,9 +148,13 @@ LiveFlightResult RunLiveFlight(const LiveFlightArgs& args, Navigator* navigator,
 namespace {
 
 int RunFly(const LiveFlightArgs& args) {
-  Navigator navigator;
-  Status status = args.start_segment >= 0 ? navigator.StartRepeat(args.route, args.start_segment)
-                                          : navigator.StartRepeat(args.route);
+  NavigatorOptions options;
+  options.repeat.speed.cruise_speed_mps = args.cruise_speed_mps;
+  Navigator navigator(options);
+  Status status = navigator.Check();
+  if (!status.ok()) return Fail(status);
+  status = args.start_segment >= 0 ? navigator.StartRepeat(args.route, args.start_segment)
+                                   : navigator.StartRepeat(args.route);
   if (!status.ok()) return Fail(status);
   std::unique_ptr<mavlink::VehicleLink> link;
   CameraSource camera;
@@ -202,6 +226,9 @@ void AddFlyCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--max-seconds", args->max_seconds, "Stop (hover, then end) after this long; 0 = no limit")
       ->check(NonNegative())
+      ->capture_default_str();
+  cmd->add_option("--cruise-speed", args->cruise_speed_mps, "Forward speed where the route is well matched (m/s)")
+      ->check(FiniteIn(0.1, 10))
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print one JSON object at the end");
   cmd->callback([args, exit_code] { *exit_code = RunFly(*args); });

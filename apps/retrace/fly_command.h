@@ -14,6 +14,7 @@
 #include "retrace/fly/flight.h"
 #include "retrace/mavlink/vehicle_link.h"
 #include "retrace/navigator/navigator.h"
+#include "retrace/repeat/speed_policy.h"
 
 namespace retrace::cli {
 
@@ -28,6 +29,7 @@ struct LiveFlightArgs {
   bool arm = false;
   double hover_after_stop_s = 1.0;
   double max_seconds = 0;
+  double cruise_speed_mps = SpeedPolicyOptions{}.cruise_speed_mps;
   bool json = false;
 };
 

@@ -1,4 +1,4 @@
-// `retrace sim teach | repeat | demo | batch`: the closed-loop simulator.
+// `retrace sim teach | repeat | demo | vehicle | batch`: the closed-loop simulator.
 // The navigator is the same RepeatEngine a real flight uses, fed rendered
 // frames and noisy sensors; ground truth only scores it.
 #include <algorithm>
@@ -18,6 +18,7 @@
 #include "apps/retrace/cli_validators.h"
 #include "apps/retrace/sim_command.h"
 #include "apps/retrace/sim_report.h"
+#include "apps/retrace/sim_vehicle_command.h"
 #include "retrace/sim/simulation.h"
 
 namespace retrace::cli {
@@ -34,6 +35,7 @@ struct SimArgs {
   std::string scenarios = "all";
   double min_match_fraction = 0.13;  // about 55 keyframes on the default route, as the paper's
   double eta1 = FunnelLaneOptions{}.eta1;
+  double cruise_speed_mps = 1.0;  // the teach pilot's speed
   bool heading_cue = true;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   int camera_width = sim::CameraOptions{}.width;
@@ -50,6 +52,7 @@ struct SimArgs {
 std::vector<std::string> CommonArguments(const SimArgs& args) {
   std::vector<std::string> out = {"--min-match-fraction", fmt::format("{}", args.min_match_fraction),
                                   "--eta1", fmt::format("{}", args.eta1),
+                                  "--cruise-speed", fmt::format("{}", args.cruise_speed_mps),
                                   "--cue-check-below-matches", std::to_string(args.cue_check_below_matches),
                                   "--camera-width", std::to_string(args.camera_width),
                                   "--camera-height", std::to_string(args.camera_height),
@@ -60,7 +63,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
 }
 
 Status Options(const SimArgs& args, sim::SimOptions* options) {
-  options->navigator.repeat.speed.cruise_speed_mps = 1.0;
+  options->navigator.repeat.speed.cruise_speed_mps = args.cruise_speed_mps;
   options->navigator.teach.min_match_fraction = args.min_match_fraction;
   options->navigator.repeat.control.eta1 = args.eta1;
   options->navigator.repeat.heading.enabled = args.heading_cue;
@@ -295,6 +298,10 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_option("--eta1", args->eta1, "Repeat: trust in vision against the magnetometer (Eq. 14)")
       ->check(FiniteIn(0, 1))
       ->capture_default_str();
+  cmd->add_option("--cruise-speed", args->cruise_speed_mps,
+                  "Repeat: forward speed where well matched (m/s; default the teach pilot's)")
+      ->check(FiniteIn(0.1, 10))
+      ->capture_default_str();
   cmd->add_flag("!--no-heading-cue", args->heading_cue,
                 "Repeat: steer by features and sensors alone, never by the whole-image heading cue (the "
                 "teach still stores it)");
@@ -362,6 +369,21 @@ void AddSimCommand(CLI::App& app, int* exit_code) {
     if (status.ok()) status = Teach(options, args->out, RoutePath(*args), &taught);
     if (status.ok()) status = Repeat(options, args->out, RoutePath(*args), taught, sim::Scenario::kNominal, &run);
     *exit_code = status.ok() ? PrintRepeat(*args, run) : Fail(status);
+  });
+
+  CLI::App* vehicle = sim->add_subcommand(
+      "vehicle", "Teach, then be a PX4-like MAVLink vehicle with an H.264/RTP camera for `retrace fly` to repeat");
+  CommonOptions(vehicle, args.get());
+  vehicle->add_option("--route", args->route, "Route file (default OUT/route.db)");
+  auto vehicle_args = std::make_shared<SimVehicleArgs>();
+  AddSimVehicleOptions(vehicle, vehicle_args.get());
+  vehicle->callback([args, vehicle_args, exit_code, load] {
+    sim::SimOptions options;
+    std::vector<sim::Sample> taught;
+    Status status = load(&options);
+    if (status.ok()) status = Teach(options, args->out, RoutePath(*args), &taught);
+    *exit_code = status.ok() ? RunSimVehicle(*vehicle_args, options, args->out, RoutePath(*args), taught, args->json)
+                             : Fail(status);
   });
 
   CLI::App* batch = sim->add_subcommand(
