@@ -196,10 +196,24 @@ void FlySeed(const SimArgs& args, sim::SimOptions options, std::uint64_t seed,
 // A row for a flight a child process never reported (it crashed, or could
 // not start): a failure with the reason, so nothing is silently missing.
 nlohmann::json MissingRow(std::uint64_t seed, sim::Scenario scenario, const std::string& why) {
-  return {{"seed", seed}, {"scenario", sim::ScenarioName(scenario)}, {"completed", false}, {"error", why},
-          {"verdict", why}, {"false_finish", false}, {"end_error_m", 0.0}, {"cross_track_mean_m", 0.0},
-          {"cross_track_max_m", 0.0}, {"altitude_rms_m", 0.0}, {"yaw_rms_deg", 0.0}, {"recovery_s", 0.0},
-          {"fps", 0.0}};
+  // Every key a flown row has (RepeatMetrics), so reports and tables read
+  // both alike; the figures stay at their zero.
+  nlohmann::json row = RepeatMetrics(sim::RepeatRun{});
+  row["seed"] = seed;
+  row["scenario"] = sim::ScenarioName(scenario);
+  row["completed"] = false;
+  row["error"] = why;
+  row["verdict"] = why;
+  row["fps"] = 0.0;
+  return row;
+}
+
+// A child's row as the report reads it: the keys it indexes with their
+// types. Anything else (a stray line, a child of another version) is not
+// taken for a flight.
+bool IsFlightRow(const nlohmann::json& row) {
+  return row.is_object() && row.contains("scenario") && row["scenario"].is_string() && row.contains("completed") &&
+         row["completed"].is_boolean() && row.contains("seed") && row["seed"].is_number_unsigned();
 }
 
 // The seeds in parallel, one child process (`sim batch --seeds S --jsonl`)
@@ -220,7 +234,7 @@ void FlySeedsInParallel(const SimArgs& args, const std::vector<std::uint64_t>& s
   std::vector<std::set<std::string>> reported(seeds.size());
   const std::vector<ChildOutcome> outcomes = RunChildJobs(jobs, args.jobs, [&](std::size_t job, const std::string& line) {
     nlohmann::json row = nlohmann::json::parse(line, nullptr, false);
-    if (row.is_discarded() || !row.is_object() || !row.contains("scenario")) return;  // not a row
+    if (row.is_discarded() || !IsFlightRow(row)) return;  // not a row: the flight is reported missing
     reported[job].insert(row["scenario"].get<std::string>());
     emit(row);
   });

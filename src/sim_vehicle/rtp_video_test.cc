@@ -27,6 +27,21 @@ cv::Mat Pattern(int width, int height) {
   return pattern;
 }
 
+// 320x240 at 20 Hz on a free loopback port, a key frame every 0.5 s.
+RtpVideoOptions SmallStream() {
+  RtpVideoOptions options;
+  options.port = testing::FreeLoopbackUdpPort();
+  options.width = 320;
+  options.height = 240;
+  options.key_frame_interval_s = 0.5;
+  return options;
+}
+
+// An FFmpeg built without libx264 cannot send H.264: nothing to test.
+bool NoX264(const Status& opened) {
+  return !opened.ok() && opened.message().find("libx264") != std::string::npos;
+}
+
 TEST(RtpVideo, OptionsAreChecked) {
   RtpVideoOptions options;
   EXPECT_TRUE(options.Check().ok());
@@ -46,15 +61,10 @@ TEST(RtpVideo, OptionsAreChecked) {
 // `retrace fly --camera FILE.sdp` uses: pictures arrive, the size is kept,
 // and what arrives is what was sent (H.264 is lossy: PSNR, not equality).
 TEST(RtpVideo, RetraceFlyReceivesWhatTheSimulatedCameraSends) {
-  RtpVideoOptions options;
-  options.port = testing::FreeLoopbackUdpPort();
-  options.width = 320;
-  options.height = 240;
-  options.frame_rate_hz = 20;
-  options.key_frame_interval_s = 0.5;
+  const RtpVideoOptions options = SmallStream();
   RtpVideoSender sender;
   const Status opened = sender.Open(options);
-  if (!opened.ok() && opened.message().find("libx264") != std::string::npos) GTEST_SKIP() << opened.message();
+  if (NoX264(opened)) GTEST_SKIP() << opened.message();
   ASSERT_TRUE(opened.ok()) << opened.message();
   EXPECT_NE(sender.sdp().find("H264/90000"), std::string::npos) << sender.sdp();
   const fs::path sdp = fs::temp_directory_path() / ("retrace_rtp_test_" + std::to_string(getpid()) + ".sdp");
@@ -99,14 +109,10 @@ TEST(RtpVideo, RetraceFlyReceivesWhatTheSimulatedCameraSends) {
 // A video link that drops out for 1.5 s (longer than the camera's read
 // timeout) and comes back: frames flow again, and the stall is counted.
 TEST(RtpVideo, AStreamThatStallsComesBack) {
-  RtpVideoOptions options;
-  options.port = testing::FreeLoopbackUdpPort();
-  options.width = 320;
-  options.height = 240;
-  options.key_frame_interval_s = 0.5;
+  const RtpVideoOptions options = SmallStream();
   RtpVideoSender sender;
   const Status opened = sender.Open(options);
-  if (!opened.ok() && opened.message().find("libx264") != std::string::npos) GTEST_SKIP() << opened.message();
+  if (NoX264(opened)) GTEST_SKIP() << opened.message();
   ASSERT_TRUE(opened.ok()) << opened.message();
   const fs::path sdp = fs::temp_directory_path() / ("retrace_rtp_stall_" + std::to_string(getpid()) + ".sdp");
   ASSERT_TRUE(sender.WriteSdp(sdp.string()).ok());
