@@ -6,16 +6,21 @@
 #            the route's end, and the vehicle's ground truth says it stopped
 #            within the in-process simulator's 1 m of the taught end, in the
 #            3 m corridor; when fly lets go, the vehicle's failsafe holds.
-#   faults:  the plug pulled mid-route - video cut, then the vehicle's
-#            MAVLink cut, then the pilot flips to POSCTL: fly hovers (zero
-#            set-points, said on stderr) through the first two, and goes
-#            silent for good after the third.
+#   faults:  the vehicle starts on the ground, disarmed: fly --takeoff arms
+#            it and takes off before asking for OFFBOARD. Then the plug is
+#            pulled mid-route - video cut, then the vehicle's MAVLink cut,
+#            then the pilot flips to POSCTL: fly hovers (zero set-points,
+#            said on stderr) through the first two, and goes silent for
+#            good after the third.
 set -euo pipefail
 retrace="$1" mode="$2" work="$3"
 rm -rf "$work" && mkdir -p "$work"
 echo '{"route": [[0, -40, 2.0], [3, -28, 2.2], [0, -16, 2.5]]}' > "$work/world.json"
-faults=()
-[ "$mode" = faults ] && faults=(--cut-video 4,1.5 --cut-link 9,2.5 --pilot-switch 15)
+faults=() takeoff=()
+if [ "$mode" = faults ]; then
+  faults=(--on-ground --cut-video 4,1.5 --cut-link 9,2.5 --pilot-switch 15)
+  takeoff=(--takeoff 2)
+fi
 port=$(( 20000 + RANDOM % 20000 ))
 set +e
 timeout 300 "$retrace" sim vehicle --world "$work/world.json" --out "$work/out" --mavlink "udpout://127.0.0.1:$port" \
@@ -30,7 +35,7 @@ fi
 if grep -q "cannot make an EGL\|no EGL" "$work/vehicle.err"; then echo "SKIP: no EGL"; exit 0; fi
 set +e
 timeout 200 "$retrace" fly --route "$work/out/route.db" --camera "$work/out/camera.sdp" \
-  --mavlink "udpin://127.0.0.1:$port" --set-mode --start-segment 0 --cruise-speed 1 --out "$work/fly" \
+  --mavlink "udpin://127.0.0.1:$port" --set-mode --start-segment 0 --cruise-speed 1 "${takeoff[@]}" --out "$work/fly" \
   --max-seconds 120 --json > "$work/fly.json" 2> "$work/fly.err"
 fly_rc=$?
 wait "$vehicle_pid"
@@ -59,6 +64,10 @@ if [ "$mode" = nominal ]; then
 fi
 
 # faults
+grep -q '"armed by the companion"' "$work/vehicle.json" || fail "fly --takeoff did not arm the vehicle"
+grep -q '"POSCTL -> AUTO.TAKEOFF' "$work/vehicle.json" || fail "fly --takeoff did not take off"
+grep -q '"AUTO.TAKEOFF -> AUTO.LOITER: take-off altitude reached' "$work/vehicle.json" || fail "the take-off did not end"
+grep -q '"AUTO.LOITER -> OFFBOARD' "$work/vehicle.json" || fail "no OFFBOARD after the take-off"
 [ "$(json "$work/fly.json" end)" = "pilot took over" ] || fail "fly did not end on the pilot's takeover"
 grep -q "fly .* s: no camera frame for .*: hovering" "$work/fly.err" || fail "fly did not say it hovers without video"
 grep -q "fly .* s: the autopilot's heartbeat stopped (link lost)" "$work/fly.err" || fail "fly did not say the link is lost"

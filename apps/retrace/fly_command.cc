@@ -94,6 +94,7 @@ LiveFlightResult RunLiveFlight(const LiveFlightArgs& args, Navigator* navigator,
   FlightOptions options;
   options.set_mode = args.set_mode;
   options.arm = args.arm;
+  options.takeoff_height_m = args.takeoff_height_m;
   options.hover_after_stop_s = navigator->mode() == NavigatorMode::kRepeating ? args.hover_after_stop_s : 0;
   Flight flight(navigator, link, camera, options);
   const auto route = navigator->repeat_route();
@@ -220,6 +221,10 @@ void AddFlyCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("--set-mode", args->set_mode,
                 "Ask the autopilot for OFFBOARD (PX4) or GUIDED (ArduPilot) once armed; otherwise the pilot switches");
   cmd->add_flag("--arm", args->arm, "Ask the autopilot to arm; otherwise the pilot arms");
+  cmd->add_option("--takeoff", args->takeoff_height_m,
+                  "Arm and take off to this height above home (m) before asking for control (PX4); otherwise the "
+                  "pilot takes off")
+      ->check(FiniteIn(0.5, 100));
   cmd->add_option("--hover-after-stop", args->hover_after_stop_s,
                   "Seconds of hover after Ctrl-C or the route's end, before retrace stops sending")
       ->check(FiniteIn(0, 60))

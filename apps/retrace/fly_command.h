@@ -27,6 +27,7 @@ struct LiveFlightArgs {
   int start_segment = -1;
   bool set_mode = false;
   bool arm = false;
+  double takeoff_height_m = 0;  // 0: the pilot takes off
   double hover_after_stop_s = 1.0;
   double max_seconds = 0;
   double cruise_speed_mps = SpeedPolicyOptions{}.cruise_speed_mps;

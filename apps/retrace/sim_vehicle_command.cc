@@ -51,6 +51,7 @@ Status VehicleOptions(const SimVehicleArgs& args, const sim::SimOptions& sim, co
   options->max_seconds = args.max_seconds;
   options->wait_for_offboard_s = args.wait_for_offboard_s;
   options->faults.pilot_mode_switch_at_s = args.pilot_switch_at_s;
+  options->start_on_ground = args.on_ground;
   mavlink::TransportSpec spec;
   Status status = mavlink::ParseTransportUrl(args.mavlink, &spec);
   if (status.ok()) status = ParseVideo(args.video, &options->video);
@@ -101,6 +102,8 @@ void AddSimVehicleOptions(CLI::App* command, SimVehicleArgs* args) {
       ->expected(2);
   command->add_option("--pilot-switch", args->pilot_switch_at_s, "Fault: the pilot flips to POSCTL AT seconds in")
       ->check(FiniteIn(0, 86400));
+  command->add_flag("--on-ground", args->on_ground,
+                    "Start disarmed on the ground below the route's start (for fly --takeoff), not hovering at it");
 }
 
 int RunSimVehicle(const SimVehicleArgs& args, const sim::SimOptions& options, const std::string& out,
@@ -109,9 +112,11 @@ int RunSimVehicle(const SimVehicleArgs& args, const sim::SimOptions& options, co
   Status status = VehicleOptions(args, options, out, &vehicle);
   if (!status.ok()) return Fail(status);
   std::cerr << fmt::format(
-      "sim vehicle: a PX4-like quadrotor at the route's start (armed, POSCTL) on {}; camera H.264/RTP to {}:{}, "
-      "SDP {}\nfly it: retrace fly --route {} --camera {} --mavlink udpin://:PORT --set-mode\n",
-      vehicle.mavlink_url, vehicle.video.host, vehicle.video.port, vehicle.sdp_path, route, vehicle.sdp_path);
+      "sim vehicle: a PX4-like quadrotor {} on {}; camera H.264/RTP to {}:{}, SDP {}\nfly it: retrace fly --route {} "
+      "--camera {} --mavlink udpin://:PORT --set-mode{}\n",
+      args.on_ground ? "on the ground below the route's start (disarmed)" : "at the route's start (armed, POSCTL)",
+      vehicle.mavlink_url, vehicle.video.host, vehicle.video.port, vehicle.sdp_path, route, vehicle.sdp_path,
+      args.on_ground ? " --takeoff 2" : "");
   g_vehicle_stop = false;
   const auto previous_int = std::signal(SIGINT, StopVehicle);
   const auto previous_term = std::signal(SIGTERM, StopVehicle);

@@ -22,6 +22,7 @@ struct SimVehicleArgs {
   double wait_for_offboard_s = 60;
   std::vector<double> video_cut, link_cut;  // AT,FOR (seconds into OFFBOARD)
   double pilot_switch_at_s = -1;
+  bool on_ground = false;  // disarmed below the start, for fly --takeoff
 };
 
 void AddSimVehicleOptions(CLI::App* command, SimVehicleArgs* args);

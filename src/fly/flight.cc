@@ -38,6 +38,12 @@ Status FlightOptions::Check() const {
   if (!(hover_after_stop_s >= 0 && hover_after_stop_s <= 60)) {
     return Status::InvalidArgument("flight: hover_after_stop_s must be in [0, 60]");
   }
+  if (!(takeoff_height_m == 0 || (takeoff_height_m >= 0.5 && takeoff_height_m <= 100))) {
+    return Status::InvalidArgument("flight: takeoff_height_m must be 0 (none) or 0.5 to 100 m");
+  }
+  if (!(takeoff_tolerance_m > 0 && takeoff_tolerance_m < 5)) {
+    return Status::InvalidArgument("flight: takeoff_tolerance_m must be in (0, 5) m");
+  }
   if (!(min_setpoint_rate_hz >= 2 && min_setpoint_rate_hz <= 1000)) {
     return Status::InvalidArgument("flight: min_setpoint_rate_hz must be in [2, 1000]");
   }
@@ -79,11 +85,36 @@ void Flight::FeedTelemetry(const VehicleState& vehicle, double now_s) {
   if (vehicle.height_m) navigator_->OnAltitude(*vehicle.height_m, now_s);
 }
 
+bool Flight::TakeOff(const VehicleState& vehicle, double now_s) {
+  if (options_.takeoff_height_m <= 0 || airborne_) return false;
+  if (vehicle.flavor == mavlink::AutopilotFlavor::kArduPilot) {
+    // ArduCopter takes off only in GUIDED, where the gate would already
+    // be commanding: not done yet (docs/mavlink.md).
+    Finish(FlightEnd::kStopped, "--takeoff is implemented for PX4 only; take off by hand on ArduPilot", now_s);
+    return true;
+  }
+  if (!vehicle.armed || !vehicle.height_m) return true;  // arming is asked for above
+  if (*vehicle.height_m >= options_.takeoff_height_m - options_.takeoff_tolerance_m) {
+    airborne_ = true;  // also when it was in the air already
+    return false;
+  }
+  if (!asked_takeoff_) {
+    asked_takeoff_ = true;
+    (void)link_->RequestTakeoff(options_.takeoff_height_m, now_s);
+  }
+  return true;
+}
+
 void Flight::AskForControl(const VehicleState& vehicle, double now_s) {
   if (!vehicle.connected || navigator_->mode() != NavigatorMode::kRepeating) return;
-  if (options_.arm && !asked_arm_ && !vehicle.armed) {
+  // A take-off needs the motors: --takeoff arms as --arm does.
+  if ((options_.arm || options_.takeoff_height_m > 0) && !asked_arm_ && !vehicle.armed) {
     asked_arm_ = true;
     (void)link_->RequestArm(now_s);  // the autopilot's answer shows in its next heartbeat
+  }
+  if (TakeOff(vehicle, now_s)) {
+    armed_waiting_since_s_ = -1;
+    return;
   }
   if (!vehicle.armed || vehicle.in_control_mode) {
     armed_waiting_since_s_ = -1;
@@ -104,9 +135,13 @@ void Flight::TakeFrame(std::chrono::milliseconds frame_wait, FlightTick* tick) {
     return;
   }
   if (!status.ok()) return;  // no frame this turn
+  last_frame_s_ = frame.stamp_s;
+  // What the camera sees on the ground and climbing is no part of the
+  // route (and would be taken for it by a global localization): the
+  // navigator starts on the first frame at take-off height.
+  if (options_.takeoff_height_m > 0 && !airborne_) return;
   tick->frame = true;
   tick->frame_number = frame.number;
-  last_frame_s_ = frame.stamp_s;
   tick->result = navigator_->OnFrame(frame.image, frame.stamp_s);
   const FrameResult& result = tick->result;
   if (result.mode != NavigatorMode::kRepeating) return;

@@ -58,7 +58,8 @@ Status VehicleLink::SendVelocity(const VelocityCommand& command, double now_s) {
   return status;
 }
 
-Status VehicleLink::SendCommandLong(std::uint16_t command, float param1, float param2, float param3, double now_s) {
+Status VehicleLink::SendCommandLong(std::uint16_t command, float param1, float param2, float param3, double now_s,
+                                    float param7) {
   const VehicleState state = telemetry_.State(now_s);
   if (state.target_sysid == 0) return Status::FailedPrecondition("no autopilot heard yet: no one to command");
   CommandLong message;
@@ -68,6 +69,7 @@ Status VehicleLink::SendCommandLong(std::uint16_t command, float param1, float p
   message.param1 = param1;
   message.param2 = param2;
   message.param3 = param3;
+  message.param7 = param7;
   return SendFrame(Encode(message, NextHeader()));
 }
 
@@ -82,5 +84,15 @@ Status VehicleLink::RequestControlMode(double now_s) {
 }
 
 Status VehicleLink::RequestArm(double now_s) { return SendCommandLong(kCmdComponentArmDisarm, 1, 0, 0, now_s); }
+
+Status VehicleLink::RequestTakeoff(double height_m, double now_s) {
+  if (!(height_m > 0 && height_m < 1000)) return Status::InvalidArgument("take-off height must be in (0, 1000) m");
+  const VehicleState state = telemetry_.State(now_s);
+  // MAV_CMD_NAV_TAKEOFF's param7 (common.xml): ArduCopter reads it
+  // relative to home; PX4 as an altitude above mean sea level.
+  double param7 = height_m;
+  if (state.flavor == AutopilotFlavor::kPx4) param7 = state.home_amsl_m ? *state.home_amsl_m + height_m : NAN;
+  return SendCommandLong(kCmdNavTakeoff, 0, 0, 0, now_s, static_cast<float>(param7));
+}
 
 }  // namespace retrace::mavlink

@@ -242,6 +242,26 @@ TEST(VehicleLink, SpeaksToAnAutopilotOverUdp) {
   EXPECT_FLOAT_EQ(command.param1, 1);
   EXPECT_FLOAT_EQ(command.param2, 6) << "PX4's OFFBOARD main mode";
   EXPECT_EQ(link.SendVelocity({std::nan(""), 0, 0, 0}, 0.3).code(), StatusCode::kInvalidArgument);
+
+  // PX4's take-off altitude is above mean sea level: home's (alt -
+  // relative_alt of GLOBAL_POSITION_INT) plus the height; NaN before home
+  // is known (PX4 then uses its MIS_TAKEOFF_ALT).
+  ASSERT_TRUE(link.RequestTakeoff(2.0, 0.3).ok());
+  GlobalPositionInt global;
+  global.alt = 105000;
+  global.relative_alt = 5000;
+  const auto bytes = Encode(global, {2, 1, 1});
+  ASSERT_TRUE(autopilot->Send(bytes.data(), bytes.size()).ok());
+  for (int i = 0; i < 20 && !link.State(0.4).home_amsl_m; ++i) ASSERT_TRUE(link.Poll(0.4, milliseconds(50)).ok());
+  ASSERT_TRUE(link.RequestTakeoff(2.0, 0.4).ok());
+  EXPECT_EQ(link.RequestTakeoff(NAN, 0.4).code(), StatusCode::kInvalidArgument);
+  frames = Received(*autopilot, &parser, 2);
+  ASSERT_EQ(frames.size(), 2u);
+  ASSERT_TRUE(Decode(frames[0], &command));
+  EXPECT_EQ(command.command, kCmdNavTakeoff);
+  EXPECT_TRUE(std::isnan(command.param7));
+  ASSERT_TRUE(Decode(frames[1], &command));
+  EXPECT_FLOAT_EQ(command.param7, 102.0f) << "home at 100 m AMSL, 2 m above it";
 }
 
 }  // namespace

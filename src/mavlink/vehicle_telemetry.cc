@@ -125,7 +125,12 @@ void VehicleTelemetry::OnFrame(const Frame& frame, double now_s) {
   DistanceSensor range;
   Altitude altitude;
   LocalPositionNed local;
-  if (Decode(frame, &attitude)) {
+  GlobalPositionInt global;
+  if (Decode(frame, &global)) {
+    // In double: a forged pair near the int32 limits must not overflow.
+    const double home = (static_cast<double>(global.alt) - static_cast<double>(global.relative_alt)) / 1000.0;
+    if (Plausible(home)) heard_.home_amsl_m = home;
+  } else if (Decode(frame, &attitude)) {
     if (std::isfinite(attitude.yaw)) heading_ = {WrapDegrees360(attitude.yaw * 180.0 / M_PI), now_s};
   } else if (Decode(frame, &range)) {
     const double height = range.current_distance / 100.0;

@@ -46,10 +46,29 @@ class FaultWatch {
   FaultReport report_;
 };
 
+// The ground below the route's start is home; the vehicle starts there,
+// disarmed, or armed and hovering at the start.
+sim::Vec3 StartPosition(const LiveVehicleOptions& options, const std::vector<sim::Sample>& taught,
+                        const sim::World& world) {
+  sim::Vec3 start = taught.front().position;
+  if (options.start_on_ground) start.z = world.TerrainHeight(start.x, start.y);
+  return start;
+}
+
+Px4ModelOptions Px4Options(const LiveVehicleOptions& options, const std::vector<sim::Sample>& taught) {
+  Px4ModelOptions px4 = options.px4;
+  px4.start_armed = !options.start_on_ground;
+  if (!taught.empty()) {
+    const sim::World world(options.sim.world);
+    px4.home_amsl_m = world.TerrainHeight(taught.front().position.x, taught.front().position.y);
+  }
+  return px4;
+}
+
 class LiveVehicle {
  public:
   LiveVehicle(const LiveVehicleOptions& options, const std::vector<sim::Sample>& taught)
-      : options_(options), taught_(taught), model_(options.px4), parser_(mavlink::FindMessage) {}
+      : options_(options), taught_(taught), model_(Px4Options(options, taught)), parser_(mavlink::FindMessage) {}
   Status Init();
   LiveVehicleRun Run(const std::atomic<bool>* stop);
 
@@ -93,7 +112,7 @@ Status LiveVehicle::Init() {
   if (!status.ok()) return status;
   vehicle_ = std::make_unique<sim::Quadrotor>(world_.get(), options_.sim.vehicle);
   sim::QuadrotorState start;
-  start.position = taught_.front().position;
+  start.position = StartPosition(options_, taught_, *world_);
   start.heading_deg = taught_.front().heading_deg;
   vehicle_->Reset(start);
   sensors_ = sim::Sensors(options_.sim.sensors);
@@ -152,7 +171,7 @@ Status LiveVehicle::Tick(double t, double dt) {
   // flights' navigator does, so both fly to the same heights (the valley
   // floor's undulation of +-0.3 m is not in it; docs/simulator.md).
   std::vector<std::uint8_t> out;
-  model_.Tick(t, {heading, s.yaw_rate_dps, height}, &out);
+  model_.Tick(t, {heading, s.yaw_rate_dps, height, height}, &out);
   if (!Within(since, f.link_cut_at_s, f.link_cut_for_s)) {
     (void)transport_->Send(out.data(), out.size());  // a udpin link fails until the companion speaks
   }

@@ -12,7 +12,7 @@ namespace {
 using namespace mavlink;
 
 // px4_custom_mode.h: main mode in bits 16-23, sub-mode in bits 24-31.
-constexpr std::uint32_t kMainPosition = 3, kMainAuto = 4, kMainOffboard = 6, kAutoSubLoiter = 3;
+constexpr std::uint32_t kMainPosition = 3, kMainAuto = 4, kMainOffboard = 6, kAutoSubTakeoff = 2, kAutoSubLoiter = 3;
 constexpr std::uint8_t kMavTypeQuadrotor = 2, kMavAutopilotPx4 = 12, kMavStateStandby = 3;
 constexpr std::uint8_t kResultAccepted = 0, kResultTemporarilyRejected = 1, kResultDenied = 2,
                        kResultUnsupported = 3;
@@ -29,6 +29,7 @@ const char* Px4ModeName(Px4Mode mode) {
     case Px4Mode::kPosition: return "POSCTL";
     case Px4Mode::kOffboard: return "OFFBOARD";
     case Px4Mode::kHold: return "AUTO.LOITER";
+    case Px4Mode::kTakeoff: return "AUTO.TAKEOFF";
   }
   return "?";
 }
@@ -38,15 +39,18 @@ std::uint32_t Px4CustomMode(Px4Mode mode) {
     case Px4Mode::kPosition: return kMainPosition << 16;
     case Px4Mode::kOffboard: return kMainOffboard << 16;
     case Px4Mode::kHold: return (kMainAuto << 16) | (kAutoSubLoiter << 24);
+    case Px4Mode::kTakeoff: return (kMainAuto << 16) | (kAutoSubTakeoff << 24);
   }
   return 0;
 }
 
 Status Px4ModelOptions::Check() const {
   for (double v : {offboard_loss_timeout_s, stream_min_rate_hz, stream_min_duration_s, heartbeat_period_s,
-                   max_horizontal_mps, max_vertical_mps, max_yaw_rate_dps}) {
+                   max_horizontal_mps, max_vertical_mps, max_yaw_rate_dps, takeoff_climb_mps,
+                   default_takeoff_height_m}) {
     if (!(v > 0 && v < 1e4)) return Status::InvalidArgument("simulated PX4: timeouts, rates and limits must be > 0");
   }
+  if (!std::isfinite(home_amsl_m)) return Status::InvalidArgument("simulated PX4: home_amsl_m must be finite");
   return Status::Ok();
 }
 
@@ -104,7 +108,9 @@ void Px4Model::OnCommand(const Frame& frame, double now_s) {
   CommandLong command;
   if (!Decode(frame, &command) || command.target_system != options_.sysid) return;
   std::uint8_t result = kResultUnsupported;
-  if (command.command == kCmdComponentArmDisarm) {
+  if (command.command == kCmdNavTakeoff) {
+    result = OnTakeoff(command.param7, now_s);
+  } else if (command.command == kCmdComponentArmDisarm) {
     armed_ = command.param1 > 0.5f;
     events_.push_back({now_s, armed_ ? "armed by the companion" : "disarmed by the companion"});
     result = kResultAccepted;
@@ -128,13 +134,32 @@ void Px4Model::OnCommand(const Frame& frame, double now_s) {
   acks_.push_back({command.command, result});
 }
 
+std::uint8_t Px4Model::OnTakeoff(float altitude_amsl_m, double now_s) {
+  if (!armed_) {
+    events_.push_back({now_s, "take-off refused: not armed"});
+    return kResultDenied;
+  }
+  takeoff_target_amsl_m_ = std::isfinite(altitude_amsl_m) ? altitude_amsl_m
+                                                          : options_.home_amsl_m + options_.default_takeoff_height_m;
+  SetMode(Px4Mode::kTakeoff, now_s, "take-off asked by the companion");
+  return kResultAccepted;
+}
+
 void Px4Model::Tick(double now_s, const Px4Readings& readings, std::vector<std::uint8_t>* out) {
   if (start_s_ < 0) start_s_ = now_s;
+  altitude_amsl_m_ = readings.altitude_amsl_m;
+  if (mode_ == Px4Mode::kTakeoff && altitude_amsl_m_ >= takeoff_target_amsl_m_ - 0.05) {
+    SetMode(Px4Mode::kHold, now_s, "take-off altitude reached");
+  }
   if (mode_ == Px4Mode::kOffboard && last_tick_s_ >= 0) offboard_s_ += now_s - last_tick_s_;
   last_tick_s_ = now_s;
   if (mode_ == Px4Mode::kOffboard && (last_setpoint_s_ < 0 || now_s - last_setpoint_s_ > options_.offboard_loss_timeout_s)) {
     SetMode(Px4Mode::kHold, now_s, "failsafe: offboard set-points stopped, holding position");
   }
+  Report(now_s, readings, out);
+}
+
+void Px4Model::Report(double now_s, const Px4Readings& readings, std::vector<std::uint8_t>* out) {
   const auto append = [out](const std::vector<std::uint8_t>& frame) { out->insert(out->end(), frame.begin(), frame.end()); };
   const auto boot_ms = static_cast<std::uint32_t>((now_s - start_s_) * 1000);
   if (now_s - last_heartbeat_s_ >= options_.heartbeat_period_s) {
@@ -167,8 +192,21 @@ void Px4Model::Tick(double now_s, const Px4Readings& readings, std::vector<std::
   range.current_distance = static_cast<std::uint16_t>(std::clamp(std::lround(readings.range_m * 100), 10L, 4000L));
   range.orientation = kOrientationDown;
   append(Encode(range, Header()));
+  GlobalPositionInt global;  // only the altitudes: this vehicle has no GPS fix to give
+  global.time_boot_ms = boot_ms;
+  global.alt = static_cast<std::int32_t>(std::lround(readings.altitude_amsl_m * 1000));
+  global.relative_alt = static_cast<std::int32_t>(std::lround((readings.altitude_amsl_m - options_.home_amsl_m) * 1000));
+  global.hdg = UINT16_MAX;
+  append(Encode(global, Header()));
 }
 
-VelocityCommand Px4Model::Command() const { return mode_ == Px4Mode::kOffboard ? setpoint_ : VelocityCommand{}; }
+VelocityCommand Px4Model::Command() const {
+  if (mode_ == Px4Mode::kOffboard) return setpoint_;
+  VelocityCommand climb;
+  if (mode_ == Px4Mode::kTakeoff) {
+    climb.vertical_mps = std::clamp(takeoff_target_amsl_m_ - altitude_amsl_m_, 0.0, options_.takeoff_climb_mps);
+  }
+  return climb;
+}
 
 }  // namespace retrace::sim_vehicle

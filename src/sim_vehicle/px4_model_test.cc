@@ -138,6 +138,43 @@ TEST(Px4Model, RetraceReadsItsModesHeadingAndHeight) {
   EXPECT_EQ(Px4CustomMode(Px4Mode::kOffboard), 6u << 16);
 }
 
+Frame Command(std::uint16_t id, float param1, float param7 = 0) {
+  CommandLong command;
+  command.target_system = 1;
+  command.command = id;
+  command.param1 = param1;
+  command.param7 = param7;
+  return Parse(Encode(command, {0, 1, 191})).at(0);
+}
+
+// On the ground: a take-off is refused until armed, then climbs at most
+// takeoff_climb_mps to its altitude (above mean sea level) and holds; the
+// home altitude retrace's link reads back is the one it was given.
+TEST(Px4Model, TakesOffOnceArmedAndHoldsAtTheAltitude) {
+  Px4ModelOptions options;
+  options.start_armed = false;
+  options.home_amsl_m = 10;
+  Px4Model model(options);
+  model.OnFrame(Command(kCmdNavTakeoff, 0, 12), 0.0);
+  EXPECT_EQ(model.mode(), Px4Mode::kPosition) << "not armed";
+  model.OnFrame(Command(kCmdComponentArmDisarm, 1), 0.1);
+  EXPECT_TRUE(model.armed());
+  model.OnFrame(Command(kCmdNavTakeoff, 0, 12), 0.2);
+  EXPECT_EQ(model.mode(), Px4Mode::kTakeoff);
+  std::vector<std::uint8_t> out;
+  model.Tick(0.3, {0, 0, 0, 10.0}, &out);
+  EXPECT_DOUBLE_EQ(model.Command().vertical_mps, options.takeoff_climb_mps);
+  model.Tick(1.0, {0, 0, 1.5, 11.5}, &out);
+  EXPECT_NEAR(model.Command().vertical_mps, 0.5, 1e-9) << "slowing for the last half metre";
+  model.Tick(2.0, {0, 0, 2.0, 12.0}, &out);
+  EXPECT_EQ(model.mode(), Px4Mode::kHold);
+  EXPECT_DOUBLE_EQ(model.Command().vertical_mps, 0);
+  VehicleTelemetry telemetry;
+  for (const Frame& frame : Parse(out)) telemetry.OnFrame(frame, 2.0);
+  ASSERT_TRUE(telemetry.State(2.0).home_amsl_m.has_value());
+  EXPECT_NEAR(*telemetry.State(2.0).home_amsl_m, 10, 0.01);
+}
+
 TEST(Px4Model, OptionsAreChecked) {
   Px4ModelOptions options;
   EXPECT_TRUE(options.Check().ok());

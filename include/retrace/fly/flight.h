@@ -21,6 +21,11 @@ struct FlightOptions {
   // and to arm (`--arm`); off, retrace never changes either.
   bool set_mode = false;
   bool arm = false;
+  // `--takeoff H`: arm if need be and take off to H metres above home
+  // before asking for control (0 = the pilot takes off). The height is
+  // reached when the autopilot's height is within takeoff_tolerance_m.
+  double takeoff_height_m = 0;
+  double takeoff_tolerance_m = 0.3;
   // After a stop request (Ctrl-C) or the route's end: hover this long, then
   // stop sending, so the autopilot's own failsafe takes over cleanly.
   double hover_after_stop_s = 1.0;
@@ -66,6 +71,9 @@ class Flight {
   mavlink::GateDecision Decide(const mavlink::VehicleState& vehicle, double now_s);
   void Send(FlightTick* tick);
   void AskForControl(const mavlink::VehicleState& vehicle, double now_s);
+  // The take-off's next step; true while it is not done (the vehicle is not
+  // yet at its height), so control is not asked for.
+  bool TakeOff(const mavlink::VehicleState& vehicle, double now_s);
   void Finish(FlightEnd end, const std::string& reason, double now_s);
 
   Navigator* navigator_;
@@ -76,7 +84,7 @@ class Flight {
   double last_frame_s_ = -1;
   double lost_since_s_ = -1;
   VelocityCommand last_command_;
-  bool asked_mode_ = false, asked_arm_ = false;
+  bool asked_mode_ = false, asked_arm_ = false, asked_takeoff_ = false, airborne_ = false;
   double armed_waiting_since_s_ = -1;  // armed, not yet in the control mode
   // Stopping: hover until then, then end_ is set.
   std::optional<double> hover_until_s_;

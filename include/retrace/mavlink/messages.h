@@ -30,6 +30,7 @@ inline constexpr std::uint8_t kMavStateActive = 4;
 inline constexpr std::uint8_t kModeFlagSafetyArmed = 128;
 inline constexpr std::uint8_t kModeFlagCustomModeEnabled = 1;
 inline constexpr std::uint8_t kFrameBodyNed = 8;
+inline constexpr std::uint16_t kCmdNavTakeoff = 22;
 inline constexpr std::uint16_t kCmdDoSetMode = 176;
 inline constexpr std::uint16_t kCmdComponentArmDisarm = 400;
 // SET_POSITION_TARGET_LOCAL_NED type_mask: velocity and yaw rate only.

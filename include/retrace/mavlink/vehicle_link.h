@@ -64,6 +64,9 @@ struct VehicleState {
   HeightSource height_source = HeightSource::kNone;
   double last_heartbeat_s = -1;
   double last_heard_s = -1;  // any frame from the autopilot
+  // Home's altitude above mean sea level, from GLOBAL_POSITION_INT (alt -
+  // relative_alt): what PX4's take-off altitude is measured from.
+  std::optional<double> home_amsl_m;
 };
 
 // Folds the autopilot's messages into a VehicleState. Pure: no I/O, the
@@ -138,6 +141,11 @@ class VehicleLink {
   // flavor's control mode (DO_SET_MODE), and arming.
   Status RequestControlMode(double now_s);
   Status RequestArm(double now_s);
+  // MAV_CMD_NAV_TAKEOFF to `height_m` above home: ArduCopter takes param7
+  // relative to home; PX4 takes it above mean sea level (home's from
+  // GLOBAL_POSITION_INT), or NaN for its own MIS_TAKEOFF_ALT when home is
+  // not known yet.
+  Status RequestTakeoff(double height_m, double now_s);
   // When the last set-point went out (-1: none), for the rate floor.
   double last_setpoint_s() const { return last_setpoint_s_; }
   const ParserCounters& counters() const { return parser_.counters(); }
@@ -145,7 +153,8 @@ class VehicleLink {
 
  private:
   Status SendFrame(const std::vector<std::uint8_t>& frame);
-  Status SendCommandLong(std::uint16_t command, float param1, float param2, float param3, double now_s);
+  Status SendCommandLong(std::uint16_t command, float param1, float param2, float param3, double now_s,
+                         float param7 = 0);
   FrameHeader NextHeader();
 
   std::unique_ptr<Transport> transport_;

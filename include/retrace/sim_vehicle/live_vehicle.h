@@ -33,7 +33,10 @@ struct LiveVehicleOptions {
   std::string mavlink_url;  // e.g. udpout://127.0.0.1:14540, as PX4 SITL talks to its companion
   RtpVideoOptions video;    // host and port; size and rate come from `sim`
   std::string sdp_path;     // where the stream's SDP is written ("" = not written)
-  Px4ModelOptions px4;
+  Px4ModelOptions px4;  // home_amsl_m and start_armed are set from the start
+  // On the ground below the route's start, disarmed, for `fly --takeoff`;
+  // otherwise hovering at the start, armed, in POSCTL.
+  bool start_on_ground = false;
   // Ends: this long after leaving OFFBOARD (the companion let go, or a
   // failsafe), or with no OFFBOARD at all after wait_for_offboard_s.
   double end_after_offboard_s = 3;
@@ -66,7 +69,8 @@ struct LiveVehicleRun {
 
 // Runs until the flight ends (LiveVehicleOptions) or `*stop` turns true.
 // `taught` is the teach flight's ground truth (SimulateTeach), whose start
-// the vehicle hovers at, armed, in POSCTL, as a pilot would leave it.
+// the vehicle hovers at, armed, in POSCTL, as a pilot would leave it (or
+// stands below, disarmed: start_on_ground).
 LiveVehicleRun RunLiveVehicle(const LiveVehicleOptions& options, const std::vector<sim::Sample>& taught,
                               const std::atomic<bool>* stop);
 

@@ -10,6 +10,8 @@
 //   - in OFFBOARD, set-points stopping for COM_OF_LOSS_T (1 s) is a
 //     failsafe: PX4 switches to Hold (AUTO.LOITER) and hovers;
 //   - in any other mode set-points are ignored and the vehicle holds.
+//   - NAV_TAKEOFF (armed) climbs to its altitude above mean sea level (NaN:
+//     MIS_TAKEOFF_ALT above home) in AUTO.TAKEOFF, then holds.
 // Pure: frames in, frames out, the clock passed in; no sockets, no physics.
 
 #include <cstdint>
@@ -23,13 +25,18 @@
 namespace retrace::sim_vehicle {
 
 // PX4's main modes (px4_custom_mode.h) and the AUTO sub-mode Hold uses.
-enum class Px4Mode { kPosition, kOffboard, kHold };
+enum class Px4Mode { kPosition, kOffboard, kHold, kTakeoff };
 const char* Px4ModeName(Px4Mode mode);
 std::uint32_t Px4CustomMode(Px4Mode mode);  // the HEARTBEAT's custom_mode
 
 struct Px4ModelOptions {
   std::uint8_t sysid = 1, compid = 1;  // MAV_COMP_ID_AUTOPILOT1
   bool start_armed = true;             // in the air, hovering: a pilot took off
+  // Home's altitude above mean sea level (the simulator's z of the ground
+  // at the start), from which GLOBAL_POSITION_INT's relative_alt counts.
+  double home_amsl_m = 0;
+  double takeoff_climb_mps = 1.0;
+  double default_takeoff_height_m = 2.5;  // MIS_TAKEOFF_ALT, when NAV_TAKEOFF's altitude is NaN
   Px4Mode start_mode = Px4Mode::kPosition;
   double offboard_loss_timeout_s = 1.0;  // COM_OF_LOSS_T's default
   // What "streaming" means before OFFBOARD is accepted.
@@ -53,6 +60,7 @@ struct Px4Readings {
   double heading_deg = 0;  // compass
   double yaw_rate_dps = 0;
   double range_m = 0;  // downward range finder
+  double altitude_amsl_m = 0;  // the vehicle's altitude (the simulator's z)
 };
 
 class Px4Model {
@@ -85,6 +93,8 @@ class Px4Model {
  private:
   void OnSetpoint(const mavlink::Frame& frame, double now_s);
   void OnCommand(const mavlink::Frame& frame, double now_s);
+  std::uint8_t OnTakeoff(float altitude_amsl_m, double now_s);
+  void Report(double now_s, const Px4Readings& readings, std::vector<std::uint8_t>* out);
   bool Streaming(double now_s) const;
   void SetMode(Px4Mode mode, double now_s, const std::string& why);
   mavlink::FrameHeader Header();
@@ -99,6 +109,8 @@ class Px4Model {
   VelocityCommand setpoint_;
   double last_setpoint_s_ = -1;
   double stream_since_s_ = -1;  // start of the current unbroken stream
+  double altitude_amsl_m_ = 0;  // as last ticked
+  double takeoff_target_amsl_m_ = 0;
   int setpoints_ = 0, refused_ = 0;
   double offboard_s_ = 0;
   struct Ack {
