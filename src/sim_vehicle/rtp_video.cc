@@ -51,12 +51,16 @@ struct RtpVideoSender::Impl {
   AVStream* stream = nullptr;
   AVFrame* frame = nullptr;
   AVPacket* packet = nullptr;
+  bool header_written = false;
 
   ~Impl() {
     av_packet_free(&packet);
     av_frame_free(&frame);
     avcodec_free_context(&encoder);
     if (muxer) {
+      // The RTP muxer frees its packet buffer in its trailer (FFmpeg's
+      // rtpenc.c); what the encoder still holds is not sent.
+      if (header_written) av_write_trailer(muxer);
       if (muxer->pb) avio_closep(&muxer->pb);
       avformat_free_context(muxer);
     }
@@ -116,6 +120,7 @@ Status RtpVideoSender::Impl::OpenMuxer(std::string* sdp) {
   if (code < 0) return Status::IoError("video: cannot open " + url + ": " + AvError(code));
   code = avformat_write_header(muxer, nullptr);
   if (code < 0) return Status::IoError("video: cannot start the RTP stream: " + AvError(code));
+  header_written = true;
   char text[4096] = "";
   code = av_sdp_create(&muxer, 1, text, sizeof text);
   if (code < 0) return Status::Internal("video: cannot describe the stream (SDP): " + AvError(code));

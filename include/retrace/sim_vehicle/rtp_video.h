@@ -33,7 +33,7 @@ struct RtpVideoOptions {
 class RtpVideoSender {
  public:
   RtpVideoSender();
-  ~RtpVideoSender();  // flushes nothing: a live stream just stops
+  ~RtpVideoSender();  // frames the encoder still holds are not sent: a live stream just stops
   RtpVideoSender(const RtpVideoSender&) = delete;
   RtpVideoSender& operator=(const RtpVideoSender&) = delete;
 
