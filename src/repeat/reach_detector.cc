@@ -10,44 +10,55 @@ Status ReachOptions::Check() const {
     return Status::InvalidArgument("reach: size_ratio must be > 0 and frames >= 1");
   }
   if (min_matches < 1) return Status::InvalidArgument("reach: min_matches must be >= 1");
-  if (!(final_parallax > 0 && final_parallax < 0.1) || !(final_passed_margin > 0 && final_passed_margin < 0.1)) {
-    return Status::InvalidArgument("reach: final_parallax and final_passed_margin must be in (0, 0.1) of the width");
+  if (!(final_expansion > -0.1 && final_expansion < 0.1)) {
+    return Status::InvalidArgument("reach: final_expansion must be in (-0.1, 0.1) of the width");
   }
   return Status::Ok();
 }
 
-double ParallaxSpread(const FeatureSet& current, const FeatureSet& keyframe, const std::vector<FilteredMatch>& matches) {
-  if (matches.empty()) return 0;
-  std::vector<double> dx;
-  dx.reserve(matches.size());
-  for (const FilteredMatch& m : matches) dx.push_back(current.keypoints[m.current].x - keyframe.keypoints[m.reference].x);
-  const auto middle = dx.begin() + static_cast<std::ptrdiff_t>(dx.size() / 2);
-  std::nth_element(dx.begin(), middle, dx.end());
-  const double shift = *middle;
-  for (double& v : dx) v = std::abs(v - shift);
-  const auto at = dx.begin() + static_cast<std::ptrdiff_t>(8 * (dx.size() - 1) / 10);
-  std::nth_element(dx.begin(), at, dx.end());
-  return *at;
+namespace {
+
+double Median(std::vector<double> values) {
+  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), middle, values.end());
+  return *middle;
 }
 
-void ReachDetector::Reset() {
-  frames_ = 0;
-  least_parallax_ = 1e9;
-  rising_frames_ = 0;
-}
+}  // namespace
 
-bool ReachDetector::UpdateFinal(double size_ratio, int matches, double parallax) {
-  const bool judged = size_ratio >= options_.size_ratio && matches >= options_.min_matches;
-  if (!judged) {
-    frames_ = rising_frames_ = 0;
-    return false;
+double SignedExpansion(const FeatureSet& current, const FeatureSet& keyframe,
+                       const std::vector<FilteredMatch>& matches) {
+  if (matches.empty() || current.image_width <= 0) return 0;
+  std::vector<double> dx, dy;
+  for (const FilteredMatch& m : matches) {
+    dx.push_back(current.keypoints[m.current].x - keyframe.keypoints[m.reference].x);
+    dy.push_back(current.keypoints[m.current].y - keyframe.keypoints[m.reference].y);
   }
-  least_parallax_ = std::min(least_parallax_, parallax);
-  frames_ = parallax <= options_.final_parallax ? frames_ + 1 : 0;
-  const bool passed = least_parallax_ <= 2 * options_.final_parallax &&
-                      parallax >= least_parallax_ + options_.final_passed_margin;
-  rising_frames_ = passed ? rising_frames_ + 1 : 0;
-  if (frames_ < options_.frames && rising_frames_ < options_.frames + 1) return false;
+  const double mdx = Median(dx), mdy = Median(dy);
+  const double cx = current.image_width / 2.0, cy = current.image_height / 2.0;
+  const double dead = 0.1 * current.image_width;
+  double sum = 0;
+  int count = 0;
+  for (std::size_t i = 0; i < matches.size(); ++i) {
+    const Keypoint& k = keyframe.keypoints[matches[i].reference];
+    if (std::abs(k.x - cx) > dead) {
+      sum += (dx[i] - mdx) * (k.x > cx ? 1 : -1);
+      ++count;
+    }
+    if (std::abs(k.y - cy) > dead) {
+      sum += (dy[i] - mdy) * (k.y > cy ? 1 : -1);
+      ++count;
+    }
+  }
+  return count > 0 ? sum / count / current.image_width : 0;
+}
+
+void ReachDetector::Reset() { frames_ = 0; }
+
+bool ReachDetector::UpdateFinal(double size_ratio, int matches, double expansion) {
+  const bool judged = size_ratio >= options_.size_ratio && matches >= options_.min_matches;
+  frames_ = judged && expansion >= options_.final_expansion ? frames_ + 1 : 0;
+  if (frames_ < options_.frames) return false;
   Reset();
   return true;
 }

@@ -286,8 +286,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const std::vector<FilteredMatch>& 
   const bool final_keyframe = chosen + 1 >= segments();
   const int matches = static_cast<int>(end_matches.size());
   const bool reached =
-      final_keyframe ? reach.UpdateFinal(step->size_ratio, matches,
-                                         ParallaxSpread(features, end_keyframe, end_matches) / features.image_width)
+      final_keyframe ? reach.UpdateFinal(step->size_ratio, matches, SignedExpansion(features, end_keyframe, end_matches))
                      : reach.Update(step->size_ratio, matches);
   if (reached) {
     if (segment + 1 >= segments()) {

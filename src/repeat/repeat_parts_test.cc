@@ -98,38 +98,55 @@ TEST(ReachDetector, NeedsGrownFeaturesOnEnoughMatchesForSeveralFrames) {
   EXPECT_FALSE(bad.Check().ok());
 }
 
-// The route's last keyframe: reached on parallax, not on the size ratio
-// alone (ReachOptions::final_parallax says why).
-TEST(ReachDetector, TheFinalKeyframeNeedsTheParallaxGoneOrPassed) {
-  ReachDetector reach;  // 0.97, 2 frames, 15 matches; parallax 0.003, margin 0.0025
-  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.008));
-  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.008)) << "grown, but still parallax: short of the end";
-  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.0025));
-  EXPECT_TRUE(reach.UpdateFinal(0.98, 50, 0.0028)) << "two frames without parallax";
-  // Passing beside the keyframe: the parallax falls to 0.005 and rises
-  // again; three frames past the closest approach count as the end.
-  for (double p : {0.008, 0.006, 0.005}) EXPECT_FALSE(reach.UpdateFinal(0.98, 50, p));
-  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.0076));
-  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.008));
-  EXPECT_TRUE(reach.UpdateFinal(0.98, 50, 0.0085));
-  // Never judged on too few matches or unGrown features.
-  for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateFinal(0.9, 50, 0.0));
-  for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateFinal(0.98, 5, 0.0));
+// The route's last keyframe: reached where the matches have spread out to
+// where the keyframe saw them, not on the size ratio alone
+// (ReachOptions::final_expansion says why).
+TEST(ReachDetector, TheFinalKeyframeIsReachedWhereTheMatchesHaveSpreadOut) {
+  ReachDetector reach;  // 0.97, 2 frames, 15 matches; expansion -0.0002
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.003));
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.003)) << "grown, but still contracted: short of the end";
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.0002));
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.0005)) << "noise: the count starts again";
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.0001));
+  EXPECT_TRUE(reach.UpdateFinal(0.98, 50, 0.0004)) << "two frames at or past the keyframe";
+  // Never judged on too few matches or ungrown features.
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateFinal(0.9, 50, 0.01));
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateFinal(0.98, 5, 0.01));
+  ReachOptions bad;
+  bad.final_expansion = NAN;
+  EXPECT_FALSE(bad.Check().ok());
+}
 
-  // The spread ignores a common shift (a heading error) and measures the
-  // offsets' spread around it.
+// Points spread over a 640x360 view, as the keyframe saw them, and the
+// same points seen from `scale` (< 1: before the keyframe, the view
+// contracted towards the centre) with every point shifted `shift_x` and
+// the near half (odd points) `aside_x` more (a sideways offset's parallax).
+double Expansion(double scale, double shift_x, double aside_x) {
   FeatureSet current, keyframe;
+  current.image_width = keyframe.image_width = 640;
+  current.image_height = keyframe.image_height = 360;
   std::vector<FilteredMatch> matches;
-  for (int i = 0; i < 9; ++i) {
+  for (int i = 0; i < 40; ++i) {
     Keypoint k;
-    k.x = 100.0f + 10.0f * static_cast<float>(i);
+    k.x = static_cast<float>(20 + (i * 97) % 600);
+    k.y = static_cast<float>(20 + (i * 53) % 320);
     keyframe.keypoints.push_back(k);
-    k.x += 7.0f + static_cast<float>(i % 3 - 1);  // shifted by 7 px, spread by 1
+    k.x = static_cast<float>(320 + scale * (k.x - 320) + shift_x + (i % 2 ? aside_x : 0));
+    k.y = static_cast<float>(180 + scale * (k.y - 180));
     current.keypoints.push_back(k);
     matches.push_back({i, i, 0});
   }
-  EXPECT_NEAR(ParallaxSpread(current, keyframe, matches), 1.0, 1e-6);
-  EXPECT_EQ(ParallaxSpread(current, keyframe, {}), 0);
+  return SignedExpansion(current, keyframe, matches);
+}
+
+TEST(ReachDetector, TheExpansionChangesSignAtTheKeyframeWhateverTheHeadingOrOffset) {
+  EXPECT_LT(Expansion(0.95, 0, 0), -0.005) << "before the keyframe";
+  EXPECT_NEAR(Expansion(1.0, 0, 0), 0, 1e-9) << "at it";
+  EXPECT_GT(Expansion(1.05, 0, 0), 0.005) << "past it";
+  EXPECT_NEAR(Expansion(1.0, 25, 0), 0, 1e-9) << "a heading error shifts all alike";
+  EXPECT_NEAR(Expansion(1.0, 0, 6), 0, 0.0015) << "a sideways offset shifts near points one way";
+  EXPECT_LT(Expansion(0.95, 25, 6), -0.004);
+  EXPECT_EQ(SignedExpansion(FeatureSet{}, FeatureSet{}, {}), 0);
 }
 
 // Cues of views of one textured world: `dx` moves the scene right in the view.

@@ -26,24 +26,30 @@ struct ReachOptions {
   // The route's last keyframe is where the vehicle stops, and the mean size
   // ratio cannot place it: in a deep scene the distant features, whose size
   // barely changes, hold it near size_ratio metres before the keyframe
-  // (docs/simulator.md, "An honest end"). What does place it is parallax:
-  // the horizontal offsets of the matches from where they sat in the
-  // keyframe, less their median (a heading error shifts them all alike),
-  // shrink to their least at the keyframe. Its 80th percentile, as a
-  // fraction of the image width, must fall to this...
-  double final_parallax = 0.003;
-  // ... or, should the vehicle pass the keyframe off to one side and never
-  // see so little, the end counts as reached once the parallax has risen
-  // this much above its least (which was within twice final_parallax)
-  // for `frames` + 1 frames: the closest approach is behind it.
-  double final_passed_margin = 0.0025;
+  // (docs/simulator.md, "An honest end"). What places it is where the near
+  // features are: before the keyframe they sit nearer the image centre
+  // than the keyframe saw them, past it further out. The end is reached
+  // when their SignedExpansion has come up to this for `frames` frames:
+  // zero, less 0.13 px at 640 of keypoint rounding (at the keyframe itself
+  // it comes out a hair below zero).
+  // (It replaced a rule on the parallax's size, which fires up to a metre
+  // early where near features are few, and never where the vehicle passes
+  // the keyframe aside: docs/simulator.md.)
+  double final_expansion = -0.0002;
   Status Check() const;
 };
 
-// The horizontal parallax spread of `matches` (see final_parallax), in
-// pixels: the 80th percentile of |dx - median dx|, dx = current x minus
-// keyframe x. 0 without matches.
-double ParallaxSpread(const FeatureSet& current, const FeatureSet& keyframe, const std::vector<FilteredMatch>& matches);
+// Whether the matches have spread out from the image centre past where the
+// keyframe saw them: the mean over matches of (d - median d) . sign(k - c),
+// horizontally and vertically, d = current minus keyframe position, k the
+// keyframe position, c the image centre; as a fraction of the width.
+// Approaching a keyframe, near features move outward towards where the
+// keyframe saw them: negative before it, about 0 at it, positive past it.
+// A sideways offset shifts them all one way, which cancels over the two
+// halves of the image; a heading error shifts all alike, which the median
+// takes out. Matches within a tenth of the width of the centre, whose side
+// is unclear, are left out. 0 without matches.
+double SignedExpansion(const FeatureSet& current, const FeatureSet& keyframe, const std::vector<FilteredMatch>& matches);
 
 // Mean of current / keyframe size over the matches: < 1 while the vehicle
 // is still before the keyframe, 1 at it. The mean, not the median: sizes
@@ -55,18 +61,16 @@ class ReachDetector {
  public:
   explicit ReachDetector(ReachOptions options = {}) : options_(options) {}
   // One frame's evidence; true once the keyframe counts as reached (then
-  // the count starts again). The route's final keyframe also needs its
-  // parallax spread (ParallaxSpread, as a fraction of the image width).
+  // the count starts again). The route's final keyframe is judged on its
+  // matches' SignedExpansion instead of the size ratio's count.
   bool Update(double size_ratio, int matches);
-  bool UpdateFinal(double size_ratio, int matches, double parallax);
+  bool UpdateFinal(double size_ratio, int matches, double expansion);
   void Reset();
   const ReachOptions& options() const { return options_; }
 
  private:
   ReachOptions options_;
   int frames_ = 0;
-  double least_parallax_ = 1e9;  // on the final keyframe
-  int rising_frames_ = 0;
 };
 
 }  // namespace retrace
