@@ -11,3 +11,8 @@ add_executable(heading_bench heading_bench.cc ../src/testing/test_data.cc)
 target_include_directories(heading_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(heading_bench PRIVATE retrace::heading benchmark::benchmark opencv_imgproc opencv_imgcodecs
   retrace_build_settings)
+
+add_executable(navigator_bench navigator_bench.cc ../src/testing/test_data.cc ../src/testing/synthetic_flight.cc)
+target_include_directories(navigator_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(navigator_bench PRIVATE retrace::navigator benchmark::benchmark opencv_imgproc
+  opencv_imgcodecs retrace_build_settings)

@@ -152,23 +152,57 @@ class TelemetryLatch {
   Reading heading_, altitude_;
 };
 
+// What one teach or one repeat prepares its frames with. Preparing a frame
+// (bringing it to the route's size, exposure, feature extraction) is the
+// costly part of it: 0.2 s for a 4095x1024 frame against a few ms for the
+// rest. It runs outside the navigator's lock, so that a service waits at
+// most for the rest (issue 20: no service call waits more than 100 ms
+// behind frame processing). A session replaced meanwhile (a stop, a new
+// start) makes the frame it prepared stale; that frame is dropped.
+struct FrameSession {
+  explicit FrameSession(const FrameNormalizerOptions& frames) : normalizer(frames) {}
+  FrameNormalizer normalizer;
+  TeachFramePreparer teach;
+  RepeatFramePreparer repeat;
+  TeachFrame teach_frame;  // the preparers' output, buffers kept from frame to frame
+  RepeatFrame repeat_frame;
+};
+
+// What a frame was admitted with, taken under the lock.
+struct FramePlan {
+  std::shared_ptr<FrameSession> session;
+  NavigatorMode mode = NavigatorMode::kIdle;
+  Telemetry telemetry;
+  cv::Size size;  // the route's camera size, or the first taught frame's
+  double exposure_reference = 0;
+  bool prepare = true;  // false: the repeat is finished and looks at no frame
+  bool make_cue = false;  // the repeat will likely read the frame's heading cue
+};
+
 struct Navigator::Impl {
-  explicit Impl(const NavigatorOptions& o) : options(o), latest(o.max_telemetry_age_s), normalizer(o.frames) {}
+  explicit Impl(const NavigatorOptions& o) : options(o), latest(o.max_telemetry_age_s) {}
 
   NavigatorOptions options;
   TelemetryLatch latest;
-  // Held for a whole frame and for every mode change.
+  // Frames one at a time, in order; taken before `mutex`, never by a service.
+  std::mutex frame_mutex;
+  // Held for every mode change and for the part of a frame that reads or
+  // changes the recorder or engine, never for a frame's preparation.
   mutable std::mutex mutex;
   NavigatorMode mode = NavigatorMode::kIdle;
+  std::shared_ptr<FrameSession> session;  // the teach's or repeat's; null when idle
   std::unique_ptr<TeachRecorder> recorder;  // a new one per teach
   RepeatEngine engine;
   RepeatRouteSummary route;
-  FrameNormalizer normalizer;
   int teach_width = 0, teach_height = 0;  // the first taught frame's size
   double last_frame_stamp = -1;
 
-  void Teach(const cv::Mat& image, const Telemetry& telemetry, FrameResult* result);
-  void Repeat(const cv::Mat& image, const Telemetry& telemetry, FrameResult* result);
+  bool Admit(cv::Size image_size, double stamp_s, FrameResult* result, FramePlan* plan);
+  static bool Prepare(const cv::Mat& image, const FramePlan& plan, FrameResult* result);
+  void Complete(const FramePlan& plan, FrameResult* result);
+  bool Stale(const FramePlan& plan, FrameResult* result) const;
+  void Teach(const FramePlan& plan, TeachStep decided, FrameResult* result);
+  void Repeat(const FramePlan& plan, FrameResult* result);
 };
 
 Navigator::Navigator() : Navigator(NavigatorOptions{}) {}
@@ -205,6 +239,8 @@ Status Navigator::StartTeach(const std::string& route_path, bool overwrite,
   status = recorder->Start(route_path, teach, info, overwrite);
   if (!status.ok()) return status;
   impl.recorder = std::move(recorder);
+  impl.session = std::make_shared<FrameSession>(impl.options.frames);
+  impl.session->teach = TeachFramePreparer(teach);
   impl.teach_width = impl.teach_height = 0;
   impl.last_frame_stamp = -1;
   impl.mode = NavigatorMode::kTeaching;
@@ -213,14 +249,20 @@ Status Navigator::StartTeach(const std::string& route_path, bool overwrite,
 
 Status Navigator::StopTeach(TeachTotals* totals) {
   Impl& impl = *impl_;
-  std::lock_guard lock(impl.mutex);
-  if (impl.mode != NavigatorMode::kTeaching) {
-    return Status::FailedPrecondition(std::string("not teaching (") + NavigatorModeName(impl.mode) + ")");
+  std::unique_ptr<TeachRecorder> recorder;
+  {
+    std::lock_guard lock(impl.mutex);
+    if (impl.mode != NavigatorMode::kTeaching) {
+      return Status::FailedPrecondition(std::string("not teaching (") + NavigatorModeName(impl.mode) + ")");
+    }
+    impl.mode = NavigatorMode::kIdle;
+    impl.session.reset();
+    recorder = std::move(impl.recorder);
   }
-  impl.mode = NavigatorMode::kIdle;
-  const Status status = impl.recorder->Finish();
-  if (totals != nullptr) *totals = {impl.recorder->frames(), impl.recorder->keyframes()};
-  impl.recorder.reset();
+  // Outside the lock: building the route's index takes seconds on a long
+  // route, and nothing else touches this recorder any more.
+  const Status status = recorder->Finish();
+  if (totals != nullptr) *totals = {recorder->frames(), recorder->keyframes()};
   return status;
 }
 
@@ -254,6 +296,8 @@ Status Navigator::StartRepeat(const std::string& route_path, std::optional<int> 
   std::lock_guard lock(impl.mutex);
   // A teach may have started while the route loaded.
   if (impl.mode != NavigatorMode::kIdle) return Status::FailedPrecondition(NotWhile("start repeating", impl.mode));
+  impl.session = std::make_shared<FrameSession>(impl.options.frames);
+  impl.session->repeat = engine.MakeFramePreparer();
   impl.engine = std::move(engine);
   impl.route = route;
   impl.last_frame_stamp = -1;
@@ -268,6 +312,7 @@ Status Navigator::StopRepeat() {
     return Status::FailedPrecondition(std::string("not repeating (") + NavigatorModeName(impl.mode) + ")");
   }
   impl.mode = NavigatorMode::kIdle;
+  impl.session.reset();
   impl.engine = RepeatEngine();  // frees the route's features
   return Status::Ok();
 }
@@ -293,65 +338,119 @@ void Navigator::OnTelemetry(const Telemetry& telemetry) {
 FrameResult Navigator::OnFrame(const cv::Mat& image, double stamp_s) {
   const auto start = Clock::now();
   Impl& impl = *impl_;
-  std::lock_guard lock(impl.mutex);
+  std::lock_guard frames(impl.frame_mutex);
   FrameResult result;
-  result.mode = impl.mode;
-  if (impl.mode == NavigatorMode::kIdle) return result;
-  result.has_command = impl.mode == NavigatorMode::kRepeating;  // hover unless the engine says otherwise
-  if (impl.mode == NavigatorMode::kRepeating) {  // where it was, for a frame that is refused
-    result.state = impl.engine.state();
-    result.segment = impl.engine.segment();
-  }
-  if (!std::isfinite(stamp_s) || std::abs(stamp_s) > kMaxStampS) {
-    result.status = Status::InvalidArgument("the frame's stamp (" + std::to_string(stamp_s) +
-                                            " s) is not a time; frame dropped");
-  } else if (stamp_s <= impl.last_frame_stamp) {
-    result.status = Status::InvalidArgument("frame stamps must increase (" + std::to_string(stamp_s) + " after " +
-                                            std::to_string(impl.last_frame_stamp) + "); frame dropped");
-  } else {
-    Telemetry telemetry;
-    result.status = impl.latest.At(stamp_s, &telemetry);
-    // Only a frame with telemetry of its time moves the clock on: one with
-    // a forged or broken stamp far ahead must not block every frame after it.
-    if (result.status.ok()) impl.last_frame_stamp = stamp_s;
-    if (result.status.ok()) {
-      if (impl.mode == NavigatorMode::kTeaching) {
-        impl.Teach(image, telemetry, &result);
-      } else {
-        impl.Repeat(image, telemetry, &result);
-      }
-    }
+  FramePlan plan;
+  if (impl.Admit(image.size(), stamp_s, &result, &plan) && Impl::Prepare(image, plan, &result)) {
+    impl.Complete(plan, &result);
   }
   if (!result.status.ok()) result.command = {};
   result.milliseconds = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   return result;
 }
 
-void Navigator::Impl::Teach(const cv::Mat& image, const Telemetry& telemetry, FrameResult* result) {
-  // A route has one camera size, the first frame's: later frames of
-  // another size are brought to it like repeat frames are.
-  const bool first = teach_width == 0;
-  const cv::Size size = first ? RouteCameraSize(image.size()) : cv::Size(teach_width, teach_height);
-  result->status = normalizer.Normalize(image, size.width, size.height, &result->frame);
-  if (!result->status.ok()) return;
-  const TeachStep step = recorder->Offer(result->frame, telemetry);
+// Under the lock: whether the frame is to be used now, and with what.
+bool Navigator::Impl::Admit(cv::Size image_size, double stamp_s, FrameResult* result, FramePlan* plan) {
+  std::lock_guard lock(mutex);
+  result->mode = mode;
+  if (mode == NavigatorMode::kIdle) return false;
+  result->has_command = mode == NavigatorMode::kRepeating;  // hover unless the engine says otherwise
+  if (mode == NavigatorMode::kRepeating) {  // where it was, for a frame that is refused
+    result->state = engine.state();
+    result->segment = engine.segment();
+  }
+  if (!std::isfinite(stamp_s) || std::abs(stamp_s) > kMaxStampS) {
+    result->status = Status::InvalidArgument("the frame's stamp (" + std::to_string(stamp_s) +
+                                             " s) is not a time; frame dropped");
+    return false;
+  }
+  if (stamp_s <= last_frame_stamp) {
+    result->status = Status::InvalidArgument("frame stamps must increase (" + std::to_string(stamp_s) + " after " +
+                                             std::to_string(last_frame_stamp) + "); frame dropped");
+    return false;
+  }
+  result->status = latest.At(stamp_s, &plan->telemetry);
+  if (!result->status.ok()) return false;
+  // Only a frame with telemetry of its time moves the clock on: one with
+  // a forged or broken stamp far ahead must not block every frame after it.
+  last_frame_stamp = stamp_s;
+  plan->session = session;
+  plan->mode = mode;
+  if (mode == NavigatorMode::kTeaching) {
+    // A route has one camera size, the first frame's: later frames of
+    // another size are brought to it like repeat frames are.
+    plan->size = teach_width == 0 ? RouteCameraSize(image_size) : cv::Size(teach_width, teach_height);
+  } else {
+    plan->size = {route.image_width, route.image_height};
+    plan->exposure_reference = engine.exposure_reference();
+    plan->prepare = engine.wants_frames();
+    plan->make_cue = engine.expects_heading_cue();
+  }
+  return true;
+}
+
+// Outside the lock: only the session's own buffers are touched.
+bool Navigator::Impl::Prepare(const cv::Mat& image, const FramePlan& plan, FrameResult* result) {
+  FrameSession& session = *plan.session;
+  result->status = session.normalizer.Normalize(image, plan.size.width, plan.size.height, &result->frame);
+  if (!result->status.ok()) return false;
+  if (plan.mode == NavigatorMode::kTeaching) {
+    session.teach.Prepare(result->frame, &session.teach_frame);
+  } else if (plan.prepare) {
+    session.repeat.Prepare(result->frame, plan.exposure_reference, plan.make_cue, &session.repeat_frame);
+  }
+  return true;
+}
+
+// Under the lock again: the recorder or the engine takes the frame, unless
+// the teach or repeat it was prepared for has ended meanwhile. A frame the
+// recorder keeps has its keyframe parts (thumbnail, heading cue) made
+// outside the lock as well.
+void Navigator::Impl::Complete(const FramePlan& plan, FrameResult* result) {
+  std::unique_lock lock(mutex);
+  if (Stale(plan, result)) return;
+  if (mode == NavigatorMode::kRepeating) {
+    Repeat(plan, result);
+    return;
+  }
+  FrameSession& prepared = *plan.session;
+  TeachStep decided = recorder->Decide(prepared.teach_frame, plan.telemetry);
+  if (decided.status.ok() && *decided.reason != '\0') {
+    lock.unlock();
+    prepared.teach.PrepareKeyframe(&prepared.teach_frame);
+    lock.lock();
+    if (Stale(plan, result)) return;
+  }
+  Teach(plan, std::move(decided), result);
+}
+
+bool Navigator::Impl::Stale(const FramePlan& plan, FrameResult* result) const {
+  if (session == plan.session) return false;
+  result->mode = mode;
+  result->has_command = mode == NavigatorMode::kRepeating;
+  result->status = Status::FailedPrecondition(std::string("the navigator stopped ") +
+                                              (plan.mode == NavigatorMode::kTeaching ? "teaching" : "repeating") +
+                                              " while this frame was prepared; frame dropped");
+  return true;
+}
+
+void Navigator::Impl::Teach(const FramePlan& plan, TeachStep decided, FrameResult* result) {
+  const TeachStep step = recorder->Record(plan.session->teach_frame, plan.telemetry, std::move(decided));
   CopyTeachStep(step, result);
-  if (step.status.ok() && first) {
+  if (step.status.ok() && teach_width == 0) {
     teach_width = result->frame.cols;
     teach_height = result->frame.rows;
   }
   result->keyframes = recorder->keyframes();
 }
 
-void Navigator::Impl::Repeat(const cv::Mat& image, const Telemetry& telemetry, FrameResult* result) {
-  result->status = normalizer.Normalize(image, route.image_width, route.image_height, &result->frame);
-  if (!result->status.ok()) return;
-  RepeatStep step = engine.Step(result->frame, telemetry);
+void Navigator::Impl::Repeat(const FramePlan& plan, FrameResult* result) {
+  RepeatStep step = engine.Step(plan.session->repeat_frame, plan.telemetry);
   CopyRepeatStep(std::move(step), result);
   result->keyframes_in_memory = engine.route().keyframes.resident();
   if (result->status.ok()) {
     result->command = ToVelocityCommand(result->desired_heading_deg, result->desired_height_m,
-                                        result->forward_speed_mps, telemetry, options.gains);
+                                        result->forward_speed_mps, plan.telemetry, options.gains);
   }
 }
 

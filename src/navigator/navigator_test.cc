@@ -3,7 +3,9 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <atomic>
 #include <filesystem>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -205,6 +207,94 @@ TEST_F(NavigatorFlight, TeachesACameraWiderThanARouteStoresAtTheLargestSizeThatF
   EXPECT_EQ(reader.info().image_width, kMaxRouteImageSide);
   EXPECT_EQ(reader.info().image_height, 1024);
   EXPECT_GE(reader.keyframes(), 2);
+}
+
+// Frames are prepared outside the lock the services take, so a stop or a
+// start may land while one is prepared: that frame is dropped with the
+// reason and the next one is the new run's. Big frames (most of their
+// time is preparation) make such landings likely; the repeat is
+// stopped and started again until several frames were caught that way.
+TEST_F(NavigatorFlight, AFrameWhoseRepeatStoppedWhileItWasPreparedIsDropped) {
+  const cv::Size big(2048, 1536);  // taught at this size, so repeat frames are extracted at it
+  Navigator navigator(SmallIndex());
+  ASSERT_TRUE(navigator.StartTeach(route_, false).ok());
+  for (int i = 0; i < 4; ++i) {
+    navigator.OnTelemetry({0.1 * i, kHeading, kAltitude});
+    ASSERT_TRUE(navigator.OnFrame(Frame(i * 8, big), 0.1 * i).status.ok());
+  }
+  ASSERT_TRUE(navigator.StopTeach().ok());
+  ASSERT_TRUE(navigator.StartRepeat(route_, 0).ok());
+  std::atomic<bool> done{false};
+  std::atomic<int> frames{0};
+  std::atomic<int> dropped{0}, used{0}, unexpected{0};
+  std::thread camera([&] {
+    for (int i = 0; !done; ++i) {
+      const double t = 100 + 0.05 * i;
+      navigator.OnTelemetry({t, kHeading, kAltitude});
+      const FrameResult result = navigator.OnFrame(Frame(i % 24, big), t);
+      ++frames;
+      if (result.mode == NavigatorMode::kIdle) continue;
+      if (result.status.ok()) {
+        ++used;
+      } else if (result.status.message().find("stopped repeating while this frame was prepared") !=
+                 std::string::npos) {
+        ++dropped;
+        EXPECT_TRUE(result.command.forward_mps == 0 && result.command.yaw_rate_dps == 0) << "dropped: hover";
+      } else {
+        ++unexpected;
+        ADD_FAILURE() << result.status.ToString();
+      }
+    }
+  });
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  for (int cycle = 0; cycle < 40 && dropped < 3; ++cycle) {
+    const int before = frames;
+    // The next frame is on its way.
+    while (frames == before && std::chrono::steady_clock::now() < deadline) std::this_thread::yield();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    const bool restarted = navigator.StopRepeat().ok() && navigator.StartRepeat(route_, 0).ok();
+    EXPECT_TRUE(restarted);
+    if (!restarted) break;  // the camera thread is joined below either way
+  }
+  done = true;
+  camera.join();
+  EXPECT_GE(dropped, 3) << "a stop during preparation drops the frame";
+  EXPECT_GT(used, 0) << "frames between the stops are flown";
+  EXPECT_EQ(unexpected, 0);
+  EXPECT_TRUE(navigator.StopRepeat().ok());
+}
+
+// A teach stopped while a frame (or a keyframe's parts) is being prepared
+// keeps every keyframe committed before, and the route is whole.
+TEST_F(NavigatorFlight, ATeachStoppedWhileAFrameIsPreparedKeepsAWholeRoute) {
+  const cv::Size big(2048, 1536);
+  Navigator navigator(SmallIndex());
+  ASSERT_TRUE(navigator.StartTeach(route_, false).ok());
+  std::atomic<int> keyframes{0};
+  std::atomic<bool> done{false};
+  std::thread camera([&] {
+    for (int i = 0; !done; ++i) {
+      const double t = 0.1 * i;
+      navigator.OnTelemetry({t, kHeading, kAltitude});
+      const FrameResult result = navigator.OnFrame(Frame(i * 4 % 40, big), t);
+      if (result.mode == NavigatorMode::kTeaching && result.status.ok()) keyframes = result.keyframes;
+      if (result.mode == NavigatorMode::kTeaching && !result.status.ok()) {
+        EXPECT_NE(result.status.message().find("stopped teaching while this frame was prepared"), std::string::npos)
+            << result.status.message();
+      }
+    }
+  });
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (keyframes < 3 && std::chrono::steady_clock::now() < deadline) std::this_thread::yield();
+  TeachTotals totals;
+  const Status stopped = navigator.StopTeach(&totals);
+  done = true;
+  camera.join();
+  ASSERT_TRUE(stopped.ok()) << stopped.ToString();
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(route_).ok());
+  EXPECT_EQ(reader.keyframes(), totals.keyframes);
+  EXPECT_GE(totals.keyframes, 3);
 }
 
 }  // namespace

@@ -25,6 +25,13 @@ void HeadingGuide::SetFrame(const cv::Mat& frame) {
   frame_made_ = false;
 }
 
+void HeadingGuide::SetFrame(const cv::Mat& frame, const ImageCue& cue, const Status& cue_status) {
+  frame_ = frame;
+  frame_cue_ = cue;
+  frame_status_ = cue_status;
+  frame_made_ = true;
+}
+
 HeadingCueReading HeadingGuide::Read(const RouteHeadingCues& cues, int keyframe, double deg_per_px) {
   const auto start = std::chrono::steady_clock::now();
   HeadingCueReading reading = Compare(cues, keyframe, deg_per_px);

@@ -57,8 +57,8 @@ struct RepeatEngine::Impl {
   KeyframeIndex index;
   std::unique_ptr<SegmentTracker> tracker;
   FunnelLaneController controller;
-  FeatureExtractor extractor;
-  ExposureCompensator exposure;
+  RepeatFramePreparer preparer;  // for Step(image)
+  RepeatFrame prepared;          // its buffers, kept from frame to frame
   SpeedPolicy speed;
   ReachDetector reach;
   HeadingGuide guide;
@@ -67,21 +67,23 @@ struct RepeatEngine::Impl {
   RepeatState state = RepeatState::kRelocalizing;
   int segment = -1;
   int lost_frames = 0;
-  FeatureSet features;
+  bool cue_read_last_step = false;
   double route_mean_intensity = 0;  // over the keyframes whose brightness is known
 
   int segments() const { return route.keyframes.segment_count(); }
-  // The brightness the frame should have: the current segment's end
-  // keyframe's, or the route's mean while relocalizing.
   double ExposureReference() const {
     return segment >= 0 && state != RepeatState::kRelocalizing
                ? route.meta[static_cast<std::size_t>(segment + 1)].mean_intensity
                : route_mean_intensity;
   }
-  void Lost(int candidate, const Telemetry& telemetry, RepeatStep* step);
+  // The route says how its features were made; repeat makes them the same way.
+  RepeatFramePreparer MakeFramePreparer() const {
+    return RepeatFramePreparer(route.info.extractor, options.exposure, options.heading.cue);
+  }
+  void Lost(int candidate, const FeatureSet& features, const Telemetry& telemetry, RepeatStep* step);
   void CheckHeading(int chosen, double psi0_deg, const Telemetry& telemetry, RepeatStep* step);
-  void Tracking(int chosen, const std::vector<FilteredMatch>& end_matches, const Telemetry& telemetry,
-                RepeatStep* step);
+  void Tracking(int chosen, const FeatureSet& features, const std::vector<FilteredMatch>& end_matches,
+                const Telemetry& telemetry, RepeatStep* step);
   // The cue's reading of keyframe k for this frame.
   HeadingCueReading ReadCue(int keyframe, RepeatStep* step) {
     HeadingCueReading reading =
@@ -98,6 +100,14 @@ RepeatEngine& RepeatEngine::operator=(RepeatEngine&&) noexcept = default;
 const LoadedRoute& RepeatEngine::route() const { return impl_->route; }
 int RepeatEngine::segment_count() const { return impl_->segments(); }
 RepeatState RepeatEngine::state() const { return impl_->state; }
+double RepeatEngine::exposure_reference() const { return impl_->ExposureReference(); }
+bool RepeatEngine::expects_heading_cue() const {
+  const Impl& impl = *impl_;
+  return impl.options.heading.enabled && impl.route.heading_cues.available() &&
+         (impl.state != RepeatState::kTracking || impl.cue_read_last_step);
+}
+bool RepeatEngine::wants_frames() const { return impl_->state != RepeatState::kFinished; }
+RepeatFramePreparer RepeatEngine::MakeFramePreparer() const { return impl_->MakeFramePreparer(); }
 int RepeatEngine::segment() const { return impl_->segment; }
 void RepeatEngine::Relocalize() { impl_->state = RepeatState::kRelocalizing; }
 
@@ -132,9 +142,7 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
   }
   impl.tracker = std::make_unique<SegmentTracker>(&impl.route.keyframes, &impl.index, options.tracking);
   impl.controller = FunnelLaneController(options.control);
-  // The route says how its features were made; repeat makes them the same way.
-  impl.extractor = FeatureExtractor(impl.route.info.extractor);
-  impl.exposure = ExposureCompensator(options.exposure);
+  impl.preparer = impl.MakeFramePreparer();
   impl.speed = SpeedPolicy(options.speed);
   impl.reach = ReachDetector(options.reach);
   impl.guide = HeadingGuide(options.heading);
@@ -164,7 +172,37 @@ Status RepeatEngine::Start(std::optional<int> start_segment) {
   return Status::Ok();
 }
 
+void RepeatFramePreparer::Prepare(const cv::Mat& image, double reference_mean, bool make_cue,
+                                  RepeatFrame* frame) {
+  frame->exposure_gain = 1;
+  frame->extract_milliseconds = 0;
+  frame->cue_made = false;
+  frame->status = CheckImage8U(image, 1, 1, "repeat frame");
+  if (!frame->status.ok()) {
+    frame->image = image;
+    frame->features.clear();
+    return;
+  }
+  frame->image = exposure_.Apply(image, reference_mean, &frame->exposure_gain);
+  const ExtractionStats extraction = extractor_.Extract(frame->image, &frame->features);
+  frame->status = extraction.status;
+  frame->extract_milliseconds = extraction.total_milliseconds;
+  if (frame->status.ok() && make_cue) {
+    frame->cue_status = MakeImageCue(frame->image, cue_options_, &frame->cue, &cue_scratch_);
+    frame->cue_made = true;
+  }
+}
+
 RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) {
+  const auto start = Clock::now();
+  Impl& impl = *impl_;
+  if (wants_frames()) impl.preparer.Prepare(image, impl.ExposureReference(), expects_heading_cue(), &impl.prepared);
+  RepeatStep step = Step(impl.prepared, telemetry);
+  step.total_milliseconds = Ms(start);  // preparation included
+  return step;
+}
+
+RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemetry) {
   const auto start = Clock::now();
   Impl& impl = *impl_;
   RepeatStep step;
@@ -189,23 +227,26 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
     return hold(Status::InvalidArgument(
         "repeat: heading or altitude telemetry is not a finite number; holding position"));
   }
-  Status status = CheckImage8U(image, 1, 1, "repeat frame");
-  if (!status.ok()) return hold(status);
+  if (!frame.status.ok()) return hold(frame.status);
+  const cv::Mat& image = frame.image;
   if (image.cols != impl.route.info.image_width || image.rows != impl.route.info.image_height) {
     return hold(Status::InvalidArgument(
         "repeat: frame is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
         " but the route was taught at " + std::to_string(impl.route.info.image_width) + "x" +
         std::to_string(impl.route.info.image_height) + "; scale frames to the taught size"));
   }
-  const cv::Mat& frame = impl.exposure.Apply(image, impl.ExposureReference(), &step.exposure_gain);
-  impl.guide.SetFrame(frame);
-  const ExtractionStats extraction = impl.extractor.Extract(frame, &impl.features);
-  if (!extraction.status.ok()) return hold(extraction.status);
-  step.extract_milliseconds = extraction.total_milliseconds;
+  step.exposure_gain = frame.exposure_gain;
+  step.extract_milliseconds = frame.extract_milliseconds;
+  if (frame.cue_made) {
+    impl.guide.SetFrame(image, frame.cue, frame.cue_status);
+  } else {
+    impl.guide.SetFrame(image);
+  }
+  const FeatureSet& features = frame.features;
 
   const auto localize_start = Clock::now();
   TrackedSegment tracked =
-      impl.tracker->Track(impl.features, impl.segment, impl.state == RepeatState::kRelocalizing);
+      impl.tracker->Track(features, impl.segment, impl.state == RepeatState::kRelocalizing);
   if (!tracked.status.ok()) return hold(tracked.status);
   step.localize_milliseconds = Ms(localize_start);
   step.relocalized = tracked.global;
@@ -220,11 +261,12 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
     step.end_matches = e.end_sized.candidates > 0 ? e.end_sized : e.end_plain;
   }
   if (chosen < 0 || matches < impl.options.min_matches) {
-    impl.Lost(chosen, telemetry, &step);
+    impl.Lost(chosen, features, telemetry, &step);
   } else {
-    impl.Tracking(chosen, tracked.localization.end_matches, telemetry, &step);
+    impl.Tracking(chosen, features, tracked.localization.end_matches, telemetry, &step);
     if (!step.control.status.ok()) return hold(step.control.status);
   }
+  impl.cue_read_last_step = step.heading_cue.keyframe >= 0;
   step.total_milliseconds = Ms(start);
   return step;
 }
@@ -235,7 +277,8 @@ RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) 
 // visual term comes from the whole-image cue when it is confident: against
 // the segment's end keyframe, or while relocalizing the end keyframe of
 // the segment the global search liked best (`candidate`, -1: none).
-void RepeatEngine::Impl::Lost(int candidate, const Telemetry& telemetry, RepeatStep* step) {
+void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const Telemetry& telemetry,
+                              RepeatStep* step) {
   ++lost_frames;
   const int s = segment >= 0 ? segment : 0;
   state = lost_frames >= options.relocalize_after_lost_frames || segment < 0 ? RepeatState::kRelocalizing
@@ -267,8 +310,9 @@ void RepeatEngine::Impl::Lost(int candidate, const Telemetry& telemetry, RepeatS
 
 // Localized in `chosen`: move there, check whether its end keyframe is
 // reached, and steer by the funnel lane towards it (Algorithm 3, lines 9-13).
-void RepeatEngine::Impl::Tracking(int chosen, const std::vector<FilteredMatch>& end_matches,
-                                  const Telemetry& telemetry, RepeatStep* step) {
+void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
+                                  const std::vector<FilteredMatch>& end_matches, const Telemetry& telemetry,
+                                  RepeatStep* step) {
   lost_frames = 0;
   segment = chosen;
   state = RepeatState::kTracking;

@@ -57,6 +57,33 @@ double MeanIntensity(const cv::Mat& image, const std::vector<std::uint8_t>& thum
   return internal::ThumbnailMeanIntensity(thumbnail_jpeg, pixels, &mean) ? mean : cv::mean(image)[0];
 }
 
+// A keyframe's stored parts besides its features (TeachOptions' thumbnail
+// and heading cue).
+KeyframeParts MakeKeyframeParts(const cv::Mat& image, const TeachOptions& options) {
+  KeyframeParts parts;
+  if (options.thumbnails) {
+    cv::Mat small;
+    const double scale = static_cast<double>(options.thumbnail_width) / image.cols;
+    cv::resize(image, small, {}, scale, scale, cv::INTER_AREA);
+    parts.status = EncodeJpeg(small, options.thumbnail_quality, &parts.thumbnail_jpeg);
+    if (!parts.status.ok()) {
+      parts.status = parts.status.WithContext("teach: keyframe thumbnail");
+      return parts;
+    }
+  }
+  parts.mean_intensity = MeanIntensity(image, parts.thumbnail_jpeg);
+  if (options.store_heading_cue) {
+    ImageCue cue;
+    parts.status = MakeImageCue(image, options.heading_cue, &cue);
+    if (parts.status.ok()) parts.status = EncodeImageCue(cue, options.heading_cue, &parts.heading_cue);
+    if (!parts.status.ok()) {
+      parts.status = parts.status.WithContext(
+          "teach: keyframe heading cue (TeachOptions::store_heading_cue off teaches without one)");
+    }
+  }
+  return parts;
+}
+
 }  // namespace
 
 struct TeachRecorder::Impl {
@@ -64,7 +91,8 @@ struct TeachRecorder::Impl {
   RouteInfo info;
   std::string path;
   RouteWriter writer;
-  FeatureExtractor extractor;
+  TeachFramePreparer preparer;  // for Offer(image)
+  TeachFrame prepared;          // its buffers, kept from frame to frame
   bool started = false;
   bool overwrite_ok = false;
   int frames = 0;
@@ -82,6 +110,9 @@ struct TeachRecorder::Impl {
   std::vector<BestTwoMatch> nearest;
   std::vector<FilteredMatch> survivors;
 
+  Status CheckFrame(const TeachFrame& frame, const Telemetry& telemetry) const;
+  const char* KeyframeReason(const TeachFrame& frame, TeachStep* step);
+
   // The keyframe index over the keyframes as stored, in the route (best
   // effort: see Finish()).
   void StoreIndex() {
@@ -93,35 +124,22 @@ struct TeachRecorder::Impl {
     if (LoadRoute(path, &route, load).ok() && route.index.Export(&index).ok()) writer.WriteIndex(index);
   }
 
-  Status Commit(const FeatureSet& features, const cv::Mat& image, const Telemetry& telemetry,
-                const cv::Mat& thumbnail) {
+  Status Commit(const FeatureSet& features, const Telemetry& telemetry, const cv::Mat& thumbnail,
+                const KeyframeParts& parts) {
+    if (!parts.status.ok()) return parts.status;
     KeyframeRecord record;
     record.timestamp = telemetry.timestamp;
     record.heading_deg = telemetry.heading_deg;
     record.altitude_m = telemetry.altitude_m;
     record.features = features;
-    if (options.thumbnails) {
-      cv::Mat small;
-      const double scale = static_cast<double>(options.thumbnail_width) / image.cols;
-      cv::resize(image, small, {}, scale, scale, cv::INTER_AREA);
-      Status encoded = EncodeJpeg(small, options.thumbnail_quality, &record.thumbnail_jpeg);
-      if (!encoded.ok()) return encoded.WithContext("teach: keyframe thumbnail");
-    }
-    record.mean_intensity = MeanIntensity(image, record.thumbnail_jpeg);
-    if (options.store_heading_cue) {
-      ImageCue cue;
-      Status made = MakeImageCue(image, options.heading_cue, &cue);
-      if (made.ok()) made = EncodeImageCue(cue, options.heading_cue, &record.heading_cue);
-      if (!made.ok()) {
-        return made.WithContext("teach: keyframe heading cue (TeachOptions::store_heading_cue off teaches "
-                                "without one)");
-      }
-    }
+    record.thumbnail_jpeg = parts.thumbnail_jpeg;
+    record.mean_intensity = parts.mean_intensity;
+    record.heading_cue = parts.heading_cue;
     Status status = writer.Append(record);
     if (!status.ok()) return status;
     keyframe = features;
     keyframe_matcher.SetTrain(keyframe.descriptors);
-    keyframe_thumbnail = thumbnail;
+    thumbnail.copyTo(keyframe_thumbnail);  // the caller's buffer is reused for the next frame
     frames_since_keyframe = 0;
     return Status::Ok();
   }
@@ -147,99 +165,112 @@ Status TeachRecorder::Start(const std::string& path, const TeachOptions& options
   impl_->info = std::move(info);
   impl_->info.extractor = options.extractor;
   impl_->path = path;
-  impl_->extractor = FeatureExtractor(options.extractor);
+  impl_->preparer = TeachFramePreparer(options);
   impl_->overwrite_ok = overwrite;
   impl_->started = true;
   return Status::Ok();
 }
 
+void TeachFramePreparer::Prepare(const cv::Mat& image, TeachFrame* frame) {
+  frame->image = image;
+  frame->keyframe.reset();
+  frame->status = CheckImage8U(image, 1, 1, "teach frame");
+  if (!frame->status.ok()) return;
+  frame->status = extractor_.Extract(image, &frame->features).status;
+  if (frame->status.ok()) {
+    frame->status = MakeDifferenceThumbnail(image, options_.difference, &frame->difference_thumbnail);
+  }
+}
+
+void TeachFramePreparer::PrepareKeyframe(TeachFrame* frame) const {
+  frame->keyframe = MakeKeyframeParts(frame->image, options_);
+}
+
 TeachStep TeachRecorder::Offer(const cv::Mat& image, const Telemetry& telemetry) {
   const auto start = std::chrono::steady_clock::now();
-  TeachStep step;
   Impl& impl = *impl_;
-  if (!impl.started) {
-    step.status = Status::FailedPrecondition("teach: Start() was not called");
-    return step;
-  }
+  impl.preparer.Prepare(image, &impl.prepared);
+  TeachStep step = Record(impl.prepared, telemetry, Decide(impl.prepared, telemetry));
+  step.milliseconds = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return step;
+}
+
+Status TeachRecorder::Impl::CheckFrame(const TeachFrame& frame, const Telemetry& telemetry) const {
+  if (!started) return Status::FailedPrecondition("teach: Start() was not called");
   if (!std::isfinite(telemetry.timestamp) || !std::isfinite(telemetry.heading_deg) ||
       !std::isfinite(telemetry.altitude_m)) {
-    step.status = Status::InvalidArgument(
-        "teach: frame " + std::to_string(impl.frames) +
+    return Status::InvalidArgument(
+        "teach: frame " + std::to_string(frames) +
         " has non-finite telemetry (timestamp, heading or altitude is NaN/inf); frame skipped");
-    return step;
   }
-  if (impl.frames > 0 && telemetry.timestamp < impl.last_telemetry.timestamp) {
-    step.status = Status::InvalidArgument("teach: frame " + std::to_string(impl.frames) +
-                                          " has a timestamp earlier than the frame before; frame skipped");
-    return step;
+  if (frames > 0 && telemetry.timestamp < last_telemetry.timestamp) {
+    return Status::InvalidArgument("teach: frame " + std::to_string(frames) +
+                                   " has a timestamp earlier than the frame before; frame skipped");
   }
-  Status status = CheckImage8U(image, 1, 1, "teach frame");
-  if (!status.ok()) {
-    step.status = status;
-    return step;
+  if (!frame.status.ok()) return frame.status;
+  const cv::Mat& image = frame.image;
+  if (writer.keyframes() > 0 && (image.cols != info.image_width || image.rows != info.image_height)) {
+    return Status::InvalidArgument("teach: frame " + std::to_string(frames) + " is " + std::to_string(image.cols) +
+                                   "x" + std::to_string(image.rows) + " but the route is " +
+                                   std::to_string(info.image_width) + "x" + std::to_string(info.image_height) +
+                                   "; frame skipped");
   }
-  if (impl.writer.keyframes() > 0 &&
-      (image.cols != impl.info.image_width || image.rows != impl.info.image_height)) {
-    step.status = Status::InvalidArgument(
-        "teach: frame " + std::to_string(impl.frames) + " is " + std::to_string(image.cols) + "x" +
-        std::to_string(image.rows) + " but the route is " + std::to_string(impl.info.image_width) +
-        "x" + std::to_string(impl.info.image_height) + "; frame skipped");
-    return step;
-  }
-  FeatureSet features;
-  const ExtractionStats extraction = impl.extractor.Extract(image, &features);
-  if (!extraction.status.ok()) {
-    step.status = extraction.status;
-    return step;
-  }
-  step.features = static_cast<int>(features.size());
-  cv::Mat thumbnail;
-  status = MakeDifferenceThumbnail(image, impl.options.difference, &thumbnail);
-  if (!status.ok()) {
-    step.status = status;
-    return step;
-  }
+  return Status::Ok();
+}
+
+// Why this frame should become a keyframe ("" if it should not); fills the
+// step's comparison with the last keyframe.
+const char* TeachRecorder::Impl::KeyframeReason(const TeachFrame& frame, TeachStep* step) {
+  if (writer.keyframes() == 0) return "first";
+  keyframe_matcher.MatchBestTwo(frame.features.descriptors, &nearest);
+  const MatchFilterStats stats =
+      FilterMatches(frame.features, keyframe, nearest, SegmentEnd::kStart, options.filter, &survivors);
+  step->match_fraction =
+      keyframe.empty() ? 0.0 : static_cast<double>(stats.after_ransac) / static_cast<double>(keyframe.size());
+  step->difference_rate = DifferenceRate(keyframe_thumbnail, frame.difference_thumbnail);
+  if (options.min_match_fraction > 0 && step->match_fraction < options.min_match_fraction) return "matches";
+  if (options.min_difference_rate > 0 && step->difference_rate < options.min_difference_rate) return "difference";
+  if (options.every_n_frames > 0 && frames_since_keyframe + 1 >= options.every_n_frames) return "every-n";
+  return "";
+}
+
+TeachStep TeachRecorder::Decide(const TeachFrame& frame, const Telemetry& telemetry) {
+  TeachStep step;
+  Impl& impl = *impl_;
+  step.status = impl.CheckFrame(frame, telemetry);
+  if (!step.status.ok()) return step;
+  step.features = static_cast<int>(frame.features.size());
+  step.reason = impl.KeyframeReason(frame, &step);
+  return step;
+}
+
+TeachStep TeachRecorder::Record(const TeachFrame& frame, const Telemetry& telemetry, TeachStep step) {
+  const auto start = std::chrono::steady_clock::now();
+  Impl& impl = *impl_;
+  if (!step.status.ok()) return step;
+  const cv::Mat& image = frame.image;
   if (impl.writer.keyframes() == 0) {
     impl.info.image_width = image.cols;
     impl.info.image_height = image.rows;
-    status = impl.writer.Create(impl.path, impl.info, impl.overwrite_ok);
-    if (!status.ok()) {
-      step.status = status;
-      return step;
-    }
-    step.reason = "first";
-  } else {
-    impl.keyframe_matcher.MatchBestTwo(features.descriptors, &impl.nearest);
-    const MatchFilterStats stats = FilterMatches(features, impl.keyframe, impl.nearest, SegmentEnd::kStart,
-                                                 impl.options.filter, &impl.survivors);
-    step.match_fraction = impl.keyframe.empty() ? 0.0
-                                                : static_cast<double>(stats.after_ransac) /
-                                                      static_cast<double>(impl.keyframe.size());
-    step.difference_rate = DifferenceRate(impl.keyframe_thumbnail, thumbnail);
-    ++impl.frames_since_keyframe;
-    if (impl.options.min_match_fraction > 0 && step.match_fraction < impl.options.min_match_fraction) {
-      step.reason = "matches";
-    } else if (impl.options.min_difference_rate > 0 &&
-               step.difference_rate < impl.options.min_difference_rate) {
-      step.reason = "difference";
-    } else if (impl.options.every_n_frames > 0 &&
-               impl.frames_since_keyframe >= impl.options.every_n_frames) {
-      step.reason = "every-n";
-    }
+    step.status = impl.writer.Create(impl.path, impl.info, impl.overwrite_ok);
+    if (!step.status.ok()) return step;
   }
+  ++impl.frames_since_keyframe;
   if (*step.reason != '\0') {
-    status = impl.Commit(features, image, telemetry, thumbnail);
-    if (!status.ok()) {
-      step.status = status;
+    KeyframeParts made;  // unless prepared
+    if (!frame.keyframe) made = MakeKeyframeParts(image, impl.options);
+    step.status =
+        impl.Commit(frame.features, telemetry, frame.difference_thumbnail, frame.keyframe ? *frame.keyframe : made);
+    if (!step.status.ok()) {
       step.reason = "";
       return step;
     }
     step.keyframe_added = true;
     step.keyframe_index = impl.writer.keyframes() - 1;
   }
-  impl.last = std::move(features);
-  impl.last_image = image.clone();
-  impl.last_thumbnail = thumbnail;
+  impl.last = frame.features;
+  image.copyTo(impl.last_image);
+  frame.difference_thumbnail.copyTo(impl.last_thumbnail);
   impl.last_telemetry = telemetry;
   impl.last_is_keyframe = step.keyframe_added;
   ++impl.frames;
@@ -254,7 +285,8 @@ Status TeachRecorder::Finish() {
   impl.started = false;
   Status status = Status::Ok();
   if (impl.writer.keyframes() > 0 && !impl.last_is_keyframe) {
-    status = impl.Commit(impl.last, impl.last_image, impl.last_telemetry, impl.last_thumbnail);
+    status = impl.Commit(impl.last, impl.last_telemetry, impl.last_thumbnail,
+                         MakeKeyframeParts(impl.last_image, impl.options));
   }
   const int keyframes = impl.writer.keyframes();
   if (status.ok() && keyframes >= 2 && impl.options.store_index) impl.StoreIndex();

@@ -100,9 +100,12 @@ struct FrameResult {
 };
 
 // Thread-safe: camera, telemetry and service callbacks may call in from
-// different threads. Frames are processed one at a time; telemetry has a
-// lock of its own, so the heading and altitude callbacks never wait behind
-// a frame.
+// different threads. Frames are processed one at a time. A frame's costly
+// part (scaling, exposure, feature extraction) runs outside the lock the
+// other calls take, so they wait only for the rest of it (matching,
+// control, a keyframe's commit); a frame whose teach or repeat was stopped
+// meanwhile is dropped with the reason. Telemetry has a lock of its own, so
+// the heading and altitude callbacks never wait behind a frame.
 class Navigator {
  public:
   Navigator();  // the library's documented defaults

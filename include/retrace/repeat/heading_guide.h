@@ -55,6 +55,9 @@ class HeadingGuide {
   // The frame the next readings are about (kept by reference until the
   // next call); its own cue is made once, on the first reading.
   void SetFrame(const cv::Mat& frame);
+  // The same with the frame's cue made already (RepeatFramePreparer), or
+  // why it could not be made.
+  void SetFrame(const cv::Mat& frame, const ImageCue& cue, const Status& cue_status);
   // `deg_per_px`: gamma_1 (FunnelLaneController::Gamma1), the horizontal
   // angle of one pixel.
   HeadingCueReading Read(const RouteHeadingCues& cues, int keyframe, double deg_per_px);

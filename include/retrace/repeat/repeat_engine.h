@@ -11,6 +11,7 @@
 #include "retrace/control/funnel_lane.h"
 #include "retrace/core/status.h"
 #include "retrace/core/telemetry.h"
+#include "retrace/features/feature_extractor.h"
 #include "retrace/localization/keyframe_index.h"
 #include "retrace/localization/segment_tracker.h"
 #include "retrace/repeat/exposure_compensator.h"
@@ -90,6 +91,45 @@ struct RepeatStep {
   double total_milliseconds = 0;
 };
 
+// What a repeat step needs of a frame before the engine's state is
+// consulted: the frame with its exposure brought towards the reference
+// (RepeatEngine::exposure_reference()) and its features. Extraction is the
+// costly part of a step (about 0.2 s at 4095x1024, against a few ms for
+// the rest), so a caller that guards the engine with a lock (the
+// Navigator) prepares frames outside it and hands them in with
+// Step(RepeatFrame).
+struct RepeatFrame {
+  Status status;  // not OK: the frame cannot be used (Step() holds with this)
+  cv::Mat image;  // exposure-compensated 8-bit grey (the preparer's or the caller's pixels)
+  FeatureSet features;
+  double exposure_gain = 1;
+  double extract_milliseconds = 0;
+  // The frame's whole-image heading cue, when it was asked for: making it
+  // costs as much as a tenth of extraction and grows with the frame.
+  bool cue_made = false;
+  ImageCue cue;
+  Status cue_status;
+};
+
+// Makes RepeatFrames as the engine it came from (RepeatEngine::MakeFramePreparer)
+// would. Not thread-safe: one per thread that prepares frames.
+class RepeatFramePreparer {
+ public:
+  RepeatFramePreparer() = default;
+  RepeatFramePreparer(const FeatureExtractorOptions& extractor, const ExposureOptions& exposure,
+                      const ImageShiftOptions& cue)
+      : extractor_(extractor), exposure_(exposure), cue_options_(cue) {}
+  // Reuses *frame's buffers; `reference_mean` as ExposureCompensator::Apply.
+  // `make_cue`: make the frame's heading cue too (RepeatEngine::expects_heading_cue()).
+  void Prepare(const cv::Mat& image, double reference_mean, bool make_cue, RepeatFrame* frame);
+
+ private:
+  FeatureExtractor extractor_;
+  ExposureCompensator exposure_;
+  ImageShiftOptions cue_options_;
+  ImageCueScratch cue_scratch_;
+};
+
 // Algorithm 3 of the seed paper: localize, then steer by the funnel lane
 // towards the end of the current segment, frame after frame. The same
 // object serves every vehicle through the Navigator (navigator/), which
@@ -109,6 +149,22 @@ class RepeatEngine {
   Status Start(std::optional<int> start_segment = std::nullopt);
   // One frame: an 8-bit image of the taught resolution and its telemetry.
   RepeatStep Step(const cv::Mat& image, const Telemetry& telemetry);
+  // The same for a frame prepared by MakeFramePreparer()'s preparer with
+  // exposure_reference() and expects_heading_cue() as they were when
+  // preparation began. Without a prepared cue, one is made here if needed.
+  RepeatStep Step(const RepeatFrame& frame, const Telemetry& telemetry);
+  // A preparer making frames as this route's features were made. Call
+  // after Load().
+  RepeatFramePreparer MakeFramePreparer() const;
+  // The brightness a frame should be brought to: the current segment's end
+  // keyframe's, or the route's mean while relocalizing.
+  double exposure_reference() const;
+  // Whether the next step will likely read the frame's heading cue: while
+  // lost or relocalizing, and after a step that read one (few matches).
+  bool expects_heading_cue() const;
+  // False once the route's end is reached: Step() then holds the final
+  // keyframe's heading and height whatever the frame.
+  bool wants_frames() const;
   // Forces a global relocalization on the next frame.
   void Relocalize();
 

@@ -1,7 +1,10 @@
 #pragma once
 
+#include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include <opencv2/core/mat.hpp>
 
@@ -68,6 +71,46 @@ struct TeachStep {
   double milliseconds = 0;
 };
 
+// What a keyframe stores beside its features, made from its image alone:
+// the inspection thumbnail, the brightness repeat compensates towards, the
+// whole-image heading cue. Making them is most of a keyframe's cost (the
+// cue alone about 140 ms at 2592x1944).
+struct KeyframeParts {
+  Status status;  // not OK: the keyframe cannot be stored with these options
+  std::vector<std::uint8_t> thumbnail_jpeg;
+  double mean_intensity = 0;
+  std::vector<std::uint8_t> heading_cue;
+};
+
+// What a teach needs of a frame before the recorder's state is consulted:
+// its features and its difference-rate thumbnail, and, once the recorder
+// has decided to keep it, its KeyframeParts. Extraction is the costly part
+// of a frame (about 0.2 s at 4095x1024), so a caller that guards the
+// recorder with a lock (the Navigator) prepares frames outside it.
+struct TeachFrame {
+  Status status;  // not OK: the frame cannot be taught (Offer() refuses it with this)
+  cv::Mat image;  // 8-bit grey, as offered (a header: the caller's pixels)
+  FeatureSet features;
+  cv::Mat difference_thumbnail;
+  std::optional<KeyframeParts> keyframe;  // made by PrepareKeyframe(); else Record() makes them
+};
+
+// Makes TeachFrames the way a TeachRecorder with the same options would.
+// Not thread-safe: one per thread that prepares frames.
+class TeachFramePreparer {
+ public:
+  TeachFramePreparer() = default;
+  explicit TeachFramePreparer(const TeachOptions& options) : options_(options), extractor_(options.extractor) {}
+  // Reuses *frame's buffers.
+  void Prepare(const cv::Mat& image, TeachFrame* frame);
+  // The parts of a frame the recorder decided to keep (TeachRecorder::Decide).
+  void PrepareKeyframe(TeachFrame* frame) const;
+
+ private:
+  TeachOptions options_;
+  FeatureExtractor extractor_;
+};
+
 // Records a route while the pilot flies it: offer every frame with its
 // telemetry; keyframes are chosen and committed one transaction each, so a
 // crash loses at most the frames since the last keyframe. Not thread-safe.
@@ -83,6 +126,14 @@ class TeachRecorder {
   Status Start(const std::string& path, const TeachOptions& options, RouteInfo info = {},
                bool overwrite = false);
   TeachStep Offer(const cv::Mat& image, const Telemetry& telemetry);
+  // Offer() in two steps, for a frame prepared by a TeachFramePreparer made
+  // with this teach's options, so that a caller can make a keyframe's parts
+  // between them: Decide() says whether the frame is to be kept (a reason
+  // in the step) and changes nothing; Record() then takes that decision,
+  // for the same frame, with nothing else offered in between. `frame.image`
+  // is copied where it is kept.
+  TeachStep Decide(const TeachFrame& frame, const Telemetry& telemetry);
+  TeachStep Record(const TeachFrame& frame, const Telemetry& telemetry, TeachStep decided);
   // Commits the last frame as the route's final keyframe (the end of the
   // last segment) unless it already is one, stores the keyframe index and
   // closes the file. An index that cannot be built or stored does not fail
