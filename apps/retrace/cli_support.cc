@@ -36,7 +36,7 @@ std::string CsvField(const std::string& text) {
 
 void FrameProblems::Report(const std::string& message) {
   if (count_ == 0) first_ = message;
-  if (++count_ <= shown_) std::cerr << "\n" << message << "\n";
+  if (++count_ <= shown_) std::cerr << (layout_ == Layout::kBesideProgressBar ? "\n" : "") << message << "\n";
 }
 
 void FrameProblems::PrintRest() const {
@@ -44,6 +44,25 @@ void FrameProblems::PrintRest() const {
     std::cerr << fmt::format("... and {} more frame problem(s) like these ({} in all)\n", count_ - shown_, count_);
   }
 }
+
+namespace {
+std::atomic<bool> g_stop_requested{false};
+extern "C" void RequestStop(int) { g_stop_requested = true; }
+}  // namespace
+
+StopOnSignal::StopOnSignal() {
+  g_stop_requested = false;
+  previous_int_ = std::signal(SIGINT, RequestStop);
+  previous_term_ = std::signal(SIGTERM, RequestStop);
+}
+
+StopOnSignal::~StopOnSignal() {
+  std::signal(SIGINT, previous_int_);
+  std::signal(SIGTERM, previous_term_);
+}
+
+const std::atomic<bool>* StopOnSignal::flag() const { return &g_stop_requested; }
+bool StopOnSignal::TakeRequest() { return g_stop_requested.exchange(false); }
 
 int Fail(const std::string& message) {
   std::cerr << "retrace: " << message << "\n";

@@ -1,6 +1,8 @@
 #pragma once
 
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -27,7 +29,11 @@ std::string CsvQuoted(const std::string& text);
 // count instead of a million lines.
 class FrameProblems {
  public:
-  explicit FrameProblems(int shown = 5) : shown_(shown) {}
+  // Where the messages appear: after a progress bar's line (a blank line
+  // first, so a message does not run on from the bar), or on their own.
+  enum class Layout { kBesideProgressBar, kOwnLines };
+  explicit FrameProblems(int shown = 5, Layout layout = Layout::kBesideProgressBar)
+      : shown_(shown), layout_(layout) {}
   void Report(const std::string& message);
   int count() const { return count_; }
   const std::string& first() const { return first_; }
@@ -36,8 +42,28 @@ class FrameProblems {
 
  private:
   int shown_;
+  Layout layout_;
   int count_ = 0;
   std::string first_;
+};
+
+// While alive, SIGINT and SIGTERM ask the command to stop (hover, then stop
+// sending; or end a simulated vehicle's run) instead of killing the process
+// mid-command. One at a time: the flag is the process's.
+class StopOnSignal {
+ public:
+  StopOnSignal();
+  ~StopOnSignal();
+  StopOnSignal(const StopOnSignal&) = delete;
+  StopOnSignal& operator=(const StopOnSignal&) = delete;
+  // Turns true on a signal; readable from any thread.
+  const std::atomic<bool>* flag() const;
+  // True once per signal.
+  bool TakeRequest();
+
+ private:
+  void (*previous_int_)(int) = SIG_DFL;
+  void (*previous_term_)(int) = SIG_DFL;
 };
 
 // Prints "retrace: <message>" to stderr and returns kExitFailure.

@@ -1,8 +1,6 @@
 // `retrace fly`: repeats a route on board, from a live camera, commanding a
 // PX4 or ArduPilot autopilot over MAVLink (issue 19). The loop is the
 // library's Flight (fly/flight.h); this file parses, prints and writes.
-#include <atomic>
-#include <csignal>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -20,30 +18,6 @@
 
 namespace retrace::cli {
 namespace {
-
-std::atomic<bool> g_stop_requested{false};
-extern "C" void RequestStop(int) { g_stop_requested = true; }
-
-// SIGINT and SIGTERM ask the flight to stop (hover, then stop sending)
-// instead of killing the process mid-command.
-class StopOnSignal {
- public:
-  StopOnSignal() {
-    g_stop_requested = false;
-    previous_int_ = std::signal(SIGINT, RequestStop);
-    previous_term_ = std::signal(SIGTERM, RequestStop);
-  }
-  ~StopOnSignal() {
-    std::signal(SIGINT, previous_int_);
-    std::signal(SIGTERM, previous_term_);
-  }
-  StopOnSignal(const StopOnSignal&) = delete;
-  StopOnSignal& operator=(const StopOnSignal&) = delete;
-
- private:
-  void (*previous_int_)(int) = SIG_DFL;
-  void (*previous_term_)(int) = SIG_DFL;
-};
 
 std::string VehicleText(const mavlink::VehicleState& v) {
   if (!v.connected) return v.last_heartbeat_s < 0 ? "no autopilot yet" : "LINK LOST";
@@ -106,7 +80,7 @@ LiveFlightResult RunLiveFlight(const LiveFlightArgs& args, Navigator* navigator,
   mavlink::GateAction last_action = mavlink::GateAction::kSilent;
   std::string last_reason_kind;
   while (flight.end() == FlightEnd::kRunning) {
-    if (g_stop_requested.exchange(false)) flight.RequestStop();
+    if (stop_on_signal.TakeRequest()) flight.RequestStop();
     if (args.max_seconds > 0 && SteadySeconds() - start > args.max_seconds) flight.RequestStop();
     const FlightTick tick = flight.Step(std::chrono::milliseconds(20));
     if (!tick.problem.ok()) result.problems.Report(tick.problem.message());

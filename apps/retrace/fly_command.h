@@ -46,8 +46,8 @@ struct LiveFlightResult {
   CameraCounters camera;
   mavlink::ParserCounters link;
   Status failure;  // a teach write that failed (a full disk): the flight ended on it
-  FrameProblems problems{3};        // the link's and the camera's
-  FrameProblems frame_problems{5};  // frames the navigator refused
+  FrameProblems problems{3, FrameProblems::Layout::kOwnLines};        // the link's and the camera's
+  FrameProblems frame_problems{5, FrameProblems::Layout::kOwnLines};  // frames the navigator refused
 };
 
 // The link and the camera `args` name.

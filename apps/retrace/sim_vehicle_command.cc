@@ -1,7 +1,5 @@
 #include "apps/retrace/sim_vehicle_command.h"
 
-#include <atomic>
-#include <csignal>
 #include <filesystem>
 #include <iostream>
 
@@ -17,8 +15,6 @@
 namespace retrace::cli {
 namespace {
 
-std::atomic<bool> g_vehicle_stop{false};
-extern "C" void StopVehicle(int) { g_vehicle_stop = true; }
 
 Status ParseVideo(const std::string& text, sim_vehicle::RtpVideoOptions* video) {
   const auto colon = text.rfind(':');
@@ -117,12 +113,11 @@ int RunSimVehicle(const SimVehicleArgs& args, const sim::SimOptions& options, co
       args.on_ground ? "on the ground below the route's start (disarmed)" : "at the route's start (armed, POSCTL)",
       vehicle.mavlink_url, vehicle.video.host, vehicle.video.port, vehicle.sdp_path, route, vehicle.sdp_path,
       args.on_ground ? " --takeoff 2" : "");
-  g_vehicle_stop = false;
-  const auto previous_int = std::signal(SIGINT, StopVehicle);
-  const auto previous_term = std::signal(SIGTERM, StopVehicle);
-  const sim_vehicle::LiveVehicleRun run = sim_vehicle::RunLiveVehicle(vehicle, taught, &g_vehicle_stop);
-  std::signal(SIGINT, previous_int);
-  std::signal(SIGTERM, previous_term);
+  sim_vehicle::LiveVehicleRun run;
+  {
+    StopOnSignal stop_on_signal;
+    run = sim_vehicle::RunLiveVehicle(vehicle, taught, stop_on_signal.flag());
+  }
   if (!run.status.ok()) return Fail(run.status);
   status = WriteTruth((std::filesystem::path(out) / "vehicle_truth.csv").string(), run.path);
   if (!status.ok()) return Fail(status);

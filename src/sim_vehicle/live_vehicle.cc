@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <thread>
 
 #include "retrace/mavlink/messages.h"
@@ -55,20 +56,18 @@ sim::Vec3 StartPosition(const LiveVehicleOptions& options, const std::vector<sim
   return start;
 }
 
-Px4ModelOptions Px4Options(const LiveVehicleOptions& options, const std::vector<sim::Sample>& taught) {
+Px4ModelOptions Px4Options(const LiveVehicleOptions& options, const std::vector<sim::Sample>& taught,
+                           const sim::World& world) {
   Px4ModelOptions px4 = options.px4;
   px4.start_armed = !options.start_on_ground;
-  if (!taught.empty()) {
-    const sim::World world(options.sim.world);
-    px4.home_amsl_m = world.TerrainHeight(taught.front().position.x, taught.front().position.y);
-  }
+  px4.home_amsl_m = world.TerrainHeight(taught.front().position.x, taught.front().position.y);
   return px4;
 }
 
 class LiveVehicle {
  public:
   LiveVehicle(const LiveVehicleOptions& options, const std::vector<sim::Sample>& taught)
-      : options_(options), taught_(taught), model_(Px4Options(options, taught)), parser_(mavlink::FindMessage) {}
+      : options_(options), taught_(taught), parser_(mavlink::FindMessage) {}
   Status Init();
   LiveVehicleRun Run(const std::atomic<bool>* stop);
 
@@ -90,7 +89,7 @@ class LiveVehicle {
   sim::Sensors sensors_;
   RtpVideoSender video_;
   std::unique_ptr<mavlink::Transport> transport_;
-  Px4Model model_;
+  std::optional<Px4Model> model_;  // made in Init(): its home is the world's ground
   mavlink::Parser parser_;
   std::vector<FaultWatch> watches_;
   Clock::time_point start_;
@@ -111,6 +110,7 @@ Status LiveVehicle::Init() {
   status = renderer_.Init(*world_, options_.sim.camera);
   if (!status.ok()) return status;
   vehicle_ = std::make_unique<sim::Quadrotor>(world_.get(), options_.sim.vehicle);
+  model_.emplace(Px4Options(options_, taught_, *world_));
   sim::QuadrotorState start;
   start.position = StartPosition(options_, taught_, *world_);
   start.heading_deg = taught_.front().heading_deg;
@@ -142,10 +142,10 @@ void LiveVehicle::ReceiveUntil(Clock::time_point deadline) {
     parser_.Feed(bytes.data(), bytes.size(), &frames);
     const double t = Now();
     for (const mavlink::Frame& frame : frames) {
-      const int before = model_.setpoints();
-      model_.OnFrame(frame, t);
-      if (model_.setpoints() == before) continue;
-      for (FaultWatch& watch : watches_) watch.OnSetpoint(SinceOffboard(t), model_.last_setpoint());
+      const int before = model_->setpoints();
+      model_->OnFrame(frame, t);
+      if (model_->setpoints() == before) continue;
+      for (FaultWatch& watch : watches_) watch.OnSetpoint(SinceOffboard(t), model_->last_setpoint());
     }
   }
 }
@@ -154,13 +154,13 @@ void LiveVehicle::ApplyFaults(double t) {
   const double since = SinceOffboard(t);
   if (!pilot_switched_ && options_.faults.pilot_mode_switch_at_s >= 0 && since >= options_.faults.pilot_mode_switch_at_s) {
     pilot_switched_ = true;
-    model_.PilotSetsMode(Px4Mode::kPosition, t);
+    model_->PilotSetsMode(Px4Mode::kPosition, t);
   }
 }
 
 Status LiveVehicle::Tick(double t, double dt) {
-  if (model_.mode() == Px4Mode::kOffboard && offboard_at_ < 0) offboard_at_ = t;
-  if (offboard_at_ >= 0 && model_.mode() != Px4Mode::kOffboard && left_offboard_at_ < 0) left_offboard_at_ = t;
+  if (model_->mode() == Px4Mode::kOffboard && offboard_at_ < 0) offboard_at_ = t;
+  if (offboard_at_ >= 0 && model_->mode() != Px4Mode::kOffboard && left_offboard_at_ < 0) left_offboard_at_ = t;
   ApplyFaults(t);
   const double since = SinceOffboard(t);
   const FaultScript& f = options_.faults;
@@ -171,7 +171,7 @@ Status LiveVehicle::Tick(double t, double dt) {
   // flights' navigator does, so both fly to the same heights (the valley
   // floor's undulation of +-0.3 m is not in it; docs/simulator.md).
   std::vector<std::uint8_t> out;
-  model_.Tick(t, {heading, s.yaw_rate_dps, height, height}, &out);
+  model_->Tick(t, {heading, s.yaw_rate_dps, height, height}, &out);
   if (!Within(since, f.link_cut_at_s, f.link_cut_for_s)) {
     (void)transport_->Send(out.data(), out.size());  // a udpin link fails until the companion speaks
   }
@@ -182,14 +182,14 @@ Status LiveVehicle::Tick(double t, double dt) {
     if (!status.ok()) return status;
   }
   ++run_.frames;
-  run_.path.push_back({t, s.position, s.heading_deg, -1, Px4ModeName(model_.mode())});
+  run_.path.push_back({t, s.position, s.heading_deg, -1, Px4ModeName(model_->mode())});
   if (offboard_at_ >= 0) {
     const double cross = sim::DistanceToPath(taught_path_, s.position.x, s.position.y, nullptr);
     run_.cross_track_max_m = std::max(run_.cross_track_max_m, cross);
     cross_sum_ += cross;
     ++cross_count_;
   }
-  vehicle_->Step(model_.Command(), dt);
+  vehicle_->Step(model_->Command(), dt);
   return Status::Ok();
 }
 
@@ -200,10 +200,10 @@ bool LiveVehicle::Over(double t) const {
 }
 
 void LiveVehicle::Finish(LiveVehicleRun* run) const {
-  run->offboard_s = model_.offboard_s();
-  run->setpoints = model_.setpoints();
-  run->setpoints_refused = model_.setpoints_refused();
-  run->events = model_.events();
+  run->offboard_s = model_->offboard_s();
+  run->setpoints = model_->setpoints();
+  run->setpoints_refused = model_->setpoints_refused();
+  run->events = model_->events();
   run->cross_track_mean_m = cross_count_ > 0 ? cross_sum_ / cross_count_ : 0;
   for (const FaultWatch& watch : watches_) {
     if (watch.scheduled()) run->faults.push_back(watch.report());

@@ -47,7 +47,7 @@ std::uint32_t Px4CustomMode(Px4Mode mode) {
 Status Px4ModelOptions::Check() const {
   for (double v : {offboard_loss_timeout_s, stream_min_rate_hz, stream_min_duration_s, heartbeat_period_s,
                    max_horizontal_mps, max_vertical_mps, max_yaw_rate_dps, takeoff_climb_mps,
-                   default_takeoff_height_m}) {
+                   default_takeoff_height_m, max_takeoff_height_m}) {
     if (!(v > 0 && v < 1e4)) return Status::InvalidArgument("simulated PX4: timeouts, rates and limits must be > 0");
   }
   if (!std::isfinite(home_amsl_m)) return Status::InvalidArgument("simulated PX4: home_amsl_m must be finite");
@@ -139,8 +139,15 @@ std::uint8_t Px4Model::OnTakeoff(float altitude_amsl_m, double now_s) {
     events_.push_back({now_s, "take-off refused: not armed"});
     return kResultDenied;
   }
-  takeoff_target_amsl_m_ = std::isfinite(altitude_amsl_m) ? altitude_amsl_m
-                                                          : options_.home_amsl_m + options_.default_takeoff_height_m;
+  const double target = std::isfinite(altitude_amsl_m) ? altitude_amsl_m
+                                                       : options_.home_amsl_m + options_.default_takeoff_height_m;
+  const double height = target - options_.home_amsl_m;
+  if (!(height > 0 && height <= options_.max_takeoff_height_m)) {
+    events_.push_back({now_s, "take-off refused: " + std::to_string(height) + " m above home is outside (0, " +
+                                  std::to_string(options_.max_takeoff_height_m) + "]"});
+    return kResultDenied;
+  }
+  takeoff_target_amsl_m_ = target;
   SetMode(Px4Mode::kTakeoff, now_s, "take-off asked by the companion");
   return kResultAccepted;
 }

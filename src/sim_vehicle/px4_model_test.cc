@@ -159,6 +159,9 @@ TEST(Px4Model, TakesOffOnceArmedAndHoldsAtTheAltitude) {
   EXPECT_EQ(model.mode(), Px4Mode::kPosition) << "not armed";
   model.OnFrame(Command(kCmdComponentArmDisarm, 1), 0.1);
   EXPECT_TRUE(model.armed());
+  model.OnFrame(Command(kCmdNavTakeoff, 0, 1e30f), 0.15);
+  model.OnFrame(Command(kCmdNavTakeoff, 0, 9), 0.15);
+  EXPECT_EQ(model.mode(), Px4Mode::kPosition) << "far above the ceiling, or below home: denied";
   model.OnFrame(Command(kCmdNavTakeoff, 0, 12), 0.2);
   EXPECT_EQ(model.mode(), Px4Mode::kTakeoff);
   std::vector<std::uint8_t> out;

@@ -5,6 +5,12 @@
 // stream (FFmpeg), or a video file for a dry run. A thread reads frames as
 // fast as they come and keeps only the newest: the navigator must see the
 // present, not a queue of the past.
+//
+// A network stream is expected at 2 frames a second or more (a drone's
+// downlink runs at 20-30): a read that waits over 0.5 s is taken for a
+// stall, and the picture it returns is dropped as stale (counted), so a
+// slower stream would deliver nothing. A read that gets nothing for 1 s
+// reopens the stream.
 
 #include <chrono>
 #include <cstdint>

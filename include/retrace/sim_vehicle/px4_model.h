@@ -37,6 +37,10 @@ struct Px4ModelOptions {
   double home_amsl_m = 0;
   double takeoff_climb_mps = 1.0;
   double default_takeoff_height_m = 2.5;  // MIS_TAKEOFF_ALT, when NAV_TAKEOFF's altitude is NaN
+  // A take-off to more than this above home, or below it, is denied (a real
+  // PX4 has its geofence and mission limits; without one a forged 1e30 m
+  // would climb until the run ends). 120 m: the usual legal ceiling.
+  double max_takeoff_height_m = 120;
   Px4Mode start_mode = Px4Mode::kPosition;
   double offboard_loss_timeout_s = 1.0;  // COM_OF_LOSS_T's default
   // What "streaming" means before OFFBOARD is accepted.
