@@ -12,6 +12,9 @@
 #            then the pilot flips to POSCTL: fly hovers (zero set-points,
 #            said on stderr) through the first two, and goes silent for
 #            good after the third.
+#   ardupilot: the vehicle is an ArduCopter on the ground: fly --takeoff
+#            asks for GUIDED, arms, takes off with no set-point during the
+#            climb (one would end it), then flies the route to its end.
 set -euo pipefail
 retrace="$1" mode="$2" work="$3"
 rm -rf "$work" && mkdir -p "$work"
@@ -19,6 +22,9 @@ echo '{"route": [[0, -40, 2.0], [3, -28, 2.2], [0, -16, 2.5]]}' > "$work/world.j
 faults=() takeoff=()
 if [ "$mode" = faults ]; then
   faults=(--on-ground --cut-video 4,1.5 --cut-link 9,2.5 --pilot-switch 15)
+  takeoff=(--takeoff 2)
+elif [ "$mode" = ardupilot ]; then
+  faults=(--autopilot ardupilot --on-ground)
   takeoff=(--takeoff 2)
 fi
 port=$(( 20000 + RANDOM % 20000 ))
@@ -51,15 +57,24 @@ json() {  # json FILE KEY: a top-level number, boolean or string
 }
 fail() { echo "FAIL: $*"; exit 1; }
 
-if [ "$mode" = nominal ]; then
+if [ "$mode" != faults ]; then
   [ "$fly_rc" -eq 0 ] && [ "$(json "$work/fly.json" completed)" = true ] || fail "retrace fly did not reach the end"
   [ "$vehicle_rc" -eq 0 ] && [ "$(json "$work/vehicle.json" completed)" = true ] ||
     fail "the vehicle's ground truth does not agree: $(json "$work/vehicle.json" why)"
   awk -v e="$(json "$work/vehicle.json" end_error_m)" 'BEGIN { exit !(e < 1.0) }' || fail "end error over 1 m"
-  grep -q "failsafe: offboard set-points stopped" "$work/vehicle.json" || fail "no failsafe hold after fly let go"
   rows=$(( $(wc -l < "$work/fly/repeat.csv") - 1 ))
   [ "$rows" -ge 100 ] || fail "repeat.csv has $rows rows"
-  echo "nominal: completed, end error $(json "$work/vehicle.json" end_error_m) m, $rows frames"
+  if [ "$mode" = nominal ]; then
+    grep -q "failsafe: offboard set-points stopped" "$work/vehicle.json" || fail "no failsafe hold after fly let go"
+  else
+    grep -q '"LOITER -> GUIDED: asked by the companion' "$work/vehicle.json" || fail "fly --takeoff did not ask for GUIDED"
+    grep -q '"armed by the companion"' "$work/vehicle.json" || fail "fly --takeoff did not arm the vehicle"
+    grep -q '"GUIDED: take-off asked by the companion' "$work/vehicle.json" || fail "fly --takeoff did not take off"
+    grep -q '"GUIDED: take-off altitude reached' "$work/vehicle.json" || fail "the take-off did not end at its height"
+    [ "$(json "$work/vehicle.json" takeoffs_abandoned)" = 0 ] || fail "a set-point during the climb ended the take-off"
+    grep -q "GUIDED: set-points stopped for GUID_TIMEOUT" "$work/vehicle.json" || fail "no GUIDED stop after fly let go"
+  fi
+  echo "$mode: completed, end error $(json "$work/vehicle.json" end_error_m) m, $rows frames"
   exit 0
 fi
 

@@ -196,8 +196,8 @@ void AddFlyCommand(CLI::App& app, int* exit_code) {
                 "Ask the autopilot for OFFBOARD (PX4) or GUIDED (ArduPilot) once armed; otherwise the pilot switches");
   cmd->add_flag("--arm", args->arm, "Ask the autopilot to arm; otherwise the pilot arms");
   cmd->add_option("--takeoff", args->takeoff_height_m,
-                  "Arm and take off to this height above home (m) before asking for control (PX4); otherwise the "
-                  "pilot takes off")
+                  "Arm and take off to this height above home (m) before asking for control (ArduPilot: in GUIDED, "
+                  "which it asks for); otherwise the pilot takes off")
       ->check(FiniteIn(0.5, 100));
   cmd->add_option("--hover-after-stop", args->hover_after_stop_s,
                   "Seconds of hover after Ctrl-C or the route's end, before retrace stops sending")

@@ -48,6 +48,9 @@ Status VehicleOptions(const SimVehicleArgs& args, const sim::SimOptions& sim, co
   options->wait_for_offboard_s = args.wait_for_offboard_s;
   options->faults.pilot_mode_switch_at_s = args.pilot_switch_at_s;
   options->start_on_ground = args.on_ground;
+  if (!sim_vehicle::ParseFirmware(args.autopilot, &options->autopilot.firmware)) {
+    return Status::InvalidArgument("--autopilot must be px4 or ardupilot, got " + args.autopilot);
+  }
   mavlink::TransportSpec spec;
   Status status = mavlink::ParseTransportUrl(args.mavlink, &spec);
   if (status.ok()) status = ParseVideo(args.video, &options->video);
@@ -68,7 +71,8 @@ nlohmann::json RunJson(const sim_vehicle::LiveVehicleRun& run) {
           {"end_error_m", run.verdict.end_error_m}, {"end_height_error_m", run.verdict.end_height_error_m},
           {"cross_track_mean_m", run.cross_track_mean_m}, {"cross_track_max_m", run.cross_track_max_m},
           {"time_s", run.time_s}, {"offboard_s", run.offboard_s}, {"frames", run.frames},
-          {"setpoints", run.setpoints}, {"setpoints_refused", run.setpoints_refused}, {"overruns", run.overruns},
+          {"setpoints", run.setpoints}, {"setpoints_refused", run.setpoints_refused},
+          {"takeoffs_abandoned", run.takeoffs_abandoned}, {"overruns", run.overruns},
           {"faults", faults}, {"events", events}};
 }
 
@@ -96,8 +100,12 @@ void AddSimVehicleOptions(CLI::App* command, SimVehicleArgs* args) {
   command->add_option("--cut-link", args->link_cut, "Fault: no MAVLink from the vehicle from AT for FOR seconds")
       ->delimiter(',')
       ->expected(2);
-  command->add_option("--pilot-switch", args->pilot_switch_at_s, "Fault: the pilot flips to POSCTL AT seconds in")
+  command->add_option("--pilot-switch", args->pilot_switch_at_s, "Fault: the pilot flips to POSCTL (ArduCopter: LOITER) AT seconds in")
       ->check(FiniteIn(0, 86400));
+  command->add_option("--autopilot", args->autopilot,
+                      "The firmware it behaves as: px4 (OFFBOARD, Hold failsafe) or ardupilot (ArduCopter: GUIDED)")
+      ->check(CLI::IsMember({"px4", "ardupilot"}))
+      ->capture_default_str();
   command->add_flag("--on-ground", args->on_ground,
                     "Start disarmed on the ground below the route's start (for fly --takeoff), not hovering at it");
 }
@@ -108,9 +116,13 @@ int RunSimVehicle(const SimVehicleArgs& args, const sim::SimOptions& options, co
   Status status = VehicleOptions(args, options, out, &vehicle);
   if (!status.ok()) return Fail(status);
   std::cerr << fmt::format(
-      "sim vehicle: a PX4-like quadrotor {} on {}; camera H.264/RTP to {}:{}, SDP {}\nfly it: retrace fly --route {} "
+      "sim vehicle: a {} quadrotor {} on {}; camera H.264/RTP to {}:{}, SDP {}\nfly it: retrace fly --route {} "
       "--camera {} --mavlink udpin://:PORT --set-mode{}\n",
-      args.on_ground ? "on the ground below the route's start (disarmed)" : "at the route's start (armed, POSCTL)",
+      args.autopilot == "px4" ? "PX4-like" : "ArduCopter-like",
+      args.on_ground ? "on the ground below the route's start (disarmed)"
+                     : fmt::format("at the route's start (armed, {})",
+                                   sim_vehicle::AutopilotModeName(vehicle.autopilot.firmware,
+                                                                  sim_vehicle::AutopilotMode::kPilot)),
       vehicle.mavlink_url, vehicle.video.host, vehicle.video.port, vehicle.sdp_path, route, vehicle.sdp_path,
       args.on_ground ? " --takeoff 2" : "");
   sim_vehicle::LiveVehicleRun run;

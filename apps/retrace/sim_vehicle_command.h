@@ -23,6 +23,7 @@ struct SimVehicleArgs {
   std::vector<double> video_cut, link_cut;  // AT,FOR (seconds into OFFBOARD)
   double pilot_switch_at_s = -1;
   bool on_ground = false;  // disarmed below the start, for fly --takeoff
+  std::string autopilot = "px4";  // or "ardupilot" (sim_vehicle::ParseFirmware)
 };
 
 void AddSimVehicleOptions(CLI::App* command, SimVehicleArgs* args);

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "retrace/mavlink/messages.h"
+
 namespace retrace {
 namespace {
 
@@ -43,6 +45,9 @@ Status FlightOptions::Check() const {
   }
   if (!(takeoff_tolerance_m > 0 && takeoff_tolerance_m < 5)) {
     return Status::InvalidArgument("flight: takeoff_tolerance_m must be in (0, 5) m");
+  }
+  if (!(takeoff_timeout_s >= 5 && takeoff_timeout_s <= 600)) {
+    return Status::InvalidArgument("flight: takeoff_timeout_s must be in [5, 600] s");
   }
   if (!(min_setpoint_rate_hz >= 2 && min_setpoint_rate_hz <= 1000)) {
     return Status::InvalidArgument("flight: min_setpoint_rate_hz must be in [2, 1000]");
@@ -87,17 +92,33 @@ void Flight::FeedTelemetry(const VehicleState& vehicle, double now_s) {
 
 bool Flight::TakeOff(const VehicleState& vehicle, double now_s) {
   if (options_.takeoff_height_m <= 0 || airborne_) return false;
-  if (vehicle.flavor == mavlink::AutopilotFlavor::kArduPilot) {
-    // ArduCopter takes off only in GUIDED, where the gate would already
-    // be commanding: not done yet (docs/mavlink.md).
-    Finish(FlightEnd::kStopped, "--takeoff is implemented for PX4 only; take off by hand on ArduPilot", now_s);
+  if (takeoff_since_s_ < 0) takeoff_since_s_ = now_s;
+  if (now_s - takeoff_since_s_ > options_.takeoff_timeout_s) {
+    Finish(FlightEnd::kStopped,
+           "the take-off did not reach " + std::to_string(options_.takeoff_height_m) + " m within " +
+               std::to_string(static_cast<int>(options_.takeoff_timeout_s)) + " s (now " + vehicle.mode +
+               (vehicle.armed ? ", armed" : ", disarmed") + ")",
+           now_s);
     return true;
   }
-  if (!vehicle.armed || !vehicle.height_m) return true;  // arming is asked for above
-  if (*vehicle.height_m >= options_.takeoff_height_m - options_.takeoff_tolerance_m) {
+  if (!vehicle.height_m) return true;
+  // Up: at the height, and, where the autopilot says so, its take-off done
+  // (a set-point while ArduCopter still climbs would end its climb there).
+  const bool climbing = vehicle.landed_state && *vehicle.landed_state != mavlink::kLandedInAir;
+  if (vehicle.armed && !climbing && *vehicle.height_m >= options_.takeoff_height_m - options_.takeoff_tolerance_m) {
     airborne_ = true;  // also when it was in the air already
     return false;
   }
+  // ArduCopter takes off only in GUIDED (its "Copter Commands in Guided
+  // Mode"); PX4 from any mode, into AUTO.TAKEOFF.
+  if (vehicle.flavor == mavlink::AutopilotFlavor::kArduPilot && !vehicle.in_control_mode) {
+    if (!asked_mode_) {
+      asked_mode_ = true;
+      (void)link_->RequestControlMode(now_s);
+    }
+    return true;
+  }
+  if (!vehicle.armed) return true;  // arming is asked for in AskForControl
   if (!asked_takeoff_) {
     asked_takeoff_ = true;
     (void)link_->RequestTakeoff(options_.takeoff_height_m, now_s);
@@ -156,6 +177,12 @@ void Flight::TakeFrame(std::chrono::milliseconds frame_wait, FlightTick* tick) {
 
 GateDecision Flight::Decide(const VehicleState& vehicle, double now_s) {
   if (navigator_->mode() != NavigatorMode::kRepeating) return {GateAction::kSilent, "teaching: the pilot flies"};
+  if (options_.takeoff_height_m > 0 && !airborne_ && !hover_until_s_) {
+    // The gate is not asked: in GUIDED and armed it would take control and
+    // send hover, which would end ArduCopter's climb.
+    return {GateAction::kSilent, "taking off: the autopilot climbs to " +
+                                     std::to_string(options_.takeoff_height_m).substr(0, 4) + " m"};
+  }
   mavlink::GateInputs inputs;
   inputs.vehicle = vehicle;
   inputs.camera_age_s = last_frame_s_ < 0 ? 1e9 : std::max(0.0, now_s - last_frame_s_);

@@ -128,6 +128,24 @@ TEST(VehicleTelemetry, KnowsArduCopterGuided) {
   EXPECT_EQ(telemetry.State(0.1).mode, "LOITER");
 }
 
+// EXTENDED_SYS_STATE's landed state: what --takeoff waits for; a value
+// beyond MAV_LANDED_STATE's is not taken.
+TEST(VehicleTelemetry, ReadsTheLandedState) {
+  VehicleTelemetry telemetry;
+  telemetry.OnFrame(AutopilotHeartbeat(3, 4, true), 0.0);
+  EXPECT_FALSE(telemetry.State(0).landed_state.has_value()) << "not heard yet";
+  ExtendedSysState extended;
+  extended.landed_state = kLandedTakeoff;
+  telemetry.OnFrame(From(extended), 0.1);
+  EXPECT_EQ(telemetry.State(0.1).landed_state, kLandedTakeoff);
+  extended.landed_state = 200;
+  telemetry.OnFrame(From(extended), 0.2);
+  EXPECT_EQ(telemetry.State(0.2).landed_state, kLandedTakeoff) << "a forged state is ignored";
+  extended.landed_state = kLandedInAir;
+  telemetry.OnFrame(From(extended), 0.3);
+  EXPECT_EQ(telemetry.State(0.3).landed_state, kLandedInAir);
+}
+
 VehicleState Flying(AutopilotFlavor flavor = AutopilotFlavor::kPx4) {
   VehicleState s;
   s.connected = true;

@@ -126,7 +126,10 @@ void VehicleTelemetry::OnFrame(const Frame& frame, double now_s) {
   Altitude altitude;
   LocalPositionNed local;
   GlobalPositionInt global;
-  if (Decode(frame, &global)) {
+  ExtendedSysState extended;
+  if (Decode(frame, &extended)) {
+    if (extended.landed_state <= kLandedLanding) heard_.landed_state = extended.landed_state;
+  } else if (Decode(frame, &global)) {
     // In double: a forged pair near the int32 limits must not overflow.
     const double home = (static_cast<double>(global.alt) - static_cast<double>(global.relative_alt)) / 1000.0;
     if (Plausible(home)) heard_.home_amsl_m = home;

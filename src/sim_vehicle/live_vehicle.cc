@@ -56,12 +56,12 @@ sim::Vec3 StartPosition(const LiveVehicleOptions& options, const std::vector<sim
   return start;
 }
 
-Px4ModelOptions Px4Options(const LiveVehicleOptions& options, const std::vector<sim::Sample>& taught,
+AutopilotModelOptions ModelOptions(const LiveVehicleOptions& options, const std::vector<sim::Sample>& taught,
                            const sim::World& world) {
-  Px4ModelOptions px4 = options.px4;
-  px4.start_armed = !options.start_on_ground;
-  px4.home_amsl_m = world.TerrainHeight(taught.front().position.x, taught.front().position.y);
-  return px4;
+  AutopilotModelOptions autopilot = options.autopilot;
+  autopilot.start_armed = !options.start_on_ground;
+  autopilot.home_amsl_m = world.TerrainHeight(taught.front().position.x, taught.front().position.y);
+  return autopilot;
 }
 
 class LiveVehicle {
@@ -89,7 +89,7 @@ class LiveVehicle {
   sim::Sensors sensors_;
   RtpVideoSender video_;
   std::unique_ptr<mavlink::Transport> transport_;
-  std::optional<Px4Model> model_;  // made in Init(): its home is the world's ground
+  std::optional<AutopilotModel> model_;  // made in Init(): its home is the world's ground
   mavlink::Parser parser_;
   std::vector<FaultWatch> watches_;
   Clock::time_point start_;
@@ -110,7 +110,7 @@ Status LiveVehicle::Init() {
   status = renderer_.Init(*world_, options_.sim.camera);
   if (!status.ok()) return status;
   vehicle_ = std::make_unique<sim::Quadrotor>(world_.get(), options_.sim.vehicle);
-  model_.emplace(Px4Options(options_, taught_, *world_));
+  model_.emplace(ModelOptions(options_, taught_, *world_));
   sim::QuadrotorState start;
   start.position = StartPosition(options_, taught_, *world_);
   start.heading_deg = taught_.front().heading_deg;
@@ -154,13 +154,13 @@ void LiveVehicle::ApplyFaults(double t) {
   const double since = SinceOffboard(t);
   if (!pilot_switched_ && options_.faults.pilot_mode_switch_at_s >= 0 && since >= options_.faults.pilot_mode_switch_at_s) {
     pilot_switched_ = true;
-    model_->PilotSetsMode(Px4Mode::kPosition, t);
+    model_->PilotSetsMode(AutopilotMode::kPilot, t);
   }
 }
 
 Status LiveVehicle::Tick(double t, double dt) {
-  if (model_->mode() == Px4Mode::kOffboard && offboard_at_ < 0) offboard_at_ = t;
-  if (offboard_at_ >= 0 && model_->mode() != Px4Mode::kOffboard && left_offboard_at_ < 0) left_offboard_at_ = t;
+  if (model_->companion_flying() && offboard_at_ < 0) offboard_at_ = t;
+  if (offboard_at_ >= 0 && !model_->companion_flying() && left_offboard_at_ < 0) left_offboard_at_ = t;
   ApplyFaults(t);
   const double since = SinceOffboard(t);
   const FaultScript& f = options_.faults;
@@ -182,7 +182,7 @@ Status LiveVehicle::Tick(double t, double dt) {
     if (!status.ok()) return status;
   }
   ++run_.frames;
-  run_.path.push_back({t, s.position, s.heading_deg, -1, Px4ModeName(model_->mode())});
+  run_.path.push_back({t, s.position, s.heading_deg, -1, model_->mode_name()});
   if (offboard_at_ >= 0) {
     const double cross = sim::DistanceToPath(taught_path_, s.position.x, s.position.y, nullptr);
     run_.cross_track_max_m = std::max(run_.cross_track_max_m, cross);
@@ -203,6 +203,7 @@ void LiveVehicle::Finish(LiveVehicleRun* run) const {
   run->offboard_s = model_->offboard_s();
   run->setpoints = model_->setpoints();
   run->setpoints_refused = model_->setpoints_refused();
+  run->takeoffs_abandoned = model_->takeoffs_abandoned();
   run->events = model_->events();
   run->cross_track_mean_m = cross_count_ > 0 ? cross_sum_ / cross_count_ : 0;
   for (const FaultWatch& watch : watches_) {
@@ -264,7 +265,7 @@ Status FaultScript::Check() const {
 
 Status LiveVehicleOptions::Check() const {
   Status status = sim.Check();
-  if (status.ok()) status = px4.Check();
+  if (status.ok()) status = autopilot.Check();
   if (status.ok()) status = faults.Check();
   if (!status.ok()) return status;
   if (mavlink_url.empty()) return Status::InvalidArgument("simulated vehicle: no MAVLink URL");

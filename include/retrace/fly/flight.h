@@ -24,8 +24,14 @@ struct FlightOptions {
   // `--takeoff H`: arm if need be and take off to H metres above home
   // before asking for control (0 = the pilot takes off). The height is
   // reached when the autopilot's height is within takeoff_tolerance_m.
+  // PX4: arm, NAV_TAKEOFF (AUTO.TAKEOFF), then OFFBOARD as usual.
+  // ArduCopter takes off only in GUIDED: GUIDED (asked without
+  // --set-mode), arm, NAV_TAKEOFF, with no set-point until it is up (one
+  // would replace its take-off). A take-off not up within
+  // takeoff_timeout_s ends the flight.
   double takeoff_height_m = 0;
   double takeoff_tolerance_m = 0.3;
+  double takeoff_timeout_s = 60;
   // After a stop request (Ctrl-C) or the route's end: hover this long, then
   // stop sending, so the autopilot's own failsafe takes over cleanly.
   double hover_after_stop_s = 1.0;
@@ -85,6 +91,7 @@ class Flight {
   double lost_since_s_ = -1;
   VelocityCommand last_command_;
   bool asked_mode_ = false, asked_arm_ = false, asked_takeoff_ = false, airborne_ = false;
+  double takeoff_since_s_ = -1;  // when the take-off began (the link first heard)
   double armed_waiting_since_s_ = -1;  // armed, not yet in the control mode
   // Stopping: hover until then, then end_ is set.
   std::optional<double> hover_until_s_;

@@ -315,11 +315,27 @@ struct Odometry {
   }
 };
 
+// MAV_LANDED_STATE (common.xml): what the autopilot's own take-off and
+// landing logic says; retrace's --takeoff waits for kLandedInAir.
+inline constexpr std::uint8_t kLandedUndefined = 0, kLandedOnGround = 1, kLandedInAir = 2, kLandedTakeoff = 3,
+                              kLandedLanding = 4;
+
+struct ExtendedSysState {
+  static constexpr MessageInfo kInfo{"EXTENDED_SYS_STATE", 245, 130, 2};
+  std::uint8_t vtol_state = 0, landed_state = 0;
+  template <class Self, class V>
+  static void Fields(Self& m, V& v) {
+    v("vtol_state", m.vtol_state);
+    v("landed_state", m.landed_state);
+  }
+};
+
 // Every message type above, for FindMessage and the tests.
 template <class... M>
 struct TypeList {};
 using MessageTypes = TypeList<Heartbeat, SysStatus, Attitude, LocalPositionNed, GlobalPositionInt, VfrHud, CommandLong,
-                              CommandAck, SetPositionTargetLocalNed, DistanceSensor, Altitude, Odometry>;
+                              CommandAck, SetPositionTargetLocalNed, DistanceSensor, Altitude, Odometry,
+                              ExtendedSysState>;
 
 // The MessageInfo of a type in MessageTypes; nullptr for any other id.
 const MessageInfo* FindMessage(std::uint32_t id);

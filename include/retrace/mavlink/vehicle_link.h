@@ -67,6 +67,9 @@ struct VehicleState {
   // Home's altitude above mean sea level, from GLOBAL_POSITION_INT (alt -
   // relative_alt): what PX4's take-off altitude is measured from.
   std::optional<double> home_amsl_m;
+  // EXTENDED_SYS_STATE's landed_state (kLanded*), once heard: PX4 and
+  // ArduCopter say kLandedTakeoff while their take-off climbs.
+  std::optional<std::uint8_t> landed_state;
 };
 
 // Folds the autopilot's messages into a VehicleState. Pure: no I/O, the

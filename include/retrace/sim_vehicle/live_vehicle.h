@@ -2,7 +2,7 @@
 
 // The simulator as a MAVLink vehicle (issue 19, part 6): the simulated
 // world, quadrotor and noisy sensors run in real time behind a simulated
-// PX4 (Px4Model) on a real MAVLink transport, and the camera goes out as
+// PX4 (AutopilotModel) on a real MAVLink transport, and the camera goes out as
 // H.264 over RTP (RtpVideoSender). A separate `retrace fly` process flies
 // it as it would a drone; the vehicle knows where it really went and
 // judges the flight by the in-process simulator's rules (JudgeFlight).
@@ -13,7 +13,7 @@
 
 #include "retrace/core/status.h"
 #include "retrace/sim/simulation.h"
-#include "retrace/sim_vehicle/px4_model.h"
+#include "retrace/sim_vehicle/autopilot_model.h"
 #include "retrace/sim_vehicle/rtp_video.h"
 
 namespace retrace::sim_vehicle {
@@ -33,7 +33,7 @@ struct LiveVehicleOptions {
   std::string mavlink_url;  // e.g. udpout://127.0.0.1:14540, as PX4 SITL talks to its companion
   RtpVideoOptions video;    // host and port; size and rate come from `sim`
   std::string sdp_path;     // where the stream's SDP is written ("" = not written)
-  Px4ModelOptions px4;  // home_amsl_m and start_armed are set from the start
+  AutopilotModelOptions autopilot;  // home_amsl_m and start_armed are set from the start
   // On the ground below the route's start, disarmed, for `fly --takeoff`;
   // otherwise hovering at the start, armed, in POSCTL.
   bool start_on_ground = false;
@@ -61,8 +61,9 @@ struct LiveVehicleRun {
   sim::FlightVerdict verdict;  // `finished`: the companion flew it in OFFBOARD and let go
   double time_s = 0, offboard_s = 0;
   int frames = 0, setpoints = 0, setpoints_refused = 0, overruns = 0;
+  int takeoffs_abandoned = 0;  // ArduCopter: a set-point came during the climb
   double cross_track_mean_m = 0, cross_track_max_m = 0;
-  std::vector<Px4Event> events;
+  std::vector<AutopilotEvent> events;
   std::vector<FaultReport> faults;
   std::vector<sim::Sample> path;
 };

@@ -1,4 +1,4 @@
-#include "retrace/sim_vehicle/px4_model.h"
+#include "retrace/sim_vehicle/autopilot_model.h"
 
 #include <gtest/gtest.h>
 
@@ -43,7 +43,7 @@ Frame SetMode(float main_mode) {
 }
 
 // Streams set-points at 10 Hz from t0 for `seconds`, ticking the model.
-double Stream(Px4Model* model, double t0, double seconds, float vx = 0) {
+double Stream(AutopilotModel* model, double t0, double seconds, float vx = 0) {
   std::vector<std::uint8_t> out;
   double t = t0;
   for (; t < t0 + seconds; t += 0.1) {
@@ -53,11 +53,11 @@ double Stream(Px4Model* model, double t0, double seconds, float vx = 0) {
   return t;
 }
 
-TEST(Px4Model, RefusesOffboardUntilSetpointsHaveStreamedForASecond) {
-  Px4Model model;
+TEST(AutopilotModel, RefusesOffboardUntilSetpointsHaveStreamedForASecond) {
+  AutopilotModel model;
   std::vector<std::uint8_t> out;
   model.OnFrame(SetMode(6), 0.0);
-  EXPECT_EQ(model.mode(), Px4Mode::kPosition);
+  EXPECT_EQ(model.mode(), AutopilotMode::kPilot);
   model.Tick(0.0, {}, &out);
   bool rejected = false;
   for (const Frame& frame : Parse(out)) {
@@ -67,11 +67,11 @@ TEST(Px4Model, RefusesOffboardUntilSetpointsHaveStreamedForASecond) {
   EXPECT_TRUE(rejected);
   const double t = Stream(&model, 1.0, 1.2);
   model.OnFrame(SetMode(6), t);
-  EXPECT_EQ(model.mode(), Px4Mode::kOffboard);
+  EXPECT_EQ(model.mode(), AutopilotMode::kCompanion);
 }
 
-TEST(Px4Model, FliesSetpointsOnlyInOffboardAndConvertsFrdToRetraceAxes) {
-  Px4Model model;
+TEST(AutopilotModel, FliesSetpointsOnlyInOffboardAndConvertsFrdToRetraceAxes) {
+  AutopilotModel model;
   double t = Stream(&model, 0, 1.5, 1.0f);
   EXPECT_DOUBLE_EQ(model.Command().forward_mps, 0) << "POSCTL holds: set-points are ignored";
   model.OnFrame(SetMode(6), t);
@@ -84,24 +84,24 @@ TEST(Px4Model, FliesSetpointsOnlyInOffboardAndConvertsFrdToRetraceAxes) {
   EXPECT_NEAR(c.yaw_rate_dps, 30, 1e-4);
 }
 
-TEST(Px4Model, HoldsWhenSetpointsStopInOffboard) {
-  Px4Model model;
+TEST(AutopilotModel, HoldsWhenSetpointsStopInOffboard) {
+  AutopilotModel model;
   double t = Stream(&model, 0, 1.5, 1.0f);
   model.OnFrame(SetMode(6), t);
   t = Stream(&model, t, 2, 1.0f);
-  ASSERT_EQ(model.mode(), Px4Mode::kOffboard);
+  ASSERT_EQ(model.mode(), AutopilotMode::kCompanion);
   std::vector<std::uint8_t> out;
   model.Tick(t + 0.7, {}, &out);  // 0.8 s after the last set-point
-  EXPECT_EQ(model.mode(), Px4Mode::kOffboard) << "COM_OF_LOSS_T is 1 s";
+  EXPECT_EQ(model.mode(), AutopilotMode::kCompanion) << "COM_OF_LOSS_T is 1 s";
   model.Tick(t + 1.2, {}, &out);
-  EXPECT_EQ(model.mode(), Px4Mode::kHold);
+  EXPECT_EQ(model.mode(), AutopilotMode::kHold);
   EXPECT_DOUBLE_EQ(model.Command().forward_mps, 0);
   ASSERT_FALSE(model.events().empty());
   EXPECT_NE(model.events().back().text.find("failsafe"), std::string::npos) << model.events().back().text;
 }
 
-TEST(Px4Model, RefusesOtherFramesAndNonFiniteSetpoints) {
-  Px4Model model;
+TEST(AutopilotModel, RefusesOtherFramesAndNonFiniteSetpoints) {
+  AutopilotModel model;
   double t = Stream(&model, 0, 1.5, 0.5f);
   model.OnFrame(SetMode(6), t);
   model.OnFrame(Setpoint(2, 0, 0, 0, /*LOCAL_NED*/ 1), t);
@@ -109,12 +109,12 @@ TEST(Px4Model, RefusesOtherFramesAndNonFiniteSetpoints) {
   EXPECT_EQ(model.setpoints_refused(), 2);
   EXPECT_NEAR(model.Command().forward_mps, 0.5, 1e-6);
   model.OnFrame(Setpoint(50, 0, 0, 0), t);
-  EXPECT_DOUBLE_EQ(model.Command().forward_mps, Px4ModelOptions{}.max_horizontal_mps) << "clamped";
+  EXPECT_DOUBLE_EQ(model.Command().forward_mps, AutopilotModelOptions{}.max_horizontal_mps) << "clamped";
 }
 
 // What the simulated PX4 says, read by retrace's own vehicle telemetry.
-TEST(Px4Model, RetraceReadsItsModesHeadingAndHeight) {
-  Px4Model model;
+TEST(AutopilotModel, RetraceReadsItsModesHeadingAndHeight) {
+  AutopilotModel model;
   std::vector<std::uint8_t> out;
   model.Tick(0.0, {270, 0, 1.5}, &out);
   VehicleTelemetry telemetry;
@@ -129,13 +129,13 @@ TEST(Px4Model, RetraceReadsItsModesHeadingAndHeight) {
   EXPECT_NEAR(*state.height_m, 1.5, 0.01);
   EXPECT_EQ(state.height_source, HeightSource::kDistanceSensor);
 
-  model.PilotSetsMode(Px4Mode::kHold, 0.5);
+  model.PilotSetsMode(AutopilotMode::kHold, 0.5);
   out.clear();
   model.Tick(1.0, {270, 0, 1.5}, &out);
   for (const Frame& frame : Parse(out)) telemetry.OnFrame(frame, 1.0);
   state = telemetry.State(1.0);
   EXPECT_EQ(state.mode, "AUTO.LOITER");
-  EXPECT_EQ(Px4CustomMode(Px4Mode::kOffboard), 6u << 16);
+  EXPECT_EQ(CustomMode(Firmware::kPx4, AutopilotMode::kCompanion), 6u << 16);
 }
 
 Frame Command(std::uint16_t id, float param1, float param7 = 0) {
@@ -150,27 +150,27 @@ Frame Command(std::uint16_t id, float param1, float param7 = 0) {
 // On the ground: a take-off is refused until armed, then climbs at most
 // takeoff_climb_mps to its altitude (above mean sea level) and holds; the
 // home altitude retrace's link reads back is the one it was given.
-TEST(Px4Model, TakesOffOnceArmedAndHoldsAtTheAltitude) {
-  Px4ModelOptions options;
+TEST(AutopilotModel, TakesOffOnceArmedAndHoldsAtTheAltitude) {
+  AutopilotModelOptions options;
   options.start_armed = false;
   options.home_amsl_m = 10;
-  Px4Model model(options);
+  AutopilotModel model(options);
   model.OnFrame(Command(kCmdNavTakeoff, 0, 12), 0.0);
-  EXPECT_EQ(model.mode(), Px4Mode::kPosition) << "not armed";
+  EXPECT_EQ(model.mode(), AutopilotMode::kPilot) << "not armed";
   model.OnFrame(Command(kCmdComponentArmDisarm, 1), 0.1);
   EXPECT_TRUE(model.armed());
   model.OnFrame(Command(kCmdNavTakeoff, 0, 1e30f), 0.15);
   model.OnFrame(Command(kCmdNavTakeoff, 0, 9), 0.15);
-  EXPECT_EQ(model.mode(), Px4Mode::kPosition) << "far above the ceiling, or below home: denied";
+  EXPECT_EQ(model.mode(), AutopilotMode::kPilot) << "far above the ceiling, or below home: denied";
   model.OnFrame(Command(kCmdNavTakeoff, 0, 12), 0.2);
-  EXPECT_EQ(model.mode(), Px4Mode::kTakeoff);
+  EXPECT_EQ(model.mode(), AutopilotMode::kTakeoff);
   std::vector<std::uint8_t> out;
   model.Tick(0.3, {0, 0, 0, 10.0}, &out);
   EXPECT_DOUBLE_EQ(model.Command().vertical_mps, options.takeoff_climb_mps);
   model.Tick(1.0, {0, 0, 1.5, 11.5}, &out);
   EXPECT_NEAR(model.Command().vertical_mps, 0.5, 1e-9) << "slowing for the last half metre";
   model.Tick(2.0, {0, 0, 2.0, 12.0}, &out);
-  EXPECT_EQ(model.mode(), Px4Mode::kHold);
+  EXPECT_EQ(model.mode(), AutopilotMode::kHold);
   EXPECT_DOUBLE_EQ(model.Command().vertical_mps, 0);
   VehicleTelemetry telemetry;
   for (const Frame& frame : Parse(out)) telemetry.OnFrame(frame, 2.0);
@@ -178,8 +178,87 @@ TEST(Px4Model, TakesOffOnceArmedAndHoldsAtTheAltitude) {
   EXPECT_NEAR(*telemetry.State(2.0).home_amsl_m, 10, 0.01);
 }
 
-TEST(Px4Model, OptionsAreChecked) {
-  Px4ModelOptions options;
+AutopilotModelOptions ArduCopterOnTheGround() {
+  AutopilotModelOptions options;
+  options.firmware = Firmware::kArduCopter;
+  options.start_armed = false;
+  options.home_amsl_m = 10;
+  return options;
+}
+
+// ArduCopter takes off only from the ground in GUIDED, armed, to param7
+// metres above home; a velocity set-point during the climb replaces the
+// take-off, as ModeGuided does, so the companion must wait.
+TEST(AutopilotModel, ArduCopterTakesOffInGuidedAndASetpointAbandonsTheClimb) {
+  AutopilotModel model(ArduCopterOnTheGround());
+  std::vector<std::uint8_t> out;
+  model.Tick(0.0, {0, 0, 0, 10.0}, &out);
+  model.OnFrame(Command(kCmdComponentArmDisarm, 1), 0.1);
+  model.OnFrame(Command(kCmdNavTakeoff, 0, 2), 0.2);
+  EXPECT_EQ(model.mode(), AutopilotMode::kPilot) << "not in GUIDED: refused";
+  model.OnFrame(SetMode(4), 0.3);
+  EXPECT_EQ(model.mode(), AutopilotMode::kCompanion);
+  EXPECT_STREQ(model.mode_name(), "GUIDED");
+  model.OnFrame(Setpoint(1, 0, 0, 0), 0.35);
+  model.Tick(0.4, {0, 0, 0, 10.0}, &out);
+  EXPECT_DOUBLE_EQ(model.Command().forward_mps, 0) << "on the ground, no set-point moves it";
+  model.OnFrame(Command(kCmdNavTakeoff, 0, NAN), 0.5);
+  EXPECT_EQ(model.mode(), AutopilotMode::kCompanion) << "no altitude: refused";
+  model.OnFrame(Command(kCmdNavTakeoff, 0, 2), 0.6);
+  EXPECT_EQ(model.mode(), AutopilotMode::kTakeoff);
+  EXPECT_STREQ(model.mode_name(), "GUIDED") << "the climb is GUIDED's own";
+  model.Tick(0.7, {0, 0, 0.5, 10.5}, &out);
+  EXPECT_DOUBLE_EQ(model.Command().vertical_mps, 1.0);
+  model.Tick(2.6, {0, 0, 2.0, 12.0}, &out);
+  EXPECT_EQ(model.mode(), AutopilotMode::kCompanion) << "up: holding in GUIDED";
+  EXPECT_FALSE(model.companion_flying()) << "nothing to fly until set-points come";
+  EXPECT_EQ(model.takeoffs_abandoned(), 0);
+
+  AutopilotModel hasty(ArduCopterOnTheGround());
+  hasty.OnFrame(SetMode(4), 0.0);
+  hasty.OnFrame(Command(kCmdComponentArmDisarm, 1), 0.1);
+  hasty.Tick(0.2, {0, 0, 0, 10.0}, &out);
+  hasty.OnFrame(Command(kCmdNavTakeoff, 0, 2), 0.3);
+  hasty.Tick(0.4, {0, 0, 0.4, 10.4}, &out);
+  hasty.OnFrame(Setpoint(0, 0, 0, 0), 0.5);
+  EXPECT_EQ(hasty.takeoffs_abandoned(), 1);
+  hasty.Tick(0.6, {0, 0, 0.5, 10.5}, &out);
+  EXPECT_DOUBLE_EQ(hasty.Command().vertical_mps, 0) << "the hover set-point stopped the climb";
+}
+
+// In GUIDED, set-points stopping for GUID_TIMEOUT stop the vehicle; it stays
+// in GUIDED. Retrace reads the ArduPilot heartbeat as such.
+TEST(AutopilotModel, ArduCopterStopsInGuidedWhenSetpointsStop) {
+  AutopilotModelOptions options;
+  options.firmware = Firmware::kArduCopter;
+  options.home_amsl_m = 0;
+  AutopilotModel model(options);
+  std::vector<std::uint8_t> out;
+  model.OnFrame(SetMode(4), 0.0);
+  double t = 0.1;
+  for (; t < 2; t += 0.1) {
+    model.OnFrame(Setpoint(0.8f, 0, 0, 0), t);
+    model.Tick(t, {0, 0, 2, 2}, &out);
+  }
+  EXPECT_TRUE(model.companion_flying());
+  EXPECT_NEAR(model.Command().forward_mps, 0.8, 1e-6);
+  model.Tick(t + 2.5, {0, 0, 2, 2}, &out);
+  EXPECT_TRUE(model.companion_flying()) << "within GUID_TIMEOUT";
+  out.clear();
+  model.Tick(t + 3.5, {0, 0, 2, 2}, &out);
+  EXPECT_FALSE(model.companion_flying());
+  EXPECT_EQ(model.mode(), AutopilotMode::kCompanion) << "still GUIDED";
+  EXPECT_DOUBLE_EQ(model.Command().forward_mps, 0);
+  VehicleTelemetry telemetry;
+  for (const Frame& frame : Parse(out)) telemetry.OnFrame(frame, t + 3.5);
+  const VehicleState state = telemetry.State(t + 3.5);
+  EXPECT_EQ(state.flavor, AutopilotFlavor::kArduPilot);
+  EXPECT_TRUE(state.in_control_mode);
+  EXPECT_EQ(CustomMode(Firmware::kArduCopter, AutopilotMode::kCompanion), 4u);
+}
+
+TEST(AutopilotModel, OptionsAreChecked) {
+  AutopilotModelOptions options;
   EXPECT_TRUE(options.Check().ok());
   options.offboard_loss_timeout_s = 0;
   EXPECT_FALSE(options.Check().ok());
