@@ -2,6 +2,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <future>
+#include <system_error>
 
 #include "retrace/core/angles.h"
 #include "retrace/core/image.h"
@@ -78,7 +80,7 @@ struct RepeatEngine::Impl {
   }
   // The route says how its features were made; repeat makes them the same way.
   RepeatFramePreparer MakeFramePreparer() const {
-    return RepeatFramePreparer(route.info.extractor, options.exposure, options.heading.cue);
+    return RepeatFramePreparer(route.info.extractor, options.exposure, options.heading);
   }
   void Lost(int candidate, const FeatureSet& features, const Telemetry& telemetry, RepeatStep* step);
   void CheckHeading(int chosen, double psi0_deg, const Telemetry& telemetry, RepeatStep* step);
@@ -184,13 +186,36 @@ void RepeatFramePreparer::Prepare(const cv::Mat& image, double reference_mean, b
     return;
   }
   frame->image = exposure_.Apply(image, reference_mean, &frame->exposure_gain);
+  // The cue needs only the image: made on a second core while the features
+  // are extracted (a companion computer has several; the cue is 0.8 ms at
+  // 640x480, a fifth of a step).
+  std::future<Status> cue;
+  if (make_cue) cue = MakeCueAside(frame);
   const ExtractionStats extraction = extractor_.Extract(frame->image, &frame->features);
   frame->status = extraction.status;
   frame->extract_milliseconds = extraction.total_milliseconds;
-  if (frame->status.ok() && make_cue) {
-    frame->cue_status = MakeImageCue(frame->image, cue_options_, &frame->cue, &cue_scratch_);
+  if (make_cue) {
+    frame->cue_status = cue.get();
     frame->cue_made = true;
   }
+}
+
+std::future<Status> RepeatFramePreparer::MakeCueAside(RepeatFrame* frame) {
+  auto make = [this, frame] {
+    try {
+      return MakeImageCue(frame->image, guide_.cue, &frame->cue, &cue_scratch_);
+    } catch (const std::exception& e) {
+      return Status::Internal(std::string("heading cue: ") + e.what());
+    }
+  };
+  if (guide_.frame_cue_in_parallel) {
+    try {
+      return std::async(std::launch::async, make);
+    } catch (const std::system_error&) {
+      // No thread to be had: made when taken, after the extraction.
+    }
+  }
+  return std::async(std::launch::deferred, make);
 }
 
 RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) {

@@ -162,6 +162,37 @@ TEST_F(Repeat, WhileLostTheWholeImageCueSteers) {
   EXPECT_NEAR(blank.desired_heading_deg, 90, 1e-9);
 }
 
+// The frame's cue is made in the step the first time (a tracking engine
+// does not expect to read it), and aside while the features are extracted
+// once lost; on a second thread or not, it reads the same.
+TEST_F(Repeat, TheFramesCueReadsTheSameMadeInTheStepOrAside) {
+  std::vector<HeadingCueReading> readings;
+  for (const bool parallel : {true, false}) {
+    LoadedRoute route;
+    ASSERT_TRUE(LoadRoute(*path_, &route).ok());
+    RepeatOptions options;
+    options.index.vocabulary_size = 512;
+    options.index.training_descriptors = 5000;
+    options.min_matches = options.speed.confident_matches = 100000;  // always lost
+    options.heading.frame_cue_in_parallel = parallel;
+    RepeatEngine engine;
+    ASSERT_TRUE(engine.Load(std::move(route), options).ok());
+    ASSERT_TRUE(engine.Start(1).ok());
+    EXPECT_FALSE(engine.expects_heading_cue()) << "tracking: the cue is made only if read";
+    for (int i = 0; i < 2; ++i) {
+      readings.push_back(engine.Step(Frame(8, 40, 0), {0, 90, 2}).heading_cue);
+      EXPECT_TRUE(engine.expects_heading_cue()) << "lost: the next frame's cue is made aside";
+    }
+  }
+  ASSERT_EQ(readings.size(), 4u);
+  ASSERT_TRUE(readings[0].confident);
+  for (const HeadingCueReading& r : readings) {
+    EXPECT_EQ(r.keyframe, readings[0].keyframe);
+    EXPECT_EQ(r.correction_deg, readings[0].correction_deg);
+    EXPECT_EQ(r.score, readings[0].score);
+  }
+}
+
 TEST_F(Repeat, AKidnappedStartIsFoundGlobally) {
   ASSERT_TRUE(engine_.Start().ok());
   const RepeatStep step = engine_.Step(Frame(kFrames / 2), {0, 90, 2});

@@ -31,6 +31,11 @@ struct HeadingGuideOptions {
   // ... and replaces the funnel lane's correction when the two disagree by
   // more than this.
   double max_disagreement_deg = 10;
+  // The live frame's own cue (0.8 ms at 640x480) is made on a second thread
+  // while its features are extracted, when a step is likely to read it
+  // (RepeatEngine::expects_heading_cue). Off for a single-core computer,
+  // where the thread would only compete with the extraction.
+  bool frame_cue_in_parallel = true;
   Status Check() const;
 };
 

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
@@ -117,16 +118,17 @@ class RepeatFramePreparer {
  public:
   RepeatFramePreparer() = default;
   RepeatFramePreparer(const FeatureExtractorOptions& extractor, const ExposureOptions& exposure,
-                      const ImageShiftOptions& cue)
-      : extractor_(extractor), exposure_(exposure), cue_options_(cue) {}
+                      const HeadingGuideOptions& guide)
+      : extractor_(extractor), exposure_(exposure), guide_(guide) {}
   // Reuses *frame's buffers; `reference_mean` as ExposureCompensator::Apply.
   // `make_cue`: make the frame's heading cue too (RepeatEngine::expects_heading_cue()).
   void Prepare(const cv::Mat& image, double reference_mean, bool make_cue, RepeatFrame* frame);
 
  private:
+  std::future<Status> MakeCueAside(RepeatFrame* frame);
   FeatureExtractor extractor_;
   ExposureCompensator exposure_;
-  ImageShiftOptions cue_options_;
+  HeadingGuideOptions guide_;
   ImageCueScratch cue_scratch_;
 };
 
