@@ -59,7 +59,7 @@ Status VehicleOptions(const SimVehicleArgs& args, const sim::SimOptions& sim, co
   return status.ok() ? options->Check() : status;
 }
 
-nlohmann::json RunJson(const sim_vehicle::LiveVehicleRun& run) {
+nlohmann::json RunJson(const sim_vehicle::LiveVehicleRun& run, sim_vehicle::Firmware firmware) {
   nlohmann::json faults = nlohmann::json::array(), events = nlohmann::json::array();
   for (const auto& f : run.faults) {
     faults.push_back({{"kind", f.kind}, {"at_s", f.at_s}, {"for_s", f.for_s}, {"grace_s", f.grace_s},
@@ -67,7 +67,8 @@ nlohmann::json RunJson(const sim_vehicle::LiveVehicleRun& run) {
                       {"max_setpoint_dps", f.max_setpoint_dps}});
   }
   for (const auto& e : run.events) events.push_back({{"time_s", e.time_s}, {"text", e.text}});
-  return {{"completed", run.verdict.completed}, {"why", run.verdict.why},
+  return {{"autopilot", sim_vehicle::FirmwareName(firmware)},
+          {"completed", run.verdict.completed}, {"why", run.verdict.why},
           {"end_error_m", run.verdict.end_error_m}, {"end_height_error_m", run.verdict.end_height_error_m},
           {"cross_track_mean_m", run.cross_track_mean_m}, {"cross_track_max_m", run.cross_track_max_m},
           {"time_s", run.time_s}, {"offboard_s", run.offboard_s}, {"frames", run.frames},
@@ -118,7 +119,7 @@ int RunSimVehicle(const SimVehicleArgs& args, const sim::SimOptions& options, co
   std::cerr << fmt::format(
       "sim vehicle: a {} quadrotor {} on {}; camera H.264/RTP to {}:{}, SDP {}\nfly it: retrace fly --route {} "
       "--camera {} --mavlink udpin://:PORT --set-mode{}\n",
-      args.autopilot == "px4" ? "PX4-like" : "ArduCopter-like",
+      vehicle.autopilot.firmware == sim_vehicle::Firmware::kPx4 ? "PX4-like" : "ArduCopter-like",
       args.on_ground ? "on the ground below the route's start (disarmed)"
                      : fmt::format("at the route's start (armed, {})",
                                    sim_vehicle::AutopilotModeName(vehicle.autopilot.firmware,
@@ -135,12 +136,13 @@ int RunSimVehicle(const SimVehicleArgs& args, const sim::SimOptions& options, co
   if (!status.ok()) return Fail(status);
   for (const auto& e : run.events) std::cerr << fmt::format("sim vehicle {:6.1f} s: {}\n", e.time_s, e.text);
   if (json) {
-    std::cout << RunJson(run).dump() << "\n";
+    std::cout << RunJson(run, vehicle.autopilot.firmware).dump() << "\n";
   } else {
     std::cout << fmt::format(
-        "sim vehicle: {} after {:.1f} s ({:.1f} s in OFFBOARD); end error {:.2f} m ({:+.2f} m in height); "
+        "sim vehicle: {} after {:.1f} s ({:.1f} s in {}); end error {:.2f} m ({:+.2f} m in height); "
         "cross-track mean {:.2f} m, max {:.2f} m; {} frames, {} set-points, {} overruns\n",
         run.verdict.completed ? "completed" : "NOT completed (" + run.verdict.why + ")", run.time_s, run.offboard_s,
+        sim_vehicle::AutopilotModeName(vehicle.autopilot.firmware, sim_vehicle::AutopilotMode::kCompanion),
         run.verdict.end_error_m, run.verdict.end_height_error_m, run.cross_track_mean_m, run.cross_track_max_m,
         run.frames, run.setpoints, run.overruns);
   }

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include "retrace/mavlink/messages.h"
 
@@ -180,8 +182,9 @@ GateDecision Flight::Decide(const VehicleState& vehicle, double now_s) {
   if (options_.takeoff_height_m > 0 && !airborne_ && !hover_until_s_) {
     // The gate is not asked: in GUIDED and armed it would take control and
     // send hover, which would end ArduCopter's climb.
-    return {GateAction::kSilent, "taking off: the autopilot climbs to " +
-                                     std::to_string(options_.takeoff_height_m).substr(0, 4) + " m"};
+    char height[32];
+    std::snprintf(height, sizeof height, "%.1f", options_.takeoff_height_m);
+    return {GateAction::kSilent, std::string("taking off: the autopilot climbs to ") + height + " m"};
   }
   mavlink::GateInputs inputs;
   inputs.vehicle = vehicle;

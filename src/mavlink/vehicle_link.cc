@@ -1,5 +1,6 @@
 #include <cmath>
 
+#include "retrace/mavlink/autopilot_modes.h"
 #include "retrace/mavlink/messages.h"
 #include "retrace/mavlink/vehicle_link.h"
 
@@ -75,10 +76,14 @@ Status VehicleLink::SendCommandLong(std::uint16_t command, float param1, float p
 
 Status VehicleLink::RequestControlMode(double now_s) {
   const VehicleState state = telemetry_.State(now_s);
-  // DO_SET_MODE with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED: PX4's main mode
-  // OFFBOARD (6), ArduCopter's GUIDED (4).
-  if (state.flavor == AutopilotFlavor::kPx4) return SendCommandLong(kCmdDoSetMode, 1, 6, 0, now_s);
-  if (state.flavor == AutopilotFlavor::kArduPilot) return SendCommandLong(kCmdDoSetMode, 1, 4, 0, now_s);
+  // DO_SET_MODE with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED: param2 is PX4's
+  // main mode, or ArduCopter's whole mode number.
+  if (state.flavor == AutopilotFlavor::kPx4) {
+    return SendCommandLong(kCmdDoSetMode, kModeFlagCustomModeEnabled, kPx4MainOffboard, 0, now_s);
+  }
+  if (state.flavor == AutopilotFlavor::kArduPilot) {
+    return SendCommandLong(kCmdDoSetMode, kModeFlagCustomModeEnabled, kCopterGuided, 0, now_s);
+  }
   return Status::FailedPrecondition("cannot set the mode of an autopilot that is neither PX4 nor ArduPilot (" +
                                     std::string(AutopilotFlavorName(state.flavor)) + ")");
 }

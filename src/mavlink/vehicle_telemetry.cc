@@ -1,20 +1,13 @@
 #include <cmath>
 
 #include "retrace/core/angles.h"
+#include "retrace/mavlink/autopilot_modes.h"
 #include "retrace/mavlink/messages.h"
 #include "retrace/mavlink/vehicle_link.h"
 
 namespace retrace::mavlink {
 namespace {
 
-// minimal.xml MAV_AUTOPILOT, MAV_TYPE, MAV_SENSOR_ORIENTATION.
-constexpr std::uint8_t kAutopilotArduPilot = 3;
-constexpr std::uint8_t kAutopilotPx4 = 12;
-constexpr std::uint8_t kTypeGcs = 6;
-constexpr std::uint8_t kSensorFacingDown = 25;  // MAV_SENSOR_ROTATION_PITCH_270
-// PX4 main modes (px4_custom_mode.h) and ArduCopter modes (mode.h).
-constexpr std::uint32_t kPx4MainModeOffboard = 6;
-constexpr std::uint32_t kArduCopterGuided = 4;
 // A height beyond this is a broken sensor or a forged message, not a flight.
 constexpr double kMaxPlausibleHeightM = 10000;
 
@@ -24,9 +17,9 @@ std::string Px4ModeName(std::uint32_t custom_mode) {
   // AUTO's sub-modes (bits 24-31), which tell Hold from Mission or Land.
   static const char* kAutoNames[] = {"", "READY", "TAKEOFF", "LOITER", "MISSION", "RTL", "LAND", "", "FOLLOW_TARGET",
                                      "PRECLAND"};
-  const std::uint32_t main = (custom_mode >> 16) & 0xFF, sub = (custom_mode >> 24) & 0xFF;
+  const std::uint32_t main = Px4MainMode(custom_mode), sub = Px4SubMode(custom_mode);
   if (main < 1 || main > 8) return "PX4 mode " + std::to_string(main);
-  if (main == 4 && sub >= 1 && sub <= 9 && *kAutoNames[sub]) return std::string("AUTO.") + kAutoNames[sub];
+  if (main == kPx4MainAuto && sub >= 1 && sub <= 9 && *kAutoNames[sub]) return std::string("AUTO.") + kAutoNames[sub];
   return kNames[main];
 }
 
@@ -96,22 +89,22 @@ void VehicleTelemetry::OnFrame(const Frame& frame, double now_s) {
   if (Decode(frame, &heartbeat)) {
     // The first autopilot heard is the vehicle; a ground station, another
     // companion, or a gimbal is not.
-    const bool autopilot = heartbeat.autopilot != kMavAutopilotInvalid && heartbeat.type != kTypeGcs &&
+    const bool autopilot = heartbeat.autopilot != kMavAutopilotInvalid && heartbeat.type != kMavTypeGcs &&
                            heartbeat.type != kMavTypeOnboardController;
     if (heard_.target_sysid == 0 && autopilot) {
       heard_.target_sysid = frame.header.sysid;
       heard_.target_compid = frame.header.compid;
     }
     if (!FromAutopilot(frame)) return;
-    heard_.flavor = heartbeat.autopilot == kAutopilotPx4          ? AutopilotFlavor::kPx4
-                    : heartbeat.autopilot == kAutopilotArduPilot ? AutopilotFlavor::kArduPilot
+    heard_.flavor = heartbeat.autopilot == kMavAutopilotPx4          ? AutopilotFlavor::kPx4
+                    : heartbeat.autopilot == kMavAutopilotArduPilotMega ? AutopilotFlavor::kArduPilot
                                                                  : AutopilotFlavor::kUnknown;
     heard_.armed = (heartbeat.base_mode & kModeFlagSafetyArmed) != 0;
     heard_.custom_mode = heartbeat.custom_mode;
     const bool px4 = heard_.flavor == AutopilotFlavor::kPx4;
-    heard_.in_control_mode = px4 ? ((heartbeat.custom_mode >> 16) & 0xFF) == kPx4MainModeOffboard
+    heard_.in_control_mode = px4 ? Px4MainMode(heartbeat.custom_mode) == kPx4MainOffboard
                                  : heard_.flavor == AutopilotFlavor::kArduPilot &&
-                                       heartbeat.custom_mode == kArduCopterGuided;
+                                       heartbeat.custom_mode == kCopterGuided;
     heard_.mode = px4 ? Px4ModeName(heartbeat.custom_mode)
                   : heard_.flavor == AutopilotFlavor::kArduPilot ? ArduCopterModeName(heartbeat.custom_mode)
                                                                  : "mode " + std::to_string(heartbeat.custom_mode);
@@ -137,7 +130,7 @@ void VehicleTelemetry::OnFrame(const Frame& frame, double now_s) {
     if (std::isfinite(attitude.yaw)) heading_ = {WrapDegrees360(attitude.yaw * 180.0 / M_PI), now_s};
   } else if (Decode(frame, &range)) {
     const double height = range.current_distance / 100.0;
-    if (range.orientation == kSensorFacingDown && range.current_distance >= range.min_distance &&
+    if (range.orientation == kMavSensorRotationPitch270 && range.current_distance >= range.min_distance &&
         range.current_distance <= range.max_distance && range.current_distance > 0) {
       heights_[static_cast<int>(HeightSource::kDistanceSensor)] = {height, now_s};
     }

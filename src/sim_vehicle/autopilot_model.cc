@@ -4,23 +4,13 @@
 #include <cmath>
 #include <cstdio>
 
+#include "retrace/mavlink/autopilot_modes.h"
 #include "retrace/mavlink/messages.h"
 
 namespace retrace::sim_vehicle {
 namespace {
 
 using namespace mavlink;
-
-// px4_custom_mode.h: main mode in bits 16-23, sub-mode in bits 24-31.
-constexpr std::uint32_t kMainPosition = 3, kMainAuto = 4, kMainOffboard = 6, kAutoSubTakeoff = 2, kAutoSubLoiter = 3;
-// ArduCopter's Mode::Number (ArduCopter/mode.h).
-constexpr std::uint32_t kCopterGuided = 4, kCopterLoiter = 5;
-constexpr std::uint8_t kMavTypeQuadrotor = 2, kMavAutopilotPx4 = 12, kMavAutopilotArduPilot = 3,
-                       kMavStateStandby = 3;
-constexpr std::uint8_t kResultAccepted = 0, kResultTemporarilyRejected = 1, kResultDenied = 2,
-                       kResultUnsupported = 3;
-constexpr std::uint8_t kOrientationDown = 25;  // MAV_SENSOR_ROTATION_PITCH_270
-constexpr std::uint8_t kFrameBodyOffsetNed = 9;
 
 float Radians(double degrees) { return static_cast<float>(degrees * M_PI / 180.0); }
 
@@ -51,21 +41,22 @@ const char* AutopilotModeName(Firmware firmware, AutopilotMode mode) {
 std::uint32_t CustomMode(Firmware firmware, AutopilotMode mode) {
   if (firmware == Firmware::kArduCopter) return mode == AutopilotMode::kPilot ? kCopterLoiter : kCopterGuided;
   switch (mode) {
-    case AutopilotMode::kPilot: return kMainPosition << 16;
-    case AutopilotMode::kCompanion: return kMainOffboard << 16;
-    case AutopilotMode::kHold: return (kMainAuto << 16) | (kAutoSubLoiter << 24);
-    case AutopilotMode::kTakeoff: return (kMainAuto << 16) | (kAutoSubTakeoff << 24);
+    case AutopilotMode::kPilot: return kPx4MainPosition << 16;
+    case AutopilotMode::kCompanion: return kPx4MainOffboard << 16;
+    case AutopilotMode::kHold: return (kPx4MainAuto << 16) | (kPx4AutoSubLoiter << 24);
+    case AutopilotMode::kTakeoff: return (kPx4MainAuto << 16) | (kPx4AutoSubTakeoff << 24);
   }
   return 0;
 }
 
 Status AutopilotModelOptions::Check() const {
+  const std::string who = std::string("simulated ") + (firmware == Firmware::kPx4 ? "PX4" : "ArduCopter");
   for (double v : {offboard_loss_timeout_s, stream_min_rate_hz, stream_min_duration_s, heartbeat_period_s,
                    max_horizontal_mps, max_vertical_mps, max_yaw_rate_dps, takeoff_climb_mps,
                    default_takeoff_height_m, max_takeoff_height_m, guided_timeout_s}) {
-    if (!(v > 0 && v < 1e4)) return Status::InvalidArgument("simulated PX4: timeouts, rates and limits must be > 0");
+    if (!(v > 0 && v < 1e4)) return Status::InvalidArgument(who + ": timeouts, rates and limits must be > 0");
   }
-  if (!std::isfinite(home_amsl_m)) return Status::InvalidArgument("simulated PX4: home_amsl_m must be finite");
+  if (!std::isfinite(home_amsl_m)) return Status::InvalidArgument(who + ": home_amsl_m must be finite");
   if (firmware == Firmware::kArduCopter && start_mode == AutopilotMode::kHold) {
     return Status::InvalidArgument("simulated ArduCopter: it has no Hold mode to start in");
   }
@@ -135,13 +126,13 @@ void AutopilotModel::OnSetpoint(const Frame& frame, double now_s) {
 void AutopilotModel::OnCommand(const Frame& frame, double now_s) {
   CommandLong command;
   if (!Decode(frame, &command) || command.target_system != options_.sysid) return;
-  std::uint8_t result = kResultUnsupported;
+  std::uint8_t result = kMavResultUnsupported;
   if (command.command == kCmdNavTakeoff) {
     result = OnTakeoff(command.param7, now_s);
   } else if (command.command == kCmdComponentArmDisarm) {
     armed_ = command.param1 > 0.5f;
     events_.push_back({now_s, armed_ ? "armed by the companion" : "disarmed by the companion"});
-    result = kResultAccepted;
+    result = kMavResultAccepted;
   } else if (command.command == kCmdDoSetMode) {
     result = OnSetMode(command.param2, now_s);
   }
@@ -151,24 +142,24 @@ void AutopilotModel::OnCommand(const Frame& frame, double now_s) {
 std::uint8_t AutopilotModel::OnSetMode(float custom_mode, double now_s) {
   const auto mode = static_cast<std::uint32_t>(std::lround(custom_mode));
   if (options_.firmware == Firmware::kArduCopter) {
-    if (mode != kCopterGuided && mode != kCopterLoiter) return kResultDenied;
+    if (mode != kCopterGuided && mode != kCopterLoiter) return kMavResultDenied;
     SetMode(mode == kCopterGuided ? AutopilotMode::kCompanion : AutopilotMode::kPilot, now_s, "asked by the companion");
-    return kResultAccepted;
+    return kMavResultAccepted;
   }
-  if (mode == kMainOffboard) {
+  if (mode == kPx4MainOffboard) {
     // PX4 refuses OFFBOARD until set-points stream (its offboard guide).
     if (!(Streaming(now_s) && armed_)) {
       events_.push_back({now_s, "OFFBOARD refused: no set-point stream yet"});
-      return kResultTemporarilyRejected;
+      return kMavResultTemporarilyRejected;
     }
     SetMode(AutopilotMode::kCompanion, now_s, "asked by the companion");
-    return kResultAccepted;
+    return kMavResultAccepted;
   }
-  if (mode == kMainPosition) {
+  if (mode == kPx4MainPosition) {
     SetMode(AutopilotMode::kPilot, now_s, "asked by the companion");
-    return kResultAccepted;
+    return kMavResultAccepted;
   }
-  return kResultDenied;
+  return kMavResultDenied;
 }
 
 // param7: PX4 reads an altitude above mean sea level (NaN: MIS_TAKEOFF_ALT
@@ -177,12 +168,12 @@ std::uint8_t AutopilotModel::OnSetMode(float custom_mode, double now_s) {
 std::uint8_t AutopilotModel::OnTakeoff(float param7, double now_s) {
   if (!armed_) {
     events_.push_back({now_s, "take-off refused: not armed"});
-    return kResultDenied;
+    return kMavResultDenied;
   }
   const bool copter = options_.firmware == Firmware::kArduCopter;
   if (copter && (mode_ != AutopilotMode::kCompanion || !Landed())) {
     events_.push_back({now_s, "take-off refused: ArduCopter takes off from the ground in GUIDED"});
-    return kResultDenied;
+    return kMavResultDenied;
   }
   double target = options_.home_amsl_m + options_.default_takeoff_height_m;
   if (copter) {
@@ -194,11 +185,11 @@ std::uint8_t AutopilotModel::OnTakeoff(float param7, double now_s) {
   if (!(height > 0 && height <= options_.max_takeoff_height_m)) {
     events_.push_back({now_s, "take-off refused: " + std::to_string(height) + " m above home is outside (0, " +
                                   std::to_string(options_.max_takeoff_height_m) + "]"});
-    return kResultDenied;
+    return kMavResultDenied;
   }
   takeoff_target_amsl_m_ = target;
   SetMode(AutopilotMode::kTakeoff, now_s, "take-off asked by the companion");
-  return kResultAccepted;
+  return kMavResultAccepted;
 }
 
 bool AutopilotModel::companion_flying() const {
@@ -237,7 +228,7 @@ void AutopilotModel::Report(double now_s, const AutopilotReadings& readings, std
     last_heartbeat_s_ = now_s;
     Heartbeat heartbeat;
     heartbeat.type = kMavTypeQuadrotor;
-    heartbeat.autopilot = options_.firmware == Firmware::kPx4 ? kMavAutopilotPx4 : kMavAutopilotArduPilot;
+    heartbeat.autopilot = options_.firmware == Firmware::kPx4 ? kMavAutopilotPx4 : kMavAutopilotArduPilotMega;
     heartbeat.base_mode = static_cast<std::uint8_t>(kModeFlagCustomModeEnabled | (armed_ ? kModeFlagSafetyArmed : 0));
     heartbeat.custom_mode = CustomMode(options_.firmware, mode_);
     heartbeat.system_status = armed_ ? kMavStateActive : kMavStateStandby;
@@ -261,7 +252,7 @@ void AutopilotModel::Report(double now_s, const AutopilotReadings& readings, std
   range.min_distance = 10;
   range.max_distance = 4000;
   range.current_distance = static_cast<std::uint16_t>(std::clamp(std::lround(readings.range_m * 100), 10L, 4000L));
-  range.orientation = kOrientationDown;
+  range.orientation = kMavSensorRotationPitch270;
   append(Encode(range, Header()));
   ExtendedSysState extended;
   extended.landed_state = mode_ == AutopilotMode::kTakeoff ? kLandedTakeoff

@@ -23,13 +23,25 @@
 
 namespace retrace::mavlink {
 
-// Enum values used by the link (common.xml, minimal.xml).
+// Enum values used by the link and the simulated autopilot (common.xml,
+// minimal.xml).
+inline constexpr std::uint8_t kMavTypeQuadrotor = 2;
+inline constexpr std::uint8_t kMavTypeGcs = 6;
 inline constexpr std::uint8_t kMavTypeOnboardController = 18;
+inline constexpr std::uint8_t kMavAutopilotArduPilotMega = 3;
 inline constexpr std::uint8_t kMavAutopilotInvalid = 8;
+inline constexpr std::uint8_t kMavAutopilotPx4 = 12;
+inline constexpr std::uint8_t kMavStateStandby = 3;
 inline constexpr std::uint8_t kMavStateActive = 4;
+inline constexpr std::uint8_t kMavResultAccepted = 0;
+inline constexpr std::uint8_t kMavResultTemporarilyRejected = 1;
+inline constexpr std::uint8_t kMavResultDenied = 2;
+inline constexpr std::uint8_t kMavResultUnsupported = 3;
+inline constexpr std::uint8_t kMavSensorRotationPitch270 = 25;  // facing down
 inline constexpr std::uint8_t kModeFlagSafetyArmed = 128;
 inline constexpr std::uint8_t kModeFlagCustomModeEnabled = 1;
 inline constexpr std::uint8_t kFrameBodyNed = 8;
+inline constexpr std::uint8_t kFrameBodyOffsetNed = 9;  // ArduCopter's older name for it
 inline constexpr std::uint16_t kCmdNavTakeoff = 22;
 inline constexpr std::uint16_t kCmdDoSetMode = 176;
 inline constexpr std::uint16_t kCmdComponentArmDisarm = 400;

@@ -120,7 +120,7 @@ class AutopilotModel {
   int setpoints() const { return setpoints_; }
   int setpoints_refused() const { return refused_; }  // wrong frame or mask, or not finite
   int takeoffs_abandoned() const { return takeoffs_abandoned_; }  // ArduCopter: a set-point during the climb
-  double offboard_s() const { return offboard_s_; }    // time spent in OFFBOARD
+  double offboard_s() const { return offboard_s_; }    // time in OFFBOARD (GUIDED)
   const std::vector<AutopilotEvent>& events() const { return events_; }
   // The last set-point heard and when (-1: none).
   const VelocityCommand& last_setpoint() const { return setpoint_; }
