@@ -100,6 +100,19 @@ expect_failure("an empty route file" "is empty: not a route" inspect ${WORK}/zer
 # A disk that fills mid-teach, on a real small file system where the test
 # may mount one (root, in a container that allows it); route_test covers
 # the same with a file-size limit everywhere. The mount goes before any
+# Simulator world files and scenario names (issue 18): refused before any
+# rendering, naming the key.
+file(WRITE ${WORK}/desert.json "{\"landscape\": \"desert\"}")
+expect_failure("an unknown landscape" "landscape must be mixed, forest, open-field or snow"
+  sim teach --world ${WORK}/desert.json --out ${WORK}/sim)
+file(WRITE ${WORK}/both.json "{\"route_from_seed\": true, \"route\": [[0, 0, 2], [0, 10, 2]]}")
+expect_failure("a route given and drawn" "give waypoints or it, not both" sim teach --world ${WORK}/both.json
+  --out ${WORK}/sim)
+file(WRITE ${WORK}/forest.json "{\"trees\": 100000000}")
+expect_failure("a forest too large to draw" "rocks and trees must be in" sim teach --world ${WORK}/forest.json
+  --out ${WORK}/sim)
+expect_failure("an unknown scenario" "unknown scenario 'fog' (nominal," sim batch --seeds 1 --scenarios dusk,fog
+  --out ${WORK}/sim)
 # check can fail, so a failed run leaves no mount behind.
 file(MAKE_DIRECTORY ${WORK}/full)
 execute_process(COMMAND mount -t tmpfs -o size=200k retrace-full ${WORK}/full RESULT_VARIABLE mounted

@@ -6,6 +6,7 @@
 #include <functional>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -28,6 +29,11 @@ namespace fs = std::filesystem;
 
 struct SimArgs {
   std::string world_file;
+  // A world seed of its own: that seed's scenery and the route it draws
+  // (teach, repeat, demo, vehicle; a batch has --seeds).
+  std::optional<std::uint64_t> seed;
+  // batch: every seed flies the built-in route instead of drawing its own.
+  bool demo_route = false;
   std::string out = "sim-out";
   std::string route;  // default OUT/route.db
   std::string scenario = "nominal";
@@ -59,7 +65,15 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
                                   "--diagonal-fov", fmt::format("{}", args.diagonal_fov_deg)};
   if (!args.world_file.empty()) out.insert(out.end(), {"--world", args.world_file});
   if (!args.heading_cue) out.push_back("--no-heading-cue");
+  if (args.demo_route) out.push_back("--demo-route");
   return out;
+}
+
+// Issue 18: a seed draws its route too, unless the world file gives one or
+// the built-in route is asked for.
+void SeedTheWorld(const SimArgs& args, std::uint64_t seed, sim::WorldOptions* world) {
+  world->seed = seed;
+  world->route_from_seed = world->route.empty() && !args.demo_route;
 }
 
 Status Options(const SimArgs& args, sim::SimOptions* options) {
@@ -75,6 +89,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
     Status status = sim::ReadWorldOptions(args.world_file, &options->world);
     if (!status.ok()) return status;
   }
+  if (args.seed) SeedTheWorld(args, *args.seed, &options->world);
   return options->Check();
 }
 
@@ -91,8 +106,11 @@ Status Teach(const sim::SimOptions& options, const std::string& out, const std::
   if (!run.status.ok()) return run.status;
   Status status = WriteTruth((fs::path(out) / "teach_truth.csv").string(), run.path);
   if (!status.ok()) return status;
-  std::cerr << fmt::format("sim teach: {} keyframes from {} frames ({:.1f} s), render {:.2f} ms/frame\n",
-                           run.keyframes, run.frames, run.path.back().time_s, run.render_ms);
+  std::cerr << fmt::format(
+      "sim teach: {} keyframes from {} frames ({:.1f} s), render {:.2f} ms/frame; route {:.0f} m, {} legs, "
+      "{} climbs in place, {} crossings, {}\n",
+      run.keyframes, run.frames, run.path.back().time_s, run.render_ms, run.route.length_m, run.route.legs,
+      run.route.climbs_in_place, run.route.crossings, sim::LandscapeName(run.landscape));
   *taught = run.path;
   return Status::Ok();
 }
@@ -105,6 +123,7 @@ Status Repeat(const sim::SimOptions& options, const std::string& out, const std:
   const fs::path dir = fs::path(out) / sim::ScenarioName(scenario);
   fs::create_directories(dir);
   Status status = WriteTruth((dir / "repeat_truth.csv").string(), run->path);
+  if (status.ok()) status = WriteSteps((dir / "repeat_steps.csv").string(), *run);
   return status.ok() ? WriteRepeatReport(dir.string(), taught, *run) : status;
 }
 
@@ -159,8 +178,7 @@ Status ParseBatch(const SimArgs& args, std::vector<std::uint64_t>* seeds, std::v
   for (const std::string& item : items) {
     sim::Scenario scenario;
     if (!sim::ParseScenario(item, &scenario)) {
-      return Status::InvalidArgument("sim batch: unknown scenario '" + item +
-                                     "' (nominal, start-offset, kidnapped, collision, lighting, occluders)");
+      return Status::InvalidArgument("sim batch: unknown scenario '" + item + "' (" + sim::ScenarioNames() + ")");
     }
     scenarios->push_back(scenario);
   }
@@ -171,7 +189,7 @@ Status ParseBatch(const SimArgs& args, std::vector<std::uint64_t>* seeds, std::v
 // `emit` as each one finishes.
 void FlySeed(const SimArgs& args, sim::SimOptions options, std::uint64_t seed,
              const std::vector<sim::Scenario>& scenarios, const std::function<void(nlohmann::json)>& emit) {
-  options.world.seed = seed;
+  SeedTheWorld(args, seed, &options.world);
   const std::string out = (fs::path(args.out) / fmt::format("seed-{}", seed)).string();
   const std::string route = (fs::path(out) / "route.db").string();
   std::vector<sim::Sample> taught;
@@ -303,7 +321,8 @@ int Batch(const SimArgs& args) {
 }
 
 void CommonOptions(CLI::App* cmd, SimArgs* args) {
-  cmd->add_option("--world", args->world_file, "World JSON file (seed, rocks, trees, route waypoints)");
+  cmd->add_option("--world", args->world_file,
+                  "World JSON file (seed, rocks, trees, landscape, route waypoints or route_from_seed)");
   cmd->add_option("--out", args->out, "Folder for the route, ground truth and reports")->capture_default_str();
   cmd->add_option("--min-match-fraction", args->min_match_fraction,
                   "Teach: a new keyframe when fewer of the last keyframe's features match (20 Hz frames "
@@ -344,8 +363,14 @@ void AddSimCommand(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<SimArgs>();
   auto load = [args](sim::SimOptions* options) { return Options(*args, options); };
 
+  auto seed_option = [args](CLI::App* cmd) {
+    cmd->add_option("--seed", args->seed,
+                    "World seed: its scenery, landscape and the route it draws (as a batch's seed; default: the "
+                    "built-in demo world)");
+  };
   CLI::App* teach = sim->add_subcommand("teach", "A scripted pilot flies the world's route and records it");
   CommonOptions(teach, args.get());
+  seed_option(teach);
   teach->add_option("--route", args->route, "Route file (default OUT/route.db)");
   teach->callback([args, exit_code, load] {
     sim::SimOptions options;
@@ -357,9 +382,13 @@ void AddSimCommand(CLI::App& app, int* exit_code) {
 
   CLI::App* repeat = sim->add_subcommand("repeat", "Fly a taught route with the repeat engine in the loop");
   CommonOptions(repeat, args.get());
+  seed_option(repeat);
   repeat->add_option("--route", args->route, "Route file (default OUT/route.db)");
-  repeat->add_option("--scenario", args->scenario, "nominal, start-offset, kidnapped, collision, lighting or occluders")
-      ->check(CLI::IsMember({"nominal", "start-offset", "kidnapped", "collision", "lighting", "occluders"}))
+  repeat->add_option("--scenario", args->scenario, "One of: " + sim::ScenarioNames())
+      ->check([](const std::string& name) {
+        sim::Scenario scenario;
+        return sim::ParseScenario(name, &scenario) ? std::string() : "unknown scenario; one of: " + sim::ScenarioNames();
+      })
       ->capture_default_str();
   repeat->callback([args, exit_code, load] {
     sim::SimOptions options;
@@ -375,6 +404,7 @@ void AddSimCommand(CLI::App& app, int* exit_code) {
 
   CLI::App* demo = sim->add_subcommand("demo", "Teach, then a nominal repeat, then the report");
   CommonOptions(demo, args.get());
+  seed_option(demo);
   demo->callback([args, exit_code, load] {
     sim::SimOptions options;
     std::vector<sim::Sample> taught;
@@ -388,6 +418,7 @@ void AddSimCommand(CLI::App& app, int* exit_code) {
   CLI::App* vehicle = sim->add_subcommand(
       "vehicle", "Teach, then be a PX4-like MAVLink vehicle with an H.264/RTP camera for `retrace fly` to repeat");
   CommonOptions(vehicle, args.get());
+  seed_option(vehicle);
   vehicle->add_option("--route", args->route, "Route file (default OUT/route.db)");
   auto vehicle_args = std::make_shared<SimVehicleArgs>();
   AddSimVehicleOptions(vehicle, vehicle_args.get());
@@ -410,6 +441,8 @@ void AddSimCommand(CLI::App& app, int* exit_code) {
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
   batch->add_flag("--jsonl", args->jsonl, "Print a JSON line per flight as it finishes");
+  batch->add_flag("--demo-route", args->demo_route,
+                  "Fly the built-in route in every seed's world instead of the route each seed draws");
   batch->callback([args, exit_code] { *exit_code = Batch(*args); });
 }
 

@@ -28,6 +28,22 @@ Status WriteTruth(const std::string& path, const std::vector<sim::Sample>& sampl
   return Status::Ok();
 }
 
+Status WriteSteps(const std::string& path, const sim::RepeatRun& run) {
+  std::ofstream out(path);
+  if (!out) return Status::IoError("cannot write " + path);
+  out << "time_s,segment,state,end_matches,size_ratio,desired_heading_deg,desired_height_m,forward_mps,"
+         "heading_source,cue_deg,cue_confident,cross_track_m\n";
+  for (std::size_t i = 0; i < run.steps.size() && i < run.path.size(); ++i) {
+    const sim::StepTrace& t = run.steps[i];
+    out << fmt::format("{:.3f},{},{},{},{:.4f},{:.2f},{:.3f},{:.3f},{},{},{},{:.3f}\n", run.path[i].time_s,
+                       run.path[i].segment, run.path[i].state, t.end_matches, t.size_ratio, t.desired_heading_deg,
+                       t.desired_height_m, t.forward_speed_mps, t.heading_source,
+                       t.heading_cue_read ? fmt::format("{:.2f}", t.heading_cue_deg) : "", t.heading_cue_confident ? 1 : 0,
+                       i < run.cross_track_m.size() ? run.cross_track_m[i] : 0.0);
+  }
+  return out ? Status::Ok() : Status::IoError("cannot write " + path);
+}
+
 Status ReadTruth(const std::string& path, std::vector<sim::Sample>* samples) {
   std::ifstream in(path);
   if (!in) return Status::NotFound("no taught ground truth at " + path + " (run `retrace sim teach` first)");
@@ -56,7 +72,7 @@ nlohmann::json RepeatMetrics(const sim::RepeatRun& run) {
           {"left_corridor", run.verdict.left_corridor},
           {"end_error_m", run.verdict.end_error_m},
           {"end_height_error_m", run.verdict.end_height_error_m},
-          {"time_outside_1m_s", run.time_outside_1m_s},
+          {"time_outside_1m_s", run.time_outside_1m_s}, {"abandoned", run.abandoned},
           {"time_s", run.time_s},
           {"frames", run.frames},
           {"control_rate_hz", run.control_rate_hz},

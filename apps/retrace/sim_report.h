@@ -12,6 +12,8 @@ namespace retrace::cli {
 
 // Ground truth as CSV: time_s,x,y,z,heading_deg,segment,state.
 Status WriteTruth(const std::string& path, const std::vector<sim::Sample>& samples);
+// What the navigator made of each repeat frame, beside the truth.
+Status WriteSteps(const std::string& path, const sim::RepeatRun& run);
 Status ReadTruth(const std::string& path, std::vector<sim::Sample>* samples);
 
 // The figures of one simulated repeat, keys as `retrace sim --json` prints them.

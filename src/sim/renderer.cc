@@ -48,6 +48,10 @@ in vec2 kind;
 uniform vec3 eye;
 uniform vec3 sun;
 uniform float brightness;
+uniform float visibility_m;
+uniform vec3 sky;
+uniform float snow_cover;
+uniform float detail_contrast;
 uniform sampler2D detail_texture;
 out vec4 colour;
 void main() {
@@ -68,7 +72,7 @@ void main() {
     vec3 rock = vec3(0.5, 0.48, 0.46);
     float steep = smoothstep(0.75, 0.95, n.z);
     base = mix(rock, mix(dirt, grass, smoothstep(0.35, 0.65, middle.b)), steep);
-    base = mix(base, vec3(0.92), smoothstep(35.0, 55.0, world.z));  // snow caps
+    base = mix(base, vec3(0.92), max(snow_cover, smoothstep(35.0, 55.0, world.z)));  // snow caps
   } else if (kind.x < 1.5) {     // rock
     base = vec3(0.58, 0.55, 0.52) * kind.y;
   } else if (kind.x < 2.5) {     // trunk
@@ -78,10 +82,10 @@ void main() {
   } else {                       // a moving occluder: painted, unlike anything taught
     base = vec3(0.85, 0.4, 0.18) * kind.y;
   }
-  base *= 0.25 + 1.5 * detail;
+  if (kind.x > 0.5 && kind.x < 3.5) base = mix(base, vec3(0.85), 0.6 * snow_cover);  // snow on rocks and trees
+  base *= mix(1.0, 0.25 + 1.5 * detail, detail_contrast);
   vec3 lit = brightness * base * (0.35 + 0.75 * max(dot(n, sun), 0.0));
-  vec3 sky = vec3(0.62, 0.74, 0.9);
-  float fog = 1.0 - exp(-distance_m / 420.0);
+  float fog = 1.0 - exp(-distance_m / visibility_m);
   colour = vec4(mix(lit, sky, fog), 1.0);
 }
 )glsl";
@@ -109,6 +113,13 @@ void DescribeVertexLayout() {
   glVertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(6 * sizeof(float)));
 }
 
+// Clear blue, greyed and dimmed by haze (the fog and the sky are one).
+cv::Vec3f SkyColour(const Lighting& lighting) {
+  const float haze = static_cast<float>(std::clamp(1 - lighting.visibility_m / Lighting{}.visibility_m, 0.0, 1.0));
+  const cv::Vec3f clear(0.62f, 0.74f, 0.9f), grey(0.72f, 0.74f, 0.76f);
+  return (clear * (1 - haze) + grey * haze) * static_cast<float>(std::min(1.0, lighting.brightness + 0.2));
+}
+
 }  // namespace
 
 Status Lighting::Check() const {
@@ -117,6 +128,9 @@ Status Lighting::Check() const {
   }
   if (!std::isfinite(sun_azimuth_deg)) return Status::InvalidArgument("lighting: sun_azimuth_deg must be finite");
   if (!(brightness > 0 && brightness <= 4)) return Status::InvalidArgument("lighting: brightness must be in (0, 4]");
+  if (!(visibility_m >= 5 && visibility_m <= 1e5)) {
+    return Status::InvalidArgument("lighting: visibility_m must be in [5, 100000] m");
+  }
   return Status::Ok();
 }
 
@@ -137,7 +151,9 @@ struct Renderer::Impl {
   GLuint framebuffer = 0, colour_buffer = 0, depth_buffer = 0, program = 0, vao = 0, vbo = 0, ebo = 0, texture = 0;
   GLuint dynamic_vao = 0, dynamic_vbo = 0;  // occluders, rebuilt every frame
   GLsizei vertices = 0;
-  GLint view_projection = -1, eye = -1, sun = -1, brightness = -1;
+  GLint view_projection = -1, eye = -1, sun = -1, brightness = -1, visibility = -1, sky = -1, snow_cover = -1,
+        detail_contrast = -1;
+  Landscape landscape = Landscape::kMixed;
   Lighting lighting;
   std::vector<Vertex> dynamic_vertices;
   CameraOptions camera;
@@ -244,6 +260,11 @@ Status Renderer::Init(const World& world, const CameraOptions& camera) {
   impl.eye = glGetUniformLocation(impl.program, "eye");
   impl.sun = glGetUniformLocation(impl.program, "sun");
   impl.brightness = glGetUniformLocation(impl.program, "brightness");
+  impl.visibility = glGetUniformLocation(impl.program, "visibility_m");
+  impl.sky = glGetUniformLocation(impl.program, "sky");
+  impl.snow_cover = glGetUniformLocation(impl.program, "snow_cover");
+  impl.detail_contrast = glGetUniformLocation(impl.program, "detail_contrast");
+  impl.landscape = world.landscape();
 
   const Geometry geometry = BuildGeometry(world);
   impl.vertices = static_cast<GLsizei>(geometry.indices.size());
@@ -309,7 +330,8 @@ Status Renderer::Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour, 
   }
   glBindFramebuffer(GL_FRAMEBUFFER, impl.framebuffer);
   glViewport(0, 0, w, h);
-  glClearColor(0.62f, 0.74f, 0.9f, 1.0f);
+  const cv::Vec3f sky = SkyColour(impl.lighting);
+  glClearColor(sky[0], sky[1], sky[2], 1.0f);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glUseProgram(impl.program);
   glUniformMatrix4fv(impl.view_projection, 1, GL_FALSE, matrix);
@@ -319,6 +341,12 @@ Status Renderer::Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour, 
   glUniform3f(impl.sun, static_cast<float>(std::cos(elevation) * std::sin(azimuth)),
               static_cast<float>(std::cos(elevation) * std::cos(azimuth)), static_cast<float>(std::sin(elevation)));
   glUniform1f(impl.brightness, static_cast<float>(impl.lighting.brightness));
+  glUniform1f(impl.visibility, static_cast<float>(impl.lighting.visibility_m));
+  glUniform3f(impl.sky, sky[0], sky[1], sky[2]);
+  const bool snow = impl.landscape == Landscape::kSnow;
+  // Snow: the ground white and its texture at an eighth of the contrast.
+  glUniform1f(impl.snow_cover, snow ? 0.9f : 0.0f);
+  glUniform1f(impl.detail_contrast, snow ? 0.12f : 1.0f);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, impl.texture);
   glBindVertexArray(impl.vao);

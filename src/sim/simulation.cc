@@ -31,7 +31,10 @@ Status SimOptions::Check() const {
 }
 
 Status CompletionCriteria::Check() const {
-  for (double v : {end_radius_m, end_height_m, corridor_m}) {
+  if (!(abandon_beyond_m >= corridor_m)) {
+    return Status::InvalidArgument("simulator: abandon_beyond_m must be at least the corridor");
+  }
+  for (double v : {end_radius_m, end_height_m, corridor_m, abandon_beyond_m}) {
     if (!(v > 0 && v < 1000)) {
       return Status::InvalidArgument("simulator: completion radii and corridor must be in (0, 1000) m");
     }
@@ -62,36 +65,6 @@ FlightVerdict JudgeFlight(const CompletionCriteria& criteria, bool finished, con
   verdict.why = why;
   verdict.completed = verdict.why.empty();
   return verdict;
-}
-
-const char* ScenarioName(Scenario scenario) {
-  switch (scenario) {
-    case Scenario::kNominal: return "nominal";
-    case Scenario::kStartOffset: return "start-offset";
-    case Scenario::kKidnapped: return "kidnapped";
-    case Scenario::kCollision: return "collision";
-    case Scenario::kLighting: return "lighting";
-    case Scenario::kOccluders: return "occluders";
-  }
-  return "unknown";
-}
-
-bool ParseScenario(const std::string& name, Scenario* scenario) {
-  for (Scenario s : kAllScenarios) {
-    if (name == ScenarioName(s)) {
-      *scenario = s;
-      return true;
-    }
-  }
-  return false;
-}
-
-Lighting ChangedLighting() {
-  Lighting lighting;
-  lighting.sun_azimuth_deg = WrapDegrees360(lighting.sun_azimuth_deg + 60);
-  lighting.sun_elevation_deg = 35;
-  lighting.brightness = 0.75;
-  return lighting;
 }
 
 std::vector<Box> OccludersAt(const World& world, const std::vector<Sample>& taught, double t_s) {
@@ -145,6 +118,7 @@ class Flight {
   Quadrotor& vehicle() { return *vehicle_; }
   Navigator& navigator() { return *navigator_; }
   double render_ms() const { return render_ms_; }
+  void SetCameraEffects(const CameraEffects& effects) { effects_ = effects; }
 
   // One camera period at time t: render what the vehicle sees, read its
   // sensors, and give both to the navigator, as a real vehicle's drivers do.
@@ -154,6 +128,7 @@ class Flight {
     *render_status = renderer_.Render({s.position, s.heading_deg}, &frame_, nullptr, occluders);
     render_ms_ = std::chrono::duration<double, std::milli>(Clock::now() - render_start).count();
     if (!render_status->ok()) return {};
+    ApplyCameraEffects(effects_, s, t, renderer_.focal_px(), &effects_random_, &frame_);
     double heading = 0, altitude = 0;
     sensors_.Read(s, dt(), &heading, &altitude);
     navigator_->OnTelemetry({t, heading, altitude});
@@ -169,25 +144,35 @@ class Flight {
   std::unique_ptr<Navigator> navigator_;
   cv::Mat frame_;
   double render_ms_ = 0;
+  CameraEffects effects_;
+  std::mt19937_64 effects_random_{17};
 };
 
 // Where a scenario starts the repeat.
-QuadrotorState RepeatStart(const std::vector<Sample>& taught, Scenario scenario) {
+QuadrotorState RepeatStart(const std::vector<Sample>& taught, const ScenarioConditions& conditions) {
   QuadrotorState start;
-  start.position = taught.front().position;
-  start.heading_deg = taught.front().heading_deg;
-  if (scenario == Scenario::kStartOffset) {
-    const double psi = start.heading_deg * M_PI / 180;
-    start.position.x += std::cos(psi);  // 1 m to the right
-    start.position.y -= std::sin(psi);
-    start.position.z += 0.5;
-    start.heading_deg = WrapDegrees360(start.heading_deg + 20);
-  } else if (scenario == Scenario::kKidnapped) {
-    const Sample& middle = taught[taught.size() / 2];
-    start.position = middle.position;
-    start.heading_deg = middle.heading_deg;
-  }
+  const Sample& from = conditions.kidnapped ? taught[taught.size() / 2] : taught.front();
+  start.position = from.position;
+  start.heading_deg = from.heading_deg;
+  const double psi = start.heading_deg * M_PI / 180;
+  start.position.x += conditions.start_right_m * std::cos(psi);
+  start.position.y -= conditions.start_right_m * std::sin(psi);
+  start.position.z += conditions.start_up_m;
+  start.heading_deg = WrapDegrees360(start.heading_deg + conditions.start_yaw_deg);
   return start;
+}
+
+// The repeat's options under a scenario: its wind, sensors, camera rate and
+// speed.
+SimOptions RepeatOptions(SimOptions options, const ScenarioConditions& conditions) {
+  options.vehicle.wind = conditions.wind;
+  options.vehicle.gust_mps = std::max(options.vehicle.gust_mps, conditions.gust_mps);
+  options.vehicle.max_gust_mps = conditions.max_gust_mps;
+  options.sensors.heading_bias_deg += conditions.heading_bias_deg;
+  options.sensors.altitude_drift_mps += conditions.altitude_drift_mps;
+  if (conditions.frame_rate_hz > 0) options.frame_rate_hz = conditions.frame_rate_hz;
+  options.navigator.repeat.speed.cruise_speed_mps *= conditions.speed_factor;
+  return options;
 }
 
 }  // namespace
@@ -197,6 +182,8 @@ TeachRun SimulateTeach(const SimOptions& options, const std::string& route_path)
   Flight flight;
   run.status = flight.Init(options);
   if (!run.status.ok()) return run;
+  run.route = MeasureRoute(flight.world().route());
+  run.landscape = flight.world().landscape();
   ScriptedPilot pilot(flight.world().route(), options.teach_speed_mps);
   flight.vehicle().Reset(pilot.Start());
   run.status = flight.navigator().StartTeach(
@@ -230,7 +217,7 @@ TeachRun SimulateTeach(const SimOptions& options, const std::string& route_path)
   return run;
 }
 
-RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_path,
+RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& route_path,
                          const std::vector<Sample>& taught, Scenario scenario) {
   RepeatRun run;
   run.scenario = scenario;
@@ -238,24 +225,27 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
     run.status = Status::InvalidArgument("simulator: the taught path is empty");
     return run;
   }
+  const ScenarioConditions conditions = ConditionsOf(scenario);
+  const SimOptions options = RepeatOptions(teach_options, conditions);
   Flight flight;
   run.status = flight.Init(options);
+  if (run.status.ok()) run.status = conditions.camera.Check();
   if (!run.status.ok()) return run;
-  flight.vehicle().Reset(RepeatStart(taught, scenario));
+  flight.SetCameraEffects(conditions.camera);
+  flight.vehicle().Reset(RepeatStart(taught, conditions));
   // A kidnapped vehicle does not know its segment: global localization.
-  run.status = scenario == Scenario::kKidnapped ? flight.navigator().StartRepeat(route_path)
-                                                : flight.navigator().StartRepeat(route_path, 0);
-  if (run.status.ok() && scenario == Scenario::kLighting) run.status = flight.renderer().SetLighting(ChangedLighting());
+  run.status = conditions.kidnapped ? flight.navigator().StartRepeat(route_path)
+                                    : flight.navigator().StartRepeat(route_path, 0);
+  if (run.status.ok() && conditions.lighting) run.status = flight.renderer().SetLighting(*conditions.lighting);
   if (!run.status.ok()) return run;
   const int segments = flight.navigator().repeat_route()->segments;
 
   std::vector<Vec3> taught_path;
   for (const Sample& sample : taught) taught_path.push_back(sample.position);
   const double dt = flight.dt();
-  const double kick_time = taught.back().time_s * 0.4;
+  const double kick_time = taught.back().time_s * conditions.kick_at_fraction;
   bool kicked = false;
-  // The collision's disturbance is the kick; the others' is the start.
-  double disturbed_at = scenario == Scenario::kNominal || scenario == Scenario::kCollision ? -1 : 0;
+  double disturbed_at = conditions.disturbed_at_start ? 0 : -1;
   double on_path_since = -1;
   std::vector<double> step_ms;
   const auto wall_start = Clock::now();
@@ -265,14 +255,14 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
   bool finished = false;
   for (; t < options.timeout_s; t += dt) {
     const QuadrotorState& s = flight.vehicle().state();
-    if (scenario == Scenario::kCollision && !kicked && t >= kick_time) {
-      flight.vehicle().Kick(90);
+    if (conditions.kick_at_fraction >= 0 && !kicked && t >= kick_time) {
+      flight.vehicle().Kick(conditions.kick_deg);
       kicked = true;
       disturbed_at = t;
       on_path_since = -1;
     }
     const FrameResult step = flight.Sense(
-        t, scenario == Scenario::kOccluders ? OccludersAt(flight.world(), taught, t) : std::vector<Box>{},
+        t, conditions.occluders ? OccludersAt(flight.world(), taught, t) : std::vector<Box>{},
         &run.status);
     if (!run.status.ok()) return run;
     render_s += flight.render_ms() / 1000;
@@ -291,6 +281,9 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
       ++next_snapshot;
     }
     run.path.push_back({t, s.position, s.heading_deg, step.segment, RepeatStateName(step.state)});
+    run.steps.push_back({step.end_matches, step.size_ratio, step.desired_heading_deg, step.desired_height_m,
+                         step.forward_speed_mps, step.heading_source, step.heading_cue_deg,
+                         step.heading_cue_keyframe >= 0, step.heading_cue_confident});
     // Recovered: tracking, within 1 m and 10 degrees of the taught path,
     // and still so a second later (a yaw kick leaves the position on the
     // path, so position alone would call it recovered at once).
@@ -307,6 +300,10 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
     if (cross > 1.0) run.time_outside_1m_s += dt;
     if (step.state == RepeatState::kFinished) {
       finished = true;
+      break;
+    }
+    if (cross > options.completion.abandon_beyond_m) {
+      run.abandoned = true;
       break;
     }
     flight.vehicle().Step(step.command, dt);
@@ -336,6 +333,10 @@ RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_pat
   }
   run.verdict = JudgeFlight(options.completion, finished, flight.vehicle().state().position, taught.back().position,
                             run.cross_track_max_m);
+  if (run.abandoned) {
+    run.verdict.why = "abandoned " + std::to_string(static_cast<int>(options.completion.abandon_beyond_m)) +
+                      " m off the taught path at " + std::to_string(static_cast<int>(t)) + " s";
+  }
   run.completed = run.verdict.completed;
   return run;
 }

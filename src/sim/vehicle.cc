@@ -14,7 +14,7 @@ Status QuadrotorOptions::Check() const {
   if (!(max_speed_mps > 0 && max_vertical_mps > 0 && max_yaw_rate_dps > 0)) {
     return Status::InvalidArgument("quadrotor: limits must be > 0");
   }
-  if (!(gust_mps >= 0)) return Status::InvalidArgument("quadrotor: gust_mps must be >= 0");
+  if (!(gust_mps >= 0 && max_gust_mps >= 0)) return Status::InvalidArgument("quadrotor: gusts must be >= 0 m/s");
   return Status::Ok();
 }
 
@@ -44,6 +44,11 @@ void Quadrotor::Step(const VelocityCommand& command, double dt_s) {
   if (options_.gust_mps > 0) {
     std::normal_distribution<double> n(0, options_.gust_mps * std::sqrt(dt_s));
     gust_ = {0.98 * gust_.x + n(random_), 0.98 * gust_.y + n(random_), 0};
+    const double strength = std::hypot(gust_.x, gust_.y);
+    if (options_.max_gust_mps > 0 && strength > options_.max_gust_mps) {
+      gust_.x *= options_.max_gust_mps / strength;
+      gust_.y *= options_.max_gust_mps / strength;
+    }
   }
   state_.heading_deg = WrapDegrees360(state_.heading_deg + state_.yaw_rate_dps * dt_s);
   const double psi = state_.heading_deg * M_PI / 180;
@@ -62,8 +67,10 @@ Sensors::Sensors(SensorOptions options) : options_(options), random_(options.see
 void Sensors::Read(const QuadrotorState& state, double dt_s, double* heading_deg, double* altitude_m) {
   std::normal_distribution<double> unit(0, 1);
   bias_deg_ += options_.heading_bias_drift_deg_per_sqrt_s * std::sqrt(std::max(dt_s, 0.0)) * unit(random_);
-  *heading_deg = WrapDegrees360(state.heading_deg + bias_deg_ + options_.heading_noise_deg * unit(random_));
-  *altitude_m = state.position.z + options_.altitude_noise_m * unit(random_);
+  elapsed_s_ += std::max(dt_s, 0.0);
+  *heading_deg = WrapDegrees360(state.heading_deg + options_.heading_bias_deg + bias_deg_ +
+                                options_.heading_noise_deg * unit(random_));
+  *altitude_m = state.position.z + options_.altitude_drift_mps * elapsed_s_ + options_.altitude_noise_m * unit(random_);
 }
 
 namespace {
@@ -87,15 +94,23 @@ QuadrotorState ScriptedPilot::Start() const {
 
 VelocityCommand ScriptedPilot::Command(const QuadrotorState& s) {
   VelocityCommand command;
-  while (!done() && std::hypot(waypoints_[target_].x - s.position.x, waypoints_[target_].y - s.position.y) < 1.5) {
-    ++target_;
-  }
+  // A waypoint straight above or below the last one is a climb in place:
+  // reached at its height, not on arrival.
+  auto in_place = [&] { return std::hypot(waypoints_[target_].x - waypoints_[target_ - 1].x,
+                                          waypoints_[target_].y - waypoints_[target_ - 1].y) < 0.5; };
+  auto reached = [&] {
+    const Vec3& w = waypoints_[target_];
+    return std::hypot(w.x - s.position.x, w.y - s.position.y) < 1.5 &&
+           (!in_place() || std::abs(w.z - s.position.z) < 0.15);
+  };
+  while (!done() && reached()) ++target_;
   if (done()) return command;
   const Vec3& w = waypoints_[target_];
+  command.vertical_mps = std::clamp(w.z - s.position.z, -0.5, 0.5);
+  if (in_place()) return command;
   const double error = AngleDifferenceDegrees(Bearing(s.position, w), s.heading_deg);
   command.yaw_rate_dps = std::clamp(1.5 * error, -30.0, 30.0);
   command.forward_mps = speed_mps_ * std::max(0.2, std::cos(error * M_PI / 180));
-  command.vertical_mps = std::clamp(w.z - s.position.z, -0.5, 0.5);
   return command;
 }
 

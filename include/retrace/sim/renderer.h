@@ -27,6 +27,9 @@ struct Lighting {
   double sun_azimuth_deg = 53;    // compass
   double sun_elevation_deg = 59;  // above the horizon
   double brightness = 1;          // scales the lit colour (camera exposure)
+  // Distance at which fog hides 63 % of a surface; below the default the
+  // air is hazy and the sky greys.
+  double visibility_m = 420;
   Status Check() const;
 };
 

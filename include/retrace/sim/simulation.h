@@ -9,6 +9,8 @@
 #include "retrace/core/status.h"
 #include "retrace/navigator/navigator_options.h"
 #include "retrace/sim/renderer.h"
+#include "retrace/sim/route_drawing.h"
+#include "retrace/sim/scenario.h"
 #include "retrace/sim/vehicle.h"
 #include "retrace/sim/world.h"
 
@@ -25,6 +27,9 @@ struct CompletionCriteria {
   double end_radius_m = 1.0;  // horizontal distance from the taught end
   double end_height_m = 0.5;  // vertical
   double corridor_m = 3.0;    // never further from the taught path than this
+  // A flight this far off the taught path has failed (the corridor) and
+  // is ended there, rather than wandering until the timeout.
+  double abandon_beyond_m = 10;
   Status Check() const;
 };
 
@@ -72,34 +77,28 @@ struct TeachRun {
   int keyframes = 0;
   std::vector<Sample> path;  // ground truth of the taught flight
   double render_ms = 0;      // median
+  RouteShape route;          // of the waypoints the pilot flew
+  Landscape landscape = Landscape::kMixed;
 };
 
 // The scripted pilot flies the world's waypoints while the navigator
 // records the route, as in a real teach flight.
 TeachRun SimulateTeach(const SimOptions& options, const std::string& route_path);
 
-enum class Scenario {
-  kNominal,      // start where teach started
-  kStartOffset,  // 1 m right, 0.5 m up, 20 degrees yaw
-  kKidnapped,    // start mid-route, segment unknown
-  kCollision,    // a 90-degree yaw kick mid-route (the paper's second video)
-  kLighting,     // the sun moved and the exposure darker than at teach
-  kOccluders,    // people and vans crossing the route in front of the camera
-};
-inline constexpr Scenario kAllScenarios[] = {Scenario::kNominal,   Scenario::kStartOffset, Scenario::kKidnapped,
-                                             Scenario::kCollision, Scenario::kLighting,    Scenario::kOccluders};
-// "nominal", "start-offset", "kidnapped", "collision", "lighting", "occluders".
-const char* ScenarioName(Scenario scenario);
-bool ParseScenario(const std::string& name, Scenario* scenario);
-
-// The light a repeat under Scenario::kLighting sees: some hours later, the
-// sun 60 degrees further round and lower (35 degrees), the exposure 25 %
-// darker. (With the sun 120 degrees round at 25 degrees, the shading of
-// every slope changes and the repeat loses the route: see docs/simulator.md.)
-Lighting ChangedLighting();
 // Where the occluders of Scenario::kOccluders are at time t: boxes the size
 // of people and vans crossing the taught path back and forth.
 std::vector<Box> OccludersAt(const World& world, const std::vector<Sample>& taught, double t_s);
+
+// What the navigator made of one repeat frame, beside the ground truth
+// (repeat_steps.csv): why a flight went where it did.
+struct StepTrace {
+  int end_matches = 0;
+  double size_ratio = 0;
+  double desired_heading_deg = 0, desired_height_m = 0, forward_speed_mps = 0;
+  const char* heading_source = "";
+  double heading_cue_deg = 0;  // when read (heading_cue_read)
+  bool heading_cue_read = false, heading_cue_confident = false;
+};
 
 struct Snapshot {  // one frame of the Fig. 20 strip
   double time_s = 0;
@@ -115,6 +114,7 @@ struct RepeatRun {
   bool completed = false;
   FlightVerdict verdict;
   double time_outside_1m_s = 0;  // cross-track above 1 m
+  bool abandoned = false;         // ended beyond CompletionCriteria::abandon_beyond_m
   double time_s = 0;
   int frames = 0;
   double control_rate_hz = 0;  // frames processed per wall-clock second
@@ -134,6 +134,7 @@ struct RepeatRun {
   double recovery_s = 0;
   double render_fps = 0;  // frames rendered per wall-clock second of rendering
   std::vector<Sample> path;
+  std::vector<StepTrace> steps;  // per frame, beside `path`
   // Per frame, against the nearest point of the taught path.
   std::vector<double> cross_track_m, altitude_error_m, yaw_error_deg;
   std::vector<Snapshot> snapshots;

@@ -22,6 +22,7 @@ struct QuadrotorOptions {
   // Optional wind: a steady part plus gusts (random walk), m/s.
   Vec3 wind;
   double gust_mps = 0;
+  double max_gust_mps = 0;  // > 0: gusts never stronger than this
   std::uint64_t seed = 3;
   Status Check() const;
 };
@@ -51,11 +52,15 @@ class Quadrotor {
   std::mt19937_64 random_;
 };
 
-// Magnetometer with noise and a slowly drifting bias; altimeter with noise.
+// Magnetometer with noise, a fixed bias (a badly calibrated compass, or
+// iron nearby) and a slowly drifting one; altimeter with noise and a drift
+// (a barometer as the weather changes).
 struct SensorOptions {
   double heading_noise_deg = 1.0;
+  double heading_bias_deg = 0;
   double heading_bias_drift_deg_per_sqrt_s = 0.2;
   double altitude_noise_m = 0.05;
+  double altitude_drift_mps = 0;
   std::uint64_t seed = 5;
 };
 
@@ -68,6 +73,7 @@ class Sensors {
  private:
   SensorOptions options_;
   double bias_deg_ = 0;
+  double elapsed_s_ = 0;
   std::mt19937_64 random_;
 };
 

@@ -1,6 +1,8 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -18,6 +20,19 @@ struct Vec3 {
 // `nearest`, the index of the path point closest along it.
 double DistanceToPath(const std::vector<Vec3>& path, double x, double y, std::size_t* nearest = nullptr);
 
+// What covers the valley (issue 18, part 2): how many features a camera
+// finds, and how much contrast they have.
+enum class Landscape {
+  kMixed,      // grass, dirt and rock; rocks and trees (the default world)
+  kForest,     // three times the trees, and among them along the route
+  kOpenField,  // an eighth of the rocks, a tenth of the trees: few features
+  kSnow,       // snow-covered ground: the same objects at low contrast
+};
+inline constexpr Landscape kAllLandscapes[] = {Landscape::kMixed, Landscape::kForest, Landscape::kOpenField,
+                                               Landscape::kSnow};
+const char* LandscapeName(Landscape landscape);  // "mixed", "forest", "open-field", "snow"
+bool ParseLandscape(const std::string& name, Landscape* landscape);
+
 // A mountain area like the seed paper's Gazebo world (Fig. 18): a valley
 // floor for the route, ringed by fractal mountains, with rocks and trees.
 // Everything is drawn from `seed`: the same seed gives the same world.
@@ -29,13 +44,19 @@ struct WorldOptions {
   int rocks = 400;
   int trees = 260;
   // Waypoints of the default route (x, y, altitude above the valley floor);
-  // empty = the built-in loop: about 120 m with turns and a climb.
+  // empty = the built-in loop (about 120 m with turns and a climb), or,
+  // with route_from_seed, a route drawn from `seed` (DrawRoute) with
+  // passages between close pairs of rocks and trees.
   std::vector<Vec3> route;
+  bool route_from_seed = false;
+  // Unset: kMixed, or with route_from_seed one drawn from the seed.
+  std::optional<Landscape> landscape;
   Status Check() const;
 };
 
 // Reads options from a small JSON file ({"seed": 7, "rocks": 200, "route":
-// [[x, y, z], ...]}); missing keys keep their defaults.
+// [[x, y, z], ...], "route_from_seed": true, "landscape": "snow"}); missing
+// keys keep their defaults.
 Status ReadWorldOptions(const std::string& path, WorldOptions* options);
 
 struct Box {  // a rock: an oriented box
@@ -61,10 +82,15 @@ class World {
   const std::vector<Tree>& trees() const { return trees_; }
   // The route's waypoints with z as absolute altitude.
   const std::vector<Vec3>& route() const { return route_; }
+  Landscape landscape() const { return landscape_; }
 
  private:
   double Noise(double x, double y, int octave) const;
+  void ScatterRocks(int count, std::mt19937_64& random, const std::vector<Vec3>& route);
+  void ScatterTrees(int count, bool among_the_route, std::mt19937_64& random, const std::vector<Vec3>& route);
+  void AddPassages(std::mt19937_64& random, const std::vector<Vec3>& route);
   WorldOptions options_;
+  Landscape landscape_ = Landscape::kMixed;
   std::vector<Box> rocks_;
   std::vector<Tree> trees_;
   std::vector<Vec3> route_;
