@@ -36,6 +36,8 @@ struct RepeatBenchArgs {
   std::string refs;
   std::string queries;
   int frames = 40;
+  int width = 640, height = 480;
+  std::string trace;  // a CSV line per repeat frame
   bool skip_10000 = false;
   bool json = false;
 };
@@ -130,18 +132,19 @@ Status MeasureStart(const std::string& route, const std::vector<cv::Mat>& frames
 
 int RunRepeatBench(RepeatBenchArgs args) {
   const std::string shared = SharedDataDir();
-  std::string source = "gardens-point day_right route, day_left frames, 640x480";
+  std::string source = fmt::format("gardens-point day_right route, day_left frames, {}x{}", args.width, args.height);
   if (args.refs.empty()) args.refs = shared + "/gardens-point/day_right";
   if (args.queries.empty()) args.queries = shared + "/gardens-point/day_left";
   if (!fs::is_directory(args.refs) || !fs::is_directory(args.queries)) {
     std::cerr << "note: " << args.refs << " not found; using /usr/share/doc/opencv-doc/examples/data "
               << "instead, so the figures are about speed and size only\n";
     args.refs = args.queries = "/usr/share/doc/opencv-doc/examples/data";
-    source = "opencv-doc sample images (fallback), 640x480";
+    source = fmt::format("opencv-doc sample images (fallback), {}x{}", args.width, args.height);
   }
   std::vector<cv::Mat> route_frames, query_frames;
-  Status status = LoadFramesResized(args.refs, 2, 0, 100, {640, 480}, &route_frames);
-  if (status.ok()) status = LoadFramesResized(args.queries, 2, 1, args.frames, {640, 480}, &query_frames);
+  const cv::Size frame_size(args.width, args.height);
+  Status status = LoadFramesResized(args.refs, 2, 0, 100, frame_size, &route_frames);
+  if (status.ok()) status = LoadFramesResized(args.queries, 2, 1, args.frames, frame_size, &query_frames);
   if (!status.ok()) return Fail(status);
 
   const fs::path work = fs::temp_directory_path() / ("retrace-bench-repeat-" + std::to_string(getpid()));
@@ -212,13 +215,28 @@ int RunRepeatBench(RepeatBenchArgs args) {
   status = navigator.StartRepeat(route100, 0);
   if (!status.ok()) return Fail(status);
   std::vector<double> step_ms, tracking_ms, cue_ms;
-  int tracked = 0;
+  int tracked = 0, tracked_on_truth = 0;
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> trace(nullptr, std::fclose);
+  if (!args.trace.empty()) {
+    trace.reset(std::fopen(args.trace.c_str(), "w"));
+    if (!trace) return Fail(Status::IoError("cannot write " + args.trace));
+    std::fprintf(trace.get(), "frame,truth_segment,state,segment,start_matches,end_matches,size_ratio,heading_source\n");
+  }
   for (int i = 0; i < args.frames; ++i) {
     navigator.OnTelemetry({0.05 * i, 90, 1.5});
     const FrameResult step = navigator.OnFrame(query_frames[i], 0.05 * i);
     if (!step.status.ok()) return Fail(step.status);
     step_ms.push_back(step.milliseconds);
     tracked += step.state == RepeatState::kTracking ? 1 : 0;
+    // Query i (day_left frame 2i + 1) lies between route keyframes i and
+    // i + 1 (day_right frames 2i and 2i + 2): segment i. Within one of it
+    // counts, as the issue asks.
+    const bool on_truth = step.state == RepeatState::kTracking && std::abs(step.segment - i) <= 1;
+    tracked_on_truth += on_truth ? 1 : 0;
+    if (trace) {
+      std::fprintf(trace.get(), "%d,%d,%s,%d,%d,%d,%.4f,%s\n", i, i, RepeatStateName(step.state), step.segment,
+                   step.start_matches, step.end_matches, step.size_ratio, step.heading_source);
+    }
     if (step.state == RepeatState::kTracking) tracking_ms.push_back(step.milliseconds);
     if (step.heading_cue_keyframe >= 0) cue_ms.push_back(step.heading_cue_milliseconds);
   }
@@ -307,6 +325,7 @@ int RunRepeatBench(RepeatBenchArgs args) {
   out["heading_cue_ms"] = cue_ms.empty() ? 0.0 : Median(cue_ms);
   out["opencv_pipeline_ms"] = Median(opencv_ms);
   out["tracked_fraction"] = static_cast<double>(tracked) / args.frames;
+  out["tracked_on_truth_fraction"] = static_cast<double>(tracked_on_truth) / args.frames;
   out["rss_mb_1000"] = rss;
   out["rss_mb_1000_cli"] = rss_cli;
   out["bytes_per_keyframe"] = bytes_per_keyframe;
@@ -321,14 +340,15 @@ int RunRepeatBench(RepeatBenchArgs args) {
   }
   std::cout << fmt::format(
       "{}\n  repeat step (detect, describe, window match, filter, localize, control): {:.2f} ms median "
-      "(tracking {:.0f} % of frames; the heading cue read in {:.0f} %, {:.2f} ms median)\n"
+      "(tracking {:.0f} % of frames, {:.0f} % within one segment of the truth; the heading cue read in {:.0f} %, "
+      "{:.2f} ms median)\n"
       "  OpenCV ORB + BFMatcher + findHomography, same frames and window: {:.2f} ms\n"
       "  global localization: 100 kf {:.2f} ms, 1000 kf {:.2f} ms, 10000 kf {}\n"
       "  route open to first localized frame: 100 kf {:.1f} ms, 10000 kf {}\n"
       "  peak memory repeating 1000 keyframes: {:.1f} MB (the library alone), {:.1f} MB (`retrace repeat`)\n"
       "  route size: {:.0f} bytes per keyframe ({:.0f} features median, no thumbnails)\n",
       source, out["step_ms"].get<double>(), 100 * out["tracked_fraction"].get<double>(),
-      100 * out["heading_cue_fraction"].get<double>(), out["heading_cue_ms"].get<double>(),
+      100 * out["tracked_on_truth_fraction"].get<double>(), 100 * out["heading_cue_fraction"].get<double>(), out["heading_cue_ms"].get<double>(),
       out["opencv_pipeline_ms"].get<double>(), out["global_ms_100"].get<double>(),
       out["global_ms_1000"].get<double>(),
       out.contains("global_ms_10000") ? fmt::format("{:.2f} ms", out["global_ms_10000"].get<double>()) : "skipped",
@@ -346,6 +366,11 @@ void AddBenchRepeatCommand(CLI::App& bench, int* exit_code) {
   cmd->add_option("--refs", args->refs, "Route images (default: <shared data>/gardens-point/day_right)");
   cmd->add_option("--queries", args->queries, "Repeat images (default: .../gardens-point/day_left)");
   cmd->add_option("--frames", args->frames, "Repeat frames timed")->check(CLI::Range(4, 1000))->capture_default_str();
+  cmd->add_option("--width", args->width, "Frame width the route and the repeat are brought to")
+      ->check(CLI::Range(64, 4096))
+      ->capture_default_str();
+  cmd->add_option("--height", args->height, "Frame height")->check(CLI::Range(48, 4096))->capture_default_str();
+  cmd->add_option("--trace", args->trace, "CSV: each repeat frame's state, segment and matches beside the truth");
   cmd->add_flag("--skip-10000", args->skip_10000, "Skip the 10000-keyframe route (needs ~1 GB and ~20 s)");
   cmd->add_flag("--json", args->json, "Print one JSON object with the figures");
   cmd->callback([args, exit_code] { *exit_code = RunRepeatBench(*args); });
