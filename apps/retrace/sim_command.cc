@@ -43,6 +43,7 @@ struct SimArgs {
   double eta1 = FunnelLaneOptions{}.eta1;
   double cruise_speed_mps = 1.0;  // the teach pilot's speed
   bool heading_cue = true;
+  bool lateral = false;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   int camera_width = sim::CameraOptions{}.width;
   int camera_height = sim::CameraOptions{}.height;
@@ -66,6 +67,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
   if (!args.world_file.empty()) out.insert(out.end(), {"--world", args.world_file});
   if (!args.heading_cue) out.push_back("--no-heading-cue");
   if (args.demo_route) out.push_back("--demo-route");
+  if (args.lateral) out.push_back("--lateral");
   return out;
 }
 
@@ -82,6 +84,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.control.eta1 = args.eta1;
   options->navigator.repeat.heading.enabled = args.heading_cue;
   options->navigator.repeat.heading.check_below_matches = args.cue_check_below_matches;
+  options->navigator.repeat.lateral.enabled = args.lateral;
   options->camera.width = args.camera_width;
   options->camera.height = args.camera_height;
   options->camera.diagonal_fov_deg = args.diagonal_fov_deg;
@@ -338,6 +341,9 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_flag("!--no-heading-cue", args->heading_cue,
                 "Repeat: steer by features and sensors alone, never by the whole-image heading cue (the "
                 "teach still stores it)");
+  cmd->add_flag("--lateral", args->lateral,
+                "Repeat: strafe back to the taught path where the end keyframe's ground matches show an offset "
+                "(off by default: docs/simulator.md)");
   cmd->add_option("--cue-check-below-matches", args->cue_check_below_matches,
                   "Repeat: tracking on fewer matches than this, the heading cue checks the funnel lane (0 = "
                   "only while lost)")

@@ -58,6 +58,10 @@ double FunnelLaneController::Gamma1(int width, int height) const {
   return options_.diagonal_fov_deg / std::hypot(width, height);
 }
 
+double FunnelLaneController::FocalLengthPx(int width, int height) const {
+  return 1 / std::tan(Gamma1(width, height) / kDegreesPerRadian);
+}
+
 double FunnelLaneController::Gamma2(int width, int height) const {
   if (options_.gamma2_m_per_px > 0) return options_.gamma2_m_per_px;
   return options_.nominal_depth_m * std::tan(Gamma1(width, height) / kDegreesPerRadian);

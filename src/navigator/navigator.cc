@@ -44,6 +44,9 @@ void CopyRepeatStep(RepeatStep&& step, FrameResult* result) {
   result->desired_heading_deg = step.desired_heading_deg;
   result->desired_height_m = step.desired_height_m;
   result->forward_speed_mps = step.forward_speed_mps;
+  result->lateral_offset_m = step.lateral.valid ? step.lateral.offset_m : 0;
+  result->lateral_offset_valid = step.lateral.valid;
+  result->lateral_speed_mps = step.lateral_speed_mps;
   result->visual_heading_correction_deg = step.control.visual_heading_correction_deg;
   result->visual_height_correction_m = step.control.visual_height_correction_m;
   result->heading_source = HeadingSourceName(step.heading_source);
@@ -450,7 +453,8 @@ void Navigator::Impl::Repeat(const FramePlan& plan, FrameResult* result) {
   result->keyframes_in_memory = engine.route().keyframes.resident();
   if (result->status.ok()) {
     result->command = ToVelocityCommand(result->desired_heading_deg, result->desired_height_m,
-                                        result->forward_speed_mps, plan.telemetry, options.gains);
+                                        result->forward_speed_mps, plan.telemetry, options.gains,
+                                        result->lateral_speed_mps);
   }
 }
 

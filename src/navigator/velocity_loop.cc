@@ -16,13 +16,15 @@ Status VelocityGains::Check() const {
 }
 
 VelocityCommand ToVelocityCommand(double desired_heading_deg, double desired_height_m, double forward_mps,
-                                  const Telemetry& telemetry, const VelocityGains& gains) {
+                                  const Telemetry& telemetry, const VelocityGains& gains, double lateral_mps) {
   VelocityCommand command;
   if (!std::isfinite(telemetry.heading_deg) || !std::isfinite(telemetry.altitude_m) ||
-      !std::isfinite(desired_heading_deg) || !std::isfinite(desired_height_m) || !std::isfinite(forward_mps)) {
+      !std::isfinite(desired_heading_deg) || !std::isfinite(desired_height_m) || !std::isfinite(forward_mps) ||
+      !std::isfinite(lateral_mps)) {
     return command;
   }
   command.forward_mps = forward_mps;
+  command.lateral_mps = lateral_mps;
   command.yaw_rate_dps =
       std::clamp(gains.yaw_per_s * AngleDifferenceDegrees(desired_heading_deg, telemetry.heading_deg),
                  -gains.max_yaw_rate_dps, gains.max_yaw_rate_dps);

@@ -17,6 +17,7 @@ TEST(VelocityLoop, TurnsAndClimbsTowardsTheTargetWithinItsLimits) {
   c = ToVelocityCommand(250, -5, 0.6, now);
   EXPECT_DOUBLE_EQ(c.yaw_rate_dps, -90) << "clamped";
   EXPECT_DOUBLE_EQ(c.vertical_mps, -1) << "clamped";
+  EXPECT_DOUBLE_EQ(ToVelocityCommand(10, 2.5, 0.6, now, {}, -0.2).lateral_mps, -0.2) << "the engine's strafe";
 }
 
 TEST(VelocityLoop, HoversOnNumbersThatAreNotThere) {
@@ -24,6 +25,8 @@ TEST(VelocityLoop, HoversOnNumbersThatAreNotThere) {
   EXPECT_EQ(c.forward_mps, 0);
   EXPECT_EQ(c.yaw_rate_dps, 0);
   EXPECT_EQ(ToVelocityCommand(std::nan(""), 2, 0.6, {0, 0, 2}).forward_mps, 0);
+  const VelocityCommand sideways = ToVelocityCommand(10, 2, 0.6, {0, 0, 2}, {}, std::nan(""));
+  EXPECT_TRUE(sideways.forward_mps == 0 && sideways.lateral_mps == 0);
   VelocityGains gains;
   gains.max_climb_mps = 0;
   EXPECT_FALSE(gains.Check().ok());

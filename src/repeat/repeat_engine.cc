@@ -40,7 +40,7 @@ const char* HeadingSourceName(HeadingSource source) {
 
 Status RepeatOptions::Check() const {
   for (const Status& status : {tracking.Check(), index.Check(), control.Check(), targets.Check(), speed.Check(),
-                               reach.Check(), exposure.Check(), heading.Check()}) {
+                               reach.Check(), exposure.Check(), heading.Check(), lateral.Check()}) {
     if (!status.ok()) return status.WithContext("repeat");
   }
   if (min_matches < 4) return Status::InvalidArgument("repeat: min_matches must be >= 4");
@@ -382,6 +382,10 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
     step->forward_speed_mps = 0;
     return;
   }
+  step->lateral = EstimateLateralOffset(
+      features, end_keyframe, end_matches, route.meta[static_cast<std::size_t>(chosen + 1)].altitude_m,
+      controller.FocalLengthPx(end_keyframe.image_width, end_keyframe.image_height), options.lateral);
+  step->lateral_speed_mps = LateralSpeed(step->lateral, options.lateral);
   step->forward_speed_mps =
       speed.ForwardSpeed(static_cast<int>(end_matches.size()), options.min_matches,
                          AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg),

@@ -273,6 +273,9 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
     std::size_t nearest = 0;
     const double cross = DistanceToPath(taught_path, s.position.x, s.position.y, &nearest);
     run.cross_track_m.push_back(cross);
+    const double taught_psi = taught[nearest].heading_deg * M_PI / 180;
+    run.signed_offset_m.push_back((s.position.x - taught[nearest].position.x) * std::cos(taught_psi) -
+                                  (s.position.y - taught[nearest].position.y) * std::sin(taught_psi));
     run.altitude_error_m.push_back(s.position.z - taught[nearest].position.z);
     run.yaw_error_deg.push_back(AngleDifferenceDegrees(s.heading_deg, taught[nearest].heading_deg));
     if (next_snapshot < options.snapshots && step.state == RepeatState::kTracking &&
@@ -283,7 +286,8 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
     run.path.push_back({t, s.position, s.heading_deg, step.segment, RepeatStateName(step.state)});
     run.steps.push_back({step.end_matches, step.size_ratio, step.desired_heading_deg, step.desired_height_m,
                          step.forward_speed_mps, step.heading_source, step.heading_cue_deg,
-                         step.heading_cue_keyframe >= 0, step.heading_cue_confident});
+                         step.heading_cue_keyframe >= 0, step.heading_cue_confident, step.lateral_offset_m,
+                         step.lateral_speed_mps, step.lateral_offset_valid});
     // Recovered: tracking, within 1 m and 10 degrees of the taught path,
     // and still so a second later (a yaw kick leaves the position on the
     // path, so position alone would call it recovered at once).

@@ -93,6 +93,8 @@ class FunnelLaneController {
 
   // gamma1 and gamma2 in use for an image of this size.
   double Gamma1(int width, int height) const;
+  // The focal length gamma1 implies: one pixel at the centre subtends gamma1.
+  double FocalLengthPx(int width, int height) const;
   double Gamma2(int width, int height) const;
 
  private:

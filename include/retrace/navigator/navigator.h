@@ -77,6 +77,10 @@ struct FrameResult {
   // pixels and in the keyframe's, pairwise.
   std::vector<cv::Point2f> matched_points, keyframe_points;
   double desired_heading_deg = 0, desired_height_m = 0, forward_speed_mps = 0;
+  // Beside the taught path (+ = right; valid when the ground matches tell)
+  // and the sideways speed that takes it back.
+  double lateral_offset_m = 0, lateral_speed_mps = 0;
+  bool lateral_offset_valid = false;
   double visual_heading_correction_deg = 0, visual_height_correction_m = 0;
   // Where the heading's visual term came from ("funnel-lane", "sensors",
   // "image-cue": HeadingSourceName), and the whole-image cue's reading when

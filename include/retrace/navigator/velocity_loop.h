@@ -8,7 +8,7 @@ namespace retrace {
 
 // From a desired heading and height (Eq. 14, 17) to the velocity set-point
 // a quadrotor's inner loop takes: proportional yaw rate and climb rate,
-// the forward speed as the repeat engine chose it. The navigator computes
+// the forward and sideways speeds as the repeat engine chose them. The navigator computes
 // it, so every vehicle flies the same loop. Valid C++17.
 struct VelocityGains {
   double yaw_per_s = 1.5;    // deg/s of yaw rate per degree of heading error
@@ -21,6 +21,7 @@ struct VelocityGains {
 // Zero (hover) when the telemetry is not finite: never act on numbers that
 // are not there.
 VelocityCommand ToVelocityCommand(double desired_heading_deg, double desired_height_m, double forward_mps,
-                                  const Telemetry& telemetry, const VelocityGains& gains = {});
+                                  const Telemetry& telemetry, const VelocityGains& gains = {},
+                                  double lateral_mps = 0);
 
 }  // namespace retrace

@@ -10,6 +10,7 @@
 #include <opencv2/core/types.hpp>
 
 #include "retrace/control/funnel_lane.h"
+#include "retrace/control/lateral_offset.h"
 #include "retrace/core/status.h"
 #include "retrace/core/telemetry.h"
 #include "retrace/features/feature_extractor.h"
@@ -40,6 +41,9 @@ struct RepeatOptions {
   // The whole-image heading cue while lost or relocalizing, and as a check
   // on a funnel lane with few matches (a route without cues flies without).
   HeadingGuideOptions heading;
+  // While tracking, a sideways velocity that takes back an offset from the
+  // taught path (issue 18), read from the end keyframe's ground matches.
+  LateralOffsetOptions lateral;
   // Lost handling: fewer surviving matches with the segment's end keyframe
   // than this makes the frame "lost" (6: on the gardens-point walk repeated
   // from the other side of the path, 12 left 40 % of frames lost while 5-6
@@ -85,6 +89,8 @@ struct RepeatStep {
   double desired_heading_deg = 0;
   double desired_height_m = 0;
   double forward_speed_mps = 0;
+  LateralOffsetEstimate lateral;   // tracking: where the vehicle is beside the taught path
+  double lateral_speed_mps = 0;    // + = right
   double exposure_gain = 1;  // applied to this frame before extraction
   double extract_milliseconds = 0;
   double localize_milliseconds = 0;

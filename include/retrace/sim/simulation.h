@@ -98,6 +98,8 @@ struct StepTrace {
   const char* heading_source = "";
   double heading_cue_deg = 0;  // when read (heading_cue_read)
   bool heading_cue_read = false, heading_cue_confident = false;
+  double lateral_offset_m = 0, lateral_speed_mps = 0;  // the navigator's estimate and command
+  bool lateral_offset_valid = false;
 };
 
 struct Snapshot {  // one frame of the Fig. 20 strip
@@ -137,6 +139,8 @@ struct RepeatRun {
   std::vector<StepTrace> steps;  // per frame, beside `path`
   // Per frame, against the nearest point of the taught path.
   std::vector<double> cross_track_m, altitude_error_m, yaw_error_deg;
+  // Beside the nearest taught point, + = right of its heading.
+  std::vector<double> signed_offset_m;
   std::vector<Snapshot> snapshots;
 };
 

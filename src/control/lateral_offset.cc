@@ -1,0 +1,112 @@
+#include "retrace/control/lateral_offset.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/core.hpp>
+
+namespace retrace {
+namespace {
+
+struct GroundPoint {
+  double x, z;        // in the keyframe's frame: right, forward (metres)
+  double bearing;     // seen now, radians, + = right
+};
+
+double Predicted(const GroundPoint& p, const cv::Vec3d& q) {  // q = (psi, d, a)
+  return std::atan2(p.x - q[1], p.z + q[2]) - q[0];
+}
+
+// Gauss-Newton for (psi, d, a) over the points whose `keep` is set.
+bool Fit(const std::vector<GroundPoint>& points, const std::vector<bool>& keep, cv::Vec3d* q) {
+  *q = cv::Vec3d(0, 0, 0);
+  for (int iteration = 0; iteration < 6; ++iteration) {
+    cv::Matx33d a = cv::Matx33d::zeros();
+    cv::Vec3d v(0, 0, 0);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      if (!keep[i]) continue;
+      const GroundPoint& p = points[i];
+      const double dx = p.x - (*q)[1], dz = p.z + (*q)[2], r2 = dx * dx + dz * dz;
+      const cv::Vec3d j(-1, -dz / r2, -dx / r2);
+      a += j * j.t();
+      v += (p.bearing - Predicted(p, *q)) * j;
+    }
+    cv::Mat step;
+    if (!cv::solve(cv::Mat(a), cv::Mat(v), step, cv::DECOMP_LU)) return false;  // LU: false when singular
+    *q += cv::Vec3d(step.at<double>(0), step.at<double>(1), step.at<double>(2));
+    if (!std::isfinite((*q)[1]) || std::abs((*q)[2]) > 50) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+Status LateralOffsetOptions::Check() const {
+  if (!(below_centre >= 0 && below_centre < 0.5)) {
+    return Status::InvalidArgument("lateral offset: below_centre must be in [0, 0.5)");
+  }
+  if (min_points < 4) return Status::InvalidArgument("lateral offset: min_points must be >= 4 (three unknowns)");
+  if (!(max_offset_m > 0) || !(gain_per_s >= 0) || !(max_speed_mps >= 0) || !std::isfinite(max_offset_m) ||
+      !std::isfinite(gain_per_s) || !std::isfinite(max_speed_mps)) {
+    return Status::InvalidArgument("lateral offset: max_offset_m > 0, gain and speed >= 0, all finite");
+  }
+  return Status::Ok();
+}
+
+LateralOffsetEstimate EstimateLateralOffset(const FeatureSet& current, const FeatureSet& keyframe,
+                                            const std::vector<FilteredMatch>& matches, double height_m,
+                                            double focal_px, const LateralOffsetOptions& options) {
+  LateralOffsetEstimate estimate;
+  if (!options.enabled || !(height_m > 0.1) || !(focal_px > 1) || keyframe.image_width <= 0 ||
+      keyframe.image_height <= 0) {
+    return estimate;
+  }
+  const double cx = 0.5 * (keyframe.image_width - 1), cy = 0.5 * (keyframe.image_height - 1);
+  const double least_row = std::max(1.0, options.below_centre * keyframe.image_height);
+  std::vector<GroundPoint> points;
+  for (const FilteredMatch& m : matches) {
+    const Keypoint& k = keyframe.keypoints[static_cast<std::size_t>(m.reference)];
+    const Keypoint& c = current.keypoints[static_cast<std::size_t>(m.current)];
+    if (k.y - cy < least_row) continue;
+    const double z = focal_px * height_m / (k.y - cy);
+    points.push_back({z * (k.x - cx) / focal_px, z, std::atan((c.x - cx) / focal_px)});
+  }
+  estimate.ground_points = static_cast<int>(points.size());
+  if (estimate.ground_points < options.min_points) return estimate;
+  std::vector<bool> keep(points.size(), true);
+  cv::Vec3d q;
+  if (!Fit(points, keep, &q)) return estimate;
+  // Leave out what the first fit explains worst (mismatches, moving
+  // things): beyond three times the residuals' robust spread, and at least
+  // 2 px (keypoint rounding).
+  std::vector<double> magnitudes;
+  for (const GroundPoint& p : points) magnitudes.push_back(std::abs(p.bearing - Predicted(p, q)));
+  std::vector<double> sorted = magnitudes;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
+  const double limit = std::max(2.0 / focal_px, 3 * 1.4826 * sorted[sorted.size() / 2]);
+  int kept = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    keep[i] = magnitudes[i] <= limit;
+    kept += keep[i] ? 1 : 0;
+  }
+  estimate.points = kept;
+  if (kept < options.min_points || !Fit(points, keep, &q)) return estimate;
+  double squares = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (keep[i]) squares += std::pow(points[i].bearing - Predicted(points[i], q), 2);
+  }
+  estimate.heading_deg = q[0] * 180 / M_PI;
+  estimate.offset_m = q[1];
+  estimate.short_m = q[2];
+  estimate.points = kept;
+  estimate.residual_px = focal_px * std::sqrt(squares / kept);
+  estimate.valid = std::abs(estimate.offset_m) <= options.max_offset_m;
+  return estimate;
+}
+
+double LateralSpeed(const LateralOffsetEstimate& estimate, const LateralOffsetOptions& options) {
+  if (!options.enabled || !estimate.valid) return 0;
+  return std::clamp(-options.gain_per_s * estimate.offset_m, -options.max_speed_mps, options.max_speed_mps);
+}
+
+}  // namespace retrace

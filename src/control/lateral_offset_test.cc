@@ -1,0 +1,112 @@
+#include "retrace/control/lateral_offset.h"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+namespace retrace {
+namespace {
+
+// A level pinhole camera (640x360, f = 400 px) at height h over flat
+// ground, seeing ground points and some far ones (trees, hills: above the
+// centre row). The keyframe is at the origin facing +Z; the current camera
+// is `right` metres to its right, `behind` metres short of it and turned
+// `yaw_deg` to the right.
+struct Scene {
+  FeatureSet keyframe, current;
+  std::vector<FilteredMatch> matches;
+};
+
+Scene View(double right, double behind, double yaw_deg, double h, int ground_points, std::uint64_t seed) {
+  constexpr double f = 400, cx = 319.5, cy = 179.5;
+  Scene scene;
+  scene.keyframe.image_width = scene.current.image_width = 640;
+  scene.keyframe.image_height = scene.current.image_height = 360;
+  std::mt19937_64 random(seed);
+  std::uniform_real_distribution<double> across(-12, 12), along(3, 30), up(1, 15);
+  const double psi = yaw_deg * M_PI / 180;
+  auto project = [&](double x, double y_up, double z, double cam_x, double cam_z, double cam_yaw, float* u,
+                     float* v) {
+    const double dx = x - cam_x, dz = z - cam_z;
+    const double xc = std::cos(cam_yaw) * dx - std::sin(cam_yaw) * dz;  // right
+    const double zc = std::sin(cam_yaw) * dx + std::cos(cam_yaw) * dz;  // forward
+    *u = static_cast<float>(cx + f * xc / zc);
+    *v = static_cast<float>(cy + f * (h - y_up) / zc);
+    return zc > 0.5 && *u >= 0 && *u < 640 && *v >= 0 && *v < 360;
+  };
+  int placed = 0;
+  for (int i = 0; i < 4 * ground_points + 60 && placed < ground_points + 30; ++i) {
+    const bool ground = placed < ground_points;
+    const double x = across(random), z = ground ? along(random) : 40 + along(random) * 3, y = ground ? 0 : up(random);
+    Keypoint k, c;
+    if (!project(x, y, z, 0, 0, 0, &k.x, &k.y) || !project(x, y, z, right, -behind, psi, &c.x, &c.y)) continue;
+    scene.matches.push_back({static_cast<int>(scene.current.keypoints.size()),
+                             static_cast<int>(scene.keyframe.keypoints.size()), 0});
+    scene.keyframe.keypoints.push_back(k);
+    scene.current.keypoints.push_back(c);
+    ++placed;
+  }
+  return scene;
+}
+
+LateralOffsetOptions On() {
+  LateralOffsetOptions options;
+  options.enabled = true;
+  return options;
+}
+
+TEST(LateralOffset, ReadsTheOffsetWhateverTheHeadingAndTheDistanceToGo) {
+  for (double right : {-1.5, -0.5, 0.0, 0.4, 1.2}) {
+    for (double behind : {0.0, 1.5}) {
+      for (double yaw : {-8.0, 0.0, 5.0}) {
+        const Scene s = View(right, behind, yaw, 2.5, 60, 7);
+        const LateralOffsetEstimate e = EstimateLateralOffset(s.current, s.keyframe, s.matches, 2.5, 400, On());
+        ASSERT_TRUE(e.valid) << right << " " << behind << " " << yaw;
+        EXPECT_NEAR(e.offset_m, right, 0.02) << "behind " << behind << ", yaw " << yaw;
+        EXPECT_NEAR(e.short_m, behind, 0.02);
+        EXPECT_NEAR(e.heading_deg, yaw, 0.05);
+        EXPECT_GE(e.points, 50);
+      }
+    }
+  }
+}
+
+TEST(LateralOffset, LeavesOutMismatchesAndNeedsGroundPoints) {
+  Scene s = View(0.8, 1.0, 3, 3.0, 60, 11);
+  // Keypoint noise of up to a pixel, and ten wrong matches: points sent far
+  // across the image.
+  std::mt19937_64 random(5);
+  std::uniform_real_distribution<float> pixel(-1, 1);
+  for (Keypoint& k : s.current.keypoints) k.x += pixel(random);
+  for (int i = 0; i < 10; ++i) s.current.keypoints[static_cast<std::size_t>(i)].x += 150.0f * (i % 2 ? 1 : -1);
+  const LateralOffsetEstimate e = EstimateLateralOffset(s.current, s.keyframe, s.matches, 3.0, 400, On());
+  ASSERT_TRUE(e.valid);
+  EXPECT_NEAR(e.offset_m, 0.8, 0.15);
+  EXPECT_LE(e.points, 52);
+  const Scene sky = View(0.8, 0, 0, 3.0, 0, 3);  // far points only
+  EXPECT_FALSE(EstimateLateralOffset(sky.current, sky.keyframe, sky.matches, 3.0, 400, On()).valid);
+  EXPECT_FALSE(EstimateLateralOffset(s.current, s.keyframe, s.matches, 0.0, 400, On()).valid) << "no height, no depth";
+  EXPECT_FALSE(EstimateLateralOffset(s.current, s.keyframe, s.matches, 3.0, 400).valid) << "off by default";
+}
+
+TEST(LateralOffset, SteersBackWithinItsLimit) {
+  LateralOffsetOptions options = On();
+  LateralOffsetEstimate e;
+  e.valid = true;
+  e.offset_m = 0.4;  // right of the path: move left
+  EXPECT_DOUBLE_EQ(LateralSpeed(e, options), -0.2);
+  e.offset_m = -3;
+  EXPECT_DOUBLE_EQ(LateralSpeed(e, options), options.max_speed_mps);
+  e.valid = false;
+  EXPECT_EQ(LateralSpeed(e, options), 0);
+  options.enabled = false;
+  e.valid = true;
+  EXPECT_EQ(LateralSpeed(e, options), 0);
+  LateralOffsetOptions bad;
+  bad.min_points = 2;
+  EXPECT_FALSE(bad.Check().ok());
+}
+
+}  // namespace
+}  // namespace retrace
