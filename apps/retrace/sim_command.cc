@@ -44,6 +44,7 @@ struct SimArgs {
   double cruise_speed_mps = 1.0;  // the teach pilot's speed
   bool heading_cue = true;
   bool lateral = false;
+  bool sensor_bias = false;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   int camera_width = sim::CameraOptions{}.width;
   int camera_height = sim::CameraOptions{}.height;
@@ -68,6 +69,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
   if (!args.heading_cue) out.push_back("--no-heading-cue");
   if (args.demo_route) out.push_back("--demo-route");
   if (args.lateral) out.push_back("--lateral");
+  if (args.sensor_bias) out.push_back("--sensor-bias");
   return out;
 }
 
@@ -85,6 +87,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.heading.enabled = args.heading_cue;
   options->navigator.repeat.heading.check_below_matches = args.cue_check_below_matches;
   options->navigator.repeat.lateral.enabled = args.lateral;
+  options->navigator.repeat.sensor_bias.enabled = args.sensor_bias;
   options->camera.width = args.camera_width;
   options->camera.height = args.camera_height;
   options->camera.diagonal_fov_deg = args.diagonal_fov_deg;
@@ -344,6 +347,9 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_flag("--lateral", args->lateral,
                 "Repeat: strafe back to the taught path where the end keyframe's ground matches show an offset "
                 "(off by default: docs/simulator.md)");
+  cmd->add_flag("--sensor-bias", args->sensor_bias,
+                "Repeat: learn the compass's offset from the funnel lane and read psi_0 on it (off by default: "
+                "docs/simulator.md)");
   cmd->add_option("--cue-check-below-matches", args->cue_check_below_matches,
                   "Repeat: tracking on fewer matches than this, the heading cue checks the funnel lane (0 = "
                   "only while lost)")

@@ -40,7 +40,8 @@ const char* HeadingSourceName(HeadingSource source) {
 
 Status RepeatOptions::Check() const {
   for (const Status& status : {tracking.Check(), index.Check(), control.Check(), targets.Check(), speed.Check(),
-                               reach.Check(), exposure.Check(), heading.Check(), lateral.Check()}) {
+                               reach.Check(), exposure.Check(), heading.Check(), lateral.Check(),
+                               sensor_bias.Check()}) {
     if (!status.ok()) return status.WithContext("repeat");
   }
   if (min_matches < 4) return Status::InvalidArgument("repeat: min_matches must be >= 4");
@@ -63,6 +64,7 @@ struct RepeatEngine::Impl {
   RepeatFrame prepared;          // its buffers, kept from frame to frame
   SpeedPolicy speed;
   ReachDetector reach;
+  SensorBiasEstimator sensor_bias;
   HeadingGuide guide;
   bool loaded = false;
   bool started = false;
@@ -148,6 +150,7 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
   impl.speed = SpeedPolicy(options.speed);
   impl.reach = ReachDetector(options.reach);
   impl.guide = HeadingGuide(options.heading);
+  impl.sensor_bias = SensorBiasEstimator(options.sensor_bias);
   impl.loaded = true;
   return Status::Ok();
 }
@@ -157,6 +160,7 @@ Status RepeatEngine::Start(std::optional<int> start_segment) {
   if (!impl.loaded) return Status::FailedPrecondition("repeat: Load() a route first");
   impl.lost_frames = 0;
   impl.reach.Reset();
+  impl.sensor_bias.Reset();
   if (start_segment) {
     if (*start_segment < 0 || *start_segment >= impl.segments()) {
       return Status::InvalidArgument("repeat: start segment " + std::to_string(*start_segment) +
@@ -310,7 +314,7 @@ void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const T
                                                                              : RepeatState::kLost;
   step->state = state;
   step->segment = segment;
-  const SensorTargets targets = SegmentSensorTargets(route.meta, s, options.targets);
+  const SensorTargets targets = sensor_bias.Correct(SegmentSensorTargets(route.meta, s, options.targets));
   step->control = controller.Compute(features, route.keyframes.features(s + 1), {}, telemetry.heading_deg,
                                      telemetry.altitude_m, targets.heading_deg, targets.altitude_m);
   step->heading_source = HeadingSource::kSensors;
@@ -330,7 +334,8 @@ void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const T
   step->heading_source = HeadingSource::kImageCue;
   step->desired_heading_deg =
       BlendHeadingDegrees(telemetry.heading_deg, step->heading_cue.correction_deg,
-                          SegmentSensorTargets(route.meta, aim, options.targets).heading_deg, controller.options().eta1);
+                          sensor_bias.Correct(SegmentSensorTargets(route.meta, aim, options.targets)).heading_deg,
+                          controller.options().eta1);
 }
 
 // Localized in `chosen`: move there, check whether its end keyframe is
@@ -370,10 +375,16 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
   step->state = state;
   step->segment = segment;
 
-  const SensorTargets targets = SegmentSensorTargets(route.meta, chosen, options.targets);
+  const SensorTargets taught = SegmentSensorTargets(route.meta, chosen, options.targets);
+  const SensorTargets targets = sensor_bias.Correct(taught);
   step->control = controller.Compute(features, end_keyframe, end_matches, telemetry.heading_deg, telemetry.altitude_m,
                                      targets.heading_deg, targets.altitude_m);
   if (!step->control.status.ok()) return;
+  sensor_bias.Update(telemetry.heading_deg + step->control.visual_heading_correction_deg,
+                     telemetry.altitude_m + step->control.visual_height_correction_m, taught, matches,
+                     TaughtTurnRate(route.meta, chosen));
+  step->heading_bias_deg = sensor_bias.heading_offset_deg();
+  step->height_bias_m = sensor_bias.height_offset_m();
   step->heading_source = HeadingSource::kFunnelLane;
   step->desired_heading_deg = step->control.desired_heading_deg;
   step->desired_height_m = step->control.desired_height_m;

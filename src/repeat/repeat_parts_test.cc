@@ -9,6 +9,7 @@
 #include "retrace/repeat/exposure_compensator.h"
 #include "retrace/repeat/heading_guide.h"
 #include "retrace/repeat/reach_detector.h"
+#include "retrace/repeat/sensor_bias.h"
 #include "retrace/repeat/sensor_targets.h"
 #include "retrace/repeat/speed_policy.h"
 
@@ -216,6 +217,47 @@ TEST(HeadingGuideOptions, CheckNamesTheField) {
   options = {};
   options.cue.ncc_weight = 1;
   EXPECT_NE(options.Check().message().find("ncc_weight"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace retrace
+
+namespace retrace {
+namespace {
+
+TEST(SensorBias, LearnsTheCompassAndAltimeterOffsetsWhereTheFunnelLaneIsSure) {
+  SensorBiasOptions both;
+  both.enabled = true;
+  both.learn_height = true;
+  SensorBiasEstimator bias(both);
+  const SensorTargets taught{350, 3.0};
+  // Today's compass reads 15 degrees more and the altimeter 0.4 m more than
+  // at teach: where the images say the vehicle is on the taught heading and
+  // height, the sensors read 5 degrees and 3.4 m.
+  for (int i = 0; i < 2000; ++i) bias.Update(5, 3.4, taught, 80, 0);
+  EXPECT_NEAR(bias.heading_offset_deg(), 15, 0.1) << "across north";
+  EXPECT_NEAR(bias.height_offset_m(), 0.4, 0.01);
+  const SensorTargets now = bias.Correct(taught);
+  EXPECT_NEAR(now.heading_deg, 5, 0.1);
+  EXPECT_NEAR(now.altitude_m, 3.4, 0.01);
+  SensorBiasOptions compass;
+  compass.enabled = true;
+  SensorBiasEstimator compass_only(compass);
+  for (int i = 0; i < 2000; ++i) compass_only.Update(5, 3.4, taught, 80, 0);
+  EXPECT_NEAR(compass_only.heading_offset_deg(), 15, 0.1);
+  EXPECT_EQ(compass_only.height_offset_m(), 0) << "the altimeter's is learnt only when asked";
+  SensorBiasEstimator unsure(both);
+  for (int i = 0; i < 2000; ++i) unsure.Update(5, 3.4, taught, 10, 0);      // few matches
+  for (int i = 0; i < 2000; ++i) unsure.Update(5, 3.4, taught, 80, 30);     // a turn taught on the spot
+  for (int i = 0; i < 2000; ++i) unsure.Update(170, 9, taught, 80, 0);      // a wrong segment, not a sensor
+  EXPECT_EQ(unsure.heading_offset_deg(), 0);
+  EXPECT_EQ(unsure.height_offset_m(), 0);
+  SensorBiasEstimator off;
+  for (int i = 0; i < 100; ++i) off.Update(5, 3.4, taught, 80, 0);
+  EXPECT_EQ(off.Correct(taught).heading_deg, 350) << "off by default: psi_0 as taught";
+  SensorBiasOptions bad;
+  bad.rate = 0;
+  EXPECT_FALSE(bad.Check().ok());
 }
 
 }  // namespace

@@ -19,6 +19,7 @@
 #include "retrace/repeat/exposure_compensator.h"
 #include "retrace/repeat/heading_guide.h"
 #include "retrace/repeat/reach_detector.h"
+#include "retrace/repeat/sensor_bias.h"
 #include "retrace/repeat/repeat_state.h"
 #include "retrace/repeat/sensor_targets.h"
 #include "retrace/repeat/speed_policy.h"
@@ -44,6 +45,9 @@ struct RepeatOptions {
   // While tracking, a sideways velocity that takes back an offset from the
   // taught path (issue 18), read from the end keyframe's ground matches.
   LateralOffsetOptions lateral;
+  // psi_0 and Z_0 read on today's magnetometer and altimeter, whose offsets
+  // from the teach's are learnt from the funnel lane while it is sure.
+  SensorBiasOptions sensor_bias;
   // Lost handling: fewer surviving matches with the segment's end keyframe
   // than this makes the frame "lost" (6: on the gardens-point walk repeated
   // from the other side of the path, 12 left 40 % of frames lost while 5-6
@@ -91,6 +95,8 @@ struct RepeatStep {
   double forward_speed_mps = 0;
   LateralOffsetEstimate lateral;   // tracking: where the vehicle is beside the taught path
   double lateral_speed_mps = 0;    // + = right
+  // The sensors' offsets from the teach's as learnt so far (SensorBiasEstimator).
+  double heading_bias_deg = 0, height_bias_m = 0;
   double exposure_gain = 1;  // applied to this frame before extraction
   double extract_milliseconds = 0;
   double localize_milliseconds = 0;
