@@ -222,9 +222,11 @@ int RunRepeatBench(RepeatBenchArgs args) {
     if (!trace) return Fail(Status::IoError("cannot write " + args.trace));
     std::fprintf(trace.get(), "frame,truth_segment,state,segment,start_matches,end_matches,size_ratio,heading_source\n");
   }
+  // The same clock as the teach: query i is day_left frame 2i + 1, taught
+  // keyframe i day_right frame 2i, and both walks kept one pace.
   for (int i = 0; i < args.frames; ++i) {
-    navigator.OnTelemetry({0.05 * i, 90, 1.5});
-    const FrameResult step = navigator.OnFrame(query_frames[i], 0.05 * i);
+    navigator.OnTelemetry({0.1 * i, 90, 1.5});
+    const FrameResult step = navigator.OnFrame(query_frames[i], 0.1 * i);
     if (!step.status.ok()) return Fail(step.status);
     step_ms.push_back(step.milliseconds);
     tracked += step.state == RepeatState::kTracking ? 1 : 0;

@@ -30,6 +30,7 @@ struct RepeatArgs {
   std::string telemetry;
   std::string out = "repeat";
   int start_segment = -1;
+  double frame_rate_hz = 20;  // of the folder's images when no telemetry gives their stamps
   bool paper = false;
   int min_matches = RepeatOptions{}.min_matches;
   bool json = false;
@@ -58,7 +59,7 @@ Status ReplayRows(const RepeatArgs& args, const RepeatRouteSummary& route, std::
   for (std::size_t i = 0; i < paths.size(); ++i) {
     TelemetryRow row;
     row.image = std::filesystem::path(paths[i]).filename().string();
-    row.telemetry = {0.05 * static_cast<double>(i), route.start_heading_deg, route.start_altitude_m};
+    row.telemetry = {static_cast<double>(i) / args.frame_rate_hz, route.start_heading_deg, route.start_altitude_m};
     row.line = static_cast<int>(i) + 1;
     rows->push_back(row);
   }
@@ -172,6 +173,11 @@ void AddRepeatCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--images", args->images, "Folder of the flight's images")->required();
   cmd->add_option("--telemetry", args->telemetry,
                   "CSV image,timestamp,heading_deg,altitude_m (default: every image, taught heading/height)");
+  cmd->add_option("--frame-rate", args->frame_rate_hz,
+                  "Without --telemetry: the images' rate (Hz), which stamps them; give the rate the walk or flight "
+                  "was recorded at, as the segment tracker expects the taught pace")
+      ->check(CLI::Range(0.01, 1000.0))
+      ->capture_default_str();
   cmd->add_option("--out", args->out, "Folder for repeat.csv, segments.png, commands.png")->capture_default_str();
   cmd->add_option("--start-segment", args->start_segment, "Known start segment (default: localize globally)")
       ->check(NonNegative());

@@ -1,6 +1,9 @@
 #include "retrace/localization/segment_tracker.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
 
 namespace retrace {
 
@@ -37,10 +40,54 @@ void SegmentTracker::MoveTo(int segment) {
   backtrack_votes_ = 0;
 }
 
-TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, bool global) {
+Status SegmentTracker::SetSegmentDurations(std::vector<double> seconds) {
+  if (seconds.size() != static_cast<std::size_t>(keyframes_->segment_count())) {
+    return Status::InvalidArgument("segment tracking: " + std::to_string(seconds.size()) + " durations for " +
+                                   std::to_string(keyframes_->segment_count()) + " segments");
+  }
+  segment_seconds_ = std::move(seconds);
+  return Status::Ok();
+}
+
+// The window, and the hysteresis against moving back, follow the filter's
+// belief: while the vehicle is lost the caller keeps its last segment, but
+// the belief moves on at the teach pace, and the segment the vehicle has
+// flown into must be in the window when its features come back.
+int SegmentTracker::WindowCentre(int segment) const {
+  if (!options_.sequential || sequential_.segments() == 0) return segment;
+  const std::vector<double>& belief = sequential_.belief();
+  return static_cast<int>(std::max_element(belief.begin(), belief.end()) - belief.begin());
+}
+
+int SegmentTracker::MostBelievedOf(const std::vector<int>& candidates) const {
+  int best = candidates.empty() ? -1 : candidates.front();
+  for (int c : candidates) {
+    if (sequential_.belief()[static_cast<std::size_t>(c)] > sequential_.belief()[static_cast<std::size_t>(best)]) best = c;
+  }
+  return best;
+}
+
+// The teach clock's expected moves per segment for this frame; empty when
+// the fixed split applies to every segment.
+std::span<const double> SegmentTracker::ExpectedMoves(double taught_seconds) {
+  if (options_.motion_prior != MotionPrior::kTeachClock || segment_seconds_.empty() || !(taught_seconds >= 0) ||
+      !std::isfinite(taught_seconds)) {
+    return {};
+  }
+  expected_moves_.resize(segment_seconds_.size());
+  for (std::size_t s = 0; s < segment_seconds_.size(); ++s) {
+    const double duration = segment_seconds_[s];
+    expected_moves_[s] = duration > 0 && std::isfinite(duration) ? taught_seconds / duration
+                                                                 : std::numeric_limits<double>::quiet_NaN();
+  }
+  return expected_moves_;
+}
+
+TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, bool global, double taught_seconds) {
   TrackedSegment tracked;
   tracked.global = global || segment < 0;
   LocalizationResult& result = tracked.localization;
+  if (!tracked.global) segment = WindowCentre(segment);
   result = tracked.global ? localizer_.LocalizeGlobal(current)
                           : localizer_.LocalizeWindow(current, segment, options_.window_radius);
   if (!result.status.ok()) {
@@ -49,7 +96,9 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
   }
   int chosen = result.best_segment;
   if (options_.sequential) {
-    const SequentialUpdate update = sequential_.Update(result.candidates, result.scores);
+    const SequentialUpdate update =
+        sequential_.Update(result.candidates, result.scores, ExpectedMoves(taught_seconds),
+                           tracked.global ? UnscoredSegments::kUnlikely : UnscoredSegments::kLikeTheScored);
     if (!update.status.ok()) {
       tracked.status = update.status;
       return tracked;
@@ -62,7 +111,7 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
   };
   // Never move past the window while tracking: the belief is only trusted
   // inside what was scored.
-  if (!tracked.global && chosen >= 0 && !scored(chosen)) chosen = result.best_segment;
+  if (!tracked.global && chosen >= 0 && !scored(chosen)) chosen = MostBelievedOf(result.candidates);
   if (!tracked.global && chosen >= 0 && chosen < segment) {
     if (++backtrack_votes_ < options_.backtrack_frames) chosen = segment;
   } else {

@@ -1,5 +1,6 @@
 #include "retrace/localization/segment_tracker.h"
 
+#include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -73,6 +74,45 @@ TEST_F(TrackedRoute, MovesBackOnlyAfterSeveralFramesAgree) {
   }
   options.backtrack_frames = 0;
   EXPECT_NE(options.Check().message().find("backtrack_frames"), std::string::npos);
+}
+
+TEST_F(TrackedRoute, ALostStretchIsFlownOnTheTeachClock) {
+  // Taught at 1 m/s: 2 s per segment. The vehicle flies a segment per
+  // frame through four frames that show nothing (the caller keeps its last
+  // segment, 1), then sees segment 5 again.
+  const auto track_after_gap = [&](MotionPrior prior) {
+    SegmentTrackerOptions options;
+    options.motion_prior = prior;
+    SegmentTracker tracker(&keyframes_, nullptr, options);
+    EXPECT_TRUE(tracker.SetSegmentDurations(std::vector<double>(10, 2.0)).ok());
+    EXPECT_TRUE(tracker.Start(1).ok());
+    // Another place altogether: its features match none of the route's.
+    const testing::SyntheticScene elsewhere = testing::MakeCorridorScene(3000, 12, 5, 4, 90, 77);
+    for (int frame = 0; frame < 4; ++frame) {
+      const FeatureSet nothing = RenderView(elsewhere, CameraPose{0, 0, 1.0 + frame, 0}, noise_, random_).features;
+      EXPECT_TRUE(tracker.Track(nothing, 1, false, 2.0).status.ok());
+    }
+    return tracker.Track(View(11), 1, false, 2.0);
+  };
+  const TrackedSegment timed = track_after_gap(MotionPrior::kTeachClock);
+  ASSERT_TRUE(timed.status.ok()) << timed.status.ToString();
+  EXPECT_EQ(timed.segment, 5) << "the window followed the belief along the route";
+  const TrackedSegment fixed = track_after_gap(MotionPrior::kFixed);
+  EXPECT_LT(fixed.segment, 4) << "the fixed split, tuned for 20 Hz, falls behind a segment per frame";
+}
+
+TEST_F(TrackedRoute, SegmentDurationsMustMatchTheRoute) {
+  SegmentTracker tracker(&keyframes_, nullptr);
+  EXPECT_NE(tracker.SetSegmentDurations({1, 2}).message().find("2 durations for 10 segments"), std::string::npos);
+  // A clockless or crafted route's entries fall back to the fixed split.
+  std::vector<double> crafted(10, std::nan(""));
+  crafted[3] = -1;
+  crafted[4] = 0;
+  ASSERT_TRUE(tracker.SetSegmentDurations(crafted).ok());
+  ASSERT_TRUE(tracker.Start(3).ok());
+  const TrackedSegment t = tracker.Track(View(7), 3, false, 1e300);
+  ASSERT_TRUE(t.status.ok());
+  EXPECT_EQ(t.segment, 3);
 }
 
 }  // namespace

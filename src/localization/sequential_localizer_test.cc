@@ -1,6 +1,8 @@
 #include "retrace/localization/sequential_localizer.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -90,6 +92,81 @@ TEST(SequentialLocalizer, FramesWithoutEvidenceKeepThePrediction) {
   EXPECT_GT(u.entropy, 0.5);  // spread by the motion model
 }
 
+int MostLikely(const SequentialLocalizer& hmm) {
+  const std::vector<double>& b = hmm.belief();
+  return static_cast<int>(std::max_element(b.begin(), b.end()) - b.begin());
+}
+
+TEST(SequentialLocalizer, TheTeachClockCarriesTheBeliefThroughFramesWithoutEvidence) {
+  // Half a segment per frame, every score zero (the vehicle is lost): the
+  // belief moves on at the pace alone.
+  SequentialLocalizer hmm;
+  ASSERT_TRUE(hmm.ResetAt(40, 2).ok());
+  const std::vector<double> zeros(40, 0.0), half(40, 0.5);
+  for (int frame = 0; frame < 12; ++frame) ASSERT_TRUE(hmm.Update(All(40), zeros, half).status.ok());
+  EXPECT_NEAR(MostLikely(hmm), 8, 1) << "12 frames at half a segment each";
+  // No time elapsed: no progress.
+  ASSERT_TRUE(hmm.ResetAt(40, 2).ok());
+  const std::vector<double> none(40, 0.0);
+  for (int frame = 0; frame < 12; ++frame) hmm.Update(All(40), zeros, none);
+  EXPECT_EQ(MostLikely(hmm), 2);
+}
+
+TEST(SequentialLocalizer, MorePhasesMakeTheTimeInASegmentRegular) {
+  // Erlang durations: the same mean progress, less spread about it.
+  const auto spread = [](int phases) {
+    SequentialOptions options;
+    options.phases = phases;
+    options.uniform_mix = 0;
+    SequentialLocalizer hmm(options);
+    EXPECT_TRUE(hmm.ResetAt(60, 0).ok());
+    const std::vector<double> zeros(60, 0.0), pace(60, 0.5);
+    for (int frame = 0; frame < 40; ++frame) hmm.Update(All(60), zeros, pace);
+    double mean = 0, variance = 0;
+    for (int s = 0; s < 60; ++s) mean += s * hmm.belief()[s];
+    for (int s = 0; s < 60; ++s) variance += (s - mean) * (s - mean) * hmm.belief()[s];
+    // 40 frames of half a segment, less the 5 % that fall back one.
+    EXPECT_NEAR(mean, 40 * (0.95 * 0.5 - 0.05), 1) << phases << " phases";
+    return std::sqrt(variance);
+  };
+  const double one = spread(1), three = spread(3);
+  EXPECT_LT(three, 0.7 * one) << "one phase " << one << ", three " << three;
+}
+
+TEST(SequentialLocalizer, AWindowSaysNothingAboutTheSegmentsBeyondIt) {
+  // A segment per frame on flat, uninformative scores over a window around
+  // the belief: floored, the segments beyond the window hold the belief
+  // back; valued like the scored ones, it keeps the pace.
+  const auto lag = [](UnscoredSegments unscored) {
+    SequentialLocalizer hmm;
+    EXPECT_TRUE(hmm.ResetAt(40, 0).ok());
+    const std::vector<double> pace(40, 1.0), flat = {10, 10, 10};
+    for (int frame = 1; frame <= 20; ++frame) {
+      const int centre = MostLikely(hmm);
+      const std::vector<int> window = {std::max(0, centre - 1), centre, centre + 1};
+      hmm.Update(window, flat, pace, unscored);
+    }
+    return 20 - MostLikely(hmm);
+  };
+  EXPECT_LE(std::abs(lag(UnscoredSegments::kLikeTheScored)), 2);
+  EXPECT_GE(lag(UnscoredSegments::kUnlikely), 5);
+}
+
+TEST(SequentialLocalizer, ALongGapIsCappedNotABlowUp) {
+  SequentialLocalizer hmm;
+  ASSERT_TRUE(hmm.ResetAt(10, 1).ok());
+  const std::vector<double> zeros(10, 0.0), endless(10, std::numeric_limits<double>::infinity());
+  const SequentialUpdate u = hmm.Update(All(10), zeros, endless);
+  ASSERT_TRUE(u.status.ok());
+  double sum = 0;
+  for (double p : hmm.belief()) {
+    EXPECT_TRUE(std::isfinite(p));
+    sum += p;
+  }
+  EXPECT_NEAR(sum, 1, 1e-9);
+  EXPECT_LE(MostLikely(hmm), 1 + 5) << "at most max_expected_moves (3) and its tail";
+}
+
 TEST(SequentialLocalizer, BadInputIsAnError) {
   SequentialLocalizer hmm;
   const std::vector<int> one = {0};
@@ -108,6 +185,15 @@ TEST(SequentialLocalizer, BadInputIsAnError) {
   o = {};
   o.stay = o.advance = o.skip = o.back = 0;
   EXPECT_FALSE(o.Check().ok());
+  o = {};
+  o.phases = 0;
+  EXPECT_NE(o.Check().message().find("phases"), std::string::npos);
+  o = {};
+  o.max_expected_moves = 0;
+  EXPECT_NE(o.Check().message().find("max_expected_moves"), std::string::npos);
+  const std::vector<double> too_few = {0.5, 0.5};
+  const std::vector<double> scores5 = {1};
+  EXPECT_NE(hmm.Update(one, scores5, too_few).status.message().find("expected moves"), std::string::npos);
 }
 
 }  // namespace

@@ -1,8 +1,10 @@
 #include "retrace/repeat/repeat_engine.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <future>
+#include <limits>
 #include <system_error>
 
 #include "retrace/core/angles.h"
@@ -71,10 +73,18 @@ struct RepeatEngine::Impl {
   RepeatState state = RepeatState::kRelocalizing;
   int segment = -1;
   int lost_frames = 0;
+  double last_frame_stamp_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no frame tracked since Start
   bool cue_read_last_step = false;
   double route_mean_intensity = 0;  // over the keyframes whose brightness is known
 
   int segments() const { return route.keyframes.segment_count(); }
+  // The teach clock's time covered since the last tracked frame (-1: none
+  // yet). A clock that steps back counts as no time.
+  double TaughtSecondsSince(double stamp_s) {
+    const double elapsed = std::isfinite(last_frame_stamp_s) ? std::max(0.0, stamp_s - last_frame_stamp_s) : -1;
+    last_frame_stamp_s = stamp_s;
+    return elapsed >= 0 ? elapsed * speed.Pace() : -1;
+  }
   double ExposureReference() const {
     return segment >= 0 && state != RepeatState::kRelocalizing
                ? route.meta[static_cast<std::size_t>(segment + 1)].mean_intensity
@@ -145,6 +155,8 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
     if (!status.ok()) return status.WithContext("repeat");
   }
   impl.tracker = std::make_unique<SegmentTracker>(&impl.route.keyframes, &impl.index, options.tracking);
+  status = impl.tracker->SetSegmentDurations(TaughtSegmentSeconds(impl.route.meta));
+  if (!status.ok()) return status.WithContext("repeat");
   impl.controller = FunnelLaneController(options.control);
   impl.preparer = impl.MakeFramePreparer();
   impl.speed = SpeedPolicy(options.speed);
@@ -159,6 +171,7 @@ Status RepeatEngine::Start(std::optional<int> start_segment) {
   Impl& impl = *impl_;
   if (!impl.loaded) return Status::FailedPrecondition("repeat: Load() a route first");
   impl.lost_frames = 0;
+  impl.last_frame_stamp_s = std::numeric_limits<double>::quiet_NaN();
   impl.reach.Reset();
   impl.sensor_bias.Reset();
   if (start_segment) {
@@ -274,8 +287,8 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   const FeatureSet& features = frame.features;
 
   const auto localize_start = Clock::now();
-  TrackedSegment tracked =
-      impl.tracker->Track(features, impl.segment, impl.state == RepeatState::kRelocalizing);
+  TrackedSegment tracked = impl.tracker->Track(features, impl.segment, impl.state == RepeatState::kRelocalizing,
+                                               impl.TaughtSecondsSince(telemetry.timestamp));
   if (!tracked.status.ok()) return hold(tracked.status);
   step.localize_milliseconds = Ms(localize_start);
   step.relocalized = tracked.global;

@@ -60,6 +60,18 @@ TEST(SensorTargets, TheEndKeyframeWhereTheRouteTurnedTheMeanElsewhere) {
   EXPECT_DOUBLE_EQ(SegmentSensorTargets(meta, 0, options).heading_deg, 351);
   const std::vector<KeyframeMeta> stills = {{0, 0, 1, 0}, {0, 90, 1, 0}};
   EXPECT_EQ(TaughtTurnRate(stills, 0), 0) << "no timing: no turn rate";
+  EXPECT_EQ(TaughtSegmentSeconds(meta), (std::vector<double>{2, 1}));
+  EXPECT_EQ(TaughtSegmentSeconds(stills), (std::vector<double>{0})) << "passed on as stored: the tracker decides";
+}
+
+TEST(SpeedPolicy, ThePaceIsCruiseOverTheTaughtSpeed) {
+  SpeedPolicyOptions options;
+  EXPECT_DOUBLE_EQ(SpeedPolicy(options).Pace(), 1) << "unknown taught speed: the teach pace";
+  options.cruise_speed_mps = 1.5;
+  options.taught_speed_mps = 1.0;
+  EXPECT_DOUBLE_EQ(SpeedPolicy(options).Pace(), 1.5);
+  options.taught_speed_mps = -1;
+  EXPECT_NE(options.Check().message().find("taught_speed_mps"), std::string::npos);
 }
 
 TEST(SpeedPolicy, CruisesWhenConfidentAndSlowsForDoubtAndTurns) {

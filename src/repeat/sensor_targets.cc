@@ -17,6 +17,12 @@ double TaughtTurnRate(const std::vector<KeyframeMeta>& meta, int s) {
   return std::abs(AngleDifferenceDegrees(meta[s + 1].heading_deg, meta[s].heading_deg)) / dt;
 }
 
+std::vector<double> TaughtSegmentSeconds(const std::vector<KeyframeMeta>& meta) {
+  std::vector<double> seconds;
+  for (std::size_t s = 0; s + 1 < meta.size(); ++s) seconds.push_back(meta[s + 1].timestamp - meta[s].timestamp);
+  return seconds;
+}
+
 SensorTargets SegmentSensorTargets(const std::vector<KeyframeMeta>& meta, int s, const SensorTargetOptions& options) {
   bool end_keyframe = false;
   switch (options.target) {

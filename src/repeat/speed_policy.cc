@@ -9,6 +9,9 @@ Status SpeedPolicyOptions::Check() const {
   if (!(cruise_speed_mps >= min_speed_mps && min_speed_mps >= 0)) {
     return Status::InvalidArgument("speed: need cruise_speed_mps >= min_speed_mps >= 0");
   }
+  if (!(taught_speed_mps >= 0) || !std::isfinite(taught_speed_mps)) {
+    return Status::InvalidArgument("speed: taught_speed_mps must be a finite number >= 0 (0: the cruise speed)");
+  }
   if (!(turn_slowdown >= 0)) return Status::InvalidArgument("speed: turn_slowdown must be >= 0");
   if (!(full_turn_rate_dps >= 0)) return Status::InvalidArgument("speed: full_turn_rate_dps must be >= 0");
   if (!(min_turn_speed_factor > 0 && min_turn_speed_factor <= 1)) {

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "retrace/core/status.h"
@@ -16,6 +17,20 @@ namespace retrace {
 // around the current one (or the whole route when asked), the sequential
 // filter weighs that against where the vehicle was, and a hysteresis keeps
 // boundary noise from moving the estimate backwards.
+// Where the sequential filter's motion model comes from.
+enum class MotionPrior {
+  // sequential_options' fixed stay/advance split on every frame.
+  kFixed,
+  // How far the vehicle is expected to have moved on since the last frame:
+  // the time covered over each segment's taught duration (the teach clock).
+  // A fixed split is right at one camera rate and speed only: at 20 Hz a
+  // segment lasts many frames, on a hand-held walk with a keyframe every
+  // second frame it lasts two, and a split tuned for one holds the other
+  // back (docs/teach_repeat.md). Frames without a known elapsed time, and
+  // segments without a usable taught duration, use the fixed split.
+  kTeachClock,
+};
+
 struct SegmentTrackerOptions {
   // How segments are scored. retrace's default is its inlier count with the
   // sequential filter; the paper's configuration is kMethodIII with
@@ -26,6 +41,8 @@ struct SegmentTrackerOptions {
     return o;
   }();
   bool sequential = true;
+  MotionPrior motion_prior = MotionPrior::kTeachClock;
+  // The fixed split (kFixed, and kTeachClock where the clock is unknown).
   // At a 20 Hz camera the vehicle stays in its segment for many frames, so
   // the motion model favours staying (the localization eval, one query per
   // segment, uses SequentialOptions' own even split).
@@ -70,20 +87,38 @@ class SegmentTracker {
 
   // Forgets the past: a known start segment, or none (uniform belief).
   Status Start(std::optional<int> segment);
-  // One frame's features. `segment` is where the vehicle is believed to be
-  // (-1: unknown); `global` asks for the whole route regardless. One
-  // localization per frame, except where the filter prefers a segment the
-  // global search did not score: that one is scored on its own.
-  TrackedSegment Track(const FeatureSet& current, int segment, bool global);
+  // How long the teacher took over each segment (seconds, one per
+  // segment), for MotionPrior::kTeachClock. Entries that are not finite
+  // and > 0 (a crafted or clockless route) make that segment use the fixed
+  // split.
+  Status SetSegmentDurations(std::vector<double> seconds);
+  // One frame's features. `segment` is where the caller last placed the
+  // vehicle (-1: unknown); `global` asks for the whole route regardless.
+  // With the sequential filter the window is centred on the filter's
+  // belief instead, which moves on while the caller's segment is kept.
+  // `taught_seconds` is how much of the teacher's time the vehicle is
+  // believed to have covered since the last frame (the elapsed time at the
+  // teach pace; < 0 or not finite: unknown). One localization per frame,
+  // except where the filter prefers a segment the global search did not
+  // score: that one is scored on its own.
+  TrackedSegment Track(const FeatureSet& current, int segment, bool global, double taught_seconds = -1);
   // The vehicle moved on to `segment` without the localizer saying so (its
   // end keyframe was reached): the belief starts there.
   void MoveTo(int segment);
 
  private:
+  std::span<const double> ExpectedMoves(double taught_seconds);
+  int WindowCentre(int segment) const;
+  // The scored segment the belief puts highest (the belief itself may
+  // prefer one beyond the window, where it is not trusted).
+  int MostBelievedOf(const std::vector<int>& candidates) const;
+
   const KeyframeSet* keyframes_;
   SegmentTrackerOptions options_;
   SegmentLocalizer localizer_;
   SequentialLocalizer sequential_;
+  std::vector<double> segment_seconds_;  // empty: no teach clock
+  std::vector<double> expected_moves_;   // this frame's, per segment
   int backtrack_votes_ = 0;
 };
 

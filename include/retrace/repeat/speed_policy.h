@@ -9,6 +9,11 @@ namespace retrace {
 // while turning and where the route itself turned.
 struct SpeedPolicyOptions {
   double cruise_speed_mps = 0.6;
+  // The teacher's forward speed, for the segment tracker's teach clock
+  // (MotionPrior::kTeachClock): a repeat flown faster than it was taught
+  // moves through the segments faster. 0: the cruise speed, i.e. the
+  // repeat keeps the teach pace.
+  double taught_speed_mps = 0;
   double min_speed_mps = 0.1;  // also the speed while lost
   int confident_matches = 40;
   // Speed factor cos(min(turn_slowdown x heading error, 90 degrees)): 3
@@ -36,6 +41,14 @@ class SpeedPolicy {
   // asks for and the rate at which the segment was taught turning.
   double ForwardSpeed(int matches, int min_matches, double heading_correction_deg, double taught_turn_rate_dps) const;
   double lost_speed() const { return options_.min_speed_mps; }
+  // Taught seconds per repeat second at cruise: how fast the teach clock
+  // runs for the vehicle. Slowdowns for few matches or heading errors are
+  // not counted: in a turn taught on the spot the vehicle stops to rotate
+  // yet still moves through the segments, so the sequential filter's
+  // observation, not the commanded speed, decides those frames.
+  double Pace() const {
+    return options_.taught_speed_mps > 0 ? options_.cruise_speed_mps / options_.taught_speed_mps : 1.0;
+  }
   const SpeedPolicyOptions& options() const { return options_; }
 
  private:
