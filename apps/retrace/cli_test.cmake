@@ -16,6 +16,8 @@ file(WRITE ${WORK}/bad-world.json "[1, 2, 3]")
 expect_failure("sim: world not an object" "not a JSON object" sim teach --world ${WORK}/bad-world.json --out ${WORK}/sim)
 file(WRITE ${WORK}/far-world.json "{\"route\": [[500, 0, 2], [0, 0, 2]]}")
 expect_failure("sim: route outside the valley" "inside the valley" sim teach --world ${WORK}/far-world.json --out ${WORK}/sim)
+file(WRITE ${WORK}/cramped-world.json "{\"route_from_seed\": true, \"valley_radius_m\": 12}")
+expect_failure("sim: no route fits the valley" "could draw no route in a valley of 12 m" sim teach --world ${WORK}/cramped-world.json --out ${WORK}/sim)
 expect_failure("sim repeat before teach" "run `retrace sim teach` first" sim repeat --out ${WORK}/no-sim)
 
 

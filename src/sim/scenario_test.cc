@@ -96,6 +96,14 @@ TEST(SimWorld, ASeedDrawsItsRouteLandscapeAndPassages) {
   first.route_from_seed = true;
   EXPECT_EQ(World(first).landscape(), Landscape::kForest) << "as world.cc's comment says";
   EXPECT_EQ(mixed.landscape(), Landscape::kMixed) << "the default world stays as it is";
+  WorldOptions cramped;
+  cramped.route_from_seed = true;
+  cramped.valley_radius_m = 12;
+  ASSERT_TRUE(cramped.Check().ok());
+  const World small(cramped);
+  EXPECT_NE(small.status().message().find("could draw no route in a valley of 12 m"), std::string::npos)
+      << small.status().ToString();
+  EXPECT_TRUE(mixed.status().ok());
   WorldOptions both;
   both.route_from_seed = true;
   both.route = {{0, 0, 2}, {0, 10, 2}};

@@ -105,6 +105,7 @@ class Flight {
     Status status = options.Check();
     if (!status.ok()) return status;
     world_ = std::make_unique<World>(options.world);
+    if (!world_->status().ok()) return world_->status();
     status = renderer_.Init(*world_, options.camera);
     if (!status.ok()) return status;
     vehicle_ = std::make_unique<Quadrotor>(world_.get(), options.vehicle);
@@ -165,12 +166,20 @@ QuadrotorState RepeatStart(const std::vector<Sample>& taught, const ScenarioCond
 // The repeat's options under a scenario: its wind, sensors, camera rate and
 // speed.
 SimOptions RepeatOptions(SimOptions options, const ScenarioConditions& conditions) {
-  options.vehicle.wind = conditions.wind;
+  // The scenario's wind comes on top of the caller's, and its gust cap, if
+  // it has one, is the one that holds.
+  options.vehicle.wind.x += conditions.wind.x;
+  options.vehicle.wind.y += conditions.wind.y;
+  options.vehicle.wind.z += conditions.wind.z;
   options.vehicle.gust_mps = std::max(options.vehicle.gust_mps, conditions.gust_mps);
-  options.vehicle.max_gust_mps = conditions.max_gust_mps;
+  if (conditions.max_gust_mps > 0) options.vehicle.max_gust_mps = conditions.max_gust_mps;
   options.sensors.heading_bias_deg += conditions.heading_bias_deg;
   options.sensors.altitude_drift_mps += conditions.altitude_drift_mps;
   if (conditions.frame_rate_hz > 0) options.frame_rate_hz = conditions.frame_rate_hz;
+  // The segment tracker's teach clock runs at cruise over the pilot's speed.
+  if (options.navigator.repeat.speed.taught_speed_mps == 0) {
+    options.navigator.repeat.speed.taught_speed_mps = options.teach_speed_mps;
+  }
   options.navigator.repeat.speed.cruise_speed_mps *= conditions.speed_factor;
   return options;
 }

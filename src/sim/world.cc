@@ -145,6 +145,12 @@ World::World(const WorldOptions& options) : options_(options) {
   std::vector<Vec3> route = options.route;
   const bool drawn = route.empty() && options.route_from_seed;
   if (drawn) route = DrawRoute(options.seed, options.valley_radius_m);
+  if (drawn && route.empty()) {
+    status_ = Status::FailedPrecondition("world: seed " + std::to_string(options.seed) +
+                                         " could draw no route in a valley of " +
+                                         std::to_string(static_cast<int>(options.valley_radius_m)) +
+                                         " m radius; a route of 150-600 m needs a wider one");
+  }
   if (route.empty()) {
     // A curving climb through the valley: turns both ways, 2 m to 4 m up.
     route = {{0, -45, 2.0}, {5, -25, 2.0}, {-6, -5, 2.5}, {8, 12, 3.0}, {25, 22, 3.5}, {38, 8, 4.0}, {30, -12, 3.5}};

@@ -76,6 +76,10 @@ class World {
  public:
   explicit World(const WorldOptions& options = {});
   const WorldOptions& options() const { return options_; }
+  // Not OK when the options asked for something the world could not make
+  // (a route drawn from the seed in a valley too small for one); the world
+  // is then the default one and must not be flown as if it were asked for.
+  const Status& status() const { return status_; }
   // Ground height at (x, y).
   double TerrainHeight(double x, double y) const;
   const std::vector<Box>& rocks() const { return rocks_; }
@@ -90,6 +94,7 @@ class World {
   void ScatterTrees(int count, bool among_the_route, std::mt19937_64& random, const std::vector<Vec3>& route);
   void AddPassages(std::mt19937_64& random, const std::vector<Vec3>& route);
   WorldOptions options_;
+  Status status_;
   Landscape landscape_ = Landscape::kMixed;
   std::vector<Box> rocks_;
   std::vector<Tree> trees_;
