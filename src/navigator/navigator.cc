@@ -47,6 +47,8 @@ void CopyRepeatStep(RepeatStep&& step, FrameResult* result) {
   result->lateral_offset_m = step.lateral.valid ? step.lateral.offset_m : 0;
   result->lateral_offset_valid = step.lateral.valid;
   result->lateral_speed_mps = step.lateral_speed_mps;
+  result->heading_bias_deg = step.heading_bias_deg;
+  result->height_bias_m = step.height_bias_m;
   result->visual_heading_correction_deg = step.control.visual_heading_correction_deg;
   result->visual_height_correction_m = step.control.visual_height_correction_m;
   result->heading_source = HeadingSourceName(step.heading_source);

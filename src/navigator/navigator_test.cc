@@ -168,6 +168,32 @@ TEST_F(NavigatorFlight, RepeatsToTheEndAndHoversOnEveryFrameItCannotUse) {
   EXPECT_FALSE(navigator.OnFrame(Frame(2), t + 9).has_command) << "idle: no commands";
 }
 
+TEST_F(NavigatorFlight, SaysWhatTheSensorBiasEstimatorHasLearnt) {
+  // The compass reads 10 degrees more than at teach while the views say
+  // the vehicle faces as taught: the estimator learns an offset, and every
+  // frame's result carries it.
+  const auto largest_bias = [&](bool learn) {
+    NavigatorOptions options = SmallIndex();
+    options.repeat.sensor_bias.enabled = learn;
+    Navigator navigator(options);
+    Teach(&navigator, route_);
+    EXPECT_TRUE(navigator.StartRepeat(route_, 0).ok());
+    double largest = 0;
+    for (int i = 0; i < kFrames; ++i) {
+      const double t = 100 + 0.05 * i;
+      navigator.OnTelemetry({t, kHeading + 10, kAltitude});
+      const FrameResult result = navigator.OnFrame(Frame(i), t);
+      EXPECT_TRUE(result.status.ok()) << result.status.ToString();
+      if (std::abs(result.heading_bias_deg) > std::abs(largest)) largest = result.heading_bias_deg;
+      if (result.state == RepeatState::kFinished) break;
+    }
+    fs::remove(route_);
+    return largest;
+  };
+  EXPECT_GT(largest_bias(true), 1);
+  EXPECT_EQ(largest_bias(false), 0);
+}
+
 TEST_F(NavigatorFlight, FliesARouteTaughtAt640x480FromA1280x720Camera) {
   Navigator navigator(SmallIndex());
   Teach(&navigator, route_);

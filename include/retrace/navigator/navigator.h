@@ -81,6 +81,9 @@ struct FrameResult {
   // and the sideways speed that takes it back.
   double lateral_offset_m = 0, lateral_speed_mps = 0;
   bool lateral_offset_valid = false;
+  // What the sensor-bias estimator has learnt (0 while it is off): the
+  // compass's and the altimeter's offsets that psi_0 and Z_0 are read on.
+  double heading_bias_deg = 0, height_bias_m = 0;
   double visual_heading_correction_deg = 0, visual_height_correction_m = 0;
   // Where the heading's visual term came from ("funnel-lane", "sensors",
   // "image-cue": HeadingSourceName), and the whole-image cue's reading when

@@ -100,6 +100,7 @@ struct StepTrace {
   bool heading_cue_read = false, heading_cue_confident = false;
   double lateral_offset_m = 0, lateral_speed_mps = 0;  // the navigator's estimate and command
   bool lateral_offset_valid = false;
+  double heading_bias_deg = 0, height_bias_m = 0;  // the sensor-bias estimator's (0 while off)
 };
 
 struct Snapshot {  // one frame of the Fig. 20 strip
