@@ -49,12 +49,17 @@ Status SegmentTracker::SetSegmentDurations(std::vector<double> seconds) {
   return Status::Ok();
 }
 
-// The window, and the hysteresis against moving back, follow the filter's
-// belief: while the vehicle is lost the caller keeps its last segment, but
-// the belief moves on at the teach pace, and the segment the vehicle has
-// flown into must be in the window when its features come back.
+// The window follows the filter's belief: while the vehicle is lost the
+// caller keeps its last segment, but the belief moves on at the teach
+// pace, and the segment the vehicle has flown into must be in the window
+// when its features come back.
 int SegmentTracker::WindowCentre(int segment) const {
-  if (!options_.sequential || sequential_.segments() == 0) return segment;
+  const int believed = believed_segment();
+  return believed >= 0 ? believed : segment;
+}
+
+int SegmentTracker::believed_segment() const {
+  if (!options_.sequential || sequential_.segments() == 0) return -1;
   const std::vector<double>& belief = sequential_.belief();
   return static_cast<int>(std::max_element(belief.begin(), belief.end()) - belief.begin());
 }
@@ -87,9 +92,11 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
   TrackedSegment tracked;
   tracked.global = global || segment < 0;
   LocalizationResult& result = tracked.localization;
-  if (!tracked.global) segment = WindowCentre(segment);
+  // Moving back needs evidence in a row from the furthest of where the
+  // caller placed the vehicle and where the belief is.
+  if (!tracked.global) segment = std::max(segment, WindowCentre(segment));
   result = tracked.global ? localizer_.LocalizeGlobal(current)
-                          : localizer_.LocalizeWindow(current, segment, options_.window_radius);
+                          : localizer_.LocalizeWindow(current, WindowCentre(segment), options_.window_radius);
   if (!result.status.ok()) {
     tracked.status = result.status;
     return tracked;

@@ -76,6 +76,30 @@ TEST_F(TrackedRoute, MovesBackOnlyAfterSeveralFramesAgree) {
   EXPECT_NE(options.Check().message().find("backtrack_frames"), std::string::npos);
 }
 
+TEST_F(TrackedRoute, WithTheFilterTooAStepBackNeedsSeveralFrames) {
+  // The end keyframe of segment 4 was reached, so the caller moved on to 5,
+  // but the views are still segment 4's: once the filter's belief is back
+  // in 4, the estimate follows on the third frame, not at once.
+  SegmentTracker tracker(&keyframes_, nullptr);
+  ASSERT_TRUE(tracker.SetSegmentDurations(std::vector<double>(10, 2.0)).ok());
+  ASSERT_TRUE(tracker.Start(4).ok());
+  tracker.MoveTo(5);
+  int segment = 5, believed_back = -1;
+  std::vector<int> estimates;
+  for (int frame = 0; frame < 12; ++frame) {
+    const TrackedSegment t = tracker.Track(View(9), segment, false, 0.05);
+    ASSERT_TRUE(t.status.ok());
+    if (believed_back < 0 && tracker.believed_segment() == 4) believed_back = frame;
+    estimates.push_back(t.segment);
+    segment = t.segment;
+  }
+  ASSERT_GE(believed_back, 0) << "the belief never went back";
+  ASSERT_LT(believed_back + 2, 12);
+  EXPECT_EQ(estimates[believed_back], 5);
+  EXPECT_EQ(estimates[believed_back + 1], 5);
+  EXPECT_EQ(estimates[believed_back + 2], 4);
+}
+
 TEST_F(TrackedRoute, ALostStretchIsFlownOnTheTeachClock) {
   // Taught at 1 m/s: 2 s per segment. The vehicle flies a segment per
   // frame through four frames that show nothing (the caller keeps its last

@@ -102,6 +102,10 @@ class SegmentTracker {
   // except where the filter prefers a segment the global search did not
   // score: that one is scored on its own.
   TrackedSegment Track(const FeatureSet& current, int segment, bool global, double taught_seconds = -1);
+  // The sequential filter's most likely segment (-1 without the filter or
+  // before Start): where the window is centred, which may differ from the
+  // estimate while a step back waits for its frames.
+  int believed_segment() const;
   // The vehicle moved on to `segment` without the localizer saying so (its
   // end keyframe was reached): the belief starts there.
   void MoveTo(int segment);
