@@ -413,7 +413,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
   step->forward_speed_mps =
       speed.ForwardSpeed(static_cast<int>(end_matches.size()), options.min_matches,
                          AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg),
-                         TaughtTurnRate(route.meta, chosen));
+                         TaughtTurnRate(route.meta, chosen), TaughtClimbRate(route.meta, chosen));
 }
 
 // On few matches a handful of wrong ones can swing the funnel lane's mean

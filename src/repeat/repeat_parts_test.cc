@@ -61,6 +61,9 @@ TEST(SensorTargets, TheEndKeyframeWhereTheRouteTurnedTheMeanElsewhere) {
   const std::vector<KeyframeMeta> stills = {{0, 0, 1, 0}, {0, 90, 1, 0}};
   EXPECT_EQ(TaughtTurnRate(stills, 0), 0) << "no timing: no turn rate";
   EXPECT_EQ(TaughtSegmentSeconds(meta), (std::vector<double>{2, 1}));
+  EXPECT_NEAR(TaughtClimbRate(meta, 0), 0.2, 1e-12);
+  EXPECT_NEAR(TaughtClimbRate(meta, 1), 0.6, 1e-12);
+  EXPECT_EQ(TaughtClimbRate(stills, 0), 0) << "no timing: no climb rate";
   EXPECT_EQ(TaughtSegmentSeconds(stills), (std::vector<double>{0})) << "passed on as stored: the tracker decides";
 }
 
@@ -83,6 +86,9 @@ TEST(SpeedPolicy, CruisesWhenConfidentAndSlowsForDoubtAndTurns) {
   EXPECT_NEAR(policy.ForwardSpeed(40, 6, -40, 0), 0, 1e-12) << "stops to turn beyond 30 degrees";
   EXPECT_NEAR(policy.ForwardSpeed(40, 6, 0, 15), 0.3, 1e-12) << "a route taught turning at 15 deg/s";
   EXPECT_NEAR(policy.ForwardSpeed(40, 6, 0, 100), 0.6 * 0.2, 1e-12) << "never below min_turn_speed_factor";
+  EXPECT_DOUBLE_EQ(policy.ForwardSpeed(40, 6, 0, 0, 0.2), 0.6) << "a climb along a leg";
+  EXPECT_NEAR(policy.ForwardSpeed(40, 6, 0, 0, 0.5), 0.6 * 0.2, 1e-12) << "a climb on the spot";
+  EXPECT_NEAR(policy.ForwardSpeed(6, 6, 0, 0, 0.5), 0.1, 1e-12) << "never faster than the doubt allows";
   EXPECT_DOUBLE_EQ(policy.lost_speed(), 0.1);
   SpeedPolicyOptions bad;
   bad.min_speed_mps = 1;

@@ -17,6 +17,13 @@ double TaughtTurnRate(const std::vector<KeyframeMeta>& meta, int s) {
   return std::abs(AngleDifferenceDegrees(meta[s + 1].heading_deg, meta[s].heading_deg)) / dt;
 }
 
+double TaughtClimbRate(const std::vector<KeyframeMeta>& meta, int s) {
+  const double dt = meta[s + 1].timestamp - meta[s].timestamp;
+  if (!(dt > 0) || !std::isfinite(dt)) return 0;
+  const double rate = std::abs(meta[s + 1].altitude_m - meta[s].altitude_m) / dt;
+  return std::isfinite(rate) ? rate : 0;
+}
+
 std::vector<double> TaughtSegmentSeconds(const std::vector<KeyframeMeta>& meta) {
   std::vector<double> seconds;
   for (std::size_t s = 0; s + 1 < meta.size(); ++s) seconds.push_back(meta[s + 1].timestamp - meta[s].timestamp);

@@ -13,6 +13,7 @@ Status SpeedPolicyOptions::Check() const {
     return Status::InvalidArgument("speed: taught_speed_mps must be a finite number >= 0 (0: the cruise speed)");
   }
   if (!(turn_slowdown >= 0)) return Status::InvalidArgument("speed: turn_slowdown must be >= 0");
+  if (!(climb_in_place_rate_mps >= 0)) return Status::InvalidArgument("speed: climb_in_place_rate_mps must be >= 0");
   if (!(full_turn_rate_dps >= 0)) return Status::InvalidArgument("speed: full_turn_rate_dps must be >= 0");
   if (!(min_turn_speed_factor > 0 && min_turn_speed_factor <= 1)) {
     return Status::InvalidArgument("speed: min_turn_speed_factor must be in (0, 1]");
@@ -21,7 +22,7 @@ Status SpeedPolicyOptions::Check() const {
 }
 
 double SpeedPolicy::ForwardSpeed(int matches, int min_matches, double heading_correction_deg,
-                                 double taught_turn_rate_dps) const {
+                                 double taught_turn_rate_dps, double taught_climb_rate_mps) const {
   const SpeedPolicyOptions& o = options_;
   const double confidence = std::clamp(
       static_cast<double>(matches - min_matches) / std::max(1, o.confident_matches - min_matches), 0.0, 1.0);
@@ -29,6 +30,9 @@ double SpeedPolicy::ForwardSpeed(int matches, int min_matches, double heading_co
   speed *= std::cos(std::min(std::abs(heading_correction_deg) * o.turn_slowdown, 90.0) * M_PI / 180);
   if (o.full_turn_rate_dps > 0) {
     speed *= std::clamp(1 - taught_turn_rate_dps / o.full_turn_rate_dps, o.min_turn_speed_factor, 1.0);
+  }
+  if (o.climb_in_place_rate_mps > 0 && taught_climb_rate_mps > o.climb_in_place_rate_mps) {
+    speed = std::min(speed, o.cruise_speed_mps * o.min_turn_speed_factor);
   }
   return speed;
 }

@@ -29,6 +29,9 @@ struct SensorTargetOptions {
 // Degrees per second the route turned through segment s while taught; 0
 // where its timing is unknown (a route taught from stills).
 double TaughtTurnRate(const std::vector<KeyframeMeta>& meta, int s);
+// Metres per second the altimeter climbed or descended through segment s
+// while taught (unsigned); 0 where its timing is unknown.
+double TaughtClimbRate(const std::vector<KeyframeMeta>& meta, int s);
 // How long the teacher took over each segment (seconds, from the keyframes'
 // stamps); as stored, so a clockless or crafted route's entries may be 0,
 // negative or not finite (SegmentTracker then uses its fixed split there).

@@ -30,6 +30,15 @@ struct SpeedPolicyOptions {
   // distant-feature funnel lane never takes back). 0 = off.
   double full_turn_rate_dps = 30;
   double min_turn_speed_factor = 0.2;
+  // Likewise where the teacher changed height on the spot: a segment taught
+  // climbing or descending faster than this is flown at
+  // min_turn_speed_factor of the speed. The views of a climb in place
+  // differ in height only, which the funnel lane's size ratio cannot see,
+  // so a vehicle that keeps its speed there flies on past the place where
+  // the route turns (seen in the simulator: a drawn route's 1.5 m descent
+  // before a turn, overshot by 10 m). Climbs along a leg are slower than
+  // this (the drawn routes': at most 4 m over a leg). 0 = off.
+  double climb_in_place_rate_mps = 0.3;
   Status Check() const;
 };
 
@@ -38,8 +47,10 @@ class SpeedPolicy {
   explicit SpeedPolicy(SpeedPolicyOptions options = {}) : options_(options) {}
   // `matches` with the segment's end keyframe, `min_matches` the count
   // below which the vehicle is lost; the heading correction the controller
-  // asks for and the rate at which the segment was taught turning.
-  double ForwardSpeed(int matches, int min_matches, double heading_correction_deg, double taught_turn_rate_dps) const;
+  // asks for and the rates at which the segment was taught turning and
+  // climbing.
+  double ForwardSpeed(int matches, int min_matches, double heading_correction_deg, double taught_turn_rate_dps,
+                      double taught_climb_rate_mps = 0) const;
   double lost_speed() const { return options_.min_speed_mps; }
   // Taught seconds per repeat second at cruise: how fast the teach clock
   // runs for the vehicle. Slowdowns for few matches or heading errors are
