@@ -57,6 +57,10 @@ double ChildPeakRssMb(const std::string& command) {
   return result.is_object() && result.contains("peak_rss_mb") ? result["peak_rss_mb"].get<double>() : -1;
 }
 
+// The bench's one walk clock: taught keyframe i and query i are stamped
+// i steps apart at this pace, in the teach, the tiled routes and the repeat.
+constexpr double kSecondsPerWalkStep = 0.1;
+
 std::string Quoted(const fs::path& path) { return "'" + path.string() + "'"; }
 
 // `count` keyframes tiled from `records`, written as a route file (no
@@ -67,7 +71,7 @@ Status WriteTiledRoute(const std::string& path, const RouteInfo& info, const std
   Status status = writer.Create(path, info);
   for (int k = 0; status.ok() && k < count; ++k) {
     KeyframeRecord r = records[k % records.size()];
-    r.timestamp = 0.1 * k;
+    r.timestamp = kSecondsPerWalkStep * k;
     status = writer.Append(r);
   }
   return status.ok() ? writer.Close() : status;
@@ -170,7 +174,7 @@ int RunRepeatBench(RepeatBenchArgs args) {
   {
     ProgressBar progress("teach 100", 100);
     for (int i = 0; i < 100; ++i) {
-      const TeachStep step = teach.Offer(route_frames[i], {0.1 * i, 90, 1.5});
+      const TeachStep step = teach.Offer(route_frames[i], {kSecondsPerWalkStep * i, 90, 1.5});
       if (!step.status.ok()) return Fail(step.status);
       progress.Advance();
     }
@@ -225,8 +229,8 @@ int RunRepeatBench(RepeatBenchArgs args) {
   // The same clock as the teach: query i is day_left frame 2i + 1, taught
   // keyframe i day_right frame 2i, and both walks kept one pace.
   for (int i = 0; i < args.frames; ++i) {
-    navigator.OnTelemetry({0.1 * i, 90, 1.5});
-    const FrameResult step = navigator.OnFrame(query_frames[i], 0.1 * i);
+    navigator.OnTelemetry({kSecondsPerWalkStep * i, 90, 1.5});
+    const FrameResult step = navigator.OnFrame(query_frames[i], kSecondsPerWalkStep * i);
     if (!step.status.ok()) return Fail(step.status);
     step_ms.push_back(step.milliseconds);
     tracked += step.state == RepeatState::kTracking ? 1 : 0;

@@ -36,6 +36,8 @@ expect_failure("a NaN option" "--ratio: must be a number from 0 to 1, not 'nan'"
   --queries ${WORK}/loop --truth ${WORK}/none.txt --ratio nan)
 expect_failure("a negative option" "must be a number above 0, not '-1'" eval heading --refs ${WORK}/loop
   --queries ${WORK}/loop --truth ${WORK}/none.txt --tolerance -1)
+expect_failure("a frame rate that is not a number" "--frame-rate: must be a number" repeat --route ${WORK}/empty.route
+  --images ${WORK}/loop --frame-rate nan)
 expect_failure("a negative start segment" "--start-segment" repeat --route ${WORK}/empty.route --images ${WORK}/loop
   --start-segment -3)
 expect_failure("eval heading: a pattern bomb" "--patterns" eval heading --refs ${WORK}/loop --queries ${WORK}/loop

@@ -176,7 +176,7 @@ void AddRepeatCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--frame-rate", args->frame_rate_hz,
                   "Without --telemetry: the images' rate (Hz), which stamps them; give the rate the walk or flight "
                   "was recorded at, as the segment tracker expects the taught pace")
-      ->check(CLI::Range(0.01, 1000.0))
+      ->check(FiniteIn(0.01, 1000.0))
       ->capture_default_str();
   cmd->add_option("--out", args->out, "Folder for repeat.csv, segments.png, commands.png")->capture_default_str();
   cmd->add_option("--start-segment", args->start_segment, "Known start segment (default: localize globally)")

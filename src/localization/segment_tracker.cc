@@ -45,7 +45,14 @@ Status SegmentTracker::SetSegmentDurations(std::vector<double> seconds) {
     return Status::InvalidArgument("segment tracking: " + std::to_string(seconds.size()) + " durations for " +
                                    std::to_string(keyframes_->segment_count()) + " segments");
   }
-  segment_seconds_ = std::move(seconds);
+  // Checked once here rather than every frame: NaN marks a segment whose
+  // duration cannot be used, and the filter gives it the fixed split.
+  moves_per_second_.resize(seconds.size());
+  for (std::size_t s = 0; s < seconds.size(); ++s) {
+    const double duration = seconds[s];
+    moves_per_second_[s] =
+        duration > 0 && std::isfinite(duration) ? 1.0 / duration : std::numeric_limits<double>::quiet_NaN();
+  }
   return Status::Ok();
 }
 
@@ -75,16 +82,12 @@ int SegmentTracker::MostBelievedOf(const std::vector<int>& candidates) const {
 // The teach clock's expected moves per segment for this frame; empty when
 // the fixed split applies to every segment.
 std::span<const double> SegmentTracker::ExpectedMoves(double taught_seconds) {
-  if (options_.motion_prior != MotionPrior::kTeachClock || segment_seconds_.empty() || !(taught_seconds >= 0) ||
+  if (options_.motion_prior != MotionPrior::kTeachClock || moves_per_second_.empty() || !(taught_seconds >= 0) ||
       !std::isfinite(taught_seconds)) {
     return {};
   }
-  expected_moves_.resize(segment_seconds_.size());
-  for (std::size_t s = 0; s < segment_seconds_.size(); ++s) {
-    const double duration = segment_seconds_[s];
-    expected_moves_[s] = duration > 0 && std::isfinite(duration) ? taught_seconds / duration
-                                                                 : std::numeric_limits<double>::quiet_NaN();
-  }
+  expected_moves_.resize(moves_per_second_.size());
+  for (std::size_t s = 0; s < moves_per_second_.size(); ++s) expected_moves_[s] = taught_seconds * moves_per_second_[s];
   return expected_moves_;
 }
 
@@ -94,9 +97,10 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
   LocalizationResult& result = tracked.localization;
   // Moving back needs evidence in a row from the furthest of where the
   // caller placed the vehicle and where the belief is.
-  if (!tracked.global) segment = std::max(segment, WindowCentre(segment));
+  const int centre = WindowCentre(segment);
+  if (!tracked.global) segment = std::max(segment, centre);
   result = tracked.global ? localizer_.LocalizeGlobal(current)
-                          : localizer_.LocalizeWindow(current, WindowCentre(segment), options_.window_radius);
+                          : localizer_.LocalizeWindow(current, centre, options_.window_radius);
   if (!result.status.ok()) {
     tracked.status = result.status;
     return tracked;

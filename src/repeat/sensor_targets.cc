@@ -11,14 +11,24 @@ Status SensorTargetOptions::Check() const {
   return Status::Ok();
 }
 
+namespace {
+
+// The teacher's time over segment s as stored: may be zero, negative or
+// not finite in a clockless or crafted route, which each reader handles.
+double StoredSeconds(const std::vector<KeyframeMeta>& meta, std::size_t s) {
+  return meta[s + 1].timestamp - meta[s].timestamp;
+}
+
+}  // namespace
+
 double TaughtTurnRate(const std::vector<KeyframeMeta>& meta, int s) {
-  const double dt = meta[s + 1].timestamp - meta[s].timestamp;
+  const double dt = StoredSeconds(meta, static_cast<std::size_t>(s));
   if (!(dt > 0) || !std::isfinite(dt)) return 0;
   return std::abs(AngleDifferenceDegrees(meta[s + 1].heading_deg, meta[s].heading_deg)) / dt;
 }
 
 double TaughtClimbRate(const std::vector<KeyframeMeta>& meta, int s) {
-  const double dt = meta[s + 1].timestamp - meta[s].timestamp;
+  const double dt = StoredSeconds(meta, static_cast<std::size_t>(s));
   if (!(dt > 0) || !std::isfinite(dt)) return 0;
   const double rate = std::abs(meta[s + 1].altitude_m - meta[s].altitude_m) / dt;
   return std::isfinite(rate) ? rate : 0;
@@ -26,7 +36,7 @@ double TaughtClimbRate(const std::vector<KeyframeMeta>& meta, int s) {
 
 std::vector<double> TaughtSegmentSeconds(const std::vector<KeyframeMeta>& meta) {
   std::vector<double> seconds;
-  for (std::size_t s = 0; s + 1 < meta.size(); ++s) seconds.push_back(meta[s + 1].timestamp - meta[s].timestamp);
+  for (std::size_t s = 0; s + 1 < meta.size(); ++s) seconds.push_back(StoredSeconds(meta, s));
   return seconds;
 }
 

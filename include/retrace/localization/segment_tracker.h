@@ -121,7 +121,7 @@ class SegmentTracker {
   SegmentTrackerOptions options_;
   SegmentLocalizer localizer_;
   SequentialLocalizer sequential_;
-  std::vector<double> segment_seconds_;  // empty: no teach clock
+  std::vector<double> moves_per_second_;  // 1 / taught duration, NaN where unusable; empty: no teach clock
   std::vector<double> expected_moves_;   // this frame's, per segment
   int backtrack_votes_ = 0;
 };
