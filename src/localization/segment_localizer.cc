@@ -5,6 +5,8 @@
 #include <cmath>
 #include <string>
 
+#include "retrace/core/parallel_for.h"
+
 namespace retrace {
 namespace {
 
@@ -24,6 +26,9 @@ Status LocalizerOptions::Check() const {
   if (global_candidates < 1) {
     return Status::InvalidArgument("localizer: global_candidates must be >= 1, got " +
                                    std::to_string(global_candidates));
+  }
+  if (threads < 1 || threads > 64) {
+    return Status::InvalidArgument("localizer: threads must be 1-64, got " + std::to_string(threads));
   }
   return filter.Check().WithContext("match filter");
 }
@@ -69,11 +74,21 @@ double ScoreEntropy(std::span<const double> scores) {
 }
 
 // Per keyframe and per call: its nearest-neighbour matches, the distance
-// stage (shared by every role) and the three role-specific chains.
+// stage (shared by every role) and the role-specific chains. A keyframe is
+// the start of one segment and the end of the one before; each role is
+// filtered only where a candidate segment needs it.
 struct KeyframeWork {
   int keyframe = -1;
+  // Taken before the work is shared out: KeyframeSet's accessors keep its
+  // eviction order, which is not for two threads to touch.
+  const FeatureSet* reference = nullptr;
+  const HammingMatcher* matcher = nullptr;
+  bool start_needed = false;  // a candidate segment starts here
+  bool end_needed = false;    // ... or ends here
   bool plain_done = false;
-  bool sized_done = false;
+  bool start_done = false;
+  bool end_done = false;
+  double match_ms = 0, filter_ms = 0;
   std::vector<BestTwoMatch> nearest;
   std::vector<FilteredMatch> after_distance;
   MatchFilterStats base;  // candidates, after_distance, mean
@@ -92,16 +107,19 @@ struct SegmentLocalizer::Impl {
   double match_ms = 0;
   double filter_ms = 0;
 
-  Status Prepare(const FeatureSet& current, std::span<const int> requested);
+  // Matches and filters every keyframe the requested segments need:
+  // `plain` the role-free chain (Algorithm 1), `sized` the start and end
+  // roles (Algorithm 2).
+  Status Prepare(const FeatureSet& current, std::span<const int> requested, bool plain, bool sized);
   KeyframeWork& Work(int keyframe) { return work[slot_of_keyframe[keyframe]]; }
-  void RunChain(const FeatureSet& current, KeyframeWork& w, SegmentEnd end,
-                MatchFilterStats* stats, std::vector<FilteredMatch>* matches);
-  void EnsureStages(const FeatureSet& current, KeyframeWork& w, bool plain, bool sized);
+  void MatchAndFilter(const FeatureSet& current, KeyframeWork& w, bool plain, bool sized) const;
+  void RunChain(const FeatureSet& current, const KeyframeWork& w, SegmentEnd end, MatchFilterStats* stats,
+                std::vector<FilteredMatch>* matches) const;
   SegmentEvidence Evidence(int segment);
 };
 
-Status SegmentLocalizer::Impl::Prepare(const FeatureSet& current,
-                                       std::span<const int> requested) {
+Status SegmentLocalizer::Impl::Prepare(const FeatureSet& current, std::span<const int> requested, bool plain,
+                                       bool sized) {
   match_ms = filter_ms = 0;
   Status status = options.Check();
   if (!status.ok()) return status;
@@ -131,48 +149,67 @@ Status SegmentLocalizer::Impl::Prepare(const FeatureSet& current,
     }
   }
   slot_of_keyframe.assign(keyframes->size(), -1);
-  int slots = 0;
+  needed.clear();
   for (int s : segments) {
     for (int k : {s, s + 1}) {
-      if (slot_of_keyframe[k] < 0) slot_of_keyframe[k] = slots++;
+      if (slot_of_keyframe[k] < 0) {
+        slot_of_keyframe[k] = static_cast<int>(needed.size());
+        needed.push_back(k);
+      }
     }
   }
-  if (static_cast<int>(work.size()) < slots) work.resize(slots);
-  // A route read on demand brings the keyframes in before matching, so that
-  // one that cannot be read fails the call instead of scoring zero.
-  needed.clear();
-  for (int k = 0; k < keyframes->size(); ++k) {
-    if (slot_of_keyframe[k] >= 0) needed.push_back(k);
+  if (work.size() < needed.size()) work.resize(needed.size());
+  for (std::size_t slot = 0; slot < needed.size(); ++slot) {
+    KeyframeWork& w = work[slot];
+    w.keyframe = needed[slot];
+    w.start_needed = w.end_needed = false;
   }
+  for (int s : segments) {
+    Work(s).start_needed = true;
+    Work(s + 1).end_needed = true;
+  }
+  // A route read on demand brings the keyframes in before matching, so that
+  // one that cannot be read fails the call instead of scoring zero
+  // (`needed` is ascending, as the segments are).
   status = keyframes->Fetch(needed);
   if (!status.ok()) return status.WithContext("localization");
-  const auto start = Clock::now();
-  for (int k = 0; k < keyframes->size(); ++k) {
-    if (slot_of_keyframe[k] < 0) continue;
-    KeyframeWork& w = Work(k);
-    w.keyframe = k;
-    w.plain_done = w.sized_done = false;
-    keyframes->matcher(k).MatchBestTwo(current.descriptors, &w.nearest);
+  for (std::size_t slot = 0; slot < needed.size(); ++slot) {
+    work[slot].reference = &keyframes->features(needed[slot]);
+    work[slot].matcher = &keyframes->matcher(needed[slot]);
   }
-  match_ms = MillisecondsSince(start);
-  const auto filter_start = Clock::now();
-  for (int k = 0; k < keyframes->size(); ++k) {
-    if (slot_of_keyframe[k] < 0) continue;
-    KeyframeWork& w = Work(k);
-    w.base = MatchFilterStats{};
-    for (const BestTwoMatch& m : w.nearest) w.base.candidates += m.best_train >= 0 ? 1 : 0;
-    w.base.mean_distance = FilterByDistance(w.nearest, options.filter.distance_factor,
-                                            &w.after_distance);
-    w.base.after_distance = static_cast<int>(w.after_distance.size());
+  // Each keyframe's work is independent of the others' (the matchers and
+  // features are only read), so they are shared out over the threads.
+  ParallelFor(static_cast<int>(needed.size()), options.threads,
+              [&](int slot) { MatchAndFilter(current, work[static_cast<std::size_t>(slot)], plain, sized); });
+  for (std::size_t slot = 0; slot < needed.size(); ++slot) {
+    match_ms += work[slot].match_ms;
+    filter_ms += work[slot].filter_ms;
   }
-  filter_ms = MillisecondsSince(filter_start);
   return Status::Ok();
 }
 
-void SegmentLocalizer::Impl::RunChain(const FeatureSet& current, KeyframeWork& w,
-                                      SegmentEnd end, MatchFilterStats* stats,
-                                      std::vector<FilteredMatch>* matches) {
-  const FeatureSet& reference = keyframes->features(w.keyframe);
+void SegmentLocalizer::Impl::MatchAndFilter(const FeatureSet& current, KeyframeWork& w, bool plain,
+                                            bool sized) const {
+  const auto start = Clock::now();
+  w.matcher->MatchBestTwo(current.descriptors, &w.nearest);
+  const auto filter_start = Clock::now();
+  w.match_ms = std::chrono::duration<double, std::milli>(filter_start - start).count();
+  w.base = MatchFilterStats{};
+  for (const BestTwoMatch& m : w.nearest) w.base.candidates += m.best_train >= 0 ? 1 : 0;
+  w.base.mean_distance = FilterByDistance(w.nearest, options.filter.distance_factor, &w.after_distance);
+  w.base.after_distance = static_cast<int>(w.after_distance.size());
+  w.plain_done = plain;
+  if (plain) RunChain(current, w, SegmentEnd::kAny, &w.plain, &w.plain_matches);
+  w.start_done = sized && w.start_needed;
+  if (w.start_done) RunChain(current, w, SegmentEnd::kStart, &w.as_start, &w.start_matches);
+  w.end_done = sized && w.end_needed;
+  if (w.end_done) RunChain(current, w, SegmentEnd::kEnd, &w.as_end, &w.end_matches);
+  w.filter_ms = MillisecondsSince(filter_start);
+}
+
+void SegmentLocalizer::Impl::RunChain(const FeatureSet& current, const KeyframeWork& w, SegmentEnd end,
+                                      MatchFilterStats* stats, std::vector<FilteredMatch>* matches) const {
+  const FeatureSet& reference = *w.reference;
   *stats = w.base;
   matches->assign(w.after_distance.begin(), w.after_distance.end());
   FilterBySize(current, reference, end, options.filter.size_tolerance, matches);
@@ -181,24 +218,6 @@ void SegmentLocalizer::Impl::RunChain(const FeatureSet& current, KeyframeWork& w
     stats->homography_found = FilterByHomography(current, reference, options.filter, matches);
   }
   stats->after_ransac = static_cast<int>(matches->size());
-}
-
-void SegmentLocalizer::Impl::EnsureStages(const FeatureSet& current, KeyframeWork& w, bool plain,
-                                          bool sized) {
-  const auto start = Clock::now();
-  if (plain && !w.plain_done) {
-    RunChain(current, w, SegmentEnd::kAny, &w.plain, &w.plain_matches);
-    w.plain_done = true;
-  }
-  if (sized && !w.sized_done) {
-    // A keyframe is the start of one segment and the end of the one before;
-    // both roles are computed only where a candidate needs them, but the
-    // cost is small next to matching, so both are done together.
-    RunChain(current, w, SegmentEnd::kStart, &w.as_start, &w.start_matches);
-    RunChain(current, w, SegmentEnd::kEnd, &w.as_end, &w.end_matches);
-    w.sized_done = true;
-  }
-  filter_ms += MillisecondsSince(start);
 }
 
 SegmentEvidence SegmentLocalizer::Impl::Evidence(int segment) {
@@ -210,8 +229,8 @@ SegmentEvidence SegmentLocalizer::Impl::Evidence(int segment) {
   e.end_reference_features = static_cast<int>(keyframes->features(segment + 1).size());
   if (start.plain_done) e.start_plain = start.plain;
   if (end.plain_done) e.end_plain = end.plain;
-  if (start.sized_done) e.start_sized = start.as_start;
-  if (end.sized_done) e.end_sized = end.as_end;
+  if (start.start_done) e.start_sized = start.as_start;
+  if (end.end_done) e.end_sized = end.as_end;
   return e;
 }
 
@@ -231,13 +250,9 @@ LocalizationResult SegmentLocalizer::Localize(const FeatureSet& current,
   const auto start = Clock::now();
   LocalizationResult result;
   result.method = impl_->options.method;
-  result.status = impl_->Prepare(current, segments);
-  if (!result.status.ok()) return result;
   const bool plain = result.method == LocalizationMethod::kMethodI;
-  for (int s : impl_->segments) {
-    impl_->EnsureStages(current, impl_->Work(s), plain, !plain);
-    impl_->EnsureStages(current, impl_->Work(s + 1), plain, !plain);
-  }
+  result.status = impl_->Prepare(current, segments, plain, !plain);
+  if (!result.status.ok()) return result;
   result.candidates = impl_->segments;
   result.scores.reserve(result.candidates.size());
   result.evidence.reserve(result.candidates.size());
@@ -329,12 +344,8 @@ LocalizationResult SegmentLocalizer::LocalizeWindow(const FeatureSet& current, i
 Status SegmentLocalizer::ComputeEvidence(const FeatureSet& current, std::span<const int> segments,
                                          std::vector<SegmentEvidence>* evidence) {
   evidence->clear();
-  Status status = impl_->Prepare(current, segments);
+  Status status = impl_->Prepare(current, segments, true, true);
   if (!status.ok()) return status;
-  for (int s : impl_->segments) {
-    impl_->EnsureStages(current, impl_->Work(s), true, true);
-    impl_->EnsureStages(current, impl_->Work(s + 1), true, true);
-  }
   for (int s : impl_->segments) evidence->push_back(impl_->Evidence(s));
   return Status::Ok();
 }

@@ -124,6 +124,36 @@ TEST_F(StraightRoute, IndexedGlobalLocalizationAgreesWithExhaustive) {
   }
 }
 
+// Sharing the keyframes over threads changes when the work is done, never
+// what it finds: every score and every surviving match is the same.
+TEST_F(StraightRoute, ThreadsDoNotChangeTheResult) {
+  for (LocalizationMethod method : {LocalizationMethod::kMethodI, LocalizationMethod::kMethodIII}) {
+    LocalizerOptions one_thread;
+    one_thread.method = method;
+    one_thread.threads = 1;
+    LocalizerOptions three_threads = one_thread;
+    three_threads.threads = 3;
+    SegmentLocalizer serial(&keyframes_, one_thread);
+    SegmentLocalizer parallel(&keyframes_, three_threads);
+    for (double z : {1.0, 7.5, 16.2}) {
+      const FeatureSet current = Current(z).features;
+      const LocalizationResult a = serial.LocalizeGlobal(current);
+      const LocalizationResult b = parallel.LocalizeGlobal(current);
+      ASSERT_TRUE(a.status.ok() && b.status.ok());
+      EXPECT_EQ(a.best_segment, b.best_segment);
+      EXPECT_EQ(a.scores, b.scores) << LocalizationMethodName(method) << " at z = " << z;
+      ASSERT_EQ(a.end_matches.size(), b.end_matches.size());
+      for (std::size_t i = 0; i < a.end_matches.size(); ++i) {
+        EXPECT_EQ(a.end_matches[i].current, b.end_matches[i].current);
+        EXPECT_EQ(a.end_matches[i].reference, b.end_matches[i].reference);
+      }
+    }
+  }
+  LocalizerOptions none;
+  none.threads = 0;
+  EXPECT_NE(none.Check().message().find("threads must be 1-64"), std::string::npos);
+}
+
 TEST_F(StraightRoute, BadInputIsReportedNotCrashed) {
   SegmentLocalizer localizer(&keyframes_, {});
   SyntheticView current = Current(3.0);

@@ -42,6 +42,10 @@ struct LocalizerOptions {
   // best `global_candidates` segments and their neighbours (which share a
   // keyframe, so cost little more) instead of every segment.
   int global_candidates = 3;
+  // Threads the keyframes are matched and filtered on, the caller's
+  // included. The results do not depend on it. 1 for a single-core
+  // computer, where a second thread would only compete.
+  int threads = 2;
   Status Check() const;
 };
 
@@ -80,6 +84,8 @@ struct LocalizationResult {
   // winning segment's end keyframe (s + 1): what the funnel-lane controller
   // steers by (Algorithm 3, line 12).
   std::vector<FilteredMatch> end_matches;
+  // Summed over the keyframes (processor time, so with several threads
+  // more than the call's wall time).
   double match_milliseconds = 0;   // Hamming matching
   double filter_milliseconds = 0;  // distance, size and RANSAC stages
   double total_milliseconds = 0;
