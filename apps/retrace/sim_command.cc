@@ -45,6 +45,7 @@ struct SimArgs {
   bool heading_cue = true;
   bool lateral = false;
   bool sensor_bias = false;
+  bool height_evidence = false;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   int camera_width = sim::CameraOptions{}.width;
   int camera_height = sim::CameraOptions{}.height;
@@ -70,6 +71,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
   if (args.demo_route) out.push_back("--demo-route");
   if (args.lateral) out.push_back("--lateral");
   if (args.sensor_bias) out.push_back("--sensor-bias");
+  if (args.height_evidence) out.push_back("--height-evidence");
   return out;
 }
 
@@ -88,6 +90,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.heading.check_below_matches = args.cue_check_below_matches;
   options->navigator.repeat.lateral.enabled = args.lateral;
   options->navigator.repeat.sensor_bias.enabled = args.sensor_bias;
+  if (args.height_evidence) options->navigator.repeat.tracking.height_sigma_m = SegmentTrackerOptions::kTriedHeightSigmaM;
   options->camera.width = args.camera_width;
   options->camera.height = args.camera_height;
   options->camera.diagonal_fov_deg = args.diagonal_fov_deg;
@@ -347,6 +350,9 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_flag("--lateral", args->lateral,
                 "Repeat: strafe back to the taught path where the end keyframe's ground matches show an offset "
                 "(off by default: docs/simulator.md)");
+  cmd->add_flag("--height-evidence", args->height_evidence,
+                "Repeat: weigh the altimeter against the window's taught heights where they differ (sigma 0.5 m; "
+                "off by default: docs/simulator.md)");
   cmd->add_flag("--sensor-bias", args->sensor_bias,
                 "Repeat: learn the compass's offset from the funnel lane and read psi_0 on it (off by default: "
                 "docs/simulator.md)");

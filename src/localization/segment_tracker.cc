@@ -6,6 +6,23 @@
 #include <string>
 
 namespace retrace {
+namespace {
+
+// The first of the highest scores (ties go to the earlier segment, as the
+// localizer's own choice does).
+int BestScored(const std::vector<int>& candidates, const std::vector<double>& scores) {
+  int best = -1;
+  double best_score = 0;
+  for (std::size_t i = 0; i < scores.size(); ++i) {
+    if (scores[i] > best_score) {
+      best_score = scores[i];
+      best = candidates[i];
+    }
+  }
+  return best;
+}
+
+}  // namespace
 
 Status SegmentTrackerOptions::Check() const {
   Status status = localizer.Check();
@@ -13,6 +30,15 @@ Status SegmentTrackerOptions::Check() const {
   if (!status.ok()) return status.WithContext("segment tracking");
   if (window_radius < 1) return Status::InvalidArgument("segment tracking: window_radius must be >= 1");
   if (backtrack_frames < 1) return Status::InvalidArgument("segment tracking: backtrack_frames must be >= 1");
+  if (!(height_sigma_m >= 0) || !std::isfinite(height_sigma_m)) {
+    return Status::InvalidArgument("segment tracking: height_sigma_m must be a finite number >= 0 (0 = off)");
+  }
+  if (!(height_tolerance_m >= 0) || !std::isfinite(height_tolerance_m)) {
+    return Status::InvalidArgument("segment tracking: height_tolerance_m must be a finite number >= 0");
+  }
+  if (!(height_floor > 0 && height_floor <= 1)) {
+    return Status::InvalidArgument("segment tracking: height_floor must be in (0, 1]");
+  }
   return Status::Ok();
 }
 
@@ -56,6 +82,32 @@ Status SegmentTracker::SetSegmentDurations(std::vector<double> seconds) {
   return Status::Ok();
 }
 
+Status SegmentTracker::SetKeyframeHeights(std::vector<double> heights_m) {
+  if (heights_m.size() != static_cast<std::size_t>(keyframes_->size())) {
+    return Status::InvalidArgument("segment tracking: " + std::to_string(heights_m.size()) + " heights for " +
+                                   std::to_string(keyframes_->size()) + " keyframes");
+  }
+  keyframe_heights_ = std::move(heights_m);
+  return Status::Ok();
+}
+
+// The localizer's scores, each weighed by how well its segment's taught
+// heights fit the vehicle's altitude (SegmentTrackerOptions::height_sigma_m).
+const std::vector<double>& SegmentTracker::WeighByHeight(const LocalizationResult& result, double height_m) {
+  weighed_scores_.assign(result.scores.begin(), result.scores.end());
+  const double sigma = options_.height_sigma_m;
+  if (!(sigma > 0) || !std::isfinite(height_m) || keyframe_heights_.empty()) return weighed_scores_;
+  for (std::size_t i = 0; i < weighed_scores_.size(); ++i) {
+    const auto s = static_cast<std::size_t>(result.candidates[i]);
+    const double low = std::min(keyframe_heights_[s], keyframe_heights_[s + 1]) - options_.height_tolerance_m;
+    const double high = std::max(keyframe_heights_[s], keyframe_heights_[s + 1]) + options_.height_tolerance_m;
+    if (!std::isfinite(low) || !std::isfinite(high)) continue;
+    const double d = height_m < low ? low - height_m : height_m > high ? height_m - high : 0.0;
+    weighed_scores_[i] *= std::max(options_.height_floor, std::exp(-0.5 * (d / sigma) * (d / sigma)));
+  }
+  return weighed_scores_;
+}
+
 // The window follows the filter's belief: while the vehicle is lost the
 // caller keeps its last segment, but the belief moves on at the teach
 // pace, and the segment the vehicle has flown into must be in the window
@@ -91,7 +143,8 @@ std::span<const double> SegmentTracker::ExpectedMoves(double taught_seconds) {
   return expected_moves_;
 }
 
-TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, bool global, double taught_seconds) {
+TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, bool global, double taught_seconds,
+                                     double height_m) {
   TrackedSegment tracked;
   tracked.global = global || segment < 0;
   LocalizationResult& result = tracked.localization;
@@ -105,10 +158,11 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
     tracked.status = result.status;
     return tracked;
   }
-  int chosen = result.best_segment;
+  const std::vector<double>& scores = WeighByHeight(result, height_m);
+  int chosen = result.best_segment < 0 ? -1 : BestScored(result.candidates, scores);
   if (options_.sequential) {
     const SequentialUpdate update =
-        sequential_.Update(result.candidates, result.scores, ExpectedMoves(taught_seconds),
+        sequential_.Update(result.candidates, scores, ExpectedMoves(taught_seconds),
                            tracked.global ? UnscoredSegments::kUnlikely : UnscoredSegments::kLikeTheScored);
     if (!update.status.ok()) {
       tracked.status = update.status;

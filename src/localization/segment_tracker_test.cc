@@ -125,6 +125,43 @@ TEST_F(TrackedRoute, ALostStretchIsFlownOnTheTeachClock) {
   EXPECT_LT(fixed.segment, 4) << "the fixed split, tuned for 20 Hz, falls behind a segment per frame";
 }
 
+// A descent taught on the spot: keyframes 2, 3 and 4 show the same view
+// (z = 4) from 3, 2.25 and 1.5 m. Segments 2 and 3 look alike; only the
+// altimeter tells them apart.
+TEST_F(TrackedRoute, TheAltimeterTellsApartSegmentsThatDifferInHeightOnly) {
+  KeyframeSet descent;
+  for (double z : {0.0, 2.0, 4.0, 4.0, 4.0, 6.0, 8.0}) ASSERT_TRUE(descent.Add(View(z)).ok());
+  const std::vector<double> heights = {3.0, 3.0, 3.0, 2.25, 1.5, 1.5, 1.5};
+  const FeatureSet query = View(4.0);
+  const auto global_at = [&](double height_m, double sigma_m) {
+    SegmentTrackerOptions options;
+    options.height_sigma_m = sigma_m;
+    SegmentTracker tracker(&descent, nullptr, options);
+    EXPECT_TRUE(tracker.SetKeyframeHeights(heights).ok());
+    EXPECT_TRUE(tracker.Start(std::nullopt).ok());
+    const TrackedSegment t = tracker.Track(query, -1, true, -1, height_m);
+    EXPECT_TRUE(t.status.ok()) << t.status.ToString();
+    return t;
+  };
+  const TrackedSegment above = global_at(3.0, 0.5);
+  const TrackedSegment below = global_at(1.5, 0.5);
+  EXPECT_TRUE(above.segment == 1 || above.segment == 2) << "before the descent, got " << above.segment;
+  EXPECT_TRUE(below.segment == 3 || below.segment == 4) << "after the descent, got " << below.segment;
+  EXPECT_EQ(above.localization.scores, below.localization.scores) << "the reported scores stay appearance alone";
+  // Off, or with no altitude, the two are one answer.
+  EXPECT_EQ(global_at(3.0, 0).segment, global_at(1.5, 0).segment);
+  EXPECT_EQ(global_at(std::nan(""), 0.5).segment, global_at(1.5, 0).segment);
+
+  SegmentTracker tracker(&descent, nullptr);
+  EXPECT_NE(tracker.SetKeyframeHeights({1, 2}).message().find("2 heights for 7 keyframes"), std::string::npos);
+  SegmentTrackerOptions bad;
+  bad.height_floor = 0;
+  EXPECT_NE(bad.Check().message().find("height_floor"), std::string::npos);
+  bad = {};
+  bad.height_sigma_m = std::nan("");
+  EXPECT_NE(bad.Check().message().find("height_sigma_m"), std::string::npos);
+}
+
 TEST_F(TrackedRoute, SegmentDurationsMustMatchTheRoute) {
   SegmentTracker tracker(&keyframes_, nullptr);
   EXPECT_NE(tracker.SetSegmentDurations({1, 2}).message().find("2 durations for 10 segments"), std::string::npos);

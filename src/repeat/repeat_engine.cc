@@ -156,6 +156,7 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
   }
   impl.tracker = std::make_unique<SegmentTracker>(&impl.route.keyframes, &impl.index, options.tracking);
   status = impl.tracker->SetSegmentDurations(TaughtSegmentSeconds(impl.route.meta));
+  if (status.ok()) status = impl.tracker->SetKeyframeHeights(TaughtHeights(impl.route.meta));
   if (!status.ok()) return status.WithContext("repeat");
   impl.controller = FunnelLaneController(options.control);
   impl.preparer = impl.MakeFramePreparer();
@@ -287,8 +288,10 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   const FeatureSet& features = frame.features;
 
   const auto localize_start = Clock::now();
+  // The altimeter in the teach's terms: less the offset learnt so far.
+  const double taught_frame_height = telemetry.altitude_m - impl.sensor_bias.height_offset_m();
   TrackedSegment tracked = impl.tracker->Track(features, impl.segment, impl.state == RepeatState::kRelocalizing,
-                                               impl.TaughtSecondsSince(telemetry.timestamp));
+                                               impl.TaughtSecondsSince(telemetry.timestamp), taught_frame_height);
   if (!tracked.status.ok()) return hold(tracked.status);
   step.localize_milliseconds = Ms(localize_start);
   step.relocalized = tracked.global;

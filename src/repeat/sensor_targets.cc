@@ -40,6 +40,13 @@ std::vector<double> TaughtSegmentSeconds(const std::vector<KeyframeMeta>& meta) 
   return seconds;
 }
 
+std::vector<double> TaughtHeights(const std::vector<KeyframeMeta>& meta) {
+  std::vector<double> heights;
+  heights.reserve(meta.size());
+  for (const KeyframeMeta& m : meta) heights.push_back(m.altitude_m);
+  return heights;
+}
+
 SensorTargets SegmentSensorTargets(const std::vector<KeyframeMeta>& meta, int s, const SensorTargetOptions& options) {
   bool end_keyframe = false;
   switch (options.target) {

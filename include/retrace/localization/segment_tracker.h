@@ -1,5 +1,6 @@
 #pragma once
 
+#include <limits>
 #include <optional>
 #include <span>
 #include <vector>
@@ -62,6 +63,26 @@ struct SegmentTrackerOptions {
   // setback, such as the paper's collision, persists; boundary noise does
   // not).
   int backtrack_frames = 3;
+  // Height as evidence. Where a climb or descent was taught on the spot,
+  // the views before and after it differ in height only, and appearance
+  // cannot tell the segments apart; the altimeter can. Each candidate's
+  // score is weighed by exp(-d^2 / 2 sigma^2), d the distance from the
+  // vehicle's altitude (in the teach's terms) to the range of its two
+  // keyframes' taught heights widened by `height_tolerance_m`, but by no
+  // less than `height_floor`, so that clear appearance still overrules an
+  // altimeter that is off. The tolerance keeps out the altitude loop's own
+  // lag on a climb along a leg: its error lasts many frames, and the filter
+  // would count it again every frame. Where the window's taught heights
+  // are level every candidate is weighed alike and nothing changes.
+  // height_sigma_m = 0: off, the default, as the paper (appearance alone).
+  // 0.5 m took world seed 1 over its descent on the spot but turned the
+  // demo's start-offset flight into a false finish: an altitude error that
+  // lasts (a start 0.5 m high) is counted again every frame and walks the
+  // belief to where the route is at that height (docs/simulator.md).
+  double height_sigma_m = 0;
+  static constexpr double kTriedHeightSigmaM = 0.5;  // what the measurements above used
+  double height_tolerance_m = 0.3;
+  double height_floor = 0.1;
   Status Check() const;
 };
 
@@ -92,6 +113,10 @@ class SegmentTracker {
   // and > 0 (a crafted or clockless route) make that segment use the fixed
   // split.
   Status SetSegmentDurations(std::vector<double> seconds);
+  // The taught altitude of each keyframe (metres, one per keyframe), for
+  // height as evidence; a segment with an entry that is not finite is not
+  // weighed.
+  Status SetKeyframeHeights(std::vector<double> heights_m);
   // One frame's features. `segment` is where the caller last placed the
   // vehicle (-1: unknown); `global` asks for the whole route regardless.
   // With the sequential filter the window is centred on the filter's
@@ -100,8 +125,12 @@ class SegmentTracker {
   // believed to have covered since the last frame (the elapsed time at the
   // teach pace; < 0 or not finite: unknown). One localization per frame,
   // except where the filter prefers a segment the global search did not
-  // score: that one is scored on its own.
-  TrackedSegment Track(const FeatureSet& current, int segment, bool global, double taught_seconds = -1);
+  // score: that one is scored on its own. `height_m` is the vehicle's
+  // altitude in the teach's terms (the altimeter less its learnt offset;
+  // not finite: unknown). The result's scores stay the localizer's; the
+  // height weighs only what the filter and the choice see.
+  TrackedSegment Track(const FeatureSet& current, int segment, bool global, double taught_seconds = -1,
+                       double height_m = std::numeric_limits<double>::quiet_NaN());
   // The sequential filter's most likely segment (-1 without the filter or
   // before Start): where the window is centred, which may differ from the
   // estimate while a step back waits for its frames.
@@ -112,6 +141,7 @@ class SegmentTracker {
 
  private:
   std::span<const double> ExpectedMoves(double taught_seconds);
+  const std::vector<double>& WeighByHeight(const LocalizationResult& result, double height_m);
   int WindowCentre(int segment) const;
   // The scored segment the belief puts highest (the belief itself may
   // prefer one beyond the window, where it is not trusted).
@@ -123,6 +153,8 @@ class SegmentTracker {
   SequentialLocalizer sequential_;
   std::vector<double> moves_per_second_;  // 1 / taught duration, NaN where unusable; empty: no teach clock
   std::vector<double> expected_moves_;   // this frame's, per segment
+  std::vector<double> keyframe_heights_;  // empty: no height evidence
+  std::vector<double> weighed_scores_;    // this frame's, per candidate
   int backtrack_votes_ = 0;
 };
 

@@ -36,6 +36,9 @@ double TaughtClimbRate(const std::vector<KeyframeMeta>& meta, int s);
 // stamps); as stored, so a clockless or crafted route's entries may be 0,
 // negative or not finite (SegmentTracker then uses its fixed split there).
 std::vector<double> TaughtSegmentSeconds(const std::vector<KeyframeMeta>& meta);
+// Each keyframe's taught altitude, as stored (SegmentTracker skips a
+// segment with one that is not finite).
+std::vector<double> TaughtHeights(const std::vector<KeyframeMeta>& meta);
 
 struct SensorTargets {
   double heading_deg = 0;  // psi_0
