@@ -73,6 +73,11 @@ struct RepeatEngine::Impl {
   RepeatState state = RepeatState::kRelocalizing;
   int segment = -1;
   int lost_frames = 0;
+  std::vector<double> segment_seconds;  // taught, per segment (TaughtSegmentSeconds)
+  // Teach-clock seconds spent tracking in `segment` since it was entered
+  // (SpeedPolicy::TurnBudget), and this step's share.
+  double seconds_in_segment = 0;
+  double step_taught_seconds = 0;
   double last_frame_stamp_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no frame tracked since Start
   bool cue_read_last_step = false;
   double route_mean_intensity = 0;  // over the keyframes whose brightness is known
@@ -155,7 +160,8 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
     if (!status.ok()) return status.WithContext("repeat");
   }
   impl.tracker = std::make_unique<SegmentTracker>(&impl.route.keyframes, &impl.index, options.tracking);
-  status = impl.tracker->SetSegmentDurations(TaughtSegmentSeconds(impl.route.meta));
+  impl.segment_seconds = TaughtSegmentSeconds(impl.route.meta);
+  status = impl.tracker->SetSegmentDurations(impl.segment_seconds);
   if (status.ok()) status = impl.tracker->SetKeyframeHeights(TaughtHeights(impl.route.meta));
   if (!status.ok()) return status.WithContext("repeat");
   impl.controller = FunnelLaneController(options.control);
@@ -172,6 +178,7 @@ Status RepeatEngine::Start(std::optional<int> start_segment) {
   Impl& impl = *impl_;
   if (!impl.loaded) return Status::FailedPrecondition("repeat: Load() a route first");
   impl.lost_frames = 0;
+  impl.seconds_in_segment = 0;
   impl.last_frame_stamp_s = std::numeric_limits<double>::quiet_NaN();
   impl.reach.Reset();
   impl.sensor_bias.Reset();
@@ -290,8 +297,9 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   const auto localize_start = Clock::now();
   // The altimeter in the teach's terms: less the offset learnt so far.
   const double taught_frame_height = telemetry.altitude_m - impl.sensor_bias.height_offset_m();
+  impl.step_taught_seconds = impl.TaughtSecondsSince(telemetry.timestamp);
   TrackedSegment tracked = impl.tracker->Track(features, impl.segment, impl.state == RepeatState::kRelocalizing,
-                                               impl.TaughtSecondsSince(telemetry.timestamp), taught_frame_height);
+                                               impl.step_taught_seconds, taught_frame_height);
   if (!tracked.status.ok()) return hold(tracked.status);
   step.localize_milliseconds = Ms(localize_start);
   step.relocalized = tracked.global;
@@ -360,6 +368,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
                                   const std::vector<FilteredMatch>& end_matches, const Telemetry& telemetry,
                                   RepeatStep* step) {
   lost_frames = 0;
+  seconds_in_segment = chosen == segment ? seconds_in_segment + std::max(0.0, step_taught_seconds) : 0;
   segment = chosen;
   state = RepeatState::kTracking;
   // Within the route the localizer moves the vehicle from segment to
@@ -385,6 +394,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
       // Past the end keyframe though the views do not say so yet (a turn
       // taught on the spot: the next keyframes look elsewhere): move on.
       ++segment;
+      seconds_in_segment = 0;
       tracker->MoveTo(segment);
     }
   }
@@ -416,7 +426,9 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
   step->forward_speed_mps =
       speed.ForwardSpeed(static_cast<int>(end_matches.size()), options.min_matches,
                          AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg),
-                         TaughtTurnRate(route.meta, chosen), TaughtClimbRate(route.meta, chosen));
+                         TaughtTurnRate(route.meta, chosen), TaughtClimbRate(route.meta, chosen)) *
+      speed.TurnBudget(TaughtTurnRate(route.meta, chosen), seconds_in_segment,
+                       segment_seconds[static_cast<std::size_t>(chosen)]);
 }
 
 // On few matches a handful of wrong ones can swing the funnel lane's mean

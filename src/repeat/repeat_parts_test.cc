@@ -90,6 +90,18 @@ TEST(SpeedPolicy, CruisesWhenConfidentAndSlowsForDoubtAndTurns) {
   EXPECT_NEAR(policy.ForwardSpeed(40, 6, 0, 0, 0.5), 0.6 * 0.2, 1e-12) << "a climb on the spot";
   EXPECT_NEAR(policy.ForwardSpeed(6, 6, 0, 0, 0.5), 0.1, 1e-12) << "never faster than the doubt allows";
   EXPECT_DOUBLE_EQ(policy.lost_speed(), 0.1);
+  EXPECT_DOUBLE_EQ(policy.TurnBudget(30, 1e9, 2), 1) << "no turn budget by default";
+  SpeedPolicyOptions budgeted;
+  budgeted.turn_overdue_after = 1.5;
+  const SpeedPolicy with_budget(budgeted);
+  // A turn taught on the spot over 2 s is flown forward for 3 s at most.
+  EXPECT_DOUBLE_EQ(with_budget.TurnBudget(30, 2.9, 2), 1);
+  EXPECT_DOUBLE_EQ(with_budget.TurnBudget(30, 3.1, 2), 0) << "then it turns on the spot";
+  EXPECT_DOUBLE_EQ(with_budget.TurnBudget(15, 30, 2), 1) << "a turn along a leg keeps its speed";
+  EXPECT_DOUBLE_EQ(with_budget.TurnBudget(30, 30, 0), 1) << "a segment with no clock has no budget";
+  EXPECT_DOUBLE_EQ(with_budget.TurnBudget(30, 30, std::nan("")), 1);
+  budgeted.turn_overdue_after = -1;
+  EXPECT_NE(budgeted.Check().message().find("turn_overdue_after"), std::string::npos);
   SpeedPolicyOptions bad;
   bad.min_speed_mps = 1;
   EXPECT_NE(bad.Check().message().find("cruise_speed_mps"), std::string::npos);

@@ -15,6 +15,9 @@ Status SpeedPolicyOptions::Check() const {
   if (!(turn_slowdown >= 0)) return Status::InvalidArgument("speed: turn_slowdown must be >= 0");
   if (!(climb_in_place_rate_mps >= 0)) return Status::InvalidArgument("speed: climb_in_place_rate_mps must be >= 0");
   if (!(full_turn_rate_dps >= 0)) return Status::InvalidArgument("speed: full_turn_rate_dps must be >= 0");
+  if (!(turn_overdue_after >= 0) || !std::isfinite(turn_overdue_after)) {
+    return Status::InvalidArgument("speed: turn_overdue_after must be a finite number >= 0 (0 = off)");
+  }
   if (!(min_turn_speed_factor > 0 && min_turn_speed_factor <= 1)) {
     return Status::InvalidArgument("speed: min_turn_speed_factor must be in (0, 1]");
   }
@@ -35,6 +38,16 @@ double SpeedPolicy::ForwardSpeed(int matches, int min_matches, double heading_co
     speed = std::min(speed, o.cruise_speed_mps * o.min_turn_speed_factor);
   }
   return speed;
+}
+
+double SpeedPolicy::TurnBudget(double taught_turn_rate_dps, double seconds_in_segment, double segment_seconds) const {
+  const SpeedPolicyOptions& o = options_;
+  if (!(o.turn_overdue_after > 0) || !(o.full_turn_rate_dps > 0) || !(segment_seconds > 0) ||
+      !std::isfinite(segment_seconds)) {
+    return 1;
+  }
+  const bool turn_in_place = 1 - taught_turn_rate_dps / o.full_turn_rate_dps <= o.min_turn_speed_factor;
+  return turn_in_place && seconds_in_segment > o.turn_overdue_after * segment_seconds ? 0 : 1;
 }
 
 }  // namespace retrace

@@ -39,6 +39,17 @@ struct SpeedPolicyOptions {
   // before a turn, overshot by 10 m). Climbs along a leg are slower than
   // this (the drawn routes': at most 4 m over a leg). 0 = off.
   double climb_in_place_rate_mps = 0.3;
+  // A turn taught on the spot (turning fast enough that the speed above is
+  // at min_turn_speed_factor) is flown forward for at most this many times
+  // the segment's taught duration (on the teach clock); then the vehicle
+  // turns on the spot until the tracker moves on. The repeat turns through
+  // such segments more slowly than the pilot did (the tracker needs a few
+  // frames for each), and every second it keeps the turn's creeping speed
+  // carries it further beside the path (a drawn route's 160-degree hairpin:
+  // 20 s at 0.2 m/s where the pilot took 6 s, 2 m off). 0 = off, the
+  // default: 1.5 halved that hairpin's offset but cost the demo flight
+  // 0.12 m of mean cross-track (docs/simulator.md), so it waits for a batch.
+  double turn_overdue_after = 0;
   Status Check() const;
 };
 
@@ -52,6 +63,10 @@ class SpeedPolicy {
   double ForwardSpeed(int matches, int min_matches, double heading_correction_deg, double taught_turn_rate_dps,
                       double taught_climb_rate_mps = 0) const;
   double lost_speed() const { return options_.min_speed_mps; }
+  // What is left of the forward speed (1 or 0) in a segment taught turning
+  // at `taught_turn_rate_dps` over `segment_seconds`, after the vehicle has
+  // spent `seconds_in_segment` of the teach clock in it.
+  double TurnBudget(double taught_turn_rate_dps, double seconds_in_segment, double segment_seconds) const;
   // Taught seconds per repeat second at cruise: how fast the teach clock
   // runs for the vehicle. Slowdowns for few matches or heading errors are
   // not counted: in a turn taught on the spot the vehicle stops to rotate
