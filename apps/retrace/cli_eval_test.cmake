@@ -29,6 +29,7 @@ expect_failure("pairs and folders" "drop --refs" eval heading --pairs ${WORK}/ba
 expect_failure("no pairs at all" "or --pairs FILE" eval heading --refs ${WORK})
 expect_failure("unknown matching" "--matching" eval heading --pairs ${WORK}/bad-pairs.txt --matching best)
 expect_failure("negative ratio" "ratio" eval heading --pairs ${WORK}/bad-pairs.txt --ratio -1)
+expect_failure("unknown vertical centre" "--vertical-centre" eval heading --pairs ${WORK}/bad-pairs.txt --vertical-centre middle)
 
 set(gardens ${DATA}/gardens-point)
 set(stromovka ${DATA}/stromovka-seasons)
@@ -79,10 +80,17 @@ string(JSON pairs GET "${heading}" pairs)
 if(NOT pairs EQUAL 6)
   message(FATAL_ERROR "eval heading --first 6 scored ${pairs} pairs")
 endif()
+# The feature-only default: an 8-pattern ensemble, the vertical limit
+# measured from the matches' densest vertical shift.
+string(JSON default_patterns GET "${heading}" patterns)
+string(JSON default_centre GET "${heading}" vertical_centre)
+if(NOT default_patterns EQUAL 8 OR NOT default_centre STREQUAL "densest")
+  message(FATAL_ERROR "eval heading defaults: ${default_patterns} patterns, vertical centre ${default_centre}")
+endif()
 
 # Random patterns drawn like the committed one, reported as a spread.
 run_json(draws eval heading --refs ${stromovka}/summer --queries ${stromovka}/winter
-  --truth ${stromovka}/winter-displacements.txt --first 4 --no-peers --json --pattern-draws 2)
+  --truth ${stromovka}/winter-displacements.txt --first 4 --no-peers --json --pattern-draws 2 --patterns 1)
 foreach(key mean min max)
   expect_rate("${draws}" pattern_draws ${key})
 endforeach()

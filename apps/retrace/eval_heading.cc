@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <numeric>
 #include <sstream>
@@ -55,7 +56,10 @@ struct HeadingArgs {
   int kernel = 9;
   // BRIEF patterns per image: the committed one plus patterns - 1 drawn
   // ones, each matched on its own, their votes pooled (EstimateShiftFromVotes).
-  int patterns = 1;
+  // 8, not the protocol's 1: one pattern's error rate on stromovka swings
+  // over 17-27 % from draw to draw, and an ensemble averages that luck out
+  // (docs/localization.md, "Pattern ensembles").
+  int patterns = 8;
   int grief_generations = 0;
   std::uint64_t grief_seed = GriefOptions{}.seed;
   int pattern_draws = 0;  // also score retrace with this many random BRIEF patterns
@@ -400,6 +404,8 @@ int RunHeading(HeadingArgs args) {
   out["matching"] = HeadingMatchingName(args.vote.matching);
   out["ratio"] = args.vote.ratio;
   out["window_px"] = args.vote.window;
+  out["vertical_limit_px"] = args.vote.vertical_limit;
+  out["vertical_centre"] = VerticalCentreName(args.vote.vertical_centre);
   out["refine_px"] = args.vote.refine;
   out["image_weight"] = args.vote.image_weight;
   out["sky_weight"] = args.image_shift.sky_weight;
@@ -501,6 +507,12 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
                   "Ignore matches whose vertical displacement reaches this many pixels")
       ->check(Positive())
       ->capture_default_str();
+  cmd->add_option("--vertical-centre", args->vote.vertical_centre,
+                  "Measure the vertical limit from level (0 px) or from the densest band of the matches' vertical shifts")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, VerticalCentre>{
+          {VerticalCentreName(VerticalCentre::kLevel), VerticalCentre::kLevel},
+          {VerticalCentreName(VerticalCentre::kDensest), VerticalCentre::kDensest}}))
+      ->default_str(VerticalCentreName(ShiftVoteOptions{}.vertical_centre));
   cmd->add_option("--image-weight", args->vote.image_weight,
                   "Fuse a whole-image cue (the query's centre correlated with the reference at each shift) "
                   "with the feature votes at this weight (0 = features only, the protocol; 6 was best on "
@@ -525,7 +537,7 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
                 "it for each keyframe) instead of from the reference image");
   cmd->add_option("--patterns", args->patterns,
                   "BRIEF patterns per image: the committed one and N - 1 random ones, each matched on its "
-                  "own, their votes pooled (1 = the protocol)")
+                  "own, their votes pooled (1 = the protocol as published)")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
   cmd->add_option("--kernel", args->kernel, "BRIEF smoothing box side of retrace's descriptor")

@@ -119,11 +119,12 @@ GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const Brie
       // the many wrong matches do not drown the few right ones.
       std::vector<bool> right(outcome.matches.size());
       int right_count = 0;
+      const double vertical_centre = VerticalShiftCentre(outcome.a, outcome.b, outcome.matches, options.vote);
       for (std::size_t m = 0; m < outcome.matches.size(); ++m) {
         const cv::Point2f d = outcome.b.points[outcome.matches[m].second] -
                               outcome.a.points[outcome.matches[m].first];
         right[m] = std::abs(d.x - pair.dx) <= options.tolerance &&
-                   std::abs(d.y) < options.vote.vertical_limit;
+                   std::abs(d.y - vertical_centre) < options.vote.vertical_limit;
         right_count += right[m] ? 1 : 0;
       }
       const int wrong_count = static_cast<int>(outcome.matches.size()) - right_count;

@@ -67,6 +67,22 @@ std::vector<BestTwoMatch> BestTwoSameSign(const Detected& a, const Detected& b) 
   return out;
 }
 
+// The mean of the values in the `window`-wide interval that holds the most
+// of them: a histogram bin free to slide. `sorted` is sorted, not empty.
+double DensestWindowMean(const std::vector<double>& sorted, double window) {
+  std::size_t best_count = 0, first = 0;
+  double window_sum = 0, best_sum = 0;
+  for (std::size_t last = 0; last < sorted.size(); ++last) {
+    window_sum += sorted[last];
+    while (sorted[last] - sorted[first] >= window) window_sum -= sorted[first++];
+    if (last - first + 1 > best_count) {
+      best_count = last - first + 1;
+      best_sum = window_sum;
+    }
+  }
+  return best_sum / static_cast<double>(best_count);
+}
+
 bool PassesRatio(const BestTwoMatch& m, double ratio) {
   if (m.best_train < 0) return false;
   if (m.second_train < 0) return true;
@@ -81,6 +97,14 @@ const char* HeadingMatchingName(HeadingMatching matching) {
     case HeadingMatching::kSymmetric: return "symmetric";
     case HeadingMatching::kMutual: return "mutual";
     case HeadingMatching::kMutualRatio: return "mutual-ratio";
+  }
+  return "unknown";
+}
+
+const char* VerticalCentreName(VerticalCentre centre) {
+  switch (centre) {
+    case VerticalCentre::kLevel: return "level";
+    case VerticalCentre::kDensest: return "densest";
   }
   return "unknown";
 }
@@ -187,11 +211,22 @@ double FusedShift(const std::vector<double>& sorted, const ShiftCurve& image, co
 
 }  // namespace
 
+double VerticalShiftCentre(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
+                      const ShiftVoteOptions& args) {
+  if (args.vertical_centre == VerticalCentre::kLevel || pairs.empty()) return 0;
+  std::vector<double> dy;
+  dy.reserve(pairs.size());
+  for (const auto& [i, j] : pairs) dy.push_back(b.points[j].y - a.points[i].y);
+  std::sort(dy.begin(), dy.end());
+  return DensestWindowMean(dy, args.window);
+}
+
 void AppendVotes(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
                  const ShiftVoteOptions& args, std::vector<double>* dx) {
+  const double centre = VerticalShiftCentre(a, b, pairs, args);
   for (const auto& [i, j] : pairs) {
     const cv::Point2f d = b.points[j] - a.points[i];
-    if (std::abs(d.y) < args.vertical_limit) dx->push_back(d.x);
+    if (std::abs(d.y - centre) < args.vertical_limit) dx->push_back(d.x);
   }
 }
 
@@ -207,17 +242,7 @@ double EstimateShiftFromVotes(std::vector<double> dx, const ShiftVoteOptions& ar
   std::sort(dx.begin(), dx.end());
   if (args.image_weight > 0 && image != nullptr && !image->empty()) return FusedShift(dx, *image, args);
   if (dx.empty()) return std::nan("");
-  std::size_t best_count = 0, first = 0;
-  double window_sum = 0, best_sum = 0;
-  for (std::size_t last = 0; last < dx.size(); ++last) {
-    window_sum += dx[last];
-    while (dx[last] - dx[first] >= args.window) window_sum -= dx[first++];
-    if (last - first + 1 > best_count) {
-      best_count = last - first + 1;
-      best_sum = window_sum;
-    }
-  }
-  const double mode = best_sum / static_cast<double>(best_count);
+  const double mode = DensestWindowMean(dx, args.window);
   if (!(args.refine > 0)) return mode;
   return MedianNear(dx, mode, args.refine);
 }

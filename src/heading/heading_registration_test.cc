@@ -70,12 +70,37 @@ TEST(EstimateShiftFromVotes, PooledMatchingsOutvoteEachOnesOwnWrongCluster) {
 TEST(AppendVotes, AppendsTheHorizontalShiftsWithinTheVerticalLimit) {
   ShiftVoteOptions options;
   options.vertical_limit = 50;
+  options.vertical_centre = VerticalCentre::kLevel;
   Detected a, b;
   a.points = {{10, 10}, {10, 10}, {10, 10}};
   b.points = {{25, 59.9f}, {-5, 60}, {70, -30}};  // vertical 49.9, 50 (rejected), -40
   std::vector<double> votes = {7};
   AppendVotes(a, b, {{0, 0}, {1, 1}, {2, 2}}, options, &votes);
   EXPECT_EQ(votes, (std::vector<double>{7, 15, 60}));
+}
+
+TEST(AppendVotes, MeasuresTheVerticalLimitFromTheDensestBandOfVerticalShifts) {
+  // The second visit sees the scene 70 px lower (the camera pitched up):
+  // four matches agree on that, one stray match is level.
+  Detected a, b;
+  a.points = {{100, 100}, {200, 100}, {300, 100}, {400, 100}, {500, 100}};
+  b.points = {{130, 168}, {230, 170}, {330, 172}, {430, 170}, {510, 100}};
+  const std::vector<std::pair<int, int>> pairs = {{0, 0}, {1, 1}, {2, 2}, {3, 3}, {4, 4}};
+  ShiftVoteOptions options;
+  options.vertical_limit = 50;
+  ASSERT_EQ(options.vertical_centre, VerticalCentre::kDensest) << "the default";
+  EXPECT_NEAR(VerticalShiftCentre(a, b, pairs, options), 70, 1e-9);
+  std::vector<double> votes;
+  AppendVotes(a, b, pairs, options, &votes);
+  EXPECT_EQ(votes, (std::vector<double>{30, 30, 30, 30})) << "the stray level match is the one dropped";
+  EXPECT_NEAR(EstimateShift(a, b, pairs, options), 30, 1e-9);
+
+  options.vertical_centre = VerticalCentre::kLevel;
+  EXPECT_EQ(VerticalShiftCentre(a, b, pairs, options), 0);
+  votes.clear();
+  AppendVotes(a, b, pairs, options, &votes);
+  EXPECT_EQ(votes, (std::vector<double>{10})) << "level keeps only the stray match";
+  EXPECT_EQ(VerticalShiftCentre(a, b, {}, ShiftVoteOptions{}), 0) << "no pairs, no shift";
 }
 
 TEST(ShiftVoteOptions, NamesEveryMatchingSchemeAndRefusesWhatIsOutOfRange) {

@@ -39,6 +39,16 @@ const char* HeadingMatchingName(HeadingMatching matching);
 // False (and *matching untouched) for a name that is none of those.
 bool ParseHeadingMatching(std::string_view name, HeadingMatching* matching);
 
+// What a match's vertical displacement is measured from before the
+// vertical limit applies.
+enum class VerticalCentre {
+  kLevel,    // zero: the camera's height and pitch the same at both visits (the protocol)
+  kDensest,  // the mean of the densest `window`-px band of the matches' vertical shifts
+};
+
+// "level", "densest".
+const char* VerticalCentreName(VerticalCentre centre);
+
 struct ShiftVoteOptions {
   HeadingMatching matching = HeadingMatching::kRatio;
   double ratio = 0.95;  // nearest < ratio x second-nearest
@@ -50,6 +60,15 @@ struct ShiftVoteOptions {
   // it. This equals the protocol's 20-px histogram tried at every offset.
   double window = 20;
   double vertical_limit = 50;
+  // The scene's vertical shift between visits is not zero: stromovka's
+  // truth has |dy| up to 89 px (the robot's pitch on snow), so a limit
+  // around level drops every right match of those pairs. Centred on the
+  // densest band of dy, the feature votes keep them: on stromovka (where
+  // it was chosen) the mean over 20 pattern draws fell from 21.8 to 20.0 %,
+  // on planetarium-months (held out) from 4.7 to 3.5 % (docs/localization.md,
+  // "Feature-only heading against the reference"). Fused with the
+  // whole-image cue it lost a pair on stromovka; pass kLevel there.
+  VerticalCentre vertical_centre = VerticalCentre::kDensest;
   // Then the median of the votes within `refine` pixels of that window's
   // mean (0 = the window's mean, the protocol as published). The truth is
   // the scene's median shift, and parallax spreads a scene's shifts over
@@ -90,8 +109,14 @@ std::vector<std::pair<int, int>> MatchForHeading(const Detected& a, const Detect
 double EstimateShift(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
                      const ShiftVoteOptions& options, const ShiftCurve* image = nullptr);
 
+// Where the pairs' vertical displacements y_b - y_a are centred (0 for
+// VerticalCentre::kLevel).
+double VerticalShiftCentre(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
+                      const ShiftVoteOptions& options);
+
 // The horizontal displacements x_b - x_a of the pairs whose vertical one
-// stays below options.vertical_limit, appended to *dx: the votes.
+// stays within options.vertical_limit of VerticalShiftCentre, appended to *dx:
+// the votes.
 void AppendVotes(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
                  const ShiftVoteOptions& options, std::vector<double>* dx);
 
