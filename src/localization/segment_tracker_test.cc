@@ -1,6 +1,7 @@
 #include "retrace/localization/segment_tracker.h"
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -160,6 +161,11 @@ TEST_F(TrackedRoute, TheAltimeterTellsApartSegmentsThatDifferInHeightOnly) {
   bad = {};
   bad.height_sigma_m = std::nan("");
   EXPECT_NE(bad.Check().message().find("height_sigma_m"), std::string::npos);
+  bad = {};
+  bad.height_tolerance_m = -0.1;
+  EXPECT_NE(bad.Check().message().find("height_tolerance_m"), std::string::npos);
+  bad.height_tolerance_m = std::numeric_limits<double>::infinity();
+  EXPECT_NE(bad.Check().message().find("height_tolerance_m"), std::string::npos);
 }
 
 TEST_F(TrackedRoute, SegmentDurationsMustMatchTheRoute) {

@@ -401,6 +401,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
   step->state = state;
   step->segment = segment;
 
+  const double taught_turn_rate = TaughtTurnRate(route.meta, chosen);
   const SensorTargets taught = SegmentSensorTargets(route.meta, chosen, options.targets);
   const SensorTargets targets = sensor_bias.Correct(taught);
   step->control = controller.Compute(features, end_keyframe, end_matches, telemetry.heading_deg, telemetry.altitude_m,
@@ -408,7 +409,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
   if (!step->control.status.ok()) return;
   sensor_bias.Update(telemetry.heading_deg + step->control.visual_heading_correction_deg,
                      telemetry.altitude_m + step->control.visual_height_correction_m, taught, matches,
-                     TaughtTurnRate(route.meta, chosen));
+                     taught_turn_rate);
   step->heading_bias_deg = sensor_bias.heading_offset_deg();
   step->height_bias_m = sensor_bias.height_offset_m();
   step->heading_source = HeadingSource::kFunnelLane;
@@ -426,8 +427,8 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
   step->forward_speed_mps =
       speed.ForwardSpeed(static_cast<int>(end_matches.size()), options.min_matches,
                          AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg),
-                         TaughtTurnRate(route.meta, chosen), TaughtClimbRate(route.meta, chosen)) *
-      speed.TurnBudget(TaughtTurnRate(route.meta, chosen), seconds_in_segment,
+                         taught_turn_rate, TaughtClimbRate(route.meta, chosen)) *
+      speed.TurnBudget(taught_turn_rate, seconds_in_segment,
                        segment_seconds[static_cast<std::size_t>(chosen)]);
 }
 
