@@ -46,6 +46,7 @@ struct SimArgs {
   bool lateral = false;
   bool sensor_bias = false;
   bool height_evidence = false;
+  bool height_veto = false;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   int camera_width = sim::CameraOptions{}.width;
   int camera_height = sim::CameraOptions{}.height;
@@ -72,6 +73,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
   if (args.lateral) out.push_back("--lateral");
   if (args.sensor_bias) out.push_back("--sensor-bias");
   if (args.height_evidence) out.push_back("--height-evidence");
+  if (args.height_veto) out.push_back("--height-veto");
   return out;
 }
 
@@ -91,6 +93,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.lateral.enabled = args.lateral;
   options->navigator.repeat.sensor_bias.enabled = args.sensor_bias;
   if (args.height_evidence) options->navigator.repeat.tracking.height_sigma_m = SegmentTrackerOptions::kTriedHeightSigmaM;
+  options->navigator.repeat.tracking.height_vetoes_steps_back = args.height_veto;
   options->camera.width = args.camera_width;
   options->camera.height = args.camera_height;
   options->camera.diagonal_fov_deg = args.diagonal_fov_deg;
@@ -353,6 +356,9 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_flag("--height-evidence", args->height_evidence,
                 "Repeat: weigh the altimeter against the window's taught heights where they differ (sigma 0.5 m; "
                 "off by default: docs/simulator.md)");
+  cmd->add_flag("--height-veto", args->height_veto,
+                "Repeat: refuse a step back to an earlier segment while the altimeter fits the current segment's "
+                "taught heights and not the earlier one's (off by default: docs/simulator.md)");
   cmd->add_flag("--sensor-bias", args->sensor_bias,
                 "Repeat: learn the compass's offset from the funnel lane and read psi_0 on it (off by default: "
                 "docs/simulator.md)");

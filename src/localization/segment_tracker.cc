@@ -91,6 +91,20 @@ Status SegmentTracker::SetKeyframeHeights(std::vector<double> heights_m) {
   return Status::Ok();
 }
 
+namespace {
+
+// How far the altitude lies outside segment s's taught heights widened by
+// `tolerance`: 0 inside, NaN when a height is unknown.
+double HeightDistance(const std::vector<double>& keyframe_heights, int segment, double tolerance, double height_m) {
+  const auto s = static_cast<std::size_t>(segment);
+  const double low = std::min(keyframe_heights[s], keyframe_heights[s + 1]) - tolerance;
+  const double high = std::max(keyframe_heights[s], keyframe_heights[s + 1]) + tolerance;
+  if (!std::isfinite(low) || !std::isfinite(high) || !std::isfinite(height_m)) return std::nan("");
+  return height_m < low ? low - height_m : height_m > high ? height_m - high : 0.0;
+}
+
+}  // namespace
+
 // The localizer's scores, each weighed by how well its segment's taught
 // heights fit the vehicle's altitude (SegmentTrackerOptions::height_sigma_m).
 const std::vector<double>& SegmentTracker::WeighByHeight(const LocalizationResult& result, double height_m) {
@@ -98,14 +112,23 @@ const std::vector<double>& SegmentTracker::WeighByHeight(const LocalizationResul
   const double sigma = options_.height_sigma_m;
   if (!(sigma > 0) || !std::isfinite(height_m) || keyframe_heights_.empty()) return weighed_scores_;
   for (std::size_t i = 0; i < weighed_scores_.size(); ++i) {
-    const auto s = static_cast<std::size_t>(result.candidates[i]);
-    const double low = std::min(keyframe_heights_[s], keyframe_heights_[s + 1]) - options_.height_tolerance_m;
-    const double high = std::max(keyframe_heights_[s], keyframe_heights_[s + 1]) + options_.height_tolerance_m;
-    if (!std::isfinite(low) || !std::isfinite(high)) continue;
-    const double d = height_m < low ? low - height_m : height_m > high ? height_m - high : 0.0;
+    const double d = HeightDistance(keyframe_heights_, result.candidates[i], options_.height_tolerance_m, height_m);
+    if (std::isnan(d)) continue;
     weighed_scores_[i] *= std::max(options_.height_floor, std::exp(-0.5 * (d / sigma) * (d / sigma)));
   }
   return weighed_scores_;
+}
+
+bool SegmentTracker::HeightFits(int segment, double height_m) const {
+  if (keyframe_heights_.empty() || segment < 0 || static_cast<std::size_t>(segment) + 1 >= keyframe_heights_.size()) {
+    return false;
+  }
+  return HeightDistance(keyframe_heights_, segment, options_.height_tolerance_m, height_m) == 0.0;
+}
+
+// SegmentTrackerOptions::height_vetoes_steps_back.
+bool SegmentTracker::HeightVetoes(int from, int to, double height_m) const {
+  return options_.height_vetoes_steps_back && to < from && HeightFits(from, height_m) && !HeightFits(to, height_m);
 }
 
 // The window follows the filter's belief: while the vehicle is lost the
@@ -177,7 +200,10 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
   // Never move past the window while tracking: the belief is only trusted
   // inside what was scored.
   if (!tracked.global && chosen >= 0 && !scored(chosen)) chosen = MostBelievedOf(result.candidates);
-  if (!tracked.global && chosen >= 0 && chosen < segment) {
+  if (!tracked.global && chosen >= 0 && chosen < segment && HeightVetoes(segment, chosen, height_m)) {
+    chosen = segment;
+    backtrack_votes_ = 0;
+  } else if (!tracked.global && chosen >= 0 && chosen < segment) {
     if (++backtrack_votes_ < options_.backtrack_frames) chosen = segment;
   } else {
     backtrack_votes_ = 0;

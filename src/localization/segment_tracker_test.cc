@@ -168,6 +168,34 @@ TEST_F(TrackedRoute, TheAltimeterTellsApartSegmentsThatDifferInHeightOnly) {
   EXPECT_NE(bad.Check().message().find("height_tolerance_m"), std::string::npos);
 }
 
+// A step back the altimeter refutes: the vehicle, tracked in segment 3
+// (taught descending 2.25 -> 1.5 m) and at 1.5 m, sees what segment 2
+// (3 -> 2.25 m) showed, as a view taught before a descent on the spot does.
+TEST_F(TrackedRoute, TheAltimeterVetoesAStepBackOverADescent) {
+  KeyframeSet descent;
+  for (double z : {0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0}) ASSERT_TRUE(descent.Add(View(z)).ok());
+  const std::vector<double> heights = {3.0, 3.0, 3.0, 2.25, 1.5, 1.5, 1.5};
+  const auto lowest_over_frames = [&](bool veto, double height_m) {
+    SegmentTrackerOptions options;
+    options.height_vetoes_steps_back = veto;
+    SegmentTracker tracker(&descent, nullptr, options);
+    EXPECT_TRUE(tracker.SetKeyframeHeights(heights).ok());
+    EXPECT_TRUE(tracker.Start(3).ok());
+    int segment = 3, lowest = 3;
+    for (int frame = 0; frame < 8; ++frame) {
+      const TrackedSegment t = tracker.Track(View(4.6), segment, false, -1, height_m);
+      EXPECT_TRUE(t.status.ok()) << t.status.ToString();
+      segment = t.segment;
+      lowest = std::min(lowest, segment);
+    }
+    return lowest;
+  };
+  ASSERT_LT(lowest_over_frames(false, 1.5), 3) << "appearance alone steps back over the finished descent";
+  EXPECT_EQ(lowest_over_frames(true, 1.5), 3) << "1.5 m fits segment 3, not segment 2 (1.95-3.3 m)";
+  EXPECT_LT(lowest_over_frames(true, 0.5), 3) << "an altimeter that fits neither segment vetoes nothing";
+  EXPECT_LT(lowest_over_frames(true, std::nan("")), 3) << "nor does a missing altitude";
+}
+
 TEST_F(TrackedRoute, SegmentDurationsMustMatchTheRoute) {
   SegmentTracker tracker(&keyframes_, nullptr);
   EXPECT_NE(tracker.SetSegmentDurations({1, 2}).message().find("2 durations for 10 segments"), std::string::npos);

@@ -83,6 +83,14 @@ struct SegmentTrackerOptions {
   static constexpr double kTriedHeightSigmaM = 0.5;  // what the measurements above used
   double height_tolerance_m = 0.3;
   double height_floor = 0.1;
+  // Height as a veto only: a step back to an earlier segment is refused
+  // while the altimeter (in the teach's terms) fits the current segment's
+  // taught heights and not the earlier one's, each widened by
+  // height_tolerance_m. It never touches the scores or the belief, so an
+  // altitude error that lasts is not counted again every frame; and an
+  // altimeter that fits neither segment (a start too high, a drift) vetoes
+  // nothing. Off by default, as the paper (appearance alone).
+  bool height_vetoes_steps_back = false;
   Status Check() const;
 };
 
@@ -142,6 +150,10 @@ class SegmentTracker {
  private:
   std::span<const double> ExpectedMoves(double taught_seconds);
   const std::vector<double>& WeighByHeight(const LocalizationResult& result, double height_m);
+  // The altitude lies within segment s's taught heights widened by the
+  // tolerance; false when either height is unknown.
+  bool HeightFits(int segment, double height_m) const;
+  bool HeightVetoes(int from, int to, double height_m) const;
   int WindowCentre(int segment) const;
   // The scored segment the belief puts highest (the belief itself may
   // prefer one beyond the window, where it is not trusted).
