@@ -47,6 +47,7 @@ struct SimArgs {
   bool sensor_bias = false;
   bool height_evidence = false;
   bool height_veto = false;
+  double backtrack_margin = SegmentTrackerOptions{}.backtrack_margin;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   int camera_width = sim::CameraOptions{}.width;
   int camera_height = sim::CameraOptions{}.height;
@@ -64,6 +65,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
                                   "--eta1", fmt::format("{}", args.eta1),
                                   "--cruise-speed", fmt::format("{}", args.cruise_speed_mps),
                                   "--cue-check-below-matches", std::to_string(args.cue_check_below_matches),
+                                  "--backtrack-margin", fmt::format("{}", args.backtrack_margin),
                                   "--camera-width", std::to_string(args.camera_width),
                                   "--camera-height", std::to_string(args.camera_height),
                                   "--diagonal-fov", fmt::format("{}", args.diagonal_fov_deg)};
@@ -94,6 +96,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.sensor_bias.enabled = args.sensor_bias;
   if (args.height_evidence) options->navigator.repeat.tracking.height_sigma_m = SegmentTrackerOptions::kTriedHeightSigmaM;
   options->navigator.repeat.tracking.height_vetoes_steps_back = args.height_veto;
+  options->navigator.repeat.tracking.backtrack_margin = args.backtrack_margin;
   options->camera.width = args.camera_width;
   options->camera.height = args.camera_height;
   options->camera.diagonal_fov_deg = args.diagonal_fov_deg;
@@ -356,6 +359,11 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_flag("--height-evidence", args->height_evidence,
                 "Repeat: weigh the altimeter against the window's taught heights where they differ (sigma 0.5 m; "
                 "off by default: docs/simulator.md)");
+  cmd->add_option("--backtrack-margin", args->backtrack_margin,
+                  "Repeat: a frame counts towards a step back only when the earlier segment's score leads by more "
+                  "than this fraction (0 = any lead: docs/simulator.md)")
+      ->check(FiniteIn(0, 10))
+      ->capture_default_str();
   cmd->add_flag("--height-veto", args->height_veto,
                 "Repeat: refuse a step back to an earlier segment while the altimeter fits the current segment's "
                 "taught heights and not the earlier one's (off by default: docs/simulator.md)");

@@ -30,6 +30,9 @@ Status SegmentTrackerOptions::Check() const {
   if (!status.ok()) return status.WithContext("segment tracking");
   if (window_radius < 1) return Status::InvalidArgument("segment tracking: window_radius must be >= 1");
   if (backtrack_frames < 1) return Status::InvalidArgument("segment tracking: backtrack_frames must be >= 1");
+  if (!(backtrack_margin >= 0 && backtrack_margin <= 10)) {
+    return Status::InvalidArgument("segment tracking: backtrack_margin must be a fraction from 0 to 10");
+  }
   if (!(height_sigma_m >= 0) || !std::isfinite(height_sigma_m)) {
     return Status::InvalidArgument("segment tracking: height_sigma_m must be a finite number >= 0 (0 = off)");
   }
@@ -126,6 +129,20 @@ bool SegmentTracker::HeightFits(int segment, double height_m) const {
   return HeightDistance(keyframe_heights_, segment, options_.height_tolerance_m, height_m) == 0.0;
 }
 
+// SegmentTrackerOptions::backtrack_margin: `scores` are per candidate of
+// `result`.
+bool SegmentTracker::ClearlyBetter(const LocalizationResult& result, const std::vector<double>& scores, int earlier,
+                                   int current) const {
+  if (!(options_.backtrack_margin > 0)) return true;
+  const auto score_of = [&](int s) {
+    const auto at = std::find(result.candidates.begin(), result.candidates.end(), s);
+    return at == result.candidates.end() ? std::nan("") : scores[static_cast<std::size_t>(at - result.candidates.begin())];
+  };
+  const double before = score_of(earlier), now = score_of(current);
+  if (std::isnan(before) || std::isnan(now)) return true;
+  return before > (1 + options_.backtrack_margin) * now;
+}
+
 // SegmentTrackerOptions::height_vetoes_steps_back.
 bool SegmentTracker::HeightVetoes(int from, int to, double height_m) const {
   return options_.height_vetoes_steps_back && to < from && HeightFits(from, height_m) && !HeightFits(to, height_m);
@@ -204,7 +221,12 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
     chosen = segment;
     backtrack_votes_ = 0;
   } else if (!tracked.global && chosen >= 0 && chosen < segment) {
-    if (++backtrack_votes_ < options_.backtrack_frames) chosen = segment;
+    if (!ClearlyBetter(result, scores, chosen, segment)) {
+      backtrack_votes_ = 0;
+      chosen = segment;
+    } else if (++backtrack_votes_ < options_.backtrack_frames) {
+      chosen = segment;
+    }
   } else {
     backtrack_votes_ = 0;
   }

@@ -75,6 +75,9 @@ TEST_F(TrackedRoute, MovesBackOnlyAfterSeveralFramesAgree) {
   }
   options.backtrack_frames = 0;
   EXPECT_NE(options.Check().message().find("backtrack_frames"), std::string::npos);
+  options.backtrack_frames = 3;
+  options.backtrack_margin = std::nan("");
+  EXPECT_NE(options.Check().message().find("backtrack_margin"), std::string::npos);
 }
 
 TEST_F(TrackedRoute, WithTheFilterTooAStepBackNeedsSeveralFrames) {
@@ -194,6 +197,28 @@ TEST_F(TrackedRoute, TheAltimeterVetoesAStepBackOverADescent) {
   EXPECT_EQ(lowest_over_frames(true, 1.5), 3) << "1.5 m fits segment 3, not segment 2 (1.95-3.3 m)";
   EXPECT_LT(lowest_over_frames(true, 0.5), 3) << "an altimeter that fits neither segment vetoes nothing";
   EXPECT_LT(lowest_over_frames(true, std::nan("")), 3) << "nor does a missing altitude";
+}
+
+// The vehicle is in segment 3 but sees segment 2 (z 5.8 of 4-6), which
+// scores 1.6-2.5 times as much. A step back needs its lead to exceed the
+// margin in each of backtrack_frames frames.
+TEST_F(TrackedRoute, AStepBackNeedsALeadBeyondTheMargin) {
+  const auto steps_back = [&](double margin) {
+    SegmentTrackerOptions options;
+    options.backtrack_margin = margin;
+    SegmentTracker tracker(&keyframes_, nullptr, options);
+    EXPECT_TRUE(tracker.Start(3).ok());
+    int back = 0;
+    for (int frame = 0; frame < 20; ++frame) {
+      const TrackedSegment t = tracker.Track(View(5.8), 3, false);
+      EXPECT_TRUE(t.status.ok()) << t.status.ToString();
+      back += t.segment < 3 ? 1 : 0;
+    }
+    return back;
+  };
+  EXPECT_GT(steps_back(0), 10) << "any lead counts";
+  EXPECT_GT(steps_back(0.25), 10) << "a clear lead still wins";
+  EXPECT_EQ(steps_back(3.0), 0) << "a lead within the margin never counts";
 }
 
 TEST_F(TrackedRoute, SegmentDurationsMustMatchTheRoute) {

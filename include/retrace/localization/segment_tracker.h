@@ -63,6 +63,15 @@ struct SegmentTrackerOptions {
   // setback, such as the paper's collision, persists; boundary noise does
   // not).
   int backtrack_frames = 3;
+  // A frame counts towards those only when the earlier segment's score
+  // beats the current one's by more than this fraction of it. Where a
+  // segment was taught hovering or climbing on the spot, the two segments
+  // look alike and their scores tie up to noise; noise alone then wins
+  // three frames in a row every second or so at 20 Hz, and the tracker
+  // undoes each move the reach test makes. 0 = any lead counts (the rule
+  // before this option). A setback that shows in the scores is unaffected
+  // unless it is within the margin. Either segment unscored: counts.
+  double backtrack_margin = 0;
   // Height as evidence. Where a climb or descent was taught on the spot,
   // the views before and after it differ in height only, and appearance
   // cannot tell the segments apart; the altimeter can. Each candidate's
@@ -154,6 +163,8 @@ class SegmentTracker {
   // tolerance; false when either height is unknown.
   bool HeightFits(int segment, double height_m) const;
   bool HeightVetoes(int from, int to, double height_m) const;
+  bool ClearlyBetter(const LocalizationResult& result, const std::vector<double>& scores, int earlier,
+                     int current) const;
   int WindowCentre(int segment) const;
   // The scored segment the belief puts highest (the belief itself may
   // prefer one beyond the window, where it is not trusted).
