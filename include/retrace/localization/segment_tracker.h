@@ -64,13 +64,12 @@ struct SegmentTrackerOptions {
   // not).
   int backtrack_frames = 3;
   // A frame counts towards those only when the earlier segment's score
-  // beats the current one's by more than this fraction of it. Where a
-  // segment was taught hovering or climbing on the spot, the two segments
-  // look alike and their scores tie up to noise; noise alone then wins
-  // three frames in a row every second or so at 20 Hz, and the tracker
-  // undoes each move the reach test makes. 0 = any lead counts (the rule
-  // before this option). A setback that shows in the scores is unaffected
-  // unless it is within the margin. Either segment unscored: counts.
+  // beats the current one's by more than this fraction of it. Where
+  // neighbouring segments look alike (taught hovering or climbing on the
+  // spot) their scores tie up to noise, and three frames of noise can undo
+  // a move the reach test made. 0 = any lead counts (the rule before this
+  // option). Either segment unscored: the frame counts. 0.25 slowed a
+  // collision's recovery from 2.7 to 29.1 s (docs/simulator.md): off.
   double backtrack_margin = 0;
   // Height as evidence. Where a climb or descent was taught on the spot,
   // the views before and after it differ in height only, and appearance
