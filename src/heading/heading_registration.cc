@@ -212,7 +212,7 @@ double FusedShift(const std::vector<double>& sorted, const ShiftCurve& image, co
 }  // namespace
 
 double VerticalShiftCentre(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
-                      const ShiftVoteOptions& args) {
+                           const ShiftVoteOptions& args) {
   if (args.vertical_centre == VerticalCentre::kLevel || pairs.empty()) return 0;
   std::vector<double> dy;
   dy.reserve(pairs.size());

@@ -22,6 +22,16 @@ int BestScored(const std::vector<int>& candidates, const std::vector<double>& sc
   return best;
 }
 
+// How far the altitude lies outside segment s's taught heights widened by
+// `tolerance`: 0 inside, NaN when a height is unknown.
+double HeightDistance(const std::vector<double>& keyframe_heights, int segment, double tolerance, double height_m) {
+  const auto s = static_cast<std::size_t>(segment);
+  const double low = std::min(keyframe_heights[s], keyframe_heights[s + 1]) - tolerance;
+  const double high = std::max(keyframe_heights[s], keyframe_heights[s + 1]) + tolerance;
+  if (!std::isfinite(low) || !std::isfinite(high) || !std::isfinite(height_m)) return std::nan("");
+  return height_m < low ? low - height_m : height_m > high ? height_m - high : 0.0;
+}
+
 }  // namespace
 
 Status SegmentTrackerOptions::Check() const {
@@ -93,20 +103,6 @@ Status SegmentTracker::SetKeyframeHeights(std::vector<double> heights_m) {
   keyframe_heights_ = std::move(heights_m);
   return Status::Ok();
 }
-
-namespace {
-
-// How far the altitude lies outside segment s's taught heights widened by
-// `tolerance`: 0 inside, NaN when a height is unknown.
-double HeightDistance(const std::vector<double>& keyframe_heights, int segment, double tolerance, double height_m) {
-  const auto s = static_cast<std::size_t>(segment);
-  const double low = std::min(keyframe_heights[s], keyframe_heights[s + 1]) - tolerance;
-  const double high = std::max(keyframe_heights[s], keyframe_heights[s + 1]) + tolerance;
-  if (!std::isfinite(low) || !std::isfinite(high) || !std::isfinite(height_m)) return std::nan("");
-  return height_m < low ? low - height_m : height_m > high ? height_m - high : 0.0;
-}
-
-}  // namespace
 
 // The localizer's scores, each weighed by how well its segment's taught
 // heights fit the vehicle's altitude (SegmentTrackerOptions::height_sigma_m).
@@ -217,18 +213,14 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
   // Never move past the window while tracking: the belief is only trusted
   // inside what was scored.
   if (!tracked.global && chosen >= 0 && !scored(chosen)) chosen = MostBelievedOf(result.candidates);
-  if (!tracked.global && chosen >= 0 && chosen < segment && HeightVetoes(segment, chosen, height_m)) {
+  const bool steps_back = !tracked.global && chosen >= 0 && chosen < segment;
+  if (!steps_back) {
+    backtrack_votes_ = 0;
+  } else if (HeightVetoes(segment, chosen, height_m) || !ClearlyBetter(result, scores, chosen, segment)) {
+    backtrack_votes_ = 0;  // this frame is no evidence for the step back
     chosen = segment;
-    backtrack_votes_ = 0;
-  } else if (!tracked.global && chosen >= 0 && chosen < segment) {
-    if (!ClearlyBetter(result, scores, chosen, segment)) {
-      backtrack_votes_ = 0;
-      chosen = segment;
-    } else if (++backtrack_votes_ < options_.backtrack_frames) {
-      chosen = segment;
-    }
-  } else {
-    backtrack_votes_ = 0;
+  } else if (++backtrack_votes_ < options_.backtrack_frames) {
+    chosen = segment;
   }
   tracked.segment = chosen;
   if (chosen < 0) return tracked;

@@ -112,7 +112,7 @@ double EstimateShift(const Detected& a, const Detected& b, const std::vector<std
 // Where the pairs' vertical displacements y_b - y_a are centred (0 for
 // VerticalCentre::kLevel).
 double VerticalShiftCentre(const Detected& a, const Detected& b, const std::vector<std::pair<int, int>>& pairs,
-                      const ShiftVoteOptions& options);
+                           const ShiftVoteOptions& options);
 
 // The horizontal displacements x_b - x_a of the pairs whose vertical one
 // stays within options.vertical_limit of VerticalShiftCentre, appended to *dx:
