@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <functional>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <set>
@@ -47,6 +48,7 @@ struct SimArgs {
   bool sensor_bias = false;
   bool height_evidence = false;
   bool height_veto = false;
+  SteeringMatches steering = RepeatOptions{}.steering;
   double backtrack_margin = SegmentTrackerOptions{}.backtrack_margin;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   int camera_width = sim::CameraOptions{}.width;
@@ -66,6 +68,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
                                   "--cruise-speed", fmt::format("{}", args.cruise_speed_mps),
                                   "--cue-check-below-matches", std::to_string(args.cue_check_below_matches),
                                   "--backtrack-margin", fmt::format("{}", args.backtrack_margin),
+                                  "--steering", SteeringMatchesName(args.steering),
                                   "--camera-width", std::to_string(args.camera_width),
                                   "--camera-height", std::to_string(args.camera_height),
                                   "--diagonal-fov", fmt::format("{}", args.diagonal_fov_deg)};
@@ -97,6 +100,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   if (args.height_evidence) options->navigator.repeat.tracking.height_sigma_m = SegmentTrackerOptions::kTriedHeightSigmaM;
   options->navigator.repeat.tracking.height_vetoes_steps_back = args.height_veto;
   options->navigator.repeat.tracking.backtrack_margin = args.backtrack_margin;
+  options->navigator.repeat.steering = args.steering;
   options->camera.width = args.camera_width;
   options->camera.height = args.camera_height;
   options->camera.diagonal_fov_deg = args.diagonal_fov_deg;
@@ -367,6 +371,15 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_flag("--height-veto", args->height_veto,
                 "Repeat: refuse a step back to an earlier segment while the altimeter fits the current segment's "
                 "taught heights and not the earlier one's (off by default: docs/simulator.md)");
+  cmd->add_option("--steering", args->steering,
+                  "Repeat: which end-keyframe matches steer and count against lost: the size relation's, every "
+                  "size's, or the size relation's unless too few (docs/teach_repeat.md)")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, SteeringMatches>{
+          {SteeringMatchesName(SteeringMatches::kSizeRelation), SteeringMatches::kSizeRelation},
+          {SteeringMatchesName(SteeringMatches::kAnySize), SteeringMatches::kAnySize},
+          {SteeringMatchesName(SteeringMatches::kSizeRelationElseAnySize),
+           SteeringMatches::kSizeRelationElseAnySize}}))
+      ->default_str(SteeringMatchesName(RepeatOptions{}.steering));
   cmd->add_flag("--sensor-bias", args->sensor_bias,
                 "Repeat: learn the compass's offset from the funnel lane and read psi_0 on it (off by default: "
                 "docs/simulator.md)");

@@ -116,6 +116,10 @@ struct SegmentLocalizer::Impl {
   void RunChain(const FeatureSet& current, const KeyframeWork& w, SegmentEnd end, MatchFilterStats* stats,
                 std::vector<FilteredMatch>* matches) const;
   SegmentEvidence Evidence(int segment);
+  Status Scored(int segment) const {
+    if (std::binary_search(segments.begin(), segments.end(), segment)) return Status::Ok();
+    return Status::FailedPrecondition("segment " + std::to_string(segment) + " was not scored by the last localization");
+  }
 };
 
 Status SegmentLocalizer::Impl::Prepare(const FeatureSet& current, std::span<const int> requested, bool plain,
@@ -278,15 +282,33 @@ LocalizationResult SegmentLocalizer::Localize(const FeatureSet& current,
 }
 
 Status SegmentLocalizer::LastEvidence(int segment, SegmentEvidence* evidence, std::vector<FilteredMatch>* end_matches) {
-  const std::vector<int>& scored = impl_->segments;
-  if (!std::binary_search(scored.begin(), scored.end(), segment)) {
-    return Status::FailedPrecondition("segment " + std::to_string(segment) + " was not scored by the last localization");
-  }
+  Status status = impl_->Scored(segment);
+  if (!status.ok()) return status;
   *evidence = impl_->Evidence(segment);
   const KeyframeWork& end = impl_->Work(segment + 1);
   const bool plain = impl_->options.method == LocalizationMethod::kMethodI;
   end_matches->assign(plain ? end.plain_matches.begin() : end.end_matches.begin(),
                       plain ? end.plain_matches.end() : end.end_matches.end());
+  return Status::Ok();
+}
+
+Status SegmentLocalizer::LastEndMatchesAnySize(const FeatureSet& current, int segment,
+                                               std::vector<FilteredMatch>* end_matches) {
+  Status status = impl_->Scored(segment);
+  if (!status.ok()) return status;
+  const KeyframeWork& end = impl_->Work(segment + 1);
+  if (end.plain_done) {
+    end_matches->assign(end.plain_matches.begin(), end.plain_matches.end());
+    return Status::Ok();
+  }
+  const auto foreign = [&](const FilteredMatch& m) {
+    return m.current < 0 || static_cast<std::size_t>(m.current) >= current.keypoints.size();
+  };
+  if (std::any_of(end.after_distance.begin(), end.after_distance.end(), foreign)) {
+    return Status::InvalidArgument("these are not the features the last localization was given");
+  }
+  MatchFilterStats stats;
+  impl_->RunChain(current, end, SegmentEnd::kAny, &stats, end_matches);
   return Status::Ok();
 }
 

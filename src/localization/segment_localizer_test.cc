@@ -106,6 +106,25 @@ TEST_F(StraightRoute, EndMatchesAreTrueCorrespondencesWithTheNextKeyframe) {
   EXPECT_GE(correct, static_cast<int>(r.end_matches.size()) - 1);
 }
 
+TEST_F(StraightRoute, EndMatchesOfAnySizeKeepTheFeaturesGrownPastTheEndKeyframe) {
+  SegmentLocalizer localizer(&keyframes_, {});
+  const SyntheticView current = Current(8.6);  // just past keyframe 4, segment 3's end
+  const std::vector<int> segment3 = {3};
+  const LocalizationResult r = localizer.Localize(current.features, segment3);
+  ASSERT_TRUE(r.status.ok());
+  std::vector<FilteredMatch> any_size;
+  ASSERT_TRUE(localizer.LastEndMatchesAnySize(current.features, 3, &any_size).ok());
+  EXPECT_LT(r.end_matches.size() * 2, any_size.size());
+  ASSERT_GT(any_size.size(), 30u);
+  int correct = 0;
+  for (const FilteredMatch& m : any_size) {
+    correct += current.landmark_of[m.current] == reference_landmarks_[4][m.reference] ? 1 : 0;
+  }
+  EXPECT_GE(correct, static_cast<int>(any_size.size()) - 1);
+  EXPECT_EQ(localizer.LastEndMatchesAnySize(current.features, 4, &any_size).code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(localizer.LastEndMatchesAnySize(FeatureSet{}, 3, &any_size).code(), StatusCode::kInvalidArgument);
+}
+
 TEST_F(StraightRoute, IndexedGlobalLocalizationAgreesWithExhaustive) {
   KeyframeIndex index;
   KeyframeIndexOptions index_options;

@@ -223,19 +223,27 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
     chosen = segment;
   }
   tracked.segment = chosen;
-  if (chosen < 0) return tracked;
-  if (scored(chosen)) {
-    tracked.status = localizer_.LastEvidence(chosen, &tracked.evidence, &result.end_matches);
-    return tracked;
-  }
-  // A global search that did not score the filter's choice: score it alone.
-  const std::vector<int> one = {chosen};
-  LocalizationResult single = localizer_.Localize(current, one);
-  if (single.status.ok()) {
-    result.end_matches = std::move(single.end_matches);
-    tracked.evidence = single.evidence.front();
-  }
+  if (chosen >= 0) tracked.status = ReadChosen(current, scored(chosen), &tracked);
   return tracked;
+}
+
+// The chosen segment's evidence and end keyframe matches, from the last
+// localization when it scored the segment (`scored`), else from scoring it
+// alone (a global search that did not score the filter's choice).
+Status SegmentTracker::ReadChosen(const FeatureSet& current, bool scored, TrackedSegment* tracked) {
+  const int chosen = tracked->segment;
+  LocalizationResult& result = tracked->localization;
+  if (scored) {
+    Status status = localizer_.LastEvidence(chosen, &tracked->evidence, &result.end_matches);
+    if (!status.ok()) return status;
+  } else {
+    const std::vector<int> one = {chosen};
+    LocalizationResult single = localizer_.Localize(current, one);
+    if (!single.status.ok()) return Status::Ok();  // nothing to steer by: the caller counts the vehicle lost
+    result.end_matches = std::move(single.end_matches);
+    tracked->evidence = single.evidence.front();
+  }
+  return localizer_.LastEndMatchesAnySize(current, chosen, &tracked->any_size_matches);
 }
 
 }  // namespace retrace

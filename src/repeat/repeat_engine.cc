@@ -5,6 +5,7 @@
 #include <cmath>
 #include <future>
 #include <limits>
+#include <string_view>
 #include <system_error>
 
 #include "retrace/core/angles.h"
@@ -17,6 +18,20 @@ using Clock = std::chrono::steady_clock;
 
 double Ms(Clock::time_point since) {
   return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
+}
+
+// RepeatOptions::steering's choice among the chosen segment's end keyframe
+// matches.
+const std::vector<FilteredMatch>& SteeringMatchesOf(const TrackedSegment& tracked, SteeringMatches choice,
+                                                    int min_matches) {
+  const std::vector<FilteredMatch>& sized = tracked.localization.end_matches;
+  switch (choice) {
+    case SteeringMatches::kSizeRelation: return sized;
+    case SteeringMatches::kAnySize: return tracked.any_size_matches;
+    case SteeringMatches::kSizeRelationElseAnySize:
+      return static_cast<int>(sized.size()) >= min_matches ? sized : tracked.any_size_matches;
+  }
+  return sized;
 }
 
 }  // namespace
@@ -40,6 +55,15 @@ const char* HeadingSourceName(HeadingSource source) {
   return "unknown";
 }
 
+const char* SteeringMatchesName(SteeringMatches choice) {
+  switch (choice) {
+    case SteeringMatches::kSizeRelation: return "size-relation";
+    case SteeringMatches::kAnySize: return "any-size";
+    case SteeringMatches::kSizeRelationElseAnySize: return "size-relation-else-any-size";
+  }
+  return "unknown";
+}
+
 Status RepeatOptions::Check() const {
   for (const Status& status : {tracking.Check(), index.Check(), control.Check(), targets.Check(), speed.Check(),
                                reach.Check(), exposure.Check(), heading.Check(), lateral.Check(),
@@ -53,8 +77,12 @@ Status RepeatOptions::Check() const {
   if (relocalize_after_lost_frames < 1) {
     return Status::InvalidArgument("repeat: relocalize_after_lost_frames must be >= 1");
   }
+  if (std::string_view(SteeringMatchesName(steering)) == "unknown") {
+    return Status::InvalidArgument("repeat: steering is not a known choice of matches");
+  }
   return Status::Ok();
 }
+
 
 struct RepeatEngine::Impl {
   LoadedRoute route;
@@ -101,8 +129,8 @@ struct RepeatEngine::Impl {
   }
   void Lost(int candidate, const FeatureSet& features, const Telemetry& telemetry, RepeatStep* step);
   void CheckHeading(int chosen, double psi0_deg, const Telemetry& telemetry, RepeatStep* step);
-  void Tracking(int chosen, const FeatureSet& features, const std::vector<FilteredMatch>& end_matches,
-                const Telemetry& telemetry, RepeatStep* step);
+  void Tracking(int chosen, const FeatureSet& features, const TrackedSegment& tracked, const Telemetry& telemetry,
+                RepeatStep* step);
   // The cue's reading of keyframe k for this frame.
   HeadingCueReading ReadCue(int keyframe, RepeatStep* step) {
     HeadingCueReading reading =
@@ -307,7 +335,8 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   step.scores = tracked.localization.scores;
   step.entropy = tracked.localization.entropy;
   const int chosen = tracked.segment;
-  const int matches = static_cast<int>(tracked.localization.end_matches.size());
+  const int matches =
+      static_cast<int>(SteeringMatchesOf(tracked, impl.options.steering, impl.options.min_matches).size());
   if (chosen >= 0) {
     const SegmentEvidence& e = tracked.evidence;
     step.start_matches = e.start_sized.candidates > 0 ? e.start_sized : e.start_plain;
@@ -316,7 +345,7 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   if (chosen < 0 || matches < impl.options.min_matches) {
     impl.Lost(chosen, features, telemetry, &step);
   } else {
-    impl.Tracking(chosen, features, tracked.localization.end_matches, telemetry, &step);
+    impl.Tracking(chosen, features, tracked, telemetry, &step);
     if (!step.control.status.ok()) return hold(step.control.status);
   }
   impl.cue_read_last_step = step.heading_cue.keyframe >= 0;
@@ -364,9 +393,8 @@ void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const T
 
 // Localized in `chosen`: move there, check whether its end keyframe is
 // reached, and steer by the funnel lane towards it (Algorithm 3, lines 9-13).
-void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
-                                  const std::vector<FilteredMatch>& end_matches, const Telemetry& telemetry,
-                                  RepeatStep* step) {
+void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const TrackedSegment& tracked,
+                                  const Telemetry& telemetry, RepeatStep* step) {
   lost_frames = 0;
   seconds_in_segment = chosen == segment ? seconds_in_segment + std::max(0.0, step_taught_seconds) : 0;
   segment = chosen;
@@ -375,7 +403,13 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
   // segment (Algorithm 3, line 11); the end of the last one is detected by
   // the features themselves.
   const FeatureSet& end_keyframe = route.keyframes.features(chosen + 1);
-  step->size_ratio = MeanSizeRatio(features, end_keyframe, end_matches);
+  // Reached is judged on the size relation's matches, whose ratio stays
+  // below 1 until the keyframe (ReachOptions): with every size the ratio
+  // passes 1 a segment early. The funnel lane, the lost test and the speed
+  // take the steering matches.
+  const std::vector<FilteredMatch>& sized = tracked.localization.end_matches;
+  const std::vector<FilteredMatch>& end_matches = SteeringMatchesOf(tracked, options.steering, options.min_matches);
+  step->size_ratio = MeanSizeRatio(features, end_keyframe, sized);
   for (const FilteredMatch& m : end_matches) {
     const Keypoint& current = features.keypoints[static_cast<std::size_t>(m.current)];
     const Keypoint& reference = end_keyframe.keypoints[static_cast<std::size_t>(m.reference)];
@@ -384,9 +418,10 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features,
   }
   const bool final_keyframe = chosen + 1 >= segments();
   const int matches = static_cast<int>(end_matches.size());
-  const bool reached =
-      final_keyframe ? reach.UpdateFinal(step->size_ratio, matches, SignedExpansion(features, end_keyframe, end_matches))
-                     : reach.Update(step->size_ratio, matches);
+  const int sized_matches = static_cast<int>(sized.size());
+  const bool reached = final_keyframe ? reach.UpdateFinal(step->size_ratio, sized_matches,
+                                                          SignedExpansion(features, end_keyframe, sized))
+                                      : reach.Update(step->size_ratio, sized_matches);
   if (reached) {
     if (segment + 1 >= segments()) {
       state = RepeatState::kFinished;

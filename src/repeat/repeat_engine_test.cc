@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -191,6 +192,41 @@ TEST_F(Repeat, TheFramesCueReadsTheSameMadeInTheStepOrAside) {
     EXPECT_EQ(r.correction_deg, readings[0].correction_deg);
     EXPECT_EQ(r.score, readings[0].score);
   }
+}
+
+// Zoomed in 1.4x past the route's last keyframe, most features are larger
+// than when they were taught: the size relation leaves the end keyframe
+// 14-20 matches, under a threshold of 40, where every size keeps 60-80.
+TEST_F(Repeat, FeaturesGrownPastTheEndKeyframeStillSteerUnlessOnlyTheSizeRelationMay) {
+  const auto tracked_frames = [&](SteeringMatches steering) {
+    LoadedRoute route;
+    EXPECT_TRUE(LoadRoute(*path_, &route).ok());
+    RepeatOptions options;
+    options.index.vocabulary_size = 512;
+    options.index.training_descriptors = 5000;
+    options.steering = steering;
+    options.min_matches = 40;
+    options.speed.confident_matches = std::max(options.speed.confident_matches, 40);
+    RepeatEngine engine;
+    EXPECT_TRUE(engine.Load(std::move(route), options).ok());
+    EXPECT_TRUE(engine.Start(engine.segment_count() - 1).ok());
+    int tracked = 0;
+    for (int i = kFrames + 30; i < kFrames + 36; ++i) {
+      const RepeatStep step = engine.Step(Frame(i), {0.05 * i, 90, 2});
+      EXPECT_TRUE(step.status.ok()) << step.status.ToString();
+      tracked += step.state == RepeatState::kTracking ? 1 : 0;
+    }
+    return tracked;
+  };
+  EXPECT_EQ(tracked_frames(SteeringMatches::kSizeRelation), 0);
+  EXPECT_EQ(tracked_frames(SteeringMatches::kSizeRelationElseAnySize), 6);
+  EXPECT_EQ(tracked_frames(SteeringMatches::kAnySize), 6);
+}
+
+TEST_F(Repeat, AnUnknownSteeringChoiceIsRefused) {
+  RepeatOptions options;
+  options.steering = static_cast<SteeringMatches>(7);
+  EXPECT_NE(options.Check().message().find("steering"), std::string::npos);
 }
 
 TEST_F(Repeat, AKidnappedStartIsFoundGlobally) {

@@ -124,6 +124,12 @@ class SegmentLocalizer {
   // candidate than the best one steers by these without localizing again.
   // FailedPrecondition when the last call did not score `segment`.
   Status LastEvidence(int segment, SegmentEvidence* evidence, std::vector<FilteredMatch>* end_matches);
+  // The last call's matches with `segment`'s end keyframe through
+  // Algorithm 1's chain (distance and RANSAC, no size relation): every
+  // feature of the end keyframe seen again, whatever its size. `current`
+  // must be the features that call was given. Computed on demand from the
+  // call's Hamming matches (one RANSAC). FailedPrecondition as LastEvidence.
+  Status LastEndMatchesAnySize(const FeatureSet& current, int segment, std::vector<FilteredMatch>* end_matches);
 
   // The evidence of the given segments with both the plain and the sized
   // filter chains, so that every method can be scored from one pass (eval).

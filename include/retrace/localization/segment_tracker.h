@@ -107,10 +107,14 @@ struct TrackedSegment {
   bool global = false;  // this frame scored the whole route (or the index's candidates)
   int segment = -1;     // the chosen segment; -1 when nothing matched
   // The localizer's scores over its candidates; `end_matches` and
-  // `evidence` are the chosen segment's (its end keyframe's surviving
-  // matches steer the funnel lane).
+  // `evidence` are the chosen segment's (the end keyframe's matches under
+  // the size relation, whose sizes tell whether it has been reached).
   LocalizationResult localization;
   SegmentEvidence evidence;
+  // The chosen segment's end keyframe matches through Algorithm 1's chain
+  // (distance and RANSAC, no size relation), for a caller that steers by
+  // them (RepeatOptions::steering).
+  std::vector<FilteredMatch> any_size_matches;
 };
 
 class SegmentTracker {
@@ -168,6 +172,7 @@ class SegmentTracker {
   // The scored segment the belief puts highest (the belief itself may
   // prefer one beyond the window, where it is not trusted).
   int MostBelievedOf(const std::vector<int>& candidates) const;
+  Status ReadChosen(const FeatureSet& current, bool scored, TrackedSegment* tracked);
 
   const KeyframeSet* keyframes_;
   SegmentTrackerOptions options_;

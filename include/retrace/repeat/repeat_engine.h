@@ -30,8 +30,30 @@ namespace retrace {
 // Algorithm 3's parts, each with its own options: which segment the
 // vehicle is in (SegmentTracker), where psi_0 and Z_0 come from, how fast
 // to fly, when a keyframe is reached, and the exposure of the frames.
+// Which of the end keyframe's matches steer the funnel lane, set the speed
+// and count against min_matches. Algorithm 3, line 12 names them {F^M_s}
+// without saying after which stage of the filter.
+enum class SteeringMatches {
+  // Algorithm 2's F^{M,4}, the matches that scored the segment: the end
+  // keyframe keeps only features no larger now than when it was taught.
+  kSizeRelation,
+  // Algorithm 1's chain (distance and RANSAC): every feature of the end
+  // keyframe seen again, whatever its size.
+  kAnySize,
+  // The size relation's matches, or every size when those are fewer than
+  // min_matches. The size relation tells segments apart, which the funnel
+  // lane does not need; near the end keyframe it drops the features just
+  // grown past their taught size, and on a walk repeated from the other
+  // side of the path that left too few (docs/teach_repeat.md). Where it
+  // leaves enough it steers better: every size at once raised the demo
+  // flight's cross-track maximum from 0.59 to 0.73 m.
+  kSizeRelationElseAnySize,
+};
+const char* SteeringMatchesName(SteeringMatches choice);  // "size-relation", "any-size", "size-relation-else-any-size"
+
 struct RepeatOptions {
   SegmentTrackerOptions tracking;
+  SteeringMatches steering = SteeringMatches::kSizeRelationElseAnySize;
   // Keyframe index for global (re)localization; built when the route loads.
   KeyframeIndexOptions index;
   FunnelLaneOptions control;
