@@ -182,6 +182,7 @@ std::span<const double> SegmentTracker::ExpectedMoves(double taught_seconds) {
 TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, bool global, double taught_seconds,
                                      double height_m) {
   TrackedSegment tracked;
+  chosen_ = -1;
   tracked.global = global || segment < 0;
   LocalizationResult& result = tracked.localization;
   // Moving back needs evidence in a row from the furthest of where the
@@ -222,7 +223,7 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
   } else if (++backtrack_votes_ < options_.backtrack_frames) {
     chosen = segment;
   }
-  tracked.segment = chosen;
+  tracked.segment = chosen_ = chosen;
   if (chosen >= 0) tracked.status = ReadChosen(current, scored(chosen), &tracked);
   return tracked;
 }
@@ -233,17 +234,19 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
 Status SegmentTracker::ReadChosen(const FeatureSet& current, bool scored, TrackedSegment* tracked) {
   const int chosen = tracked->segment;
   LocalizationResult& result = tracked->localization;
-  if (scored) {
-    Status status = localizer_.LastEvidence(chosen, &tracked->evidence, &result.end_matches);
-    if (!status.ok()) return status;
-  } else {
-    const std::vector<int> one = {chosen};
-    LocalizationResult single = localizer_.Localize(current, one);
-    if (!single.status.ok()) return Status::Ok();  // nothing to steer by: the caller counts the vehicle lost
-    result.end_matches = std::move(single.end_matches);
-    tracked->evidence = single.evidence.front();
-  }
-  return localizer_.LastEndMatchesAnySize(current, chosen, &tracked->any_size_matches);
+  if (scored) return localizer_.LastEvidence(chosen, &tracked->evidence, &result.end_matches);
+  const std::vector<int> one = {chosen};
+  LocalizationResult single = localizer_.Localize(current, one);
+  if (!single.status.ok()) return Status::Ok();  // nothing to steer by: the caller counts the vehicle lost
+  result.end_matches = std::move(single.end_matches);
+  tracked->evidence = single.evidence.front();
+  return Status::Ok();
+}
+
+Status SegmentTracker::EndMatchesAnySize(const FeatureSet& current, std::vector<FilteredMatch>* matches) {
+  matches->clear();
+  if (chosen_ < 0) return Status::FailedPrecondition("segment tracking: the last frame chose no segment");
+  return localizer_.LastEndMatchesAnySize(current, chosen_, matches);
 }
 
 }  // namespace retrace

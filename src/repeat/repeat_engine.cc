@@ -20,20 +20,6 @@ double Ms(Clock::time_point since) {
   return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
 }
 
-// RepeatOptions::steering's choice among the chosen segment's end keyframe
-// matches.
-const std::vector<FilteredMatch>& SteeringMatchesOf(const TrackedSegment& tracked, SteeringMatches choice,
-                                                    int min_matches) {
-  const std::vector<FilteredMatch>& sized = tracked.localization.end_matches;
-  switch (choice) {
-    case SteeringMatches::kSizeRelation: return sized;
-    case SteeringMatches::kAnySize: return tracked.any_size_matches;
-    case SteeringMatches::kSizeRelationElseAnySize:
-      return static_cast<int>(sized.size()) >= min_matches ? sized : tracked.any_size_matches;
-  }
-  return sized;
-}
-
 }  // namespace
 
 const char* RepeatStateName(RepeatState state) {
@@ -102,6 +88,7 @@ struct RepeatEngine::Impl {
   int segment = -1;
   int lost_frames = 0;
   std::vector<double> segment_seconds;  // taught, per segment (TaughtSegmentSeconds)
+  std::vector<FilteredMatch> any_size_matches;  // this frame's, when the steering asked for them
   // Teach-clock seconds spent tracking in `segment` since it was entered
   // (SpeedPolicy::TurnBudget), and this step's share.
   double seconds_in_segment = 0;
@@ -129,8 +116,20 @@ struct RepeatEngine::Impl {
   }
   void Lost(int candidate, const FeatureSet& features, const Telemetry& telemetry, RepeatStep* step);
   void CheckHeading(int chosen, double psi0_deg, const Telemetry& telemetry, RepeatStep* step);
-  void Tracking(int chosen, const FeatureSet& features, const TrackedSegment& tracked, const Telemetry& telemetry,
-                RepeatStep* step);
+  // RepeatOptions::steering's choice among the chosen segment's end
+  // keyframe matches; every size's are matched only when needed.
+  const std::vector<FilteredMatch>& SteeringMatchesOf(const FeatureSet& features, const TrackedSegment& tracked) {
+    const std::vector<FilteredMatch>& sized = tracked.localization.end_matches;
+    const bool any_size = options.steering == SteeringMatches::kAnySize ||
+                          (options.steering == SteeringMatches::kSizeRelationElseAnySize &&
+                           static_cast<int>(sized.size()) < options.min_matches);
+    if (!any_size || tracked.segment < 0 || !tracker->EndMatchesAnySize(features, &any_size_matches).ok()) return sized;
+    return any_size_matches;
+  }
+  // `sized`: the end keyframe's matches under the size relation, which judge
+  // whether it is reached; `end_matches`: those the vehicle steers by.
+  void Tracking(int chosen, const FeatureSet& features, const std::vector<FilteredMatch>& sized,
+                const std::vector<FilteredMatch>& end_matches, const Telemetry& telemetry, RepeatStep* step);
   // The cue's reading of keyframe k for this frame.
   HeadingCueReading ReadCue(int keyframe, RepeatStep* step) {
     HeadingCueReading reading =
@@ -335,8 +334,8 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   step.scores = tracked.localization.scores;
   step.entropy = tracked.localization.entropy;
   const int chosen = tracked.segment;
-  const int matches =
-      static_cast<int>(SteeringMatchesOf(tracked, impl.options.steering, impl.options.min_matches).size());
+  const std::vector<FilteredMatch>& steering = impl.SteeringMatchesOf(features, tracked);
+  const int matches = static_cast<int>(steering.size());
   if (chosen >= 0) {
     const SegmentEvidence& e = tracked.evidence;
     step.start_matches = e.start_sized.candidates > 0 ? e.start_sized : e.start_plain;
@@ -345,7 +344,7 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   if (chosen < 0 || matches < impl.options.min_matches) {
     impl.Lost(chosen, features, telemetry, &step);
   } else {
-    impl.Tracking(chosen, features, tracked, telemetry, &step);
+    impl.Tracking(chosen, features, tracked.localization.end_matches, steering, telemetry, &step);
     if (!step.control.status.ok()) return hold(step.control.status);
   }
   impl.cue_read_last_step = step.heading_cue.keyframe >= 0;
@@ -393,8 +392,9 @@ void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const T
 
 // Localized in `chosen`: move there, check whether its end keyframe is
 // reached, and steer by the funnel lane towards it (Algorithm 3, lines 9-13).
-void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const TrackedSegment& tracked,
-                                  const Telemetry& telemetry, RepeatStep* step) {
+void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const std::vector<FilteredMatch>& sized,
+                                  const std::vector<FilteredMatch>& end_matches, const Telemetry& telemetry,
+                                  RepeatStep* step) {
   lost_frames = 0;
   seconds_in_segment = chosen == segment ? seconds_in_segment + std::max(0.0, step_taught_seconds) : 0;
   segment = chosen;
@@ -407,8 +407,6 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   // below 1 until the keyframe (ReachOptions): with every size the ratio
   // passes 1 a segment early. The funnel lane, the lost test and the speed
   // take the steering matches.
-  const std::vector<FilteredMatch>& sized = tracked.localization.end_matches;
-  const std::vector<FilteredMatch>& end_matches = SteeringMatchesOf(tracked, options.steering, options.min_matches);
   step->size_ratio = MeanSizeRatio(features, end_keyframe, sized);
   for (const FilteredMatch& m : end_matches) {
     const Keypoint& current = features.keypoints[static_cast<std::size_t>(m.current)];

@@ -111,10 +111,6 @@ struct TrackedSegment {
   // the size relation, whose sizes tell whether it has been reached).
   LocalizationResult localization;
   SegmentEvidence evidence;
-  // The chosen segment's end keyframe matches through Algorithm 1's chain
-  // (distance and RANSAC, no size relation), for a caller that steers by
-  // them (RepeatOptions::steering).
-  std::vector<FilteredMatch> any_size_matches;
 };
 
 class SegmentTracker {
@@ -158,6 +154,11 @@ class SegmentTracker {
   // The vehicle moved on to `segment` without the localizer saying so (its
   // end keyframe was reached): the belief starts there.
   void MoveTo(int segment);
+  // The last Track's chosen segment's end keyframe matches through
+  // Algorithm 1's chain (distance and RANSAC, no size relation), for a
+  // caller that steers by them (RepeatOptions::steering). `current` must be
+  // the features that Track was given. FailedPrecondition when it chose none.
+  Status EndMatchesAnySize(const FeatureSet& current, std::vector<FilteredMatch>* matches);
 
  private:
   std::span<const double> ExpectedMoves(double taught_seconds);
@@ -183,6 +184,7 @@ class SegmentTracker {
   std::vector<double> keyframe_heights_;  // empty: no height evidence
   std::vector<double> weighed_scores_;    // this frame's, per candidate
   int backtrack_votes_ = 0;
+  int chosen_ = -1;  // the last Track's choice
 };
 
 }  // namespace retrace
