@@ -20,6 +20,7 @@ add_executable(retrace_cli
   retrace/telemetry_csv.cc
   retrace/teach_command.cc
   retrace/repeat_command.cc
+  retrace/repeat_flags.cc
   retrace/inspect_command.cc
   retrace/bench_repeat.cc
   retrace/sim_command.cc

@@ -20,6 +20,7 @@ file(WRITE ${WORK}/cramped-world.json "{\"route_from_seed\": true, \"valley_radi
 expect_failure("sim: no route fits the valley" "could draw no route in a valley of 12 m" sim teach --world ${WORK}/cramped-world.json --out ${WORK}/sim)
 expect_failure("sim repeat before teach" "run `retrace sim teach` first" sim repeat --out ${WORK}/no-sim)
 expect_failure("sim: unknown steering matches" "--steering" sim repeat --out ${WORK}/no-sim --steering sideways)
+expect_failure("repeat: unknown steering matches" "--steering" repeat --route ${WORK}/nope.route --images ${WORK} --steering sideways)
 expect_failure("sim: backtrack margin not a number" "must be a number from 0 to 10" sim repeat --out ${WORK}/no-sim --backtrack-margin nan)
 
 

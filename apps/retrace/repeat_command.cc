@@ -13,6 +13,7 @@
 #include "apps/retrace/cli_validators.h"
 #include "apps/retrace/plots.h"
 #include "apps/retrace/repeat_csv.h"
+#include "apps/retrace/repeat_flags.h"
 #include "apps/retrace/route_commands.h"
 #include "apps/retrace/telemetry_csv.h"
 #include "retrace/core/process_memory.h"
@@ -33,6 +34,7 @@ struct RepeatArgs {
   double frame_rate_hz = 20;  // of the folder's images when no telemetry gives their stamps
   bool paper = false;
   int min_matches = RepeatOptions{}.min_matches;
+  SteeringMatches steering = RepeatOptions{}.steering;
   bool json = false;
 };
 
@@ -40,6 +42,7 @@ NavigatorOptions RepeatNavigatorOptions(const RepeatArgs& args) {
   NavigatorOptions options;
   RepeatOptions& repeat = options.repeat;
   repeat.min_matches = args.min_matches;
+  repeat.steering = args.steering;
   repeat.speed.confident_matches = std::max(repeat.speed.confident_matches, args.min_matches);
   if (args.paper) {
     repeat.tracking.localizer.method = LocalizationMethod::kMethodIII;
@@ -185,6 +188,7 @@ void AddRepeatCommand(CLI::App& app, int* exit_code) {
                   "Fewer surviving matches with the segment's end keyframe than this = lost")
       ->check(CLI::Range(4, 100000))
       ->capture_default_str();
+  AddSteeringOption(cmd, &args->steering);
   cmd->add_flag("--paper", args->paper, "The paper's configuration: Method III, no sequential filter");
   cmd->add_flag("--json", args->json, "Print one JSON object with the figures");
   cmd->callback([args, exit_code] { *exit_code = RunRepeat(*args); });

@@ -5,7 +5,6 @@
 #include <filesystem>
 #include <functional>
 #include <iostream>
-#include <map>
 #include <memory>
 #include <optional>
 #include <set>
@@ -18,6 +17,7 @@
 #include "apps/retrace/child_jobs.h"
 #include "apps/retrace/cli_support.h"
 #include "apps/retrace/cli_validators.h"
+#include "apps/retrace/repeat_flags.h"
 #include "apps/retrace/sim_command.h"
 #include "apps/retrace/sim_report.h"
 #include "apps/retrace/sim_vehicle_command.h"
@@ -371,15 +371,7 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_flag("--height-veto", args->height_veto,
                 "Repeat: refuse a step back to an earlier segment while the altimeter fits the current segment's "
                 "taught heights and not the earlier one's (off by default: docs/simulator.md)");
-  cmd->add_option("--steering", args->steering,
-                  "Repeat: which end-keyframe matches steer and count against lost: the size relation's, every "
-                  "size's, or the size relation's unless too few (docs/teach_repeat.md)")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, SteeringMatches>{
-          {SteeringMatchesName(SteeringMatches::kSizeRelation), SteeringMatches::kSizeRelation},
-          {SteeringMatchesName(SteeringMatches::kAnySize), SteeringMatches::kAnySize},
-          {SteeringMatchesName(SteeringMatches::kSizeRelationElseAnySize),
-           SteeringMatches::kSizeRelationElseAnySize}}))
-      ->default_str(SteeringMatchesName(RepeatOptions{}.steering));
+  AddSteeringOption(cmd, &args->steering);
   cmd->add_flag("--sensor-bias", args->sensor_bias,
                 "Repeat: learn the compass's offset from the funnel lane and read psi_0 on it (off by default: "
                 "docs/simulator.md)");
