@@ -237,7 +237,10 @@ Status SegmentTracker::ReadChosen(const FeatureSet& current, bool scored, Tracke
   if (scored) return localizer_.LastEvidence(chosen, &tracked->evidence, &result.end_matches);
   const std::vector<int> one = {chosen};
   LocalizationResult single = localizer_.Localize(current, one);
-  if (!single.status.ok()) return Status::Ok();  // nothing to steer by: the caller counts the vehicle lost
+  if (!single.status.ok()) {
+    chosen_ = -1;  // nothing to steer by, of any size: the caller counts the vehicle lost
+    return Status::Ok();
+  }
   result.end_matches = std::move(single.end_matches);
   tracked->evidence = single.evidence.front();
   return Status::Ok();

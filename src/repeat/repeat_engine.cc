@@ -69,7 +69,6 @@ Status RepeatOptions::Check() const {
   return Status::Ok();
 }
 
-
 struct RepeatEngine::Impl {
   LoadedRoute route;
   RepeatOptions options;

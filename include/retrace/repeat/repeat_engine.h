@@ -27,9 +27,6 @@
 
 namespace retrace {
 
-// Algorithm 3's parts, each with its own options: which segment the
-// vehicle is in (SegmentTracker), where psi_0 and Z_0 come from, how fast
-// to fly, when a keyframe is reached, and the exposure of the frames.
 // Which of the end keyframe's matches steer the funnel lane, set the speed
 // and count against min_matches. Algorithm 3, line 12 names them {F^M_s}
 // without saying after which stage of the filter.
@@ -51,6 +48,9 @@ enum class SteeringMatches {
 };
 const char* SteeringMatchesName(SteeringMatches choice);  // "size-relation", "any-size", "size-relation-else-any-size"
 
+// Algorithm 3's parts, each with its own options: which segment the
+// vehicle is in (SegmentTracker), where psi_0 and Z_0 come from, how fast
+// to fly, when a keyframe is reached, and the exposure of the frames.
 struct RepeatOptions {
   SegmentTrackerOptions tracking;
   SteeringMatches steering = SteeringMatches::kSizeRelationElseAnySize;
