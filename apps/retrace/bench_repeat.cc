@@ -224,7 +224,7 @@ int RunRepeatBench(RepeatBenchArgs args) {
   if (!args.trace.empty()) {
     trace.reset(std::fopen(args.trace.c_str(), "w"));
     if (!trace) return Fail(Status::IoError("cannot write " + args.trace));
-    std::fprintf(trace.get(), "frame,truth_segment,state,segment,start_matches,end_matches,size_ratio,heading_source\n");
+    std::fprintf(trace.get(), "frame,truth_segment,state,segment,start_matches,end_matches,steering_matches,size_ratio,heading_source\n");
   }
   // The same clock as the teach: query i is day_left frame 2i + 1, taught
   // keyframe i day_right frame 2i, and both walks kept one pace.
@@ -240,8 +240,9 @@ int RunRepeatBench(RepeatBenchArgs args) {
     const bool on_truth = step.state == RepeatState::kTracking && std::abs(step.segment - i) <= 1;
     tracked_on_truth += on_truth ? 1 : 0;
     if (trace) {
-      std::fprintf(trace.get(), "%d,%d,%s,%d,%d,%d,%.4f,%s\n", i, i, RepeatStateName(step.state), step.segment,
-                   step.start_matches, step.end_matches, step.size_ratio, step.heading_source);
+      std::fprintf(trace.get(), "%d,%d,%s,%d,%d,%d,%zu,%.4f,%s\n", i, i, RepeatStateName(step.state), step.segment,
+                   step.start_matches, step.end_matches, step.matched_points.size(), step.size_ratio,
+                   step.heading_source);
     }
     if (step.state == RepeatState::kTracking) tracking_ms.push_back(step.milliseconds);
     if (step.heading_cue_keyframe >= 0) cue_ms.push_back(step.heading_cue_milliseconds);

@@ -92,7 +92,8 @@ std::vector<Box> OccludersAt(const World& world, const std::vector<Sample>& taug
 // What the navigator made of one repeat frame, beside the ground truth
 // (repeat_steps.csv): why a flight went where it did.
 struct StepTrace {
-  int end_matches = 0;
+  int end_matches = 0;       // the size relation's (they judge the reach)
+  int steering_matches = 0;  // those the funnel lane steered by (RepeatOptions::steering); 0 unless tracking
   double size_ratio = 0;
   double desired_heading_deg = 0, desired_height_m = 0, forward_speed_mps = 0;
   const char* heading_source = "";
