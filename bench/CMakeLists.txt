@@ -16,3 +16,6 @@ add_executable(navigator_bench navigator_bench.cc ../src/testing/test_data.cc ..
 target_include_directories(navigator_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(navigator_bench PRIVATE retrace::navigator benchmark::benchmark opencv_imgproc
   opencv_imgcodecs retrace_build_settings)
+
+add_executable(sim_render_bench sim_render_bench.cc)
+target_link_libraries(sim_render_bench PRIVATE retrace::sim benchmark::benchmark retrace_build_settings)

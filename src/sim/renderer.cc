@@ -120,6 +120,29 @@ cv::Vec3f SkyColour(const Lighting& lighting) {
   return (clear * (1 - haze) + grey * haze) * static_cast<float>(std::min(1.0, lighting.brightness + 0.2));
 }
 
+// Whether any of the box lies on the inner side of every frustum plane
+// (Gribb and Hartmann's planes from the rows of the view-projection
+// matrix): for each plane, the box corner furthest along its normal.
+bool MeetsFrustum(const cv::Matx44d& vp, const Vec3& low, const Vec3& high) {
+  for (int axis = 0; axis < 3; ++axis) {
+    for (double sign : {1.0, -1.0}) {
+      double plane[4];
+      for (int c = 0; c < 4; ++c) plane[c] = vp(3, c) + sign * vp(axis, c);
+      const double x = plane[0] > 0 ? high.x : low.x, y = plane[1] > 0 ? high.y : low.y,
+                   z = plane[2] > 0 ? high.z : low.z;
+      if (plane[0] * x + plane[1] * y + plane[2] * z + plane[3] < 0) return false;
+    }
+  }
+  return true;
+}
+
+double DistanceToBox(const cv::Vec3d& eye, const Vec3& low, const Vec3& high) {
+  const double dx = std::max({low.x - eye[0], 0.0, eye[0] - high.x});
+  const double dy = std::max({low.y - eye[1], 0.0, eye[1] - high.y});
+  const double dz = std::max({low.z - eye[2], 0.0, eye[2] - high.z});
+  return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
 }  // namespace
 
 Status Lighting::Check() const {
@@ -150,7 +173,10 @@ struct Renderer::Impl {
   EGLContext context = EGL_NO_CONTEXT;
   GLuint framebuffer = 0, colour_buffer = 0, depth_buffer = 0, program = 0, vao = 0, vbo = 0, ebo = 0, texture = 0;
   GLuint dynamic_vao = 0, dynamic_vbo = 0;  // occluders, rebuilt every frame
-  GLsizei vertices = 0;
+  GLsizei indices = 0;
+  DrawOrder order = DrawOrder::kVisibleNearFirst;
+  std::vector<Tile> tiles;
+  std::vector<std::pair<double, std::size_t>> visible;  // this frame's: distance, tile
   GLint view_projection = -1, eye = -1, sun = -1, brightness = -1, visibility = -1, sky = -1, snow_cover = -1,
         detail_contrast = -1;
   Landscape landscape = Landscape::kMixed;
@@ -161,6 +187,27 @@ struct Renderer::Impl {
   std::string name;
   cv::Mat rgba;
   std::mt19937_64 noise_random{11};
+
+  // DrawOrder, with this frame's view-projection and camera position.
+  void DrawWorld(const cv::Matx44d& vp, const cv::Vec3d& camera_position) {
+    if (order == DrawOrder::kEverything) {
+      glDrawElements(GL_TRIANGLES, indices, GL_UNSIGNED_INT, nullptr);
+      return;
+    }
+    visible.clear();
+    for (std::size_t t = 0; t < tiles.size(); ++t) {
+      const Tile& tile = tiles[t];
+      if (MeetsFrustum(vp, tile.low, tile.high)) {
+        visible.emplace_back(DistanceToBox(camera_position, tile.low, tile.high), t);
+      }
+    }
+    std::sort(visible.begin(), visible.end());
+    for (const auto& [distance, t] : visible) {
+      const Tile& tile = tiles[t];
+      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(tile.index_count), GL_UNSIGNED_INT,
+                     reinterpret_cast<void*>(static_cast<std::uintptr_t>(tile.first_index) * sizeof(std::uint32_t)));
+    }
+  }
 
   ~Impl() {
     if (display == EGL_NO_DISPLAY) return;
@@ -190,12 +237,13 @@ Renderer& Renderer::operator=(Renderer&&) noexcept = default;
 const char* Renderer::renderer_name() const { return impl_->name.c_str(); }
 double Renderer::focal_px() const { return impl_->focal; }
 
-Status Renderer::Init(const World& world, const CameraOptions& camera) {
+Status Renderer::Init(const World& world, const CameraOptions& camera, DrawOrder order) {
   Status status = camera.Check();
   if (!status.ok()) return status;
   impl_ = std::make_unique<Impl>();
   Impl& impl = *impl_;
   impl.camera = camera;
+  impl.order = order;
   const double half_diagonal = 0.5 * std::hypot(camera.width, camera.height);
   impl.focal = half_diagonal / std::tan(camera.diagonal_fov_deg * M_PI / 360.0);
 
@@ -267,7 +315,8 @@ Status Renderer::Init(const World& world, const CameraOptions& camera) {
   impl.landscape = world.landscape();
 
   const Geometry geometry = BuildGeometry(world);
-  impl.vertices = static_cast<GLsizei>(geometry.indices.size());
+  impl.indices = static_cast<GLsizei>(geometry.indices.size());
+  impl.tiles = geometry.tiles;
   glGenVertexArrays(1, &impl.vao);
   glBindVertexArray(impl.vao);
   glGenBuffers(1, &impl.vbo);
@@ -350,7 +399,7 @@ Status Renderer::Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour, 
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, impl.texture);
   glBindVertexArray(impl.vao);
-  glDrawElements(GL_TRIANGLES, impl.vertices, GL_UNSIGNED_INT, nullptr);
+  impl.DrawWorld(vp, eye);
   if (!occluders.empty()) {
     impl.dynamic_vertices.clear();
     for (const Box& box : occluders) AddBox(&impl.dynamic_vertices, box, kMaterialOccluder);

@@ -134,6 +134,43 @@ TEST_F(SimRendering, LightingAndOccludersChangeTheFrame) {
   EXPECT_EQ(cv::norm(taught, relit, cv::NORM_INF), 0) << "occluders last one frame only";
 }
 
+// Drawing only the tiles in view, nearest first, must not change the
+// picture: on the forest of world seed 1, from points along its route,
+// looking four ways each. Where two surfaces meet at one depth (a crown on
+// its trunk, a rock in the ground) the first drawn keeps the pixel, so a
+// pixel or so per frame may differ (one pixel in 3 of 48 frames here),
+// never a tree.
+TEST(SimRenderingOrder, DrawingTheVisibleTilesNearFirstKeepsThePicture) {
+  WorldOptions options;
+  options.seed = 1;
+  options.route_from_seed = true;
+  const World world(options);
+  ASSERT_TRUE(world.status().ok()) << world.status().ToString();
+  CameraOptions camera;
+  camera.noise_sigma = 0;
+  Renderer everything, visible;
+  const Status status = everything.Init(world, camera, DrawOrder::kEverything);
+  if (status.code() == StatusCode::kFailedPrecondition) GTEST_SKIP() << status.message();
+  ASSERT_TRUE(status.ok()) << status.ToString();
+  ASSERT_TRUE(visible.Init(world, camera, DrawOrder::kVisibleNearFirst).ok());
+  int frames = 0, changed_pixels = 0;
+  for (const Vec3& waypoint : world.route()) {
+    for (double heading : {0.0, 90.0, 180.0, 270.0}) {
+      cv::Mat a, b;
+      ASSERT_TRUE(everything.Render({waypoint, heading + 17}, &a).ok());
+      ASSERT_TRUE(visible.Render({waypoint, heading + 17}, &b).ok());
+      cv::Mat difference;
+      cv::absdiff(a, b, difference);
+      const int changed = cv::countNonZero(difference);
+      EXPECT_LE(changed, 3) << "at " << waypoint.x << ", " << waypoint.y << " heading " << heading + 17;
+      changed_pixels += changed;
+      ++frames;
+    }
+  }
+  EXPECT_GE(frames, 16);
+  EXPECT_LE(changed_pixels, frames / 4) << "over " << frames << " frames";
+}
+
 TEST(SimScenarios, HaveNamesThatParseBack) {
   for (Scenario s : kAllScenarios) {
     Scenario parsed = Scenario::kNominal;

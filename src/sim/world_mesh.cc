@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <random>
 
 namespace retrace::sim {
@@ -87,8 +88,67 @@ void AddBox(std::vector<Vertex>* v, const Box& b, float material) {
   AddQuad(v, k[3], k[0], k[4], k[7], material, b.shade);
 }
 
+namespace {
+
+void AddTree(std::vector<Vertex>* v, const Tree& t) {
+  constexpr int kSides = 10;
+  const double trunk = t.height * 0.3, trunk_radius = t.radius * 0.18;
+  for (int k = 0; k < kSides; ++k) {
+    const double a0 = 2 * M_PI * k / kSides, a1 = 2 * M_PI * (k + 1) / kSides;
+    auto ring = [&](double a, double r, double z) {
+      return Vec3{t.base.x + r * std::sin(a), t.base.y + r * std::cos(a), t.base.z + z};
+    };
+    AddQuad(v, ring(a0, trunk_radius, 0), ring(a1, trunk_radius, 0), ring(a1, trunk_radius, trunk),
+            ring(a0, trunk_radius, trunk), kMaterialTrunk, t.shade);
+    AddTriangle(v, ring(a0, t.radius, trunk), ring(a1, t.radius, trunk), Vec3{t.base.x, t.base.y, t.base.z + t.height},
+                kMaterialCrown, t.shade);
+  }
+}
+
+// 50 m tiles on the default 600 m world: a frame in the valley sees a
+// quarter of them or less, and llvmpipe's cost per draw call stays small
+// beside the triangles it saves.
+constexpr int kTilesPerSide = 12;
+
+class TileGrid {
+ public:
+  explicit TileGrid(double size_m) : size_m_(size_m) {}
+  int TileOf(double x, double y) const { return Cell(y) * kTilesPerSide + Cell(x); }
+
+ private:
+  int Cell(double v) const {
+    return std::clamp(static_cast<int>(std::floor((v / size_m_ + 0.5) * kTilesPerSide)), 0, kTilesPerSide - 1);
+  }
+  double size_m_;
+};
+
+// Appends one tile's objects and terrain indices to `g`, with its bounds.
+void AppendTile(const std::vector<Vertex>& objects, const std::vector<std::uint32_t>& terrain, Geometry* g) {
+  if (objects.empty() && terrain.empty()) return;
+  Tile tile;
+  tile.first_index = static_cast<std::uint32_t>(g->indices.size());
+  for (const Vertex& v : objects) {
+    g->indices.push_back(static_cast<std::uint32_t>(g->vertices.size()));
+    g->vertices.push_back(v);
+  }
+  g->indices.insert(g->indices.end(), terrain.begin(), terrain.end());
+  tile.index_count = static_cast<std::uint32_t>(g->indices.size()) - tile.first_index;
+  const double inf = std::numeric_limits<double>::infinity();
+  tile.low = {inf, inf, inf};
+  tile.high = {-inf, -inf, -inf};
+  for (std::size_t i = tile.first_index; i < g->indices.size(); ++i) {
+    const Vertex& v = g->vertices[g->indices[i]];
+    tile.low = {std::min<double>(tile.low.x, v.x), std::min<double>(tile.low.y, v.y), std::min<double>(tile.low.z, v.z)};
+    tile.high = {std::max<double>(tile.high.x, v.x), std::max<double>(tile.high.y, v.y),
+                 std::max<double>(tile.high.z, v.z)};
+  }
+  g->tiles.push_back(tile);
+}
+
+}  // namespace
+
 // The terrain is an indexed grid with smooth normals, so llvmpipe shades
-// each vertex once; rocks and trees are appended as plain triangles.
+// each vertex once; rocks and trees are plain triangles.
 Geometry BuildGeometry(const World& world) {
   Geometry g;
   const double size = world.options().size_m;
@@ -104,33 +164,24 @@ Geometry BuildGeometry(const World& world) {
                             static_cast<float>(ny / length), static_cast<float>(1 / length), 0, 1});
     }
   }
+  const TileGrid grid(size);
+  constexpr std::size_t kTiles = kTilesPerSide * kTilesPerSide;
+  std::vector<std::vector<std::uint32_t>> terrain(kTiles);
   for (int j = 0; j < kGrid; ++j) {
     for (int i = 0; i < kGrid; ++i) {
       const auto v = static_cast<std::uint32_t>(j * (kGrid + 1) + i);
       const auto up = v + static_cast<std::uint32_t>(kGrid + 1);
-      for (std::uint32_t k : {v, v + 1, up + 1, v, up + 1, up}) g.indices.push_back(k);
+      std::vector<std::uint32_t>& tile = terrain[static_cast<std::size_t>(
+          grid.TileOf(-size / 2 + (i + 0.5) * step, -size / 2 + (j + 0.5) * step))];
+      for (std::uint32_t k : {v, v + 1, up + 1, v, up + 1, up}) tile.push_back(k);
     }
   }
-  std::vector<Vertex> objects;
-  for (const Box& b : world.rocks()) AddBox(&objects, b, kMaterialRock);
-  constexpr int kSides = 10;
-  for (const Tree& t : world.trees()) {
-    const double trunk = t.height * 0.3, trunk_radius = t.radius * 0.18;
-    for (int k = 0; k < kSides; ++k) {
-      const double a0 = 2 * M_PI * k / kSides, a1 = 2 * M_PI * (k + 1) / kSides;
-      auto ring = [&](double a, double r, double z) {
-        return Vec3{t.base.x + r * std::sin(a), t.base.y + r * std::cos(a), t.base.z + z};
-      };
-      AddQuad(&objects, ring(a0, trunk_radius, 0), ring(a1, trunk_radius, 0), ring(a1, trunk_radius, trunk),
-              ring(a0, trunk_radius, trunk), kMaterialTrunk, t.shade);
-      AddTriangle(&objects, ring(a0, t.radius, trunk), ring(a1, t.radius, trunk),
-                  Vec3{t.base.x, t.base.y, t.base.z + t.height}, kMaterialCrown, t.shade);
-    }
+  std::vector<std::vector<Vertex>> objects(kTiles);
+  for (const Box& b : world.rocks()) {
+    AddBox(&objects[static_cast<std::size_t>(grid.TileOf(b.centre.x, b.centre.y))], b, kMaterialRock);
   }
-  for (const Vertex& v : objects) {
-    g.indices.push_back(static_cast<std::uint32_t>(g.vertices.size()));
-    g.vertices.push_back(v);
-  }
+  for (const Tree& t : world.trees()) AddTree(&objects[static_cast<std::size_t>(grid.TileOf(t.base.x, t.base.y))], t);
+  for (std::size_t t = 0; t < kTiles; ++t) AppendTile(objects[t], terrain[t], &g);
   return g;
 }
 

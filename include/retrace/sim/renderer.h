@@ -33,6 +33,18 @@ struct Lighting {
   Status Check() const;
 };
 
+// What a frame submits to OpenGL. Both make the same picture: the depth
+// test keeps the nearest surface whatever the order.
+enum class DrawOrder {
+  // The whole world in one call, as built: the reference the other is
+  // checked against.
+  kEverything,
+  // Only the world's tiles that meet the view frustum, nearest first, so
+  // that llvmpipe neither transforms what is out of view nor shades ground
+  // that a nearer tree hides (bench/sim_render_bench.cc).
+  kVisibleNearFirst,
+};
+
 struct CameraPose {
   Vec3 position;
   double heading_deg = 0;  // compass
@@ -50,7 +62,8 @@ class Renderer {
 
   // Creates the EGL context and uploads the world. Fails with a clear
   // message when no EGL display or OpenGL 3.3 context can be made.
-  Status Init(const World& world, const CameraOptions& camera = {});
+  Status Init(const World& world, const CameraOptions& camera = {},
+              DrawOrder order = DrawOrder::kVisibleNearFirst);
   Status SetLighting(const Lighting& lighting);
   // An 8-bit grey frame (the feature engine's input) and, optionally, the
   // colour frame. `occluders` are boxes that move between frames (walkers,
