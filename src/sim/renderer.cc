@@ -185,7 +185,7 @@ struct Renderer::Impl {
   CameraOptions camera;
   double focal = 0;
   std::string name;
-  cv::Mat rgba;
+  cv::Mat rgba, grey_upside_down;
   std::mt19937_64 noise_random{11};
 
   // DrawOrder, with this frame's view-projection and camera position.
@@ -411,9 +411,10 @@ Status Renderer::Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour, 
   }
   glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, impl.rgba.data);
   if (glGetError() != GL_NO_ERROR) return Status::Internal("simulator: OpenGL reported an error while rendering");
-  cv::Mat flipped;
-  cv::flip(impl.rgba, flipped, 0);  // OpenGL's rows start at the bottom
-  cv::cvtColor(flipped, *grey, cv::COLOR_RGBA2GRAY);
+  // OpenGL's rows start at the bottom. Grey first, then flip: a quarter of
+  // the bytes to move.
+  cv::cvtColor(impl.rgba, impl.grey_upside_down, cv::COLOR_RGBA2GRAY);
+  cv::flip(impl.grey_upside_down, *grey, 0);
   if (impl.camera.noise_sigma > 0) {
     // A generator of our own, seeded per frame: the process-wide
     // cv::theRNG() belongs to the caller.
@@ -425,7 +426,11 @@ Status Renderer::Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour, 
     sum += noise;
     sum.convertTo(*grey, CV_8U);
   }
-  if (colour != nullptr) cv::cvtColor(flipped, *colour, cv::COLOR_RGBA2BGR);
+  if (colour != nullptr) {
+    cv::Mat bgr;
+    cv::cvtColor(impl.rgba, bgr, cv::COLOR_RGBA2BGR);
+    cv::flip(bgr, *colour, 0);
+  }
   return Status::Ok();
 }
 
