@@ -24,4 +24,20 @@ done
 grep -q "2 of 2 flights completed" "$work/out/index.html" || { echo "report:"; head -c 600 "$work/out/index.html"; exit 1; }
 [ "$rc" -eq 0 ] || { echo "sim batch exited $rc"; tail "$work/err.txt"; exit 1; }
 if grep -q '"completed":false' "$work/rows.jsonl"; then echo "a flight did not complete"; exit 1; fi
-echo "sim batch: 2 seeds in parallel, both completed"
+
+# --reuse-teach: seed 1's folder holds the route this binary taught, so it
+# is flown again untaught, to the same figures; seed 2's record says it
+# was taught otherwise, so it is taught again.
+sed -i 's/"min_match_fraction":[0-9.e+-]*/"min_match_fraction":0.5/' "$work/out/seed-2/teach.json"
+"$retrace" sim batch --world "$work/world.json" --seeds 1,2 --scenarios nominal --jobs 2 --jsonl --out "$work/out" \
+  --reuse-teach > "$work/again.jsonl" 2> "$work/again_err.txt"
+grep -q "reusing the teach" "$work/out/seed-1/batch.log" || { echo "seed 1 was not reused"; cat "$work/out/seed-1/batch.log"; exit 1; }
+grep -q "teaching .* again: taught otherwise" "$work/out/seed-2/batch.log" ||
+  { echo "seed 2 was not taught again"; cat "$work/out/seed-2/batch.log"; exit 1; }
+grep -q "sim teach" "$work/out/seed-1/batch.log" && { echo "seed 1 was taught again"; exit 1; }
+for seed in 1 2; do
+  first=$(grep "\"seed\":$seed," "$work/rows.jsonl" | grep -o '"end_error_m":[^,]*')
+  again=$(grep "\"seed\":$seed," "$work/again.jsonl" | grep -o '"end_error_m":[^,]*')
+  [ -n "$first" ] && [ "$first" = "$again" ] || { echo "seed $seed: $first, then $again"; exit 1; }
+done
+echo "sim batch: 2 seeds in parallel, both completed; a reused teach flies as the first"

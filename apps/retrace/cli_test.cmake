@@ -22,6 +22,7 @@ expect_failure("sim repeat before teach" "run `retrace sim teach` first" sim rep
 expect_failure("sim: unknown steering matches" "--steering" sim repeat --out ${WORK}/no-sim --steering sideways)
 expect_failure("repeat: unknown steering matches" "--steering" repeat --route ${WORK}/nope.route --images ${WORK} --steering sideways)
 expect_failure("sim: backtrack margin not a number" "must be a number from 0 to 10" sim repeat --out ${WORK}/no-sim --backtrack-margin nan)
+expect_failure("sim: turn budget below zero" "must be a number from 0 to 100" sim repeat --out ${WORK}/no-sim --turn-overdue-after -1)
 
 
 if(NOT EXISTS ${sample})

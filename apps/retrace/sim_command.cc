@@ -3,6 +3,8 @@
 // frames and noisy sensors; ground truth only scores it.
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <functional>
 #include <iostream>
 #include <memory>
@@ -50,6 +52,7 @@ struct SimArgs {
   bool height_veto = false;
   SteeringMatches steering = RepeatOptions{}.steering;
   double backtrack_margin = SegmentTrackerOptions{}.backtrack_margin;
+  double turn_overdue_after = SpeedPolicyOptions{}.turn_overdue_after;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   int camera_width = sim::CameraOptions{}.width;
   int camera_height = sim::CameraOptions{}.height;
@@ -59,6 +62,9 @@ struct SimArgs {
   // flight as it finishes.
   int jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   bool jsonl = false;
+  // batch: fly the route a seed's folder already holds when it was taught
+  // as this batch would teach it (TeachKey), instead of teaching it again.
+  bool reuse_teach = false;
 };
 
 // The options a batch's child process needs to fly as its parent would.
@@ -68,6 +74,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
                                   "--cruise-speed", fmt::format("{}", args.cruise_speed_mps),
                                   "--cue-check-below-matches", std::to_string(args.cue_check_below_matches),
                                   "--backtrack-margin", fmt::format("{}", args.backtrack_margin),
+                                  "--turn-overdue-after", fmt::format("{}", args.turn_overdue_after),
                                   "--steering", SteeringMatchesName(args.steering),
                                   "--camera-width", std::to_string(args.camera_width),
                                   "--camera-height", std::to_string(args.camera_height),
@@ -79,6 +86,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
   if (args.sensor_bias) out.push_back("--sensor-bias");
   if (args.height_evidence) out.push_back("--height-evidence");
   if (args.height_veto) out.push_back("--height-veto");
+  if (args.reuse_teach) out.push_back("--reuse-teach");
   return out;
 }
 
@@ -100,6 +108,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   if (args.height_evidence) options->navigator.repeat.tracking.height_sigma_m = SegmentTrackerOptions::kTriedHeightSigmaM;
   options->navigator.repeat.tracking.height_vetoes_steps_back = args.height_veto;
   options->navigator.repeat.tracking.backtrack_margin = args.backtrack_margin;
+  options->navigator.repeat.speed.turn_overdue_after = args.turn_overdue_after;
   options->navigator.repeat.steering = args.steering;
   options->camera.width = args.camera_width;
   options->camera.height = args.camera_height;
@@ -204,15 +213,77 @@ Status ParseBatch(const SimArgs& args, std::vector<std::uint64_t>* seeds, std::v
   return status;
 }
 
-// One seed: its teach, then every scenario's repeat; a row per flight to
-// `emit` as each one finishes.
+// What a seed's teach depends on: the world (the file's text, not its
+// name), the keyframe rule, the camera, and the binary itself (its size
+// and time, since a rebuilt renderer draws other frames). The repeat's own
+// options are not in it: comparing them on one set of taught routes is
+// what reusing a teach is for.
+nlohmann::json TeachKey(const SimArgs& args, std::uint64_t seed) {
+  nlohmann::json key = {{"seed", seed},
+                        {"demo_route", args.demo_route},
+                        {"min_match_fraction", args.min_match_fraction},
+                        {"camera", {args.camera_width, args.camera_height, args.diagonal_fov_deg}}};
+  if (!args.world_file.empty()) {
+    std::ifstream in(args.world_file, std::ios::binary);
+    key["world"] = std::string(std::istreambuf_iterator<char>(in), {});
+  }
+  std::error_code error;
+  const fs::path self = fs::read_symlink("/proc/self/exe", error);
+  const auto bytes = error ? 0 : fs::file_size(self, error);
+  const auto written = error ? fs::file_time_type{} : fs::last_write_time(self, error);
+  key["binary"] = {self.string(), bytes, written.time_since_epoch().count()};
+  return key;
+}
+
+// --reuse-teach: the taught path of the route in `out`, when its teach.json
+// holds `key`; false, with the reason on stderr, when it must be taught.
+bool ReadEarlierTeach(const std::string& out, const nlohmann::json& key, std::vector<sim::Sample>* taught) {
+  std::ifstream in(fs::path(out) / "teach.json");
+  const nlohmann::json earlier = nlohmann::json::parse(in, nullptr, false);
+  const char* why = !in ? "no teach.json" : earlier != key ? "taught otherwise (teach.json differs)" : nullptr;
+  if (why == nullptr && !fs::exists(fs::path(out) / "route.db")) why = "no route.db";
+  Status status = why == nullptr ? ReadTruth((fs::path(out) / "teach_truth.csv").string(), taught) : Status::Ok();
+  if (!status.ok()) why = "its teach_truth.csv cannot be read";
+  if (why != nullptr) {
+    std::cerr << fmt::format("sim batch: teaching {} again: {}\n", out, why);
+    taught->clear();
+    return false;
+  }
+  std::cerr << fmt::format("sim batch: reusing the teach in {} ({} taught samples)\n", out, taught->size());
+  return true;
+}
+
+// Teaches the seed's route into `out` and records how (teach.json). The
+// record goes before the teach and comes back only after it, so a teach
+// that was killed is never taken for a finished one.
+Status TeachSeed(const sim::SimOptions& options, const std::string& out, const nlohmann::json& key,
+                 std::vector<sim::Sample>* taught) {
+  std::error_code ignored;
+  fs::remove(fs::path(out) / "teach.json", ignored);
+  fs::remove(fs::path(out) / "route.db", ignored);
+  Status status = Teach(options, out, (fs::path(out) / "route.db").string(), taught);
+  if (!status.ok()) return status;
+  const fs::path record = fs::path(out) / "teach.json", partial = fs::path(out) / "teach.json.partial";
+  std::ofstream file(partial);
+  file << key.dump() << "\n";
+  file.close();
+  if (!file) return Status::IoError("cannot write " + partial.string());
+  fs::rename(partial, record, ignored);
+  return ignored ? Status::IoError("cannot write " + record.string() + ": " + ignored.message()) : Status::Ok();
+}
+
+// One seed: its teach (or the one its folder holds, with --reuse-teach),
+// then every scenario's repeat; a row per flight to `emit` as each one
+// finishes.
 void FlySeed(const SimArgs& args, sim::SimOptions options, std::uint64_t seed,
              const std::vector<sim::Scenario>& scenarios, const std::function<void(nlohmann::json)>& emit) {
   SeedTheWorld(args, seed, &options.world);
   const std::string out = (fs::path(args.out) / fmt::format("seed-{}", seed)).string();
   const std::string route = (fs::path(out) / "route.db").string();
   std::vector<sim::Sample> taught;
-  Status status = Teach(options, out, route, &taught);
+  const nlohmann::json key = TeachKey(args, seed);
+  Status status = args.reuse_teach && ReadEarlierTeach(out, key, &taught) ? Status::Ok()
+                                                                           : TeachSeed(options, out, key, &taught);
   for (sim::Scenario scenario : scenarios) {
     sim::RepeatRun run;
     if (status.ok()) status = Repeat(options, out, route, taught, scenario, &run);
@@ -368,6 +439,11 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                   "than this fraction (0 = any lead: docs/simulator.md)")
       ->check(FiniteIn(0, 10))
       ->capture_default_str();
+  cmd->add_option("--turn-overdue-after", args->turn_overdue_after,
+                  "Repeat: in a turn taught on the spot, stop creeping forward and turn in place after this many "
+                  "times the segment's taught duration (0 = never: docs/simulator.md)")
+      ->check(FiniteIn(0, 100))
+      ->capture_default_str();
   cmd->add_flag("--height-veto", args->height_veto,
                 "Repeat: refuse a step back to an earlier segment while the altimeter fits the current segment's "
                 "taught heights and not the earlier one's (off by default: docs/simulator.md)");
@@ -480,6 +556,9 @@ void AddSimCommand(CLI::App& app, int* exit_code) {
   batch->add_flag("--jsonl", args->jsonl, "Print a JSON line per flight as it finishes");
   batch->add_flag("--demo-route", args->demo_route,
                   "Fly the built-in route in every seed's world instead of the route each seed draws");
+  batch->add_flag("--reuse-teach", args->reuse_teach,
+                  "Repeat on the route a seed's folder already holds when this binary taught it with these teach "
+                  "options (its teach.json), instead of teaching again: for comparing repeat options");
   batch->callback([args, exit_code] { *exit_code = Batch(*args); });
 }
 

@@ -22,8 +22,11 @@ Status WriteTruth(const std::string& path, const std::vector<sim::Sample>& sampl
   if (!out) return Status::IoError("cannot write " + path);
   out << "time_s,x,y,z,heading_deg,segment,state\n";
   for (const sim::Sample& s : samples) {
-    out << fmt::format("{:.3f},{:.4f},{:.4f},{:.4f},{:.3f},{},{}\n", s.time_s, s.position.x, s.position.y,
-                       s.position.z, s.heading_deg, s.segment, s.state);
+    // Shortest round-trip form: a repeat restarted from the file (sim
+    // repeat, sim batch --reuse-teach) starts and is scored exactly as one
+    // flown from the teach in memory.
+    out << fmt::format("{},{},{},{},{},{},{}\n", s.time_s, s.position.x, s.position.y, s.position.z, s.heading_deg,
+                       s.segment, s.state);
   }
   return Status::Ok();
 }
