@@ -73,8 +73,10 @@ struct FrameResult {
   double entropy = 0;
   int start_matches = 0, end_matches = 0;  // Algorithm 2's survivors with the segment's keyframes
   double size_ratio = 0;
-  // The end keyframe's surviving matches (the paper's Fig. 20), in `frame`'s
-  // pixels and in the keyframe's, pairwise.
+  // The end keyframe's matches the funnel lane steered by (the paper's
+  // Fig. 20; RepeatOptions::steering says which), in `frame`'s pixels and
+  // in the keyframe's, pairwise; empty while lost. Their count beside
+  // end_matches shows when the steering fell back to every size's.
   std::vector<cv::Point2f> matched_points, keyframe_points;
   double desired_heading_deg = 0, desired_height_m = 0, forward_speed_mps = 0;
   // Beside the taught path (+ = right; valid when the ground matches tell)
