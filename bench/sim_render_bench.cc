@@ -25,7 +25,9 @@ using retrace::sim::Vec3;
 // Poses along the route's legs, each looking along its leg.
 std::vector<CameraPose> PosesAlong(const std::vector<Vec3>& route, int count) {
   double length = 0;
-  for (std::size_t i = 1; i < route.size(); ++i) length += std::hypot(route[i].x - route[i - 1].x, route[i].y - route[i - 1].y);
+  for (std::size_t i = 1; i < route.size(); ++i) {
+    length += std::hypot(route[i].x - route[i - 1].x, route[i].y - route[i - 1].y);
+  }
   std::vector<CameraPose> poses;
   double walked = 0;
   const double spacing = length / count;

@@ -224,7 +224,9 @@ int RunRepeatBench(RepeatBenchArgs args) {
   if (!args.trace.empty()) {
     trace.reset(std::fopen(args.trace.c_str(), "w"));
     if (!trace) return Fail(Status::IoError("cannot write " + args.trace));
-    std::fprintf(trace.get(), "frame,truth_segment,state,segment,start_matches,end_matches,steering_matches,size_ratio,heading_source\n");
+    std::fprintf(trace.get(),
+                 "frame,truth_segment,state,segment,start_matches,end_matches,steering_matches,size_ratio,"
+                 "heading_source\n");
   }
   // The same clock as the teach: query i is day_left frame 2i + 1, taught
   // keyframe i day_right frame 2i, and both walks kept one pace.

@@ -40,4 +40,14 @@ for seed in 1 2; do
   again=$(grep "\"seed\":$seed," "$work/again.jsonl" | grep -o '"end_error_m":[^,]*')
   [ -n "$first" ] && [ "$first" = "$again" ] || { echo "seed $seed: $first, then $again"; exit 1; }
 done
-echo "sim batch: 2 seeds in parallel, both completed; a reused teach flies as the first"
+
+# A record cut short (a full disk, a hand edit) is named and the seed
+# taught again, never taken for a match nor a crash. One seed flies in
+# this process, so its log is the batch's own stderr.
+head -c 20 "$work/out/seed-1/teach.json" > "$work/cut.json" && mv "$work/cut.json" "$work/out/seed-1/teach.json"
+"$retrace" sim batch --world "$work/world.json" --seeds 1 --scenarios nominal --jsonl --out "$work/out" \
+  --reuse-teach > "$work/cut.jsonl" 2> "$work/cut_err.txt"
+grep -q "teaching .* again: teach.json is not valid JSON" "$work/cut_err.txt" ||
+  { echo "seed 1's cut record was not named"; cat "$work/cut_err.txt"; exit 1; }
+grep -q '"completed":true' "$work/cut.jsonl" || { echo "seed 1 taught again did not complete"; exit 1; }
+echo "sim batch: 2 seeds in parallel, both completed; a reused teach flies as the first; a cut record re-teaches"

@@ -17,11 +17,12 @@ Status RepeatCsv::Open(const std::string& path) {
 
 void RepeatCsv::Row(std::size_t frame, const std::string& image, const FrameResult& step) {
   const std::string message = step.status.ok() ? "" : step.status.message();
-  out_ << fmt::format("{},{},{},{},{:.4f},{},{},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.3f},{:.3f},{:.2f},{}\n", frame,
-                      CsvField(image), RepeatStateName(step.state), step.segment, step.entropy, step.start_matches,
-                      step.end_matches, step.matched_points.size(), step.desired_heading_deg, step.desired_height_m, step.forward_speed_mps,
-                      step.visual_heading_correction_deg, step.visual_height_correction_m, step.heading_source,
-                      step.heading_cue_deg, step.heading_cue_score, step.milliseconds, CsvQuoted(message));
+  out_ << fmt::format("{},{},{},{},{:.4f},{},{},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.3f},{:.3f},{:.2f},{}\n",
+                      frame, CsvField(image), RepeatStateName(step.state), step.segment, step.entropy,
+                      step.start_matches, step.end_matches, step.matched_points.size(), step.desired_heading_deg,
+                      step.desired_height_m, step.forward_speed_mps, step.visual_heading_correction_deg,
+                      step.visual_height_correction_m, step.heading_source, step.heading_cue_deg,
+                      step.heading_cue_score, step.milliseconds, CsvQuoted(message));
 }
 
 }  // namespace retrace::cli

@@ -240,7 +240,10 @@ nlohmann::json TeachKey(const SimArgs& args, std::uint64_t seed) {
 bool ReadEarlierTeach(const std::string& out, const nlohmann::json& key, std::vector<sim::Sample>* taught) {
   std::ifstream in(fs::path(out) / "teach.json");
   const nlohmann::json earlier = nlohmann::json::parse(in, nullptr, false);
-  const char* why = !in ? "no teach.json" : earlier != key ? "taught otherwise (teach.json differs)" : nullptr;
+  const char* why = !in                   ? "no teach.json"
+                    : earlier.is_discarded() ? "teach.json is not valid JSON"
+                    : earlier != key         ? "taught otherwise (teach.json differs)"
+                                             : nullptr;
   if (why == nullptr && !fs::exists(fs::path(out) / "route.db")) why = "no route.db";
   Status status = why == nullptr ? ReadTruth((fs::path(out) / "teach_truth.csv").string(), taught) : Status::Ok();
   if (!status.ok()) why = "its teach_truth.csv cannot be read";

@@ -138,7 +138,8 @@ void AppendTile(const std::vector<Vertex>& objects, const std::vector<std::uint3
   tile.high = {-inf, -inf, -inf};
   for (std::size_t i = tile.first_index; i < g->indices.size(); ++i) {
     const Vertex& v = g->vertices[g->indices[i]];
-    tile.low = {std::min<double>(tile.low.x, v.x), std::min<double>(tile.low.y, v.y), std::min<double>(tile.low.z, v.z)};
+    tile.low = {std::min<double>(tile.low.x, v.x), std::min<double>(tile.low.y, v.y),
+                std::min<double>(tile.low.z, v.z)};
     tile.high = {std::max<double>(tile.high.x, v.x), std::max<double>(tile.high.y, v.y),
                  std::max<double>(tile.high.z, v.z)};
   }
