@@ -292,6 +292,22 @@ Status SegmentLocalizer::LastEvidence(int segment, SegmentEvidence* evidence, st
   return Status::Ok();
 }
 
+namespace {
+
+// The last localization's matches index `current`'s keypoints: a caller
+// that passes other features would read matches that are not theirs.
+Status CheckSameFeatures(const FeatureSet& current, const KeyframeWork& work) {
+  const auto foreign = [&](const FilteredMatch& m) {
+    return m.current < 0 || static_cast<std::size_t>(m.current) >= current.keypoints.size();
+  };
+  if (std::any_of(work.after_distance.begin(), work.after_distance.end(), foreign)) {
+    return Status::InvalidArgument("these are not the features the last localization was given");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status SegmentLocalizer::LastEndMatchesAnySize(const FeatureSet& current, int segment,
                                                std::vector<FilteredMatch>* end_matches) {
   Status status = impl_->Scored(segment);
@@ -301,14 +317,23 @@ Status SegmentLocalizer::LastEndMatchesAnySize(const FeatureSet& current, int se
     end_matches->assign(end.plain_matches.begin(), end.plain_matches.end());
     return Status::Ok();
   }
-  const auto foreign = [&](const FilteredMatch& m) {
-    return m.current < 0 || static_cast<std::size_t>(m.current) >= current.keypoints.size();
-  };
-  if (std::any_of(end.after_distance.begin(), end.after_distance.end(), foreign)) {
-    return Status::InvalidArgument("these are not the features the last localization was given");
-  }
+  status = CheckSameFeatures(current, end);
+  if (!status.ok()) return status;
   MatchFilterStats stats;
   impl_->RunChain(current, end, SegmentEnd::kAny, &stats, end_matches);
+  return Status::Ok();
+}
+
+Status SegmentLocalizer::LastEndMatchesBeforeHomography(const FeatureSet& current, int segment,
+                                                        std::vector<FilteredMatch>* end_matches) {
+  end_matches->clear();
+  Status status = impl_->Scored(segment);
+  if (!status.ok()) return status;
+  const KeyframeWork& end = impl_->Work(segment + 1);
+  status = CheckSameFeatures(current, end);
+  if (!status.ok()) return status;
+  end_matches->assign(end.after_distance.begin(), end.after_distance.end());
+  FilterBySize(current, *end.reference, SegmentEnd::kEnd, impl_->options.filter.size_tolerance, end_matches);
   return Status::Ok();
 }
 

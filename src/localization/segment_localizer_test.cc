@@ -125,6 +125,31 @@ TEST_F(StraightRoute, EndMatchesOfAnySizeKeepTheFeaturesGrownPastTheEndKeyframe)
   EXPECT_EQ(localizer.LastEndMatchesAnySize(FeatureSet{}, 3, &any_size).code(), StatusCode::kInvalidArgument);
 }
 
+TEST_F(StraightRoute, EndMatchesBeforeTheHomographyHoldEveryEndMatchAndKeepTheSizeRelation) {
+  SegmentLocalizer localizer(&keyframes_, {});
+  const SyntheticView current = Current(5.0);
+  const std::vector<int> segment2 = {2};
+  const LocalizationResult r = localizer.Localize(current.features, segment2);
+  ASSERT_TRUE(r.status.ok());
+  ASSERT_GT(r.end_matches.size(), 30u);
+  std::vector<FilteredMatch> before;
+  ASSERT_TRUE(localizer.LastEndMatchesBeforeHomography(current.features, 2, &before).ok());
+  EXPECT_GE(before.size(), r.end_matches.size());
+  for (const FilteredMatch& m : r.end_matches) {
+    EXPECT_TRUE(std::any_of(before.begin(), before.end(), [&](const FilteredMatch& b) {
+      return b.current == m.current && b.reference == m.reference;
+    })) << "match " << m.current << " -> " << m.reference << " is missing";
+  }
+  const FeatureSet& end = keyframes_.features(3);
+  for (const FilteredMatch& m : before) {
+    EXPECT_LE(current.features.keypoints[m.current].size, end.keypoints[m.reference].size) << "kEnd: not grown past it";
+  }
+  EXPECT_EQ(localizer.LastEndMatchesBeforeHomography(current.features, 4, &before).code(),
+            StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(before.empty());
+  EXPECT_EQ(localizer.LastEndMatchesBeforeHomography(FeatureSet{}, 2, &before).code(), StatusCode::kInvalidArgument);
+}
+
 TEST_F(StraightRoute, IndexedGlobalLocalizationAgreesWithExhaustive) {
   KeyframeIndex index;
   KeyframeIndexOptions index_options;

@@ -252,4 +252,10 @@ Status SegmentTracker::EndMatchesAnySize(const FeatureSet& current, std::vector<
   return localizer_.LastEndMatchesAnySize(current, chosen_, matches);
 }
 
+Status SegmentTracker::EndMatchesBeforeHomography(const FeatureSet& current, std::vector<FilteredMatch>* matches) {
+  matches->clear();
+  if (chosen_ < 0) return Status::FailedPrecondition("segment tracking: the last frame chose no segment");
+  return localizer_.LastEndMatchesBeforeHomography(current, chosen_, matches);
+}
+
 }  // namespace retrace

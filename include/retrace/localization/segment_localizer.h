@@ -130,6 +130,13 @@ class SegmentLocalizer {
   // must be the features that call was given. Computed on demand from the
   // call's Hamming matches (one RANSAC). FailedPrecondition as LastEvidence.
   Status LastEndMatchesAnySize(const FeatureSet& current, int segment, std::vector<FilteredMatch>* end_matches);
+  // The last call's matches with `segment`'s end keyframe after Algorithm
+  // 2's distance and size stages, before its homography: the homography
+  // keeps the points that move as the distant scene does, and leaves out
+  // the near ones whose parallax tells where the vehicle is (the epipole of
+  // control/lateral_offset.h). FailedPrecondition as LastEvidence.
+  Status LastEndMatchesBeforeHomography(const FeatureSet& current, int segment,
+                                        std::vector<FilteredMatch>* end_matches);
 
   // The evidence of the given segments with both the plain and the sized
   // filter chains, so that every method can be scored from one pass (eval).

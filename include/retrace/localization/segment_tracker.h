@@ -159,6 +159,9 @@ class SegmentTracker {
   // caller that steers by them (RepeatOptions::steering). `current` must be
   // the features that Track was given. FailedPrecondition when it chose none.
   Status EndMatchesAnySize(const FeatureSet& current, std::vector<FilteredMatch>* matches);
+  // ... and through Algorithm 2's distance and size stages only, before the
+  // homography (SegmentLocalizer::LastEndMatchesBeforeHomography).
+  Status EndMatchesBeforeHomography(const FeatureSet& current, std::vector<FilteredMatch>* matches);
 
  private:
   std::span<const double> ExpectedMoves(double taught_seconds);
