@@ -7,6 +7,7 @@
 #include <iterator>
 #include <functional>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <set>
@@ -46,7 +47,8 @@ struct SimArgs {
   double eta1 = FunnelLaneOptions{}.eta1;
   double cruise_speed_mps = 1.0;  // the teach pilot's speed
   bool heading_cue = true;
-  bool lateral = false;
+  bool lateral = LateralOffsetOptions{}.enabled;
+  LateralCue lateral_cue = LateralOffsetOptions{}.cue;
   bool sensor_bias = false;
   bool height_evidence = false;
   bool height_veto = false;
@@ -76,13 +78,14 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
                                   "--backtrack-margin", fmt::format("{}", args.backtrack_margin),
                                   "--turn-overdue-after", fmt::format("{}", args.turn_overdue_after),
                                   "--steering", SteeringMatchesName(args.steering),
+                                  "--lateral-cue", LateralCueName(args.lateral_cue),
                                   "--camera-width", std::to_string(args.camera_width),
                                   "--camera-height", std::to_string(args.camera_height),
                                   "--diagonal-fov", fmt::format("{}", args.diagonal_fov_deg)};
   if (!args.world_file.empty()) out.insert(out.end(), {"--world", args.world_file});
   if (!args.heading_cue) out.push_back("--no-heading-cue");
   if (args.demo_route) out.push_back("--demo-route");
-  if (args.lateral) out.push_back("--lateral");
+  if (!args.lateral) out.push_back("--no-lateral");
   if (args.sensor_bias) out.push_back("--sensor-bias");
   if (args.height_evidence) out.push_back("--height-evidence");
   if (args.height_veto) out.push_back("--height-veto");
@@ -104,6 +107,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.heading.enabled = args.heading_cue;
   options->navigator.repeat.heading.check_below_matches = args.cue_check_below_matches;
   options->navigator.repeat.lateral.enabled = args.lateral;
+  options->navigator.repeat.lateral.cue = args.lateral_cue;
   options->navigator.repeat.sensor_bias.enabled = args.sensor_bias;
   if (args.height_evidence) options->navigator.repeat.tracking.height_sigma_m = SegmentTrackerOptions::kTriedHeightSigmaM;
   options->navigator.repeat.tracking.height_vetoes_steps_back = args.height_veto;
@@ -431,9 +435,16 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_flag("!--no-heading-cue", args->heading_cue,
                 "Repeat: steer by features and sensors alone, never by the whole-image heading cue (the "
                 "teach still stores it)");
-  cmd->add_flag("--lateral", args->lateral,
-                "Repeat: strafe back to the taught path where the end keyframe's ground matches show an offset "
-                "(off by default: docs/simulator.md)");
+  cmd->add_flag("!--no-lateral", args->lateral,
+                "Repeat: steer by yaw alone, never strafing back to the taught path where the end keyframe's "
+                "matches show an offset (docs/simulator.md)");
+  std::map<std::string, LateralCue> cues;
+  for (LateralCue cue : {LateralCue::kGroundPlane, LateralCue::kEpipole}) cues.emplace(LateralCueName(cue), cue);
+  cmd->add_option("--lateral-cue", args->lateral_cue,
+                  "Repeat: read the sideways offset from the epipole, the direction to the keyframe's place, or "
+                  "from the ground points' rows (metres; docs/simulator.md)")
+      ->transform(CLI::CheckedTransformer(cues))
+      ->default_str(LateralCueName(LateralOffsetOptions{}.cue));
   cmd->add_flag("--height-evidence", args->height_evidence,
                 "Repeat: weigh the altimeter against the window's taught heights where they differ (sigma 0.5 m; "
                 "off by default: docs/simulator.md)");

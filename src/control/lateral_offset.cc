@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
 namespace retrace {
@@ -41,11 +42,28 @@ bool Fit(const std::vector<GroundPoint>& points, const std::vector<bool>& keep, 
 
 }  // namespace
 
+const char* LateralCueName(LateralCue cue) {
+  switch (cue) {
+    case LateralCue::kGroundPlane: return "ground-plane";
+    case LateralCue::kEpipole: return "epipole";
+  }
+  return "unknown";
+}
+
 Status LateralOffsetOptions::Check() const {
   if (!(below_centre >= 0 && below_centre < 0.5)) {
     return Status::InvalidArgument("lateral offset: below_centre must be in [0, 0.5)");
   }
   if (min_points < 4) return Status::InvalidArgument("lateral offset: min_points must be >= 4 (three unknowns)");
+  if (!(epipole_ransac_px > 0) || !(min_parallax_px >= 0) || !(epipole_gain >= 0) || !(max_offset_ratio > 0) ||
+      !std::isfinite(epipole_ransac_px + min_parallax_px + epipole_gain + max_offset_ratio)) {
+    return Status::InvalidArgument(
+        "lateral offset: epipole_ransac_px > 0, min_parallax_px >= 0, epipole_gain >= 0, max_offset_ratio > 0, "
+        "all finite");
+  }
+  if (cue != LateralCue::kGroundPlane && cue != LateralCue::kEpipole) {
+    return Status::InvalidArgument("lateral offset: unknown cue");
+  }
   if (!(max_offset_m > 0) || !(gain_per_s >= 0) || !(max_speed_mps >= 0) || !std::isfinite(max_offset_m) ||
       !std::isfinite(gain_per_s) || !std::isfinite(max_speed_mps)) {
     return Status::InvalidArgument("lateral offset: max_offset_m > 0, gain and speed >= 0, all finite");
@@ -104,9 +122,77 @@ LateralOffsetEstimate EstimateLateralOffset(const FeatureSet& current, const Fea
   return estimate;
 }
 
-double LateralSpeed(const LateralOffsetEstimate& estimate, const LateralOffsetOptions& options) {
+namespace {
+
+// The inliers' angles between where the keyframe saw a point and where it
+// is seen now once the rotation is taken out, in pixels at the centre:
+// what the translation moved each one.
+std::vector<double> ParallaxPx(const std::vector<cv::Point2d>& key, const std::vector<cv::Point2d>& now,
+                               const cv::Mat& inliers, const cv::Matx33d& rotation, const cv::Matx33d& camera) {
+  const cv::Matx33d inverse = camera.inv();
+  std::vector<double> parallax;
+  for (std::size_t i = 0; i < key.size(); ++i) {
+    if (inliers.at<std::uint8_t>(static_cast<int>(i)) == 0) continue;
+    const cv::Vec3d seen = cv::normalize(cv::Vec3d(inverse * cv::Vec3d(key[i].x, key[i].y, 1)));
+    const cv::Vec3d back = cv::normalize(cv::Vec3d(rotation.t() * (inverse * cv::Vec3d(now[i].x, now[i].y, 1))));
+    parallax.push_back(camera(0, 0) * std::acos(std::clamp(seen.dot(back), -1.0, 1.0)));
+  }
+  return parallax;
+}
+
+}  // namespace
+
+LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const FeatureSet& keyframe,
+                                              const std::vector<FilteredMatch>& matches, double focal_px,
+                                              const LateralOffsetOptions& options) {
+  LateralOffsetEstimate estimate;
+  if (!options.enabled || !(focal_px > 1) || keyframe.image_width <= 0 || keyframe.image_height <= 0 ||
+      static_cast<int>(matches.size()) < std::max(options.min_points, 5)) {
+    return estimate;
+  }
+  std::vector<cv::Point2d> key, now;
+  for (const FilteredMatch& m : matches) {
+    const Keypoint& k = keyframe.keypoints[static_cast<std::size_t>(m.reference)];
+    const Keypoint& c = current.keypoints[static_cast<std::size_t>(m.current)];
+    key.emplace_back(k.x, k.y);
+    now.emplace_back(c.x, c.y);
+  }
+  const cv::Matx33d camera(focal_px, 0, 0.5 * (keyframe.image_width - 1), 0, focal_px,
+                           0.5 * (keyframe.image_height - 1), 0, 0, 1);
+  cv::Mat inliers;
+  // OpenCV's RANSAC draws from a fixed seed, so a frame gives one answer.
+  const cv::Mat essential = cv::findEssentialMat(key, now, camera, cv::RANSAC, 0.999, options.epipole_ransac_px,
+                                                 inliers);
+  if (essential.rows < 3 || essential.cols != 3) return estimate;
+  estimate.points = cv::countNonZero(inliers);
+  cv::Mat rotation, translation;
+  // recoverPose counts the points in front of both cameras and nearer than
+  // 50 baselines (the rest are at infinity for it): at least min_points.
+  cv::Mat in_front = inliers.clone();
+  if (cv::recoverPose(essential.rowRange(0, 3), key, now, camera, rotation, translation, in_front) <
+      options.min_points) {
+    return estimate;
+  }
+  // now = R key + t: the vehicle sits at -R^T t in the keyframe's frame
+  // (x right, y down, z forward), at an unknown scale.
+  const cv::Matx33d r(rotation);
+  const cv::Vec3d place = -(r.t() * cv::Vec3d(translation));
+  const std::vector<double> parallax = ParallaxPx(key, now, inliers, r, camera);
+  estimate.parallax_points = static_cast<int>(
+      std::count_if(parallax.begin(), parallax.end(), [&](double p) { return p >= options.min_parallax_px; }));
+  estimate.heading_deg = std::atan2(-r(0, 2), r(2, 2)) * 180 / M_PI;  // + = turned right
+  if (!(place[2] < 0) || estimate.parallax_points < options.min_points) return estimate;
+  estimate.offset_ratio = place[0] / -place[2];
+  estimate.valid = std::abs(estimate.offset_ratio) <= options.max_offset_ratio;
+  return estimate;
+}
+
+double LateralSpeed(const LateralOffsetEstimate& estimate, const LateralOffsetOptions& options, double forward_mps) {
   if (!options.enabled || !estimate.valid) return 0;
-  return std::clamp(-options.gain_per_s * estimate.offset_m, -options.max_speed_mps, options.max_speed_mps);
+  const double wanted = options.cue == LateralCue::kEpipole
+                            ? -options.epipole_gain * std::max(forward_mps, 0.0) * estimate.offset_ratio
+                            : -options.gain_per_s * estimate.offset_m;
+  return std::clamp(wanted, -options.max_speed_mps, options.max_speed_mps);
 }
 
 }  // namespace retrace

@@ -53,6 +53,7 @@ Scene View(double right, double behind, double yaw_deg, double h, int ground_poi
 LateralOffsetOptions On() {
   LateralOffsetOptions options;
   options.enabled = true;
+  options.cue = LateralCue::kGroundPlane;
   return options;
 }
 
@@ -87,7 +88,9 @@ TEST(LateralOffset, LeavesOutMismatchesAndNeedsGroundPoints) {
   const Scene sky = View(0.8, 0, 0, 3.0, 0, 3);  // far points only
   EXPECT_FALSE(EstimateLateralOffset(sky.current, sky.keyframe, sky.matches, 3.0, 400, On()).valid);
   EXPECT_FALSE(EstimateLateralOffset(s.current, s.keyframe, s.matches, 0.0, 400, On()).valid) << "no height, no depth";
-  EXPECT_FALSE(EstimateLateralOffset(s.current, s.keyframe, s.matches, 3.0, 400).valid) << "off by default";
+  LateralOffsetOptions off = On();
+  off.enabled = false;
+  EXPECT_FALSE(EstimateLateralOffset(s.current, s.keyframe, s.matches, 3.0, 400, off).valid) << "off";
 }
 
 TEST(LateralOffset, SteersBackWithinItsLimit) {
@@ -105,6 +108,70 @@ TEST(LateralOffset, SteersBackWithinItsLimit) {
   EXPECT_EQ(LateralSpeed(e, options), 0);
   LateralOffsetOptions bad;
   bad.min_points = 2;
+  EXPECT_FALSE(bad.Check().ok());
+}
+
+LateralOffsetOptions ByEpipole() {
+  const LateralOffsetOptions options;
+  EXPECT_TRUE(options.enabled && options.cue == LateralCue::kEpipole) << "the default";
+  return options;
+}
+
+TEST(LateralOffsetByEpipole, ReadsTheDirectionToTheKeyframeWhateverTheHeading) {
+  for (double right : {-0.7, -0.3, 0.0, 0.5}) {
+    for (double behind : {1.5, 3.0}) {
+      for (double yaw : {-6.0, 0.0, 4.0}) {
+        const Scene s = View(right, behind, yaw, 2.0, 60, 13);
+        const LateralOffsetEstimate e = EstimateOffsetByEpipole(s.current, s.keyframe, s.matches, 400, ByEpipole());
+        ASSERT_TRUE(e.valid) << right << " " << behind << " " << yaw << ": near points " << e.parallax_points;
+        EXPECT_NEAR(e.offset_ratio, right / behind, 0.02) << "behind " << behind << ", yaw " << yaw;
+        EXPECT_NEAR(e.heading_deg, yaw, 0.2);
+        EXPECT_EQ(e.points, static_cast<int>(s.matches.size()));
+      }
+    }
+  }
+}
+
+TEST(LateralOffsetByEpipole, LeavesOutMismatchesAndRefusesWhatItCannotSee) {
+  Scene s = View(0.6, 2.0, 3, 2.0, 60, 17);
+  std::mt19937_64 random(5);
+  std::uniform_real_distribution<float> pixel(-0.5, 0.5);
+  for (Keypoint& k : s.current.keypoints) {
+    k.x += pixel(random);
+    k.y += pixel(random);
+  }
+  for (int i = 0; i < 10; ++i) s.current.keypoints[static_cast<std::size_t>(i)].x += 150.0f * (i % 2 ? 1 : -1);
+  const LateralOffsetEstimate e = EstimateOffsetByEpipole(s.current, s.keyframe, s.matches, 400, ByEpipole());
+  ASSERT_TRUE(e.valid);
+  EXPECT_NEAR(e.offset_ratio, 0.3, 0.06);
+  EXPECT_LE(e.points, 80) << "the wrong matches are not inliers";
+  // Turned on the spot: only rotation, no direction to read.
+  const Scene turned = View(0, 0, 8, 2.0, 60, 19);
+  const LateralOffsetEstimate spot = EstimateOffsetByEpipole(turned.current, turned.keyframe, turned.matches, 400,
+                                                             ByEpipole());
+  EXPECT_FALSE(spot.valid);
+  EXPECT_EQ(spot.parallax_points, 0);
+  const Scene past = View(0.3, -1.5, 0, 2.0, 60, 23);  // the keyframe is behind
+  EXPECT_FALSE(EstimateOffsetByEpipole(past.current, past.keyframe, past.matches, 400, ByEpipole()).valid);
+  const Scene aside = View(2.0, 0.5, 0, 2.0, 60, 29);  // 76 degrees aside: beyond max_offset_ratio
+  EXPECT_FALSE(EstimateOffsetByEpipole(aside.current, aside.keyframe, aside.matches, 400, ByEpipole()).valid);
+  EXPECT_FALSE(EstimateOffsetByEpipole(s.current, s.keyframe, {}, 400, ByEpipole()).valid) << "no matches";
+}
+
+TEST(LateralOffsetByEpipole, StrafesAShareOfTheForwardSpeed) {
+  const LateralOffsetOptions options = ByEpipole();
+  LateralOffsetEstimate e;
+  e.valid = true;
+  e.offset_ratio = 0.25;  // right of the path
+  EXPECT_DOUBLE_EQ(LateralSpeed(e, options, 0.6), -options.epipole_gain * 0.6 * 0.25);
+  EXPECT_EQ(LateralSpeed(e, options, 0.0), 0) << "stopped to turn: no strafing";
+  e.offset_ratio = -0.6;
+  EXPECT_DOUBLE_EQ(LateralSpeed(e, options, 1.0), options.max_speed_mps);
+  LateralOffsetOptions bad = ByEpipole();
+  bad.epipole_ransac_px = 0;
+  EXPECT_FALSE(bad.Check().ok());
+  bad = ByEpipole();
+  bad.cue = static_cast<LateralCue>(7);
   EXPECT_FALSE(bad.Check().ok());
 }
 

@@ -45,6 +45,7 @@ void CopyRepeatStep(RepeatStep&& step, FrameResult* result) {
   result->desired_height_m = step.desired_height_m;
   result->forward_speed_mps = step.forward_speed_mps;
   result->lateral_offset_m = step.lateral.valid ? step.lateral.offset_m : 0;
+  result->lateral_offset_ratio = step.lateral.valid ? step.lateral.offset_ratio : 0;
   result->lateral_offset_valid = step.lateral.valid;
   result->lateral_speed_mps = step.lateral_speed_mps;
   result->heading_bias_deg = step.heading_bias_deg;

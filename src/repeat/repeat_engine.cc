@@ -88,6 +88,7 @@ struct RepeatEngine::Impl {
   int lost_frames = 0;
   std::vector<double> segment_seconds;  // taught, per segment (TaughtSegmentSeconds)
   std::vector<FilteredMatch> any_size_matches;  // this frame's, when the steering asked for them
+  std::vector<FilteredMatch> before_homography;  // this frame's, for LateralCue::kEpipole
   // Teach-clock seconds spent tracking in `segment` since it was entered
   // (SpeedPolicy::TurnBudget), and this step's share.
   double seconds_in_segment = 0;
@@ -114,6 +115,9 @@ struct RepeatEngine::Impl {
     return RepeatFramePreparer(route.info.extractor, options.exposure, options.heading);
   }
   void Lost(int candidate, const FeatureSet& features, const Telemetry& telemetry, RepeatStep* step);
+  // Where the vehicle is beside the chosen segment (RepeatOptions::lateral).
+  LateralOffsetEstimate EstimateLateral(int chosen, const FeatureSet& features, const FeatureSet& end_keyframe,
+                                        const std::vector<FilteredMatch>& end_matches);
   void CheckHeading(int chosen, double psi0_deg, const Telemetry& telemetry, RepeatStep* step);
   // RepeatOptions::steering's choice among the chosen segment's end
   // keyframe matches; every size's are matched only when needed.
@@ -452,16 +456,28 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
     step->forward_speed_mps = 0;
     return;
   }
-  step->lateral = EstimateLateralOffset(
-      features, end_keyframe, end_matches, route.meta[static_cast<std::size_t>(chosen + 1)].altitude_m,
-      controller.FocalLengthPx(end_keyframe.image_width, end_keyframe.image_height), options.lateral);
-  step->lateral_speed_mps = LateralSpeed(step->lateral, options.lateral);
   step->forward_speed_mps =
       speed.ForwardSpeed(static_cast<int>(end_matches.size()), options.min_matches,
                          AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg),
                          taught_turn_rate, TaughtClimbRate(route.meta, chosen)) *
       speed.TurnBudget(taught_turn_rate, seconds_in_segment,
                        segment_seconds[static_cast<std::size_t>(chosen)]);
+  step->lateral = EstimateLateral(chosen, features, end_keyframe, end_matches);
+  step->lateral_speed_mps = LateralSpeed(step->lateral, options.lateral, step->forward_speed_mps);
+}
+
+LateralOffsetEstimate RepeatEngine::Impl::EstimateLateral(int chosen, const FeatureSet& features,
+                                                          const FeatureSet& end_keyframe,
+                                                          const std::vector<FilteredMatch>& end_matches) {
+  if (!options.lateral.enabled) return {};
+  const double focal_px = controller.FocalLengthPx(end_keyframe.image_width, end_keyframe.image_height);
+  if (options.lateral.cue == LateralCue::kGroundPlane) {
+    return EstimateLateralOffset(features, end_keyframe, end_matches,
+                                 route.meta[static_cast<std::size_t>(chosen + 1)].altitude_m, focal_px,
+                                 options.lateral);
+  }
+  if (!tracker->EndMatchesBeforeHomography(features, &before_homography).ok()) return {};
+  return EstimateOffsetByEpipole(features, end_keyframe, before_homography, focal_px, options.lateral);
 }
 
 // On few matches a handful of wrong ones can swing the funnel lane's mean

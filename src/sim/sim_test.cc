@@ -8,7 +8,10 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
+#include "retrace/control/lateral_offset.h"
 #include "retrace/features/feature_extractor.h"
+#include "retrace/localization/match_filter.h"
+#include "retrace/matching/hamming_matcher.h"
 
 namespace retrace::sim {
 namespace {
@@ -106,6 +109,55 @@ TEST_F(SimRendering, DrawsATexturedWorldTheFeatureEngineCanUse) {
   // Turning changes the view.
   ASSERT_TRUE(renderer_.Render({pose.position, 110}, &b).ok());
   EXPECT_GT(cv::norm(a, b, cv::NORM_L1) / static_cast<double>(a.total()), 10.0);
+}
+
+// The epipole (control/lateral_offset.h, LateralCue::kEpipole) on rendered
+// views, matched as a repeat matches them (Algorithm 2's distance and size
+// stages): at the middle of every leg of the demo route, a keyframe 2 m
+// ahead and the camera 0.5 m to one side, turned 3 degrees. The truth is
+// d / a = +-0.25.
+TEST_F(SimRendering, TheEpipoleOfRenderedViewsSaysWhichSideOfThePathTheCameraIs) {
+  FeatureExtractor extractor;
+  LateralOffsetOptions options;
+  options.enabled = true;
+  options.cue = LateralCue::kEpipole;
+  const double focal_px = 0.5 * std::hypot(640.0, 360.0) / std::tan(CameraOptions{}.diagonal_fov_deg * M_PI / 360);
+  const std::vector<Vec3>& route = world_.route();
+  int cases = 0, read = 0, right_side = 0;
+  std::vector<double> errors;
+  cv::Mat grey;
+  FeatureSet keyframe, current;
+  for (std::size_t i = 1; i < route.size(); ++i) {
+    const double dx = route[i].x - route[i - 1].x, dy = route[i].y - route[i - 1].y, leg = std::hypot(dx, dy);
+    if (leg < 4) continue;
+    const double heading = std::atan2(dx, dy) * 180 / M_PI, h = heading * M_PI / 180;
+    const Vec3 middle{route[i - 1].x + dx / 2, route[i - 1].y + dy / 2, (route[i - 1].z + route[i].z) / 2};
+    ASSERT_TRUE(renderer_.Render({{middle.x + 2 * dx / leg, middle.y + 2 * dy / leg, middle.z}, heading}, &grey).ok());
+    ASSERT_TRUE(extractor.Extract(grey, &keyframe).status.ok());
+    const HammingMatcher matcher(keyframe.descriptors);
+    for (double side : {-0.5, 0.5}) {
+      const Vec3 beside{middle.x + side * std::cos(h), middle.y - side * std::sin(h), middle.z};
+      ASSERT_TRUE(renderer_.Render({beside, heading + 3}, &grey).ok());
+      ASSERT_TRUE(extractor.Extract(grey, &current).status.ok());
+      std::vector<BestTwoMatch> nearest;
+      matcher.MatchBestTwo(current.descriptors, &nearest);
+      std::vector<FilteredMatch> matches;
+      FilterByDistance(nearest, MatchFilterOptions{}.distance_factor, &matches);
+      FilterBySize(current, keyframe, SegmentEnd::kEnd, 0, &matches);
+      const LateralOffsetEstimate e = EstimateOffsetByEpipole(current, keyframe, matches, focal_px, options);
+      ++cases;
+      if (!e.valid) continue;
+      ++read;
+      right_side += e.offset_ratio * side > 0 ? 1 : 0;
+      errors.push_back(std::abs(e.offset_ratio - side / 2));
+      EXPECT_NEAR(e.heading_deg, 3, 0.5);
+    }
+  }
+  ASSERT_GE(cases, 8);
+  EXPECT_GE(read, cases * 2 / 3) << "near points are there on most legs";
+  EXPECT_GE(right_side, read * 9 / 10);
+  std::nth_element(errors.begin(), errors.begin() + static_cast<long>(errors.size() / 2), errors.end());
+  EXPECT_LT(errors[errors.size() / 2], 0.06) << "median error of d / a";
 }
 
 TEST_F(SimRendering, LightingAndOccludersChangeTheFrame) {

@@ -25,13 +25,33 @@ namespace retrace {
 // is the one the funnel lane's gamma1 comes from (the field of view).
 // Points on rocks and trees above the ground read as further away than
 // they are, which makes the estimate smaller than the truth, never larger.
+// What the offset is read from.
+enum class LateralCue {
+  // The end keyframe's ground points (above): an offset in metres. Needs
+  // matches on the ground, which the simulator's ground rarely gives.
+  kGroundPlane,
+  // The epipole: the essential matrix of the end keyframe's matches gives
+  // the direction from the vehicle to the place the keyframe was taken, so
+  // the offset as a fraction of the distance still to go (d / a), without
+  // a depth or a scale. Flying along that direction arrives at the
+  // keyframe; the sideways speed is that fraction of the forward speed.
+  // The near features' parallax is what carries it, so it is read from
+  // the matches before the homography stage (which keeps those that move
+  // as the distant scene does), and refused when the parallax left after
+  // taking the rotation out is below min_parallax_px for all but a few
+  // (fewer than min_points: all far, the direction is then unobservable).
+  kEpipole,
+};
+
+// "ground-plane", "epipole": the names the CLI takes.
+const char* LateralCueName(LateralCue cue);
+
 struct LateralOffsetOptions {
-  // Off by default: in the simulator the end keyframe's matches hold 0-7
-  // ground points (the keypoint cap keeps the strongest responses, trees'
-  // and rocks' outlines, over the ground's texture), so the estimate is
-  // rarely there, and in turns it has read 0.4 m where the truth was 0.05
-  // (docs/simulator.md, "Lateral offset").
-  bool enabled = false;
+  // On by default, with the epipole (`cue`): over the simulator's drawn
+  // routes it completed 7 of the 10 tuning seeds where yaw alone completed
+  // 1, and 5 of the 10 held out where yaw alone completed none
+  // (docs/simulator.md, "Lateral offset from the epipole").
+  bool enabled = true;
   // Ground points: at least this far below the image centre, as a fraction
   // of the image height (the horizon's neighbourhood is too far to tell).
   double below_centre = 0.08;
@@ -43,17 +63,36 @@ struct LateralOffsetOptions {
   // ArduPilot in body-frame velocity control).
   double gain_per_s = 0.5;
   double max_speed_mps = 0.3;
+  // kGroundPlane needs ground matches, which the simulator's ground seldom
+  // gives (0-7 per keyframe: docs/simulator.md, "Lateral offset").
+  LateralCue cue = LateralCue::kEpipole;
+  // kEpipole: the essential matrix's RANSAC threshold (pixels of a
+  // keyframe-sized image), the parallax that makes a point a near one
+  // (min_points of them are needed), the share of the way to the keyframe's direction that the
+  // sideways speed takes (1: straight at it; the funnel lane's yaw turns
+  // towards it too), and the largest d / a believed: beyond it (30
+  // degrees) the fit is a bad one, or the keyframe is beside the vehicle.
+  double epipole_ransac_px = 1.0;
+  double min_parallax_px = 3.0;
+  double epipole_gain = 0.7;
+  double max_offset_ratio = 0.6;
   Status Check() const;
 };
 
 struct LateralOffsetEstimate {
   bool valid = false;
+  // kGroundPlane (metres; 0 under kEpipole, which has no scale):
   double offset_m = 0;       // d: + = the vehicle is right of the taught path
   double short_m = 0;        // a: + = the keyframe is still ahead
-  double heading_deg = 0;    // psi: + = turned right of the keyframe's heading
+  double heading_deg = 0;    // psi: + = turned right of the keyframe's heading (both cues)
   int ground_points = 0;     // matches below the centre: the fit's candidates
-  int points = 0;            // ground points the final fit used
+  int points = 0;            // ground points the final fit used (kEpipole: the essential matrix's inliers)
   double residual_px = 0;    // their RMS residual, in pixels at the centre
+  // kEpipole: d / a (+ = right of the path, seen from the keyframe's
+  // heading), and the inliers whose parallax, once the rotation is out, is
+  // at least min_parallax_px: the near points that carry the direction.
+  double offset_ratio = 0;
+  int parallax_points = 0;
 };
 
 // `height_m` is the keyframe's height above the ground (its taught
@@ -63,8 +102,16 @@ LateralOffsetEstimate EstimateLateralOffset(const FeatureSet& current, const Fea
                                             const std::vector<FilteredMatch>& matches, double height_m,
                                             double focal_px, const LateralOffsetOptions& options = {});
 
+// kEpipole's estimate from `matches` (the end keyframe's, before the
+// homography: SegmentTracker::EndMatchesBeforeHomography).
+LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const FeatureSet& keyframe,
+                                              const std::vector<FilteredMatch>& matches, double focal_px,
+                                              const LateralOffsetOptions& options = {});
+
 // The sideways speed (m/s, + = right) that takes the estimate back; 0 when
-// it is not valid or the correction is off.
-double LateralSpeed(const LateralOffsetEstimate& estimate, const LateralOffsetOptions& options);
+// it is not valid or the correction is off. kEpipole's is a share of
+// `forward_mps`: a vehicle that stops to turn does not strafe.
+double LateralSpeed(const LateralOffsetEstimate& estimate, const LateralOffsetOptions& options,
+                    double forward_mps = 0);
 
 }  // namespace retrace

@@ -79,9 +79,10 @@ struct FrameResult {
   // end_matches shows when the steering fell back to every size's.
   std::vector<cv::Point2f> matched_points, keyframe_points;
   double desired_heading_deg = 0, desired_height_m = 0, forward_speed_mps = 0;
-  // Beside the taught path (+ = right; valid when the ground matches tell)
-  // and the sideways speed that takes it back.
-  double lateral_offset_m = 0, lateral_speed_mps = 0;
+  // Beside the taught path (+ = right; valid when the matches tell): in
+  // metres (LateralCue::kGroundPlane) or as a fraction of the distance to
+  // the end keyframe (kEpipole), and the sideways speed that takes it back.
+  double lateral_offset_m = 0, lateral_offset_ratio = 0, lateral_speed_mps = 0;
   bool lateral_offset_valid = false;
   // What the sensor-bias estimator has learnt (0 while it is off): the
   // compass's and the altimeter's offsets that psi_0 and Z_0 are read on.

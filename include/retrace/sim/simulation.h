@@ -102,6 +102,7 @@ struct StepTrace {
   double lateral_offset_m = 0, lateral_speed_mps = 0;  // the navigator's estimate and command
   bool lateral_offset_valid = false;
   double heading_bias_deg = 0, height_bias_m = 0;  // the sensor-bias estimator's (0 while off)
+  double lateral_offset_ratio = 0;  // kEpipole's d / a, when lateral_offset_valid
 };
 
 struct Snapshot {  // one frame of the Fig. 20 strip
