@@ -159,19 +159,25 @@ LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const F
   }
   const cv::Matx33d camera(focal_px, 0, 0.5 * (keyframe.image_width - 1), 0, focal_px,
                            0.5 * (keyframe.image_height - 1), 0, 0, 1);
-  cv::Mat inliers;
-  // OpenCV's RANSAC draws from a fixed seed, so a frame gives one answer.
-  const cv::Mat essential = cv::findEssentialMat(key, now, camera, cv::RANSAC, 0.999, options.epipole_ransac_px,
-                                                 inliers);
-  if (essential.rows < 3 || essential.cols != 3) return estimate;
-  estimate.points = cv::countNonZero(inliers);
-  cv::Mat rotation, translation;
-  // recoverPose counts the points in front of both cameras and nearer than
-  // 50 baselines (the rest are at infinity for it): at least min_points.
-  cv::Mat in_front = inliers.clone();
-  if (cv::recoverPose(essential.rowRange(0, 3), key, now, camera, rotation, translation, in_front) <
-      options.min_points) {
-    return estimate;
+  cv::Mat inliers, rotation, translation;
+  try {
+    // OpenCV's RANSAC draws from a fixed seed, so a frame gives one answer.
+    const cv::Mat essential = cv::findEssentialMat(key, now, camera, cv::RANSAC, 0.999, options.epipole_ransac_px,
+                                                   inliers);
+    if (essential.rows < 3 || essential.cols != 3) return estimate;
+    estimate.points = cv::countNonZero(inliers);
+    // recoverPose counts the points in front of both cameras and nearer
+    // than 50 baselines (the rest are at infinity for it): at least
+    // min_points.
+    cv::Mat in_front = inliers.clone();
+    if (cv::recoverPose(essential.rowRange(0, 3), key, now, camera, rotation, translation, in_front) <
+        options.min_points) {
+      return estimate;
+    }
+  } catch (const cv::Exception&) {
+    // A degenerate set (every point on one line, or one place) is "no
+    // direction", as for the homography (localization/match_filter.cc).
+    return LateralOffsetEstimate{};
   }
   // now = R key + t: the vehicle sits at -R^T t in the keyframe's frame
   // (x right, y down, z forward), at an unknown scale.

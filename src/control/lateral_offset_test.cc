@@ -156,6 +156,16 @@ TEST(LateralOffsetByEpipole, LeavesOutMismatchesAndRefusesWhatItCannotSee) {
   const Scene aside = View(2.0, 0.5, 0, 2.0, 60, 29);  // 76 degrees aside: beyond max_offset_ratio
   EXPECT_FALSE(EstimateOffsetByEpipole(aside.current, aside.keyframe, aside.matches, 400, ByEpipole()).valid);
   EXPECT_FALSE(EstimateOffsetByEpipole(s.current, s.keyframe, {}, 400, ByEpipole()).valid) << "no matches";
+  Scene degenerate = s;  // every point seen at one place, then on one line
+  for (Keypoint& k : degenerate.current.keypoints) k.x = k.y = 100;
+  EXPECT_FALSE(EstimateOffsetByEpipole(degenerate.current, degenerate.keyframe, degenerate.matches, 400,
+                                       ByEpipole()).valid);
+  for (std::size_t i = 0; i < degenerate.current.keypoints.size(); ++i) {
+    degenerate.current.keypoints[i].x = static_cast<float>(i);
+    degenerate.current.keypoints[i].y = 50;
+  }
+  EXPECT_FALSE(EstimateOffsetByEpipole(degenerate.current, degenerate.keyframe, degenerate.matches, 400,
+                                       ByEpipole()).valid);
 }
 
 TEST(LateralOffsetByEpipole, StrafesAShareOfTheForwardSpeed) {
