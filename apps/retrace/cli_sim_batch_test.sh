@@ -24,6 +24,14 @@ done
 grep -q "2 of 2 flights completed" "$work/out/index.html" || { echo "report:"; head -c 600 "$work/out/index.html"; exit 1; }
 [ "$rc" -eq 0 ] || { echo "sim batch exited $rc"; tail "$work/err.txt"; exit 1; }
 if grep -q '"completed":false' "$work/rows.jsonl"; then echo "a flight did not complete"; exit 1; fi
+# The default lateral cue is the epipole: its reading is a share of the
+# distance to go (lateral_ratio), never metres (lateral_estimate_m).
+steps="$work/out/seed-1/nominal/repeat_steps.csv"
+awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
+         $col["lateral_estimate_m"] != "" { metres++ } $col["lateral_ratio"] != "" { ratios++ }
+         END { print "lateral readings:", ratios + 0, "ratios,", metres + 0, "in metres";
+               exit !(col["lateral_ratio"] && ratios > 0 && metres == 0) }' "$steps" ||
+  { echo "$steps: the epipole's readings are not ratios alone"; exit 1; }
 
 # --reuse-teach: seed 1's folder holds the route this binary taught, so it
 # is flown again untaught, to the same figures; seed 2's record says it

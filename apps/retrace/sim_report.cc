@@ -46,8 +46,8 @@ Status WriteSteps(const std::string& path, const sim::RepeatRun& run) {
                        t.heading_cue_read ? fmt::format("{:.2f}", t.heading_cue_deg) : "", t.heading_cue_confident ? 1 : 0,
                        i < run.cross_track_m.size() ? run.cross_track_m[i] : 0.0,
                        i < run.signed_offset_m.size() ? run.signed_offset_m[i] : 0.0,
-                       t.lateral_offset_valid ? fmt::format("{:.3f}", t.lateral_offset_m) : "",
-                       t.lateral_offset_valid ? fmt::format("{:.3f}", t.lateral_offset_ratio) : "", t.lateral_speed_mps,
+                       t.lateral_offset_m ? fmt::format("{:.3f}", *t.lateral_offset_m) : "",
+                       t.lateral_offset_ratio ? fmt::format("{:.3f}", *t.lateral_offset_ratio) : "", t.lateral_speed_mps,
                        t.heading_bias_deg, t.height_bias_m);
   }
   return out ? Status::Ok() : Status::IoError("cannot write " + path);

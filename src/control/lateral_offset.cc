@@ -146,6 +146,7 @@ LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const F
                                               const std::vector<FilteredMatch>& matches, double focal_px,
                                               const LateralOffsetOptions& options) {
   LateralOffsetEstimate estimate;
+  estimate.cue = LateralCue::kEpipole;
   if (!options.enabled || !(focal_px > 1) || keyframe.image_width <= 0 || keyframe.image_height <= 0 ||
       static_cast<int>(matches.size()) < std::max(options.min_points, 5)) {
     return estimate;
@@ -177,7 +178,9 @@ LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const F
   } catch (const cv::Exception&) {
     // A degenerate set (every point on one line, or one place) is "no
     // direction", as for the homography (localization/match_filter.cc).
-    return LateralOffsetEstimate{};
+    estimate = {};
+    estimate.cue = LateralCue::kEpipole;
+    return estimate;
   }
   // now = R key + t: the vehicle sits at -R^T t in the keyframe's frame
   // (x right, y down, z forward), at an unknown scale.
@@ -195,7 +198,7 @@ LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const F
 
 double LateralSpeed(const LateralOffsetEstimate& estimate, const LateralOffsetOptions& options, double forward_mps) {
   if (!options.enabled || !estimate.valid) return 0;
-  const double wanted = options.cue == LateralCue::kEpipole
+  const double wanted = estimate.cue == LateralCue::kEpipole
                             ? -options.epipole_gain * std::max(forward_mps, 0.0) * estimate.offset_ratio
                             : -options.gain_per_s * estimate.offset_m;
   return std::clamp(wanted, -options.max_speed_mps, options.max_speed_mps);

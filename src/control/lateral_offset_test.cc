@@ -124,6 +124,8 @@ TEST(LateralOffsetByEpipole, ReadsTheDirectionToTheKeyframeWhateverTheHeading) {
         const Scene s = View(right, behind, yaw, 2.0, 60, 13);
         const LateralOffsetEstimate e = EstimateOffsetByEpipole(s.current, s.keyframe, s.matches, 400, ByEpipole());
         ASSERT_TRUE(e.valid) << right << " " << behind << " " << yaw << ": near points " << e.parallax_points;
+        EXPECT_EQ(e.cue, LateralCue::kEpipole) << "its figure is a ratio, never metres";
+        EXPECT_EQ(e.offset_m, 0);
         EXPECT_NEAR(e.offset_ratio, right / behind, 0.02) << "behind " << behind << ", yaw " << yaw;
         EXPECT_NEAR(e.heading_deg, yaw, 0.2);
         EXPECT_EQ(e.points, static_cast<int>(s.matches.size()));
@@ -172,6 +174,7 @@ TEST(LateralOffsetByEpipole, StrafesAShareOfTheForwardSpeed) {
   const LateralOffsetOptions options = ByEpipole();
   LateralOffsetEstimate e;
   e.valid = true;
+  e.cue = LateralCue::kEpipole;
   e.offset_ratio = 0.25;  // right of the path
   EXPECT_DOUBLE_EQ(LateralSpeed(e, options, 0.6), -options.epipole_gain * 0.6 * 0.25);
   EXPECT_EQ(LateralSpeed(e, options, 0.0), 0) << "stopped to turn: no strafing";

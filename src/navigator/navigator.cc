@@ -44,9 +44,10 @@ void CopyRepeatStep(RepeatStep&& step, FrameResult* result) {
   result->desired_heading_deg = step.desired_heading_deg;
   result->desired_height_m = step.desired_height_m;
   result->forward_speed_mps = step.forward_speed_mps;
-  result->lateral_offset_m = step.lateral.valid ? step.lateral.offset_m : 0;
-  result->lateral_offset_ratio = step.lateral.valid ? step.lateral.offset_ratio : 0;
-  result->lateral_offset_valid = step.lateral.valid;
+  if (step.lateral.valid) {
+    if (step.lateral.cue == LateralCue::kGroundPlane) result->lateral_offset_m = step.lateral.offset_m;
+    if (step.lateral.cue == LateralCue::kEpipole) result->lateral_offset_ratio = step.lateral.offset_ratio;
+  }
   result->lateral_speed_mps = step.lateral_speed_mps;
   result->heading_bias_deg = step.heading_bias_deg;
   result->height_bias_m = step.height_bias_m;

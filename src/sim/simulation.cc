@@ -296,7 +296,7 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
     run.steps.push_back({step.end_matches, static_cast<int>(step.matched_points.size()), step.size_ratio,
                          step.desired_heading_deg, step.desired_height_m, step.forward_speed_mps, step.heading_source,
                          step.heading_cue_deg, step.heading_cue_keyframe >= 0, step.heading_cue_confident,
-                         step.lateral_offset_m, step.lateral_speed_mps, step.lateral_offset_valid,
+                         step.lateral_offset_m, step.lateral_speed_mps,
                          step.heading_bias_deg, step.height_bias_m, step.lateral_offset_ratio});
     // Recovered: tracking, within 1 m and 10 degrees of the taught path,
     // and still so a second later (a yaw kick leaves the position on the

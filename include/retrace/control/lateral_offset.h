@@ -81,6 +81,7 @@ struct LateralOffsetOptions {
 
 struct LateralOffsetEstimate {
   bool valid = false;
+  LateralCue cue = LateralCue::kGroundPlane;  // which estimator made it: which of the fields below it filled
   // kGroundPlane (metres; 0 under kEpipole, which has no scale):
   double offset_m = 0;       // d: + = the vehicle is right of the taught path
   double short_m = 0;        // a: + = the keyframe is still ahead
@@ -109,8 +110,9 @@ LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const F
                                               const LateralOffsetOptions& options = {});
 
 // The sideways speed (m/s, + = right) that takes the estimate back; 0 when
-// it is not valid or the correction is off. kEpipole's is a share of
-// `forward_mps`: a vehicle that stops to turn does not strafe.
+// it is not valid or the correction is off. An estimate of kEpipole (its
+// `cue`) gives a share of `forward_mps`: a vehicle that stops to turn does
+// not strafe.
 double LateralSpeed(const LateralOffsetEstimate& estimate, const LateralOffsetOptions& options,
                     double forward_mps = 0);
 

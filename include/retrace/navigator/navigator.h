@@ -79,11 +79,12 @@ struct FrameResult {
   // end_matches shows when the steering fell back to every size's.
   std::vector<cv::Point2f> matched_points, keyframe_points;
   double desired_heading_deg = 0, desired_height_m = 0, forward_speed_mps = 0;
-  // Beside the taught path (+ = right; valid when the matches tell): in
-  // metres (LateralCue::kGroundPlane) or as a fraction of the distance to
-  // the end keyframe (kEpipole), and the sideways speed that takes it back.
-  double lateral_offset_m = 0, lateral_offset_ratio = 0, lateral_speed_mps = 0;
-  bool lateral_offset_valid = false;
+  // Beside the taught path (+ = right), when the matches tell: in metres
+  // (LateralCue::kGroundPlane) or as a fraction of the distance to the end
+  // keyframe (kEpipole: it has no scale, so never in metres), and the
+  // sideways speed that takes it back.
+  std::optional<double> lateral_offset_m, lateral_offset_ratio;
+  double lateral_speed_mps = 0;
   // What the sensor-bias estimator has learnt (0 while it is off): the
   // compass's and the altimeter's offsets that psi_0 and Z_0 are read on.
   double heading_bias_deg = 0, height_bias_m = 0;

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -99,10 +100,10 @@ struct StepTrace {
   const char* heading_source = "";
   double heading_cue_deg = 0;  // when read (heading_cue_read)
   bool heading_cue_read = false, heading_cue_confident = false;
-  double lateral_offset_m = 0, lateral_speed_mps = 0;  // the navigator's estimate and command
-  bool lateral_offset_valid = false;
+  std::optional<double> lateral_offset_m;  // the navigator's estimate (FrameResult) and command
+  double lateral_speed_mps = 0;
   double heading_bias_deg = 0, height_bias_m = 0;  // the sensor-bias estimator's (0 while off)
-  double lateral_offset_ratio = 0;  // kEpipole's d / a, when lateral_offset_valid
+  std::optional<double> lateral_offset_ratio;  // kEpipole's d / a
 };
 
 struct Snapshot {  // one frame of the Fig. 20 strip
