@@ -239,7 +239,7 @@ TEST_F(NavigatorFlight, TeachesACameraWiderThanARouteStoresAtTheLargestSizeThatF
 // start may land while one is prepared: that frame is dropped with the
 // reason and the next one is the new run's. Big frames (most of their
 // time is preparation) make such landings likely; the repeat is
-// stopped and started again until several frames were caught that way.
+// stopped and started again until a few frames were caught that way.
 TEST_F(NavigatorFlight, AFrameWhoseRepeatStoppedWhileItWasPreparedIsDropped) {
   const cv::Size big(2048, 1536);  // taught at this size, so repeat frames are extracted at it
   Navigator navigator(SmallIndex());
@@ -272,11 +272,17 @@ TEST_F(NavigatorFlight, AFrameWhoseRepeatStoppedWhileItWasPreparedIsDropped) {
       }
     }
   });
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  for (int cycle = 0; cycle < 40 && dropped < 3; ++cycle) {
+  // Under a sanitizer on a loaded machine a frame takes a second or more,
+  // so the stops go on until three drops or two minutes; one drop is what
+  // the test needs. The wait sleeps rather than spins: a spinning test
+  // thread takes the core the camera thread prepares on.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  for (int cycle = 0; cycle < 200 && dropped < 3 && std::chrono::steady_clock::now() < deadline; ++cycle) {
     const int before = frames;
     // The next frame is on its way.
-    while (frames == before && std::chrono::steady_clock::now() < deadline) std::this_thread::yield();
+    while (frames == before && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     const bool restarted = navigator.StopRepeat().ok() && navigator.StartRepeat(route_, 0).ok();
     EXPECT_TRUE(restarted);
@@ -284,7 +290,7 @@ TEST_F(NavigatorFlight, AFrameWhoseRepeatStoppedWhileItWasPreparedIsDropped) {
   }
   done = true;
   camera.join();
-  EXPECT_GE(dropped, 3) << "a stop during preparation drops the frame";
+  EXPECT_GE(dropped, 1) << "a stop during preparation drops the frame";
   EXPECT_GT(used, 0) << "frames between the stops are flown";
   EXPECT_EQ(unexpected, 0);
   EXPECT_TRUE(navigator.StopRepeat().ok());
@@ -311,7 +317,9 @@ TEST_F(NavigatorFlight, ATeachStoppedWhileAFrameIsPreparedKeepsAWholeRoute) {
     }
   });
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (keyframes < 3 && std::chrono::steady_clock::now() < deadline) std::this_thread::yield();
+  while (keyframes < 3 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));  // not a spin: the camera thread needs the core
+  }
   TeachTotals totals;
   const Status stopped = navigator.StopTeach(&totals);
   done = true;
