@@ -19,3 +19,6 @@ target_link_libraries(navigator_bench PRIVATE retrace::navigator benchmark::benc
 
 add_executable(sim_render_bench sim_render_bench.cc)
 target_link_libraries(sim_render_bench PRIVATE retrace::sim benchmark::benchmark retrace_build_settings)
+
+add_executable(lateral_bench lateral_bench.cc)
+target_link_libraries(lateral_bench PRIVATE retrace::control benchmark::benchmark retrace_build_settings)

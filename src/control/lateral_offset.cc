@@ -61,6 +61,9 @@ Status LateralOffsetOptions::Check() const {
         "lateral offset: epipole_ransac_px > 0, min_parallax_px >= 0, epipole_gain >= 0, max_offset_ratio > 0, "
         "all finite");
   }
+  if (epipole_max_draws < 1 || !(epipole_min_inlier_share >= 0 && epipole_min_inlier_share <= 1)) {
+    return Status::InvalidArgument("lateral offset: epipole_max_draws >= 1, epipole_min_inlier_share in [0, 1]");
+  }
   if (cue != LateralCue::kGroundPlane && cue != LateralCue::kEpipole) {
     return Status::InvalidArgument("lateral offset: unknown cue");
   }
@@ -164,9 +167,10 @@ LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const F
   try {
     // OpenCV's RANSAC draws from a fixed seed, so a frame gives one answer.
     const cv::Mat essential = cv::findEssentialMat(key, now, camera, cv::RANSAC, 0.999, options.epipole_ransac_px,
-                                                   inliers);
+                                                   options.epipole_max_draws, inliers);
     if (essential.rows < 3 || essential.cols != 3) return estimate;
     estimate.points = cv::countNonZero(inliers);
+    if (estimate.points < options.epipole_min_inlier_share * static_cast<double>(matches.size())) return estimate;
     // recoverPose counts the points in front of both cameras and nearer
     // than 50 baselines (the rest are at infinity for it): at least
     // min_points.

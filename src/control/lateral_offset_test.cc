@@ -170,6 +170,43 @@ TEST(LateralOffsetByEpipole, LeavesOutMismatchesAndRefusesWhatItCannotSee) {
                                        ByEpipole()).valid);
 }
 
+// Most matches wrong (a changed light): a bounded RANSAC either finds the
+// direction or says it has none, never a chance model's.
+TEST(LateralOffsetByEpipole, FindsTheDirectionAmongWrongMatchesOrRefusesIt) {
+  for (int right_percent : {100, 60, 45, 20, 10}) {
+    Scene s = View(0.5, 2.0, 2, 2.0, 120, 31);
+    std::mt19937_64 random(right_percent);
+    std::uniform_real_distribution<float> u(0, 639), v(0, 359);
+    std::uniform_int_distribution<int> percent(0, 99);
+    int right = 0;
+    for (Keypoint& k : s.current.keypoints) {
+      if (percent(random) < right_percent) {
+        ++right;
+      } else {
+        k.x = u(random);
+        k.y = v(random);
+      }
+    }
+    const LateralOffsetEstimate e = EstimateOffsetByEpipole(s.current, s.keyframe, s.matches, 400, ByEpipole());
+    const double share = static_cast<double>(right) / static_cast<double>(s.matches.size());
+    if (share >= 0.4) {
+      ASSERT_TRUE(e.valid) << right_percent << " % right: " << e.points << " inliers";
+    }
+    if (e.valid) {
+      EXPECT_NEAR(e.offset_ratio, 0.25, 0.04) << right_percent << " % right";
+    }
+    if (share < 0.25) {
+      EXPECT_FALSE(e.valid) << right_percent << " % right: a chance model, d / a " << e.offset_ratio;
+    }
+  }
+  LateralOffsetOptions bad = ByEpipole();
+  bad.epipole_max_draws = 0;
+  EXPECT_FALSE(bad.Check().ok());
+  bad = ByEpipole();
+  bad.epipole_min_inlier_share = 1.5;
+  EXPECT_FALSE(bad.Check().ok());
+}
+
 TEST(LateralOffsetByEpipole, StrafesAShareOfTheForwardSpeed) {
   const LateralOffsetOptions options = ByEpipole();
   LateralOffsetEstimate e;

@@ -76,6 +76,16 @@ struct LateralOffsetOptions {
   double min_parallax_px = 3.0;
   double epipole_gain = 0.7;
   double max_offset_ratio = 0.6;
+  // The five-point RANSAC's most draws, and the share of the matches its
+  // model must explain. A draw costs about 0.12 ms (bench/lateral_bench.cc),
+  // and OpenCV's 1000 let a frame of mostly wrong matches (a changed light:
+  // 8 left after the homography) take 50-120 ms, more than a 50 Hz loop
+  // has. 100 draws find the direction among 150 matches of which 40 % are
+  // right in 13 ms; with fewer right ones they may settle on a chance model
+  // (25 % right: d / a 0.13 for 0.25, explaining 26 % of the matches),
+  // which the share refuses (docs/simulator.md, "A bounded RANSAC").
+  int epipole_max_draws = 100;
+  double epipole_min_inlier_share = 0.3;
   Status Check() const;
 };
 
