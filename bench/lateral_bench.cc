@@ -3,8 +3,8 @@
 // a level camera 2 m behind and 0.5 m beside its keyframe, near and far
 // points, and a share of the matches replaced by wrong ones. The share of
 // right matches sets how many RANSAC draws the five-point solver needs, so
-// it is what the cost of a frame depends on (docs/simulator.md, "Lateral
-// offset from the epipole").
+// it is what the cost of a frame depends on (docs/simulator.md, "A bounded
+// RANSAC").
 #include <benchmark/benchmark.h>
 
 #include <cmath>

@@ -182,9 +182,7 @@ LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const F
   } catch (const cv::Exception&) {
     // A degenerate set (every point on one line, or one place) is "no
     // direction", as for the homography (localization/match_filter.cc).
-    estimate = {};
-    estimate.cue = LateralCue::kEpipole;
-    return estimate;
+    return LateralOffsetEstimate{.cue = LateralCue::kEpipole};
   }
   // now = R key + t: the vehicle sits at -R^T t in the keyframe's frame
   // (x right, y down, z forward), at an unknown scale.

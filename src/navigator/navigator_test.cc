@@ -290,7 +290,7 @@ TEST_F(NavigatorFlight, AFrameWhoseRepeatStoppedWhileItWasPreparedIsDropped) {
   }
   done = true;
   camera.join();
-  EXPECT_GE(dropped, 1) << "a stop during preparation drops the frame";
+  EXPECT_GE(dropped, 3) << "a stop during preparation drops the frame, every time";
   EXPECT_GT(used, 0) << "frames between the stops are flown";
   EXPECT_EQ(unexpected, 0);
   EXPECT_TRUE(navigator.StopRepeat().ok());

@@ -293,11 +293,22 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
       ++next_snapshot;
     }
     run.path.push_back({t, s.position, s.heading_deg, step.segment, RepeatStateName(step.state)});
-    run.steps.push_back({step.end_matches, static_cast<int>(step.matched_points.size()), step.size_ratio,
-                         step.desired_heading_deg, step.desired_height_m, step.forward_speed_mps, step.heading_source,
-                         step.heading_cue_deg, step.heading_cue_keyframe >= 0, step.heading_cue_confident,
-                         step.lateral_offset_m, step.lateral_speed_mps,
-                         step.heading_bias_deg, step.height_bias_m, step.lateral_offset_ratio});
+    // Designated, so that a field added to StepTrace cannot shift the rest.
+    run.steps.push_back({.end_matches = step.end_matches,
+                         .steering_matches = static_cast<int>(step.matched_points.size()),
+                         .size_ratio = step.size_ratio,
+                         .desired_heading_deg = step.desired_heading_deg,
+                         .desired_height_m = step.desired_height_m,
+                         .forward_speed_mps = step.forward_speed_mps,
+                         .heading_source = step.heading_source,
+                         .heading_cue_deg = step.heading_cue_deg,
+                         .heading_cue_read = step.heading_cue_keyframe >= 0,
+                         .heading_cue_confident = step.heading_cue_confident,
+                         .lateral_offset_m = step.lateral_offset_m,
+                         .lateral_offset_ratio = step.lateral_offset_ratio,
+                         .lateral_speed_mps = step.lateral_speed_mps,
+                         .heading_bias_deg = step.heading_bias_deg,
+                         .height_bias_m = step.height_bias_m});
     // Recovered: tracking, within 1 m and 10 degrees of the taught path,
     // and still so a second later (a yaw kick leaves the position on the
     // path, so position alone would call it recovered at once).

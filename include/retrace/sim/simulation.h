@@ -100,10 +100,10 @@ struct StepTrace {
   const char* heading_source = "";
   double heading_cue_deg = 0;  // when read (heading_cue_read)
   bool heading_cue_read = false, heading_cue_confident = false;
-  std::optional<double> lateral_offset_m;  // the navigator's estimate (FrameResult) and command
-  double lateral_speed_mps = 0;
+  std::optional<double> lateral_offset_m;      // kGroundPlane's metres (FrameResult), when it read one
+  std::optional<double> lateral_offset_ratio;  // kEpipole's d / a, when it read one
+  double lateral_speed_mps = 0;                // the sideways command
   double heading_bias_deg = 0, height_bias_m = 0;  // the sensor-bias estimator's (0 while off)
-  std::optional<double> lateral_offset_ratio;  // kEpipole's d / a
 };
 
 struct Snapshot {  // one frame of the Fig. 20 strip
