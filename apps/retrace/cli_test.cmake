@@ -23,6 +23,7 @@ expect_failure("sim: unknown steering matches" "--steering" sim repeat --out ${W
 expect_failure("repeat: unknown steering matches" "--steering" repeat --route ${WORK}/nope.route --images ${WORK} --steering sideways)
 expect_failure("sim: backtrack margin not a number" "must be a number from 0 to 10" sim repeat --out ${WORK}/no-sim --backtrack-margin nan)
 expect_failure("sim: turn budget below zero" "must be a number from 0 to 100" sim repeat --out ${WORK}/no-sim --turn-overdue-after -1)
+expect_failure("sim: distance factor of zero" "must be a number from 0.01 to 10" sim repeat --out ${WORK}/no-sim --distance-factor 0)
 
 
 if(NOT EXISTS ${sample})

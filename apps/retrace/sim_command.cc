@@ -56,6 +56,7 @@ struct SimArgs {
   double backtrack_margin = SegmentTrackerOptions{}.backtrack_margin;
   double turn_overdue_after = SpeedPolicyOptions{}.turn_overdue_after;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
+  double distance_factor = MatchFilterOptions{}.distance_factor;
   int camera_width = sim::CameraOptions{}.width;
   int camera_height = sim::CameraOptions{}.height;
   double diagonal_fov_deg = sim::CameraOptions{}.diagonal_fov_deg;
@@ -77,6 +78,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
                                   "--cue-check-below-matches", std::to_string(args.cue_check_below_matches),
                                   "--backtrack-margin", fmt::format("{}", args.backtrack_margin),
                                   "--turn-overdue-after", fmt::format("{}", args.turn_overdue_after),
+                                  "--distance-factor", fmt::format("{}", args.distance_factor),
                                   "--steering", SteeringMatchesName(args.steering),
                                   "--lateral-cue", LateralCueName(args.lateral_cue),
                                   "--camera-width", std::to_string(args.camera_width),
@@ -113,6 +115,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.tracking.height_vetoes_steps_back = args.height_veto;
   options->navigator.repeat.tracking.backtrack_margin = args.backtrack_margin;
   options->navigator.repeat.speed.turn_overdue_after = args.turn_overdue_after;
+  options->navigator.repeat.tracking.localizer.filter.distance_factor = args.distance_factor;
   options->navigator.repeat.steering = args.steering;
   options->camera.width = args.camera_width;
   options->camera.height = args.camera_height;
@@ -457,6 +460,11 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                   "Repeat: in a turn taught on the spot, stop creeping forward and turn in place after this many "
                   "times the segment's taught duration (0 = never: docs/simulator.md)")
       ->check(FiniteIn(0, 100))
+      ->capture_default_str();
+  cmd->add_option("--distance-factor", args->distance_factor,
+                  "Repeat: keep a match whose Hamming distance is at most this times the mean over all candidates "
+                  "(Algorithm 1 line 3; paper: 0.5)")
+      ->check(FiniteIn(0.01, 10))
       ->capture_default_str();
   cmd->add_flag("--height-veto", args->height_veto,
                 "Repeat: refuse a step back to an earlier segment while the altimeter fits the current segment's "
