@@ -57,6 +57,7 @@ struct SimArgs {
   double turn_overdue_after = SpeedPolicyOptions{}.turn_overdue_after;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   double distance_factor = MatchFilterOptions{}.distance_factor;
+  bool loose_steering = LooseSteeringOptions{}.enabled;
   int camera_width = sim::CameraOptions{}.width;
   int camera_height = sim::CameraOptions{}.height;
   double diagonal_fov_deg = sim::CameraOptions{}.diagonal_fov_deg;
@@ -91,6 +92,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
   if (args.sensor_bias) out.push_back("--sensor-bias");
   if (args.height_evidence) out.push_back("--height-evidence");
   if (args.height_veto) out.push_back("--height-veto");
+  if (args.loose_steering) out.push_back("--loose-steering");
   if (args.reuse_teach) out.push_back("--reuse-teach");
   return out;
 }
@@ -116,6 +118,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.tracking.backtrack_margin = args.backtrack_margin;
   options->navigator.repeat.speed.turn_overdue_after = args.turn_overdue_after;
   options->navigator.repeat.tracking.localizer.filter.distance_factor = args.distance_factor;
+  options->navigator.repeat.loose_steering.enabled = args.loose_steering;
   options->navigator.repeat.steering = args.steering;
   options->camera.width = args.camera_width;
   options->camera.height = args.camera_height;
@@ -466,6 +469,9 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                   "(Algorithm 1 line 3; paper: 0.5)")
       ->check(FiniteIn(0.01, 10))
       ->capture_default_str();
+  cmd->add_flag("--loose-steering", args->loose_steering,
+                "Repeat: on fewer than 20 steering matches, steer by the end keyframe's matches through a distance "
+                "stage at 1.0 x the mean where those are more (off by default: docs/simulator.md)");
   cmd->add_flag("--height-veto", args->height_veto,
                 "Repeat: refuse a step back to an earlier segment while the altimeter fits the current segment's "
                 "taught heights and not the earlier one's (off by default: docs/simulator.md)");

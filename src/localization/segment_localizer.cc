@@ -337,6 +337,24 @@ Status SegmentLocalizer::LastEndMatchesBeforeHomography(const FeatureSet& curren
   return Status::Ok();
 }
 
+Status SegmentLocalizer::LastEndMatchesWithin(const FeatureSet& current, int segment, SegmentEnd end,
+                                              double distance_factor, std::vector<FilteredMatch>* end_matches) {
+  end_matches->clear();
+  if (!(distance_factor > 0) || !std::isfinite(distance_factor)) {
+    return Status::InvalidArgument("localization: a distance factor must be a positive number");
+  }
+  Status status = impl_->Scored(segment);
+  if (!status.ok()) return status;
+  const KeyframeWork& work = impl_->Work(segment + 1);
+  status = CheckSameFeatures(current, work);
+  if (!status.ok()) return status;
+  FilterByDistance(work.nearest, distance_factor, end_matches);
+  FilterBySize(current, *work.reference, end, impl_->options.filter.size_tolerance, end_matches);
+  const MatchFilterOptions& filter = impl_->options.filter;
+  if (filter.use_ransac) FilterByHomography(current, *work.reference, filter, end_matches);
+  return Status::Ok();
+}
+
 void SegmentLocalizer::SetIndex(const KeyframeIndex* index) { impl_->index = index; }
 
 LocalizationResult SegmentLocalizer::LocalizeGlobal(const FeatureSet& current) {

@@ -150,6 +150,38 @@ TEST_F(StraightRoute, EndMatchesBeforeTheHomographyHoldEveryEndMatchAndKeepTheSi
   EXPECT_EQ(localizer.LastEndMatchesBeforeHomography(FeatureSet{}, 2, &before).code(), StatusCode::kInvalidArgument);
 }
 
+// A changed light raises the right matches' distances (here: more flipped
+// bits in the current view than at teach); a looser distance stage keeps
+// more of them, and the homography still keeps out the wrong ones.
+TEST_F(StraightRoute, EndMatchesWithinALooserDistanceKeepMoreRightMatches) {
+  SegmentLocalizer localizer(&keyframes_, {});
+  testing::ViewNoise relit = noise_;
+  relit.flipped_bits = 40;
+  const SyntheticView current = RenderView(scene_, Pose(5.0), relit, random_);
+  const std::vector<int> segment2 = {2};
+  const LocalizationResult r = localizer.Localize(current.features, segment2);
+  ASSERT_TRUE(r.status.ok());
+  std::vector<FilteredMatch> paper, loose;
+  ASSERT_TRUE(localizer.LastEndMatchesWithin(current.features, 2, SegmentEnd::kEnd, 0.5, &paper).ok());
+  EXPECT_EQ(paper.size(), r.end_matches.size()) << "at the paper's factor, the chain that scored the segment";
+  ASSERT_TRUE(localizer.LastEndMatchesWithin(current.features, 2, SegmentEnd::kEnd, 1.0, &loose).ok());
+  EXPECT_GT(loose.size(), paper.size() * 3 / 2);
+  int right = 0;
+  for (const FilteredMatch& m : loose) {
+    right += current.landmark_of[m.current] == reference_landmarks_[3][m.reference] ? 1 : 0;
+  }
+  EXPECT_GE(right, static_cast<int>(loose.size()) * 95 / 100);
+  const FeatureSet& end = keyframes_.features(3);
+  for (const FilteredMatch& m : loose) {
+    EXPECT_LE(current.features.keypoints[m.current].size, end.keypoints[m.reference].size) << "kEnd: not grown past it";
+  }
+  EXPECT_EQ(localizer.LastEndMatchesWithin(current.features, 2, SegmentEnd::kEnd, 0, &loose).code(),
+            StatusCode::kInvalidArgument);
+  EXPECT_EQ(localizer.LastEndMatchesWithin(current.features, 4, SegmentEnd::kEnd, 1.0, &loose).code(),
+            StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(loose.empty());
+}
+
 TEST_F(StraightRoute, IndexedGlobalLocalizationAgreesWithExhaustive) {
   KeyframeIndex index;
   KeyframeIndexOptions index_options;

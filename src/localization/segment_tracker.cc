@@ -258,4 +258,11 @@ Status SegmentTracker::EndMatchesBeforeHomography(const FeatureSet& current, std
   return localizer_.LastEndMatchesBeforeHomography(current, chosen_, matches);
 }
 
+Status SegmentTracker::EndMatchesWithin(const FeatureSet& current, SegmentEnd end, double distance_factor,
+                                        std::vector<FilteredMatch>* matches) {
+  matches->clear();
+  if (chosen_ < 0) return Status::FailedPrecondition("segment tracking: the last frame chose no segment");
+  return localizer_.LastEndMatchesWithin(current, chosen_, end, distance_factor, matches);
+}
+
 }  // namespace retrace

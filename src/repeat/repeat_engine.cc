@@ -66,6 +66,14 @@ Status RepeatOptions::Check() const {
   if (std::string_view(SteeringMatchesName(steering)) == "unknown") {
     return Status::InvalidArgument("repeat: steering is not a known choice of matches");
   }
+  return loose_steering.Check();
+}
+
+Status LooseSteeringOptions::Check() const {
+  if (below_matches < 0) return Status::InvalidArgument("repeat: loose_steering.below_matches must be >= 0");
+  if (!(distance_factor > 0) || !std::isfinite(distance_factor)) {
+    return Status::InvalidArgument("repeat: loose_steering.distance_factor must be a positive number");
+  }
   return Status::Ok();
 }
 
@@ -88,6 +96,7 @@ struct RepeatEngine::Impl {
   int lost_frames = 0;
   std::vector<double> segment_seconds;  // taught, per segment (TaughtSegmentSeconds)
   std::vector<FilteredMatch> any_size_matches;  // this frame's, when the steering asked for them
+  std::vector<FilteredMatch> loose_matches;     // this frame's, when the tight ones were few
   std::vector<FilteredMatch> before_homography;  // this frame's, for LateralCue::kEpipole
   // Teach-clock seconds spent tracking in `segment` since it was entered
   // (SpeedPolicy::TurnBudget), and this step's share.
@@ -128,6 +137,16 @@ struct RepeatEngine::Impl {
                            static_cast<int>(sized.size()) < options.min_matches);
     if (!any_size || tracked.segment < 0 || !tracker->EndMatchesAnySize(features, &any_size_matches).ok()) return sized;
     return any_size_matches;
+  }
+  // RepeatOptions::loose_steering: `tight`, or the looser chain's matches
+  // when the tight ones are few and the loose ones more.
+  const std::vector<FilteredMatch>& LooserWhereFew(const FeatureSet& features,
+                                                   const std::vector<FilteredMatch>& tight) {
+    const LooseSteeringOptions& loose = options.loose_steering;
+    if (!loose.enabled || static_cast<int>(tight.size()) >= loose.below_matches) return tight;
+    const SegmentEnd end = &tight == &any_size_matches ? SegmentEnd::kAny : SegmentEnd::kEnd;
+    if (!tracker->EndMatchesWithin(features, end, loose.distance_factor, &loose_matches).ok()) return tight;
+    return loose_matches.size() > tight.size() ? loose_matches : tight;
   }
   // `sized`: the end keyframe's matches under the size relation, which judge
   // whether it is reached; `end_matches`: those the vehicle steers by.
@@ -347,7 +366,8 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   if (chosen < 0 || matches < impl.options.min_matches) {
     impl.Lost(chosen, features, telemetry, &step);
   } else {
-    impl.Tracking(chosen, features, tracked.localization.end_matches, steering, telemetry, &step);
+    const std::vector<FilteredMatch>& steer_by = impl.LooserWhereFew(features, steering);
+    impl.Tracking(chosen, features, tracked.localization.end_matches, steer_by, telemetry, &step);
     if (!step.control.status.ok()) return hold(step.control.status);
   }
   impl.cue_read_last_step = step.heading_cue.keyframe >= 0;

@@ -229,6 +229,41 @@ TEST_F(Repeat, AnUnknownSteeringChoiceIsRefused) {
   EXPECT_NE(options.Check().message().find("steering"), std::string::npos);
 }
 
+// A frame whose descriptors have drifted (noise, as a changed light
+// leaves them): asked to, the funnel lane steers by the looser distance
+// stage's matches, which are more; the segment and the lost test are the
+// tight filter's, the same either way.
+TEST_F(Repeat, FewSteeringMatchesAreMadeMoreByALooserDistanceWhenAsked) {
+  cv::Mat noisy = Frame(6), noise(noisy.size(), CV_16S);
+  cv::randn(noise, 0, 12);
+  cv::Mat sum;
+  cv::add(noisy, noise, sum, cv::noArray(), CV_16S);
+  sum.convertTo(noisy, CV_8U);
+  const auto step_with = [&](bool loose) {
+    LoadedRoute route;
+    EXPECT_TRUE(LoadRoute(*path_, &route).ok());
+    RepeatOptions options;
+    options.index.vocabulary_size = 512;
+    options.index.training_descriptors = 5000;
+    options.loose_steering.enabled = loose;
+    options.loose_steering.below_matches = 100000;  // whatever the tight ones number
+    RepeatEngine engine;
+    EXPECT_TRUE(engine.Load(std::move(route), options).ok());
+    EXPECT_TRUE(engine.Start(0).ok());
+    return engine.Step(noisy, {0.3, 90, 2});
+  };
+  const RepeatStep tight = step_with(false), loose = step_with(true);
+  ASSERT_TRUE(tight.status.ok() && loose.status.ok());
+  ASSERT_EQ(tight.state, RepeatState::kTracking);
+  EXPECT_EQ(loose.state, tight.state);
+  EXPECT_EQ(loose.segment, tight.segment);
+  EXPECT_EQ(loose.end_matches.after_ransac, tight.end_matches.after_ransac) << "the segment's evidence is the paper's";
+  EXPECT_GT(loose.matched_points.size(), tight.matched_points.size() * 3 / 2);
+  RepeatOptions bad;
+  bad.loose_steering.distance_factor = 0;
+  EXPECT_NE(bad.Check().message().find("loose_steering.distance_factor"), std::string::npos);
+}
+
 TEST_F(Repeat, AKidnappedStartIsFoundGlobally) {
   ASSERT_TRUE(engine_.Start().ok());
   const RepeatStep step = engine_.Step(Frame(kFrames / 2), {0, 90, 2});

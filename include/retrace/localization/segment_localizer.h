@@ -137,6 +137,15 @@ class SegmentLocalizer {
   // control/lateral_offset.h). FailedPrecondition as LastEvidence.
   Status LastEndMatchesBeforeHomography(const FeatureSet& current, int segment,
                                         std::vector<FilteredMatch>* end_matches);
+  // The last call's matches with `segment`'s end keyframe through the
+  // chain for `end` (kAny: Algorithm 1's; kEnd: Algorithm 2's) with the
+  // distance stage's factor replaced by `distance_factor`: a looser one
+  // keeps the right matches whose distances a changed light has raised past
+  // the paper's limit (docs/simulator.md, "What a changed light does to the
+  // matches"). One distance pass and one RANSAC on the call's Hamming
+  // matches. FailedPrecondition as LastEvidence.
+  Status LastEndMatchesWithin(const FeatureSet& current, int segment, SegmentEnd end, double distance_factor,
+                              std::vector<FilteredMatch>* end_matches);
 
   // The evidence of the given segments with both the plain and the sized
   // filter chains, so that every method can be scored from one pass (eval).

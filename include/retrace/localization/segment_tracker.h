@@ -162,6 +162,10 @@ class SegmentTracker {
   // ... and through Algorithm 2's distance and size stages only, before the
   // homography (SegmentLocalizer::LastEndMatchesBeforeHomography).
   Status EndMatchesBeforeHomography(const FeatureSet& current, std::vector<FilteredMatch>* matches);
+  // ... and through the chain for `end` with another distance factor
+  // (SegmentLocalizer::LastEndMatchesWithin).
+  Status EndMatchesWithin(const FeatureSet& current, SegmentEnd end, double distance_factor,
+                          std::vector<FilteredMatch>* matches);
 
  private:
   std::span<const double> ExpectedMoves(double taught_seconds);

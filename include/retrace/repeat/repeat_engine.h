@@ -48,12 +48,28 @@ enum class SteeringMatches {
 };
 const char* SteeringMatchesName(SteeringMatches choice);  // "size-relation", "any-size", "size-relation-else-any-size"
 
+// While tracking on few steering matches, the funnel lane steers by the end
+// keyframe's matches through a looser distance stage (the same size choice
+// and homography) when those are more. Under a changed light the right
+// matches' Hamming distances rise past the paper's limit (Algorithm 1 line
+// 3: 0.5 x the mean); a looser limit keeps them. Localization and the lost
+// test keep the paper's filter: its tightness is what tells neighbouring
+// keyframes apart (docs/simulator.md, "What a changed light does to the
+// matches").
+struct LooseSteeringOptions {
+  bool enabled = false;
+  int below_matches = 20;        // the tight matches fewer than this
+  double distance_factor = 1.0;  // x the mean nearest distance, as Algorithm 1's
+  Status Check() const;
+};
+
 // Algorithm 3's parts, each with its own options: which segment the
 // vehicle is in (SegmentTracker), where psi_0 and Z_0 come from, how fast
 // to fly, when a keyframe is reached, and the exposure of the frames.
 struct RepeatOptions {
   SegmentTrackerOptions tracking;
   SteeringMatches steering = SteeringMatches::kSizeRelationElseAnySize;
+  LooseSteeringOptions loose_steering;
   // Keyframe index for global (re)localization; built when the route loads.
   KeyframeIndexOptions index;
   FunnelLaneOptions control;
