@@ -58,6 +58,7 @@ struct SimArgs {
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   double distance_factor = MatchFilterOptions{}.distance_factor;
   bool loose_steering = LooseSteeringOptions{}.enabled;
+  bool expansion_before_turns = ReachOptions{}.expansion_before_turns;
   int camera_width = sim::CameraOptions{}.width;
   int camera_height = sim::CameraOptions{}.height;
   double diagonal_fov_deg = sim::CameraOptions{}.diagonal_fov_deg;
@@ -93,6 +94,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
   if (args.height_evidence) out.push_back("--height-evidence");
   if (args.height_veto) out.push_back("--height-veto");
   if (args.loose_steering) out.push_back("--loose-steering");
+  if (args.expansion_before_turns) out.push_back("--expansion-before-turns");
   if (args.reuse_teach) out.push_back("--reuse-teach");
   return out;
 }
@@ -119,6 +121,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.speed.turn_overdue_after = args.turn_overdue_after;
   options->navigator.repeat.tracking.localizer.filter.distance_factor = args.distance_factor;
   options->navigator.repeat.loose_steering.enabled = args.loose_steering;
+  options->navigator.repeat.reach.expansion_before_turns = args.expansion_before_turns;
   options->navigator.repeat.steering = args.steering;
   options->camera.width = args.camera_width;
   options->camera.height = args.camera_height;
@@ -472,6 +475,9 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_flag("--loose-steering", args->loose_steering,
                 "Repeat: on fewer than 20 steering matches, steer by the end keyframe's matches through a distance "
                 "stage at 1.0 x the mean where those are more (off by default: docs/simulator.md)");
+  cmd->add_flag("--expansion-before-turns", args->expansion_before_turns,
+                "Repeat: a keyframe before a turn taught on the spot is also reached when its near features have "
+                "spread out to where it saw them (off by default: docs/simulator.md)");
   cmd->add_flag("--height-veto", args->height_veto,
                 "Repeat: refuse a step back to an earlier segment while the altimeter fits the current segment's "
                 "taught heights and not the earlier one's (off by default: docs/simulator.md)");

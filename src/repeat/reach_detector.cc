@@ -63,6 +63,15 @@ bool ReachDetector::UpdateFinal(double size_ratio, int matches, double expansion
   return true;
 }
 
+bool ReachDetector::UpdateBeforeTurn(double size_ratio, int matches, double expansion) {
+  const bool reached = (size_ratio >= options_.size_ratio || expansion >= options_.final_expansion) &&
+                       matches >= options_.min_matches;
+  frames_ = reached ? frames_ + 1 : 0;
+  if (frames_ < options_.frames) return false;
+  Reset();
+  return true;
+}
+
 double MeanSizeRatio(const FeatureSet& current, const FeatureSet& keyframe, const std::vector<FilteredMatch>& matches) {
   double sum = 0;
   int count = 0;

@@ -440,9 +440,16 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   const bool final_keyframe = chosen + 1 >= segments();
   const int matches = static_cast<int>(end_matches.size());
   const int sized_matches = static_cast<int>(sized.size());
-  const bool reached = final_keyframe ? reach.UpdateFinal(step->size_ratio, sized_matches,
-                                                          SignedExpansion(features, end_keyframe, sized))
-                                      : reach.Update(step->size_ratio, sized_matches);
+  const bool before_turn = options.reach.expansion_before_turns && !final_keyframe &&
+                           TaughtTurnRate(route.meta, chosen + 1) >= options.targets.turn_rate_dps;
+  bool reached = false;
+  if (final_keyframe) {
+    reached = reach.UpdateFinal(step->size_ratio, sized_matches, SignedExpansion(features, end_keyframe, sized));
+  } else if (before_turn) {
+    reached = reach.UpdateBeforeTurn(step->size_ratio, sized_matches, SignedExpansion(features, end_keyframe, sized));
+  } else {
+    reached = reach.Update(step->size_ratio, sized_matches);
+  }
   if (reached) {
     if (segment + 1 >= segments()) {
       state = RepeatState::kFinished;

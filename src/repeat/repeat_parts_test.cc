@@ -148,6 +148,16 @@ TEST(ReachDetector, TheFinalKeyframeIsReachedWhereTheMatchesHaveSpreadOut) {
   EXPECT_FALSE(bad.Check().ok());
 }
 
+TEST(ReachDetector, BeforeATurnOnTheSpotEitherTheSizesOrTheSpreadSayReached) {
+  ReachDetector reach;  // 0.97, 2 frames, 15 matches; expansion -0.0002
+  EXPECT_FALSE(reach.UpdateBeforeTurn(0.95, 50, 0.0004));
+  EXPECT_TRUE(reach.UpdateBeforeTurn(0.95, 50, 0.0003)) << "spread out past the keyframe, the sizes short of it";
+  EXPECT_FALSE(reach.UpdateBeforeTurn(0.98, 50, -0.003));
+  EXPECT_TRUE(reach.UpdateBeforeTurn(0.98, 50, -0.003)) << "grown: the size ratio's rule";
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateBeforeTurn(0.95, 50, -0.003)) << "neither";
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateBeforeTurn(0.98, 5, 0.01)) << "too few matches";
+}
+
 // Points spread over a 640x360 view, as the keyframe saw them, and the
 // same points seen from `scale` (< 1: before the keyframe, the view
 // contracted towards the centre) with every point shifted `shift_x` and

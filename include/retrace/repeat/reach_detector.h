@@ -36,6 +36,13 @@ struct ReachOptions {
   // early where near features are few, and never where the vehicle passes
   // the keyframe aside: docs/simulator.md.)
   double final_expansion = -0.0002;
+  // Also judge a keyframe where the route then turns on the spot (the next
+  // segment taught turning faster than SensorTargetOptions::turn_rate_dps)
+  // by its matches' SignedExpansion: there the size ratio of a changed
+  // light's matches can stay below size_ratio while the vehicle flies past
+  // the turn (docs/simulator.md, "What a changed light does to the
+  // matches"). Off: tried, see there.
+  bool expansion_before_turns = false;
   Status Check() const;
 };
 
@@ -65,6 +72,8 @@ class ReachDetector {
   // matches' SignedExpansion instead of the size ratio's count.
   bool Update(double size_ratio, int matches);
   bool UpdateFinal(double size_ratio, int matches, double expansion);
+  // Before a turn on the spot: the size ratio's rule, or the expansion's.
+  bool UpdateBeforeTurn(double size_ratio, int matches, double expansion);
   void Reset();
   const ReachOptions& options() const { return options_; }
 
