@@ -472,9 +472,11 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                   "(Algorithm 1 line 3; paper: 0.5)")
       ->check(FiniteIn(0.01, 10))
       ->capture_default_str();
+  const LooseSteeringOptions loose;
   cmd->add_flag("--loose-steering", args->loose_steering,
-                "Repeat: on fewer than 20 steering matches, steer by the end keyframe's matches through a distance "
-                "stage at 1.0 x the mean where those are more (off by default: docs/simulator.md)");
+                fmt::format("Repeat: on fewer than {} steering matches, steer by the end keyframe's matches through a "
+                            "distance stage at {} x the mean where those are more (off by default: docs/simulator.md)",
+                            loose.below_matches, loose.distance_factor));
   cmd->add_flag("--expansion-before-turns", args->expansion_before_turns,
                 "Repeat: a keyframe before a turn taught on the spot is also reached when its near features have "
                 "spread out to where it saw them (off by default: docs/simulator.md)");

@@ -115,6 +115,15 @@ struct SegmentLocalizer::Impl {
   void MatchAndFilter(const FeatureSet& current, KeyframeWork& w, bool plain, bool sized) const;
   void RunChain(const FeatureSet& current, const KeyframeWork& w, SegmentEnd end, MatchFilterStats* stats,
                 std::vector<FilteredMatch>* matches) const;
+  // Algorithm 1's stages after the distance one, on `matches` in place: the
+  // size relation `end`, then the homography unless told to stop before it.
+  // `stats` (may be null) gets the counts.
+  enum class Through { kSize, kHomography };
+  void SizeThenHomography(const FeatureSet& current, const FeatureSet& reference, SegmentEnd end, Through through,
+                          std::vector<FilteredMatch>* matches, MatchFilterStats* stats) const;
+  // The last localization's work on segment's end keyframe, once it is sure
+  // that segment was scored on these very features.
+  Status LastEndWork(const FeatureSet& current, int segment, const KeyframeWork** end);
   SegmentEvidence Evidence(int segment);
   Status Scored(int segment) const {
     if (std::binary_search(segments.begin(), segments.end(), segment)) return Status::Ok();
@@ -213,15 +222,21 @@ void SegmentLocalizer::Impl::MatchAndFilter(const FeatureSet& current, KeyframeW
 
 void SegmentLocalizer::Impl::RunChain(const FeatureSet& current, const KeyframeWork& w, SegmentEnd end,
                                       MatchFilterStats* stats, std::vector<FilteredMatch>* matches) const {
-  const FeatureSet& reference = *w.reference;
   *stats = w.base;
   matches->assign(w.after_distance.begin(), w.after_distance.end());
+  SizeThenHomography(current, *w.reference, end, Through::kHomography, matches, stats);
+}
+
+void SegmentLocalizer::Impl::SizeThenHomography(const FeatureSet& current, const FeatureSet& reference,
+                                                SegmentEnd end, Through through,
+                                                std::vector<FilteredMatch>* matches, MatchFilterStats* stats) const {
   FilterBySize(current, reference, end, options.filter.size_tolerance, matches);
-  stats->after_size = static_cast<int>(matches->size());
-  if (options.filter.use_ransac) {
-    stats->homography_found = FilterByHomography(current, reference, options.filter, matches);
+  if (stats != nullptr) stats->after_size = static_cast<int>(matches->size());
+  if (through == Through::kHomography && options.filter.use_ransac) {
+    const bool found = FilterByHomography(current, reference, options.filter, matches);
+    if (stats != nullptr) stats->homography_found = found;
   }
-  stats->after_ransac = static_cast<int>(matches->size());
+  if (stats != nullptr) stats->after_ransac = static_cast<int>(matches->size());
 }
 
 SegmentEvidence SegmentLocalizer::Impl::Evidence(int segment) {
@@ -308,8 +323,16 @@ Status CheckSameFeatures(const FeatureSet& current, const KeyframeWork& work) {
 
 }  // namespace
 
+Status SegmentLocalizer::Impl::LastEndWork(const FeatureSet& current, int segment, const KeyframeWork** end) {
+  Status status = Scored(segment);
+  if (!status.ok()) return status;
+  *end = &Work(segment + 1);
+  return CheckSameFeatures(current, **end);
+}
+
 Status SegmentLocalizer::LastEndMatchesAnySize(const FeatureSet& current, int segment,
                                                std::vector<FilteredMatch>* end_matches) {
+  end_matches->clear();
   Status status = impl_->Scored(segment);
   if (!status.ok()) return status;
   const KeyframeWork& end = impl_->Work(segment + 1);
@@ -327,13 +350,11 @@ Status SegmentLocalizer::LastEndMatchesAnySize(const FeatureSet& current, int se
 Status SegmentLocalizer::LastEndMatchesBeforeHomography(const FeatureSet& current, int segment,
                                                         std::vector<FilteredMatch>* end_matches) {
   end_matches->clear();
-  Status status = impl_->Scored(segment);
+  const KeyframeWork* end = nullptr;
+  const Status status = impl_->LastEndWork(current, segment, &end);
   if (!status.ok()) return status;
-  const KeyframeWork& end = impl_->Work(segment + 1);
-  status = CheckSameFeatures(current, end);
-  if (!status.ok()) return status;
-  end_matches->assign(end.after_distance.begin(), end.after_distance.end());
-  FilterBySize(current, *end.reference, SegmentEnd::kEnd, impl_->options.filter.size_tolerance, end_matches);
+  end_matches->assign(end->after_distance.begin(), end->after_distance.end());
+  impl_->SizeThenHomography(current, *end->reference, SegmentEnd::kEnd, Impl::Through::kSize, end_matches, nullptr);
   return Status::Ok();
 }
 
@@ -343,15 +364,11 @@ Status SegmentLocalizer::LastEndMatchesWithin(const FeatureSet& current, int seg
   if (!(distance_factor > 0) || !std::isfinite(distance_factor)) {
     return Status::InvalidArgument("localization: a distance factor must be a positive number");
   }
-  Status status = impl_->Scored(segment);
+  const KeyframeWork* work = nullptr;
+  const Status status = impl_->LastEndWork(current, segment, &work);
   if (!status.ok()) return status;
-  const KeyframeWork& work = impl_->Work(segment + 1);
-  status = CheckSameFeatures(current, work);
-  if (!status.ok()) return status;
-  FilterByDistance(work.nearest, distance_factor, end_matches);
-  FilterBySize(current, *work.reference, end, impl_->options.filter.size_tolerance, end_matches);
-  const MatchFilterOptions& filter = impl_->options.filter;
-  if (filter.use_ransac) FilterByHomography(current, *work.reference, filter, end_matches);
+  FilterByDistance(work->nearest, distance_factor, end_matches);
+  impl_->SizeThenHomography(current, *work->reference, end, Impl::Through::kHomography, end_matches, nullptr);
   return Status::Ok();
 }
 

@@ -55,23 +55,6 @@ double SignedExpansion(const FeatureSet& current, const FeatureSet& keyframe,
 
 void ReachDetector::Reset() { frames_ = 0; }
 
-bool ReachDetector::UpdateFinal(double size_ratio, int matches, double expansion) {
-  const bool judged = size_ratio >= options_.size_ratio && matches >= options_.min_matches;
-  frames_ = judged && expansion >= options_.final_expansion ? frames_ + 1 : 0;
-  if (frames_ < options_.frames) return false;
-  Reset();
-  return true;
-}
-
-bool ReachDetector::UpdateBeforeTurn(double size_ratio, int matches, double expansion) {
-  const bool reached = (size_ratio >= options_.size_ratio || expansion >= options_.final_expansion) &&
-                       matches >= options_.min_matches;
-  frames_ = reached ? frames_ + 1 : 0;
-  if (frames_ < options_.frames) return false;
-  Reset();
-  return true;
-}
-
 double MeanSizeRatio(const FeatureSet& current, const FeatureSet& keyframe, const std::vector<FilteredMatch>& matches) {
   double sum = 0;
   int count = 0;
@@ -86,10 +69,23 @@ double MeanSizeRatio(const FeatureSet& current, const FeatureSet& keyframe, cons
 }
 
 bool ReachDetector::Update(double size_ratio, int matches) {
-  const bool reached = size_ratio >= options_.size_ratio && matches >= options_.min_matches;
-  frames_ = reached ? frames_ + 1 : 0;
+  return CountInARow(matches >= options_.min_matches && size_ratio >= options_.size_ratio);
+}
+
+bool ReachDetector::UpdateFinal(double size_ratio, int matches, double expansion) {
+  return CountInARow(matches >= options_.min_matches && size_ratio >= options_.size_ratio &&
+                     expansion >= options_.final_expansion);
+}
+
+bool ReachDetector::UpdateBeforeTurn(double size_ratio, int matches, double expansion) {
+  return CountInARow(matches >= options_.min_matches &&
+                     (size_ratio >= options_.size_ratio || expansion >= options_.final_expansion));
+}
+
+bool ReachDetector::CountInARow(bool reached_this_frame) {
+  frames_ = reached_this_frame ? frames_ + 1 : 0;
   if (frames_ < options_.frames) return false;
-  frames_ = 0;
+  Reset();
   return true;
 }
 

@@ -128,26 +128,39 @@ struct RepeatEngine::Impl {
   LateralOffsetEstimate EstimateLateral(int chosen, const FeatureSet& features, const FeatureSet& end_keyframe,
                                         const std::vector<FilteredMatch>& end_matches);
   void CheckHeading(int chosen, double psi0_deg, const Telemetry& telemetry, RepeatStep* step);
+  // The matches the vehicle steers by, and the size relation they were
+  // filtered under (kEnd, or kAny when every size's were asked for).
+  struct SteeringChoice {
+    const std::vector<FilteredMatch>& matches;
+    SegmentEnd relation;
+  };
   // RepeatOptions::steering's choice among the chosen segment's end
   // keyframe matches; every size's are matched only when needed.
-  const std::vector<FilteredMatch>& SteeringMatchesOf(const FeatureSet& features, const TrackedSegment& tracked) {
+  SteeringChoice SteeringMatchesOf(const FeatureSet& features, const TrackedSegment& tracked) {
     const std::vector<FilteredMatch>& sized = tracked.localization.end_matches;
     const bool any_size = options.steering == SteeringMatches::kAnySize ||
                           (options.steering == SteeringMatches::kSizeRelationElseAnySize &&
                            static_cast<int>(sized.size()) < options.min_matches);
-    if (!any_size || tracked.segment < 0 || !tracker->EndMatchesAnySize(features, &any_size_matches).ok()) return sized;
-    return any_size_matches;
+    if (!any_size || tracked.segment < 0 || !tracker->EndMatchesAnySize(features, &any_size_matches).ok()) {
+      return {sized, SegmentEnd::kEnd};
+    }
+    return {any_size_matches, SegmentEnd::kAny};
   }
-  // RepeatOptions::loose_steering: `tight`, or the looser chain's matches
-  // when the tight ones are few and the loose ones more.
-  const std::vector<FilteredMatch>& LooserWhereFew(const FeatureSet& features,
-                                                   const std::vector<FilteredMatch>& tight) {
+  // RepeatOptions::loose_steering: the choice's matches, or the looser
+  // chain's under the same size relation when the tight ones are few and
+  // the loose ones more.
+  const std::vector<FilteredMatch>& LooserWhereFew(const FeatureSet& features, const SteeringChoice& tight) {
     const LooseSteeringOptions& loose = options.loose_steering;
-    if (!loose.enabled || static_cast<int>(tight.size()) >= loose.below_matches) return tight;
-    const SegmentEnd end = &tight == &any_size_matches ? SegmentEnd::kAny : SegmentEnd::kEnd;
-    if (!tracker->EndMatchesWithin(features, end, loose.distance_factor, &loose_matches).ok()) return tight;
-    return loose_matches.size() > tight.size() ? loose_matches : tight;
+    if (!loose.enabled || static_cast<int>(tight.matches.size()) >= loose.below_matches) return tight.matches;
+    if (!tracker->EndMatchesWithin(features, tight.relation, loose.distance_factor, &loose_matches).ok()) {
+      return tight.matches;
+    }
+    return loose_matches.size() > tight.matches.size() ? loose_matches : tight.matches;
   }
+  // Whether the chosen segment's end keyframe is reached this frame
+  // (ReachOptions), judged on the size relation's matches.
+  bool Reached(int chosen, const FeatureSet& features, const FeatureSet& end_keyframe,
+               const std::vector<FilteredMatch>& sized, double size_ratio);
   // `sized`: the end keyframe's matches under the size relation, which judge
   // whether it is reached; `end_matches`: those the vehicle steers by.
   void Tracking(int chosen, const FeatureSet& features, const std::vector<FilteredMatch>& sized,
@@ -356,8 +369,8 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   step.scores = tracked.localization.scores;
   step.entropy = tracked.localization.entropy;
   const int chosen = tracked.segment;
-  const std::vector<FilteredMatch>& steering = impl.SteeringMatchesOf(features, tracked);
-  const int matches = static_cast<int>(steering.size());
+  const Impl::SteeringChoice steering = impl.SteeringMatchesOf(features, tracked);
+  const int matches = static_cast<int>(steering.matches.size());
   if (chosen >= 0) {
     const SegmentEvidence& e = tracked.evidence;
     step.start_matches = e.start_sized.candidates > 0 ? e.start_sized : e.start_plain;
@@ -413,6 +426,21 @@ void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const T
                           controller.options().eta1);
 }
 
+// The final keyframe is judged on where its near features sit, and so is
+// a keyframe before a turn taught on the spot when asked (ReachOptions);
+// any other on the size ratio.
+bool RepeatEngine::Impl::Reached(int chosen, const FeatureSet& features, const FeatureSet& end_keyframe,
+                                 const std::vector<FilteredMatch>& sized, double size_ratio) {
+  const int sized_matches = static_cast<int>(sized.size());
+  const bool final_keyframe = chosen + 1 >= segments();
+  const bool before_turn = options.reach.expansion_before_turns && !final_keyframe &&
+                           TaughtTurnRate(route.meta, chosen + 1) >= options.targets.turn_rate_dps;
+  if (!final_keyframe && !before_turn) return reach.Update(size_ratio, sized_matches);
+  const double expansion = SignedExpansion(features, end_keyframe, sized);
+  return final_keyframe ? reach.UpdateFinal(size_ratio, sized_matches, expansion)
+                        : reach.UpdateBeforeTurn(size_ratio, sized_matches, expansion);
+}
+
 // Localized in `chosen`: move there, check whether its end keyframe is
 // reached, and steer by the funnel lane towards it (Algorithm 3, lines 9-13).
 void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const std::vector<FilteredMatch>& sized,
@@ -437,19 +465,8 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
     step->matched_points.emplace_back(current.x, current.y);
     step->keyframe_points.emplace_back(reference.x, reference.y);
   }
-  const bool final_keyframe = chosen + 1 >= segments();
   const int matches = static_cast<int>(end_matches.size());
-  const int sized_matches = static_cast<int>(sized.size());
-  const bool before_turn = options.reach.expansion_before_turns && !final_keyframe &&
-                           TaughtTurnRate(route.meta, chosen + 1) >= options.targets.turn_rate_dps;
-  bool reached = false;
-  if (final_keyframe) {
-    reached = reach.UpdateFinal(step->size_ratio, sized_matches, SignedExpansion(features, end_keyframe, sized));
-  } else if (before_turn) {
-    reached = reach.UpdateBeforeTurn(step->size_ratio, sized_matches, SignedExpansion(features, end_keyframe, sized));
-  } else {
-    reached = reach.Update(step->size_ratio, sized_matches);
-  }
+  const bool reached = Reached(chosen, features, end_keyframe, sized, step->size_ratio);
   if (reached) {
     if (segment + 1 >= segments()) {
       state = RepeatState::kFinished;

@@ -42,13 +42,23 @@ class Repeat : public ::testing::Test {
   }
   void SetUp() override {
     if (scene_->empty()) GTEST_SKIP() << testing::MissingSampleMessage("graf1.png");
-    LoadedRoute route;
-    ASSERT_TRUE(LoadRoute(*path_, &route).ok());
-    ASSERT_GE(route.keyframes.size(), 3);
+    ASSERT_TRUE(LoadEngine(engine_, SmallIndex()));
+    ASSERT_GE(engine_.segment_count(), 2);
+  }
+  // The defaults, with a keyframe index small enough to train in a moment.
+  static RepeatOptions SmallIndex() {
     RepeatOptions options;
     options.index.vocabulary_size = 512;
     options.index.training_descriptors = 5000;
-    ASSERT_TRUE(engine_.Load(std::move(route), options).ok());
+    return options;
+  }
+  // `engine` loaded with the taught route and `options`.
+  static ::testing::AssertionResult LoadEngine(RepeatEngine& engine, const RepeatOptions& options) {
+    LoadedRoute route;
+    Status status = LoadRoute(*path_, &route);
+    if (status.ok()) status = engine.Load(std::move(route), options);
+    if (status.ok()) return ::testing::AssertionSuccess();
+    return ::testing::AssertionFailure() << status.ToString();
   }
   static cv::Mat Frame(int i, double dx = 0, double dy = 0) {
     return testing::FlightFrame(*scene_, i, {640, 480}, 0.02, dx, dy);
@@ -131,15 +141,11 @@ TEST_F(Repeat, LostFramesFlyTheTaughtHeadingThenRelocalize) {
 // view, the scene sits left in the frame, and the cue turns left, as the
 // funnel lane does on the same frames (AnOffsetFlightIsSteeredBack).
 TEST_F(Repeat, WhileLostTheWholeImageCueSteers) {
-  LoadedRoute route;
-  ASSERT_TRUE(LoadRoute(*path_, &route).ok());
-  ASSERT_TRUE(route.heading_cues.available()) << "the teach stores a cue per keyframe";
-  RepeatOptions options;
-  options.index.vocabulary_size = 512;
-  options.index.training_descriptors = 5000;
+  RepeatOptions options = SmallIndex();
   options.min_matches = options.speed.confident_matches = 100000;
   RepeatEngine engine;
-  ASSERT_TRUE(engine.Load(std::move(route), options).ok());
+  ASSERT_TRUE(LoadEngine(engine, options));
+  ASSERT_TRUE(engine.route().heading_cues.available()) << "the teach stores a cue per keyframe";
   for (const double dx : {40.0, -40.0}) {
     ASSERT_TRUE(engine.Start(1).ok());
     const RepeatStep step = engine.Step(Frame(8, dx, 0), {0, 90, 2});
@@ -169,15 +175,11 @@ TEST_F(Repeat, WhileLostTheWholeImageCueSteers) {
 TEST_F(Repeat, TheFramesCueReadsTheSameMadeInTheStepOrAside) {
   std::vector<HeadingCueReading> readings;
   for (const bool parallel : {true, false}) {
-    LoadedRoute route;
-    ASSERT_TRUE(LoadRoute(*path_, &route).ok());
-    RepeatOptions options;
-    options.index.vocabulary_size = 512;
-    options.index.training_descriptors = 5000;
+    RepeatOptions options = SmallIndex();
     options.min_matches = options.speed.confident_matches = 100000;  // always lost
     options.heading.frame_cue_in_parallel = parallel;
     RepeatEngine engine;
-    ASSERT_TRUE(engine.Load(std::move(route), options).ok());
+    ASSERT_TRUE(LoadEngine(engine, options));
     ASSERT_TRUE(engine.Start(1).ok());
     EXPECT_FALSE(engine.expects_heading_cue()) << "tracking: the cue is made only if read";
     for (int i = 0; i < 2; ++i) {
@@ -199,16 +201,12 @@ TEST_F(Repeat, TheFramesCueReadsTheSameMadeInTheStepOrAside) {
 // 14-20 matches, under a threshold of 40, where every size keeps 60-80.
 TEST_F(Repeat, FeaturesGrownPastTheEndKeyframeStillSteerUnlessOnlyTheSizeRelationMay) {
   const auto tracked_frames = [&](SteeringMatches steering) {
-    LoadedRoute route;
-    EXPECT_TRUE(LoadRoute(*path_, &route).ok());
-    RepeatOptions options;
-    options.index.vocabulary_size = 512;
-    options.index.training_descriptors = 5000;
+    RepeatOptions options = SmallIndex();
     options.steering = steering;
     options.min_matches = 40;
     options.speed.confident_matches = std::max(options.speed.confident_matches, 40);
     RepeatEngine engine;
-    EXPECT_TRUE(engine.Load(std::move(route), options).ok());
+    EXPECT_TRUE(LoadEngine(engine, options));
     EXPECT_TRUE(engine.Start(engine.segment_count() - 1).ok());
     int tracked = 0;
     for (int i = kFrames + 30; i < kFrames + 36; ++i) {
@@ -240,15 +238,11 @@ TEST_F(Repeat, FewSteeringMatchesAreMadeMoreByALooserDistanceWhenAsked) {
   cv::add(noisy, noise, sum, cv::noArray(), CV_16S);
   sum.convertTo(noisy, CV_8U);
   const auto step_with = [&](bool loose) {
-    LoadedRoute route;
-    EXPECT_TRUE(LoadRoute(*path_, &route).ok());
-    RepeatOptions options;
-    options.index.vocabulary_size = 512;
-    options.index.training_descriptors = 5000;
+    RepeatOptions options = SmallIndex();
     options.loose_steering.enabled = loose;
     options.loose_steering.below_matches = 100000;  // whatever the tight ones number
     RepeatEngine engine;
-    EXPECT_TRUE(engine.Load(std::move(route), options).ok());
+    EXPECT_TRUE(LoadEngine(engine, options));
     EXPECT_TRUE(engine.Start(0).ok());
     return engine.Step(noisy, {0.3, 90, 2});
   };
@@ -306,9 +300,7 @@ TEST_F(Repeat, ADarkerExposureIsCompensatedBeforeExtraction) {
 }
 
 TEST_F(Repeat, ARouteReadOnDemandFliesAsTheRouteInMemory) {
-  RepeatOptions options;
-  options.index.vocabulary_size = 512;
-  options.index.training_descriptors = 5000;
+  const RepeatOptions options = SmallIndex();
   RepeatEngine engines[2];
   for (int cache : {0, 4}) {
     RouteLoadOptions load;

@@ -78,6 +78,9 @@ class ReachDetector {
   const ReachOptions& options() const { return options_; }
 
  private:
+  // True on the `frames`-th frame in a row that reached (then counts anew).
+  bool CountInARow(bool reached_this_frame);
+
   ReachOptions options_;
   int frames_ = 0;
 };
