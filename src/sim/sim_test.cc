@@ -241,6 +241,23 @@ TEST(SimScenarios, HaveNamesThatParseBack) {
   EXPECT_TRUE(OccludersAt(world, {}, 0).empty());
 }
 
+// A taught path that passes one place twice: a leg east at 2 m, a turn on
+// the spot at its end, and a later leg north at 4 m across the first one's
+// middle. A pose is measured against the pass it is flying.
+TEST(FlightErrors, APoseIsMeasuredAgainstThePassItFlies) {
+  std::vector<Sample> taught;
+  for (int i = 0; i <= 100; ++i) taught.push_back({.position = {0.1 * i, 0, 2}, .heading_deg = 90});
+  for (int h = 90; h >= 0; h -= 5) taught.push_back({.position = {10, 0, 2}, .heading_deg = static_cast<double>(h)});
+  for (int i = 0; i <= 100; ++i) taught.push_back({.position = {5, -5 + 0.1 * i, 4}, .heading_deg = 0});
+  const auto pose = [&](Vec3 at, double heading) { return taught[NearestTaughtPose(taught, at, heading)]; };
+  EXPECT_EQ(pose({5, 0.1, 3.8}, 0).position.z, 4) << "the later, higher pass";
+  EXPECT_EQ(pose({5, 0.1, 2.3}, 90).position.z, 2) << "the first pass";
+  EXPECT_EQ(pose({10, 0, 2}, 44).heading_deg, 45) << "the turn on the spot, where the heading is";
+  const Sample on_the_leg = pose({3, 0.5, 2.4}, 110);  // 20 degrees off the leg's heading
+  EXPECT_NEAR(on_the_leg.position.x, 3, 0.05) << "a heading error does not pull the pose along the leg";
+  EXPECT_EQ(on_the_leg.heading_deg, 90);
+}
+
 // Issue 18's honest end, without a flight: where the vehicle stopped and how
 // far it strayed decide, not what the engine said.
 TEST(FlightVerdict, CompletedOnlyAtTheEndAndInsideTheCorridor) {

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <string_view>
 
@@ -40,6 +41,23 @@ Status CompletionCriteria::Check() const {
     }
   }
   return Status::Ok();
+}
+
+std::size_t NearestTaughtPose(const std::vector<Sample>& taught, const Vec3& position, double heading_deg,
+                              double metres_per_radian) {
+  std::size_t best = 0;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < taught.size(); ++i) {
+    const Vec3& p = taught[i].position;
+    const double turn = AngleDifferenceDegrees(heading_deg, taught[i].heading_deg) * M_PI / 180 * metres_per_radian;
+    const double d2 = (p.x - position.x) * (p.x - position.x) + (p.y - position.y) * (p.y - position.y) +
+                      (p.z - position.z) * (p.z - position.z) + turn * turn;
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      best = i;
+    }
+  }
+  return best;
 }
 
 FlightVerdict JudgeFlight(const CompletionCriteria& criteria, bool finished, const Vec3& stopped_at,
@@ -285,8 +303,9 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
     const double taught_psi = taught[nearest].heading_deg * M_PI / 180;
     run.signed_offset_m.push_back((s.position.x - taught[nearest].position.x) * std::cos(taught_psi) -
                                   (s.position.y - taught[nearest].position.y) * std::sin(taught_psi));
-    run.altitude_error_m.push_back(s.position.z - taught[nearest].position.z);
-    run.yaw_error_deg.push_back(AngleDifferenceDegrees(s.heading_deg, taught[nearest].heading_deg));
+    const Sample& pose = taught[NearestTaughtPose(taught, s.position, s.heading_deg)];
+    run.altitude_error_m.push_back(s.position.z - pose.position.z);
+    run.yaw_error_deg.push_back(AngleDifferenceDegrees(s.heading_deg, pose.heading_deg));
     if (next_snapshot < options.snapshots && step.state == RepeatState::kTracking &&
         step.segment >= (next_snapshot * segments) / options.snapshots) {
       run.snapshots.push_back({t, step.segment, step.frame.clone(), step.matched_points, step.keyframe_points});

@@ -72,6 +72,18 @@ struct Sample {  // one ground-truth record
   const char* state = "";
 };
 
+// The taught sample a repeat pose is measured against (its altitude and
+// yaw errors): the nearest in position (3-D) and heading together. Where the
+// taught path passes one place more than once (a climb or a turn on the
+// spot, a route that crosses itself) the nearest point by horizontal
+// distance alone is any of the passes, and the flight would be charged the
+// height or heading of another one (docs/simulator.md, "Which taught pose a
+// flight is measured against"). A heading difference counts
+// `metres_per_radian`: small, so that it only chooses among samples at
+// nearly one place. taught must not be empty.
+std::size_t NearestTaughtPose(const std::vector<Sample>& taught, const Vec3& position, double heading_deg,
+                              double metres_per_radian = 0.2);
+
 struct TeachRun {
   Status status;
   int frames = 0;
