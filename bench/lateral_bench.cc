@@ -43,8 +43,8 @@ Matches Make(int count, int right_percent) {
       c.x = static_cast<float>(u(random));
       c.y = static_cast<float>(v(random));
     }
-    m.matches.push_back({static_cast<int>(m.current.keypoints.size()), static_cast<int>(m.keyframe.keypoints.size()),
-                         0});
+    m.matches.push_back(
+        {static_cast<int>(m.current.keypoints.size()), static_cast<int>(m.keyframe.keypoints.size()), 0});
     m.keyframe.keypoints.push_back(k);
     m.current.keypoints.push_back(c);
   }

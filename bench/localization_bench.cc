@@ -19,8 +19,7 @@ using retrace::testing::CameraPose;
 // 100 keyframes 2 m apart along a long corridor (the unit tests' scene,
 // stretched), ~1000 features each; the query is inside segment 50.
 struct Route {
-  retrace::testing::SyntheticScene scene =
-      retrace::testing::MakeCorridorScene(12000, 12, 5, 4, 300, 3);
+  retrace::testing::SyntheticScene scene = retrace::testing::MakeCorridorScene(12000, 12, 5, 4, 300, 3);
   retrace::KeyframeSet keyframes;
   retrace::KeyframeIndex index;
   retrace::FeatureSet query;

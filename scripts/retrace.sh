@@ -2,7 +2,8 @@
 # One entry point for a fresh Debian 12 machine:
 #   scripts/retrace.sh demo   install what is missing, build, run the main job
 #                             (a simulated teach-and-repeat flight)
-#   scripts/retrace.sh test   install what is missing, build, run every test
+#   scripts/retrace.sh test   install what is missing, check the layout
+#                             (.clang-format), build, run every test
 #                             (Release with warnings as errors, then again
 #                             under AddressSanitizer + UBSan, then the route
 #                             reader under libFuzzer for a bounded time);
@@ -10,6 +11,7 @@
 #                             Release pass, against a private rosmaster, and
 #                             so do the real-time two-process flights
 #                             ("live.*": a sanitizer's slowdown is no vehicle's)
+#   scripts/retrace.sh format lay out every C++ file as .clang-format says
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -22,6 +24,7 @@ packages=(
   libgtest-dev libbenchmark-dev libsqlite3-dev libxxhash-dev
   libavcodec-dev libavformat-dev libavutil-dev  # H.264 over RTP: the simulated vehicle's video
   clang       # libFuzzer for the route-reader fuzz target
+  clang-format  # the layout check (.clang-format)
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri  # headless OpenGL (llvmpipe) for the simulator
   opencv-doc  # standard test images: graf1/graf3 + H1to3p.xml, leuvenA/B
   ros-core-dev libcv-bridge-dev libimage-transport-dev python3-roslaunch  # ROS 1: retrace_node, bags, rosmaster
@@ -41,6 +44,16 @@ install_missing() {
   fi
   $sudo apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+# Every C++ file as .clang-format lays it out; the check runs first in
+# `test` so a layout slip fails in seconds, not after the builds.
+cpp_files() { git ls-files '*.cc' '*.h'; }
+check_format() {
+  cpp_files | xargs clang-format --dry-run --Werror || {
+    echo "retrace: these files are not laid out as .clang-format says; run scripts/retrace.sh format" >&2
+    return 1
+  }
 }
 
 build() {  # build DIR [cmake args...]
@@ -94,6 +107,7 @@ case "${1:-}" in
     ;;
   test)
     install_missing
+    check_format
     build build/release -DCMAKE_BUILD_TYPE=Release -DRETRACE_WERROR=ON
     ctest --test-dir build/release --output-on-failure -j "$jobs"
     # Sanitizers: no benchmarks needed there, and -O1 keeps it quick. The
@@ -114,8 +128,11 @@ case "${1:-}" in
 
     fuzz_route_reader "${RETRACE_FUZZ_SECONDS:-60}"
     ;;
+  format)
+    cpp_files | xargs clang-format -i
+    ;;
   *)
-    echo "usage: scripts/retrace.sh demo|test" >&2
+    echo "usage: scripts/retrace.sh demo|test|format" >&2
     exit 2
     ;;
 esac

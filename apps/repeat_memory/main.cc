@@ -37,9 +37,10 @@ int Fail(const std::string& message) {
 
 int main(int argc, char** argv) {
   if (argc < 3 || argc > 4) {
-    std::fprintf(stderr, "usage: retrace-repeat-memory ROUTE FRAMES_DIR [START_SEGMENT]\n"
-                         "  repeats ROUTE over the .jpg frames of FRAMES_DIR (taught size, name order)\n"
-                         "  and prints {\"peak_rss_mb\": ...} as JSON\n");
+    std::fprintf(stderr,
+                 "usage: retrace-repeat-memory ROUTE FRAMES_DIR [START_SEGMENT]\n"
+                 "  repeats ROUTE over the .jpg frames of FRAMES_DIR (taught size, name order)\n"
+                 "  and prints {\"peak_rss_mb\": ...} as JSON\n");
     return 2;
   }
   std::vector<fs::path> frames;
@@ -69,8 +70,8 @@ int main(int argc, char** argv) {
   }
   // The navigator a flying process runs, with the library's defaults.
   retrace::Navigator navigator;
-  retrace::Status status = start_segment >= 0 ? navigator.StartRepeat(argv[1], start_segment)
-                                              : navigator.StartRepeat(argv[1]);
+  retrace::Status status =
+      start_segment >= 0 ? navigator.StartRepeat(argv[1], start_segment) : navigator.StartRepeat(argv[1]);
   if (!status.ok()) return Fail(status.ToString());
   const retrace::RepeatRouteSummary route = *navigator.repeat_route();
   const int keyframes = route.keyframes;
@@ -101,8 +102,9 @@ int main(int argc, char** argv) {
     tracked += step.state == retrace::RepeatState::kTracking ? 1 : 0;
     most_resident = std::max(most_resident, step.keyframes_in_memory);
   }
-  std::printf("{\"peak_rss_mb\": %.2f, \"keyframes\": %d, \"frames\": %zu, \"tracked\": %d, "
-              "\"most_keyframes_in_memory\": %d}\n",
-              retrace::PeakResidentMb(), keyframes, frames.size(), tracked, most_resident);
+  std::printf(
+      "{\"peak_rss_mb\": %.2f, \"keyframes\": %d, \"frames\": %zu, \"tracked\": %d, "
+      "\"most_keyframes_in_memory\": %d}\n",
+      retrace::PeakResidentMb(), keyframes, frames.size(), tracked, most_resident);
   return 0;
 }

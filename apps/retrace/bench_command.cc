@@ -104,8 +104,10 @@ Status Measure(const cv::Mat& image, const cv::Mat& pair, int runs, SizeFigures*
 
 int RunBench(const BenchArgs& args) {
   cv::Mat image, pair;
-  if (Status s = ReadImage(args.image, &image); !s.ok()) return Fail(s.message() + " (install opencv-doc, or pass --image)");
-  if (Status s = ReadImage(args.pair, &pair); !s.ok()) return Fail(s.message() + " (install opencv-doc, or pass --pair)");
+  if (Status s = ReadImage(args.image, &image); !s.ok())
+    return Fail(s.message() + " (install opencv-doc, or pass --image)");
+  if (Status s = ReadImage(args.pair, &pair); !s.ok())
+    return Fail(s.message() + " (install opencv-doc, or pass --pair)");
   if (args.runs < 1) return Fail("--runs must be at least 1");
   cv::setNumThreads(1);  // single thread, ours and OpenCV's alike
   struct Size {
@@ -146,8 +148,9 @@ int RunBench(const BenchArgs& args) {
   if (args.json) {
     std::cout << out.dump() << "\n";
   } else {
-    std::cout << table
-              << "ratio = cv::BFMatcher(NORM_HAMMING) knnMatch k=2 time / retrace best-two time, same 1000x1000 input\n";
+    std::cout
+        << table
+        << "ratio = cv::BFMatcher(NORM_HAMMING) knnMatch k=2 time / retrace best-two time, same 1000x1000 input\n";
   }
   return all_valid ? kExitOk : Fail("matcher results differ from cv::BFMatcher");
 }

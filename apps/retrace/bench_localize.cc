@@ -35,17 +35,15 @@ struct LocalizeBenchArgs {
 
 constexpr const char* kFallbackDir = "/usr/share/doc/opencv-doc/examples/data";
 
-
 int RunLocalizeBench(LocalizeBenchArgs args) {
   const std::string shared = SharedDataDir();
   std::string source = "gardens-point (day_right route, day_left queries)";
   if (args.refs.empty()) args.refs = shared + "/gardens-point/day_right";
   if (args.queries.empty()) args.queries = shared + "/gardens-point/day_left";
   std::error_code error;
-  if (!std::filesystem::is_directory(args.refs, error) ||
-      !std::filesystem::is_directory(args.queries, error)) {
-    std::cerr << "note: " << args.refs << " or " << args.queries << " not found; benchmarking on "
-              << kFallbackDir << " (opencv-doc) instead, so the figures are about speed only\n";
+  if (!std::filesystem::is_directory(args.refs, error) || !std::filesystem::is_directory(args.queries, error)) {
+    std::cerr << "note: " << args.refs << " or " << args.queries << " not found; benchmarking on " << kFallbackDir
+              << " (opencv-doc) instead, so the figures are about speed only\n";
     args.refs = args.queries = kFallbackDir;
     source = "opencv-doc sample images (fallback)";
   }
@@ -136,10 +134,9 @@ int RunLocalizeBench(LocalizeBenchArgs args) {
       "  global via keyframe index          {:7.2f} ms   right within 1 segment: {:.0f} %\n"
       "  global, every segment (exhaustive) {:7.2f} ms   right within 1 segment: {:.0f} %\n"
       "  index build ({} words)           {:7.0f} ms\n",
-      keyframes.size(), args.width, args.height, source, args.queries_count,
-      features_per_query / n, Median(extract_ms), Median(window_ms), Median(step_ms),
-      Median(global_ms), 100 * global_right / n, Median(exhaustive_ms), 100 * exhaustive_right / n,
-      index.vocabulary_size(), index_build_ms);
+      keyframes.size(), args.width, args.height, source, args.queries_count, features_per_query / n, Median(extract_ms),
+      Median(window_ms), Median(step_ms), Median(global_ms), 100 * global_right / n, Median(exhaustive_ms),
+      100 * exhaustive_right / n, index.vocabulary_size(), index_build_ms);
   return kExitOk;
 }
 
@@ -147,8 +144,8 @@ int RunLocalizeBench(LocalizeBenchArgs args) {
 
 void AddBenchLocalizeCommand(CLI::App& bench, int* exit_code) {
   auto args = std::make_shared<LocalizeBenchArgs>();
-  CLI::App* cmd = bench.add_subcommand(
-      "localize", "Window and global localization on a real route (gardens-point by default)");
+  CLI::App* cmd =
+      bench.add_subcommand("localize", "Window and global localization on a real route (gardens-point by default)");
   cmd->add_option("--refs", args->refs, "Route images (default: <shared data>/gardens-point/day_right)");
   cmd->add_option("--queries", args->queries, "Query images (default: .../gardens-point/day_left)");
   cmd->add_option("--keyframes", args->keyframes, "Keyframes: every second route image")

@@ -42,7 +42,6 @@ struct RepeatBenchArgs {
   bool json = false;
 };
 
-
 // Runs `command` in a fresh process and returns the peak resident memory
 // it reports, so the figure is what that process needs, not this
 // benchmark's (a forked copy would inherit our own footprint).
@@ -90,7 +89,9 @@ struct StartTiming {
 StartTiming TimeStart(const std::string& route, const std::vector<cv::Mat>& frames) {
   StartTiming timing;
   const auto start = std::chrono::steady_clock::now();
-  auto elapsed = [&] { return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count(); };
+  auto elapsed = [&] {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  };
   Navigator navigator;
   timing.status = navigator.StartRepeat(route);
   for (int i = 0; timing.status.ok() && i < std::min<int>(10, static_cast<int>(frames.size())); ++i) {
@@ -127,10 +128,11 @@ Status MeasureStart(const std::string& route, const std::vector<cv::Mat>& frames
   (*out)[fmt::format("start_localized_ms_{}", size)] = Median(localized_ms);
   (*out)[fmt::format("start_localized_frames_{}", size)] = frames_needed;
   (*out)[fmt::format("first_start_ms_{}", size)] = first.first_frame_ms;
-  std::cerr << fmt::format("start over {} keyframes: first frame's global localization {:.1f} ms after route open "
-                           "(range {:.1f}-{:.1f}), localized after {} frame(s) in {:.1f} ms; the first start (which "
-                           "builds and stores the index where the route has none): {:.0f} ms\n",
-                           size, Median(ms), *low, *high, frames_needed, Median(localized_ms), first.first_frame_ms);
+  std::cerr << fmt::format(
+      "start over {} keyframes: first frame's global localization {:.1f} ms after route open "
+      "(range {:.1f}-{:.1f}), localized after {} frame(s) in {:.1f} ms; the first start (which "
+      "builds and stores the index where the route has none): {:.0f} ms\n",
+      size, Median(ms), *low, *high, frames_needed, Median(localized_ms), first.first_frame_ms);
   return Status::Ok();
 }
 
@@ -320,9 +322,9 @@ int RunRepeatBench(RepeatBenchArgs args) {
     std::cerr << "note: " << probe << " not found (it is built and installed beside retrace); "
               << "no library memory figure\n";
   }
-  const double rss_cli = ChildPeakRssMb(Quoted(self) + " repeat --route " + Quoted(route1000) + " --images " +
-                                        Quoted(frames_dir) + " --out " + Quoted(work / "repeat-out") +
-                                        " --start-segment 0 --json");
+  const double rss_cli =
+      ChildPeakRssMb(Quoted(self) + " repeat --route " + Quoted(route1000) + " --images " + Quoted(frames_dir) +
+                     " --out " + Quoted(work / "repeat-out") + " --start-segment 0 --json");
 
   out["source"] = source;
   out["step_ms"] = Median(step_ms);
@@ -357,13 +359,13 @@ int RunRepeatBench(RepeatBenchArgs args) {
       "  peak memory repeating 1000 keyframes: {:.1f} MB (the library alone), {:.1f} MB (`retrace repeat`)\n"
       "  route size: {:.0f} bytes per keyframe ({:.0f} features median, no thumbnails)\n",
       source, out["step_ms"].get<double>(), 100 * out["tracked_fraction"].get<double>(),
-      100 * out["tracked_on_truth_fraction"].get<double>(), 100 * out["heading_cue_fraction"].get<double>(), out["heading_cue_ms"].get<double>(),
-      out["opencv_pipeline_ms"].get<double>(), out["global_ms_100"].get<double>(),
+      100 * out["tracked_on_truth_fraction"].get<double>(), 100 * out["heading_cue_fraction"].get<double>(),
+      out["heading_cue_ms"].get<double>(), out["opencv_pipeline_ms"].get<double>(), out["global_ms_100"].get<double>(),
       out["global_ms_1000"].get<double>(),
       out.contains("global_ms_10000") ? fmt::format("{:.2f} ms", out["global_ms_10000"].get<double>()) : "skipped",
       out["start_ms_100"].get<double>(),
-      out.contains("start_ms_10000") ? fmt::format("{:.1f} ms", out["start_ms_10000"].get<double>()) : "skipped",
-      rss, rss_cli, bytes_per_keyframe, out["keyframe_features_median"].get<double>());
+      out.contains("start_ms_10000") ? fmt::format("{:.1f} ms", out["start_ms_10000"].get<double>()) : "skipped", rss,
+      rss_cli, bytes_per_keyframe, out["keyframe_features_median"].get<double>());
   return kExitOk;
 }
 
@@ -371,7 +373,8 @@ int RunRepeatBench(RepeatBenchArgs args) {
 
 void AddBenchRepeatCommand(CLI::App& bench, int* exit_code) {
   auto args = std::make_shared<RepeatBenchArgs>();
-  CLI::App* cmd = bench.add_subcommand("repeat", "Repeat step, global localization vs route length, memory, route size");
+  CLI::App* cmd =
+      bench.add_subcommand("repeat", "Repeat step, global localization vs route length, memory, route size");
   cmd->add_option("--refs", args->refs, "Route images (default: <shared data>/gardens-point/day_right)");
   cmd->add_option("--queries", args->queries, "Repeat images (default: .../gardens-point/day_left)");
   cmd->add_option("--frames", args->frames, "Repeat frames timed")->check(CLI::Range(4, 1000))->capture_default_str();

@@ -90,8 +90,8 @@ Status ReadFileBytes(const std::string& path, std::vector<std::uint8_t>* bytes) 
   const std::uintmax_t size = fs::file_size(path, error);
   if (error) return Status::IoError("cannot read " + path + ": " + error.message());
   if (size > kMaxImageFileBytes) {
-    return Status::InvalidArgument(fmt::format("{} is {} MB, larger than any image of {} MP can be", path,
-                                               size >> 20, kMaxImagePixels / 1000000));
+    return Status::InvalidArgument(
+        fmt::format("{} is {} MB, larger than any image of {} MP can be", path, size >> 20, kMaxImagePixels / 1000000));
   }
   std::ifstream in(path, std::ios::binary);
   bytes->resize(size);
@@ -142,14 +142,13 @@ Status ReadImageAtSize(const std::string& path, cv::Size size, cv::Mat* image) {
   const double aspect = static_cast<double>(image->cols) / image->rows;
   const double wanted = static_cast<double>(size.width) / size.height;
   if (std::abs(aspect / wanted - 1) > 0.02) {
-    return Status::InvalidArgument(fmt::format(
-        "{} is {}x{} but the reference images are {}x{}: the aspect ratios differ, so scaling "
-        "cannot make them comparable",
-        path, image->cols, image->rows, size.width, size.height));
+    return Status::InvalidArgument(
+        fmt::format("{} is {}x{} but the reference images are {}x{}: the aspect ratios differ, so scaling "
+                    "cannot make them comparable",
+                    path, image->cols, image->rows, size.width, size.height));
   }
   cv::Mat scaled;
-  cv::resize(*image, scaled, size, 0, 0,
-             image->cols > size.width ? cv::INTER_AREA : cv::INTER_LINEAR);
+  cv::resize(*image, scaled, size, 0, 0, image->cols > size.width ? cv::INTER_AREA : cv::INTER_LINEAR);
   *image = std::move(scaled);
   return Status::Ok();
 }
@@ -227,14 +226,13 @@ void ProgressBar::Draw() {
   const int decile = done_ * 10 / total_;
   if (!terminal_ && decile == last_decile_) return;
   last_decile_ = decile;
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const double eta = done_ > 0 ? seconds * (total_ - done_) / done_ : 0;
   constexpr int kWidth = 30;
   const int filled = done_ * kWidth / total_;
   const std::string bar = std::string(filled, '#') + std::string(kWidth - filled, '.');
-  const std::string line = fmt::format("{} [{}] {}/{} {:.0f}s elapsed, {:.0f}s left", label_, bar,
-                                       done_, total_, seconds, eta);
+  const std::string line =
+      fmt::format("{} [{}] {}/{} {:.0f}s elapsed, {:.0f}s left", label_, bar, done_, total_, seconds, eta);
   if (terminal_) {
     std::fprintf(stderr, "\r%s\033[K", line.c_str());
   } else {

@@ -32,8 +32,7 @@ class FrameProblems {
   // Where the messages appear: after a progress bar's line (a blank line
   // first, so a message does not run on from the bar), or on their own.
   enum class Layout { kBesideProgressBar, kOwnLines };
-  explicit FrameProblems(int shown = 5, Layout layout = Layout::kBesideProgressBar)
-      : shown_(shown), layout_(layout) {}
+  explicit FrameProblems(int shown = 5, Layout layout = Layout::kBesideProgressBar) : shown_(shown), layout_(layout) {}
   void Report(const std::string& message);
   int count() const { return count_; }
   const std::string& first() const { return first_; }

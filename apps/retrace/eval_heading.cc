@@ -26,12 +26,12 @@
 #include "apps/retrace/cli_validators.h"
 #include "apps/retrace/eval_command.h"
 #include "apps/retrace/eval_heading_grief.h"
-#include "retrace/heading/grief_training.h"
-#include "retrace/heading/heading_cue.h"
-#include "retrace/heading/heading_registration.h"
 #include "apps/retrace/plots.h"
 #include "retrace/features/feature_extractor.h"
 #include "retrace/features/star_detector.h"
+#include "retrace/heading/grief_training.h"
+#include "retrace/heading/heading_cue.h"
+#include "retrace/heading/heading_registration.h"
 #include "retrace/matching/hamming_matcher.h"
 
 namespace retrace::cli {
@@ -51,7 +51,7 @@ struct HeadingArgs {
   bool stored_cue = false;
   int features = 1600;
   std::string detector = "fast-hessian";  // or "star"
-  double threshold = 100;  // Hessian threshold: low enough to reach `features`
+  double threshold = 100;                 // Hessian threshold: low enough to reach `features`
   double tolerance = 35;
   int kernel = 9;
   // BRIEF patterns per image: the committed one plus patterns - 1 drawn
@@ -194,8 +194,8 @@ int RunHeading(HeadingArgs args) {
   std::size_t count = std::min({refs.size(), queries.size(), truth.size()});
   if (args.first > 0) count = std::min<std::size_t>(count, args.first);
   if (refs.size() != queries.size() || truth.size() < std::min(refs.size(), queries.size())) {
-    std::cerr << fmt::format("note: {} refs, {} queries, {} displacements; using the first {}\n",
-                             refs.size(), queries.size(), truth.size(), count);
+    std::cerr << fmt::format("note: {} refs, {} queries, {} displacements; using the first {}\n", refs.size(),
+                             queries.size(), truth.size(), count);
   }
 
   FeatureExtractorOptions ours_options;
@@ -239,14 +239,21 @@ int RunHeading(HeadingArgs args) {
     };
   };
   std::vector<Tally> tallies;
-  tallies.push_back(Tally{"retrace", ours(PatternEnsemble(DefaultBriefPattern(), args.patterns, kEnsembleSeedBase)), 0, 0, {}, {}, 0});
+  tallies.push_back(Tally{
+      "retrace", ours(PatternEnsemble(DefaultBriefPattern(), args.patterns, kEnsembleSeedBase)), 0, 0, {}, {}, 0});
   // The committed pattern is one draw; the same detector and voting with
   // other draws of its distribution say how much a figure owes to it. With
   // an ensemble, each draw is a whole ensemble (seeds (j-1)K+1 ... jK).
   for (int j = 1; j <= args.pattern_draws; ++j) {
     const auto base = static_cast<std::uint64_t>((j - 1) * args.patterns);
-    tallies.push_back(Tally{fmt::format("draw{}", j), ours(PatternEnsemble(RandomBriefPattern(base + 1), args.patterns, base + 1)),
-                            0, 0, {}, {}, 0, true});
+    tallies.push_back(Tally{fmt::format("draw{}", j),
+                            ours(PatternEnsemble(RandomBriefPattern(base + 1), args.patterns, base + 1)),
+                            0,
+                            0,
+                            {},
+                            {},
+                            0,
+                            true});
   }
   if (args.peers) {
     auto opencv = [](cv::Ptr<cv::Feature2D> feature) {
@@ -337,8 +344,8 @@ int RunHeading(HeadingArgs args) {
         const double error = std::isfinite(estimate) ? std::abs(estimate - truth[i]) : 1e9;
         t.wrong += error > args.tolerance ? 1 : 0;
         if (args.per_pair) {
-          std::cerr << fmt::format("{} pair {}: estimate {:.1f} px, truth {:.1f} px{}\n", t.name, i,
-                                   estimate, truth[i], error > args.tolerance ? "  WRONG" : "");
+          std::cerr << fmt::format("{} pair {}: estimate {:.1f} px, truth {:.1f} px{}\n", t.name, i, estimate, truth[i],
+                                   error > args.tolerance ? "  WRONG" : "");
         }
         t.abs_errors.push_back(error);
         t.estimates.push_back(estimate);
@@ -421,26 +428,26 @@ int RunHeading(HeadingArgs args) {
     for (const Tally& t : tallies) {
       if (t.pattern_draw) continue;
       const nlohmann::json f = figures(t);
-      std::cout << fmt::format("{:<8} error rate {:5.1f} % over {} pairs, median |error| {:.1f} px, "
-                               "{:.0f} matches per pair\n",
-                               t.name, 100 * f["error_rate"].get<double>(), t.pairs,
-                               f["median_abs_error_px"].get<double>(),
-                               f["mean_matches"].get<double>());
+      std::cout << fmt::format(
+          "{:<8} error rate {:5.1f} % over {} pairs, median |error| {:.1f} px, "
+          "{:.0f} matches per pair\n",
+          t.name, 100 * f["error_rate"].get<double>(), t.pairs, f["median_abs_error_px"].get<double>(),
+          f["mean_matches"].get<double>());
     }
     if (fuse_image) {
-      std::cout << fmt::format("(feature figures above fused with the whole image at weight {}; the whole "
-                               "image alone: error rate {:5.1f} %; retrace's features alone {:5.1f} %; wrong "
-                               "for both alone, the bound of any per-pair choice of cue: {:5.1f} %)\n",
-                               args.vote.image_weight, 100 * out["image"]["error_rate"].get<double>(),
-                               100 * out["features_only_error_rate"].get<double>(),
-                               100 * out["either_cue_bound"].get<double>());
+      std::cout << fmt::format(
+          "(feature figures above fused with the whole image at weight {}; the whole "
+          "image alone: error rate {:5.1f} %; retrace's features alone {:5.1f} %; wrong "
+          "for both alone, the bound of any per-pair choice of cue: {:5.1f} %)\n",
+          args.vote.image_weight, 100 * out["image"]["error_rate"].get<double>(),
+          100 * out["features_only_error_rate"].get<double>(), 100 * out["either_cue_bound"].get<double>());
     }
     if (out.contains("pattern_draws")) {
       const nlohmann::json& d = out["pattern_draws"];
-      std::cout << fmt::format("retrace with {} random BRIEF patterns: error rate mean {:.1f} %, "
-                               "range {:.1f}-{:.1f} %\n",
-                               draw_rates.size(), 100 * d["mean"].get<double>(), 100 * d["min"].get<double>(),
-                               100 * d["max"].get<double>());
+      std::cout << fmt::format(
+          "retrace with {} random BRIEF patterns: error rate mean {:.1f} %, "
+          "range {:.1f}-{:.1f} %\n",
+          draw_rates.size(), 100 * d["mean"].get<double>(), 100 * d["min"].get<double>(), 100 * d["max"].get<double>());
     }
   }
   if (!args.report.empty()) {
@@ -474,8 +481,7 @@ int RunHeading(HeadingArgs args) {
 
 void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
   auto args = std::make_shared<HeadingArgs>();
-  CLI::App* cmd = eval.add_subcommand(
-      "heading", "Heading registration between two seasons (Krajnik et al. protocol)");
+  CLI::App* cmd = eval.add_subcommand("heading", "Heading registration between two seasons (Krajnik et al. protocol)");
   cmd->add_option("--refs", args->refs, "Folder of reference images");
   cmd->add_option("--queries", args->queries, "Folder of query images, same order");
   cmd->add_option("--truth", args->truth, "Text file, line i = 'dx dy' of pair i");
@@ -495,7 +501,9 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
   cmd->add_option("--matching", args->matching, "ratio, symmetric, mutual or mutual-ratio")
       ->check(CLI::IsMember({"ratio", "symmetric", "mutual", "mutual-ratio"}))
       ->capture_default_str();
-  cmd->add_option("--ratio", args->vote.ratio, "Nearest/second-nearest ratio")->check(FiniteIn(0, 1))->capture_default_str();
+  cmd->add_option("--ratio", args->vote.ratio, "Nearest/second-nearest ratio")
+      ->check(FiniteIn(0, 1))
+      ->capture_default_str();
   cmd->add_option("--refine", args->vote.refine,
                   "Refine the histogram mode to the median of the votes within this many px (0 = the protocol's mode)")
       ->check(NonNegative())
@@ -507,8 +515,9 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
                   "Ignore matches whose vertical displacement reaches this many pixels")
       ->check(Positive())
       ->capture_default_str();
-  cmd->add_option("--vertical-centre", args->vote.vertical_centre,
-                  "Measure the vertical limit from level (0 px) or from the densest band of the matches' vertical shifts")
+  cmd->add_option(
+         "--vertical-centre", args->vote.vertical_centre,
+         "Measure the vertical limit from level (0 px) or from the densest band of the matches' vertical shifts")
       ->transform(CLI::CheckedTransformer(std::map<std::string, VerticalCentre>{
           {VerticalCentreName(VerticalCentre::kLevel), VerticalCentre::kLevel},
           {VerticalCentreName(VerticalCentre::kDensest), VerticalCentre::kDensest}}))
@@ -540,8 +549,7 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
                   "own, their votes pooled (1 = the protocol as published)")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
-  cmd->add_option("--kernel", args->kernel, "BRIEF smoothing box side of retrace's descriptor")
-      ->capture_default_str();
+  cmd->add_option("--kernel", args->kernel, "BRIEF smoothing box side of retrace's descriptor")->capture_default_str();
   cmd->add_flag("--same-sign", args->vote.same_sign,
                 "Match retrace's features only to features of the same Laplacian sign");
   cmd->add_option("--tolerance", args->tolerance, "An estimate is wrong beyond this many pixels")
@@ -552,8 +560,7 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
                   "Also train a GRIEF-style BRIEF pattern for this many generations and report "
                   "its 2-fold cross-validated error (0 = off)")
       ->check(CLI::Range(0, 100000));
-  cmd->add_option("--grief-seed", args->grief_seed,
-                  "Seed of the GRIEF search (which tests are redrawn, and how)")
+  cmd->add_option("--grief-seed", args->grief_seed, "Seed of the GRIEF search (which tests are redrawn, and how)")
       ->capture_default_str();
   auto* train_refs = cmd->add_option("--grief-train-refs", args->grief_train_refs,
                                      "Train the GRIEF pattern on these images instead and score it on --refs/"

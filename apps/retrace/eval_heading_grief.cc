@@ -35,8 +35,8 @@ Status TransferGrief(const GriefEvaluation& evaluation, const std::vector<Traini
     if (std::isfinite(pair.dx)) others.push_back(std::move(pair));
     for (int k = 0; k < evaluation.train_step; ++k) progress.Advance();
   }
-  std::cerr << fmt::format("GRIEF: training on {} pairs of {} ({} generations)\n", others.size(),
-                           evaluation.train_refs, grief.generations);
+  std::cerr << fmt::format("GRIEF: training on {} pairs of {} ({} generations)\n", others.size(), evaluation.train_refs,
+                           grief.generations);
   const std::vector<GriefResult> members =
       TrainGriefEnsemble(others, PatternEnsemble(DefaultBriefPattern(), evaluation.patterns, kEnsembleSeedBase), grief);
   if (!members.front().status.ok()) return members.front().status;
@@ -48,21 +48,22 @@ Status TransferGrief(const GriefEvaluation& evaluation, const std::vector<Traini
     member_errors.push_back(HeadingErrorRate(scored, member.pattern, grief));
   }
   const double error = HeadingErrorRate(scored, trained_patterns, grief);
-  (*out)["grief_transfer"] = {{"error_rate", error},
-                              {"member_error_rates", member_errors},
-                              {"pairs", scored.size()},
-                              {"train_pairs", others.size()},
-                              {"train_error_start", trained.error_rate_by_generation.front()},
-                              {"train_error_best", trained.error_rate_by_generation[trained.best_generation]},
-                              {"best_generation", trained.best_generation},
-                              {"train_right_fraction_start", trained.right_fraction_by_generation.front()},
-                              {"train_right_fraction_best", trained.right_fraction_by_generation[trained.best_generation]},
-                              {"generations", grief.generations},
-                              {"seed", grief.seed},
-                              {"error_rate_default_pattern", (*out)["error_rate"]}};
+  (*out)["grief_transfer"] = {
+      {"error_rate", error},
+      {"member_error_rates", member_errors},
+      {"pairs", scored.size()},
+      {"train_pairs", others.size()},
+      {"train_error_start", trained.error_rate_by_generation.front()},
+      {"train_error_best", trained.error_rate_by_generation[trained.best_generation]},
+      {"best_generation", trained.best_generation},
+      {"train_right_fraction_start", trained.right_fraction_by_generation.front()},
+      {"train_right_fraction_best", trained.right_fraction_by_generation[trained.best_generation]},
+      {"generations", grief.generations},
+      {"seed", grief.seed},
+      {"error_rate_default_pattern", (*out)["error_rate"]}};
   if (print) {
-    std::cout << fmt::format("grief    error rate {:5.1f} % over {} pairs (trained on {} pairs of {})\n",
-                             100 * error, scored.size(), others.size(), evaluation.train_refs);
+    std::cout << fmt::format("grief    error rate {:5.1f} % over {} pairs (trained on {} pairs of {})\n", 100 * error,
+                             scored.size(), others.size(), evaluation.train_refs);
   }
   return Status::Ok();
 }
@@ -75,7 +76,8 @@ Status CrossValidateGrief(const GriefEvaluation& evaluation, const std::vector<T
   std::vector<TrainingPair> folds[2];
   for (std::size_t i = 0; i < scored.size(); ++i) folds[i % 2].push_back(scored[i]);
   const GriefOptions& grief = evaluation.options;
-  const std::vector<BriefPattern> starts = PatternEnsemble(DefaultBriefPattern(), evaluation.patterns, kEnsembleSeedBase);
+  const std::vector<BriefPattern> starts =
+      PatternEnsemble(DefaultBriefPattern(), evaluation.patterns, kEnsembleSeedBase);
   double held_out_wrong = 0;
   nlohmann::json fold_json = nlohmann::json::array();
   for (int f = 0; f < 2; ++f) {

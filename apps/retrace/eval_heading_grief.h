@@ -11,8 +11,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core/mat.hpp>
 
-#include "retrace/heading/grief_training.h"
 #include "retrace/core/status.h"
+#include "retrace/heading/grief_training.h"
 
 namespace retrace::cli {
 

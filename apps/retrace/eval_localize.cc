@@ -44,8 +44,8 @@ struct LocalizeArgs {
 
 // The methods in the order of the table; "key" is the JSON key.
 enum Mode { kMethod1, kMethod2, kMethod3, kInliers, kIndexed, kSequential, kNcc, kModeCount };
-constexpr std::array<const char*, kModeCount> kModeKey = {
-    "method1", "method2", "method3", "inliers", "indexed", "sequential", "ncc"};
+constexpr std::array<const char*, kModeCount> kModeKey = {"method1", "method2",    "method3", "inliers",
+                                                          "indexed", "sequential", "ncc"};
 constexpr std::array<const char*, kModeCount> kModeTitle = {
     "Method I (Eq. 1)", "Method II (Eq. 2)", "Method III (Eq. 9)", "inlier count",
     "index + inliers",  "sequential (HMM)",  "NCC (Eq. 11)"};
@@ -63,9 +63,7 @@ struct ModeTally {
   cv::Mat scores;  // queries x segments
 };
 
-double Ms(Clock::time_point since) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
-}
+double Ms(Clock::time_point since) { return std::chrono::duration<double, std::milli>(Clock::now() - since).count(); }
 
 // Segment protocol: truth is the segment; place protocol: query i is right
 // when the winning segment has keyframe i as one of its ends.
@@ -83,8 +81,8 @@ int ArgMax(const cv::Mat& row) {
 }
 
 Status WriteReport(const LocalizeArgs& args, const std::vector<Query>& queries,
-                   const std::array<ModeTally, kModeCount>& tally, const nlohmann::json& summary,
-                   bool place, int segments) {
+                   const std::array<ModeTally, kModeCount>& tally, const nlohmann::json& summary, bool place,
+                   int segments) {
   namespace fs = std::filesystem;
   std::error_code error;
   fs::create_directories(args.report, error);
@@ -93,8 +91,8 @@ Status WriteReport(const LocalizeArgs& args, const std::vector<Query>& queries,
   std::ofstream md(dir / "table.md");
   std::ofstream csv(dir / "table.csv");
   if (!md || !csv) return Status::IoError("cannot write the table in " + args.report);
-  md << fmt::format("refs `{}`, queries `{}`, protocol {}, {} queries, {} segments\n\n", args.refs,
-                    args.queries, args.protocol, queries.size(), segments);
+  md << fmt::format("refs `{}`, queries `{}`, protocol {}, {} queries, {} segments\n\n", args.refs, args.queries,
+                    args.protocol, queries.size(), segments);
   md << "| method | success | success +-1 | mean entropy (bits) | median ms/query |\n"
         "| --- | ---: | ---: | ---: | ---: |\n";
   csv << "method,success,success_pm1,entropy,ms_per_query\n";
@@ -103,9 +101,9 @@ Status WriteReport(const LocalizeArgs& args, const std::vector<Query>& queries,
     md << fmt::format("| {} | {:.1f} % | {:.1f} % | {:.3f} | {:.2f} |\n", kModeTitle[m],
                       100 * row["success"].get<double>(), 100 * row["success_pm1"].get<double>(),
                       row["entropy"].get<double>(), row["ms_per_query"].get<double>());
-    csv << fmt::format("{},{:.4f},{:.4f},{:.4f},{:.3f}\n", kModeKey[m],
-                       row["success"].get<double>(), row["success_pm1"].get<double>(),
-                       row["entropy"].get<double>(), row["ms_per_query"].get<double>());
+    csv << fmt::format("{},{:.4f},{:.4f},{:.4f},{:.3f}\n", kModeKey[m], row["success"].get<double>(),
+                       row["success_pm1"].get<double>(), row["entropy"].get<double>(),
+                       row["ms_per_query"].get<double>());
   }
   std::vector<cv::Point> truth_marks;
   for (int q = 0; q < static_cast<int>(queries.size()); ++q) {
@@ -114,9 +112,8 @@ Status WriteReport(const LocalizeArgs& args, const std::vector<Query>& queries,
   for (int m = 0; m < kModeCount; ++m) {
     Status status = WriteHeatMap(
         (dir / fmt::format("heatmap_{}.png", kModeKey[m])).string(), tally[m].scores, truth_marks,
-        {fmt::format("{}: score of every segment per query (row-normalised; white = truth)",
-                     kModeTitle[m]),
-         "segment", "query"});
+        {fmt::format("{}: score of every segment per query (row-normalised; white = truth)", kModeTitle[m]), "segment",
+         "query"});
     if (!status.ok()) return status;
   }
   // Fig. 11: the score one segment gets as the vehicle crosses it.
@@ -136,10 +133,10 @@ Status WriteReport(const LocalizeArgs& args, const std::vector<Query>& queries,
     }
     curves.push_back(std::move(s));
   }
-  Status status = WriteLinePlot(
-      (dir / "segment_curve.png").string(), curves,
-      {fmt::format("Score of segment {} as the queries pass it (each method / its max)", segment),
-       "query frame", "relative score"});
+  Status status =
+      WriteLinePlot((dir / "segment_curve.png").string(), curves,
+                    {fmt::format("Score of segment {} as the queries pass it (each method / its max)", segment),
+                     "query frame", "relative score"});
   if (!status.ok()) return status;
   std::cerr << "report written to " << args.report << " (table.md, table.csv, heatmap_*.png, "
             << "segment_curve.png)\n";
@@ -303,14 +300,13 @@ int RunLocalize(const LocalizeArgs& args) {
   if (args.json) {
     std::cout << out.dump() << "\n";
   } else {
-    std::cout << fmt::format("{} queries, {} segments, {} protocol, images {}x{}\n", queries.size(),
-                             segments, args.protocol, taught_size.width, taught_size.height);
+    std::cout << fmt::format("{} queries, {} segments, {} protocol, images {}x{}\n", queries.size(), segments,
+                             args.protocol, taught_size.width, taught_size.height);
     for (int m = 0; m < kModeCount; ++m) {
       const nlohmann::json& row = out[kModeKey[m]];
-      std::cout << fmt::format("  {:<20} success {:5.1f} %  +-1 {:5.1f} %  entropy {:.3f}  {:.2f} ms\n",
-                               kModeTitle[m], 100 * row["success"].get<double>(),
-                               100 * row["success_pm1"].get<double>(), row["entropy"].get<double>(),
-                               row["ms_per_query"].get<double>());
+      std::cout << fmt::format("  {:<20} success {:5.1f} %  +-1 {:5.1f} %  entropy {:.3f}  {:.2f} ms\n", kModeTitle[m],
+                               100 * row["success"].get<double>(), 100 * row["success_pm1"].get<double>(),
+                               row["entropy"].get<double>(), row["ms_per_query"].get<double>());
     }
   }
   if (!args.report.empty()) {
@@ -324,8 +320,8 @@ int RunLocalize(const LocalizeArgs& args) {
 
 void AddEvalLocalizeCommand(CLI::App& eval, int* exit_code) {
   auto args = std::make_shared<LocalizeArgs>();
-  CLI::App* cmd = eval.add_subcommand(
-      "localize", "Localize query images along a route of reference images (Section 4.4)");
+  CLI::App* cmd =
+      eval.add_subcommand("localize", "Localize query images along a route of reference images (Section 4.4)");
   cmd->add_option("--refs", args->refs, "Folder of reference images (the taught route)")->required();
   cmd->add_option("--queries", args->queries, "Folder of query images, same names/order")->required();
   cmd->add_option("--protocol", args->protocol,
@@ -333,15 +329,11 @@ void AddEvalLocalizeCommand(CLI::App& eval, int* exit_code) {
                   "between their neighbours (the paper's); place: every ref is a keyframe")
       ->check(CLI::IsMember({"segment", "place"}))
       ->capture_default_str();
-  cmd->add_option("--report", args->report,
-                  "Folder for table.md, table.csv and the plots (not written when empty)");
-  cmd->add_option("--first", args->first, "Use only the first N images of each folder (0 = all)")
-      ->check(NonNegative());
-  cmd->add_option("--vocabulary", args->index.vocabulary_size,
-                  "Words in the keyframe index used by the 'indexed' mode")
+  cmd->add_option("--report", args->report, "Folder for table.md, table.csv and the plots (not written when empty)");
+  cmd->add_option("--first", args->first, "Use only the first N images of each folder (0 = all)")->check(NonNegative());
+  cmd->add_option("--vocabulary", args->index.vocabulary_size, "Words in the keyframe index used by the 'indexed' mode")
       ->capture_default_str();
-  cmd->add_option("--candidates", args->candidates,
-                  "Segments the index proposes for verification ('indexed' mode)")
+  cmd->add_option("--candidates", args->candidates, "Segments the index proposes for verification ('indexed' mode)")
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print one JSON object with the figures");
   cmd->callback([args, exit_code] { *exit_code = RunLocalize(*args); });

@@ -137,8 +137,13 @@ int RunFeatures(const FeaturesArgs& args) {
     nlohmann::json list = nlohmann::json::array();
     for (std::size_t i = 0; i < features.size(); ++i) {
       const Keypoint& k = features.keypoints[i];
-      list.push_back({{"x", k.x}, {"y", k.y}, {"size", k.size}, {"response", k.response},
-                      {"octave", k.octave}, {"laplacian", k.laplacian}, {"angle", k.angle},
+      list.push_back({{"x", k.x},
+                      {"y", k.y},
+                      {"size", k.size},
+                      {"response", k.response},
+                      {"octave", k.octave},
+                      {"laplacian", k.laplacian},
+                      {"angle", k.angle},
                       {"descriptor", Hex(features.descriptors[i])}});
     }
     doc["keypoints"] = std::move(list);
@@ -166,8 +171,8 @@ int RunFeatures(const FeaturesArgs& args) {
         "{}: {}x{}\n  detected  {:6d} keypoints in {:7.3f} ms ({})\n"
         "  described {:6d} keypoints in {:7.3f} ms (BRIEF-32; {} too close to the border)\n"
         "  total {:.3f} ms{}\n",
-        args.image, image.cols, image.rows, stats.detected, stats.detect_ms, detector, stats.described,
-        stats.brief_ms, stats.dropped_border, stats.total_ms,
+        args.image, image.cols, image.rows, stats.detected, stats.detect_ms, detector, stats.described, stats.brief_ms,
+        stats.dropped_border, stats.total_ms,
         args.detector == "star" ? std::string()
                                 : fmt::format(" including the integral image ({:.3f} ms)", stats.integral_ms));
     if (!args.draw.empty()) std::cout << "  drew keypoints to " << args.draw << "\n";

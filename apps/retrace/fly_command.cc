@@ -30,14 +30,13 @@ void PrintStatus(const LiveFlightArgs& args, const FlightTick& tick, const Frame
   const std::string where = last.mode == NavigatorMode::kRepeating
                                 ? fmt::format("seg {}/{} {}", last.segment, route_segments, RepeatStateName(last.state))
                                 : fmt::format("{} keyframes", last.keyframes);
-  const std::string sent =
-      tick.sent ? fmt::format("fwd {:.2f} up {:.2f} yaw {:+.1f} deg/s", tick.sent_command.forward_mps,
-                              tick.sent_command.vertical_mps, tick.sent_command.yaw_rate_dps)
-                : std::string("nothing sent");
-  std::cerr << fmt::format("{} {:6.1f} s | {} | {} | {} | {} | frames {} (dropped {})\n", args.verb, elapsed_s,
-                           VehicleText(tick.vehicle), where, sent,
-                           tick.gate.reason.empty() ? "commanding" : tick.gate.reason, camera.delivered,
-                           camera.dropped);
+  const std::string sent = tick.sent
+                               ? fmt::format("fwd {:.2f} up {:.2f} yaw {:+.1f} deg/s", tick.sent_command.forward_mps,
+                                             tick.sent_command.vertical_mps, tick.sent_command.yaw_rate_dps)
+                               : std::string("nothing sent");
+  std::cerr << fmt::format(
+      "{} {:6.1f} s | {} | {} | {} | {} | frames {} (dropped {})\n", args.verb, elapsed_s, VehicleText(tick.vehicle),
+      where, sent, tick.gate.reason.empty() ? "commanding" : tick.gate.reason, camera.delivered, camera.dropped);
 }
 
 // A gate reason without its figures ("no camera frame for 0.52 s" and
@@ -162,10 +161,11 @@ int RunFly(const LiveFlightArgs& args) {
                      .dump()
               << "\n";
   } else {
-    std::cout << fmt::format("{}: {} after {:.1f} s ({}); {} frames, {} set-points; wrote {}/repeat.csv; peak "
-                             "{:.1f} MB resident\n",
-                             completed ? "completed" : "NOT COMPLETED", FlightEndName(result.end), result.seconds,
-                             result.end_reason, result.frames, result.setpoints, args.out, PeakResidentMb());
+    std::cout << fmt::format(
+        "{}: {} after {:.1f} s ({}); {} frames, {} set-points; wrote {}/repeat.csv; peak "
+        "{:.1f} MB resident\n",
+        completed ? "completed" : "NOT COMPLETED", FlightEndName(result.end), result.seconds, result.end_reason,
+        result.frames, result.setpoints, args.out, PeakResidentMb());
   }
   return completed ? kExitOk : kExitFailure;
 }
@@ -184,7 +184,8 @@ void AddFlyCommand(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<LiveFlightArgs>();
   args->verb = "fly";
   CLI::App* cmd = app.add_subcommand(
-      "fly", "Repeat a route on board: live camera in, MAVLink velocity set-points out (PX4 OFFBOARD, ArduPilot GUIDED)");
+      "fly",
+      "Repeat a route on board: live camera in, MAVLink velocity set-points out (PX4 OFFBOARD, ArduPilot GUIDED)");
   cmd->add_option("--route", args->route, "Route file from `retrace teach`")->required();
   AddLiveFlightOptions(cmd, args.get());
   cmd->get_option("--camera")->required();

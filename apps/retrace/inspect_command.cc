@@ -31,10 +31,14 @@ int RunVerify(const InspectArgs& args, const RouteReader& reader) {
   const Status status = reader.Verify(&report);
   if (!status.ok()) return Fail(status);
   if (args.json) {
-    std::cout << nlohmann::json{{"route", args.route},          {"schema_version", report.schema_version},
-                                {"checksummed", report.checksummed}, {"keyframes", report.keyframes},
-                                {"index_stored", report.index_stored}, {"heading_cues", report.heading_cues},
-                                {"whole", report.whole()},          {"problems", report.problems}}
+    std::cout << nlohmann::json{{"route", args.route},
+                                {"schema_version", report.schema_version},
+                                {"checksummed", report.checksummed},
+                                {"keyframes", report.keyframes},
+                                {"index_stored", report.index_stored},
+                                {"heading_cues", report.heading_cues},
+                                {"whole", report.whole()},
+                                {"problems", report.problems}}
                      .dump()
               << "\n";
     return report.whole() ? kExitOk : kExitFailure;
@@ -65,12 +69,14 @@ int RunVerify(const InspectArgs& args, const RouteReader& reader) {
 Status WriteContactSheet(const std::string& path, const std::vector<KeyframeRecord>& keyframes,
                          std::int64_t max_thumbnail_pixels) {
   if (!cv::haveImageWriter(path)) {
-    return Status::InvalidArgument("cannot write " + path + ": OpenCV has no writer for that extension (use .png "
+    return Status::InvalidArgument("cannot write " + path +
+                                   ": OpenCV has no writer for that extension (use .png "
                                    "or .jpg)");
   }
   if (keyframes.empty()) {
-    return Status::FailedPrecondition("the route has no keyframes (its teach recorded none), so there is no "
-                                      "contact sheet to draw");
+    return Status::FailedPrecondition(
+        "the route has no keyframes (its teach recorded none), so there is no "
+        "contact sheet to draw");
   }
   constexpr int kColumns = 8, kCell = 160, kLabel = 18;
   const int rows = (static_cast<int>(keyframes.size()) + kColumns - 1) / kColumns;
@@ -87,15 +93,14 @@ Status WriteContactSheet(const std::string& path, const std::vector<KeyframeReco
       cv::resize(thumb, fitted, {kCell - 4, kCell * 3 / 4 - 4});
       fitted.copyTo(sheet(cv::Rect(x + 2, y + 2, fitted.cols, fitted.rows)));
     } else {
-      cv::putText(sheet, "no thumbnail", {x + 20, y + kCell / 3}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
-                  cv::Scalar::all(160), 1, cv::LINE_AA);
+      cv::putText(sheet, "no thumbnail", {x + 20, y + kCell / 3}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar::all(160),
+                  1, cv::LINE_AA);
     }
     // Keyframe k starts segment k (the last keyframe only ends one).
-    const std::string label = i + 1 < keyframes.size()
-                                  ? fmt::format("kf {} | seg {}", i, i)
-                                  : fmt::format("kf {} | end", i);
-    cv::putText(sheet, label, {x + 4, y + cell_height - 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
-                cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    const std::string label =
+        i + 1 < keyframes.size() ? fmt::format("kf {} | seg {}", i, i) : fmt::format("kf {} | end", i);
+    cv::putText(sheet, label, {x + 4, y + cell_height - 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255),
+                1, cv::LINE_AA);
   }
   try {
     if (!cv::imwrite(path, sheet)) return Status::IoError("cannot write " + path);
@@ -174,8 +179,11 @@ int RunInspect(const InspectArgs& args) {
   }
   nlohmann::json list = nlohmann::json::array();
   for (const KeyframeRecord& k : keyframes) {
-    list.push_back({{"index", k.index}, {"timestamp", k.timestamp}, {"heading_deg", k.heading_deg},
-                    {"altitude_m", k.altitude_m}, {"features", k.features.size()},
+    list.push_back({{"index", k.index},
+                    {"timestamp", k.timestamp},
+                    {"heading_deg", k.heading_deg},
+                    {"altitude_m", k.altitude_m},
+                    {"features", k.features.size()},
                     {"mean_intensity", k.mean_intensity}});
   }
   out["keyframe_list"] = list;
@@ -199,8 +207,8 @@ int RunInspect(const InspectArgs& args) {
       out["bytes_per_keyframe"].get<double>() / 1024, info.extractor.detector.hessian_threshold,
       info.extractor.detector.octaves, info.extractor.descriptor.kernel_size,
       info.extractor.descriptor.pattern ? "custom" : "default", reader.schema_version(),
-      reader.checksummed() ? "every record checksummed" : "no checksums",
-      out["keyframe_index"].get<std::string>(), out["heading_cues"].get<int>(), n);
+      reader.checksummed() ? "every record checksummed" : "no checksums", out["keyframe_index"].get<std::string>(),
+      out["heading_cues"].get<int>(), n);
   std::cout << "  keyframe  time(s)  heading  altitude  features\n";
   for (const KeyframeRecord& k : keyframes) {
     std::cout << fmt::format("  {:8}  {:7.2f}  {:7.1f}  {:8.2f}  {:8}\n", k.index, k.timestamp, k.heading_deg,
@@ -216,7 +224,8 @@ void AddInspectCommand(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<InspectArgs>();
   CLI::App* cmd = app.add_subcommand("inspect", "Summarise a route file");
   cmd->add_option("route", args->route, "Route file")->required();
-  cmd->add_option("--contact-sheet", args->contact_sheet, "Write the keyframe thumbnails with their segments to this PNG");
+  cmd->add_option("--contact-sheet", args->contact_sheet,
+                  "Write the keyframe thumbnails with their segments to this PNG");
   cmd->add_flag("--verify", args->verify,
                 "Read every record and check it against its checksum; exit 1 if any is damaged");
   cmd->add_flag("--json", args->json, "Print one JSON object");

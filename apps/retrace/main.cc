@@ -34,9 +34,8 @@ int main(int argc, char** argv) {
                  "Refuse an image file whose header declares more pixels than this (checked before decoding)")
       ->check(retrace::cli::FiniteIn(0.01, static_cast<double>(retrace::kMaxImagePixels) / 1e6))
       ->capture_default_str();
-  app.parse_complete_callback([&max_megapixels] {
-    retrace::cli::SetMaxImagePixels(static_cast<std::int64_t>(max_megapixels * 1e6));
-  });
+  app.parse_complete_callback(
+      [&max_megapixels] { retrace::cli::SetMaxImagePixels(static_cast<std::int64_t>(max_megapixels * 1e6)); });
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

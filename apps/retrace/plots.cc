@@ -18,8 +18,8 @@ const cv::Scalar kGrey(200, 200, 200);
 void PutCentred(cv::Mat& image, const std::string& text, cv::Point centre, double scale) {
   int baseline = 0;
   const cv::Size size = cv::getTextSize(text, kFont, scale, 1, &baseline);
-  cv::putText(image, text, {centre.x - size.width / 2, centre.y + size.height / 2}, kFont, scale,
-              kBlack, 1, cv::LINE_AA);
+  cv::putText(image, text, {centre.x - size.width / 2, centre.y + size.height / 2}, kFont, scale, kBlack, 1,
+              cv::LINE_AA);
 }
 
 void PutVertical(cv::Mat& image, const std::string& text, cv::Point centre, double scale) {
@@ -29,8 +29,7 @@ void PutVertical(cv::Mat& image, const std::string& text, cv::Point centre, doub
   cv::putText(strip, text, {2, size.height + 2}, kFont, scale, kBlack, 1, cv::LINE_AA);
   cv::Mat rotated;
   cv::rotate(strip, rotated, cv::ROTATE_90_COUNTERCLOCKWISE);
-  const cv::Rect where(centre.x - rotated.cols / 2, centre.y - rotated.rows / 2, rotated.cols,
-                       rotated.rows);
+  const cv::Rect where(centre.x - rotated.cols / 2, centre.y - rotated.rows / 2, rotated.cols, rotated.rows);
   if ((where & cv::Rect(0, 0, image.cols, image.rows)) == where) rotated.copyTo(image(where));
 }
 
@@ -47,8 +46,7 @@ double NiceStep(double span, int count) {
 
 std::string TickText(double v, double step) {
   if (std::abs(v) < step * 1e-6) v = 0;  // no "-0.0"
-  return step >= 1 ? fmt::format("{:.0f}", v) : step >= 0.1 ? fmt::format("{:.1f}", v)
-                                                            : fmt::format("{:.2f}", v);
+  return step >= 1 ? fmt::format("{:.0f}", v) : step >= 0.1 ? fmt::format("{:.1f}", v) : fmt::format("{:.2f}", v);
 }
 
 // Widens [*low, *high] by 5 % each way, and a flat range to a unit one.
@@ -81,14 +79,13 @@ Status WriteImage(const std::string& path, const cv::Mat& image) {
 }
 
 cv::Scalar SeriesColour(int index) {
-  static const cv::Scalar kColours[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44},
-                                        {40, 39, 214},  {189, 103, 148}, {75, 86, 140},
-                                        {194, 119, 227}, {127, 127, 127}};
+  static const cv::Scalar kColours[] = {{180, 119, 31},  {14, 127, 255}, {44, 160, 44},   {40, 39, 214},
+                                        {189, 103, 148}, {75, 86, 140},  {194, 119, 227}, {127, 127, 127}};
   return kColours[index % 8];
 }
 
-Status WriteLinePlot(const std::string& path, const std::vector<Series>& series,
-                     const PlotLabels& labels, int width, int height) {
+Status WriteLinePlot(const std::string& path, const std::vector<Series>& series, const PlotLabels& labels, int width,
+                     int height) {
   double x0 = std::numeric_limits<double>::max(), x1 = -x0, y0 = x0, y1 = -x0;
   for (const Series& s : series) {
     for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
@@ -107,8 +104,7 @@ Status WriteLinePlot(const std::string& path, const std::vector<Series>& series,
   const cv::Rect area(80, 50, width - 80 - 170, height - 50 - 60);
   auto to_pixel = [&](double x, double y) {
     return cv::Point(area.x + static_cast<int>(std::lround((x - x0) / (x1 - x0) * area.width)),
-                     area.y + area.height -
-                         static_cast<int>(std::lround((y - y0) / (y1 - y0) * area.height)));
+                     area.y + area.height - static_cast<int>(std::lround((y - y0) / (y1 - y0) * area.height)));
   };
   const double x_step = NiceStep(x1 - x0, 8);
   for (double x = std::ceil(x0 / x_step) * x_step; x <= x1 + 1e-9; x += x_step) {
@@ -126,10 +122,8 @@ Status WriteLinePlot(const std::string& path, const std::vector<Series>& series,
     }
     cv::polylines(image, points, false, s.colour, 2, cv::LINE_AA);
     const int legend_y = area.y + 10 + 22 * static_cast<int>(k);
-    cv::line(image, {area.x + area.width + 12, legend_y}, {area.x + area.width + 36, legend_y},
-             s.colour, 3);
-    cv::putText(image, s.label, {area.x + area.width + 42, legend_y + 5}, kFont, 0.45, kBlack, 1,
-                cv::LINE_AA);
+    cv::line(image, {area.x + area.width + 12, legend_y}, {area.x + area.width + 36, legend_y}, s.colour, 3);
+    cv::putText(image, s.label, {area.x + area.width + 42, legend_y + 5}, kFont, 0.45, kBlack, 1, cv::LINE_AA);
   }
   PutCentred(image, labels.title, {width / 2, 22}, 0.6);
   PutCentred(image, labels.x_label, {area.x + area.width / 2, height - 18}, 0.5);
@@ -137,8 +131,8 @@ Status WriteLinePlot(const std::string& path, const std::vector<Series>& series,
   return WriteImage(path, image);
 }
 
-Status WriteHeatMap(const std::string& path, const cv::Mat& values,
-                    const std::vector<cv::Point>& marks, const PlotLabels& labels) {
+Status WriteHeatMap(const std::string& path, const cv::Mat& values, const std::vector<cv::Point>& marks,
+                    const PlotLabels& labels) {
   if (values.empty() || values.type() != CV_64F) {
     return Status::InvalidArgument("heat map " + path + ": needs a non-empty CV_64F matrix");
   }
@@ -193,8 +187,8 @@ double Quantile(const std::vector<double>& sorted, double q) {
 
 }  // namespace
 
-Status WriteBoxPlot(const std::string& path, const std::vector<BoxGroup>& groups, const PlotLabels& labels,
-                    int width, int height) {
+Status WriteBoxPlot(const std::string& path, const std::vector<BoxGroup>& groups, const PlotLabels& labels, int width,
+                    int height) {
   std::vector<std::vector<double>> sorted;
   double y0 = std::numeric_limits<double>::max(), y1 = -y0;
   for (const BoxGroup& g : groups) {

@@ -25,14 +25,14 @@ struct PlotLabels {
 };
 
 // Lines with axes, ticks and a legend.
-Status WriteLinePlot(const std::string& path, const std::vector<Series>& series,
-                     const PlotLabels& labels, int width = 900, int height = 500);
+Status WriteLinePlot(const std::string& path, const std::vector<Series>& series, const PlotLabels& labels,
+                     int width = 900, int height = 500);
 
 // values: rows x cols, CV_64F; each row is scaled to its own maximum and
 // drawn with the viridis colour map. `marks` (row, col) pairs, e.g. the
 // ground truth, are outlined in white.
-Status WriteHeatMap(const std::string& path, const cv::Mat& values,
-                    const std::vector<cv::Point>& marks, const PlotLabels& labels);
+Status WriteHeatMap(const std::string& path, const cv::Mat& values, const std::vector<cv::Point>& marks,
+                    const PlotLabels& labels);
 
 // One box per group (median, quartiles, whiskers at 1.5 IQR, outliers as
 // dots), as the paper's Figs. 21-23 show repeat errors.

@@ -16,9 +16,9 @@
 #include "apps/retrace/repeat_flags.h"
 #include "apps/retrace/route_commands.h"
 #include "apps/retrace/telemetry_csv.h"
+#include "retrace/core/angles.h"
 #include "retrace/core/process_memory.h"
 #include "retrace/core/statistics.h"
-#include "retrace/core/angles.h"
 #include "retrace/navigator/navigator.h"
 #include "retrace/navigator/navigator_options.h"
 
@@ -139,30 +139,35 @@ int RunRepeat(const RepeatArgs& args) {
   // A run that produced nothing says so first, not through a plot that has
   // no points to draw.
   if (errors > 0 && errors == static_cast<int>(segment.x.size())) {
-    return Fail(fmt::format("none of the {} frames could be used; the first because: {} (every frame's reason is in "
-                            "{}/repeat.csv)",
-                            errors, first_error, args.out));
+    return Fail(
+        fmt::format("none of the {} frames could be used; the first because: {} (every frame's reason is in "
+                    "{}/repeat.csv)",
+                    errors, first_error, args.out));
   }
-  status = WriteLinePlot((dir / "segments.png").string(), {segment},
-                         {"Segment of the route per frame", "frame", "segment"});
+  status =
+      WriteLinePlot((dir / "segments.png").string(), {segment}, {"Segment of the route per frame", "frame", "segment"});
   if (status.ok()) {
     status = WriteLinePlot((dir / "commands.png").string(), {heading, height, speed},
                            {"Commands per frame (relative to the vehicle's telemetry)", "frame", "command"});
   }
   if (!status.ok()) return Fail(status);
   const double median = Median(step_ms);
-  nlohmann::json out = {{"frames", segment.x.size()},  {"errors", errors},
-                        {"states", states},            {"final_state", RepeatStateName(final_state)},
+  nlohmann::json out = {{"frames", segment.x.size()},
+                        {"errors", errors},
+                        {"states", states},
+                        {"final_state", RepeatStateName(final_state)},
                         {"final_segment", segment.y.empty() ? -1 : segment.y.back()},
-                        {"segments", route.segments}, {"step_ms", median},
+                        {"segments", route.segments},
+                        {"step_ms", median},
                         {"peak_rss_mb", PeakResidentMb()}};
   if (args.json) {
     std::cout << out.dump() << "\n";
   } else {
-    std::cout << fmt::format("{} frames, {} errors, final state {} in segment {} of {}; median step {:.2f} ms\n"
-                             "wrote {}/repeat.csv, segments.png, commands.png\n",
-                             segment.x.size(), errors, RepeatStateName(final_state),
-                             out["final_segment"].get<double>(), route.segments, median, args.out);
+    std::cout << fmt::format(
+        "{} frames, {} errors, final state {} in segment {} of {}; median step {:.2f} ms\n"
+        "wrote {}/repeat.csv, segments.png, commands.png\n",
+        segment.x.size(), errors, RepeatStateName(final_state), out["final_segment"].get<double>(), route.segments,
+        median, args.out);
   }
   return kExitOk;
 }

@@ -7,8 +7,8 @@ namespace retrace::cli {
 
 CLI::Option* AddSteeringOption(CLI::App* cmd, SteeringMatches* steering) {
   std::map<std::string, SteeringMatches> names;
-  for (SteeringMatches choice : {SteeringMatches::kSizeRelation, SteeringMatches::kAnySize,
-                                 SteeringMatches::kSizeRelationElseAnySize}) {
+  for (SteeringMatches choice :
+       {SteeringMatches::kSizeRelation, SteeringMatches::kAnySize, SteeringMatches::kSizeRelationElseAnySize}) {
     names.emplace(SteeringMatchesName(choice), choice);
   }
   return cmd

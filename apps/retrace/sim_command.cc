@@ -4,9 +4,9 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <functional>
 #include <iostream>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <optional>
@@ -74,18 +74,30 @@ struct SimArgs {
 
 // The options a batch's child process needs to fly as its parent would.
 std::vector<std::string> CommonArguments(const SimArgs& args) {
-  std::vector<std::string> out = {"--min-match-fraction", fmt::format("{}", args.min_match_fraction),
-                                  "--eta1", fmt::format("{}", args.eta1),
-                                  "--cruise-speed", fmt::format("{}", args.cruise_speed_mps),
-                                  "--cue-check-below-matches", std::to_string(args.cue_check_below_matches),
-                                  "--backtrack-margin", fmt::format("{}", args.backtrack_margin),
-                                  "--turn-overdue-after", fmt::format("{}", args.turn_overdue_after),
-                                  "--distance-factor", fmt::format("{}", args.distance_factor),
-                                  "--steering", SteeringMatchesName(args.steering),
-                                  "--lateral-cue", LateralCueName(args.lateral_cue),
-                                  "--camera-width", std::to_string(args.camera_width),
-                                  "--camera-height", std::to_string(args.camera_height),
-                                  "--diagonal-fov", fmt::format("{}", args.diagonal_fov_deg)};
+  std::vector<std::string> out = {"--min-match-fraction",
+                                  fmt::format("{}", args.min_match_fraction),
+                                  "--eta1",
+                                  fmt::format("{}", args.eta1),
+                                  "--cruise-speed",
+                                  fmt::format("{}", args.cruise_speed_mps),
+                                  "--cue-check-below-matches",
+                                  std::to_string(args.cue_check_below_matches),
+                                  "--backtrack-margin",
+                                  fmt::format("{}", args.backtrack_margin),
+                                  "--turn-overdue-after",
+                                  fmt::format("{}", args.turn_overdue_after),
+                                  "--distance-factor",
+                                  fmt::format("{}", args.distance_factor),
+                                  "--steering",
+                                  SteeringMatchesName(args.steering),
+                                  "--lateral-cue",
+                                  LateralCueName(args.lateral_cue),
+                                  "--camera-width",
+                                  std::to_string(args.camera_width),
+                                  "--camera-height",
+                                  std::to_string(args.camera_height),
+                                  "--diagonal-fov",
+                                  fmt::format("{}", args.diagonal_fov_deg)};
   if (!args.world_file.empty()) out.insert(out.end(), {"--world", args.world_file});
   if (!args.heading_cue) out.push_back("--no-heading-cue");
   if (args.demo_route) out.push_back("--demo-route");
@@ -115,7 +127,8 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.lateral.enabled = args.lateral;
   options->navigator.repeat.lateral.cue = args.lateral_cue;
   options->navigator.repeat.sensor_bias.enabled = args.sensor_bias;
-  if (args.height_evidence) options->navigator.repeat.tracking.height_sigma_m = SegmentTrackerOptions::kTriedHeightSigmaM;
+  if (args.height_evidence)
+    options->navigator.repeat.tracking.height_sigma_m = SegmentTrackerOptions::kTriedHeightSigmaM;
   options->navigator.repeat.tracking.height_vetoes_steps_back = args.height_veto;
   options->navigator.repeat.tracking.backtrack_margin = args.backtrack_margin;
   options->navigator.repeat.speed.turn_overdue_after = args.turn_overdue_after;
@@ -253,7 +266,7 @@ nlohmann::json TeachKey(const SimArgs& args, std::uint64_t seed) {
 bool ReadEarlierTeach(const std::string& out, const nlohmann::json& key, std::vector<sim::Sample>* taught) {
   std::ifstream in(fs::path(out) / "teach.json");
   const nlohmann::json earlier = nlohmann::json::parse(in, nullptr, false);
-  const char* why = !in                   ? "no teach.json"
+  const char* why = !in                      ? "no teach.json"
                     : earlier.is_discarded() ? "teach.json is not valid JSON"
                     : earlier != key         ? "taught otherwise (teach.json differs)"
                                              : nullptr;
@@ -298,8 +311,8 @@ void FlySeed(const SimArgs& args, sim::SimOptions options, std::uint64_t seed,
   const std::string route = (fs::path(out) / "route.db").string();
   std::vector<sim::Sample> taught;
   const nlohmann::json key = TeachKey(args, seed);
-  Status status = args.reuse_teach && ReadEarlierTeach(out, key, &taught) ? Status::Ok()
-                                                                           : TeachSeed(options, out, key, &taught);
+  Status status =
+      args.reuse_teach && ReadEarlierTeach(out, key, &taught) ? Status::Ok() : TeachSeed(options, out, key, &taught);
   for (sim::Scenario scenario : scenarios) {
     sim::RepeatRun run;
     if (status.ok()) status = Repeat(options, out, route, taught, scenario, &run);
@@ -349,26 +362,37 @@ void FlySeedsInParallel(const SimArgs& args, const std::vector<std::uint64_t>& s
     const fs::path folder = fs::path(args.out) / fmt::format("seed-{}", seed);
     fs::create_directories(folder);
     ChildJob job;
-    job.argv = {fs::read_symlink("/proc/self/exe").string(), "sim", "batch", "--seeds", std::to_string(seed),
-                "--scenarios", args.scenarios, "--out", args.out, "--jobs", "1", "--jsonl"};
+    job.argv = {fs::read_symlink("/proc/self/exe").string(),
+                "sim",
+                "batch",
+                "--seeds",
+                std::to_string(seed),
+                "--scenarios",
+                args.scenarios,
+                "--out",
+                args.out,
+                "--jobs",
+                "1",
+                "--jsonl"};
     for (const std::string& arg : CommonArguments(args)) job.argv.push_back(arg);
     job.log_path = (folder / "batch.log").string();
     jobs.push_back(job);
   }
   std::vector<std::set<std::string>> reported(seeds.size());
-  const std::vector<ChildOutcome> outcomes = RunChildJobs(jobs, args.jobs, [&](std::size_t job, const std::string& line) {
-    nlohmann::json row = nlohmann::json::parse(line, nullptr, false);
-    if (row.is_discarded() || !IsFlightRow(row)) return;  // not a row: the flight is reported missing
-    reported[job].insert(row["scenario"].get<std::string>());
-    emit(row);
-  });
+  const std::vector<ChildOutcome> outcomes =
+      RunChildJobs(jobs, args.jobs, [&](std::size_t job, const std::string& line) {
+        nlohmann::json row = nlohmann::json::parse(line, nullptr, false);
+        if (row.is_discarded() || !IsFlightRow(row)) return;  // not a row: the flight is reported missing
+        reported[job].insert(row["scenario"].get<std::string>());
+        emit(row);
+      });
   for (std::size_t job = 0; job < seeds.size(); ++job) {
     const ChildOutcome& outcome = outcomes[job];
     const std::string why = !outcome.error.empty() ? outcome.error : fmt::format("exited {}", outcome.exit_code);
     for (sim::Scenario scenario : scenarios) {
       if (reported[job].count(sim::ScenarioName(scenario)) == 0) {
-        emit(MissingRow(seeds[job], scenario, "the flight's process did not report it (" + why + "; see " +
-                                                  jobs[job].log_path + ")"));
+        emit(MissingRow(seeds[job], scenario,
+                        "the flight's process did not report it (" + why + "; see " + jobs[job].log_path + ")"));
       }
     }
   }
@@ -376,16 +400,19 @@ void FlySeedsInParallel(const SimArgs& args, const std::vector<std::uint64_t>& s
 
 void PrintBatchTable(const nlohmann::json& rows) {
   std::cout << fmt::format("{:>6} {:<13} {:>14} {:>7} {:>11} {:>10} {:>9} {:>8} {:>10} {:>6}\n", "seed", "scenario",
-                           "completed", "end_m", "xtrack_mean", "xtrack_max", "alt_rms", "yaw_rms", "recovery_s", "fps");
+                           "completed", "end_m", "xtrack_mean", "xtrack_max", "alt_rms", "yaw_rms", "recovery_s",
+                           "fps");
   for (const nlohmann::json& row : rows) {
     const bool completed = row.value("completed", false);
     const bool false_finish = row.value("false_finish", false);
     std::cout << fmt::format("{:>6} {:<13} {:>14} {:>7.2f} {:>11.2f} {:>10.2f} {:>9.2f} {:>8.1f} {:>10.1f} {:>6.1f}\n",
                              row.value("seed", std::uint64_t{0}), row.value("scenario", std::string("?")),
-                             completed ? "yes" : false_finish ? "NO (false fin)" : "NO", row.value("end_error_m", 0.0),
-                             row.value("cross_track_mean_m", 0.0), row.value("cross_track_max_m", 0.0),
-                             row.value("altitude_rms_m", 0.0), row.value("yaw_rms_deg", 0.0),
-                             row.value("recovery_s", 0.0), row.value("fps", 0.0));
+                             completed      ? "yes"
+                             : false_finish ? "NO (false fin)"
+                                            : "NO",
+                             row.value("end_error_m", 0.0), row.value("cross_track_mean_m", 0.0),
+                             row.value("cross_track_max_m", 0.0), row.value("altitude_rms_m", 0.0),
+                             row.value("yaw_rms_deg", 0.0), row.value("recovery_s", 0.0), row.value("fps", 0.0));
   }
 }
 
@@ -536,7 +563,8 @@ void AddSimCommand(CLI::App& app, int* exit_code) {
   repeat->add_option("--scenario", args->scenario, "One of: " + sim::ScenarioNames())
       ->check([](const std::string& name) {
         sim::Scenario scenario;
-        return sim::ParseScenario(name, &scenario) ? std::string() : "unknown scenario; one of: " + sim::ScenarioNames();
+        return sim::ParseScenario(name, &scenario) ? std::string()
+                                                   : "unknown scenario; one of: " + sim::ScenarioNames();
       })
       ->capture_default_str();
   repeat->callback([args, exit_code, load] {

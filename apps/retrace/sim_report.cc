@@ -39,16 +39,17 @@ Status WriteSteps(const std::string& path, const sim::RepeatRun& run) {
          "lateral_ratio,lateral_mps,heading_bias_deg,height_bias_m\n";
   for (std::size_t i = 0; i < run.steps.size() && i < run.path.size(); ++i) {
     const sim::StepTrace& t = run.steps[i];
-    out << fmt::format("{:.3f},{},{},{},{},{:.4f},{:.2f},{:.3f},{:.3f},{},{},{},{:.3f},{:.3f},{},{},{:.3f},"
-                       "{:.2f},{:.3f}\n",
-                       run.path[i].time_s, run.path[i].segment, run.path[i].state, t.end_matches, t.steering_matches,
-                       t.size_ratio, t.desired_heading_deg, t.desired_height_m, t.forward_speed_mps, t.heading_source,
-                       t.heading_cue_read ? fmt::format("{:.2f}", t.heading_cue_deg) : "", t.heading_cue_confident ? 1 : 0,
-                       i < run.cross_track_m.size() ? run.cross_track_m[i] : 0.0,
-                       i < run.signed_offset_m.size() ? run.signed_offset_m[i] : 0.0,
-                       t.lateral_offset_m ? fmt::format("{:.3f}", *t.lateral_offset_m) : "",
-                       t.lateral_offset_ratio ? fmt::format("{:.3f}", *t.lateral_offset_ratio) : "", t.lateral_speed_mps,
-                       t.heading_bias_deg, t.height_bias_m);
+    out << fmt::format(
+        "{:.3f},{},{},{},{},{:.4f},{:.2f},{:.3f},{:.3f},{},{},{},{:.3f},{:.3f},{},{},{:.3f},"
+        "{:.2f},{:.3f}\n",
+        run.path[i].time_s, run.path[i].segment, run.path[i].state, t.end_matches, t.steering_matches, t.size_ratio,
+        t.desired_heading_deg, t.desired_height_m, t.forward_speed_mps, t.heading_source,
+        t.heading_cue_read ? fmt::format("{:.2f}", t.heading_cue_deg) : "", t.heading_cue_confident ? 1 : 0,
+        i < run.cross_track_m.size() ? run.cross_track_m[i] : 0.0,
+        i < run.signed_offset_m.size() ? run.signed_offset_m[i] : 0.0,
+        t.lateral_offset_m ? fmt::format("{:.3f}", *t.lateral_offset_m) : "",
+        t.lateral_offset_ratio ? fmt::format("{:.3f}", *t.lateral_offset_ratio) : "", t.lateral_speed_mps,
+        t.heading_bias_deg, t.height_bias_m);
   }
   return out ? Status::Ok() : Status::IoError("cannot write " + path);
 }
@@ -61,8 +62,8 @@ Status ReadTruth(const std::string& path, std::vector<sim::Sample>* samples) {
   while (std::getline(in, line)) {
     sim::Sample s;
     double segment = 0;
-    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf", &s.time_s, &s.position.x, &s.position.y,
-                    &s.position.z, &s.heading_deg, &segment) != 6) {
+    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf", &s.time_s, &s.position.x, &s.position.y, &s.position.z,
+                    &s.heading_deg, &segment) != 6) {
       return Status::CorruptData(path + ": cannot read '" + line + "'");
     }
     s.segment = static_cast<int>(segment);
@@ -81,7 +82,8 @@ nlohmann::json RepeatMetrics(const sim::RepeatRun& run) {
           {"left_corridor", run.verdict.left_corridor},
           {"end_error_m", run.verdict.end_error_m},
           {"end_height_error_m", run.verdict.end_height_error_m},
-          {"time_outside_1m_s", run.time_outside_1m_s}, {"abandoned", run.abandoned},
+          {"time_outside_1m_s", run.time_outside_1m_s},
+          {"abandoned", run.abandoned},
           {"time_s", run.time_s},
           {"frames", run.frames},
           {"control_rate_hz", run.control_rate_hz},
@@ -144,9 +146,9 @@ Status WriteRepeatReport(const std::string& directory, const std::vector<sim::Sa
   Status status = WriteLinePlot((dir / "top_view.png").string(), {taught_top, repeated_top},
                                 {"Top view: taught vs repeated path", "x east (m)", "y north (m)"}, 800, 700);
   if (status.ok()) {
-    status = WriteLinePlot((dir / "side_view.png").string(), {taught_side, repeated_side},
-                           {"Altitude along the route (repeat time scaled to teach time)", "teach time (s)",
-                            "altitude (m)"});
+    status = WriteLinePlot(
+        (dir / "side_view.png").string(), {taught_side, repeated_side},
+        {"Altitude along the route (repeat time scaled to teach time)", "teach time (s)", "altitude (m)"});
   }
   Series error{"cross-track error (m)", {}, run.cross_track_m, SeriesColour(1)};
   for (std::size_t i = 0; i < run.cross_track_m.size(); ++i) error.x.push_back(run.path[i].time_s);
@@ -192,7 +194,6 @@ Status WriteRepeatReport(const std::string& directory, const std::vector<sim::Sa
   return html ? Status::Ok() : Status::IoError("cannot write " + (dir / "index.html").string());
 }
 
-
 namespace {
 
 double Number(const nlohmann::json& row, const char* key) {
@@ -237,11 +238,11 @@ Status WriteBatchReport(const std::string& out, const nlohmann::json& rows) {
     end_errors.push_back({scenario, end});
     cross_max.push_back({scenario, max});
     const bool all = completed == static_cast<int>(flights.size());
-    table << fmt::format("<tr><th>{}</th><td style='color:{}'>{} of {}</td><td style='color:{}'>{}</td><td>{:.2f}</td>"
-                         "<td>{:.2f}</td><td>{:.2f}</td></tr>",
-                         scenario, all ? "#1a7f37" : "#cf222e", completed, flights.size(),
-                         false_finishes > 0 ? "#cf222e" : "inherit", false_finishes, Median(end), Median(mean),
-                         *std::max_element(max.begin(), max.end()));
+    table << fmt::format(
+        "<tr><th>{}</th><td style='color:{}'>{} of {}</td><td style='color:{}'>{}</td><td>{:.2f}</td>"
+        "<td>{:.2f}</td><td>{:.2f}</td></tr>",
+        scenario, all ? "#1a7f37" : "#cf222e", completed, flights.size(), false_finishes > 0 ? "#cf222e" : "inherit",
+        false_finishes, Median(end), Median(mean), *std::max_element(max.begin(), max.end()));
   }
   table << "</table>";
   Status status = WriteBoxPlot((dir / "box_end_error.png").string(), end_errors,
@@ -257,18 +258,20 @@ Status WriteBatchReport(const std::string& out, const nlohmann::json& rows) {
           "figure{display:inline-block;margin:6px}</style></head><body><h1>retrace: simulated batch</h1>";
   int completed = 0;
   for (const nlohmann::json& row : rows) completed += row["completed"].get<bool>() ? 1 : 0;
-  html << fmt::format("<p style='font-size:1.3em;color:{}'>{} of {} flights completed (stopped within 1 m of the "
-                      "taught end, never 3 m off the path)</p>",
-                      completed == static_cast<int>(rows.size()) ? "#1a7f37" : "#cf222e", completed, rows.size())
+  html << fmt::format(
+              "<p style='font-size:1.3em;color:{}'>{} of {} flights completed (stopped within 1 m of the "
+              "taught end, never 3 m off the path)</p>",
+              completed == static_cast<int>(rows.size()) ? "#1a7f37" : "#cf222e", completed, rows.size())
        << table.str() << "<p><img src='box_end_error.png'> <img src='box_cross_track_max.png'></p>"
        << "<h2>The worst flights</h2>";
   for (const nlohmann::json* row : WorstFlights(rows, 6)) {
     const std::string seed = std::to_string((*row)["seed"].get<std::uint64_t>());
     const std::string scenario = (*row)["scenario"].get<std::string>();
     const std::string folder = "seed-" + seed + "/" + scenario;
-    html << fmt::format("<figure><a href='{0}/index.html'><img src='{0}/top_view.png' width='360'></a><figcaption>"
-                        "seed {1}, {2}: {3}</figcaption></figure>",
-                        folder, seed, scenario, row->value("verdict", std::string("?")));
+    html << fmt::format(
+        "<figure><a href='{0}/index.html'><img src='{0}/top_view.png' width='360'></a><figcaption>"
+        "seed {1}, {2}: {3}</figcaption></figure>",
+        folder, seed, scenario, row->value("verdict", std::string("?")));
   }
   html << "<p>Every flight's report: seed-N/SCENARIO/index.html</p></body></html>\n";
   return html ? Status::Ok() : Status::IoError("cannot write " + (dir / "index.html").string());

@@ -15,7 +15,6 @@
 namespace retrace::cli {
 namespace {
 
-
 Status ParseVideo(const std::string& text, sim_vehicle::RtpVideoOptions* video) {
   const auto colon = text.rfind(':');
   const std::string port = colon == std::string::npos ? "" : text.substr(colon + 1);
@@ -54,34 +53,49 @@ Status VehicleOptions(const SimVehicleArgs& args, const sim::SimOptions& sim, co
   mavlink::TransportSpec spec;
   Status status = mavlink::ParseTransportUrl(args.mavlink, &spec);
   if (status.ok()) status = ParseVideo(args.video, &options->video);
-  if (status.ok()) status = Fault(args.video_cut, "cut-video", &options->faults.video_cut_at_s, &options->faults.video_cut_for_s);
-  if (status.ok()) status = Fault(args.link_cut, "cut-link", &options->faults.link_cut_at_s, &options->faults.link_cut_for_s);
+  if (status.ok())
+    status = Fault(args.video_cut, "cut-video", &options->faults.video_cut_at_s, &options->faults.video_cut_for_s);
+  if (status.ok())
+    status = Fault(args.link_cut, "cut-link", &options->faults.link_cut_at_s, &options->faults.link_cut_for_s);
   return status.ok() ? options->Check() : status;
 }
 
 nlohmann::json RunJson(const sim_vehicle::LiveVehicleRun& run, sim_vehicle::Firmware firmware) {
   nlohmann::json faults = nlohmann::json::array(), events = nlohmann::json::array();
   for (const auto& f : run.faults) {
-    faults.push_back({{"kind", f.kind}, {"at_s", f.at_s}, {"for_s", f.for_s}, {"grace_s", f.grace_s},
-                      {"setpoints", f.setpoints}, {"max_setpoint_mps", f.max_setpoint_mps},
+    faults.push_back({{"kind", f.kind},
+                      {"at_s", f.at_s},
+                      {"for_s", f.for_s},
+                      {"grace_s", f.grace_s},
+                      {"setpoints", f.setpoints},
+                      {"max_setpoint_mps", f.max_setpoint_mps},
                       {"max_setpoint_dps", f.max_setpoint_dps}});
   }
   for (const auto& e : run.events) events.push_back({{"time_s", e.time_s}, {"text", e.text}});
   return {{"autopilot", sim_vehicle::FirmwareName(firmware)},
-          {"completed", run.verdict.completed}, {"why", run.verdict.why},
-          {"end_error_m", run.verdict.end_error_m}, {"end_height_error_m", run.verdict.end_height_error_m},
-          {"cross_track_mean_m", run.cross_track_mean_m}, {"cross_track_max_m", run.cross_track_max_m},
-          {"time_s", run.time_s}, {"offboard_s", run.offboard_s}, {"frames", run.frames},
-          {"setpoints", run.setpoints}, {"setpoints_refused", run.setpoints_refused},
-          {"takeoffs_abandoned", run.takeoffs_abandoned}, {"overruns", run.overruns},
-          {"faults", faults}, {"events", events}};
+          {"completed", run.verdict.completed},
+          {"why", run.verdict.why},
+          {"end_error_m", run.verdict.end_error_m},
+          {"end_height_error_m", run.verdict.end_height_error_m},
+          {"cross_track_mean_m", run.cross_track_mean_m},
+          {"cross_track_max_m", run.cross_track_max_m},
+          {"time_s", run.time_s},
+          {"offboard_s", run.offboard_s},
+          {"frames", run.frames},
+          {"setpoints", run.setpoints},
+          {"setpoints_refused", run.setpoints_refused},
+          {"takeoffs_abandoned", run.takeoffs_abandoned},
+          {"overruns", run.overruns},
+          {"faults", faults},
+          {"events", events}};
 }
 
 }  // namespace
 
 void AddSimVehicleOptions(CLI::App* command, SimVehicleArgs* args) {
-  command->add_option("--mavlink", args->mavlink,
-                      "The companion's link: udpout://127.0.0.1:14540 (as PX4 SITL), udpin://:PORT or serial:DEV:BAUD")
+  command
+      ->add_option("--mavlink", args->mavlink,
+                   "The companion's link: udpout://127.0.0.1:14540 (as PX4 SITL), udpin://:PORT or serial:DEV:BAUD")
       ->required();
   command->add_option("--video", args->video, "Where the H.264/RTP camera stream goes (HOST:PORT)")
       ->capture_default_str();
@@ -101,10 +115,13 @@ void AddSimVehicleOptions(CLI::App* command, SimVehicleArgs* args) {
   command->add_option("--cut-link", args->link_cut, "Fault: no MAVLink from the vehicle from AT for FOR seconds")
       ->delimiter(',')
       ->expected(2);
-  command->add_option("--pilot-switch", args->pilot_switch_at_s, "Fault: the pilot flips to POSCTL (ArduCopter: LOITER) AT seconds in")
+  command
+      ->add_option("--pilot-switch", args->pilot_switch_at_s,
+                   "Fault: the pilot flips to POSCTL (ArduCopter: LOITER) AT seconds in")
       ->check(FiniteIn(0, 86400));
-  command->add_option("--autopilot", args->autopilot,
-                      "The firmware it behaves as: px4 (OFFBOARD, Hold failsafe) or ardupilot (ArduCopter: GUIDED)")
+  command
+      ->add_option("--autopilot", args->autopilot,
+                   "The firmware it behaves as: px4 (OFFBOARD, Hold failsafe) or ardupilot (ArduCopter: GUIDED)")
       ->check(CLI::IsMember({"px4", "ardupilot"}))
       ->capture_default_str();
   command->add_flag("--on-ground", args->on_ground,
@@ -120,10 +137,10 @@ int RunSimVehicle(const SimVehicleArgs& args, const sim::SimOptions& options, co
       "sim vehicle: a {} quadrotor {} on {}; camera H.264/RTP to {}:{}, SDP {}\nfly it: retrace fly --route {} "
       "--camera {} --mavlink udpin://:PORT --set-mode{}\n",
       vehicle.autopilot.firmware == sim_vehicle::Firmware::kPx4 ? "PX4-like" : "ArduCopter-like",
-      args.on_ground ? "on the ground below the route's start (disarmed)"
-                     : fmt::format("at the route's start (armed, {})",
-                                   sim_vehicle::AutopilotModeName(vehicle.autopilot.firmware,
-                                                                  sim_vehicle::AutopilotMode::kPilot)),
+      args.on_ground
+          ? "on the ground below the route's start (disarmed)"
+          : fmt::format("at the route's start (armed, {})",
+                        sim_vehicle::AutopilotModeName(vehicle.autopilot.firmware, sim_vehicle::AutopilotMode::kPilot)),
       vehicle.mavlink_url, vehicle.video.host, vehicle.video.port, vehicle.sdp_path, route, vehicle.sdp_path,
       args.on_ground ? " --takeoff 2" : "");
   sim_vehicle::LiveVehicleRun run;

@@ -14,15 +14,15 @@
 namespace retrace::cli {
 
 struct SimVehicleArgs {
-  std::string mavlink;                // the companion: udpout://127.0.0.1:14540 as PX4 SITL
+  std::string mavlink;                   // the companion: udpout://127.0.0.1:14540 as PX4 SITL
   std::string video = "127.0.0.1:5600";  // where the RTP video goes
-  std::string sdp;                    // default OUT/camera.sdp
+  std::string sdp;                       // default OUT/camera.sdp
   double frame_rate_hz = 20;
   double max_seconds = 600;
   double wait_for_offboard_s = 60;
   std::vector<double> video_cut, link_cut;  // AT,FOR (seconds into OFFBOARD)
   double pilot_switch_at_s = -1;
-  bool on_ground = false;  // disarmed below the start, for fly --takeoff
+  bool on_ground = false;         // disarmed below the start, for fly --takeoff
   std::string autopilot = "px4";  // or "ardupilot" (sim_vehicle::ParseFirmware)
 };
 

@@ -10,8 +10,8 @@
 #include "apps/retrace/cli_support.h"
 #include "apps/retrace/fly_command.h"
 #include "apps/retrace/route_commands.h"
-#include "retrace/core/image_header.h"
 #include "apps/retrace/telemetry_csv.h"
+#include "retrace/core/image_header.h"
 #include "retrace/navigator/navigator.h"
 #include "retrace/navigator/navigator_options.h"
 #ifdef RETRACE_HAVE_ROS_BAG
@@ -36,8 +36,7 @@ struct TeachArgs {
 
 int Report(const TeachArgs& args, int frames, int skipped, int keyframes) {
   if (args.json) {
-    std::cout << nlohmann::json{{"route", args.out}, {"frames", frames}, {"skipped", skipped},
-                                {"keyframes", keyframes}}
+    std::cout << nlohmann::json{{"route", args.out}, {"frames", frames}, {"skipped", skipped}, {"keyframes", keyframes}}
                      .dump()
               << "\n";
   } else {
@@ -59,8 +58,8 @@ std::unique_ptr<Navigator> TeachNavigator(const TeachArgs& args) {
 // What a stopped teach leaves, and whether it can be flown.
 std::string Kept(const TeachArgs& args, const TeachTotals& totals) {
   if (totals.keyframes == 0) return "no route was written: " + args.out + " was not created";
-  const std::string kept = fmt::format("{} keyframe{} kept in {}", totals.keyframes,
-                                       totals.keyframes == 1 ? "" : "s", args.out);
+  const std::string kept =
+      fmt::format("{} keyframe{} kept in {}", totals.keyframes, totals.keyframes == 1 ? "" : "s", args.out);
   return totals.keyframes < 2 ? kept + ", too few to repeat: a route needs 2" : kept;
 }
 
@@ -71,8 +70,8 @@ int FinishTeach(const TeachArgs& args, Navigator* navigator, const Status& failu
   if (!failure.ok()) return Fail(failure.message() + " (" + Kept(args, totals) + ")");
   if (!finished.ok() && totals.keyframes == 0 && problems.count() > 0) {
     // Nothing recorded because nothing could be used: say that first.
-    return Fail(fmt::format("no route was written ({} was not created): {} frame problem(s), the first: {}",
-                            args.out, problems.count(), problems.first()));
+    return Fail(fmt::format("no route was written ({} was not created): {} frame problem(s), the first: {}", args.out,
+                            problems.count(), problems.first()));
   }
   if (!finished.ok()) return Fail(finished.message() + " (" + Kept(args, totals) + ")");
   return Report(args, totals.frames, problems.count(), totals.keyframes);
@@ -90,7 +89,8 @@ int RunBagTeach(const TeachArgs& args) {
   if (!status.ok()) return Fail(status);
   if (!std::filesystem::exists(args.bag)) return Fail("no such bag file: " + args.bag);
   const std::unique_ptr<Navigator> navigator = TeachNavigator(args);
-  status = navigator->StartTeach(args.out, args.overwrite, {{"source", args.bag}, {"image_topic", options.image_topic}});
+  status =
+      navigator->StartTeach(args.out, args.overwrite, {{"source", args.bag}, {"image_topic", options.image_topic}});
   if (!status.ok()) return Fail(status);
   ros_adapter::BagImportResult result;
   {
@@ -131,11 +131,11 @@ int RunLiveTeach(const TeachArgs& args) {
   CameraSource camera;
   Status status = OpenLiveFlight(args.live, &link, &camera);
   if (!status.ok()) return Fail(status);
-  status = navigator->StartTeach(args.out, args.overwrite,
-                                 {{"source", args.live.camera}, {"telemetry", args.live.mavlink}});
+  status =
+      navigator->StartTeach(args.out, args.overwrite, {{"source", args.live.camera}, {"telemetry", args.live.mavlink}});
   if (!status.ok()) return Fail(status);
-  std::cerr << fmt::format("retrace teach: {} from {} and {}; Ctrl-C ends the route\n", args.out,
-                           camera.Describe(), link->Describe());
+  std::cerr << fmt::format("retrace teach: {} from {} and {}; Ctrl-C ends the route\n", args.out, camera.Describe(),
+                           link->Describe());
   LiveFlightArgs live = args.live;
   live.verb = "teach";
   const LiveFlightResult result = RunLiveFlight(live, navigator.get(), link.get(), &camera, nullptr);
@@ -168,8 +168,9 @@ int RunTeach(const TeachArgs& args) {
     if (!status.ok()) return Fail(status);
   }
   const std::unique_ptr<Navigator> navigator = TeachNavigator(args);
-  status = navigator->StartTeach(args.out, args.overwrite,
-                                 {{"source", args.video.empty() ? args.images : args.video}, {"telemetry", args.telemetry}});
+  status =
+      navigator->StartTeach(args.out, args.overwrite,
+                            {{"source", args.video.empty() ? args.images : args.video}, {"telemetry", args.telemetry}});
   if (!status.ok()) return Fail(status);
 
   FrameProblems problems;
@@ -188,8 +189,8 @@ int RunTeach(const TeachArgs& args) {
         } catch (const std::exception&) {
         }
         if (wanted < 0 || wanted < video_frame) {
-          problems.Report(fmt::format("line {}: '{}' is not a frame index after {}; skipped", row.line, row.image,
-                                      video_frame));
+          problems.Report(
+              fmt::format("line {}: '{}' is not a frame index after {}; skipped", row.line, row.image, video_frame));
           continue;
         }
         while (video_frame < wanted && video.read(frame)) ++video_frame;
@@ -208,8 +209,8 @@ int RunTeach(const TeachArgs& args) {
       navigator->OnTelemetry(row.telemetry);
       const FrameResult step = navigator->OnFrame(image, row.telemetry.timestamp);
       if (args.verbose && step.status.ok()) {
-        std::cerr << fmt::format("\n{}: {} features, match fraction {:.3f}, D {:.4f}{}", row.image,
-                                 step.features, step.match_fraction, step.difference_rate,
+        std::cerr << fmt::format("\n{}: {} features, match fraction {:.3f}, D {:.4f}{}", row.image, step.features,
+                                 step.match_fraction, step.difference_rate,
                                  step.keyframe_added
                                      ? fmt::format(" -> keyframe {} ({})", step.keyframe_index, step.keyframe_reason)
                                      : std::string());
@@ -232,15 +233,18 @@ int RunTeach(const TeachArgs& args) {
 void AddTeachCommand(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<TeachArgs>();
   CLI::App* cmd = app.add_subcommand(
-      "teach", "Record a route from a teach flight (images or video + telemetry CSV, a ROS bag, or live: camera + MAVLink)");
+      "teach",
+      "Record a route from a teach flight (images or video + telemetry CSV, a ROS bag, or live: camera + MAVLink)");
   cmd->add_option("--images", args->images, "Folder of the flight's images");
   cmd->add_option("--video", args->video, "Video of the flight; the CSV's image column is the frame index");
   cmd->add_option("--telemetry", args->telemetry, "CSV: image,timestamp,heading_deg,altitude_m");
   cmd->add_option("--bag", args->bag, "A recorded ROS flight (rosbag) instead of images + CSV");
   // --camera and --mavlink (AddLiveFlightOptions, below): a piloted flight, live.
   cmd->add_option("--image-topic", args->image_topic, "Bag: camera topic (default ardrone/front/image_raw)");
-  cmd->add_option("--heading-topic", args->heading_topic, "Bag: sensor_msgs/Imu or std_msgs/Float64 degrees (default ardrone/imu)");
-  cmd->add_option("--altitude-topic", args->altitude_topic, "Bag: sensor_msgs/Range or std_msgs/Float64 metres (default sonar_height)");
+  cmd->add_option("--heading-topic", args->heading_topic,
+                  "Bag: sensor_msgs/Imu or std_msgs/Float64 degrees (default ardrone/imu)");
+  cmd->add_option("--altitude-topic", args->altitude_topic,
+                  "Bag: sensor_msgs/Range or std_msgs/Float64 metres (default sonar_height)");
   AddLiveFlightOptions(cmd, &args->live);
   cmd->add_option("--out", args->out, "Route file to create")->required();
   cmd->add_flag("--overwrite", args->overwrite, "Replace an existing route file");

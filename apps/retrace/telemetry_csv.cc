@@ -154,8 +154,10 @@ Status ParseTelemetryCsv(std::string_view text, const std::string& name, std::ve
       if (i > 0) got += '|';
       got.append(fields[i], 0, 30);
     }
-    return Status::CorruptData(name + ": the header must be the 4 columns image,timestamp,heading_deg,altitude_m; "
-                                      "got " + std::to_string(fields.size()) + " column(s): " + got);
+    return Status::CorruptData(name +
+                               ": the header must be the 4 columns image,timestamp,heading_deg,altitude_m; "
+                               "got " +
+                               std::to_string(fields.size()) + " column(s): " + got);
   }
   while (records.Next(&fields, &line, &error)) {
     if (fields.size() == 1 && fields[0].empty()) continue;  // a blank line

@@ -2,11 +2,11 @@
 
 #include <filesystem>
 
-#include <opencv2/imgproc.hpp>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/Range.h>
 #include <std_msgs/Float64.h>
+#include <opencv2/imgproc.hpp>
 
 #include "ros/src/conversions.h"
 
@@ -55,7 +55,7 @@ Status ReadBagFrames(const BagImportOptions& options, const BagReadCallbacks& ca
           heading = degrees->data;
         } else {
           return Status::InvalidArgument(options.heading_topic + " holds " + m.getDataType() +
-                                                  "; a heading is sensor_msgs/Imu or std_msgs/Float64");
+                                         "; a heading is sensor_msgs/Imu or std_msgs/Float64");
         }
         heading_time = t;
         continue;
@@ -67,7 +67,7 @@ Status ReadBagFrames(const BagImportOptions& options, const BagReadCallbacks& ca
           altitude = metres->data;
         } else {
           return Status::InvalidArgument(options.altitude_topic + " holds " + m.getDataType() +
-                                                  "; an altitude is sensor_msgs/Range or std_msgs/Float64");
+                                         "; an altitude is sensor_msgs/Range or std_msgs/Float64");
         }
         altitude_time = t;
         continue;
@@ -81,7 +81,7 @@ Status ReadBagFrames(const BagImportOptions& options, const BagReadCallbacks& ca
         status = FrameFromMessage(*compressed, &frame);
       } else {
         return Status::InvalidArgument(options.image_topic + " holds " + m.getDataType() +
-                                                "; frames are sensor_msgs/Image or CompressedImage");
+                                       "; frames are sensor_msgs/Image or CompressedImage");
       }
       if (!status.ok()) {
         skip(status.message());

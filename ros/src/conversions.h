@@ -5,11 +5,11 @@
 
 #include <geometry_msgs/Quaternion.h>
 #include <geometry_msgs/Twist.h>
-#include <opencv2/core/mat.hpp>
 #include <ros/time.h>
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/Imu.h>
+#include <opencv2/core/mat.hpp>
 
 #include "retrace/core/status.h"
 #include "retrace/core/velocity_command.h"

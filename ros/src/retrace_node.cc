@@ -4,13 +4,13 @@
 #include <chrono>
 #include <cmath>
 
-#include <nlohmann/json.hpp>
 #include <cv_bridge/cv_bridge.h>
-#include <opencv2/imgproc.hpp>
 #include <std_msgs/String.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 
-#include "ros/src/conversions.h"
 #include "retrace/core/statistics.h"
+#include "ros/src/conversions.h"
 
 namespace retrace::ros_adapter {
 namespace {
@@ -79,10 +79,7 @@ Status ReadParams(const ros::NodeHandle& p, NodeParams* params) {
 }
 
 RetraceNode::RetraceNode(ros::NodeHandle node, ros::NodeHandle private_node, NodeParams params)
-    : node_(std::move(node)),
-      private_node_(std::move(private_node)),
-      params_(std::move(params)),
-      transport_(node_) {
+    : node_(std::move(node)), private_node_(std::move(private_node)), params_(std::move(params)), transport_(node_) {
   Status status;
   navigator_ = MakeNavigator(params_.navigator, &status);
   // ReadParams refused what cannot make a navigator; a node built from
@@ -118,31 +115,33 @@ Status RetraceNode::Start() {
     image_subscriber_ = transport_.subscribe(params_.image_topic, 1, &RetraceNode::OnImage, this);
   }
   if (params_.heading_type == "imu") {
-    heading_subscriber_ = node_.subscribe<sensor_msgs::Imu>(
-        params_.heading_topic, 1, [this](const sensor_msgs::ImuConstPtr& m) {
-          Guarded("heading", [&] { navigator_->OnHeading(CompassFromImu(*m), StampOrNow(m->header.stamp).toSec()); },
-                  [this](const std::string& e) { PublishError(e); });
+    heading_subscriber_ =
+        node_.subscribe<sensor_msgs::Imu>(params_.heading_topic, 1, [this](const sensor_msgs::ImuConstPtr& m) {
+          Guarded(
+              "heading", [&] { navigator_->OnHeading(CompassFromImu(*m), StampOrNow(m->header.stamp).toSec()); },
+              [this](const std::string& e) { PublishError(e); });
         });
   } else {
-    heading_subscriber_ = node_.subscribe<std_msgs::Float64>(
-        params_.heading_topic, 1,
-        [this](const std_msgs::Float64ConstPtr& m) {
-          Guarded("heading", [&] { navigator_->OnHeading(m->data, ros::Time::now().toSec()); },
-                  [this](const std::string& e) { PublishError(e); });
+    heading_subscriber_ =
+        node_.subscribe<std_msgs::Float64>(params_.heading_topic, 1, [this](const std_msgs::Float64ConstPtr& m) {
+          Guarded(
+              "heading", [&] { navigator_->OnHeading(m->data, ros::Time::now().toSec()); },
+              [this](const std::string& e) { PublishError(e); });
         });
   }
   if (params_.altitude_type == "range") {
-    altitude_subscriber_ = node_.subscribe<sensor_msgs::Range>(
-        params_.altitude_topic, 1, [this](const sensor_msgs::RangeConstPtr& m) {
-          Guarded("altitude", [&] { navigator_->OnAltitude(m->range, StampOrNow(m->header.stamp).toSec()); },
-                  [this](const std::string& e) { PublishError(e); });
+    altitude_subscriber_ =
+        node_.subscribe<sensor_msgs::Range>(params_.altitude_topic, 1, [this](const sensor_msgs::RangeConstPtr& m) {
+          Guarded(
+              "altitude", [&] { navigator_->OnAltitude(m->range, StampOrNow(m->header.stamp).toSec()); },
+              [this](const std::string& e) { PublishError(e); });
         });
   } else {
-    altitude_subscriber_ = node_.subscribe<std_msgs::Float64>(
-        params_.altitude_topic, 1,
-        [this](const std_msgs::Float64ConstPtr& m) {
-          Guarded("altitude", [&] { navigator_->OnAltitude(m->data, ros::Time::now().toSec()); },
-                  [this](const std::string& e) { PublishError(e); });
+    altitude_subscriber_ =
+        node_.subscribe<std_msgs::Float64>(params_.altitude_topic, 1, [this](const std_msgs::Float64ConstPtr& m) {
+          Guarded(
+              "altitude", [&] { navigator_->OnAltitude(m->data, ros::Time::now().toSec()); },
+              [this](const std::string& e) { PublishError(e); });
         });
   }
   auto serve = [this](const char* name, std::function<Status()> action) {
@@ -169,10 +168,12 @@ Status RetraceNode::Start() {
   worker_ = std::thread([this] { Work(); });
   last_frame_wall_s_ = ros::WallTime::now().toSec();
   watchdog_ = node_.createWallTimer(ros::WallDuration(params_.frame_timeout_s), [this](const ros::WallTimerEvent&) {
-    Guarded("camera watchdog", [&] { CheckFramesArrive(); }, [this](const std::string& e) { PublishError(e); });
+    Guarded(
+        "camera watchdog", [&] { CheckFramesArrive(); }, [this](const std::string& e) { PublishError(e); });
   });
 
-  if (params_.mode == "teach") return navigator_->StartTeach(params_.route, params_.overwrite, {{"source", "retrace_node"}});
+  if (params_.mode == "teach")
+    return navigator_->StartTeach(params_.route, params_.overwrite, {{"source", "retrace_node"}});
   if (params_.mode == "repeat") return navigator_->StartRepeat(params_.route);
   return Status::Ok();
 }
@@ -180,7 +181,8 @@ Status RetraceNode::Start() {
 bool RetraceNode::Service(const char* name, const std::function<Status()>& action,
                           std_srvs::Trigger::Response& response) {
   Status status;
-  Guarded(name, [&] { status = action(); }, [&status](const std::string& e) { status = Status::Internal(e); });
+  Guarded(
+      name, [&] { status = action(); }, [&status](const std::string& e) { status = Status::Internal(e); });
   response.success = status.ok();
   response.message = status.ok() ? std::string(name) + ": done, now " + NavigatorModeName(navigator_->mode())
                                  : std::string(name) + ": " + status.message();
@@ -200,10 +202,12 @@ void RetraceNode::Receive(const Message& message) {
 }
 
 void RetraceNode::OnImage(const sensor_msgs::ImageConstPtr& message) {
-  Guarded("camera frame", [&] { Receive(*message); }, [this](const std::string& e) { PublishError(e); });
+  Guarded(
+      "camera frame", [&] { Receive(*message); }, [this](const std::string& e) { PublishError(e); });
 }
 void RetraceNode::OnCompressed(const sensor_msgs::CompressedImageConstPtr& message) {
-  Guarded("camera frame", [&] { Receive(*message); }, [this](const std::string& e) { PublishError(e); });
+  Guarded(
+      "camera frame", [&] { Receive(*message); }, [this](const std::string& e) { PublishError(e); });
 }
 
 void RetraceNode::CheckFramesArrive() {
@@ -236,10 +240,12 @@ void RetraceNode::Work() {
       frame = std::move(*slot_);
       slot_.reset();
     }
-    Guarded("frame processing", [&] { Process(frame); }, [this](const std::string& e) {
-      if (navigator_->mode() == NavigatorMode::kRepeating) PublishHover();
-      PublishError(e);
-    });
+    Guarded(
+        "frame processing", [&] { Process(frame); },
+        [this](const std::string& e) {
+          if (navigator_->mode() == NavigatorMode::kRepeating) PublishHover();
+          PublishError(e);
+        });
   }
 }
 
@@ -258,7 +264,8 @@ void RetraceNode::Process(const Frame& frame) {
   // In doubles: a stamp far from now (a broken clock, a forged message)
   // would overflow ros::Duration, which throws.
   const double latency_ms = (ros::Time::now().toSec() - frame.stamp.toSec()) * 1000;
-  const double processing_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  const double processing_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   if (!result.status.ok()) ROS_ERROR_THROTTLE(2, "retrace: %s", result.status.message().c_str());
   if (result.mode != NavigatorMode::kIdle) {
     PublishStatus(result, latency_ms, processing_ms);
@@ -317,7 +324,8 @@ void RetraceNode::PublishStatus(const FrameResult& result, double latency_ms, do
 void RetraceNode::PublishError(const std::string& text) {
   ROS_ERROR_THROTTLE(2, "retrace: %s", text.c_str());
   std_msgs::String message;
-  message.data = nlohmann::json{{"mode", NavigatorModeName(navigator_->mode())}, {"ok", false}, {"message", text}}.dump();
+  message.data =
+      nlohmann::json{{"mode", NavigatorModeName(navigator_->mode())}, {"ok", false}, {"message", text}}.dump();
   status_.publish(message);
 }
 
@@ -337,9 +345,10 @@ void RetraceNode::PublishDebugImage(const Frame& frame, const FrameResult& resul
     cv::line(debug.image, result.keyframe_points[i], result.matched_points[i], {255, 160, 0}, 1, cv::LINE_AA);
     cv::circle(debug.image, result.matched_points[i], 3, {0, 230, 255}, 1, cv::LINE_AA);
   }
-  const std::string text = result.mode == NavigatorMode::kRepeating
-                               ? std::string(RepeatStateName(result.state)) + "  segment " + std::to_string(result.segment)
-                               : "teaching  keyframes " + std::to_string(result.keyframes);
+  const std::string text =
+      result.mode == NavigatorMode::kRepeating
+          ? std::string(RepeatStateName(result.state)) + "  segment " + std::to_string(result.segment)
+          : "teaching  keyframes " + std::to_string(result.keyframes);
   cv::putText(debug.image, text, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {255, 255, 255}, 1, cv::LINE_AA);
   debug_image_.publish(debug.toImageMsg());
 }

@@ -91,10 +91,11 @@ int main(int argc, char** argv) {
   ros::Publisher done_pub = node.advertise<std_msgs::Bool>("sim/autopilot_done", 1, /*latch=*/true);
   geometry_msgs::Twist command;
   ros::WallTime command_time;
-  ros::Subscriber cmd_sub = node.subscribe<geometry_msgs::Twist>(cmd_vel_topic, 1, [&](const geometry_msgs::TwistConstPtr& m) {
-    command = *m;
-    command_time = ros::WallTime::now();
-  });
+  ros::Subscriber cmd_sub =
+      node.subscribe<geometry_msgs::Twist>(cmd_vel_topic, 1, [&](const geometry_msgs::TwistConstPtr& m) {
+        command = *m;
+        command_time = ros::WallTime::now();
+      });
   ROS_INFO("retrace_sim_node: %s, %g Hz, %s", renderer.renderer_name(), rate_hz,
            autopilot ? "scripted pilot flying the route" : "flying by cmd_vel");
 

@@ -9,10 +9,8 @@
 #include <fstream>
 #include <thread>
 
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-#include <opencv2/imgproc.hpp>
 #include <geometry_msgs/PoseStamped.h>
+#include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <rosbag/bag.h>
 #include <sensor_msgs/Image.h>
@@ -21,6 +19,8 @@
 #include <std_msgs/Float64.h>
 #include <std_msgs/String.h>
 #include <std_srvs/Trigger.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "retrace/sim/renderer.h"
 #include "retrace/sim/world.h"
@@ -120,7 +120,8 @@ void RosGraph::FlyTheShortRoute(const std::string& teach_args, const std::vector
   nlohmann::json world = {{"route", nlohmann::json::array()}};
   for (const sim::Vec3& w : kShortRoute) world["route"].push_back({w.x, w.y, w.z});
   std::ofstream(world_file) << world.dump();
-  ASSERT_TRUE(RunCli("sim teach --world " + world_file + " --out " + folder_ + "/teach " + teach_args, folder_, nullptr));
+  ASSERT_TRUE(
+      RunCli("sim teach --world " + world_file + " --out " + folder_ + "/teach " + teach_args, folder_, nullptr));
   const std::string route = folder_ + "/teach/route.db";
   ASSERT_TRUE(std::filesystem::exists(route)) << "retrace sim teach wrote no route";
   const std::vector<sim::Vec3> taught = ReadTaughtPath(folder_ + "/teach/teach_truth.csv");
@@ -131,20 +132,23 @@ void RosGraph::FlyTheShortRoute(const std::string& teach_args, const std::vector
   long frames = 0, dropped = 0;
   std::string last_error;
   ros::NodeHandle node;
-  ros::Subscriber status = node.subscribe<std_msgs::String>("retrace_node/status", 50, [&](const std_msgs::StringConstPtr& m) {
-    const nlohmann::json j = nlohmann::json::parse(m->data);
-    if (j.contains("state")) states.push_back(j["state"].get<std::string>());
-    if (!j.value("ok", true)) last_error = j.value("message", "");
-    latency_median_ms = j.value("latency_median_ms", 0.0);
-    frames = j.value("frames", 0L);
-    dropped = j.value("dropped_frames", 0L);
-  });
+  ros::Subscriber status =
+      node.subscribe<std_msgs::String>("retrace_node/status", 50, [&](const std_msgs::StringConstPtr& m) {
+        const nlohmann::json j = nlohmann::json::parse(m->data);
+        if (j.contains("state")) states.push_back(j["state"].get<std::string>());
+        if (!j.value("ok", true)) last_error = j.value("message", "");
+        latency_median_ms = j.value("latency_median_ms", 0.0);
+        frames = j.value("frames", 0L);
+        dropped = j.value("dropped_frames", 0L);
+      });
   double cross_max = 0;
   int poses = 0;
-  ros::Subscriber pose = node.subscribe<geometry_msgs::PoseStamped>("sim/pose", 50, [&](const geometry_msgs::PoseStampedConstPtr& m) {
-    if (!states.empty()) cross_max = std::max(cross_max, sim::DistanceToPath(taught, m->pose.position.x, m->pose.position.y));
-    ++poses;
-  });
+  ros::Subscriber pose =
+      node.subscribe<geometry_msgs::PoseStamped>("sim/pose", 50, [&](const geometry_msgs::PoseStampedConstPtr& m) {
+        if (!states.empty())
+          cross_max = std::max(cross_max, sim::DistanceToPath(taught, m->pose.position.x, m->pose.position.y));
+        ++poses;
+      });
   ros_test::ChildProcess sim_node, retrace_node;
   std::vector<std::string> sim_command = {RETRACE_SIM_NODE, "_world:=" + world_file};
   sim_command.insert(sim_command.end(), sim_node_args.begin(), sim_node_args.end());
@@ -178,17 +182,17 @@ TEST_F(RosGraph, ARouteTaughtAt640x480FliesFromA1280x720CameraTopic) {
   // llvmpipe renders 1280x720 at a quarter of the default's rate, and the
   // simulated clock runs slower than the wall's when a frame is late: the
   // same flight takes up to twice as long on a loaded 2-core machine.
-  FlyTheShortRoute("--camera-width 640 --camera-height 480",
-                   {"_width:=1280", "_height:=720", "_diagonal_fov:=" + std::to_string(SameHorizontalViewFov(1280, 720))},
-                   300);
+  FlyTheShortRoute(
+      "--camera-width 640 --camera-height 480",
+      {"_width:=1280", "_height:=720", "_diagonal_fov:=" + std::to_string(SameHorizontalViewFov(1280, 720))}, 300);
 }
 
 TEST_F(RosGraph, ServicesAndBadInputAnswerWithMessagesNotCrashes) {
   ros_test::ChildProcess retrace_node;
-  ASSERT_TRUE(retrace_node.Start({RETRACE_NODE, "_route:=/nonexistent/flight.route", "_image_topic:=test/image",
-                                  "_heading_topic:=test/heading", "_heading_type:=float64",
-                                  "_altitude_topic:=test/altitude", "_altitude_type:=float64"},
-                                 folder_ + "/retrace_node.log"));
+  ASSERT_TRUE(retrace_node.Start(
+      {RETRACE_NODE, "_route:=/nonexistent/flight.route", "_image_topic:=test/image", "_heading_topic:=test/heading",
+       "_heading_type:=float64", "_altitude_topic:=test/altitude", "_altitude_type:=float64"},
+      folder_ + "/retrace_node.log"));
   std::string message;
   EXPECT_FALSE(Call("retrace_node/start_repeat", &message));
   EXPECT_NE(message.find("/nonexistent/flight.route"), std::string::npos) << message;
@@ -203,10 +207,11 @@ TEST_F(RosGraph, ServicesAndBadInputAnswerWithMessagesNotCrashes) {
 
   std::vector<std::string> errors;
   ros::NodeHandle node;
-  ros::Subscriber status = node.subscribe<std_msgs::String>("retrace_node/status", 100, [&](const std_msgs::StringConstPtr& m) {
-    const nlohmann::json j = nlohmann::json::parse(m->data);
-    if (!j.value("ok", true)) errors.push_back(j.value("message", ""));
-  });
+  ros::Subscriber status =
+      node.subscribe<std_msgs::String>("retrace_node/status", 100, [&](const std_msgs::StringConstPtr& m) {
+        const nlohmann::json j = nlohmann::json::parse(m->data);
+        if (!j.value("ok", true)) errors.push_back(j.value("message", ""));
+      });
   ros::Publisher image = node.advertise<sensor_msgs::Image>("test/image", 1);
   ros::Publisher heading = node.advertise<std_msgs::Float64>("test/heading", 1);
   ros::Publisher altitude = node.advertise<std_msgs::Float64>("test/altitude", 1);
@@ -216,7 +221,8 @@ TEST_F(RosGraph, ServicesAndBadInputAnswerWithMessagesNotCrashes) {
     ros::spinOnce();
   }
   bool silent_camera = false;
-  for (const std::string& e : errors) silent_camera = silent_camera || e.find("no camera frames on /test/image") != std::string::npos;
+  for (const std::string& e : errors)
+    silent_camera = silent_camera || e.find("no camera frames on /test/image") != std::string::npos;
   EXPECT_TRUE(silent_camera) << "a missing camera topic is reported";
   for (int i = 0; i < 100 && (image.getNumSubscribers() == 0 || heading.getNumSubscribers() == 0); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -304,11 +310,14 @@ TEST_F(RosGraph, BagImportBuildsARouteAndNamesWhatIsMissing) {
   const ::testing::AssertionResult missing =
       RunCli("teach --bag " + bag + " --heading-topic no/such/topic --out " + folder_ + "/x.route", folder_, &figures);
   ASSERT_FALSE(missing);
-  EXPECT_NE(std::string(missing.message()).find("no messages on no/such/topic"), std::string::npos) << missing.message();
-  const ::testing::AssertionResult absent = RunCli("teach --bag " + folder_ + "/none.bag --out " + folder_ + "/y.route", folder_, &figures);
+  EXPECT_NE(std::string(missing.message()).find("no messages on no/such/topic"), std::string::npos)
+      << missing.message();
+  const ::testing::AssertionResult absent =
+      RunCli("teach --bag " + folder_ + "/none.bag --out " + folder_ + "/y.route", folder_, &figures);
   EXPECT_NE(std::string(absent.message()).find("no such bag file"), std::string::npos) << absent.message();
   std::ofstream(folder_ + "/garbage.bag") << "not a bag";
-  const ::testing::AssertionResult garbage = RunCli("teach --bag " + folder_ + "/garbage.bag --out " + folder_ + "/z.route", folder_, &figures);
+  const ::testing::AssertionResult garbage =
+      RunCli("teach --bag " + folder_ + "/garbage.bag --out " + folder_ + "/z.route", folder_, &figures);
   EXPECT_NE(std::string(garbage.message()).find("not a ROS bag"), std::string::npos) << garbage.message();
 }
 

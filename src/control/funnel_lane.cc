@@ -67,23 +67,20 @@ double FunnelLaneController::Gamma2(int width, int height) const {
   return options_.nominal_depth_m * std::tan(Gamma1(width, height) / kDegreesPerRadian);
 }
 
-FunnelLaneCommand FunnelLaneController::Compute(const FeatureSet& current,
-                                                const FeatureSet& destination,
-                                                std::span<const FilteredMatch> matches,
-                                                double heading_now_deg, double height_now_m,
-                                                double psi0_deg, double z0_m) const {
+FunnelLaneCommand FunnelLaneController::Compute(const FeatureSet& current, const FeatureSet& destination,
+                                                std::span<const FilteredMatch> matches, double heading_now_deg,
+                                                double height_now_m, double psi0_deg, double z0_m) const {
   FunnelLaneCommand command;
   command.status = options_.Check();
   if (!command.status.ok()) return command;
   for (double v : {heading_now_deg, height_now_m, psi0_deg, z0_m}) {
     if (!std::isfinite(v)) {
-      command.status = Status::InvalidArgument(
-          "funnel lane: heading/height telemetry or the taught psi0/Z0 is not a finite number");
+      command.status =
+          Status::InvalidArgument("funnel lane: heading/height telemetry or the taught psi0/Z0 is not a finite number");
       return command;
     }
   }
-  if (current.image_width != destination.image_width ||
-      current.image_height != destination.image_height) {
+  if (current.image_width != destination.image_width || current.image_height != destination.image_height) {
     command.status = Status::InvalidArgument("funnel lane: current and destination images differ in size");
     return command;
   }
@@ -117,8 +114,7 @@ FunnelLaneCommand FunnelLaneController::Compute(const FeatureSet& current,
   command.desired_heading_deg =
       BlendHeadingDegrees(heading_now_deg, command.visual_heading_correction_deg, psi0_deg, eta1);
   // Eq. 17.
-  command.desired_height_m =
-      eta2 * (height_now_m + command.visual_height_correction_m) + (1 - eta2) * z0_m;
+  command.desired_height_m = eta2 * (height_now_m + command.visual_height_correction_m) + (1 - eta2) * z0_m;
   return command;
 }
 

@@ -23,9 +23,7 @@ class NineRegions : public ::testing::Test {
     noise_.flipped_bits = 0;
     destination_ = Render({0, 0, 10, 0});
   }
-  testing::SyntheticView Render(const CameraPose& pose) {
-    return testing::RenderView(scene_, pose, noise_, random_);
-  }
+  testing::SyntheticView Render(const CameraPose& pose) { return testing::RenderView(scene_, pose, noise_, random_); }
   // True correspondences: same landmark in both views.
   static std::vector<FilteredMatch> Correspondences(const testing::SyntheticView& current,
                                                     const testing::SyntheticView& destination) {
@@ -46,8 +44,8 @@ class NineRegions : public ::testing::Test {
     // eta = 1: only the visual terms, so the test sees what the funnel lane says.
     FunnelLaneOptions options;
     options.eta1 = options.eta2 = 1;
-    return FunnelLaneController(options).Compute(current.features, destination_.features, matches,
-                                                 90.0, 2.0, 90.0, 2.0);
+    return FunnelLaneController(options).Compute(current.features, destination_.features, matches, 90.0, 2.0, 90.0,
+                                                 2.0);
   }
 
   testing::SyntheticScene scene_;
@@ -151,8 +149,7 @@ TEST(FunnelLaneController, RejectsBadInput) {
   f.image_width = 640;
   f.image_height = 480;
   const FunnelLaneController controller;
-  EXPECT_NE(controller.Compute(f, f, {}, std::nan(""), 1, 0, 1).status.message().find("finite"),
-            std::string::npos);
+  EXPECT_NE(controller.Compute(f, f, {}, std::nan(""), 1, 0, 1).status.message().find("finite"), std::string::npos);
   const std::vector<FilteredMatch> bad = {{3, 0, 0}};
   EXPECT_FALSE(controller.Compute(f, f, bad, 0, 1, 0, 1).status.ok());
   FunnelLaneOptions o;

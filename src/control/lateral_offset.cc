@@ -10,8 +10,8 @@ namespace retrace {
 namespace {
 
 struct GroundPoint {
-  double x, z;        // in the keyframe's frame: right, forward (metres)
-  double bearing;     // seen now, radians, + = right
+  double x, z;     // in the keyframe's frame: right, forward (metres)
+  double bearing;  // seen now, radians, + = right
 };
 
 double Predicted(const GroundPoint& p, const cv::Vec3d& q) {  // q = (psi, d, a)
@@ -44,8 +44,10 @@ bool Fit(const std::vector<GroundPoint>& points, const std::vector<bool>& keep, 
 
 const char* LateralCueName(LateralCue cue) {
   switch (cue) {
-    case LateralCue::kGroundPlane: return "ground-plane";
-    case LateralCue::kEpipole: return "epipole";
+    case LateralCue::kGroundPlane:
+      return "ground-plane";
+    case LateralCue::kEpipole:
+      return "epipole";
   }
   return "unknown";
 }
@@ -75,8 +77,8 @@ Status LateralOffsetOptions::Check() const {
 }
 
 LateralOffsetEstimate EstimateLateralOffset(const FeatureSet& current, const FeatureSet& keyframe,
-                                            const std::vector<FilteredMatch>& matches, double height_m,
-                                            double focal_px, const LateralOffsetOptions& options) {
+                                            const std::vector<FilteredMatch>& matches, double height_m, double focal_px,
+                                            const LateralOffsetOptions& options) {
   LateralOffsetEstimate estimate;
   if (!options.enabled || !(height_m > 0.1) || !(focal_px > 1) || keyframe.image_width <= 0 ||
       keyframe.image_height <= 0) {

@@ -26,8 +26,7 @@ Scene View(double right, double behind, double yaw_deg, double h, int ground_poi
   std::mt19937_64 random(seed);
   std::uniform_real_distribution<double> across(-12, 12), along(3, 30), up(1, 15);
   const double psi = yaw_deg * M_PI / 180;
-  auto project = [&](double x, double y_up, double z, double cam_x, double cam_z, double cam_yaw, float* u,
-                     float* v) {
+  auto project = [&](double x, double y_up, double z, double cam_x, double cam_z, double cam_yaw, float* u, float* v) {
     const double dx = x - cam_x, dz = z - cam_z;
     const double xc = std::cos(cam_yaw) * dx - std::sin(cam_yaw) * dz;  // right
     const double zc = std::sin(cam_yaw) * dx + std::cos(cam_yaw) * dz;  // forward
@@ -41,8 +40,8 @@ Scene View(double right, double behind, double yaw_deg, double h, int ground_poi
     const double x = across(random), z = ground ? along(random) : 40 + along(random) * 3, y = ground ? 0 : up(random);
     Keypoint k, c;
     if (!project(x, y, z, 0, 0, 0, &k.x, &k.y) || !project(x, y, z, right, -behind, psi, &c.x, &c.y)) continue;
-    scene.matches.push_back({static_cast<int>(scene.current.keypoints.size()),
-                             static_cast<int>(scene.keyframe.keypoints.size()), 0});
+    scene.matches.push_back(
+        {static_cast<int>(scene.current.keypoints.size()), static_cast<int>(scene.keyframe.keypoints.size()), 0});
     scene.keyframe.keypoints.push_back(k);
     scene.current.keypoints.push_back(c);
     ++placed;
@@ -149,8 +148,8 @@ TEST(LateralOffsetByEpipole, LeavesOutMismatchesAndRefusesWhatItCannotSee) {
   EXPECT_LE(e.points, 80) << "the wrong matches are not inliers";
   // Turned on the spot: only rotation, no direction to read.
   const Scene turned = View(0, 0, 8, 2.0, 60, 19);
-  const LateralOffsetEstimate spot = EstimateOffsetByEpipole(turned.current, turned.keyframe, turned.matches, 400,
-                                                             ByEpipole());
+  const LateralOffsetEstimate spot =
+      EstimateOffsetByEpipole(turned.current, turned.keyframe, turned.matches, 400, ByEpipole());
   EXPECT_FALSE(spot.valid);
   EXPECT_EQ(spot.parallax_points, 0);
   const Scene past = View(0.3, -1.5, 0, 2.0, 60, 23);  // the keyframe is behind
@@ -160,14 +159,14 @@ TEST(LateralOffsetByEpipole, LeavesOutMismatchesAndRefusesWhatItCannotSee) {
   EXPECT_FALSE(EstimateOffsetByEpipole(s.current, s.keyframe, {}, 400, ByEpipole()).valid) << "no matches";
   Scene degenerate = s;  // every point seen at one place, then on one line
   for (Keypoint& k : degenerate.current.keypoints) k.x = k.y = 100;
-  EXPECT_FALSE(EstimateOffsetByEpipole(degenerate.current, degenerate.keyframe, degenerate.matches, 400,
-                                       ByEpipole()).valid);
+  EXPECT_FALSE(
+      EstimateOffsetByEpipole(degenerate.current, degenerate.keyframe, degenerate.matches, 400, ByEpipole()).valid);
   for (std::size_t i = 0; i < degenerate.current.keypoints.size(); ++i) {
     degenerate.current.keypoints[i].x = static_cast<float>(i);
     degenerate.current.keypoints[i].y = 50;
   }
-  EXPECT_FALSE(EstimateOffsetByEpipole(degenerate.current, degenerate.keyframe, degenerate.matches, 400,
-                                       ByEpipole()).valid);
+  EXPECT_FALSE(
+      EstimateOffsetByEpipole(degenerate.current, degenerate.keyframe, degenerate.matches, 400, ByEpipole()).valid);
 }
 
 // Most matches wrong (a changed light): a bounded RANSAC either finds the

@@ -1,9 +1,9 @@
 #include "retrace/core/image_header.h"
 
 #include <array>
-#include <span>
 #include <cctype>
 #include <cstring>
+#include <span>
 #include <string>
 
 #include "retrace/core/jpeg.h"
@@ -54,7 +54,8 @@ Status Sized(ImageFormat format, std::int64_t width, std::int64_t height, ImageH
 // as big-endian 32-bit integers) must come first (PNG spec, 5.2 and 11.2.2).
 Status ReadPng(const Bytes& b, ImageHeader* header) {
   if (!b.Has(8, 16)) return Cut("PNG");
-  if (b.At(12) != 'I' || b.At(13) != 'H' || b.At(14) != 'D' || b.At(15) != 'R') return Status::CorruptData("PNG header: the first chunk is not IHDR");
+  if (b.At(12) != 'I' || b.At(13) != 'H' || b.At(14) != 'D' || b.At(15) != 'R')
+    return Status::CorruptData("PNG header: the first chunk is not IHDR");
   return Sized(ImageFormat::kPng, b.Read(16, 4, true), b.Read(20, 4, true), header);
 }
 
@@ -132,11 +133,16 @@ Status ReadTiff(const Bytes& b, ImageHeader* header) {
 
 const char* ImageFormatName(ImageFormat format) {
   switch (format) {
-    case ImageFormat::kJpeg: return "JPEG";
-    case ImageFormat::kPng: return "PNG";
-    case ImageFormat::kBmp: return "BMP";
-    case ImageFormat::kPnm: return "PNM";
-    case ImageFormat::kTiff: return "TIFF";
+    case ImageFormat::kJpeg:
+      return "JPEG";
+    case ImageFormat::kPng:
+      return "PNG";
+    case ImageFormat::kBmp:
+      return "BMP";
+    case ImageFormat::kPnm:
+      return "PNM";
+    case ImageFormat::kTiff:
+      return "TIFF";
   }
   return "image";
 }

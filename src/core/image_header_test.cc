@@ -30,10 +30,10 @@ TEST(ImageHeader, ReadsTheSizeOfEveryFormatRetraceReads) {
     ImageFormat format;
     int channels;
   };
-  for (const Case& c : {Case{".jpg", ImageFormat::kJpeg, 1}, Case{".jpg", ImageFormat::kJpeg, 3},
-                        Case{".png", ImageFormat::kPng, 1}, Case{".bmp", ImageFormat::kBmp, 3},
-                        Case{".pgm", ImageFormat::kPnm, 1}, Case{".ppm", ImageFormat::kPnm, 3},
-                        Case{".tiff", ImageFormat::kTiff, 1}, Case{".tiff", ImageFormat::kTiff, 3}}) {
+  for (const Case& c :
+       {Case{".jpg", ImageFormat::kJpeg, 1}, Case{".jpg", ImageFormat::kJpeg, 3}, Case{".png", ImageFormat::kPng, 1},
+        Case{".bmp", ImageFormat::kBmp, 3}, Case{".pgm", ImageFormat::kPnm, 1}, Case{".ppm", ImageFormat::kPnm, 3},
+        Case{".tiff", ImageFormat::kTiff, 1}, Case{".tiff", ImageFormat::kTiff, 3}}) {
     const std::vector<std::uint8_t> bytes = Encoded(c.extension, 321, 123, c.channels);
     ImageHeader header;
     ASSERT_TRUE(ReadImageHeader(bytes.data(), bytes.size(), &header).ok()) << c.extension;

@@ -17,8 +17,7 @@ TEST(CheckImage8U, ExplainsWhatIsWrong) {
             "image has depth 32F; expected 8 bits per channel (CV_8U)");
   EXPECT_EQ(CheckImage8U(cv::Mat(10, 10, CV_8UC2), 1, 1).message(),
             "image has 2 channels; expected 1 (grey), 3 (BGR) or 4 (BGRA)");
-  EXPECT_EQ(CheckImage8U(cv::Mat(10, 20, CV_8UC1), 30, 5).message(),
-            "image is 20x10 pixels; at least 30x5 is needed");
+  EXPECT_EQ(CheckImage8U(cv::Mat(10, 20, CV_8UC1), 30, 5).message(), "image is 20x10 pixels; at least 30x5 is needed");
 }
 
 TEST(AsGray8, ConvertsColourIntoTheBuffer) {

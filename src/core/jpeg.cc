@@ -36,12 +36,12 @@ Status EncodeJpeg(const cv::Mat& image, int quality, std::vector<std::uint8_t>* 
   if (!handle) return Status::Internal("JPEG: cannot start the encoder: " + Why(nullptr));
   unsigned char* out = nullptr;
   unsigned long size = 0;
-  if (tjCompress2(handle.get(), pixels.data, pixels.cols, 0, pixels.rows, format, &out, &size, subsampling,
-                  quality, TJFLAG_ACCURATEDCT) != 0) {
+  if (tjCompress2(handle.get(), pixels.data, pixels.cols, 0, pixels.rows, format, &out, &size, subsampling, quality,
+                  TJFLAG_ACCURATEDCT) != 0) {
     const std::string why = Why(handle.get());
     tjFree(out);
-    return Status::Internal("JPEG: cannot encode a " + std::to_string(pixels.cols) + "x" +
-                            std::to_string(pixels.rows) + " image: " + why);
+    return Status::Internal("JPEG: cannot encode a " + std::to_string(pixels.cols) + "x" + std::to_string(pixels.rows) +
+                            " image: " + why);
   }
   jpeg->assign(out, out + size);
   tjFree(out);

@@ -15,7 +15,8 @@ TEST(ParallelFor, RunsEveryIndexOnceWhateverTheThreadCount) {
     for (int count : {0, 1, 2, 5, 13}) {
       std::vector<int> runs(static_cast<std::size_t>(count), 0);
       ParallelFor(count, threads, [&](int i) { ++runs[static_cast<std::size_t>(i)]; });
-      for (int i = 0; i < count; ++i) EXPECT_EQ(runs[static_cast<std::size_t>(i)], 1) << threads << " threads, " << count;
+      for (int i = 0; i < count; ++i)
+        EXPECT_EQ(runs[static_cast<std::size_t>(i)], 1) << threads << " threads, " << count;
     }
   }
 }

@@ -29,9 +29,8 @@ Status BriefOptions::Check() const {
       const BriefTest& t = (*pattern)[static_cast<std::size_t>(k)];
       for (int v : {t.x1, t.y1, t.x2, t.y2}) {
         if (std::abs(v) > kBriefPatternRadius) {
-          return invalid("test " + std::to_string(k) + " of the pattern reaches " +
-                         std::to_string(v) + " px; tests must stay within +-" +
-                         std::to_string(kBriefPatternRadius));
+          return invalid("test " + std::to_string(k) + " of the pattern reaches " + std::to_string(v) +
+                         " px; tests must stay within +-" + std::to_string(kBriefPatternRadius));
         }
       }
     }
@@ -199,8 +198,7 @@ DescribeStats BriefExtractor::Compute(const IntegralImage& integral, std::vector
       for (int byte = 0; byte < kBriefBytes; ++byte) {
         unsigned value = 0;
         for (int bit = 0; bit < 8; ++bit, ++test) {
-          value = (value << 1) |
-                  static_cast<unsigned>(rotated(test->x1, test->y1) < rotated(test->x2, test->y2));
+          value = (value << 1) | static_cast<unsigned>(rotated(test->x1, test->y1) < rotated(test->x2, test->y2));
         }
         d[static_cast<std::size_t>(byte)] = static_cast<std::uint8_t>(value);
       }
@@ -210,8 +208,7 @@ DescribeStats BriefExtractor::Compute(const IntegralImage& integral, std::vector
   keypoints->resize(kept);
   descriptors->resize(kept);
   stats.described = static_cast<int>(kept);
-  stats.milliseconds =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  stats.milliseconds = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return stats;
 }
 

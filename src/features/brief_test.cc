@@ -145,10 +145,10 @@ TEST(BriefExtractor, DropsBorderKeypointsAndSaysWhich) {
   BriefExtractor brief;
   ASSERT_EQ(brief.BorderMargin(), 27);
   std::vector<Keypoint> keypoints(6);
-  keypoints[0].x = 26.4f, keypoints[0].y = 50;   // rounds to 26: too close
-  keypoints[1].x = 27.0f, keypoints[1].y = 50;   // first column that fits
-  keypoints[2].x = 92.0f, keypoints[2].y = 27;   // last column (119 - 27) and first row
-  keypoints[3].x = 93.0f, keypoints[3].y = 50;   // one past the last column
+  keypoints[0].x = 26.4f, keypoints[0].y = 50;  // rounds to 26: too close
+  keypoints[1].x = 27.0f, keypoints[1].y = 50;  // first column that fits
+  keypoints[2].x = 92.0f, keypoints[2].y = 27;  // last column (119 - 27) and first row
+  keypoints[3].x = 93.0f, keypoints[3].y = 50;  // one past the last column
   keypoints[4].x = std::nanf(""), keypoints[4].y = 50;
   keypoints[5].x = 60.0f, keypoints[5].y = 72.6f;  // rounds to row 73 > 100 - 1 - 27
   keypoints[1].response = 1, keypoints[2].response = 2;

@@ -17,12 +17,9 @@ namespace retrace {
 using internal::HessianBoxes;
 
 Status FastHessianOptions::Check() const {
-  auto invalid = [](const std::string& what) {
-    return Status::InvalidArgument("FastHessianOptions: " + what);
-  };
+  auto invalid = [](const std::string& what) { return Status::InvalidArgument("FastHessianOptions: " + what); };
   if (!std::isfinite(hessian_threshold) || hessian_threshold < 0) {
-    return invalid("hessian_threshold must be a finite value >= 0, got " +
-                   std::to_string(hessian_threshold));
+    return invalid("hessian_threshold must be a finite value >= 0, got " + std::to_string(hessian_threshold));
   }
   if (octaves < 1 || octaves > 8) {
     return invalid("octaves must be in [1, 8], got " + std::to_string(octaves));
@@ -31,8 +28,7 @@ Status FastHessianOptions::Check() const {
     return invalid("layers_per_octave must be in [1, 8], got " + std::to_string(layers_per_octave));
   }
   if (initial_sampling_step < 1 || initial_sampling_step > 8) {
-    return invalid("initial_sampling_step must be in [1, 8], got " +
-                   std::to_string(initial_sampling_step));
+    return invalid("initial_sampling_step must be in [1, 8], got " + std::to_string(initial_sampling_step));
   }
   if (max_keypoints < 0) {
     return invalid("max_keypoints must be >= 0 (0 keeps all), got " + std::to_string(max_keypoints));
@@ -66,8 +62,8 @@ bool InterpolateMaximum(const float (&n)[3][9], int step, int scale_step, Keypoi
                       dxy, n[1][1] - 2 * n[1][4] + n[1][7], dys,  //
                       dxs, dys, n[0][4] - 2 * n[1][4] + n[2][4]);
   const cv::Vec3f x = a.solve(b, cv::DECOMP_LU);
-  const bool ok = (x[0] != 0 || x[1] != 0 || x[2] != 0) && std::abs(x[0]) <= 1 &&
-                  std::abs(x[1]) <= 1 && std::abs(x[2]) <= 1;
+  const bool ok =
+      (x[0] != 0 || x[1] != 0 || x[2] != 0) && std::abs(x[0]) <= 1 && std::abs(x[1]) <= 1 && std::abs(x[2]) <= 1;
   if (!ok) return false;
   kp->x += x[0] * static_cast<float>(step);
   kp->y += x[1] * static_cast<float>(step);
@@ -91,9 +87,9 @@ struct FastHessianDetector::Impl {
   // One workspace per octave: buffers keep their octave's size from frame
   // to frame, so a warm detector neither allocates nor clears memory.
   struct OctaveWorkspace {
-    std::vector<std::int32_t> phases;  // the octave's phased copy of the table
-    std::vector<ScaleLayer> layers;    // layers_per_octave + 2
-    std::vector<float> ring;           // 3 det rows per layer
+    std::vector<std::int32_t> phases;        // the octave's phased copy of the table
+    std::vector<ScaleLayer> layers;          // layers_per_octave + 2
+    std::vector<float> ring;                 // 3 det rows per layer
     std::vector<internal::DxyRowCache> dxy;  // per layer (hessian_kernels.h)
     std::vector<int> candidates;
     internal::PhasedIntegral phased;  // view of `phases` (or of the table)
@@ -133,12 +129,11 @@ struct FastHessianDetector::Impl {
     std::copy(sorted.begin(), sorted.end(), keypoints->begin());  // the caller keeps its buffer
   }
 
-  void DetectOctave(const IntegralImage& table, int octave, std::vector<Keypoint>* out,
-                    DetectionStats* stats);
+  void DetectOctave(const IntegralImage& table, int octave, std::vector<Keypoint>* out, DetectionStats* stats);
 };
 
-void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int octave,
-                                             std::vector<Keypoint>* out, DetectionStats* stats) {
+void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int octave, std::vector<Keypoint>* out,
+                                             DetectionStats* stats) {
   const int step = options.initial_sampling_step << octave;
   const int width = table.width();
   const int height = table.height();
@@ -167,10 +162,9 @@ void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int oct
   // Octave 0 reads the table (or a gather of it for a sampling step > 1);
   // every later octave halves the previous octave's phases.
   const internal::PhasedIntegral phased =
-      octave == 0 ? internal::MakePhasedIntegral(table.data(), table.stride(), width, height, step,
-                                                 &ws.phases)
-                  : internal::SplitPhases(workspaces[static_cast<std::size_t>(octave) - 1].phased,
-                                          width, height, &ws.phases);
+      octave == 0
+          ? internal::MakePhasedIntegral(table.data(), table.stride(), width, height, step, &ws.phases)
+          : internal::SplitPhases(workspaces[static_cast<std::size_t>(octave) - 1].phased, width, height, &ws.phases);
   ws.phased = phased;
 
   ws.ring_cols = cols;
@@ -199,9 +193,8 @@ void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int oct
       }
       const int count = layer.row_count;
       std::fill(dst, dst + layer.margin, 0.0f);
-      internal::HessianDeterminantRow(phased, table.data(), table.stride(), layer.boxes,
-                                      origin * step, count, dst + layer.margin,
-                                      &ws.dxy[static_cast<std::size_t>(l)]);
+      internal::HessianDeterminantRow(phased, table.data(), table.stride(), layer.boxes, origin * step, count,
+                                      dst + layer.margin, &ws.dxy[static_cast<std::size_t>(l)]);
       std::fill(dst + layer.margin + count, dst + cols, 0.0f);
     }
   };
@@ -210,12 +203,10 @@ void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int oct
     for (int l = 1; l <= options.layers_per_octave; ++l) {
       const int margin = nms_margin(l);
       if (r < margin || r >= rows - margin || cols - margin <= margin) continue;
-      const float* const rows3[3][3] = {
-          {RingRow(l - 1, r - 1), RingRow(l - 1, r), RingRow(l - 1, r + 1)},
-          {RingRow(l, r - 1), RingRow(l, r), RingRow(l, r + 1)},
-          {RingRow(l + 1, r - 1), RingRow(l + 1, r), RingRow(l + 1, r + 1)}};
-      const int found = internal::LocalMaximaColumns(rows3, margin, cols - margin, threshold,
-                                                     candidates.data());
+      const float* const rows3[3][3] = {{RingRow(l - 1, r - 1), RingRow(l - 1, r), RingRow(l - 1, r + 1)},
+                                        {RingRow(l, r - 1), RingRow(l, r), RingRow(l, r + 1)},
+                                        {RingRow(l + 1, r - 1), RingRow(l + 1, r), RingRow(l + 1, r + 1)}};
+      const int found = internal::LocalMaximaColumns(rows3, margin, cols - margin, threshold, candidates.data());
       for (int k = 0; k < found; ++k) {
         const int c = candidates[static_cast<std::size_t>(k)];
         const float value = rows3[1][1][c];
@@ -250,8 +241,7 @@ void FastHessianDetector::Impl::DetectOctave(const IntegralImage& table, int oct
           }
         }
         // Only for the points kept: the trace reads 32 scattered corners.
-        const float trace =
-            internal::HessianTraceAt(table.data(), table.stride(), layer.boxes, origin_x, origin_y);
+        const float trace = internal::HessianTraceAt(table.data(), table.stride(), layer.boxes, origin_x, origin_y);
         kp.laplacian = (trace > 0) - (trace < 0);
         out->push_back(kp);
       }
@@ -284,8 +274,7 @@ DetectionStats FastHessianDetector::Detect(const cv::Mat& image, std::vector<Key
   return Detect(impl_->integral, keypoints);
 }
 
-DetectionStats FastHessianDetector::Detect(const IntegralImage& integral,
-                                           std::vector<Keypoint>* keypoints) {
+DetectionStats FastHessianDetector::Detect(const IntegralImage& integral, std::vector<Keypoint>* keypoints) {
   const auto start = std::chrono::steady_clock::now();
   keypoints->clear();
   DetectionStats stats;
@@ -301,18 +290,16 @@ DetectionStats FastHessianDetector::Detect(const IntegralImage& integral,
   const int min_side = options.MinImageSide();
   if (integral.width() < min_side || integral.height() < min_side) {
     stats.status = Status::InvalidArgument(
-        "Fast-Hessian: image is " + std::to_string(integral.width()) + "x" +
-        std::to_string(integral.height()) + " pixels; the smallest scale space (filters up to " +
-        std::to_string(FastHessianOptions::FilterSize(0, options.layers_per_octave + 1)) +
-        " px) needs at least " + std::to_string(min_side) + "x" + std::to_string(min_side));
+        "Fast-Hessian: image is " + std::to_string(integral.width()) + "x" + std::to_string(integral.height()) +
+        " pixels; the smallest scale space (filters up to " +
+        std::to_string(FastHessianOptions::FilterSize(0, options.layers_per_octave + 1)) + " px) needs at least " +
+        std::to_string(min_side) + "x" + std::to_string(min_side));
     return stats;
   }
-  if (!options.mask.empty() &&
-      (options.mask.cols != integral.width() || options.mask.rows != integral.height())) {
-    stats.status = Status::InvalidArgument(
-        "Fast-Hessian: mask is " + std::to_string(options.mask.cols) + "x" +
-        std::to_string(options.mask.rows) + " but the image is " +
-        std::to_string(integral.width()) + "x" + std::to_string(integral.height()));
+  if (!options.mask.empty() && (options.mask.cols != integral.width() || options.mask.rows != integral.height())) {
+    stats.status = Status::InvalidArgument("Fast-Hessian: mask is " + std::to_string(options.mask.cols) + "x" +
+                                           std::to_string(options.mask.rows) + " but the image is " +
+                                           std::to_string(integral.width()) + "x" + std::to_string(integral.height()));
     return stats;
   }
 
@@ -333,8 +320,7 @@ DetectionStats FastHessianDetector::Detect(const IntegralImage& integral,
   // Orientation does not change the response, so only the kept points pay.
   if (!options.upright) internal::AssignSurfOrientations(integral, keypoints);
   stats.keypoints = static_cast<int>(keypoints->size());
-  stats.milliseconds =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  stats.milliseconds = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return stats;
 }
 

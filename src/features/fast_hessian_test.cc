@@ -20,8 +20,8 @@ namespace {
 cv::Mat BlobImage(int width, int height, const std::vector<cv::Point3f>& blobs) {
   cv::Mat image(height, width, CV_8UC1, cv::Scalar(40));
   for (const cv::Point3f& b : blobs) {
-    cv::circle(image, cv::Point(static_cast<int>(b.x), static_cast<int>(b.y)), static_cast<int>(b.z),
-               cv::Scalar(220), cv::FILLED, cv::LINE_AA);
+    cv::circle(image, cv::Point(static_cast<int>(b.x), static_cast<int>(b.y)), static_cast<int>(b.z), cv::Scalar(220),
+               cv::FILLED, cv::LINE_AA);
   }
   cv::GaussianBlur(image, image, cv::Size(0, 0), 1.0);
   return image;
@@ -226,8 +226,8 @@ TEST(FastHessianDetector, RepeatabilityOnGraffitiMatchesReferenceSurf) {
   cv::evaluateFeatureDetector(graf1, graf3, h13, &cv1, &cv3, repeatability, correspondences);
   RecordProperty("repeatability", std::to_string(repeatability));
   RecordProperty("correspondences", correspondences);
-  std::printf("graf1->graf3: %zu / %zu keypoints, repeatability %.3f, %d correspondences\n",
-              k1.size(), k3.size(), repeatability, correspondences);
+  std::printf("graf1->graf3: %zu / %zu keypoints, repeatability %.3f, %d correspondences\n", k1.size(), k3.size(),
+              repeatability, correspondences);
   EXPECT_GE(repeatability, 0.50f);
   EXPECT_GE(correspondences, 1200);
 }

@@ -27,8 +27,7 @@ struct FeatureExtractor::Impl {
       : options(o), options_status(o.Check()), detector(o.detector), brief(o.descriptor) {}
 };
 
-FeatureExtractor::FeatureExtractor(FeatureExtractorOptions options)
-    : impl_(std::make_unique<Impl>(options)) {}
+FeatureExtractor::FeatureExtractor(FeatureExtractorOptions options) : impl_(std::make_unique<Impl>(options)) {}
 FeatureExtractor::~FeatureExtractor() = default;
 FeatureExtractor::FeatureExtractor(FeatureExtractor&&) noexcept = default;
 FeatureExtractor& FeatureExtractor::operator=(FeatureExtractor&&) noexcept = default;

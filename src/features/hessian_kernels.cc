@@ -25,8 +25,8 @@ struct BoxCorners {
 };
 
 inline BoxCorners CornersOf(const PhasedIntegral& integral, const WeightedBox& box, int y0) {
-  return {integral.at(y0 + box.y0, box.x0), integral.at(y0 + box.y0, box.x1),
-          integral.at(y0 + box.y1, box.x0), integral.at(y0 + box.y1, box.x1)};
+  return {integral.at(y0 + box.y0, box.x0), integral.at(y0 + box.y0, box.x1), integral.at(y0 + box.y1, box.x0),
+          integral.at(y0 + box.y1, box.x1)};
 }
 
 template <class D>
@@ -59,8 +59,8 @@ HWY_INLINE void ForEachVector(std::size_t n, std::size_t lanes, const Body& body
 // x86 has registers: it spills, and ran the coarser octaves at half the
 // first octave's speed per sample.
 template <int kSize, int kStep>
-void HessianRowPhased(const PhasedIntegral& integral, const std::int32_t* table, std::size_t stride, int y0,
-                      int count, float* out, DxyRowCache* cache) {
+void HessianRowPhased(const PhasedIntegral& integral, const std::int32_t* table, std::size_t stride, int y0, int count,
+                      float* out, DxyRowCache* cache) {
   static constexpr HessianBoxes kBoxes = MakeHessianBoxes(kSize);
   const hn::ScalableTag<std::int32_t> di;
   const hn::ScalableTag<float> df;
@@ -80,15 +80,14 @@ void HessianRowPhased(const PhasedIntegral& integral, const std::int32_t* table,
   auto row = [&](int y) { return integral.data + static_cast<std::size_t>(y0 + y) * integral.row_stride; };
   const std::int32_t* xx_top = row(kBoxes.dxx[0].y0);
   const std::int32_t* xx_bottom = row(kBoxes.dxx[0].y1);
-  const std::int32_t* yy_rows[4] = {row(kBoxes.dyy[0].y0), row(kBoxes.dyy[1].y0),
-                                    row(kBoxes.dyy[1].y1), row(kBoxes.dyy[0].y1)};
-  const std::int32_t* xy_rows[4] = {row(kBoxes.dxy[0].y0), row(kBoxes.dxy[0].y1),
-                                    row(kBoxes.dxy[2].y0), row(kBoxes.dxy[2].y1)};
+  const std::int32_t* yy_rows[4] = {row(kBoxes.dyy[0].y0), row(kBoxes.dyy[1].y0), row(kBoxes.dyy[1].y1),
+                                    row(kBoxes.dyy[0].y1)};
+  const std::int32_t* xy_rows[4] = {row(kBoxes.dxy[0].y0), row(kBoxes.dxy[0].y1), row(kBoxes.dxy[2].y0),
+                                    row(kBoxes.dxy[2].y1)};
   const auto xx_norm = hn::Set(df, kBoxes.dxx_norm);
   const auto xy_norm = hn::Set(df, kBoxes.dxy_norm);
   const auto weight = hn::Set(df, kDxyWeightSquared);
-  auto box = [&](const std::int32_t* top, const std::int32_t* bottom, int x0, int x1,
-                 std::size_t j) HWY_ATTR {
+  auto box = [&](const std::int32_t* top, const std::int32_t* bottom, int x0, int x1, std::size_t j) HWY_ATTR {
     const std::size_t c0 = column(x0) + j, c1 = column(x1) + j;
     return hn::Add(hn::Sub(hn::LoadU(di, bottom + c1), hn::LoadU(di, bottom + c0)),
                    hn::Sub(hn::LoadU(di, top + c0), hn::LoadU(di, top + c1)));
@@ -119,19 +118,16 @@ void HessianRowPhased(const PhasedIntegral& integral, const std::int32_t* table,
     constexpr WeightedBox kXx = kBoxes.dxx[0], kXm = kBoxes.dxx[1];
     constexpr WeightedBox kYy = kBoxes.dyy[0];
     const auto middle_x = box(xx_top, xx_bottom, kXm.x0, kXm.x1, j);
-    const auto ixx = hn::Sub(box(xx_top, xx_bottom, kXx.x0, kXx.x1, j),
-                             hn::Add(middle_x, hn::Add(middle_x, middle_x)));
+    const auto ixx = hn::Sub(box(xx_top, xx_bottom, kXx.x0, kXx.x1, j), hn::Add(middle_x, hn::Add(middle_x, middle_x)));
     const auto middle_y = box(yy_rows[1], yy_rows[2], kYy.x0, kYy.x1, j);
-    const auto iyy = hn::Sub(box(yy_rows[0], yy_rows[3], kYy.x0, kYy.x1, j),
-                             hn::Add(middle_y, hn::Add(middle_y, middle_y)));
-    const auto ixy =
-        cache != nullptr
-            ? hn::Add(hn::Sub(hn::LoadU(di, dxy_rows[0] + j), hn::LoadU(di, dxy_rows[1] + j)),
-                      hn::Sub(hn::LoadU(di, dxy_rows[3] + j), hn::LoadU(di, dxy_rows[2] + j)))
-            : hn::Add(hn::Sub(box(xy_rows[0], xy_rows[1], kQ0.x0, kQ0.x1, j),
-                              box(xy_rows[0], xy_rows[1], kQ1.x0, kQ1.x1, j)),
-                      hn::Sub(box(xy_rows[2], xy_rows[3], kQ1.x0, kQ1.x1, j),
-                              box(xy_rows[2], xy_rows[3], kQ0.x0, kQ0.x1, j)));
+    const auto iyy =
+        hn::Sub(box(yy_rows[0], yy_rows[3], kYy.x0, kYy.x1, j), hn::Add(middle_y, hn::Add(middle_y, middle_y)));
+    const auto ixy = cache != nullptr ? hn::Add(hn::Sub(hn::LoadU(di, dxy_rows[0] + j), hn::LoadU(di, dxy_rows[1] + j)),
+                                                hn::Sub(hn::LoadU(di, dxy_rows[3] + j), hn::LoadU(di, dxy_rows[2] + j)))
+                                      : hn::Add(hn::Sub(box(xy_rows[0], xy_rows[1], kQ0.x0, kQ0.x1, j),
+                                                        box(xy_rows[0], xy_rows[1], kQ1.x0, kQ1.x1, j)),
+                                                hn::Sub(box(xy_rows[2], xy_rows[3], kQ1.x0, kQ1.x1, j),
+                                                        box(xy_rows[2], xy_rows[3], kQ0.x0, kQ0.x1, j)));
     const auto dxx = hn::Mul(hn::ConvertTo(df, ixx), xx_norm);
     const auto dyy = hn::Mul(hn::ConvertTo(df, iyy), xx_norm);
     const auto dxy = hn::Mul(hn::ConvertTo(df, ixy), xy_norm);
@@ -147,31 +143,34 @@ template <int kStep, int... kLayers>
 bool HessianRowPhasedBySize(std::integer_sequence<int, kLayers...>, int size, const PhasedIntegral& integral,
                             const std::int32_t* table, std::size_t stride, int y0, int count, float* out,
                             DxyRowCache* cache) {
-  return ((size == (9 + 6 * kLayers) * kStep
-               ? (HessianRowPhased<(9 + 6 * kLayers) * kStep, kStep>(integral, table, stride, y0, count, out, cache),
-                  true)
-               : false) ||
-          ...);
+  return (
+      (size == (9 + 6 * kLayers) * kStep
+           ? (HessianRowPhased<(9 + 6 * kLayers) * kStep, kStep>(integral, table, stride, y0, count, out, cache), true)
+           : false) ||
+      ...);
 }
 
-bool HessianRowSpecialised(const PhasedIntegral& integral, const std::int32_t* table, std::size_t stride,
-                           int size, int y0, int count, float* out, DxyRowCache* cache) {
+bool HessianRowSpecialised(const PhasedIntegral& integral, const std::int32_t* table, std::size_t stride, int size,
+                           int y0, int count, float* out, DxyRowCache* cache) {
   auto run = [&](auto step, auto layers) {
-    return HessianRowPhasedBySize<decltype(step)::value>(layers, size, integral, table, stride, y0, count, out,
-                                                         cache);
+    return HessianRowPhasedBySize<decltype(step)::value>(layers, size, integral, table, stride, y0, count, out, cache);
   };
   switch (integral.step) {
-    case 1: return run(std::integral_constant<int, 1>(), std::make_integer_sequence<int, 10>());
-    case 2: return run(std::integral_constant<int, 2>(), std::make_integer_sequence<int, 5>());
-    case 4: return run(std::integral_constant<int, 4>(), std::make_integer_sequence<int, 5>());
-    case 8: return run(std::integral_constant<int, 8>(), std::make_integer_sequence<int, 5>());
-    default: return false;
+    case 1:
+      return run(std::integral_constant<int, 1>(), std::make_integer_sequence<int, 10>());
+    case 2:
+      return run(std::integral_constant<int, 2>(), std::make_integer_sequence<int, 5>());
+    case 4:
+      return run(std::integral_constant<int, 4>(), std::make_integer_sequence<int, 5>());
+    case 8:
+      return run(std::integral_constant<int, 8>(), std::make_integer_sequence<int, 5>());
+    default:
+      return false;
   }
 }
 
-void HessianDeterminantRowImpl(const PhasedIntegral& integral, const std::int32_t* table,
-                               std::size_t stride, const HessianBoxes& boxes, int y0, int count,
-                               float* out, DxyRowCache* cache) {
+void HessianDeterminantRowImpl(const PhasedIntegral& integral, const std::int32_t* table, std::size_t stride,
+                               const HessianBoxes& boxes, int y0, int count, float* out, DxyRowCache* cache) {
   if (HessianRowSpecialised(integral, table, stride, boxes.size, y0, count, out, cache)) return;
   const hn::ScalableTag<std::int32_t> di;
   const hn::ScalableTag<float> df;
@@ -212,8 +211,7 @@ void HessianDeterminantRowImpl(const PhasedIntegral& integral, const std::int32_
   ForEachVector(n, lanes, compute);
 }
 
-int LocalMaximaColumnsImpl(const float* const (&rows)[3][3], int begin, int end, float threshold,
-                           int* columns) {
+int LocalMaximaColumnsImpl(const float* const (&rows)[3][3], int begin, int end, float threshold, int* columns) {
   const hn::ScalableTag<float> df;
   const hn::RebindToSigned<decltype(df)> di;
   const int lanes = static_cast<int>(hn::Lanes(df));
@@ -225,9 +223,8 @@ int LocalMaximaColumnsImpl(const float* const (&rows)[3][3], int begin, int end,
   auto max3 = [&](const float* row) HWY_ATTR {
     return hn::Max(hn::Max(hn::LoadU(df, row - 1), hn::LoadU(df, row)), hn::LoadU(df, row + 1));
   };
-  auto max9 = [&](const float* const (&layer)[3], int at) HWY_ATTR {
-    return hn::Max(hn::Max(max3(layer[0] + at), max3(layer[1] + at)), max3(layer[2] + at));
-  };
+  auto max9 = [&](const float* const(&layer)[3], int at)
+                  HWY_ATTR { return hn::Max(hn::Max(max3(layer[0] + at), max3(layer[1] + at)), max3(layer[2] + at)); };
   auto above_own_layer = [&](int at) HWY_ATTR {
     const float* centre_row = rows[1][1] + at;
     const auto centre = hn::LoadU(df, centre_row);
@@ -254,8 +251,7 @@ int LocalMaximaColumnsImpl(const float* const (&rows)[3][3], int begin, int end,
     for (int i = 0; i < count; ++i) {
       const int at = listed[i];
       const auto centre = hn::LoadU(df, rows[1][1] + at);
-      const auto is_max =
-          hn::And(above_own_layer(at), hn::Gt(centre, hn::Max(max9(rows[0], at), max9(rows[2], at))));
+      const auto is_max = hn::And(above_own_layer(at), hn::Gt(centre, hn::Max(max9(rows[0], at), max9(rows[2], at))));
       // A full vector store: `columns` has room for end - begin entries and
       // found + lanes <= at + lanes - begin <= end - begin.
       // Compressed in a register: a compressing store to memory is
@@ -312,8 +308,7 @@ const char* SimdTargetName() { return hwy::TargetName(HWY_DYNAMIC_DISPATCH(Hessi
 
 namespace {
 
-std::uint32_t ModularBoxSum(const std::int32_t* table, std::size_t stride, const WeightedBox& b,
-                            int x0, int y0) {
+std::uint32_t ModularBoxSum(const std::int32_t* table, std::size_t stride, const WeightedBox& b, int x0, int y0) {
   auto at = [&](int y, int x) {
     return static_cast<std::uint32_t>(table[static_cast<std::size_t>(y0 + y) * stride + x0 + x]);
   };
@@ -324,16 +319,14 @@ struct Derivatives {
   float dxx, dyy, dxy;
 };
 
-Derivatives DerivativesAt(const std::int32_t* table, std::size_t stride, const HessianBoxes& b,
-                          int x0, int y0) {
+Derivatives DerivativesAt(const std::int32_t* table, std::size_t stride, const HessianBoxes& b, int x0, int y0) {
   auto sum = [&](const WeightedBox& box) { return ModularBoxSum(table, stride, box, x0, y0); };
   // Same integer expression, in the same order, as the SIMD lanes.
   const std::uint32_t mx = sum(b.dxx[1]);
   const std::uint32_t my = sum(b.dyy[1]);
   const auto ixx = static_cast<std::int32_t>(sum(b.dxx[0]) - (mx + (mx + mx)));
   const auto iyy = static_cast<std::int32_t>(sum(b.dyy[0]) - (my + (my + my)));
-  const auto ixy = static_cast<std::int32_t>((sum(b.dxy[0]) - sum(b.dxy[1])) +
-                                             (sum(b.dxy[3]) - sum(b.dxy[2])));
+  const auto ixy = static_cast<std::int32_t>((sum(b.dxy[0]) - sum(b.dxy[1])) + (sum(b.dxy[3]) - sum(b.dxy[2])));
   return {static_cast<float>(ixx) * b.dxx_norm, static_cast<float>(iyy) * b.dyy_norm,
           static_cast<float>(ixy) * b.dxy_norm};
 }
@@ -346,8 +339,8 @@ std::size_t PaddedPhaseLength(std::size_t entries, int step) {
 }
 }  // namespace
 
-PhasedIntegral MakePhasedIntegral(const std::int32_t* table, std::size_t stride, int width,
-                                  int height, int step, std::vector<std::int32_t>* storage) {
+PhasedIntegral MakePhasedIntegral(const std::int32_t* table, std::size_t stride, int width, int height, int step,
+                                  std::vector<std::int32_t>* storage) {
   if (step == 1) return {table, stride, 0, 1};
   const auto entries = static_cast<std::size_t>(width) + 1;
   const std::size_t phase_stride = PaddedPhaseLength(entries, step);
@@ -365,8 +358,7 @@ PhasedIntegral MakePhasedIntegral(const std::int32_t* table, std::size_t stride,
   return {storage->data(), row_stride, phase_stride, step};
 }
 
-PhasedIntegral SplitPhases(const PhasedIntegral& coarse, int width, int height,
-                           std::vector<std::int32_t>* storage) {
+PhasedIntegral SplitPhases(const PhasedIntegral& coarse, int width, int height, std::vector<std::int32_t>* storage) {
   const auto entries = static_cast<std::size_t>(width) + 1;
   const int t = coarse.step;
   const int step = 2 * t;
@@ -379,33 +371,29 @@ PhasedIntegral SplitPhases(const PhasedIntegral& coarse, int width, int height,
       // Phase p of step t holds x = p, p + t, p + 2t, ...: its even entries
       // are phase p of step 2t, its odd ones phase p + t.
       const std::size_t len = (entries - static_cast<std::size_t>(p) + t - 1) / t;
-      HWY_DYNAMIC_DISPATCH(DeinterleaveImpl)(coarse.at(y, p), len, const_cast<std::int32_t*>(fine.at(y, p)),
-                                             const_cast<std::int32_t*>(fine.at(y, p + t)));
+      HWY_DYNAMIC_DISPATCH(DeinterleaveImpl)
+      (coarse.at(y, p), len, const_cast<std::int32_t*>(fine.at(y, p)), const_cast<std::int32_t*>(fine.at(y, p + t)));
     }
   }
   return fine;
 }
 
-float HessianDeterminantAt(const std::int32_t* table, std::size_t stride, const HessianBoxes& boxes,
-                           int x0, int y0) {
+float HessianDeterminantAt(const std::int32_t* table, std::size_t stride, const HessianBoxes& boxes, int x0, int y0) {
   const Derivatives d = DerivativesAt(table, stride, boxes, x0, y0);
   return d.dxx * d.dyy - kDxyWeightSquared * (d.dxy * d.dxy);
 }
 
-float HessianTraceAt(const std::int32_t* table, std::size_t stride, const HessianBoxes& boxes,
-                     int x0, int y0) {
+float HessianTraceAt(const std::int32_t* table, std::size_t stride, const HessianBoxes& boxes, int x0, int y0) {
   const Derivatives d = DerivativesAt(table, stride, boxes, x0, y0);
   return d.dxx + d.dyy;
 }
 
-void HessianDeterminantRow(const PhasedIntegral& integral, const std::int32_t* table,
-                           std::size_t stride, const HessianBoxes& boxes, int y0, int count,
-                           float* out, DxyRowCache* cache) {
+void HessianDeterminantRow(const PhasedIntegral& integral, const std::int32_t* table, std::size_t stride,
+                           const HessianBoxes& boxes, int y0, int count, float* out, DxyRowCache* cache) {
   HWY_DYNAMIC_DISPATCH(HessianDeterminantRowImpl)(integral, table, stride, boxes, y0, count, out, cache);
 }
 
-int LocalMaximaColumns(const float* const (&rows)[3][3], int begin, int end, float threshold,
-                       int* columns) {
+int LocalMaximaColumns(const float* const (&rows)[3][3], int begin, int end, float threshold, int* columns) {
   return HWY_DYNAMIC_DISPATCH(LocalMaximaColumnsImpl)(rows, begin, end, threshold, columns);
 }
 

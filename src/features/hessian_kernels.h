@@ -42,9 +42,7 @@ constexpr WeightedBox ScaledBox(const int (&box)[4], int size, int weight) {
   return {ScaleCoordinate(box[0], size), ScaleCoordinate(box[1], size), ScaleCoordinate(box[2], size),
           ScaleCoordinate(box[3], size), weight};
 }
-constexpr float InverseArea(const WeightedBox& b) {
-  return 1.0f / static_cast<float>((b.x1 - b.x0) * (b.y1 - b.y0));
-}
+constexpr float InverseArea(const WeightedBox& b) { return 1.0f / static_cast<float>((b.x1 - b.x0) * (b.y1 - b.y0)); }
 }  // namespace detail
 
 constexpr HessianBoxes MakeHessianBoxes(int size) {
@@ -80,29 +78,26 @@ struct PhasedIntegral {
   std::size_t phase_stride = 0;  // entries from one phase to the next
   int step = 1;
   const std::int32_t* at(int y, int x) const {
-    return data + static_cast<std::size_t>(y) * row_stride +
-           static_cast<std::size_t>(x % step) * phase_stride + x / step;
+    return data + static_cast<std::size_t>(y) * row_stride + static_cast<std::size_t>(x % step) * phase_stride +
+           x / step;
   }
 };
 
 // Rearranges an integral table (rows of `width` + 1 entries, `stride` apart,
 // `height` + 1 rows) into step phases in *storage; returns the view. Any
 // step; a plain gather.
-PhasedIntegral MakePhasedIntegral(const std::int32_t* table, std::size_t stride, int width,
-                                  int height, int step, std::vector<std::int32_t>* storage);
+PhasedIntegral MakePhasedIntegral(const std::int32_t* table, std::size_t stride, int width, int height, int step,
+                                  std::vector<std::int32_t>* storage);
 
 // The phases of step 2 t from those of step t (one SIMD even/odd split per
 // phase), so each octave costs one pass over the table, not log2(step).
-PhasedIntegral SplitPhases(const PhasedIntegral& coarse, int width, int height,
-                           std::vector<std::int32_t>* storage);
+PhasedIntegral SplitPhases(const PhasedIntegral& coarse, int width, int height, std::vector<std::int32_t>* storage);
 
 // det(H) at one filter origin (x0, y0) of the table, scalar: the reference
 // the SIMD rows must reproduce bit for bit.
-float HessianDeterminantAt(const std::int32_t* table, std::size_t stride, const HessianBoxes& boxes,
-                           int x0, int y0);
+float HessianDeterminantAt(const std::int32_t* table, std::size_t stride, const HessianBoxes& boxes, int x0, int y0);
 // Dxx + Dyy at one origin; its sign is the keypoint's Laplacian sign.
-float HessianTraceAt(const std::int32_t* table, std::size_t stride, const HessianBoxes& boxes,
-                     int x0, int y0);
+float HessianTraceAt(const std::int32_t* table, std::size_t stride, const HessianBoxes& boxes, int x0, int y0);
 
 // The Dxy box filter is separable in the integral image: its four
 // quadrants weigh 16 corners +-1 as (row weight) x (column weight), so
@@ -129,9 +124,8 @@ struct DxyRowCache {
 // With a cache (Reset to boxes.size + 1 slots of at least `count` entries),
 // the scale layers with a specialised kernel reuse Dxy row combinations
 // from earlier rows of the frame.
-void HessianDeterminantRow(const PhasedIntegral& integral, const std::int32_t* table,
-                           std::size_t stride, const HessianBoxes& boxes, int y0, int count,
-                           float* out, DxyRowCache* cache = nullptr);
+void HessianDeterminantRow(const PhasedIntegral& integral, const std::int32_t* table, std::size_t stride,
+                           const HessianBoxes& boxes, int y0, int count, float* out, DxyRowCache* cache = nullptr);
 
 // True when rows[1][1][j] exceeds `threshold` and all 26 neighbours of the
 // 3x3x3 cell: rows[s][dy] is the det row dy - 1 around the candidate's in
@@ -154,8 +148,7 @@ inline bool IsLocalMaximum(const float* const (&rows)[3][3], int j, float thresh
 // `threshold` (IsLocalMaximum) to `columns`, which must have room for
 // end - begin, and returns how many. SIMD; rows must be readable at
 // begin - 1 ... end.
-int LocalMaximaColumns(const float* const (&rows)[3][3], int begin, int end, float threshold,
-                       int* columns);
+int LocalMaximaColumns(const float* const (&rows)[3][3], int begin, int end, float threshold, int* columns);
 
 // Name of the SIMD target the kernels dispatch to on this CPU ("AVX3_DL",
 // "AVX2", "NEON", "EMU128", ...), for benchmark reports.

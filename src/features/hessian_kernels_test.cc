@@ -103,8 +103,8 @@ TEST(HessianKernels, EveryTargetMatchesScalarReference) {
     std::printf("checking SIMD target %s\n", SimdTargetName());
     for (int step : {1, 2, 4, 8}) {
       std::vector<std::int32_t> storage;
-      const PhasedIntegral phased = MakePhasedIntegral(integral.data(), integral.stride(),
-                                                       integral.width(), integral.height(), step, &storage);
+      const PhasedIntegral phased =
+          MakePhasedIntegral(integral.data(), integral.stride(), integral.width(), integral.height(), step, &storage);
       // Each step meets a size it has a specialised kernel for (9 + 6 l) x step
       // and one it has not.
       for (int size : {9, 27, 30, 36, 66, 72}) {
@@ -119,11 +119,10 @@ TEST(HessianKernels, EveryTargetMatchesScalarReference) {
           for (int y0 = 0; y0 + size <= integral.height(); y0 += step) {
             HessianDeterminantRow(phased, integral.data(), integral.stride(), boxes, y0, count, row.data(), use);
             for (int j = 0; j < count; ++j) {
-              const float expected =
-                  HessianDeterminantAt(integral.data(), integral.stride(), boxes, j * step, y0);
+              const float expected = HessianDeterminantAt(integral.data(), integral.stride(), boxes, j * step, y0);
               ASSERT_EQ(row[static_cast<std::size_t>(j)], expected)
-                  << hwy::TargetName(target) << " step " << step << " size " << size << " at " << j << ","
-                  << y0 << (use ? " (cached)" : "");
+                  << hwy::TargetName(target) << " step " << step << " size " << size << " at " << j << "," << y0
+                  << (use ? " (cached)" : "");
             }
           }
         }

@@ -74,8 +74,8 @@ struct StarDetector::Impl {
   DiamondIntegral diamonds;
   // Best response over the filters at each pixel and the index of the
   // filter that gave it (0 and kNotComputed in the border).
-  cv::Mat response;  // CV_32F
-  cv::Mat filter;    // CV_8U
+  cv::Mat response;              // CV_32F
+  cv::Mat filter;                // CV_8U
   std::vector<float> star_rows;  // one row of sums per distinct star
   // Inner stars 2, 4, 8 and 16 are also outer stars of smaller filters, so
   // each distinct star is summed once per row (11 instead of 16 of them):
@@ -206,8 +206,8 @@ struct StarDetector::Impl {
     const double trace = gxx + gyy;
     if (trace * trace >= options.line_threshold_projected * (gxx * gyy - gxy * gxy)) return true;
     const double btrace = bxx + byy;
-    return btrace * btrace >= options.line_threshold_binarized * (static_cast<double>(bxx) * byy -
-                                                                  static_cast<double>(bxy) * bxy);
+    return btrace * btrace >=
+           options.line_threshold_binarized * (static_cast<double>(bxx) * byy - static_cast<double>(bxy) * bxy);
   }
 };
 

@@ -15,9 +15,8 @@ namespace retrace {
 namespace {
 
 bool AllDigits(const std::string& text) {
-  return !text.empty() && text.size() < 6 && std::all_of(text.begin(), text.end(), [](char c) {
-    return c >= '0' && c <= '9';
-  });
+  return !text.empty() && text.size() < 6 &&
+         std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
 }
 
 // A file without a usable frame rate plays at this (a camera's usual).
@@ -51,11 +50,16 @@ void AllowRtpForSdp(const std::string& source) {
 
 const char* CameraKindName(CameraKind kind) {
   switch (kind) {
-    case CameraKind::kDeviceIndex: return "V4L2 device index";
-    case CameraKind::kDevicePath: return "device";
-    case CameraKind::kGStreamer: return "GStreamer pipeline";
-    case CameraKind::kFile: return "video file";
-    case CameraKind::kStream: return "network stream";
+    case CameraKind::kDeviceIndex:
+      return "V4L2 device index";
+    case CameraKind::kDevicePath:
+      return "device";
+    case CameraKind::kGStreamer:
+      return "GStreamer pipeline";
+    case CameraKind::kFile:
+      return "video file";
+    case CameraKind::kStream:
+      return "network stream";
   }
   return "camera";
 }
@@ -105,8 +109,9 @@ struct CameraSource::Impl {
   // Throws cv::Exception as VideoCapture::open may.
   void OpenStream(int open_timeout_ms) {
     AllowRtpForSdp(options.source);
-    capture.open(options.source, cv::CAP_FFMPEG,
-                 {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, open_timeout_ms, cv::CAP_PROP_READ_TIMEOUT_MSEC, kStreamReadTimeoutMs});
+    capture.open(
+        options.source, cv::CAP_FFMPEG,
+        {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, open_timeout_ms, cv::CAP_PROP_READ_TIMEOUT_MSEC, kStreamReadTimeoutMs});
   }
   void Finish(const std::string& why) {
     std::lock_guard lock(mutex);
@@ -197,11 +202,21 @@ Status CameraSource::Open(const CameraOptions& options) {
     // path that is not there loads GStreamer, libusb camera drivers and
     // more (each leaking a little, and slow), and picks surprising ones.
     switch (impl.kind) {
-      case CameraKind::kDeviceIndex: impl.capture.open(std::stoi(options.source), cv::CAP_V4L2); break;
-      case CameraKind::kDevicePath: impl.capture.open(options.source, cv::CAP_V4L2); break;
-      case CameraKind::kGStreamer: impl.capture.open(options.source, cv::CAP_GSTREAMER); break;
-      case CameraKind::kFile: impl.capture.open(options.source, cv::CAP_FFMPEG); break;
-      case CameraKind::kStream: impl.OpenStream(kStreamOpenTimeoutMs); break;
+      case CameraKind::kDeviceIndex:
+        impl.capture.open(std::stoi(options.source), cv::CAP_V4L2);
+        break;
+      case CameraKind::kDevicePath:
+        impl.capture.open(options.source, cv::CAP_V4L2);
+        break;
+      case CameraKind::kGStreamer:
+        impl.capture.open(options.source, cv::CAP_GSTREAMER);
+        break;
+      case CameraKind::kFile:
+        impl.capture.open(options.source, cv::CAP_FFMPEG);
+        break;
+      case CameraKind::kStream:
+        impl.OpenStream(kStreamOpenTimeoutMs);
+        break;
     }
   } catch (const std::exception& e) {
     return Status::IoError("camera: cannot open " + what + ": " + e.what());
@@ -243,8 +258,8 @@ Status CameraSource::Next(CameraFrame* frame, std::chrono::milliseconds timeout)
     return Status::Ok();
   }
   if (!impl.ended.empty()) return Status::FailedPrecondition("camera '" + impl.options.source + "': " + impl.ended);
-  return Status::NotFound("camera '" + impl.options.source + "': no frame within " +
-                          std::to_string(timeout.count()) + " ms");
+  return Status::NotFound("camera '" + impl.options.source + "': no frame within " + std::to_string(timeout.count()) +
+                          " ms");
 }
 
 CameraCounters CameraSource::counters() const {

@@ -19,19 +19,23 @@ using mavlink::VehicleState;
 constexpr double kStreamBeforeModeS = 1.5;
 
 bool Tracking(const FrameResult& result) {
-  return result.status.ok() &&
-         (result.state == RepeatState::kTracking || result.state == RepeatState::kFinished);
+  return result.status.ok() && (result.state == RepeatState::kTracking || result.state == RepeatState::kFinished);
 }
 
 }  // namespace
 
 const char* FlightEndName(FlightEnd end) {
   switch (end) {
-    case FlightEnd::kRunning: return "running";
-    case FlightEnd::kRouteFinished: return "route finished";
-    case FlightEnd::kStopped: return "stopped";
-    case FlightEnd::kPilotTookOver: return "pilot took over";
-    case FlightEnd::kCameraEnded: return "camera ended";
+    case FlightEnd::kRunning:
+      return "running";
+    case FlightEnd::kRouteFinished:
+      return "route finished";
+    case FlightEnd::kStopped:
+      return "stopped";
+    case FlightEnd::kPilotTookOver:
+      return "pilot took over";
+    case FlightEnd::kCameraEnded:
+      return "camera ended";
   }
   return "?";
 }
@@ -174,7 +178,8 @@ void Flight::TakeFrame(std::chrono::milliseconds frame_wait, FlightTick* tick) {
     lost_since_s_ = frame.stamp_s;
   }
   last_command_ = result.has_command && result.status.ok() ? result.command : VelocityCommand{};
-  if (result.state == RepeatState::kFinished) Finish(FlightEnd::kRouteFinished, "reached the route's end", frame.stamp_s);
+  if (result.state == RepeatState::kFinished)
+    Finish(FlightEnd::kRouteFinished, "reached the route's end", frame.stamp_s);
 }
 
 GateDecision Flight::Decide(const VehicleState& vehicle, double now_s) {

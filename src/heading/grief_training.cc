@@ -121,14 +121,14 @@ GriefResult TrainGriefPattern(const std::vector<TrainingPair>& pairs, const Brie
       int right_count = 0;
       const double vertical_centre = VerticalShiftCentre(outcome.a, outcome.b, outcome.matches, options.vote);
       for (std::size_t m = 0; m < outcome.matches.size(); ++m) {
-        const cv::Point2f d = outcome.b.points[outcome.matches[m].second] -
-                              outcome.a.points[outcome.matches[m].first];
+        const cv::Point2f d = outcome.b.points[outcome.matches[m].second] - outcome.a.points[outcome.matches[m].first];
         right[m] = std::abs(d.x - pair.dx) <= options.tolerance &&
                    std::abs(d.y - vertical_centre) < options.vote.vertical_limit;
         right_count += right[m] ? 1 : 0;
       }
       const int wrong_count = static_cast<int>(outcome.matches.size()) - right_count;
-      right_fraction += static_cast<double>(right_count) / static_cast<double>(std::max<std::size_t>(outcome.matches.size(), 1));
+      right_fraction +=
+          static_cast<double>(right_count) / static_cast<double>(std::max<std::size_t>(outcome.matches.size(), 1));
       for (std::size_t m = 0; m < outcome.matches.size(); ++m) {
         const double weight = right[m] ? 1.0 / std::max(right_count, 1) : -1.0 / std::max(wrong_count, 1);
         for (int t = 0; t < kBriefTests; ++t) {

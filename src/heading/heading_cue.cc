@@ -97,12 +97,12 @@ Status AddCueTerms(const ImageCue& a, const ImageCue& b, const ImageShiftOptions
   if (options.orientation_weight > 0) {
     const ShiftCurve orientation = OrientationShiftCurve(a.grid, b.grid, options);
     if (orientation.empty()) {
-      return Status::InvalidArgument("image shift: " + Size(a.image_width, a.image_height) +
-                                     " is too small for orientation cells of " +
-                                     std::to_string(options.orientation_cell) + " px at scale " +
-                                     Number(options.orientation_scale));
+      return Status::InvalidArgument(
+          "image shift: " + Size(a.image_width, a.image_height) + " is too small for orientation cells of " +
+          std::to_string(options.orientation_cell) + " px at scale " + Number(options.orientation_scale));
     }
-    for (std::size_t k = 0; k < out->dx.size(); ++k) out->score[k] += options.orientation_weight * orientation.At(out->dx[k]);
+    for (std::size_t k = 0; k < out->dx.size(); ++k)
+      out->score[k] += options.orientation_weight * orientation.At(out->dx[k]);
   }
   if (options.sky_weight > 0) {
     for (std::size_t k = 0; k < out->dx.size(); ++k) {
@@ -123,8 +123,9 @@ Status MakeImageCue(const cv::Mat& image, const ImageShiftOptions& options, Imag
 Status MakeImageCue(const cv::Mat& image, const ImageShiftOptions& options, ImageCue* cue, ImageCueScratch* scratch) {
   if (options.ncc_weight > 0) {
     *cue = ImageCue{};
-    return Status::InvalidArgument("heading cue: a cue carries the orientation and sky terms only; its intensity "
-                                   "NCC term (ncc_weight > 0) needs both images (ComputeShiftCurve)");
+    return Status::InvalidArgument(
+        "heading cue: a cue carries the orientation and sky terms only; its intensity "
+        "NCC term (ncc_weight > 0) needs both images (ComputeShiftCurve)");
   }
   return internal::MakeCueOfAnyImage(image, options, cue, scratch);
 }
@@ -152,9 +153,14 @@ constexpr std::uint32_t kMaxSide = 1 << 16;
 
 // The options a cue's content depends on, in a fixed order.
 std::array<double, 8> Layout(const ImageShiftOptions& o) {
-  return {o.scale, o.orientation_scale, static_cast<double>(o.orientation_cell),
-          static_cast<double>(o.orientation_stride), static_cast<double>(o.orientation_bins),
-          o.sky_min_brightness, o.sky_max_deviation, o.sky_top_fraction};
+  return {o.scale,
+          o.orientation_scale,
+          static_cast<double>(o.orientation_cell),
+          static_cast<double>(o.orientation_stride),
+          static_cast<double>(o.orientation_bins),
+          o.sky_min_brightness,
+          o.sky_max_deviation,
+          o.sky_top_fraction};
 }
 
 }  // namespace
@@ -238,8 +244,9 @@ Status DecodeImageCue(std::span<const std::uint8_t> bytes, const ImageShiftOptio
     if (!in.Get(&v)) return Status::CorruptData("heading cue: truncated header");
   }
   if (layout != Layout(options)) {
-    return Status::FailedPrecondition("heading cue: made with other cue options (scale, orientation cells or sky "
-                                      "thresholds) than these; it cannot be compared");
+    return Status::FailedPrecondition(
+        "heading cue: made with other cue options (scale, orientation cells or sky "
+        "thresholds) than these; it cannot be compared");
   }
   const auto [width, height, small_width, small_height, rows, cols, bins] = sizes;
   const bool no_cells = rows == 0 || cols == 0;
@@ -264,7 +271,8 @@ Status DecodeImageCue(std::span<const std::uint8_t> bytes, const ImageShiftOptio
   }
   const std::size_t cells = static_cast<std::size_t>(rows) * cols;
   if (in.left() != cells * bins + 2 * static_cast<std::size_t>(small_width)) {
-    return Status::CorruptData("heading cue: " + std::to_string(in.left()) + " bytes of data where the header asks for " +
+    return Status::CorruptData("heading cue: " + std::to_string(in.left()) +
+                               " bytes of data where the header asks for " +
                                std::to_string(cells * bins + 2 * static_cast<std::size_t>(small_width)));
   }
   cue->image_width = static_cast<int>(width);

@@ -49,8 +49,10 @@ std::vector<BestTwoMatch> BestTwoSameSign(const Detected& a, const Detected& b) 
   std::vector<BestTwoMatch> out(a.points.size());
   for (int sign : {-1, 0, 1}) {
     std::vector<int> ia, ib;
-    for (int i = 0; i < static_cast<int>(a.sign.size()); ++i) if (a.sign[i] == sign) ia.push_back(i);
-    for (int j = 0; j < static_cast<int>(b.sign.size()); ++j) if (b.sign[j] == sign) ib.push_back(j);
+    for (int i = 0; i < static_cast<int>(a.sign.size()); ++i)
+      if (a.sign[i] == sign) ia.push_back(i);
+    for (int j = 0; j < static_cast<int>(b.sign.size()); ++j)
+      if (b.sign[j] == sign) ib.push_back(j);
     if (ia.empty()) continue;
     cv::Mat da(static_cast<int>(ia.size()), a.descriptors.cols, a.descriptors.type());
     cv::Mat db(static_cast<int>(ib.size()), b.descriptors.cols, b.descriptors.type());
@@ -93,18 +95,24 @@ bool PassesRatio(const BestTwoMatch& m, double ratio) {
 
 const char* HeadingMatchingName(HeadingMatching matching) {
   switch (matching) {
-    case HeadingMatching::kRatio: return "ratio";
-    case HeadingMatching::kSymmetric: return "symmetric";
-    case HeadingMatching::kMutual: return "mutual";
-    case HeadingMatching::kMutualRatio: return "mutual-ratio";
+    case HeadingMatching::kRatio:
+      return "ratio";
+    case HeadingMatching::kSymmetric:
+      return "symmetric";
+    case HeadingMatching::kMutual:
+      return "mutual";
+    case HeadingMatching::kMutualRatio:
+      return "mutual-ratio";
   }
   return "unknown";
 }
 
 const char* VerticalCentreName(VerticalCentre centre) {
   switch (centre) {
-    case VerticalCentre::kLevel: return "level";
-    case VerticalCentre::kDensest: return "densest";
+    case VerticalCentre::kLevel:
+      return "level";
+    case VerticalCentre::kDensest:
+      return "densest";
   }
   return "unknown";
 }
@@ -139,10 +147,8 @@ std::vector<std::pair<int, int>> MatchForHeading(const Detected& a, const Detect
   const double ratio = options.ratio;
   const bool same_sign = options.same_sign;
   const bool by_sign = same_sign && !a.sign.empty() && !b.sign.empty();
-  const std::vector<BestTwoMatch> ab =
-      by_sign ? BestTwoSameSign(a, b) : BestTwo(a.descriptors, b.descriptors);
-  const std::vector<BestTwoMatch> ba =
-      by_sign ? BestTwoSameSign(b, a) : BestTwo(b.descriptors, a.descriptors);
+  const std::vector<BestTwoMatch> ab = by_sign ? BestTwoSameSign(a, b) : BestTwo(a.descriptors, b.descriptors);
+  const std::vector<BestTwoMatch> ba = by_sign ? BestTwoSameSign(b, a) : BestTwo(b.descriptors, a.descriptors);
   std::vector<std::pair<int, int>> pairs;
   for (int i = 0; i < static_cast<int>(ab.size()); ++i) {
     const int j = ab[i].best_train;

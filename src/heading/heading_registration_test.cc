@@ -36,7 +36,7 @@ TEST(EstimateShift, RefinementMovesAFlankWindowToTheSceneMedian) {
   plain.refine = 0;
   ShiftVoteOptions refined;
   refined.refine = 40;
-  EXPECT_NEAR(ShiftOf(shifts, plain), 8, 1e-9);    // 0, 4, 8, 12, 16
+  EXPECT_NEAR(ShiftOf(shifts, plain), 8, 1e-9);     // 0, 4, 8, 12, 16
   EXPECT_NEAR(ShiftOf(shifts, refined), 19, 1e-9);  // median of 0 ... 46 (within 8 +- 40)
 }
 
@@ -134,7 +134,7 @@ TEST(MatchForHeading, MutualSchemesKeepOnlyCrossCheckedPairs) {
   a.descriptors = cv::Mat::zeros(2, 32, CV_8U);
   b.descriptors = cv::Mat::zeros(2, 32, CV_8U);
   a.descriptors.at<std::uint8_t>(1, 0) = 0x01;  // a1: 1 bit from b0
-  b.descriptors.row(1).setTo(0xFF);            // b1: far from everything
+  b.descriptors.row(1).setTo(0xFF);             // b1: far from everything
   ShiftVoteOptions options;
   options.ratio = 1;
   options.matching = HeadingMatching::kRatio;

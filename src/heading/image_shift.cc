@@ -34,19 +34,22 @@ Status ImageShiftOptions::Check() const {
   if (!(scale > 0 && scale <= 1) || !(template_width > 0 && template_width < 1) ||
       !(template_height > 0 && template_height <= 1) || !(sky_weight >= 0) ||
       !(sky_top_fraction > 0 && sky_top_fraction <= 1) || !(sky_max_deviation > 0)) {
-    return Status::InvalidArgument("image shift: scale must be in (0, 1], template_width in (0, 1), "
-                                   "template_height in (0, 1], sky_weight >= 0, sky_top_fraction in (0, 1], "
-                                   "sky_max_deviation > 0");
+    return Status::InvalidArgument(
+        "image shift: scale must be in (0, 1], template_width in (0, 1), "
+        "template_height in (0, 1], sky_weight >= 0, sky_top_fraction in (0, 1], "
+        "sky_max_deviation > 0");
   }
   if (!(ncc_weight >= 0) || !(orientation_weight >= 0) || !(ncc_weight + orientation_weight + sky_weight > 0)) {
-    return Status::InvalidArgument("image shift: ncc_weight, orientation_weight and sky_weight must be >= 0 "
-                                   "and not all 0 (the cue would say nothing)");
+    return Status::InvalidArgument(
+        "image shift: ncc_weight, orientation_weight and sky_weight must be >= 0 "
+        "and not all 0 (the cue would say nothing)");
   }
   if (!(orientation_scale > 0 && orientation_scale <= 1) || orientation_cell < 2 || orientation_stride < 1 ||
       orientation_cell % orientation_stride != 0 || orientation_bins < 2 || !(orientation_vertical_range >= 0)) {
-    return Status::InvalidArgument("image shift: orientation_scale must be in (0, 1], orientation_cell >= 2 and a "
-                                   "multiple of orientation_stride >= 1, orientation_bins >= 2, "
-                                   "orientation_vertical_range >= 0");
+    return Status::InvalidArgument(
+        "image shift: orientation_scale must be in (0, 1], orientation_cell >= 2 and a "
+        "multiple of orientation_stride >= 1, orientation_bins >= 2, "
+        "orientation_vertical_range >= 0");
   }
   return Status::Ok();
 }
@@ -105,7 +108,8 @@ Status ComputeShiftCurve(const cv::Mat& a, const cv::Mat& b, const ImageShiftOpt
     for (std::size_t k = 0; k < out->dx.size(); ++k) {
       const int c = correlation.cols - 1 - static_cast<int>(k);
       double best = 0;
-      for (int r = 0; r < correlation.rows; ++r) best = std::max(best, static_cast<double>(correlation.at<float>(r, c)));
+      for (int r = 0; r < correlation.rows; ++r)
+        best = std::max(best, static_cast<double>(correlation.at<float>(r, c)));
       out->score[k] = options.ncc_weight * (std::isfinite(best) ? best : 0.0);
     }
   }

@@ -55,8 +55,10 @@ TEST(ShiftCurve, PeaksAtTheSceneShift) {
 cv::Mat Bars(int width, int height, int period, int thickness, bool vertical) {
   cv::Mat image(height, width, CV_8U, cv::Scalar(200));
   for (int p = period / 2; p < (vertical ? width : height); p += period) {
-    if (vertical) image(cv::Rect(p, 0, thickness, height)).setTo(40);
-    else image(cv::Rect(0, p, width, thickness)).setTo(40);
+    if (vertical)
+      image(cv::Rect(p, 0, thickness, height)).setTo(40);
+    else
+      image(cv::Rect(0, p, width, thickness)).setTo(40);
   }
   return image;
 }
@@ -140,8 +142,8 @@ TEST(ShiftCurve, InterpolatesAndTreatsNegativeAndOutsideAsNoEvidence) {
   curve.dx = {-8, -4, 0, 4};
   curve.score = {-0.5, 0.2, 0.6, 0.1};
   EXPECT_NEAR(curve.At(-2), 0.4, 1e-12);
-  EXPECT_EQ(curve.At(-8), 0);    // negative correlation
-  EXPECT_EQ(curve.At(100), 0);   // outside the searched shifts
+  EXPECT_EQ(curve.At(-8), 0);   // negative correlation
+  EXPECT_EQ(curve.At(100), 0);  // outside the searched shifts
   EXPECT_EQ(curve.Peak(), 0);
   EXPECT_TRUE(std::isnan(ShiftCurve{}.Peak()));
 }
@@ -149,8 +151,8 @@ TEST(ShiftCurve, InterpolatesAndTreatsNegativeAndOutsideAsNoEvidence) {
 TEST(ShiftCurve, RefusesMismatchedSizesAndBadOptions) {
   const cv::Mat world = Scene(400, 300);
   ShiftCurve curve;
-  Status status = ComputeShiftCurve(world(cv::Rect(0, 0, 200, 100)), world(cv::Rect(0, 0, 210, 100)),
-                                    ImageShiftOptions{}, &curve);
+  Status status =
+      ComputeShiftCurve(world(cv::Rect(0, 0, 200, 100)), world(cv::Rect(0, 0, 210, 100)), ImageShiftOptions{}, &curve);
   EXPECT_NE(status.message().find("differ in size"), std::string::npos);
   ImageShiftOptions bad;
   bad.template_width = 1.0;
@@ -192,15 +194,15 @@ TEST(SkyColumnProfile, CountsBrightFlatPixelsInTheTopPartOnly) {
   for (int y = 0; y < height; ++y) {            // bright but textured: snow on branches
     for (int x = 24; x < 40; ++x) gray.at<std::uint8_t>(y, x) = ((x + y) % 2) ? 255 : 150;
   }
-  gray(cv::Rect(48, 30, 16, 10)).setTo(250);    // bright and flat, but below the top part
+  gray(cv::Rect(48, 30, 16, 10)).setTo(250);  // bright and flat, but below the top part
   ImageShiftOptions options;
   options.sky_top_fraction = 0.5;
   const std::vector<double> profile = SkyColumnProfile(gray, options);
   ASSERT_EQ(profile.size(), static_cast<std::size_t>(width));
-  EXPECT_EQ(profile[5], 20);   // the top half's 20 rows
+  EXPECT_EQ(profile[5], 20);  // the top half's 20 rows
   EXPECT_EQ(profile[32], 0);
   EXPECT_EQ(profile[56], 0);
-  EXPECT_EQ(profile[44], 0);   // plain ground
+  EXPECT_EQ(profile[44], 0);  // plain ground
 }
 
 TEST(ShiftCurve, TheSkyFindsTheShiftWhereTheTextureChanged) {

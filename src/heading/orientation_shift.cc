@@ -99,7 +99,8 @@ OrientationGrid ComputeOrientationGrid(const cv::Mat& gray, const ImageShiftOpti
       for (int c = 0; c < cols; ++c) {
         float sum = 0;
         for (int i = 0; i < m; ++i) {
-          for (int j = 0; j < m; ++j) sum += blocks[(static_cast<std::size_t>(r + i) * block_cols + (c + j)) * bins + k];
+          for (int j = 0; j < m; ++j)
+            sum += blocks[(static_cast<std::size_t>(r + i) * block_cols + (c + j)) * bins + k];
         }
         cells.at<float>(r, c) = sum;
       }
@@ -128,8 +129,8 @@ ShiftCurve OrientationShiftCurve(const OrientationGrid& a, const OrientationGrid
   const int height = static_cast<int>(b.rows() * options.template_height);
   if (width < 1 || height < 1) return out;
   const int x0 = (b.cols() - width) / 2, y0 = (b.rows() - height) / 2;
-  const int vertical = std::min(
-      y0, static_cast<int>(options.orientation_vertical_range * options.orientation_scale / options.orientation_stride));
+  const int vertical = std::min(y0, static_cast<int>(options.orientation_vertical_range * options.orientation_scale /
+                                                     options.orientation_stride));
   const cv::Rect centre(x0, y0, width, height);
   const cv::Rect band(0, y0 - vertical, a.cols(), height + 2 * vertical);
   // Pearson over the stacked cells and bins: the window's dot product with
@@ -160,7 +161,8 @@ ShiftCurve OrientationShiftCurve(const OrientationGrid& a, const OrientationGrid
       const double s = window_sum.at<float>(r, c);
       const double covariance = dot.at<float>(r, c) - s * sum_t / n;
       const double variance_a = window_squares.at<float>(r, c) - s * s / n;
-      if (variance_a > 1e-12 && variance_t > 1e-12) best = std::max(best, covariance / std::sqrt(variance_a * variance_t));
+      if (variance_a > 1e-12 && variance_t > 1e-12)
+        best = std::max(best, covariance / std::sqrt(variance_a * variance_t));
     }
     out.dx.push_back((x0 - c) * options.orientation_stride / options.orientation_scale);
     out.score.push_back(best);

@@ -39,8 +39,7 @@ TEST(DifferenceRate, DropsAsTheViewChanges) {
   if (graf1.empty() || graf3.empty()) GTEST_SKIP() << testing::MissingSampleMessage("graf1.png");
   const cv::Mat a = Thumbnail(graf1);
   cv::Mat shifted;
-  cv::warpAffine(graf1, shifted, cv::Matx23d(1, 0, 30, 0, 1, 0), graf1.size(), cv::INTER_LINEAR,
-                 cv::BORDER_REFLECT);
+  cv::warpAffine(graf1, shifted, cv::Matx23d(1, 0, 30, 0, 1, 0), graf1.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
   const double small_change = DifferenceRate(a, Thumbnail(shifted));
   const double big_change = DifferenceRate(a, Thumbnail(graf3));
   EXPECT_LT(small_change, 1.0);

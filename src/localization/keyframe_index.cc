@@ -31,8 +31,7 @@ Status KeyframeIndexOptions::Check() const {
                                    std::to_string(vocabulary_size));
   }
   if (training_descriptors < vocabulary_size) {
-    return Status::InvalidArgument(
-        "keyframe index: training_descriptors must be at least vocabulary_size");
+    return Status::InvalidArgument("keyframe index: training_descriptors must be at least vocabulary_size");
   }
   if (training_iterations < 1) {
     return Status::InvalidArgument("keyframe index: training_iterations must be >= 1");
@@ -48,7 +47,7 @@ struct KeyframeIndex::Impl {
   KeyframeIndexOptions options;
   std::vector<Descriptor> vocabulary;
   std::vector<std::vector<std::uint16_t>> keyframe_words;  // sorted word ids per keyframe, for Export
-  HammingMatcher words;  // the vocabulary, packed for assignment
+  HammingMatcher words;                                    // the vocabulary, packed for assignment
   std::vector<float> idf;
   std::vector<std::vector<Posting>> postings;  // word -> keyframes holding it
   int keyframe_count = 0;
@@ -206,8 +205,8 @@ Status KeyframeIndex::Restore(const KeyframeIndexData& data) {
   }
   impl.idf.assign(word_count, 0.0f);
   for (int w = 0; w < word_count; ++w) {
-    impl.idf[w] = holders[w] > 0 ? static_cast<float>(std::log(static_cast<double>(keyframe_count) / holders[w]))
-                                 : 0.0f;
+    impl.idf[w] =
+        holders[w] > 0 ? static_cast<float>(std::log(static_cast<double>(keyframe_count) / holders[w])) : 0.0f;
   }
   impl.postings.assign(word_count, {});
   std::vector<int> sorted;
@@ -239,8 +238,7 @@ Status KeyframeIndex::Score(const FeatureSet& current, std::vector<double>* scor
   return Status::Ok();
 }
 
-Status KeyframeIndex::CandidateSegments(const FeatureSet& current, int count,
-                                        std::vector<int>* segments) const {
+Status KeyframeIndex::CandidateSegments(const FeatureSet& current, int count, std::vector<int>* segments) const {
   segments->clear();
   std::vector<double> scores;
   Status status = Score(current, &scores);

@@ -50,8 +50,7 @@ Status KeyframeSet::Add(FeatureSet features, cv::Mat thumbnail) {
   return Status::Ok();
 }
 
-Status KeyframeSet::Load(int count, int image_width, int image_height, KeyframeLoader loader,
-                         int cache_keyframes) {
+Status KeyframeSet::Load(int count, int image_width, int image_height, KeyframeLoader loader, int cache_keyframes) {
   if (count < 0 || image_width <= 0 || image_height <= 0 || !loader) {
     return Status::InvalidArgument("keyframes: Load() needs a count >= 0, an image size and a loader");
   }
@@ -80,8 +79,8 @@ void KeyframeSet::Evict(int keep) const {
     for (std::size_t i = 0; i < in_memory_.size(); ++i) {
       const int k = in_memory_[i];
       if (k == keep || held_[static_cast<std::size_t>(k)]) continue;
-      if (oldest == in_memory_.size() || last_used_[static_cast<std::size_t>(k)] <
-                                             last_used_[static_cast<std::size_t>(in_memory_[oldest])]) {
+      if (oldest == in_memory_.size() ||
+          last_used_[static_cast<std::size_t>(k)] < last_used_[static_cast<std::size_t>(in_memory_[oldest])]) {
         oldest = i;
       }
     }

@@ -21,17 +21,14 @@ Status MatchFilterOptions::Check() const {
                                    std::to_string(ransac_reprojection_px));
   }
   if (!(ransac_confidence > 0 && ransac_confidence < 1)) {
-    return Status::InvalidArgument("ransac_confidence must be in (0, 1), got " +
-                                   std::to_string(ransac_confidence));
+    return Status::InvalidArgument("ransac_confidence must be in (0, 1), got " + std::to_string(ransac_confidence));
   }
   if (ransac_max_iterations < 1) {
-    return Status::InvalidArgument("ransac_max_iterations must be >= 1, got " +
-                                   std::to_string(ransac_max_iterations));
+    return Status::InvalidArgument("ransac_max_iterations must be >= 1, got " + std::to_string(ransac_max_iterations));
   }
   if (ransac_min_matches < 4) {
-    return Status::InvalidArgument(
-        "ransac_min_matches must be >= 4 (a homography needs 4 points), got " +
-        std::to_string(ransac_min_matches));
+    return Status::InvalidArgument("ransac_min_matches must be >= 4 (a homography needs 4 points), got " +
+                                   std::to_string(ransac_min_matches));
   }
   return Status::Ok();
 }
@@ -59,21 +56,20 @@ double FilterByDistance(const std::vector<BestTwoMatch>& nearest, double distanc
   return mean;
 }
 
-void FilterBySize(const FeatureSet& current, const FeatureSet& reference, SegmentEnd end,
-                  double size_tolerance, std::vector<FilteredMatch>* matches) {
+void FilterBySize(const FeatureSet& current, const FeatureSet& reference, SegmentEnd end, double size_tolerance,
+                  std::vector<FilteredMatch>* matches) {
   if (end == SegmentEnd::kAny) return;
   const double grow = 1.0 - size_tolerance;
   const double shrink = 1.0 + size_tolerance;
   std::erase_if(*matches, [&](const FilteredMatch& m) {
     const double current_size = current.keypoints[m.current].size;
     const double reference_size = reference.keypoints[m.reference].size;
-    return end == SegmentEnd::kStart ? current_size < grow * reference_size
-                                     : current_size > shrink * reference_size;
+    return end == SegmentEnd::kStart ? current_size < grow * reference_size : current_size > shrink * reference_size;
   });
 }
 
-bool FilterByHomography(const FeatureSet& current, const FeatureSet& reference,
-                        const MatchFilterOptions& options, std::vector<FilteredMatch>* matches) {
+bool FilterByHomography(const FeatureSet& current, const FeatureSet& reference, const MatchFilterOptions& options,
+                        std::vector<FilteredMatch>* matches) {
   if (static_cast<int>(matches->size()) < options.ransac_min_matches) {
     matches->clear();
     return false;
@@ -128,16 +124,15 @@ MatchFilterStats FilterMatches(const FeatureSet& current, const FeatureSet& refe
   stats.status = options.Check();
   if (!stats.status.ok()) return stats;
   if (nearest.size() != current.size()) {
-    stats.status = Status::InvalidArgument(
-        "match filter: " + std::to_string(nearest.size()) + " nearest-neighbour results for " +
-        std::to_string(current.size()) + " current features");
+    stats.status =
+        Status::InvalidArgument("match filter: " + std::to_string(nearest.size()) + " nearest-neighbour results for " +
+                                std::to_string(current.size()) + " current features");
     return stats;
   }
   for (const BestTwoMatch& m : nearest) {
     if (m.best_train >= static_cast<int>(reference.size())) {
       stats.status = Status::InvalidArgument("match filter: a match points past the " +
-                                             std::to_string(reference.size()) +
-                                             " reference features");
+                                             std::to_string(reference.size()) + " reference features");
       return stats;
     }
     if (m.best_train >= 0) ++stats.candidates;

@@ -28,8 +28,8 @@ Keypoint At(float x, float y, float size) {
 TEST(FilterByDistance, KeepsMatchesUpToHalfTheMeanDistance) {
   // Mean of 10, 20, 30, 100 is 40: the paper's 0.5 x mean is 20, and a
   // match exactly at the limit stays (the paper removes "> 0.5 Mean").
-  std::vector<BestTwoMatch> nearest = {{0, 10, 1, 50}, {1, 20, 2, 60}, {2, 30, 0, 70},
-                                       {3, 100, 1, 120}, {-1, kNoDistance, -1, kNoDistance}};
+  std::vector<BestTwoMatch> nearest = {
+      {0, 10, 1, 50}, {1, 20, 2, 60}, {2, 30, 0, 70}, {3, 100, 1, 120}, {-1, kNoDistance, -1, kNoDistance}};
   std::vector<FilteredMatch> kept;
   EXPECT_DOUBLE_EQ(FilterByDistance(nearest, 0.5, &kept), 40.0);
   ASSERT_EQ(kept.size(), 2u);

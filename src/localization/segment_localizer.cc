@@ -35,10 +35,14 @@ Status LocalizerOptions::Check() const {
 
 std::string_view LocalizationMethodName(LocalizationMethod method) {
   switch (method) {
-    case LocalizationMethod::kMethodI: return "method1";
-    case LocalizationMethod::kMethodII: return "method2";
-    case LocalizationMethod::kMethodIII: return "method3";
-    case LocalizationMethod::kInlierCount: return "inliers";
+    case LocalizationMethod::kMethodI:
+      return "method1";
+    case LocalizationMethod::kMethodII:
+      return "method2";
+    case LocalizationMethod::kMethodIII:
+      return "method3";
+    case LocalizationMethod::kInlierCount:
+      return "inliers";
   }
   return "unknown";
 }
@@ -100,10 +104,10 @@ struct SegmentLocalizer::Impl {
   const KeyframeSet* keyframes = nullptr;
   const KeyframeIndex* index = nullptr;
   LocalizerOptions options;
-  std::vector<KeyframeWork> work;       // reused across calls
-  std::vector<int> slot_of_keyframe;    // keyframe -> index in work, -1 if unused
-  std::vector<int> segments;            // scratch: sorted unique candidates
-  std::vector<int> needed;              // scratch: their keyframes
+  std::vector<KeyframeWork> work;     // reused across calls
+  std::vector<int> slot_of_keyframe;  // keyframe -> index in work, -1 if unused
+  std::vector<int> segments;          // scratch: sorted unique candidates
+  std::vector<int> needed;            // scratch: their keyframes
   double match_ms = 0;
   double filter_ms = 0;
 
@@ -127,7 +131,8 @@ struct SegmentLocalizer::Impl {
   SegmentEvidence Evidence(int segment);
   Status Scored(int segment) const {
     if (std::binary_search(segments.begin(), segments.end(), segment)) return Status::Ok();
-    return Status::FailedPrecondition("segment " + std::to_string(segment) + " was not scored by the last localization");
+    return Status::FailedPrecondition("segment " + std::to_string(segment) +
+                                      " was not scored by the last localization");
   }
 };
 
@@ -137,19 +142,16 @@ Status SegmentLocalizer::Impl::Prepare(const FeatureSet& current, std::span<cons
   Status status = options.Check();
   if (!status.ok()) return status;
   if (keyframes == nullptr || keyframes->segment_count() == 0) {
-    return Status::FailedPrecondition(
-        "the route has " + std::to_string(keyframes ? keyframes->size() : 0) +
-        " keyframe(s); localization needs at least 2 (one segment)");
+    return Status::FailedPrecondition("the route has " + std::to_string(keyframes ? keyframes->size() : 0) +
+                                      " keyframe(s); localization needs at least 2 (one segment)");
   }
   if (current.descriptors.size() != current.keypoints.size()) {
     return Status::InvalidArgument("current features: keypoints and descriptors differ in count");
   }
-  if (current.image_width != keyframes->image_width() ||
-      current.image_height != keyframes->image_height()) {
+  if (current.image_width != keyframes->image_width() || current.image_height != keyframes->image_height()) {
     return Status::InvalidArgument(
-        "current image is " + std::to_string(current.image_width) + "x" +
-        std::to_string(current.image_height) + " but the route was taught at " +
-        std::to_string(keyframes->image_width()) + "x" +
+        "current image is " + std::to_string(current.image_width) + "x" + std::to_string(current.image_height) +
+        " but the route was taught at " + std::to_string(keyframes->image_width()) + "x" +
         std::to_string(keyframes->image_height()) + "; scale frames to the taught size first");
   }
   segments.assign(requested.begin(), requested.end());
@@ -201,8 +203,7 @@ Status SegmentLocalizer::Impl::Prepare(const FeatureSet& current, std::span<cons
   return Status::Ok();
 }
 
-void SegmentLocalizer::Impl::MatchAndFilter(const FeatureSet& current, KeyframeWork& w, bool plain,
-                                            bool sized) const {
+void SegmentLocalizer::Impl::MatchAndFilter(const FeatureSet& current, KeyframeWork& w, bool plain, bool sized) const {
   const auto start = Clock::now();
   w.matcher->MatchBestTwo(current.descriptors, &w.nearest);
   const auto filter_start = Clock::now();
@@ -227,9 +228,9 @@ void SegmentLocalizer::Impl::RunChain(const FeatureSet& current, const KeyframeW
   SizeThenHomography(current, *w.reference, end, Through::kHomography, matches, stats);
 }
 
-void SegmentLocalizer::Impl::SizeThenHomography(const FeatureSet& current, const FeatureSet& reference,
-                                                SegmentEnd end, Through through,
-                                                std::vector<FilteredMatch>* matches, MatchFilterStats* stats) const {
+void SegmentLocalizer::Impl::SizeThenHomography(const FeatureSet& current, const FeatureSet& reference, SegmentEnd end,
+                                                Through through, std::vector<FilteredMatch>* matches,
+                                                MatchFilterStats* stats) const {
   FilterBySize(current, reference, end, options.filter.size_tolerance, matches);
   if (stats != nullptr) stats->after_size = static_cast<int>(matches->size());
   if (through == Through::kHomography && options.filter.use_ransac) {
@@ -264,8 +265,7 @@ SegmentLocalizer& SegmentLocalizer::operator=(SegmentLocalizer&&) noexcept = def
 
 const LocalizerOptions& SegmentLocalizer::options() const { return impl_->options; }
 
-LocalizationResult SegmentLocalizer::Localize(const FeatureSet& current,
-                                              std::span<const int> segments) {
+LocalizationResult SegmentLocalizer::Localize(const FeatureSet& current, std::span<const int> segments) {
   const auto start = Clock::now();
   LocalizationResult result;
   result.method = impl_->options.method;
@@ -379,9 +379,9 @@ LocalizationResult SegmentLocalizer::LocalizeGlobal(const FeatureSet& current) {
   if (impl_->index != nullptr && n > 0) {
     if (impl_->index->keyframes() != impl_->keyframes->size()) {
       LocalizationResult result;
-      result.status = Status::FailedPrecondition(
-          "keyframe index covers " + std::to_string(impl_->index->keyframes()) +
-          " keyframes but the route has " + std::to_string(impl_->keyframes->size()));
+      result.status =
+          Status::FailedPrecondition("keyframe index covers " + std::to_string(impl_->index->keyframes()) +
+                                     " keyframes but the route has " + std::to_string(impl_->keyframes->size()));
       return result;
     }
     const auto start = Clock::now();
@@ -406,8 +406,7 @@ LocalizationResult SegmentLocalizer::LocalizeGlobal(const FeatureSet& current) {
   return Localize(current, all);
 }
 
-LocalizationResult SegmentLocalizer::LocalizeWindow(const FeatureSet& current, int center,
-                                                    int radius) {
+LocalizationResult SegmentLocalizer::LocalizeWindow(const FeatureSet& current, int center, int radius) {
   const int n = impl_->keyframes ? impl_->keyframes->segment_count() : 0;
   std::vector<int> window;
   for (int s = std::max(0, center - radius); s <= std::min(n - 1, center + radius); ++s) {
@@ -416,8 +415,7 @@ LocalizationResult SegmentLocalizer::LocalizeWindow(const FeatureSet& current, i
   if (window.empty() && n > 0) {
     LocalizationResult result;
     result.status = Status::InvalidArgument("window around segment " + std::to_string(center) +
-                                            " holds no segment of the route (0-" +
-                                            std::to_string(n - 1) + ")");
+                                            " holds no segment of the route (0-" + std::to_string(n - 1) + ")");
     return result;
   }
   return Localize(current, window);

@@ -37,8 +37,8 @@ class StraightRoute : public ::testing::Test {
 };
 
 TEST_F(StraightRoute, SizedMethodsFindTheSegmentOfForwardMotion) {
-  for (LocalizationMethod method : {LocalizationMethod::kMethodII, LocalizationMethod::kMethodIII,
-                                    LocalizationMethod::kInlierCount}) {
+  for (LocalizationMethod method :
+       {LocalizationMethod::kMethodII, LocalizationMethod::kMethodIII, LocalizationMethod::kInlierCount}) {
     LocalizerOptions options;
     options.method = method;
     SegmentLocalizer localizer(&keyframes_, options);
@@ -87,8 +87,7 @@ TEST_F(StraightRoute, SizeRelationRemovesTheKeyframeBehindAsAnEnd) {
   // In segment 4 both ends agree with forward motion.
   EXPECT_GT(evidence[1].start_sized.after_ransac, 30);
   EXPECT_GT(evidence[1].end_sized.after_ransac, 30);
-  EXPECT_EQ(evidence[1].start_reference_features,
-            static_cast<int>(keyframes_.features(4).size()));
+  EXPECT_EQ(evidence[1].start_reference_features, static_cast<int>(keyframes_.features(4).size()));
 }
 
 TEST_F(StraightRoute, EndMatchesAreTrueCorrespondencesWithTheNextKeyframe) {
@@ -136,9 +135,10 @@ TEST_F(StraightRoute, EndMatchesBeforeTheHomographyHoldEveryEndMatchAndKeepTheSi
   ASSERT_TRUE(localizer.LastEndMatchesBeforeHomography(current.features, 2, &before).ok());
   EXPECT_GE(before.size(), r.end_matches.size());
   for (const FilteredMatch& m : r.end_matches) {
-    EXPECT_TRUE(std::any_of(before.begin(), before.end(), [&](const FilteredMatch& b) {
-      return b.current == m.current && b.reference == m.reference;
-    })) << "match " << m.current << " -> " << m.reference << " is missing";
+    EXPECT_TRUE(
+        std::any_of(before.begin(), before.end(),
+                    [&](const FilteredMatch& b) { return b.current == m.current && b.reference == m.reference; }))
+        << "match " << m.current << " -> " << m.reference << " is missing";
   }
   const FeatureSet& end = keyframes_.features(3);
   for (const FilteredMatch& m : before) {
@@ -281,9 +281,9 @@ TEST(ScoreSegment, IsTheFormulaOfEachMethod) {
   e.end_plain.after_ransac = 40;
   e.start_sized.after_ransac = 20;
   e.end_sized.after_ransac = 30;
-  EXPECT_DOUBLE_EQ(ScoreSegment(LocalizationMethod::kMethodI, e), 0.5 * (0.25 + 0.4));   // Eq. 1
-  EXPECT_DOUBLE_EQ(ScoreSegment(LocalizationMethod::kMethodII, e), 0.5 * (0.1 + 0.3));   // Eq. 2
-  EXPECT_DOUBLE_EQ(ScoreSegment(LocalizationMethod::kMethodIII, e), 0.1 * 0.3);          // Eq. 8-9
+  EXPECT_DOUBLE_EQ(ScoreSegment(LocalizationMethod::kMethodI, e), 0.5 * (0.25 + 0.4));  // Eq. 1
+  EXPECT_DOUBLE_EQ(ScoreSegment(LocalizationMethod::kMethodII, e), 0.5 * (0.1 + 0.3));  // Eq. 2
+  EXPECT_DOUBLE_EQ(ScoreSegment(LocalizationMethod::kMethodIII, e), 0.1 * 0.3);         // Eq. 8-9
   EXPECT_DOUBLE_EQ(ScoreSegment(LocalizationMethod::kInlierCount, e), 50.0);
   e.end_reference_features = 0;  // a keyframe without features scores nothing
   EXPECT_DOUBLE_EQ(ScoreSegment(LocalizationMethod::kMethodIII, e), 0.0);

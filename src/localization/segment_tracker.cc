@@ -55,8 +55,7 @@ Status SegmentTrackerOptions::Check() const {
   return Status::Ok();
 }
 
-SegmentTracker::SegmentTracker(const KeyframeSet* keyframes, const KeyframeIndex* index,
-                               SegmentTrackerOptions options)
+SegmentTracker::SegmentTracker(const KeyframeSet* keyframes, const KeyframeIndex* index, SegmentTrackerOptions options)
     : keyframes_(keyframes),
       options_(options),
       localizer_(keyframes, options.localizer),
@@ -132,7 +131,8 @@ bool SegmentTracker::ClearlyBetter(const LocalizationResult& result, const std::
   if (!(options_.backtrack_margin > 0)) return true;
   const auto score_of = [&](int s) {
     const auto at = std::find(result.candidates.begin(), result.candidates.end(), s);
-    return at == result.candidates.end() ? std::nan("") : scores[static_cast<std::size_t>(at - result.candidates.begin())];
+    return at == result.candidates.end() ? std::nan("")
+                                         : scores[static_cast<std::size_t>(at - result.candidates.begin())];
   };
   const double before = score_of(earlier), now = score_of(current);
   if (std::isnan(before) || std::isnan(now)) return true;
@@ -162,7 +162,8 @@ int SegmentTracker::believed_segment() const {
 int SegmentTracker::MostBelievedOf(const std::vector<int>& candidates) const {
   int best = candidates.empty() ? -1 : candidates.front();
   for (int c : candidates) {
-    if (sequential_.belief()[static_cast<std::size_t>(c)] > sequential_.belief()[static_cast<std::size_t>(best)]) best = c;
+    if (sequential_.belief()[static_cast<std::size_t>(c)] > sequential_.belief()[static_cast<std::size_t>(best)])
+      best = c;
   }
   return best;
 }

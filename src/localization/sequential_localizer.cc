@@ -22,8 +22,7 @@ Status SequentialOptions::Check() const {
     return Status::InvalidArgument("sequential: max_expected_moves must be a finite number > 0");
   }
   if (!(uniform_mix >= 0 && uniform_mix < 1)) {
-    return Status::InvalidArgument("sequential: uniform_mix must be in [0, 1), got " +
-                                   std::to_string(uniform_mix));
+    return Status::InvalidArgument("sequential: uniform_mix must be in [0, 1), got " + std::to_string(uniform_mix));
   }
   if (!(likelihood_floor > 0 && likelihood_floor < 1)) {
     return Status::InvalidArgument(
@@ -31,8 +30,7 @@ Status SequentialOptions::Check() const {
         std::to_string(likelihood_floor));
   }
   if (!(sharpness > 0) || !std::isfinite(sharpness)) {
-    return Status::InvalidArgument("sequential: sharpness must be > 0, got " +
-                                   std::to_string(sharpness));
+    return Status::InvalidArgument("sequential: sharpness must be > 0, got " + std::to_string(sharpness));
   }
   return Status::Ok();
 }
@@ -43,8 +41,7 @@ Status SequentialLocalizer::Reset(int segments) {
   Status status = options_.Check();
   if (!status.ok()) return status;
   if (segments < 1) {
-    return Status::InvalidArgument("sequential: a route needs at least one segment, got " +
-                                   std::to_string(segments));
+    return Status::InvalidArgument("sequential: a route needs at least one segment, got " + std::to_string(segments));
   }
   belief_.assign(segments, 1.0 / segments);
   phase_belief_.assign(static_cast<std::size_t>(segments) * options_.phases, 1.0 / (segments * options_.phases));
@@ -55,8 +52,8 @@ Status SequentialLocalizer::ResetAt(int segments, int segment) {
   Status status = Reset(segments);
   if (!status.ok()) return status;
   if (segment < 0 || segment >= segments) {
-    return Status::InvalidArgument("sequential: start segment " + std::to_string(segment) +
-                                   " is not on the route (0-" + std::to_string(segments - 1) + ")");
+    return Status::InvalidArgument("sequential: start segment " + std::to_string(segment) + " is not on the route (0-" +
+                                   std::to_string(segments - 1) + ")");
   }
   std::fill(belief_.begin(), belief_.end(), 0.0);
   std::fill(phase_belief_.begin(), phase_belief_.end(), 0.0);
@@ -103,7 +100,8 @@ void SequentialLocalizer::PredictTimed(int segment, double mass, double expected
     const double m = mass * phase_belief_[static_cast<std::size_t>(from)];
     if (m == 0) continue;
     for (int d = 0; d <= most; ++d) {
-      predicted_[static_cast<std::size_t>(std::min(from + d, last))] += m * (1 - back) * poisson_[static_cast<std::size_t>(d)];
+      predicted_[static_cast<std::size_t>(std::min(from + d, last))] +=
+          m * (1 - back) * poisson_[static_cast<std::size_t>(d)];
     }
     predicted_[static_cast<std::size_t>(std::max(segment - 1, 0) * k + j)] += m * back;
   }
@@ -119,8 +117,10 @@ std::vector<double> SequentialLocalizer::Likelihoods(std::span<const int> candid
   for (std::size_t i = 0; i < candidates.size(); ++i) {
     const double relative = std::max(scores[i], 0.0) / max_score;
     double& l = likelihood[static_cast<std::size_t>(candidates[i])];
-    if (l < 0) ++scored;
-    else scored_sum -= l;  // a segment given twice counts once, with its last score
+    if (l < 0)
+      ++scored;
+    else
+      scored_sum -= l;  // a segment given twice counts once, with its last score
     l = floor + (1 - floor) * std::pow(relative, options_.sharpness);
     scored_sum += l;
   }
@@ -140,21 +140,20 @@ SequentialUpdate SequentialLocalizer::Update(std::span<const int> candidates, st
     return update;
   }
   if (candidates.size() != scores.size()) {
-    update.status = Status::InvalidArgument("sequential: " + std::to_string(candidates.size()) +
-                                            " candidates but " + std::to_string(scores.size()) +
-                                            " scores");
+    update.status = Status::InvalidArgument("sequential: " + std::to_string(candidates.size()) + " candidates but " +
+                                            std::to_string(scores.size()) + " scores");
     return update;
   }
   double max_score = 0;
   for (std::size_t i = 0; i < candidates.size(); ++i) {
     if (candidates[i] < 0 || candidates[i] >= n) {
-      update.status = Status::InvalidArgument("sequential: segment " +
-                                              std::to_string(candidates[i]) + " is not on the route");
+      update.status =
+          Status::InvalidArgument("sequential: segment " + std::to_string(candidates[i]) + " is not on the route");
       return update;
     }
     if (!std::isfinite(scores[i])) {
-      update.status = Status::InvalidArgument("sequential: score of segment " +
-                                              std::to_string(candidates[i]) + " is not finite");
+      update.status =
+          Status::InvalidArgument("sequential: score of segment " + std::to_string(candidates[i]) + " is not finite");
       return update;
     }
     max_score = std::max(max_score, scores[i]);

@@ -105,11 +105,10 @@ void DistanceRowImpl(const std::uint64_t* packed, std::size_t stride, std::size_
   const auto q2 = hn::Set(d, Word(query, 2)), q3 = hn::Set(d, Word(query, 3));
   HWY_ALIGN std::uint64_t lane_values[hn::MaxLanes(d)];
   for (std::size_t j = 0; j < n; j += lanes) {
-    const auto distance = hn::Add(
-        hn::Add(hn::PopulationCount(hn::Xor(hn::LoadU(d, packed + j), q0)),
-                hn::PopulationCount(hn::Xor(hn::LoadU(d, packed + stride + j), q1))),
-        hn::Add(hn::PopulationCount(hn::Xor(hn::LoadU(d, packed + 2 * stride + j), q2)),
-                hn::PopulationCount(hn::Xor(hn::LoadU(d, packed + 3 * stride + j), q3))));
+    const auto distance = hn::Add(hn::Add(hn::PopulationCount(hn::Xor(hn::LoadU(d, packed + j), q0)),
+                                          hn::PopulationCount(hn::Xor(hn::LoadU(d, packed + stride + j), q1))),
+                                  hn::Add(hn::PopulationCount(hn::Xor(hn::LoadU(d, packed + 2 * stride + j), q2)),
+                                          hn::PopulationCount(hn::Xor(hn::LoadU(d, packed + 3 * stride + j), q3))));
     hn::Store(distance, d, lane_values);
     for (std::size_t l = 0; l < lanes && j + l < n; ++l) {
       distances[j + l] = static_cast<std::uint16_t>(lane_values[l]);
@@ -140,8 +139,8 @@ void DistanceRow(const std::uint64_t* packed, std::size_t stride, std::size_t n,
   HWY_DYNAMIC_DISPATCH(DistanceRowImpl)(packed, stride, n, query, distances);
 }
 
-void BestTwoScalar(const Descriptor* train, std::size_t n, const Descriptor* queries,
-                   std::size_t query_count, BestTwoMatch* out) {
+void BestTwoScalar(const Descriptor* train, std::size_t n, const Descriptor* queries, std::size_t query_count,
+                   BestTwoMatch* out) {
   for (std::size_t q = 0; q < query_count; ++q) {
     BestTwoMatch m;
     for (std::size_t j = 0; j < n; ++j) {

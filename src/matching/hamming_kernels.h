@@ -25,8 +25,8 @@ void DistanceRow(const std::uint64_t* packed, std::size_t stride, std::size_t n,
                  std::uint16_t* distances);
 
 // Scalar reference of BestTwo, straight from the definition.
-void BestTwoScalar(const Descriptor* train, std::size_t n, const Descriptor* queries,
-                   std::size_t query_count, BestTwoMatch* out);
+void BestTwoScalar(const Descriptor* train, std::size_t n, const Descriptor* queries, std::size_t query_count,
+                   BestTwoMatch* out);
 
 const char* HammingSimdTarget();
 

@@ -83,8 +83,7 @@ void HammingMatcher::MatchKnn(std::span<const Descriptor> query, int k, std::vec
   }
 }
 
-void MatchMutual(std::span<const Descriptor> query, std::span<const Descriptor> train,
-                 std::vector<HammingMatch>* out) {
+void MatchMutual(std::span<const Descriptor> query, std::span<const Descriptor> train, std::vector<HammingMatch>* out) {
   out->clear();
   if (query.empty() || train.empty()) return;
   std::vector<BestTwoMatch> forward, backward;

@@ -37,7 +37,6 @@ std::vector<Descriptor> Perturbed(const std::vector<Descriptor>& base, std::size
   return out;
 }
 
-
 void ExpectSameAsBFMatcher(const std::vector<Descriptor>& query, const std::vector<Descriptor>& train,
                            const std::vector<BestTwoMatch>& ours) {
   std::vector<std::vector<cv::DMatch>> theirs;
@@ -137,7 +136,8 @@ TEST(HammingMatcher, RealDescriptorsEqualBFMatcher) {
   std::vector<HammingMatch> mutual;
   MatchMutual(fa.descriptors, fb.descriptors, &mutual);
   std::vector<cv::DMatch> cross;
-  cv::BFMatcher(cv::NORM_HAMMING, true).match(DescriptorsToMat(fa.descriptors), DescriptorsToMat(fb.descriptors), cross);
+  cv::BFMatcher(cv::NORM_HAMMING, true)
+      .match(DescriptorsToMat(fa.descriptors), DescriptorsToMat(fb.descriptors), cross);
   ASSERT_EQ(mutual.size(), cross.size());
   for (std::size_t i = 0; i < cross.size(); ++i) {
     EXPECT_EQ(mutual[i].query, cross[i].queryIdx);

@@ -44,8 +44,9 @@ GateDecision ControlGate::Decide(const GateInputs& inputs) {
     // PX4 accepts OFFBOARD only while set-points stream (its offboard
     // guide); zero velocity, which it ignores in any other mode.
     if (v.flavor == AutopilotFlavor::kPx4) {
-      return {GateAction::kHover, "waiting for OFFBOARD (now " + v.mode + "); streaming hover set-points, which PX4 "
-                                  "needs before it accepts the switch"};
+      return {GateAction::kHover, "waiting for OFFBOARD (now " + v.mode +
+                                      "); streaming hover set-points, which PX4 "
+                                      "needs before it accepts the switch"};
     }
     return {GateAction::kSilent, "waiting for " + control_mode + " (now " + v.mode + ")"};
   }

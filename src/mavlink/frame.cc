@@ -67,8 +67,7 @@ void Parser::Feed(const std::uint8_t* bytes, std::size_t size, std::vector<Frame
     }
     std::size_t consumed = 0;
     Frame frame;
-    const Outcome outcome =
-        magic == kMagicV2 ? TryV2(at, &consumed, &frame) : TryV1(at, &consumed);
+    const Outcome outcome = magic == kMagicV2 ? TryV2(at, &consumed, &frame) : TryV1(at, &consumed);
     if (outcome == Outcome::kNeedMore) break;
     if (outcome == Outcome::kDropByte) {
       ++counters_.garbage_bytes;

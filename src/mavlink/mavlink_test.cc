@@ -68,7 +68,8 @@ class JsonSetter {
     if (!fields_.contains(name)) return;
     ++set_;
     if constexpr (detail::kIsArray<T>) {
-      for (std::size_t i = 0; i < value.size(); ++i) value[i] = fields_[name].at(i).template get<typename T::value_type>();
+      for (std::size_t i = 0; i < value.size(); ++i)
+        value[i] = fields_[name].at(i).template get<typename T::value_type>();
     } else {
       value = fields_[name].template get<T>();
     }

@@ -16,17 +16,17 @@ namespace {
 
 // The rates flight controllers' TELEM and USB ports use.
 constexpr std::array<std::pair<int, speed_t>, 12> kBauds = {{{9600, B9600},
-                                                            {19200, B19200},
-                                                            {38400, B38400},
-                                                            {57600, B57600},
-                                                            {115200, B115200},
-                                                            {230400, B230400},
-                                                            {460800, B460800},
-                                                            {500000, B500000},
-                                                            {921600, B921600},
-                                                            {1000000, B1000000},
-                                                            {1500000, B1500000},
-                                                            {2000000, B2000000}}};
+                                                             {19200, B19200},
+                                                             {38400, B38400},
+                                                             {57600, B57600},
+                                                             {115200, B115200},
+                                                             {230400, B230400},
+                                                             {460800, B460800},
+                                                             {500000, B500000},
+                                                             {921600, B921600},
+                                                             {1000000, B1000000},
+                                                             {1500000, B1500000},
+                                                             {2000000, B2000000}}};
 
 // A write that does not drain within this is a stalled link, not a slow one.
 constexpr int kWriteTimeoutMs = 200;
@@ -119,8 +119,8 @@ Status OpenSerial(const std::string& url, const TransportSpec& spec, std::unique
   }
   if (cfsetispeed(&settings, speed) != 0 || cfsetospeed(&settings, speed) != 0 ||
       tcsetattr(fd, TCSANOW, &settings) != 0) {
-    return Status::IoError(url + ": cannot set " + spec.device + " to " + std::to_string(spec.baud) + " baud: " +
-                           ErrnoText());
+    return Status::IoError(url + ": cannot set " + spec.device + " to " + std::to_string(spec.baud) +
+                           " baud: " + ErrnoText());
   }
   tcflush(fd, TCIOFLUSH);  // bytes from before retrace opened it are stale
   *transport = std::move(serial);

@@ -37,11 +37,11 @@ TEST(TransportUrl, ParsesEveryFormAndSaysWhatIsWrong) {
     const char* url;
     const char* message;
   };
-  for (const Bad& bad : {Bad{"", "not a MAVLink link"}, Bad{"udp://:14540", "not a MAVLink link"},
-                         Bad{"udpin://14540", "no port"}, Bad{"udpin://:0", "1 to 65535"},
-                         Bad{"udpin://:70000", "1 to 65535"}, Bad{"udpin://:14540x", "1 to 65535"},
-                         Bad{"udpout://:14550", "no host"}, Bad{"serial:/dev/ttyACM0", "device and a baud"},
-                         Bad{"serial:/dev/ttyACM0:12345", "baud rate must be one of"}}) {
+  for (const Bad& bad :
+       {Bad{"", "not a MAVLink link"}, Bad{"udp://:14540", "not a MAVLink link"}, Bad{"udpin://14540", "no port"},
+        Bad{"udpin://:0", "1 to 65535"}, Bad{"udpin://:70000", "1 to 65535"}, Bad{"udpin://:14540x", "1 to 65535"},
+        Bad{"udpout://:14550", "no host"}, Bad{"serial:/dev/ttyACM0", "device and a baud"},
+        Bad{"serial:/dev/ttyACM0:12345", "baud rate must be one of"}}) {
     const Status status = ParseTransportUrl(bad.url, &spec);
     EXPECT_EQ(status.code(), StatusCode::kInvalidArgument) << bad.url;
     EXPECT_NE(status.message().find(bad.message), std::string::npos) << bad.url << ": " << status.message();

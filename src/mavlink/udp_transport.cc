@@ -58,8 +58,8 @@ class UdpTransport final : public Transport {
     if (!has_peer_) {
       return Status::FailedPrecondition(url_ + ": no peer has sent anything yet, so there is no one to answer");
     }
-    const ssize_t sent = sendto(fd_, bytes, size, MSG_NOSIGNAL, reinterpret_cast<const sockaddr*>(&peer_),
-                                sizeof peer_);
+    const ssize_t sent =
+        sendto(fd_, bytes, size, MSG_NOSIGNAL, reinterpret_cast<const sockaddr*>(&peer_), sizeof peer_);
     if (sent < 0) return Status::IoError(url_ + ": cannot send to " + AddressText(peer_) + ": " + ErrnoText());
     return Status::Ok();
   }
@@ -72,8 +72,8 @@ class UdpTransport final : public Transport {
     for (;;) {
       sockaddr_in from{};
       socklen_t from_size = sizeof from;
-      const ssize_t got = recvfrom(fd_, buffer_.data(), buffer_.size(), MSG_DONTWAIT,
-                                   reinterpret_cast<sockaddr*>(&from), &from_size);
+      const ssize_t got =
+          recvfrom(fd_, buffer_.data(), buffer_.size(), MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&from), &from_size);
       if (got < 0) {
         if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return Status::Ok();
         // A udpout peer that is not listening (yet) answers with ICMP

@@ -12,11 +12,11 @@ namespace {
 constexpr double kMaxPlausibleHeightM = 10000;
 
 std::string Px4ModeName(std::uint32_t custom_mode) {
-  static const char* kNames[] = {"", "MANUAL", "ALTCTL", "POSCTL", "AUTO", "ACRO", "OFFBOARD", "STABILIZED",
-                                 "RATTITUDE"};
+  static const char* kNames[] = {"",     "MANUAL",   "ALTCTL",     "POSCTL",   "AUTO",
+                                 "ACRO", "OFFBOARD", "STABILIZED", "RATTITUDE"};
   // AUTO's sub-modes (bits 24-31), which tell Hold from Mission or Land.
-  static const char* kAutoNames[] = {"", "READY", "TAKEOFF", "LOITER", "MISSION", "RTL", "LAND", "", "FOLLOW_TARGET",
-                                     "PRECLAND"};
+  static const char* kAutoNames[] = {"",    "READY", "TAKEOFF", "LOITER",        "MISSION",
+                                     "RTL", "LAND",  "",        "FOLLOW_TARGET", "PRECLAND"};
   const std::uint32_t main = Px4MainMode(custom_mode), sub = Px4SubMode(custom_mode);
   if (main < 1 || main > 8) return "PX4 mode " + std::to_string(main);
   if (main == kPx4MainAuto && sub >= 1 && sub <= 9 && *kAutoNames[sub]) return std::string("AUTO.") + kAutoNames[sub];
@@ -25,15 +25,24 @@ std::string Px4ModeName(std::uint32_t custom_mode) {
 
 std::string ArduCopterModeName(std::uint32_t mode) {
   switch (mode) {
-    case 0: return "STABILIZE";
-    case 2: return "ALT_HOLD";
-    case 3: return "AUTO";
-    case 4: return "GUIDED";
-    case 5: return "LOITER";
-    case 6: return "RTL";
-    case 9: return "LAND";
-    case 16: return "POSHOLD";
-    default: return "ArduCopter mode " + std::to_string(mode);
+    case 0:
+      return "STABILIZE";
+    case 2:
+      return "ALT_HOLD";
+    case 3:
+      return "AUTO";
+    case 4:
+      return "GUIDED";
+    case 5:
+      return "LOITER";
+    case 6:
+      return "RTL";
+    case 9:
+      return "LAND";
+    case 16:
+      return "POSHOLD";
+    default:
+      return "ArduCopter mode " + std::to_string(mode);
   }
 }
 
@@ -43,19 +52,26 @@ bool Plausible(double height_m) { return std::isfinite(height_m) && std::abs(hei
 
 const char* AutopilotFlavorName(AutopilotFlavor flavor) {
   switch (flavor) {
-    case AutopilotFlavor::kPx4: return "PX4";
-    case AutopilotFlavor::kArduPilot: return "ArduPilot";
-    case AutopilotFlavor::kUnknown: break;
+    case AutopilotFlavor::kPx4:
+      return "PX4";
+    case AutopilotFlavor::kArduPilot:
+      return "ArduPilot";
+    case AutopilotFlavor::kUnknown:
+      break;
   }
   return "unknown autopilot";
 }
 
 const char* HeightSourceName(HeightSource source) {
   switch (source) {
-    case HeightSource::kDistanceSensor: return "DISTANCE_SENSOR";
-    case HeightSource::kAltitudeRelative: return "ALTITUDE.altitude_relative";
-    case HeightSource::kLocalPosition: return "LOCAL_POSITION_NED";
-    case HeightSource::kNone: break;
+    case HeightSource::kDistanceSensor:
+      return "DISTANCE_SENSOR";
+    case HeightSource::kAltitudeRelative:
+      return "ALTITUDE.altitude_relative";
+    case HeightSource::kLocalPosition:
+      return "LOCAL_POSITION_NED";
+    case HeightSource::kNone:
+      break;
   }
   return "none";
 }
@@ -71,8 +87,9 @@ Status VehicleLinkOptions::Check() const {
   }
   if (!positive(telemetry_max_age_s)) return Status::InvalidArgument("vehicle link: telemetry_max_age_s must be > 0");
   if (!(min_setpoint_rate_hz >= 2 && min_setpoint_rate_hz <= 1000)) {
-    return Status::InvalidArgument("vehicle link: min_setpoint_rate_hz must be in [2, 1000] (PX4 leaves OFFBOARD "
-                                   "below 2 Hz)");
+    return Status::InvalidArgument(
+        "vehicle link: min_setpoint_rate_hz must be in [2, 1000] (PX4 leaves OFFBOARD "
+        "below 2 Hz)");
   }
   return Status::Ok();
 }
@@ -96,16 +113,16 @@ void VehicleTelemetry::OnFrame(const Frame& frame, double now_s) {
       heard_.target_compid = frame.header.compid;
     }
     if (!FromAutopilot(frame)) return;
-    heard_.flavor = heartbeat.autopilot == kMavAutopilotPx4          ? AutopilotFlavor::kPx4
+    heard_.flavor = heartbeat.autopilot == kMavAutopilotPx4             ? AutopilotFlavor::kPx4
                     : heartbeat.autopilot == kMavAutopilotArduPilotMega ? AutopilotFlavor::kArduPilot
-                                                                 : AutopilotFlavor::kUnknown;
+                                                                        : AutopilotFlavor::kUnknown;
     heard_.armed = (heartbeat.base_mode & kModeFlagSafetyArmed) != 0;
     heard_.custom_mode = heartbeat.custom_mode;
     const bool px4 = heard_.flavor == AutopilotFlavor::kPx4;
-    heard_.in_control_mode = px4 ? Px4MainMode(heartbeat.custom_mode) == kPx4MainOffboard
-                                 : heard_.flavor == AutopilotFlavor::kArduPilot &&
-                                       heartbeat.custom_mode == kCopterGuided;
-    heard_.mode = px4 ? Px4ModeName(heartbeat.custom_mode)
+    heard_.in_control_mode =
+        px4 ? Px4MainMode(heartbeat.custom_mode) == kPx4MainOffboard
+            : heard_.flavor == AutopilotFlavor::kArduPilot && heartbeat.custom_mode == kCopterGuided;
+    heard_.mode = px4                                            ? Px4ModeName(heartbeat.custom_mode)
                   : heard_.flavor == AutopilotFlavor::kArduPilot ? ArduCopterModeName(heartbeat.custom_mode)
                                                                  : "mode " + std::to_string(heartbeat.custom_mode);
     heard_.last_heartbeat_s = now_s;

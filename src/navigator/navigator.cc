@@ -76,9 +76,12 @@ cv::Size RouteCameraSize(cv::Size frame) {
 
 const char* NavigatorModeName(NavigatorMode mode) {
   switch (mode) {
-    case NavigatorMode::kIdle: return "idle";
-    case NavigatorMode::kTeaching: return "teaching";
-    case NavigatorMode::kRepeating: return "repeating";
+    case NavigatorMode::kIdle:
+      return "idle";
+    case NavigatorMode::kTeaching:
+      return "teaching";
+    case NavigatorMode::kRepeating:
+      return "repeating";
   }
   return "unknown";
 }
@@ -182,7 +185,7 @@ struct FramePlan {
   Telemetry telemetry;
   cv::Size size;  // the route's camera size, or the first taught frame's
   double exposure_reference = 0;
-  bool prepare = true;  // false: the repeat is finished and looks at no frame
+  bool prepare = true;    // false: the repeat is finished and looks at no frame
   bool make_cue = false;  // the repeat will likely read the frame's heading cue
 };
 
@@ -197,7 +200,7 @@ struct Navigator::Impl {
   // changes the recorder or engine, never for a frame's preparation.
   mutable std::mutex mutex;
   NavigatorMode mode = NavigatorMode::kIdle;
-  std::shared_ptr<FrameSession> session;  // the teach's or repeat's; null when idle
+  std::shared_ptr<FrameSession> session;    // the teach's or repeat's; null when idle
   std::unique_ptr<TeachRecorder> recorder;  // a new one per teach
   RepeatEngine engine;
   RepeatRouteSummary route;
@@ -241,7 +244,7 @@ Status Navigator::StartTeach(const std::string& route_path, bool overwrite,
   info.metadata = metadata;
   auto recorder = std::make_unique<TeachRecorder>();
   TeachOptions teach = impl.options.teach;
-  teach.index = impl.options.repeat.index;  // stored with the route: the one its repeats will use
+  teach.index = impl.options.repeat.index;              // stored with the route: the one its repeats will use
   teach.heading_cue = impl.options.repeat.heading.cue;  // likewise the heading cue
   status = recorder->Start(route_path, teach, info, overwrite);
   if (!status.ok()) return status;
@@ -362,13 +365,13 @@ bool Navigator::Impl::Admit(cv::Size image_size, double stamp_s, FrameResult* re
   result->mode = mode;
   if (mode == NavigatorMode::kIdle) return false;
   result->has_command = mode == NavigatorMode::kRepeating;  // hover unless the engine says otherwise
-  if (mode == NavigatorMode::kRepeating) {  // where it was, for a frame that is refused
+  if (mode == NavigatorMode::kRepeating) {                  // where it was, for a frame that is refused
     result->state = engine.state();
     result->segment = engine.segment();
   }
   if (!std::isfinite(stamp_s) || std::abs(stamp_s) > kMaxStampS) {
-    result->status = Status::InvalidArgument("the frame's stamp (" + std::to_string(stamp_s) +
-                                             " s) is not a time; frame dropped");
+    result->status =
+        Status::InvalidArgument("the frame's stamp (" + std::to_string(stamp_s) + " s) is not a time; frame dropped");
     return false;
   }
   if (stamp_s <= last_frame_stamp) {
@@ -456,9 +459,9 @@ void Navigator::Impl::Repeat(const FramePlan& plan, FrameResult* result) {
   CopyRepeatStep(std::move(step), result);
   result->keyframes_in_memory = engine.route().keyframes.resident();
   if (result->status.ok()) {
-    result->command = ToVelocityCommand(result->desired_heading_deg, result->desired_height_m,
-                                        result->forward_speed_mps, plan.telemetry, options.gains,
-                                        result->lateral_speed_mps);
+    result->command =
+        ToVelocityCommand(result->desired_heading_deg, result->desired_height_m, result->forward_speed_mps,
+                          plan.telemetry, options.gains, result->lateral_speed_mps);
   }
 }
 

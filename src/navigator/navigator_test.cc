@@ -2,8 +2,8 @@
 
 #include <unistd.h>
 
-#include <cmath>
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <thread>
 
@@ -156,7 +156,7 @@ TEST_F(NavigatorFlight, RepeatsToTheEndAndHoversOnEveryFrameItCannotUse) {
   expect_hover(navigator.OnFrame(Frame(2), t + 7.3), "altitude reads");
   expect_hover(navigator.OnFrame(Frame(2), 5e300), "not a time");
   expect_hover(navigator.OnFrame(Frame(2), 4e9), "away from the frame");  // a clock 90 years ahead
-  navigator.OnTelemetry({t + 7.4, kHeading - 720, kAltitude});  // two turns below: the same heading
+  navigator.OnTelemetry({t + 7.4, kHeading - 720, kAltitude});            // two turns below: the same heading
   const FrameResult wrapped = navigator.OnFrame(Frame(2), t + 7.4);
   EXPECT_TRUE(wrapped.status.ok()) << wrapped.status.ToString();
   EXPECT_LT(std::abs(wrapped.command.yaw_rate_dps), 30) << "-630 degrees is read as 90";
@@ -262,8 +262,7 @@ TEST_F(NavigatorFlight, AFrameWhoseRepeatStoppedWhileItWasPreparedIsDropped) {
       if (result.mode == NavigatorMode::kIdle) continue;
       if (result.status.ok()) {
         ++used;
-      } else if (result.status.message().find("stopped repeating while this frame was prepared") !=
-                 std::string::npos) {
+      } else if (result.status.message().find("stopped repeating while this frame was prepared") != std::string::npos) {
         ++dropped;
         EXPECT_TRUE(result.command.forward_mps == 0 && result.command.yaw_rate_dps == 0) << "dropped: hover";
       } else {

@@ -28,8 +28,8 @@ VelocityCommand ToVelocityCommand(double desired_heading_deg, double desired_hei
   command.yaw_rate_dps =
       std::clamp(gains.yaw_per_s * AngleDifferenceDegrees(desired_heading_deg, telemetry.heading_deg),
                  -gains.max_yaw_rate_dps, gains.max_yaw_rate_dps);
-  command.vertical_mps = std::clamp(gains.climb_per_s * (desired_height_m - telemetry.altitude_m),
-                                    -gains.max_climb_mps, gains.max_climb_mps);
+  command.vertical_mps = std::clamp(gains.climb_per_s * (desired_height_m - telemetry.altitude_m), -gains.max_climb_mps,
+                                    gains.max_climb_mps);
   return command;
 }
 

@@ -16,44 +16,52 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double Ms(Clock::time_point since) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
-}
+double Ms(Clock::time_point since) { return std::chrono::duration<double, std::milli>(Clock::now() - since).count(); }
 
 }  // namespace
 
 const char* RepeatStateName(RepeatState state) {
   switch (state) {
-    case RepeatState::kTracking: return "tracking";
-    case RepeatState::kRelocalizing: return "relocalizing";
-    case RepeatState::kLost: return "lost";
-    case RepeatState::kFinished: return "finished";
+    case RepeatState::kTracking:
+      return "tracking";
+    case RepeatState::kRelocalizing:
+      return "relocalizing";
+    case RepeatState::kLost:
+      return "lost";
+    case RepeatState::kFinished:
+      return "finished";
   }
   return "unknown";
 }
 
 const char* HeadingSourceName(HeadingSource source) {
   switch (source) {
-    case HeadingSource::kFunnelLane: return "funnel-lane";
-    case HeadingSource::kSensors: return "sensors";
-    case HeadingSource::kImageCue: return "image-cue";
+    case HeadingSource::kFunnelLane:
+      return "funnel-lane";
+    case HeadingSource::kSensors:
+      return "sensors";
+    case HeadingSource::kImageCue:
+      return "image-cue";
   }
   return "unknown";
 }
 
 const char* SteeringMatchesName(SteeringMatches choice) {
   switch (choice) {
-    case SteeringMatches::kSizeRelation: return "size-relation";
-    case SteeringMatches::kAnySize: return "any-size";
-    case SteeringMatches::kSizeRelationElseAnySize: return "size-relation-else-any-size";
+    case SteeringMatches::kSizeRelation:
+      return "size-relation";
+    case SteeringMatches::kAnySize:
+      return "any-size";
+    case SteeringMatches::kSizeRelationElseAnySize:
+      return "size-relation-else-any-size";
   }
   return "unknown";
 }
 
 Status RepeatOptions::Check() const {
-  for (const Status& status : {tracking.Check(), index.Check(), control.Check(), targets.Check(), speed.Check(),
-                               reach.Check(), exposure.Check(), heading.Check(), lateral.Check(),
-                               sensor_bias.Check()}) {
+  for (const Status& status :
+       {tracking.Check(), index.Check(), control.Check(), targets.Check(), speed.Check(), reach.Check(),
+        exposure.Check(), heading.Check(), lateral.Check(), sensor_bias.Check()}) {
     if (!status.ok()) return status.WithContext("repeat");
   }
   if (min_matches < 4) return Status::InvalidArgument("repeat: min_matches must be >= 4");
@@ -94,9 +102,9 @@ struct RepeatEngine::Impl {
   RepeatState state = RepeatState::kRelocalizing;
   int segment = -1;
   int lost_frames = 0;
-  std::vector<double> segment_seconds;  // taught, per segment (TaughtSegmentSeconds)
-  std::vector<FilteredMatch> any_size_matches;  // this frame's, when the steering asked for them
-  std::vector<FilteredMatch> loose_matches;     // this frame's, when the tight ones were few
+  std::vector<double> segment_seconds;           // taught, per segment (TaughtSegmentSeconds)
+  std::vector<FilteredMatch> any_size_matches;   // this frame's, when the steering asked for them
+  std::vector<FilteredMatch> loose_matches;      // this frame's, when the tight ones were few
   std::vector<FilteredMatch> before_homography;  // this frame's, for LateralCue::kEpipole
   // Teach-clock seconds spent tracking in `segment` since it was entered
   // (SpeedPolicy::TurnBudget), and this step's share.
@@ -261,8 +269,7 @@ Status RepeatEngine::Start(std::optional<int> start_segment) {
   return Status::Ok();
 }
 
-void RepeatFramePreparer::Prepare(const cv::Mat& image, double reference_mean, bool make_cue,
-                                  RepeatFrame* frame) {
+void RepeatFramePreparer::Prepare(const cv::Mat& image, double reference_mean, bool make_cue, RepeatFrame* frame) {
   frame->exposure_gain = 1;
   frame->extract_milliseconds = 0;
   frame->cue_made = false;
@@ -336,16 +343,16 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
     return step;  // stays put at the end of the route
   }
   if (!std::isfinite(telemetry.heading_deg) || !std::isfinite(telemetry.altitude_m)) {
-    return hold(Status::InvalidArgument(
-        "repeat: heading or altitude telemetry is not a finite number; holding position"));
+    return hold(
+        Status::InvalidArgument("repeat: heading or altitude telemetry is not a finite number; holding position"));
   }
   if (!frame.status.ok()) return hold(frame.status);
   const cv::Mat& image = frame.image;
   if (image.cols != impl.route.info.image_width || image.rows != impl.route.info.image_height) {
-    return hold(Status::InvalidArgument(
-        "repeat: frame is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
-        " but the route was taught at " + std::to_string(impl.route.info.image_width) + "x" +
-        std::to_string(impl.route.info.image_height) + "; scale frames to the taught size"));
+    return hold(
+        Status::InvalidArgument("repeat: frame is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                                " but the route was taught at " + std::to_string(impl.route.info.image_width) + "x" +
+                                std::to_string(impl.route.info.image_height) + "; scale frames to the taught size"));
   }
   step.exposure_gain = frame.exposure_gain;
   step.extract_milliseconds = frame.extract_milliseconds;
@@ -394,8 +401,7 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
 // visual term comes from the whole-image cue when it is confident: against
 // the segment's end keyframe, or while relocalizing the end keyframe of
 // the segment the global search liked best (`candidate`, -1: none).
-void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const Telemetry& telemetry,
-                              RepeatStep* step) {
+void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const Telemetry& telemetry, RepeatStep* step) {
   ++lost_frames;
   const int s = segment >= 0 ? segment : 0;
   state = lost_frames >= options.relocalize_after_lost_frames || segment < 0 ? RepeatState::kRelocalizing
@@ -502,10 +508,9 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   }
   step->forward_speed_mps =
       speed.ForwardSpeed(static_cast<int>(end_matches.size()), options.min_matches,
-                         AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg),
-                         taught_turn_rate, TaughtClimbRate(route.meta, chosen)) *
-      speed.TurnBudget(taught_turn_rate, seconds_in_segment,
-                       segment_seconds[static_cast<std::size_t>(chosen)]);
+                         AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg), taught_turn_rate,
+                         TaughtClimbRate(route.meta, chosen)) *
+      speed.TurnBudget(taught_turn_rate, seconds_in_segment, segment_seconds[static_cast<std::size_t>(chosen)]);
   step->lateral = EstimateLateral(chosen, features, end_keyframe, end_matches);
   step->lateral_speed_mps = LateralSpeed(step->lateral, options.lateral, step->forward_speed_mps);
 }
@@ -540,8 +545,8 @@ void RepeatEngine::Impl::CheckHeading(int chosen, double psi0_deg, const Telemet
     return;
   }
   step->heading_source = HeadingSource::kImageCue;
-  step->desired_heading_deg = BlendHeadingDegrees(telemetry.heading_deg, step->heading_cue.correction_deg, psi0_deg,
-                                                  controller.options().eta1);
+  step->desired_heading_deg =
+      BlendHeadingDegrees(telemetry.heading_deg, step->heading_cue.correction_deg, psi0_deg, controller.options().eta1);
 }
 
 }  // namespace retrace

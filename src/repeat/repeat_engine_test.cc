@@ -25,8 +25,8 @@ class Repeat : public ::testing::Test {
   static void SetUpTestSuite() {
     scene_ = new cv::Mat(testing::LoadOpenCvSample("graf1.png"));
     if (scene_->empty()) return;
-    path_ = new std::string((fs::temp_directory_path() /
-                             ("retrace_repeat_" + std::to_string(getpid()) + ".route")).string());
+    path_ = new std::string(
+        (fs::temp_directory_path() / ("retrace_repeat_" + std::to_string(getpid()) + ".route")).string());
     fs::remove(*path_);
     TeachRecorder teach;
     ASSERT_TRUE(teach.Start(*path_, TeachOptions{}).ok());
@@ -158,7 +158,7 @@ TEST_F(Repeat, WhileLostTheWholeImageCueSteers) {
     // Half the cue's correction (eta1 = 0.5) from heading 90 = psi_0.
     EXPECT_GT(std::abs(step.heading_cue.correction_deg), 1.0);
     EXPECT_LT(std::abs(step.heading_cue.correction_deg), 10.0);
-    EXPECT_EQ(step.heading_cue.correction_deg < 0, dx > 0) << "dx " << dx;
+    EXPECT_EQ(step.heading_cue.correction_deg<0, dx> 0) << "dx " << dx;
     EXPECT_NEAR(step.desired_heading_deg, 90 + 0.5 * step.heading_cue.correction_deg, 1e-9);
   }
   // A view the cue cannot place leaves psi_0 alone.

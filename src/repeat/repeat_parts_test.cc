@@ -287,9 +287,9 @@ TEST(SensorBias, LearnsTheCompassAndAltimeterOffsetsWhereTheFunnelLaneIsSure) {
   EXPECT_NEAR(compass_only.heading_offset_deg(), 15, 0.1);
   EXPECT_EQ(compass_only.height_offset_m(), 0) << "the altimeter's is learnt only when asked";
   SensorBiasEstimator unsure(both);
-  for (int i = 0; i < 2000; ++i) unsure.Update(5, 3.4, taught, 10, 0);      // few matches
-  for (int i = 0; i < 2000; ++i) unsure.Update(5, 3.4, taught, 80, 30);     // a turn taught on the spot
-  for (int i = 0; i < 2000; ++i) unsure.Update(170, 9, taught, 80, 0);      // a wrong segment, not a sensor
+  for (int i = 0; i < 2000; ++i) unsure.Update(5, 3.4, taught, 10, 0);   // few matches
+  for (int i = 0; i < 2000; ++i) unsure.Update(5, 3.4, taught, 80, 30);  // a turn taught on the spot
+  for (int i = 0; i < 2000; ++i) unsure.Update(170, 9, taught, 80, 0);   // a wrong segment, not a sensor
   EXPECT_EQ(unsure.heading_offset_deg(), 0);
   EXPECT_EQ(unsure.height_offset_m(), 0);
   SensorBiasEstimator off;

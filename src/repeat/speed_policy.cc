@@ -27,8 +27,8 @@ Status SpeedPolicyOptions::Check() const {
 double SpeedPolicy::ForwardSpeed(int matches, int min_matches, double heading_correction_deg,
                                  double taught_turn_rate_dps, double taught_climb_rate_mps) const {
   const SpeedPolicyOptions& o = options_;
-  const double confidence = std::clamp(
-      static_cast<double>(matches - min_matches) / std::max(1, o.confident_matches - min_matches), 0.0, 1.0);
+  const double confidence =
+      std::clamp(static_cast<double>(matches - min_matches) / std::max(1, o.confident_matches - min_matches), 0.0, 1.0);
   double speed = o.min_speed_mps + confidence * (o.cruise_speed_mps - o.min_speed_mps);
   speed *= std::cos(std::min(std::abs(heading_correction_deg) * o.turn_slowdown, 90.0) * M_PI / 180);
   if (o.full_turn_rate_dps > 0) {

@@ -21,9 +21,7 @@ void Put16(std::uint8_t* p, std::uint16_t v) {
 void Put32(std::uint8_t* p, std::uint32_t v) {
   for (int i = 0; i < 4; ++i) p[i] = static_cast<std::uint8_t>(v >> (8 * i));
 }
-std::uint16_t Get16(const std::uint8_t* p) {
-  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
-}
+std::uint16_t Get16(const std::uint8_t* p) { return static_cast<std::uint16_t>(p[0] | (p[1] << 8)); }
 std::uint32_t Get32(const std::uint8_t* p) {
   return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) |
          (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
@@ -47,8 +45,8 @@ Status EncodeFeatures(const FeatureSet& features, std::vector<std::uint8_t>* byt
   }
   if (features.image_width <= 0 || features.image_height <= 0 || features.image_width > 65535 ||
       features.image_height > 65535) {
-    return Status::InvalidArgument("keyframe: image size " + std::to_string(features.image_width) +
-                                   "x" + std::to_string(features.image_height) + " cannot be stored");
+    return Status::InvalidArgument("keyframe: image size " + std::to_string(features.image_width) + "x" +
+                                   std::to_string(features.image_height) + " cannot be stored");
   }
   bool has_angles = false;
   for (const Keypoint& k : features.keypoints) has_angles |= k.angle >= 0;
@@ -66,9 +64,8 @@ Status EncodeFeatures(const FeatureSet& features, std::vector<std::uint8_t>* byt
   for (std::size_t i = 0; i < n; ++i) {
     const Keypoint& k = features.keypoints[i];
     std::uint16_t x, y, size;
-    if (!Quantize(k.x, &x) || !Quantize(k.y, &y) || !Quantize(k.size, &size) ||
-        !std::isfinite(k.response) || k.octave < 0 || k.octave > 7 || k.laplacian < -1 ||
-        k.laplacian > 1 || !(k.angle < 360)) {
+    if (!Quantize(k.x, &x) || !Quantize(k.y, &y) || !Quantize(k.size, &size) || !std::isfinite(k.response) ||
+        k.octave < 0 || k.octave > 7 || k.laplacian < -1 || k.laplacian > 1 || !(k.angle < 360)) {
       bytes->clear();
       return Status::InvalidArgument("keyframe: keypoint " + std::to_string(i) +
                                      " is outside what a route stores (position and size in "
@@ -93,9 +90,7 @@ Status EncodeFeatures(const FeatureSet& features, std::vector<std::uint8_t>* byt
 
 Status DecodeFeatures(std::span<const std::uint8_t> bytes, FeatureSet* features) {
   features->clear();
-  auto corrupt = [](const std::string& what) {
-    return Status::CorruptData("keyframe features are corrupt: " + what);
-  };
+  auto corrupt = [](const std::string& what) { return Status::CorruptData("keyframe features are corrupt: " + what); };
   if (bytes.size() < kHeaderBytes) return corrupt("shorter than the 16-byte header");
   const std::uint8_t* p = bytes.data();
   if (std::memcmp(p, kMagic, 4) != 0) return corrupt("unknown format tag");
@@ -108,8 +103,8 @@ Status DecodeFeatures(std::span<const std::uint8_t> bytes, FeatureSet* features)
   const bool has_angles = flags & 1;
   const std::uint64_t expected = kHeaderBytes + n * (kKeypointBytes + (has_angles ? 2 : 0) + kBriefBytes);
   if (expected != bytes.size()) {
-    return corrupt(std::to_string(bytes.size()) + " bytes where " + std::to_string(n) +
-                   " features need " + std::to_string(expected));
+    return corrupt(std::to_string(bytes.size()) + " bytes where " + std::to_string(n) + " features need " +
+                   std::to_string(expected));
   }
   const std::uint8_t* kp = p + kHeaderBytes;
   const std::uint8_t* angles = kp + n * kKeypointBytes;

@@ -72,8 +72,8 @@ Status DecodeKeyframeWords(std::span<const std::uint8_t> bytes, int keyframes,
     for (int i = 0; i < 4; ++i) count |= static_cast<std::uint32_t>(bytes[at + i]) << (8 * i);
     at += 4;
     if (count > (bytes.size() - at) / 2) {
-      return Status::CorruptData("keyframe index: keyframe " + std::to_string(k) + " claims " +
-                                 std::to_string(count) + " words past the end of the data");
+      return Status::CorruptData("keyframe index: keyframe " + std::to_string(k) + " claims " + std::to_string(count) +
+                                 " words past the end of the data");
     }
     std::vector<std::uint16_t> list(count);
     for (std::uint32_t i = 0; i < count; ++i, at += 2) {

@@ -34,7 +34,8 @@ RouteChecksum ChecksumBytes(RoutePart part, std::int64_t keyframe, std::span<con
 RouteChecksum ChecksumKeyframeFields(std::int64_t keyframe, double timestamp, double heading_deg, double altitude_m,
                                      double mean_intensity) {
   std::vector<std::uint8_t> bytes;
-  for (double v : {timestamp, heading_deg, altitude_m, mean_intensity}) AppendU64(std::bit_cast<std::uint64_t>(v), &bytes);
+  for (double v : {timestamp, heading_deg, altitude_m, mean_intensity})
+    AppendU64(std::bit_cast<std::uint64_t>(v), &bytes);
   return ChecksumBytes(RoutePart::kKeyframeFields, keyframe, bytes);
 }
 
@@ -48,8 +49,8 @@ RouteChecksum ChecksumHeader(const std::map<std::string, std::string>& meta, con
   return ChecksumBytes(RoutePart::kHeader, 0, bytes);
 }
 
-RouteChecksum ChecksumIndex(std::int64_t keyframes, const std::string& options, std::span<const std::uint8_t> vocabulary,
-                            std::span<const std::uint8_t> words) {
+RouteChecksum ChecksumIndex(std::int64_t keyframes, const std::string& options,
+                            std::span<const std::uint8_t> vocabulary, std::span<const std::uint8_t> words) {
   // Read once per start-up: one copy of the row is cheaper to reason about
   // than a streaming state that may fail to allocate.
   std::vector<std::uint8_t> bytes;

@@ -39,7 +39,7 @@ RouteChecksum ChecksumKeyframeFields(std::int64_t keyframe, double timestamp, do
 RouteChecksum ChecksumHeader(const std::map<std::string, std::string>& meta, const std::string& skip_key);
 
 // The keyframe index row.
-RouteChecksum ChecksumIndex(std::int64_t keyframes, const std::string& options, std::span<const std::uint8_t> vocabulary,
-                            std::span<const std::uint8_t> words);
+RouteChecksum ChecksumIndex(std::int64_t keyframes, const std::string& options,
+                            std::span<const std::uint8_t> vocabulary, std::span<const std::uint8_t> words);
 
 }  // namespace retrace::internal

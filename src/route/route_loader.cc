@@ -61,9 +61,9 @@ Status LoadIndex(const RouteReader& reader, const std::string& path, const Route
   for (const KeyframeMeta& m : route->meta) means.push_back(m.mean_intensity);
   Status cached = route->index.Export(&built);
   if (cached.ok()) cached = CacheRouteIndex(path, built, means);
-  route->notes.push_back(cached.ok() ? "built the keyframe index and stored it in the route for the next start"
-                                     : "built the keyframe index; could not store it in the route (" +
-                                           cached.message() + ")");
+  route->notes.push_back(cached.ok()
+                             ? "built the keyframe index and stored it in the route for the next start"
+                             : "built the keyframe index; could not store it in the route (" + cached.message() + ")");
   return Status::Ok();
 }
 
@@ -77,8 +77,9 @@ Status AttachHeadingCues(const std::shared_ptr<RouteReader>& reader, const std::
   Status status = reader->HasHeadingCues(&any);
   if (!status.ok()) return status;
   if (!any) {
-    route->notes.push_back("the route stores no heading cues (taught before route schema 3, or without them): "
-                           "its repeats steer by features and sensors alone");
+    route->notes.push_back(
+        "the route stores no heading cues (taught before route schema 3, or without them): "
+        "its repeats steer by features and sensors alone");
     return Status::Ok();
   }
   route->heading_cues = RouteHeadingCues([reader, path](int k, std::vector<std::uint8_t>* bytes) {

@@ -241,14 +241,16 @@ TEST_F(TaughtRoute, EveryKeyframeStoresItsHeadingCue) {
 TEST(LoadRoute, ARouteTaughtWithoutHeadingCuesSaysSo) {
   const cv::Mat scene = testing::LoadOpenCvSample("graf1.png");
   if (scene.empty()) GTEST_SKIP() << testing::MissingSampleMessage("graf1.png");
-  const std::string path = (fs::temp_directory_path() / ("retrace_nocue_" + std::to_string(getpid()) + ".route")).string();
+  const std::string path =
+      (fs::temp_directory_path() / ("retrace_nocue_" + std::to_string(getpid()) + ".route")).string();
   fs::remove(path);
   TeachOptions options;
   options.index = SmallIndex();
   options.store_heading_cue = false;
   TeachRecorder teach;
   ASSERT_TRUE(teach.Start(path, options).ok());
-  for (int i = 0; i < 6; ++i) ASSERT_TRUE(teach.Offer(testing::FlightFrame(scene, i, {320, 240}), {0.1 * i, 0, 2}).status.ok());
+  for (int i = 0; i < 6; ++i)
+    ASSERT_TRUE(teach.Offer(testing::FlightFrame(scene, i, {320, 240}), {0.1 * i, 0, 2}).status.ok());
   ASSERT_TRUE(teach.Finish().ok());
   LoadedRoute route;
   RouteLoadOptions load;

@@ -30,8 +30,8 @@ std::string Holder(int fd) {
     if (kind == "FLOCK") {
       unsigned major_id = 0, minor_id = 0;
       unsigned long inode = 0;
-      if (std::sscanf(file.c_str(), "%x:%x:%lu", &major_id, &minor_id, &inode) == 3 &&
-          major_id == major(st.st_dev) && minor_id == minor(st.st_dev) && inode == st.st_ino) {
+      if (std::sscanf(file.c_str(), "%x:%x:%lu", &major_id, &minor_id, &inode) == 3 && major_id == major(st.st_dev) &&
+          minor_id == minor(st.st_dev) && inode == st.st_ino) {
         return "process " + pid;
       }
     }

@@ -125,8 +125,9 @@ Status RouteReader::Open(const std::string& path) {
   // An empty file is no SQLite file of anyone's: most likely a teach
   // killed before it wrote anything.
   if (std::filesystem::file_size(path, error) == 0 && !error) {
-    return Status::CorruptData(path + " is empty: not a route (a teach that ended before its first keyframe "
-                                      "leaves such a file)");
+    return Status::CorruptData(path +
+                               " is empty: not a route (a teach that ended before its first keyframe "
+                               "leaves such a file)");
   }
   Status status = impl_->db.Open(path, SQLITE_OPEN_READWRITE);
   if (!status.ok()) status = impl_->db.Open(path, SQLITE_OPEN_READONLY);
@@ -218,7 +219,8 @@ Status RouteReader::Read(int index, KeyframeRecord* keyframe) const {
   if (!status.ok()) return status;
   KeyframeRecord record;
   SqliteStatement select;
-  status = select.Prepare(impl_->db, std::string("SELECT ") + FieldColumns(impl_->version) + " FROM keyframes WHERE idx = ?");
+  status = select.Prepare(impl_->db,
+                          std::string("SELECT ") + FieldColumns(impl_->version) + " FROM keyframes WHERE idx = ?");
   if (!status.ok()) return status;
   select.Bind(1, static_cast<std::int64_t>(index));
   if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot read keyframe " + std::to_string(index));
@@ -234,7 +236,7 @@ Status RouteReader::Read(int index, KeyframeRecord* keyframe) const {
   if (status.ok()) status = ReadThumbnail(index, &record.thumbnail_jpeg);
   if (status.ok()) status = ReadHeadingCue(index, &record.heading_cue);
   if (status.code() == StatusCode::kNotFound) status = Status::Ok();  // no cue stored
-  if (status.ok()) *keyframe = std::move(record);  // never half a keyframe
+  if (status.ok()) *keyframe = std::move(record);                     // never half a keyframe
   return status;
 }
 
@@ -322,10 +324,9 @@ Status CueTableInteger(const SqliteDatabase& db, int version, int keyframes, con
 
 Status RouteReader::CountHeadingCues(int* count) const {
   std::int64_t value = 0;
-  const Status status =
-      CueTableInteger(impl_->db, impl_->version, impl_->keyframes,
-                      "SELECT COUNT(*) FROM keyframe_cues WHERE idx >= 0 AND idx < ?", "cannot count the heading cues",
-                      &value);
+  const Status status = CueTableInteger(impl_->db, impl_->version, impl_->keyframes,
+                                        "SELECT COUNT(*) FROM keyframe_cues WHERE idx >= 0 AND idx < ?",
+                                        "cannot count the heading cues", &value);
   *count = static_cast<int>(value);
   return status;
 }
@@ -344,11 +345,11 @@ Status RouteReader::ReadIndex(KeyframeIndexData* index) const {
   if (!impl_->db.is_open()) return Status::FailedPrecondition("route: Open() was not called (or it failed)");
   if (impl_->version < 2) return Status::NotFound("the route (schema 1) stores no keyframe index");
   SqliteStatement select;
-  Status status = select.Prepare(impl_->db, impl_->checksummed()
-                                                ? "SELECT keyframes, options, vocabulary, words, checksum "
-                                                  "FROM keyframe_index WHERE id = 0"
-                                                : "SELECT keyframes, options, vocabulary, words, NULL "
-                                                  "FROM keyframe_index WHERE id = 0");
+  Status status =
+      select.Prepare(impl_->db, impl_->checksummed() ? "SELECT keyframes, options, vocabulary, words, checksum "
+                                                       "FROM keyframe_index WHERE id = 0"
+                                                     : "SELECT keyframes, options, vocabulary, words, NULL "
+                                                       "FROM keyframe_index WHERE id = 0");
   if (!status.ok()) return Status::CorruptData("the keyframe index table is unreadable (" + status.message() + ")");
   const int rc = select.Step();
   if (rc == SQLITE_DONE) return Status::NotFound("the route stores no keyframe index (its teach did not finish)");
@@ -365,7 +366,8 @@ Status RouteReader::ReadIndex(KeyframeIndexData* index) const {
   if (!status.ok()) return status;
   status = internal::DecodeIndexOptions(options, &index->options);
   if (status.ok()) status = internal::DecodeVocabulary(select.ColumnBlob(2), &index->vocabulary);
-  if (status.ok()) status = internal::DecodeKeyframeWords(select.ColumnBlob(3), impl_->keyframes, &index->keyframe_words);
+  if (status.ok())
+    status = internal::DecodeKeyframeWords(select.ColumnBlob(3), impl_->keyframes, &index->keyframe_words);
   if (!status.ok()) *index = KeyframeIndexData{};
   return status;
 }

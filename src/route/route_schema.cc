@@ -24,9 +24,7 @@ std::string PatternHex(const BriefPattern& pattern) {
 
 bool ParsePatternHex(const std::string& hex, BriefPattern* pattern) {
   if (hex.size() != static_cast<std::size_t>(kBriefTests) * 8) return false;
-  auto nibble = [](char c) {
-    return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
-  };
+  auto nibble = [](char c) { return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1; };
   for (int k = 0; k < kBriefTests; ++k) {
     std::int8_t v[4];
     for (int i = 0; i < 4; ++i) {
@@ -83,20 +81,25 @@ Status MetaToInfo(const std::map<std::string, std::string>& meta, RouteInfo* inf
     return Status::Ok();
   };
   double width, height, threshold, octaves, layers, step, upright, cap, bytes, patch, kernel, steered;
-  for (auto [key, value] :
-       {std::pair{"image_width", &width}, {"image_height", &height},
-        {"detector.hessian_threshold", &threshold}, {"detector.octaves", &octaves},
-        {"detector.layers_per_octave", &layers}, {"detector.initial_sampling_step", &step},
-        {"detector.upright", &upright}, {"detector.max_keypoints", &cap},
-        {"descriptor.bytes", &bytes}, {"descriptor.patch_size", &patch},
-        {"descriptor.kernel_size", &kernel}, {"descriptor.steered", &steered}}) {
+  for (auto [key, value] : {std::pair{"image_width", &width},
+                            {"image_height", &height},
+                            {"detector.hessian_threshold", &threshold},
+                            {"detector.octaves", &octaves},
+                            {"detector.layers_per_octave", &layers},
+                            {"detector.initial_sampling_step", &step},
+                            {"detector.upright", &upright},
+                            {"detector.max_keypoints", &cap},
+                            {"descriptor.bytes", &bytes},
+                            {"descriptor.patch_size", &patch},
+                            {"descriptor.kernel_size", &kernel},
+                            {"descriptor.steered", &steered}}) {
     Status status = number(key, value);
     if (!status.ok()) return status;
     // Every setting but the threshold becomes an int: a crafted 1e10
     // would wrap (or be undefined) in the cast.
     if (value != &threshold && (*value < -1e9 || *value > 1e9 || *value != std::floor(*value))) {
-      return Status::CorruptData(std::string("route setting '") + key + "' is not a whole number of a sane size: " +
-                                 meta.at(key));
+      return Status::CorruptData(std::string("route setting '") + key +
+                                 "' is not a whole number of a sane size: " + meta.at(key));
     }
   }
   // The camera size sets every frame's resize: a forged one (65535 x
@@ -154,6 +157,5 @@ Status PragmaInt(const SqliteDatabase& db, const std::string& pragma, std::int64
   *value = statement.ColumnInt(0);
   return Status::Ok();
 }
-
 
 }  // namespace retrace::internal

@@ -119,8 +119,8 @@ std::string NowIso8601() {
 }
 }  // namespace
 
-Status CheckRouteCompatible(const RouteInfo& route, const FeatureExtractorOptions& options,
-                            int image_width, int image_height) {
+Status CheckRouteCompatible(const RouteInfo& route, const FeatureExtractorOptions& options, int image_width,
+                            int image_height) {
   std::vector<std::string> differences;
   auto differ = [&](const std::string& what, const std::string& taught, const std::string& now) {
     differences.push_back(what + " (taught " + taught + ", now " + now + ")");
@@ -136,8 +136,7 @@ Status CheckRouteCompatible(const RouteInfo& route, const FeatureExtractorOption
     differ("detector layers per octave", std::to_string(a.layers_per_octave), std::to_string(b.layers_per_octave));
   }
   if (a.initial_sampling_step != b.initial_sampling_step) {
-    differ("detector sampling step", std::to_string(a.initial_sampling_step),
-           std::to_string(b.initial_sampling_step));
+    differ("detector sampling step", std::to_string(a.initial_sampling_step), std::to_string(b.initial_sampling_step));
   }
   if (a.upright != b.upright) differ("upright detection", a.upright ? "on" : "off", b.upright ? "on" : "off");
   const BriefOptions& x = route.extractor.descriptor;
@@ -185,8 +184,9 @@ Status RouteWriter::Reserve(const std::string& path, bool overwrite) {
   std::error_code error;
   const bool existed = std::filesystem::exists(path, error);
   if (existed && !overwrite) {
-    return Status::FailedPrecondition(path + " already exists; it may hold a recorded route, so "
-                                             "retrace will not overwrite it (choose another name)");
+    return Status::FailedPrecondition(path +
+                                      " already exists; it may hold a recorded route, so "
+                                      "retrace will not overwrite it (choose another name)");
   }
   if (existed) {
     Status status = CheckReplaceable(path);
@@ -224,15 +224,16 @@ Status RouteWriter::Create(const std::string& path, const RouteInfo& info, bool 
   if (!status.ok()) return status;
   // Small pages keep the slack after each 40 KB keyframe small; FULL
   // synchronous makes every committed keyframe survive power loss.
-  status = impl_->db.Execute("PRAGMA page_size = 1024; PRAGMA journal_mode = WAL; "
-                             "PRAGMA synchronous = FULL;");
+  status = impl_->db.Execute(
+      "PRAGMA page_size = 1024; PRAGMA journal_mode = WAL; "
+      "PRAGMA synchronous = FULL;");
   if (!status.ok()) return status;
   impl_->info = info;
   impl_->info.created = NowIso8601();
   if (impl_->info.retrace_version.empty()) impl_->info.retrace_version = "0.1.0";
-  status = impl_->db.Execute("BEGIN IMMEDIATE; PRAGMA application_id = " + std::to_string(kRouteApplicationId) +
-                             "; PRAGMA user_version = " + std::to_string(kRouteSchemaVersion) + ";" + kSchema +
-                             kIndexTable);
+  status =
+      impl_->db.Execute("BEGIN IMMEDIATE; PRAGMA application_id = " + std::to_string(kRouteApplicationId) +
+                        "; PRAGMA user_version = " + std::to_string(kRouteSchemaVersion) + ";" + kSchema + kIndexTable);
   if (!status.ok()) {
     impl_->db.Execute("ROLLBACK");
     return status;
@@ -270,10 +271,11 @@ Status RouteWriter::Append(const KeyframeRecord& keyframe) {
                                    ": mean_intensity must be a grey level in [0, 255]; not recorded");
   }
   for (auto [name, value] : {std::pair{"timestamp", keyframe.timestamp},
-                             {"heading", keyframe.heading_deg}, {"altitude", keyframe.altitude_m}}) {
+                             {"heading", keyframe.heading_deg},
+                             {"altitude", keyframe.altitude_m}}) {
     if (!std::isfinite(value)) {
-      return Status::InvalidArgument(std::string("keyframe ") + std::to_string(impl.keyframes) + ": " +
-                                     name + " is not a finite number; not recorded");
+      return Status::InvalidArgument(std::string("keyframe ") + std::to_string(impl.keyframes) + ": " + name +
+                                     " is not a finite number; not recorded");
     }
   }
   if (keyframe.timestamp < impl.last_timestamp) {
@@ -284,9 +286,8 @@ Status RouteWriter::Append(const KeyframeRecord& keyframe) {
       keyframe.features.image_height != impl.info.image_height) {
     return Status::InvalidArgument(
         "keyframe " + std::to_string(impl.keyframes) + " comes from a " +
-        std::to_string(keyframe.features.image_width) + "x" +
-        std::to_string(keyframe.features.image_height) + " image; the route is " +
-        std::to_string(impl.info.image_width) + "x" + std::to_string(impl.info.image_height));
+        std::to_string(keyframe.features.image_width) + "x" + std::to_string(keyframe.features.image_height) +
+        " image; the route is " + std::to_string(impl.info.image_width) + "x" + std::to_string(impl.info.image_height));
   }
   std::vector<std::uint8_t> blob;
   Status status = internal::EncodeFeatures(keyframe.features, &blob);
@@ -399,7 +400,8 @@ Status CacheRouteIndex(const std::string& path, const KeyframeIndexData& index,
     for (std::size_t k = 0; k < mean_intensity.size(); ++k) {
       update.Bind(1, mean_intensity[k]);
       update.Bind(2, static_cast<std::int64_t>(k));
-      if (update.Step() != SQLITE_DONE) return fail(db.Error("cannot store keyframe " + std::to_string(k) + "'s brightness"));
+      if (update.Step() != SQLITE_DONE)
+        return fail(db.Error("cannot store keyframe " + std::to_string(k) + "'s brightness"));
       update.Reset();
     }
   }

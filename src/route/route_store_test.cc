@@ -73,9 +73,8 @@ void ResignHeader(const std::string& path) {
 class RouteFile : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("retrace_route_test_" + std::to_string(getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() / ("retrace_route_test_" + std::to_string(getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     path_ = (dir_ / "route.db").string();
@@ -382,8 +381,8 @@ TEST_F(RouteFile, ACorruptKeyframeIsReportedNotTrusted) {
   ASSERT_TRUE(writer.Close().ok());
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-  sqlite3_exec(db, "UPDATE keyframes SET features = substr(features, 1, 100) WHERE idx = 1;", nullptr,
-               nullptr, nullptr);
+  sqlite3_exec(db, "UPDATE keyframes SET features = substr(features, 1, 100) WHERE idx = 1;", nullptr, nullptr,
+               nullptr);
   sqlite3_close(db);
   RouteReader reader;
   ASSERT_TRUE(reader.Open(path_).ok());
@@ -470,7 +469,8 @@ TEST_F(RouteFile, AFlippedByteAnywhereIsRefusedOrHarmless) {
     std::vector<char> damaged = bytes;
     damaged[at] = static_cast<char>(damaged[at] ^ (1 << (flip % 8)));
     const std::string copy = (dir_ / "flipped.db").string();
-    std::ofstream(copy, std::ios::binary | std::ios::trunc).write(damaged.data(), static_cast<std::streamsize>(damaged.size()));
+    std::ofstream(copy, std::ios::binary | std::ios::trunc)
+        .write(damaged.data(), static_cast<std::streamsize>(damaged.size()));
     RouteReader reader;
     if (!reader.Open(copy).ok()) {
       ++refused;
@@ -504,10 +504,11 @@ TEST_F(RouteFile, ARouteWithoutChecksumsStillOpens) {
   for (int i = 0; i < 2; ++i) ASSERT_TRUE(writer.Append(Keyframe(i)).ok());
   ASSERT_TRUE(writer.Close().ok());
   // What a schema-3 file holds: no checksum columns, no header checksum.
-  Sql(path_, "ALTER TABLE keyframes DROP COLUMN fields_checksum; ALTER TABLE keyframes DROP COLUMN features_checksum; "
-             "ALTER TABLE keyframes DROP COLUMN thumbnail_checksum; ALTER TABLE keyframe_cues DROP COLUMN checksum; "
-             "ALTER TABLE keyframe_index DROP COLUMN checksum; DELETE FROM meta WHERE key = 'checksum.header'; "
-             "PRAGMA user_version = 3;");
+  Sql(path_,
+      "ALTER TABLE keyframes DROP COLUMN fields_checksum; ALTER TABLE keyframes DROP COLUMN features_checksum; "
+      "ALTER TABLE keyframes DROP COLUMN thumbnail_checksum; ALTER TABLE keyframe_cues DROP COLUMN checksum; "
+      "ALTER TABLE keyframe_index DROP COLUMN checksum; DELETE FROM meta WHERE key = 'checksum.header'; "
+      "PRAGMA user_version = 3;");
   RouteReader reader;
   ASSERT_TRUE(reader.Open(path_).ok());
   EXPECT_FALSE(reader.checksummed());

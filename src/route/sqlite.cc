@@ -76,9 +76,7 @@ Status SqliteStatement::Prepare(const SqliteDatabase& db, const std::string& sql
 }
 
 void SqliteStatement::Bind(int column, double value) { sqlite3_bind_double(statement_, column, value); }
-void SqliteStatement::Bind(int column, std::int64_t value) {
-  sqlite3_bind_int64(statement_, column, value);
-}
+void SqliteStatement::Bind(int column, std::int64_t value) { sqlite3_bind_int64(statement_, column, value); }
 void SqliteStatement::Bind(int column, const std::string& value) {
   sqlite3_bind_text(statement_, column, value.data(), static_cast<int>(value.size()), SQLITE_TRANSIENT);
 }
@@ -108,9 +106,7 @@ std::span<const std::uint8_t> SqliteStatement::ColumnBlob(int column) const {
   if (data == nullptr || bytes <= 0) return {};
   return {static_cast<const std::uint8_t*>(data), static_cast<std::size_t>(bytes)};
 }
-bool SqliteStatement::ColumnIsNull(int column) const {
-  return sqlite3_column_type(statement_, column) == SQLITE_NULL;
-}
+bool SqliteStatement::ColumnIsNull(int column) const { return sqlite3_column_type(statement_, column) == SQLITE_NULL; }
 bool SqliteStatement::ColumnIsNumber(int column) const {
   const int type = sqlite3_column_type(statement_, column);
   return type == SQLITE_INTEGER || type == SQLITE_FLOAT;

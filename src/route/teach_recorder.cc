@@ -152,8 +152,7 @@ TeachRecorder& TeachRecorder::operator=(TeachRecorder&&) noexcept = default;
 int TeachRecorder::keyframes() const { return impl_->writer.keyframes(); }
 int TeachRecorder::frames() const { return impl_->frames; }
 
-Status TeachRecorder::Start(const std::string& path, const TeachOptions& options, RouteInfo info,
-                            bool overwrite) {
+Status TeachRecorder::Start(const std::string& path, const TeachOptions& options, RouteInfo info, bool overwrite) {
   Status status = options.Check();
   if (!status.ok()) return status;
   if (impl_->started) return Status::FailedPrecondition("teach: already recording " + impl_->path);
@@ -274,8 +273,7 @@ TeachStep TeachRecorder::Record(const TeachFrame& frame, const Telemetry& teleme
   impl.last_telemetry = telemetry;
   impl.last_is_keyframe = step.keyframe_added;
   ++impl.frames;
-  step.milliseconds =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  step.milliseconds = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return step;
 }
 

@@ -20,9 +20,8 @@ class Teach : public ::testing::Test {
   void SetUp() override {
     scene_ = testing::LoadOpenCvSample("graf1.png");
     if (scene_.empty()) GTEST_SKIP() << testing::MissingSampleMessage("graf1.png");
-    path_ = (fs::temp_directory_path() /
-             ("retrace_teach_" + std::to_string(getpid()) + "_" +
-              ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".route"))
+    path_ = (fs::temp_directory_path() / ("retrace_teach_" + std::to_string(getpid()) + "_" +
+                                          ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".route"))
                 .string();
     fs::remove(path_);
   }

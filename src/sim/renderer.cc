@@ -8,8 +8,8 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <random>
 #include <string>
 #include <vector>
@@ -265,13 +265,12 @@ Status Renderer::Init(const World& world, const CameraOptions& camera, DrawOrder
   EGLConfig config = nullptr;
   EGLint configs = 0;
   eglChooseConfig(impl.display, config_attributes, &config, 1, &configs);
-  const EGLint context_attributes[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, 3,
-                                       EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
-                                       EGL_NONE};
-  impl.context = eglCreateContext(impl.display, configs > 0 ? config : EGL_NO_CONFIG_KHR, EGL_NO_CONTEXT,
-                                  context_attributes);
-  if (impl.context == EGL_NO_CONTEXT ||
-      !eglMakeCurrent(impl.display, EGL_NO_SURFACE, EGL_NO_SURFACE, impl.context)) {
+  const EGLint context_attributes[] = {
+      EGL_CONTEXT_MAJOR_VERSION,           3,       EGL_CONTEXT_MINOR_VERSION, 3, EGL_CONTEXT_OPENGL_PROFILE_MASK,
+      EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+  impl.context =
+      eglCreateContext(impl.display, configs > 0 ? config : EGL_NO_CONFIG_KHR, EGL_NO_CONTEXT, context_attributes);
+  if (impl.context == EGL_NO_CONTEXT || !eglMakeCurrent(impl.display, EGL_NO_SURFACE, EGL_NO_SURFACE, impl.context)) {
     return Status::FailedPrecondition("simulator: EGL could not make an OpenGL 3.3 core context (error 0x" +
                                       std::to_string(eglGetError()) + ")");
   }
@@ -366,8 +365,8 @@ Status Renderer::Render(const CameraPose& pose, cv::Mat* grey, cv::Mat* colour, 
   const cv::Vec3d forward(std::sin(psi), std::cos(psi), 0), up(0, 0, 1);
   const cv::Vec3d right = forward.cross(up);
   const cv::Vec3d eye(pose.position.x, pose.position.y, pose.position.z);
-  const cv::Matx44d view(right[0], right[1], right[2], -right.dot(eye), up[0], up[1], up[2], -up.dot(eye),
-                         -forward[0], -forward[1], -forward[2], forward.dot(eye), 0, 0, 0, 1);
+  const cv::Matx44d view(right[0], right[1], right[2], -right.dot(eye), up[0], up[1], up[2], -up.dot(eye), -forward[0],
+                         -forward[1], -forward[2], forward.dot(eye), 0, 0, 0, 1);
   const double near = 0.1, far = 2000;
   const double fx = 2 * impl.focal / w, fy = 2 * impl.focal / h;
   const cv::Matx44d projection(fx, 0, 0, 0, 0, fy, 0, 0, 0, 0, -(far + near) / (far - near),

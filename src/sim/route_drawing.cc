@@ -135,16 +135,16 @@ RouteShape MeasureRoute(const std::vector<Vec3>& waypoints) {
   for (std::size_t i = 0; i < legs.size(); ++i) {
     shape.length_m += Horizontal(legs[i].from, legs[i].to);
     if (i > 0) {
-      const double turn = std::abs(AngleDifferenceDegrees(BearingDeg(legs[i].from, legs[i].to),
-                                                          BearingDeg(legs[i - 1].from, legs[i - 1].to)));
+      const double turn = std::abs(
+          AngleDifferenceDegrees(BearingDeg(legs[i].from, legs[i].to), BearingDeg(legs[i - 1].from, legs[i - 1].to)));
       shape.min_turn_deg = std::min(shape.min_turn_deg, turn);
       shape.max_turn_deg = std::max(shape.max_turn_deg, turn);
     }
     for (std::size_t j = i + 2; j < legs.size(); ++j) {
       if (!Cross(legs[i].from, legs[i].to, legs[j].from, legs[j].to)) continue;
       ++shape.crossings;
-      double angle = std::abs(AngleDifferenceDegrees(BearingDeg(legs[i].from, legs[i].to),
-                                                     BearingDeg(legs[j].from, legs[j].to)));
+      double angle =
+          std::abs(AngleDifferenceDegrees(BearingDeg(legs[i].from, legs[i].to), BearingDeg(legs[j].from, legs[j].to)));
       if (angle > 90) angle = 180 - angle;
       shape.widest_crossing_deg = std::max(shape.widest_crossing_deg, angle);
     }

@@ -235,7 +235,8 @@ TEST(SimQuadrotor, GustsStayWithinTheirLimit) {
 TEST(SimPilot, ClimbsInPlaceBeforeTheNextLeg) {
   const World world;
   const double ground = world.TerrainHeight(0, 10);
-  const std::vector<Vec3> waypoints = {{0, 0, ground + 2}, {0, 10, ground + 2}, {0, 10, ground + 5}, {10, 10, ground + 5}};
+  const std::vector<Vec3> waypoints = {
+      {0, 0, ground + 2}, {0, 10, ground + 2}, {0, 10, ground + 5}, {10, 10, ground + 5}};
   ScriptedPilot pilot(waypoints, 1.0);
   Quadrotor q(&world);
   q.Reset(pilot.Start());

@@ -25,8 +25,10 @@ Status SimOptions::Check() const {
   if (status.ok()) status = vehicle.Check();
   if (status.ok()) status = navigator.Check();
   if (!status.ok()) return status.WithContext("simulator");
-  if (!(frame_rate_hz >= 1 && frame_rate_hz <= 200)) return Status::InvalidArgument("simulator: frame_rate_hz in [1, 200]");
-  if (!(teach_speed_mps > 0) || !(timeout_s > 0)) return Status::InvalidArgument("simulator: speeds and timeout must be > 0");
+  if (!(frame_rate_hz >= 1 && frame_rate_hz <= 200))
+    return Status::InvalidArgument("simulator: frame_rate_hz in [1, 200]");
+  if (!(teach_speed_mps > 0) || !(timeout_s > 0))
+    return Status::InvalidArgument("simulator: speeds and timeout must be > 0");
   if (snapshots < 0 || snapshots > 32) return Status::InvalidArgument("simulator: snapshots must be in [0, 32]");
   return completion.Check();
 }
@@ -66,8 +68,8 @@ FlightVerdict JudgeFlight(const CompletionCriteria& criteria, bool finished, con
   verdict.finished = finished;
   verdict.end_error_m = std::hypot(stopped_at.x - taught_end.x, stopped_at.y - taught_end.y);
   verdict.end_height_error_m = stopped_at.z - taught_end.z;
-  const bool at_end = verdict.end_error_m <= criteria.end_radius_m &&
-                      std::abs(verdict.end_height_error_m) <= criteria.end_height_m;
+  const bool at_end =
+      verdict.end_error_m <= criteria.end_radius_m && std::abs(verdict.end_height_error_m) <= criteria.end_height_m;
   verdict.false_finish = finished && !at_end;
   verdict.left_corridor = max_cross_track_m > criteria.corridor_m;
   char why[200] = "";
@@ -93,8 +95,10 @@ std::vector<Box> OccludersAt(const World& world, const std::vector<Sample>& taug
   struct Crossing {
     double fraction, half_x, half_y, half_z, amplitude_m, period_s, phase;
   };
-  constexpr Crossing kCrossings[] = {{0.15, 0.3, 0.3, 0.9, 3, 7, 0.0}, {0.35, 1.0, 2.2, 1.1, 6, 11, 1.3},
-                                     {0.55, 0.3, 0.3, 0.9, 3, 6, 2.1}, {0.7, 0.3, 0.3, 0.9, 2.5, 5, 0.7},
+  constexpr Crossing kCrossings[] = {{0.15, 0.3, 0.3, 0.9, 3, 7, 0.0},
+                                     {0.35, 1.0, 2.2, 1.1, 6, 11, 1.3},
+                                     {0.55, 0.3, 0.3, 0.9, 3, 6, 2.1},
+                                     {0.7, 0.3, 0.3, 0.9, 2.5, 5, 0.7},
                                      {0.85, 1.0, 2.2, 1.1, 6, 12, 2.8}};
   for (const Crossing& c : kCrossings) {
     const Sample& at = taught[static_cast<std::size_t>(c.fraction * static_cast<double>(taught.size() - 1))];
@@ -261,8 +265,8 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
   flight.SetCameraEffects(conditions.camera);
   flight.vehicle().Reset(RepeatStart(taught, conditions));
   // A kidnapped vehicle does not know its segment: global localization.
-  run.status = conditions.kidnapped ? flight.navigator().StartRepeat(route_path)
-                                    : flight.navigator().StartRepeat(route_path, 0);
+  run.status =
+      conditions.kidnapped ? flight.navigator().StartRepeat(route_path) : flight.navigator().StartRepeat(route_path, 0);
   if (run.status.ok() && conditions.lighting) run.status = flight.renderer().SetLighting(*conditions.lighting);
   if (!run.status.ok()) return run;
   const int segments = flight.navigator().repeat_route()->segments;
@@ -289,8 +293,7 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
       on_path_since = -1;
     }
     const FrameResult step = flight.Sense(
-        t, conditions.occluders ? OccludersAt(flight.world(), taught, t) : std::vector<Box>{},
-        &run.status);
+        t, conditions.occluders ? OccludersAt(flight.world(), taught, t) : std::vector<Box>{}, &run.status);
     if (!run.status.ok()) return run;
     render_s += flight.render_ms() / 1000;
     if (!step.status.ok() && run.unusable_frames++ == 0) run.first_unusable_reason = step.status.message();

@@ -33,8 +33,10 @@ void Quadrotor::Step(const VelocityCommand& command, double dt_s) {
     return current + (target - current) * (1 - std::exp(-dt_s / lag));
   };
   const double vmax = options_.max_speed_mps;
-  state_.forward_mps = follow(state_.forward_mps, std::clamp(command.forward_mps, -vmax, vmax), options_.velocity_lag_s);
-  state_.lateral_mps = follow(state_.lateral_mps, std::clamp(command.lateral_mps, -vmax, vmax), options_.velocity_lag_s);
+  state_.forward_mps =
+      follow(state_.forward_mps, std::clamp(command.forward_mps, -vmax, vmax), options_.velocity_lag_s);
+  state_.lateral_mps =
+      follow(state_.lateral_mps, std::clamp(command.lateral_mps, -vmax, vmax), options_.velocity_lag_s);
   state_.vertical_mps = follow(state_.vertical_mps,
                                std::clamp(command.vertical_mps, -options_.max_vertical_mps, options_.max_vertical_mps),
                                options_.vertical_lag_s);
@@ -96,8 +98,10 @@ VelocityCommand ScriptedPilot::Command(const QuadrotorState& s) {
   VelocityCommand command;
   // A waypoint straight above or below the last one is a climb in place:
   // reached at its height, not on arrival.
-  auto in_place = [&] { return std::hypot(waypoints_[target_].x - waypoints_[target_ - 1].x,
-                                          waypoints_[target_].y - waypoints_[target_ - 1].y) < 0.5; };
+  auto in_place = [&] {
+    return std::hypot(waypoints_[target_].x - waypoints_[target_ - 1].x,
+                      waypoints_[target_].y - waypoints_[target_ - 1].y) < 0.5;
+  };
   auto reached = [&] {
     const Vec3& w = waypoints_[target_];
     return std::hypot(w.x - s.position.x, w.y - s.position.y) < 1.5 &&

@@ -27,10 +27,14 @@ double Smooth(double t) { return t * t * (3 - 2 * t); }
 
 const char* LandscapeName(Landscape landscape) {
   switch (landscape) {
-    case Landscape::kMixed: return "mixed";
-    case Landscape::kForest: return "forest";
-    case Landscape::kOpenField: return "open-field";
-    case Landscape::kSnow: return "snow";
+    case Landscape::kMixed:
+      return "mixed";
+    case Landscape::kForest:
+      return "forest";
+    case Landscape::kOpenField:
+      return "open-field";
+    case Landscape::kSnow:
+      return "snow";
   }
   return "unknown";
 }
@@ -88,7 +92,8 @@ Status ReadWorldOptions(const std::string& path, WorldOptions* options) {
     }
     if (j.contains("route")) {
       options->route.clear();
-      for (const auto& w : j["route"]) options->route.push_back({w.at(0).get<double>(), w.at(1).get<double>(), w.at(2).get<double>()});
+      for (const auto& w : j["route"])
+        options->route.push_back({w.at(0).get<double>(), w.at(1).get<double>(), w.at(2).get<double>()});
     }
   } catch (const nlohmann::json::exception& e) {
     return Status::CorruptData(path + ": " + e.what());
@@ -101,7 +106,8 @@ double World::Noise(double x, double y, int octave) const {
   const double fx = Smooth(x - x0), fy = Smooth(y - y0);
   auto v = [&](double a, double b) {
     return static_cast<double>(Hash(static_cast<std::int64_t>(a), static_cast<std::int64_t>(b),
-                                    options_.seed + static_cast<std::uint64_t>(octave)) >> 11) /
+                                    options_.seed + static_cast<std::uint64_t>(octave)) >>
+                               11) /
            9007199254740992.0;
   };
   const double top = v(x0, y0) + fx * (v(x0 + 1, y0) - v(x0, y0));
@@ -197,7 +203,8 @@ void World::ScatterTrees(int count, bool among_the_route, std::mt19937_64& rando
   std::uniform_real_distribution<double> unit(0, 1);
   for (int i = 0; i < count; ++i) {
     const double angle = unit(random) * 2 * M_PI;
-    const double r = options_.valley_radius_m * (among_the_route ? 1.8 * std::sqrt(unit(random)) : 0.5 + 1.3 * unit(random));
+    const double r =
+        options_.valley_radius_m * (among_the_route ? 1.8 * std::sqrt(unit(random)) : 0.5 + 1.3 * unit(random));
     Tree t;
     t.base = {r * std::sin(angle), r * std::cos(angle), 0};
     if (DistanceToPath(route, t.base.x, t.base.y) < clearance + t.radius) continue;

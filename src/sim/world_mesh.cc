@@ -60,8 +60,8 @@ void AddTriangle(std::vector<Vertex>* v, const Vec3& a, const Vec3& b, const Vec
     nz /= len;
   }
   for (const Vec3* p : {&a, &b, &c}) {
-    v->push_back({static_cast<float>(p->x), static_cast<float>(p->y), static_cast<float>(p->z),
-                  static_cast<float>(nx), static_cast<float>(ny), static_cast<float>(nz), kind, shade});
+    v->push_back({static_cast<float>(p->x), static_cast<float>(p->y), static_cast<float>(p->z), static_cast<float>(nx),
+                  static_cast<float>(ny), static_cast<float>(nz), kind, shade});
   }
 }
 
@@ -172,8 +172,8 @@ Geometry BuildGeometry(const World& world) {
     for (int i = 0; i < kGrid; ++i) {
       const auto v = static_cast<std::uint32_t>(j * (kGrid + 1) + i);
       const auto up = v + static_cast<std::uint32_t>(kGrid + 1);
-      std::vector<std::uint32_t>& tile = terrain[static_cast<std::size_t>(
-          grid.TileOf(-size / 2 + (i + 0.5) * step, -size / 2 + (j + 0.5) * step))];
+      std::vector<std::uint32_t>& tile =
+          terrain[static_cast<std::size_t>(grid.TileOf(-size / 2 + (i + 0.5) * step, -size / 2 + (j + 0.5) * step))];
       for (std::uint32_t k : {v, v + 1, up + 1, v, up + 1, up}) tile.push_back(k);
     }
   }
@@ -185,6 +185,5 @@ Geometry BuildGeometry(const World& world) {
   for (std::size_t t = 0; t < kTiles; ++t) AppendTile(objects[t], terrain[t], &g);
   return g;
 }
-
 
 }  // namespace retrace::sim

@@ -21,19 +21,26 @@ double Clamp(double v, double limit) { return std::clamp(v, -limit, limit); }
 const char* FirmwareName(Firmware firmware) { return firmware == Firmware::kPx4 ? "px4" : "ardupilot"; }
 
 bool ParseFirmware(const std::string& name, Firmware* firmware) {
-  if (name == "px4") *firmware = Firmware::kPx4;
-  else if (name == "ardupilot") *firmware = Firmware::kArduCopter;
-  else return false;
+  if (name == "px4")
+    *firmware = Firmware::kPx4;
+  else if (name == "ardupilot")
+    *firmware = Firmware::kArduCopter;
+  else
+    return false;
   return true;
 }
 
 const char* AutopilotModeName(Firmware firmware, AutopilotMode mode) {
   if (firmware == Firmware::kArduCopter) return mode == AutopilotMode::kPilot ? "LOITER" : "GUIDED";
   switch (mode) {
-    case AutopilotMode::kPilot: return "POSCTL";
-    case AutopilotMode::kCompanion: return "OFFBOARD";
-    case AutopilotMode::kHold: return "AUTO.LOITER";
-    case AutopilotMode::kTakeoff: return "AUTO.TAKEOFF";
+    case AutopilotMode::kPilot:
+      return "POSCTL";
+    case AutopilotMode::kCompanion:
+      return "OFFBOARD";
+    case AutopilotMode::kHold:
+      return "AUTO.LOITER";
+    case AutopilotMode::kTakeoff:
+      return "AUTO.TAKEOFF";
   }
   return "?";
 }
@@ -41,10 +48,14 @@ const char* AutopilotModeName(Firmware firmware, AutopilotMode mode) {
 std::uint32_t CustomMode(Firmware firmware, AutopilotMode mode) {
   if (firmware == Firmware::kArduCopter) return mode == AutopilotMode::kPilot ? kCopterLoiter : kCopterGuided;
   switch (mode) {
-    case AutopilotMode::kPilot: return kPx4MainPosition << 16;
-    case AutopilotMode::kCompanion: return kPx4MainOffboard << 16;
-    case AutopilotMode::kHold: return (kPx4MainAuto << 16) | (kPx4AutoSubLoiter << 24);
-    case AutopilotMode::kTakeoff: return (kPx4MainAuto << 16) | (kPx4AutoSubTakeoff << 24);
+    case AutopilotMode::kPilot:
+      return kPx4MainPosition << 16;
+    case AutopilotMode::kCompanion:
+      return kPx4MainOffboard << 16;
+    case AutopilotMode::kHold:
+      return (kPx4MainAuto << 16) | (kPx4AutoSubLoiter << 24);
+    case AutopilotMode::kTakeoff:
+      return (kPx4MainAuto << 16) | (kPx4AutoSubTakeoff << 24);
   }
   return 0;
 }
@@ -52,8 +63,8 @@ std::uint32_t CustomMode(Firmware firmware, AutopilotMode mode) {
 Status AutopilotModelOptions::Check() const {
   const std::string who = std::string("simulated ") + (firmware == Firmware::kPx4 ? "PX4" : "ArduCopter");
   for (double v : {offboard_loss_timeout_s, stream_min_rate_hz, stream_min_duration_s, heartbeat_period_s,
-                   max_horizontal_mps, max_vertical_mps, max_yaw_rate_dps, takeoff_climb_mps,
-                   default_takeoff_height_m, max_takeoff_height_m, guided_timeout_s}) {
+                   max_horizontal_mps, max_vertical_mps, max_yaw_rate_dps, takeoff_climb_mps, default_takeoff_height_m,
+                   max_takeoff_height_m, guided_timeout_s}) {
     if (!(v > 0 && v < 1e4)) return Status::InvalidArgument(who + ": timeouts, rates and limits must be > 0");
   }
   if (!std::isfinite(home_amsl_m)) return Status::InvalidArgument(who + ": home_amsl_m must be finite");
@@ -207,9 +218,9 @@ void AutopilotModel::Tick(double now_s, const AutopilotReadings& readings, std::
   }
   if (mode_ == AutopilotMode::kCompanion && last_tick_s_ >= 0) offboard_s_ += now_s - last_tick_s_;
   last_tick_s_ = now_s;
-  const bool stale = last_setpoint_s_ < 0 || now_s - last_setpoint_s_ > (options_.firmware == Firmware::kPx4
-                                                                               ? options_.offboard_loss_timeout_s
-                                                                               : options_.guided_timeout_s);
+  const bool stale = last_setpoint_s_ < 0 ||
+                     now_s - last_setpoint_s_ > (options_.firmware == Firmware::kPx4 ? options_.offboard_loss_timeout_s
+                                                                                     : options_.guided_timeout_s);
   if (mode_ == AutopilotMode::kCompanion && stale) {
     if (options_.firmware == Firmware::kPx4) {
       SetMode(AutopilotMode::kHold, now_s, "failsafe: offboard set-points stopped, holding position");
@@ -222,7 +233,9 @@ void AutopilotModel::Tick(double now_s, const AutopilotReadings& readings, std::
 }
 
 void AutopilotModel::Report(double now_s, const AutopilotReadings& readings, std::vector<std::uint8_t>* out) {
-  const auto append = [out](const std::vector<std::uint8_t>& frame) { out->insert(out->end(), frame.begin(), frame.end()); };
+  const auto append = [out](const std::vector<std::uint8_t>& frame) {
+    out->insert(out->end(), frame.begin(), frame.end());
+  };
   const auto boot_ms = static_cast<std::uint32_t>((now_s - start_s_) * 1000);
   if (now_s - last_heartbeat_s_ >= options_.heartbeat_period_s) {
     last_heartbeat_s_ = now_s;
@@ -255,14 +268,13 @@ void AutopilotModel::Report(double now_s, const AutopilotReadings& readings, std
   range.orientation = kMavSensorRotationPitch270;
   append(Encode(range, Header()));
   ExtendedSysState extended;
-  extended.landed_state = mode_ == AutopilotMode::kTakeoff ? kLandedTakeoff
-                          : Landed()                       ? kLandedOnGround
-                                                           : kLandedInAir;
+  extended.landed_state = mode_ == AutopilotMode::kTakeoff ? kLandedTakeoff : Landed() ? kLandedOnGround : kLandedInAir;
   append(Encode(extended, Header()));
   GlobalPositionInt global;  // only the altitudes: this vehicle has no GPS fix to give
   global.time_boot_ms = boot_ms;
   global.alt = static_cast<std::int32_t>(std::lround(readings.altitude_amsl_m * 1000));
-  global.relative_alt = static_cast<std::int32_t>(std::lround((readings.altitude_amsl_m - options_.home_amsl_m) * 1000));
+  global.relative_alt =
+      static_cast<std::int32_t>(std::lround((readings.altitude_amsl_m - options_.home_amsl_m) * 1000));
   global.hdg = UINT16_MAX;
   append(Encode(global, Header()));
 }

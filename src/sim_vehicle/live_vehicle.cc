@@ -37,8 +37,8 @@ class FaultWatch {
   void OnSetpoint(double t, const VelocityCommand& c) {
     if (!Within(t, report_.at_s + report_.grace_s, report_.for_s - report_.grace_s)) return;
     ++report_.setpoints;
-    report_.max_setpoint_mps = std::max(report_.max_setpoint_mps, std::hypot(std::hypot(c.forward_mps, c.lateral_mps),
-                                                                             c.vertical_mps));
+    report_.max_setpoint_mps =
+        std::max(report_.max_setpoint_mps, std::hypot(std::hypot(c.forward_mps, c.lateral_mps), c.vertical_mps));
     report_.max_setpoint_dps = std::max(report_.max_setpoint_dps, std::abs(c.yaw_rate_dps));
   }
   const FaultReport& report() const { return report_; }
@@ -57,7 +57,7 @@ sim::Vec3 StartPosition(const LiveVehicleOptions& options, const std::vector<sim
 }
 
 AutopilotModelOptions ModelOptions(const LiveVehicleOptions& options, const std::vector<sim::Sample>& taught,
-                           const sim::World& world) {
+                                   const sim::World& world) {
   AutopilotModelOptions autopilot = options.autopilot;
   autopilot.start_armed = !options.start_on_ground;
   autopilot.home_amsl_m = world.TerrainHeight(taught.front().position.x, taught.front().position.y);
@@ -152,7 +152,8 @@ void LiveVehicle::ReceiveUntil(Clock::time_point deadline) {
 
 void LiveVehicle::ApplyFaults(double t) {
   const double since = SinceOffboard(t);
-  if (!pilot_switched_ && options_.faults.pilot_mode_switch_at_s >= 0 && since >= options_.faults.pilot_mode_switch_at_s) {
+  if (!pilot_switched_ && options_.faults.pilot_mode_switch_at_s >= 0 &&
+      since >= options_.faults.pilot_mode_switch_at_s) {
     pilot_switched_ = true;
     model_->PilotSetsMode(AutopilotMode::kPilot, t);
   }
@@ -210,8 +211,8 @@ void LiveVehicle::Finish(LiveVehicleRun* run) const {
     if (watch.scheduled()) run->faults.push_back(watch.report());
   }
   const bool let_go = offboard_at_ >= 0 && left_offboard_at_ >= 0;
-  run->verdict = sim::JudgeFlight(options_.sim.completion, let_go, vehicle_->state().position,
-                                  taught_.back().position, run->cross_track_max_m);
+  run->verdict = sim::JudgeFlight(options_.sim.completion, let_go, vehicle_->state().position, taught_.back().position,
+                                  run->cross_track_max_m);
   // JudgeFlight speaks of the engine's claim; the vehicle knows only when
   // OFFBOARD ended, and why (the last mode change).
   char why[200] = "";
@@ -258,7 +259,8 @@ Status FaultScript::Check() const {
     if (!(v >= 0 && v < 3600)) return Status::InvalidArgument("simulated vehicle: a fault lasts 0 to 3600 s");
   }
   for (double v : {video_cut_at_s, link_cut_at_s, pilot_mode_switch_at_s}) {
-    if (!std::isfinite(v) || v > 3600) return Status::InvalidArgument("simulated vehicle: fault times must be finite, at most 3600 s");
+    if (!std::isfinite(v) || v > 3600)
+      return Status::InvalidArgument("simulated vehicle: fault times must be finite, at most 3600 s");
   }
   return Status::Ok();
 }

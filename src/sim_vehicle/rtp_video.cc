@@ -40,7 +40,8 @@ Status RtpVideoOptions::Check() const {
   if (!(key_frame_interval_s >= 0.1 && key_frame_interval_s <= 10)) {
     return Status::InvalidArgument("video: key_frame_interval_s must be 0.1 to 10");
   }
-  if (bit_rate_kbps < 100 || bit_rate_kbps > 100000) return Status::InvalidArgument("video: bit rate 100 to 100000 kbps");
+  if (bit_rate_kbps < 100 || bit_rate_kbps > 100000)
+    return Status::InvalidArgument("video: bit rate 100 to 100000 kbps");
   return Status::Ok();
 }
 
@@ -108,8 +109,8 @@ Status RtpVideoSender::Impl::OpenEncoder() {
 }
 
 Status RtpVideoSender::Impl::OpenMuxer(std::string* sdp) {
-  const std::string url = "rtp://" + options.host + ":" + std::to_string(options.port) +
-                          "?pkt_size=" + std::to_string(kRtpPacketBytes);
+  const std::string url =
+      "rtp://" + options.host + ":" + std::to_string(options.port) + "?pkt_size=" + std::to_string(kRtpPacketBytes);
   int code = avformat_alloc_output_context2(&muxer, nullptr, "rtp", url.c_str());
   if (code < 0 || !muxer) return Status::Internal("video: no RTP muxer: " + AvError(code));
   stream = avformat_new_stream(muxer, nullptr);

@@ -38,9 +38,7 @@ RtpVideoOptions SmallStream() {
 }
 
 // An FFmpeg built without libx264 cannot send H.264: nothing to test.
-bool NoX264(const Status& opened) {
-  return !opened.ok() && opened.message().find("libx264") != std::string::npos;
-}
+bool NoX264(const Status& opened) { return !opened.ok() && opened.message().find("libx264") != std::string::npos; }
 
 TEST(RtpVideo, OptionsAreChecked) {
   RtpVideoOptions options;

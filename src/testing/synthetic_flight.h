@@ -11,7 +11,6 @@ namespace retrace::testing {
 
 // Frame `i` of a flight into `scene`: the centred crop of 1 / (1 + zoom_step i)
 // of the scene, shifted by (dx, dy) scene pixels, resized to `size`.
-cv::Mat FlightFrame(const cv::Mat& scene, int i, cv::Size size, double zoom_step = 0.02,
-                    double dx = 0, double dy = 0);
+cv::Mat FlightFrame(const cv::Mat& scene, int i, cv::Size size, double zoom_step = 0.02, double dx = 0, double dy = 0);
 
 }  // namespace retrace::testing

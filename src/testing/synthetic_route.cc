@@ -14,8 +14,8 @@ Descriptor RandomDescriptor(std::mt19937_64& random) {
 
 }  // namespace
 
-SyntheticScene MakeCorridorScene(int count, double half_width, double half_height, double near,
-                                 double far, std::uint64_t seed) {
+SyntheticScene MakeCorridorScene(int count, double half_width, double half_height, double near, double far,
+                                 std::uint64_t seed) {
   std::mt19937_64 random(seed);
   std::uniform_real_distribution<double> x(-half_width, half_width);
   std::uniform_real_distribution<double> y(-half_height, half_height);
@@ -31,8 +31,8 @@ SyntheticScene MakeCorridorScene(int count, double half_width, double half_heigh
   return scene;
 }
 
-bool Project(const PinholeCamera& camera, const CameraPose& pose, double x, double y, double z,
-             double* u, double* v, double* depth) {
+bool Project(const PinholeCamera& camera, const CameraPose& pose, double x, double y, double z, double* u, double* v,
+             double* depth) {
   const double dx = x - pose.x, dy = y - pose.y, dz = z - pose.z;
   const double c = std::cos(pose.yaw), s = std::sin(pose.yaw);
   const double xc = c * dx - s * dz;
@@ -45,8 +45,8 @@ bool Project(const PinholeCamera& camera, const CameraPose& pose, double x, doub
   return true;
 }
 
-SyntheticView RenderView(const SyntheticScene& scene, const CameraPose& pose,
-                         const ViewNoise& noise, std::mt19937_64& random) {
+SyntheticView RenderView(const SyntheticScene& scene, const CameraPose& pose, const ViewNoise& noise,
+                         std::mt19937_64& random) {
   SyntheticView view;
   const PinholeCamera& camera = scene.camera;
   view.features.image_width = camera.width;
@@ -74,8 +74,7 @@ SyntheticView RenderView(const SyntheticScene& scene, const CameraPose& pose,
     Descriptor d = l.descriptor;
     auto flip = [&d](int b) { d[b / 8] ^= static_cast<std::uint8_t>(0x80u >> (b % 8)); };
     const double octaves = std::log2(size / 20.0);
-    const int scale_flips = std::min(
-        128, static_cast<int>(std::lround(noise.bits_per_octave * std::abs(octaves))));
+    const int scale_flips = std::min(128, static_cast<int>(std::lround(noise.bits_per_octave * std::abs(octaves))));
     const int first = octaves >= 0 ? 0 : 128;  // growing and shrinking flip different bits
     for (int f = 0; f < scale_flips; ++f) flip(l.flip_order[first + f]);
     for (int f = 0; f < noise.flipped_bits; ++f) {

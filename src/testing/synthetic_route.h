@@ -35,8 +35,8 @@ struct PinholeCamera {
 
 struct Landmark {
   double x, y, z;
-  double radius;  // metres; sets the feature size
-  Descriptor descriptor;  // as seen at the canonical size
+  double radius;                             // metres; sets the feature size
+  Descriptor descriptor;                     // as seen at the canonical size
   std::array<std::uint8_t, 256> flip_order;  // which bits scale change flips first
 };
 
@@ -47,8 +47,8 @@ struct SyntheticScene {
 
 // `count` landmarks in a corridor ahead of the origin: x in [-half_width,
 // half_width], y in [-half_height, half_height], z in [near, far].
-SyntheticScene MakeCorridorScene(int count, double half_width, double half_height, double near,
-                                 double far, std::uint64_t seed);
+SyntheticScene MakeCorridorScene(int count, double half_width, double half_height, double near, double far,
+                                 std::uint64_t seed);
 
 struct SyntheticView {
   FeatureSet features;
@@ -56,20 +56,20 @@ struct SyntheticView {
 };
 
 struct ViewNoise {
-  int flipped_bits = 12;   // per descriptor, of 256
+  int flipped_bits = 12;  // per descriptor, of 256
   double bits_per_octave = 40;
-  int clutter = 100;       // random features that match nothing
+  int clutter = 100;  // random features that match nothing
   double pixel_sigma = 0.3;
 };
 
 // Projects the scene into the camera at `pose`. Landmarks behind the camera,
 // outside the image (with BRIEF's border margin) or too small to detect are
 // not seen.
-SyntheticView RenderView(const SyntheticScene& scene, const CameraPose& pose,
-                         const ViewNoise& noise, std::mt19937_64& random);
+SyntheticView RenderView(const SyntheticScene& scene, const CameraPose& pose, const ViewNoise& noise,
+                         std::mt19937_64& random);
 
 // Where a landmark projects at `pose`; false when it is behind the camera.
-bool Project(const PinholeCamera& camera, const CameraPose& pose, double x, double y, double z,
-             double* u, double* v, double* depth);
+bool Project(const PinholeCamera& camera, const CameraPose& pose, double x, double y, double z, double* u, double* v,
+             double* depth);
 
 }  // namespace retrace::testing

@@ -5,8 +5,8 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "retrace/features/fast_hessian.h"

@@ -88,8 +88,8 @@ class FunnelLaneController {
   // are the vehicle's magnetometer and altimeter readings; psi0 / z0 the
   // taught ones for the segment. Non-finite telemetry is an error.
   FunnelLaneCommand Compute(const FeatureSet& current, const FeatureSet& destination,
-                            std::span<const FilteredMatch> matches, double heading_now_deg,
-                            double height_now_m, double psi0_deg, double z0_m) const;
+                            std::span<const FilteredMatch> matches, double heading_now_deg, double height_now_m,
+                            double psi0_deg, double z0_m) const;
 
   // gamma1 and gamma2 in use for an image of this size.
   double Gamma1(int width, int height) const;

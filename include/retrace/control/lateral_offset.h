@@ -93,12 +93,12 @@ struct LateralOffsetEstimate {
   bool valid = false;
   LateralCue cue = LateralCue::kGroundPlane;  // which estimator made it: which of the fields below it filled
   // kGroundPlane (metres; 0 under kEpipole, which has no scale):
-  double offset_m = 0;       // d: + = the vehicle is right of the taught path
-  double short_m = 0;        // a: + = the keyframe is still ahead
-  double heading_deg = 0;    // psi: + = turned right of the keyframe's heading (both cues)
-  int ground_points = 0;     // matches below the centre: the fit's candidates
-  int points = 0;            // ground points the final fit used (kEpipole: the essential matrix's inliers)
-  double residual_px = 0;    // their RMS residual, in pixels at the centre
+  double offset_m = 0;     // d: + = the vehicle is right of the taught path
+  double short_m = 0;      // a: + = the keyframe is still ahead
+  double heading_deg = 0;  // psi: + = turned right of the keyframe's heading (both cues)
+  int ground_points = 0;   // matches below the centre: the fit's candidates
+  int points = 0;          // ground points the final fit used (kEpipole: the essential matrix's inliers)
+  double residual_px = 0;  // their RMS residual, in pixels at the centre
   // kEpipole: d / a (+ = right of the path, seen from the keyframe's
   // heading), and the inliers whose parallax, once the rotation is out, is
   // at least min_parallax_px: the near points that carry the direction.
@@ -110,8 +110,8 @@ struct LateralOffsetEstimate {
 // altitude, read as a sonar reads it); `focal_px` the camera's focal length
 // in the keyframe's pixels.
 LateralOffsetEstimate EstimateLateralOffset(const FeatureSet& current, const FeatureSet& keyframe,
-                                            const std::vector<FilteredMatch>& matches, double height_m,
-                                            double focal_px, const LateralOffsetOptions& options = {});
+                                            const std::vector<FilteredMatch>& matches, double height_m, double focal_px,
+                                            const LateralOffsetOptions& options = {});
 
 // kEpipole's estimate from `matches` (the end keyframe's, before the
 // homography: SegmentTracker::EndMatchesBeforeHomography).
@@ -123,7 +123,6 @@ LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const F
 // it is not valid or the correction is off. An estimate of kEpipole (its
 // `cue`) gives a share of `forward_mps`: a vehicle that stops to turn does
 // not strafe.
-double LateralSpeed(const LateralOffsetEstimate& estimate, const LateralOffsetOptions& options,
-                    double forward_mps = 0);
+double LateralSpeed(const LateralOffsetEstimate& estimate, const LateralOffsetOptions& options, double forward_mps = 0);
 
 }  // namespace retrace

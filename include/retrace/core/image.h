@@ -18,8 +18,7 @@ inline constexpr std::int64_t kMaxImagePixels = 50'000'000;
 // Checks that `image` is something the feature engine can read: non-empty,
 // 8 bits per channel, 1, 3 or 4 channels (grey, BGR, BGRA), and at least
 // min_width x min_height pixels. `what` names the image in the message.
-Status CheckImage8U(const cv::Mat& image, int min_width, int min_height,
-                    std::string_view what = "image");
+Status CheckImage8U(const cv::Mat& image, int min_width, int min_height, std::string_view what = "image");
 
 // Returns a single-channel 8-bit view of `image`: the image itself when it is
 // already grey, otherwise a conversion written into *buffer (whose memory is

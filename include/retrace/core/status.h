@@ -29,14 +29,10 @@ class Status {
   Status(StatusCode code, std::string message) : code_(code), message_(std::move(message)) {}
 
   static Status Ok() { return {}; }
-  static Status InvalidArgument(std::string message) {
-    return {StatusCode::kInvalidArgument, std::move(message)};
-  }
+  static Status InvalidArgument(std::string message) { return {StatusCode::kInvalidArgument, std::move(message)}; }
   static Status NotFound(std::string message) { return {StatusCode::kNotFound, std::move(message)}; }
   static Status IoError(std::string message) { return {StatusCode::kIoError, std::move(message)}; }
-  static Status CorruptData(std::string message) {
-    return {StatusCode::kCorruptData, std::move(message)};
-  }
+  static Status CorruptData(std::string message) { return {StatusCode::kCorruptData, std::move(message)}; }
   static Status FailedPrecondition(std::string message) {
     return {StatusCode::kFailedPrecondition, std::move(message)};
   }

@@ -93,8 +93,8 @@ class BriefExtractor {
   // border are removed from *keypoints (the order of the rest is kept) and,
   // when `dropped` is given, their indices in the input are appended to it.
   // On return descriptors->size() == keypoints->size().
-  DescribeStats Compute(const cv::Mat& image, std::vector<Keypoint>* keypoints,
-                        std::vector<Descriptor>* descriptors, std::vector<int>* dropped = nullptr);
+  DescribeStats Compute(const cv::Mat& image, std::vector<Keypoint>* keypoints, std::vector<Descriptor>* descriptors,
+                        std::vector<int>* dropped = nullptr);
 
   // The same on an integral image the caller already has.
   DescribeStats Compute(const IntegralImage& integral, std::vector<Keypoint>* keypoints,

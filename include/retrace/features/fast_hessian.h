@@ -53,13 +53,13 @@ struct FastHessianOptions {
 // What one Detect call did.
 struct DetectionStats {
   Status status;
-  int keypoints = 0;             // returned
-  int local_maxima = 0;          // 3x3x3 maxima above the threshold
+  int keypoints = 0;               // returned
+  int local_maxima = 0;            // 3x3x3 maxima above the threshold
   int rejected_interpolation = 0;  // maxima whose sub-pixel fit left the 3x3x3 cell
-  int rejected_mask = 0;         // maxima outside the region mask
-  int dropped_by_cap = 0;        // removed by max_keypoints
-  int octaves_run = 0;           // octaves that fit into the image
-  double milliseconds = 0;       // wall time of the call
+  int rejected_mask = 0;           // maxima outside the region mask
+  int dropped_by_cap = 0;          // removed by max_keypoints
+  int octaves_run = 0;             // octaves that fit into the image
+  double milliseconds = 0;         // wall time of the call
 };
 
 // Fast-Hessian detector with a reusable workspace: after the first frame of a

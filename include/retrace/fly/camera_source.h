@@ -46,8 +46,8 @@ struct CameraOptions {
 };
 
 struct CameraFrame {
-  cv::Mat image;         // as the source delivers it (BGR or grey)
-  double stamp_s = 0;    // SteadySeconds() when it was read
+  cv::Mat image;             // as the source delivers it (BGR or grey)
+  double stamp_s = 0;        // SteadySeconds() when it was read
   std::uint64_t number = 0;  // 0, 1, 2 ... as read from the source
 };
 

@@ -43,14 +43,14 @@ struct FlightOptions {
 // What one turn of the loop did, for the status line and repeat.csv.
 struct FlightTick {
   double now_s = 0;
-  bool frame = false;          // a camera frame was processed
+  bool frame = false;  // a camera frame was processed
   std::uint64_t frame_number = 0;
-  FrameResult result;          // the navigator's, when `frame`
+  FrameResult result;  // the navigator's, when `frame`
   mavlink::VehicleState vehicle;
   mavlink::GateDecision gate;
-  bool sent = false;           // a set-point went out
+  bool sent = false;  // a set-point went out
   VelocityCommand sent_command;
-  Status problem;              // a link or camera error this turn (the loop goes on)
+  Status problem;  // a link or camera error this turn (the loop goes on)
 };
 
 enum class FlightEnd { kRunning, kRouteFinished, kStopped, kPilotTookOver, kCameraEnded };
@@ -91,7 +91,7 @@ class Flight {
   double lost_since_s_ = -1;
   VelocityCommand last_command_;
   bool asked_mode_ = false, asked_arm_ = false, asked_takeoff_ = false, airborne_ = false;
-  double takeoff_since_s_ = -1;  // when the take-off began (the link first heard)
+  double takeoff_since_s_ = -1;        // when the take-off began (the link first heard)
   double armed_waiting_since_s_ = -1;  // armed, not yet in the control mode
   // Stopping: hover until then, then end_ is set.
   std::optional<double> hover_until_s_;

@@ -10,11 +10,11 @@
 #include <memory>
 #include <vector>
 
-#include "retrace/heading/heading_registration.h"
 #include "retrace/core/status.h"
 #include "retrace/features/brief.h"
 #include "retrace/features/integral_image.h"
 #include "retrace/features/keypoint.h"
+#include "retrace/heading/heading_registration.h"
 
 namespace retrace {
 
@@ -23,7 +23,7 @@ namespace retrace {
 struct TrainingPair {
   std::shared_ptr<IntegralImage> a, b;
   std::vector<Keypoint> keypoints_a, keypoints_b;
-  double dx = 0;  // true shift x_b - x_a
+  double dx = 0;     // true shift x_b - x_a
   ShiftCurve image;  // the whole-image cue, used when vote.image_weight > 0
 };
 
@@ -51,7 +51,7 @@ struct GriefResult {
   // agreeing matches with select_by_agreement.
   BriefPattern pattern{};
   int best_generation = 0;
-  std::vector<double> error_rate_by_generation;  // on the training pairs
+  std::vector<double> error_rate_by_generation;      // on the training pairs
   std::vector<double> right_fraction_by_generation;  // share of matches agreeing with the shift
 };
 

@@ -12,9 +12,9 @@
 
 #include <opencv2/core/mat.hpp>
 
-#include "retrace/heading/image_shift.h"
 #include "retrace/core/status.h"
 #include "retrace/features/feature_extractor.h"
+#include "retrace/heading/image_shift.h"
 
 namespace retrace {
 
@@ -51,7 +51,7 @@ const char* VerticalCentreName(VerticalCentre centre);
 
 struct ShiftVoteOptions {
   HeadingMatching matching = HeadingMatching::kRatio;
-  double ratio = 0.95;  // nearest < ratio x second-nearest
+  double ratio = 0.95;     // nearest < ratio x second-nearest
   bool same_sign = false;  // match only equal Laplacian signs (retrace features)
   // Histogram voting over horizontal displacement with the bins free to
   // slide: the `window`-pixel interval of dx holding the most matches (of
@@ -101,8 +101,7 @@ std::vector<BriefPattern> PatternEnsemble(const BriefPattern& first, int count, 
 inline constexpr std::uint64_t kEnsembleSeedBase = 1'000'000;
 
 // Pairs (index in a, index in b) by the chosen scheme.
-std::vector<std::pair<int, int>> MatchForHeading(const Detected& a, const Detected& b,
-                                                 const ShiftVoteOptions& options);
+std::vector<std::pair<int, int>> MatchForHeading(const Detected& a, const Detected& b, const ShiftVoteOptions& options);
 
 // The shift x_b - x_a of the scene, or NaN when nothing matched. `image`
 // (the two images' ShiftCurve) is fused in when options.image_weight > 0.

@@ -19,8 +19,7 @@ struct DifferenceRateOptions {
 
 // The grey, area-downsampled image D compares: 32-bit float, size from the
 // options. Accepts 8-bit grey/BGR/BGRA.
-Status MakeDifferenceThumbnail(const cv::Mat& image, const DifferenceRateOptions& options,
-                               cv::Mat* thumbnail);
+Status MakeDifferenceThumbnail(const cv::Mat& image, const DifferenceRateOptions& options, cv::Mat* thumbnail);
 
 // Eq. 11 of the seed paper: the normalised cross-correlation
 //   D = sum R C / sqrt(sum R^2 sum C^2)

@@ -80,8 +80,8 @@ double FilterByDistance(const std::vector<BestTwoMatch>& nearest, double distanc
                         std::vector<FilteredMatch>* kept);
 
 // The feature-size stage alone (Algorithm 2, lines 5-11).
-void FilterBySize(const FeatureSet& current, const FeatureSet& reference, SegmentEnd end,
-                  double size_tolerance, std::vector<FilteredMatch>* matches);
+void FilterBySize(const FeatureSet& current, const FeatureSet& reference, SegmentEnd end, double size_tolerance,
+                  std::vector<FilteredMatch>* matches);
 
 // The full chain of Algorithm 1 (end = kAny) or Algorithm 2 (kStart/kEnd):
 // distance filter, size relation, RANSAC homography. `nearest[q]` is the
@@ -93,7 +93,7 @@ MatchFilterStats FilterMatches(const FeatureSet& current, const FeatureSet& refe
 
 // RANSAC on matches that already passed the earlier stages; keeps inliers
 // in place. Returns whether a homography was found.
-bool FilterByHomography(const FeatureSet& current, const FeatureSet& reference,
-                        const MatchFilterOptions& options, std::vector<FilteredMatch>* matches);
+bool FilterByHomography(const FeatureSet& current, const FeatureSet& reference, const MatchFilterOptions& options,
+                        std::vector<FilteredMatch>* matches);
 
 }  // namespace retrace

@@ -74,7 +74,7 @@ double ScoreEntropy(std::span<const double> scores);
 struct LocalizationResult {
   Status status;
   LocalizationMethod method = LocalizationMethod::kMethodIII;
-  int best_segment = -1;   // -1 when there were no candidates or no matches
+  int best_segment = -1;  // -1 when there were no candidates or no matches
   double best_score = 0;
   std::vector<int> candidates;  // segments scored, ascending
   std::vector<double> scores;   // scores[i] belongs to candidates[i]

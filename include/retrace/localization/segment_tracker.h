@@ -187,7 +187,7 @@ class SegmentTracker {
   SegmentLocalizer localizer_;
   SequentialLocalizer sequential_;
   std::vector<double> moves_per_second_;  // 1 / taught duration, NaN where unusable; empty: no teach clock
-  std::vector<double> expected_moves_;   // this frame's, per segment
+  std::vector<double> expected_moves_;    // this frame's, per segment
   std::vector<double> keyframe_heights_;  // empty: no height evidence
   std::vector<double> weighed_scores_;    // this frame's, per candidate
   int backtrack_votes_ = 0;

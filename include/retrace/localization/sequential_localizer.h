@@ -59,9 +59,9 @@ enum class UnscoredSegments {
 
 struct SequentialUpdate {
   Status status;
-  int best_segment = -1;    // argmax of the posterior
+  int best_segment = -1;  // argmax of the posterior
   double best_probability = 0;
-  double entropy = 0;       // of the posterior, bits
+  double entropy = 0;  // of the posterior, bits
 };
 
 class SequentialLocalizer {
@@ -98,10 +98,10 @@ class SequentialLocalizer {
   void PredictTimed(int segment, double mass, double expected);
 
   SequentialOptions options_;
-  std::vector<double> belief_;     // per segment: the sum over its phases
+  std::vector<double> belief_;        // per segment: the sum over its phases
   std::vector<double> phase_belief_;  // segment s, phase j at s * phases + j
-  std::vector<double> predicted_;  // per phase
-  std::vector<double> poisson_;    // this segment's phase-step probabilities
+  std::vector<double> predicted_;     // per phase
+  std::vector<double> poisson_;       // this segment's phase-step probabilities
 };
 
 }  // namespace retrace

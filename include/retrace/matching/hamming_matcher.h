@@ -16,7 +16,7 @@ inline constexpr int kNoDistance = std::numeric_limits<int>::max();
 // One query descriptor's match.
 struct HammingMatch {
   int query = -1;
-  int train = -1;             // -1 = none
+  int train = -1;              // -1 = none
   int distance = kNoDistance;  // bits that differ, 0 ... 256
 };
 
@@ -68,8 +68,7 @@ class HammingMatcher {
 // Mutual (cross-checked) nearest neighbours: query q and train t are kept
 // when t is q's nearest and q is t's nearest. One match per kept query, in
 // query order.
-void MatchMutual(std::span<const Descriptor> query, std::span<const Descriptor> train,
-                 std::vector<HammingMatch>* out);
+void MatchMutual(std::span<const Descriptor> query, std::span<const Descriptor> train, std::vector<HammingMatch>* out);
 
 // Name of the SIMD target the matcher runs on this CPU ("AVX3_DL", "AVX2", ...).
 const char* MatcherSimdTarget();

@@ -25,8 +25,8 @@ inline constexpr std::size_t kMaxFrameBytes = kHeaderBytesV2 + kMaxPayloadBytes 
 // What every message type of messages.h declares about itself.
 struct MessageInfo {
   const char* name;
-  std::uint32_t id;           // 24 bits
-  std::uint8_t crc_extra;     // from the message's definition (crc_extra.tsv)
+  std::uint32_t id;            // 24 bits
+  std::uint8_t crc_extra;      // from the message's definition (crc_extra.tsv)
   std::uint8_t payload_bytes;  // extensions included: what a receiver zero-fills to
 };
 
@@ -68,13 +68,13 @@ using MessageLookup = const MessageInfo* (*)(std::uint32_t id);
 
 // What a parser has seen, for a link's diagnostics.
 struct ParserCounters {
-  std::uint64_t frames = 0;           // accepted
-  std::uint64_t bad_checksums = 0;    // a candidate frame whose CRC did not match
-  std::uint64_t unknown_messages = 0;  // skipped whole: an id not in the lookup
-  std::uint64_t v1_frames = 0;        // MAVLink 1 frames, skipped whole
-  std::uint64_t signed_frames = 0;    // signed v2 frames: retrace does not verify signatures, so drops them
+  std::uint64_t frames = 0;             // accepted
+  std::uint64_t bad_checksums = 0;      // a candidate frame whose CRC did not match
+  std::uint64_t unknown_messages = 0;   // skipped whole: an id not in the lookup
+  std::uint64_t v1_frames = 0;          // MAVLink 1 frames, skipped whole
+  std::uint64_t signed_frames = 0;      // signed v2 frames: retrace does not verify signatures, so drops them
   std::uint64_t unsupported_flags = 0;  // incompat flags retrace does not know
-  std::uint64_t garbage_bytes = 0;    // bytes outside any frame
+  std::uint64_t garbage_bytes = 0;      // bytes outside any frame
 };
 
 // Reads frames from a byte stream that may start mid-frame, hold noise, or

@@ -110,7 +110,7 @@ struct SysStatus {
 struct Attitude {
   static constexpr MessageInfo kInfo{"ATTITUDE", 30, 39, 28};
   std::uint32_t time_boot_ms = 0;
-  float roll = 0, pitch = 0, yaw = 0;  // rad; yaw clockwise from north
+  float roll = 0, pitch = 0, yaw = 0;                 // rad; yaw clockwise from north
   float rollspeed = 0, pitchspeed = 0, yawspeed = 0;  // rad/s
   template <class Self, class V>
   static void Fields(Self& m, V& v) {
@@ -144,10 +144,10 @@ struct LocalPositionNed {
 struct GlobalPositionInt {
   static constexpr MessageInfo kInfo{"GLOBAL_POSITION_INT", 33, 104, 28};
   std::uint32_t time_boot_ms = 0;
-  std::int32_t lat = 0, lon = 0;  // degE7
+  std::int32_t lat = 0, lon = 0;           // degE7
   std::int32_t alt = 0, relative_alt = 0;  // mm
-  std::int16_t vx = 0, vy = 0, vz = 0;  // cm/s
-  std::uint16_t hdg = 0;  // cdeg, UINT16_MAX unknown
+  std::int16_t vx = 0, vy = 0, vz = 0;     // cm/s
+  std::uint16_t hdg = 0;                   // cdeg, UINT16_MAX unknown
   template <class Self, class V>
   static void Fields(Self& m, V& v) {
     v("time_boot_ms", m.time_boot_ms);
@@ -165,7 +165,7 @@ struct GlobalPositionInt {
 struct VfrHud {
   static constexpr MessageInfo kInfo{"VFR_HUD", 74, 20, 20};
   float airspeed = 0, groundspeed = 0, alt = 0, climb = 0;
-  std::int16_t heading = 0;  // deg
+  std::int16_t heading = 0;    // deg
   std::uint16_t throttle = 0;  // %
   template <class Self, class V>
   static void Fields(Self& m, V& v) {
@@ -252,7 +252,7 @@ struct DistanceSensor {
   static constexpr MessageInfo kInfo{"DISTANCE_SENSOR", 132, 85, 39};
   std::uint32_t time_boot_ms = 0;
   std::uint16_t min_distance = 0, max_distance = 0, current_distance = 0;  // cm
-  std::uint8_t type = 0, id = 0, orientation = 0, covariance = 0;  // orientation 25: pitch 270, facing down
+  std::uint8_t type = 0, id = 0, orientation = 0, covariance = 0;          // orientation 25: pitch 270, facing down
   float horizontal_fov = 0, vertical_fov = 0;
   std::array<float, 4> quaternion{};
   std::uint8_t signal_quality = 0;
@@ -345,9 +345,9 @@ struct ExtendedSysState {
 // Every message type above, for FindMessage and the tests.
 template <class... M>
 struct TypeList {};
-using MessageTypes = TypeList<Heartbeat, SysStatus, Attitude, LocalPositionNed, GlobalPositionInt, VfrHud, CommandLong,
-                              CommandAck, SetPositionTargetLocalNed, DistanceSensor, Altitude, Odometry,
-                              ExtendedSysState>;
+using MessageTypes =
+    TypeList<Heartbeat, SysStatus, Attitude, LocalPositionNed, GlobalPositionInt, VfrHud, CommandLong, CommandAck,
+             SetPositionTargetLocalNed, DistanceSensor, Altitude, Odometry, ExtendedSysState>;
 
 // The MessageInfo of a type in MessageTypes; nullptr for any other id.
 const MessageInfo* FindMessage(std::uint32_t id);

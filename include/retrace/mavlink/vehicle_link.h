@@ -28,8 +28,8 @@ enum class HeightSource { kNone, kDistanceSensor, kAltitudeRelative, kLocalPosit
 const char* HeightSourceName(HeightSource source);
 
 struct VehicleLinkOptions {
-  std::uint8_t sysid = 1;     // the companion shares the vehicle's system id
-  std::uint8_t compid = 191;  // MAV_COMP_ID_ONBOARD_COMPUTER
+  std::uint8_t sysid = 1;           // the companion shares the vehicle's system id
+  std::uint8_t compid = 191;        // MAV_COMP_ID_ONBOARD_COMPUTER
   double heartbeat_period_s = 1.0;  // MAVLink's heartbeat protocol: at least 1 Hz
   // Nothing from the autopilot for this long: the link is lost (issue 19's
   // 1 s). Any frame counts, not only heartbeats: PX4 and ArduPilot send
@@ -58,7 +58,7 @@ struct VehicleState {
   bool armed = false;
   bool in_control_mode = false;  // PX4 OFFBOARD or ArduPilot GUIDED
   std::uint32_t custom_mode = 0;
-  std::string mode;  // "OFFBOARD", "GUIDED", "POSCTL", "AUTO.LOITER", "mode 5" ...
+  std::string mode;                   // "OFFBOARD", "GUIDED", "POSCTL", "AUTO.LOITER", "mode 5" ...
   std::optional<double> heading_deg;  // compass, from ATTITUDE.yaw
   std::optional<double> height_m;
   HeightSource height_source = HeightSource::kNone;

@@ -21,7 +21,6 @@ struct VelocityGains {
 // Zero (hover) when the telemetry is not finite: never act on numbers that
 // are not there.
 VelocityCommand ToVelocityCommand(double desired_heading_deg, double desired_height_m, double forward_mps,
-                                  const Telemetry& telemetry, const VelocityGains& gains = {},
-                                  double lateral_mps = 0);
+                                  const Telemetry& telemetry, const VelocityGains& gains = {}, double lateral_mps = 0);
 
 }  // namespace retrace

@@ -41,7 +41,7 @@ struct HeadingGuideOptions {
 
 // What the cue said about one frame against one keyframe.
 struct HeadingCueReading {
-  Status status;          // why there is no reading (no cue stored, damaged, ...)
+  Status status;           // why there is no reading (no cue stored, damaged, ...)
   bool confident = false;  // status OK and score >= min_score
   int keyframe = -1;
   double correction_deg = 0;  // the turn that aligns the view with the keyframe's; + = right

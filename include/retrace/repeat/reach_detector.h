@@ -56,7 +56,8 @@ struct ReachOptions {
 // halves of the image; a heading error shifts all alike, which the median
 // takes out. Matches within a tenth of the width of the centre, whose side
 // is unclear, are left out. 0 without matches.
-double SignedExpansion(const FeatureSet& current, const FeatureSet& keyframe, const std::vector<FilteredMatch>& matches);
+double SignedExpansion(const FeatureSet& current, const FeatureSet& keyframe,
+                       const std::vector<FilteredMatch>& matches);
 
 // Mean of current / keyframe size over the matches: < 1 while the vehicle
 // is still before the keyframe, 1 at it. The mean, not the median: sizes

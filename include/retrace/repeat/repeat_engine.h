@@ -19,8 +19,8 @@
 #include "retrace/repeat/exposure_compensator.h"
 #include "retrace/repeat/heading_guide.h"
 #include "retrace/repeat/reach_detector.h"
-#include "retrace/repeat/sensor_bias.h"
 #include "retrace/repeat/repeat_state.h"
+#include "retrace/repeat/sensor_bias.h"
 #include "retrace/repeat/sensor_targets.h"
 #include "retrace/repeat/speed_policy.h"
 #include "retrace/route/route_loader.h"
@@ -131,8 +131,8 @@ struct RepeatStep {
   double desired_heading_deg = 0;
   double desired_height_m = 0;
   double forward_speed_mps = 0;
-  LateralOffsetEstimate lateral;   // tracking: where the vehicle is beside the taught path
-  double lateral_speed_mps = 0;    // + = right
+  LateralOffsetEstimate lateral;  // tracking: where the vehicle is beside the taught path
+  double lateral_speed_mps = 0;   // + = right
   // The sensors' offsets from the teach's as learnt so far (SensorBiasEstimator).
   double heading_bias_deg = 0, height_bias_m = 0;
   double exposure_gain = 1;  // applied to this frame before extraction

@@ -35,7 +35,7 @@ class RouteHeadingCues {
  private:
   Reader reader_;
   mutable std::deque<std::pair<int, ImageCue>> cached_;  // newest first
-  mutable ImageShiftOptions cached_options_;  // what cached_ was decoded for
+  mutable ImageShiftOptions cached_options_;             // what cached_ was decoded for
 };
 
 // A taught route in memory, ready to repeat.

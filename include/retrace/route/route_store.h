@@ -15,7 +15,7 @@ namespace retrace {
 // What a whole route records once (the seed paper's Section 7: features,
 // heading and altitude are enough to repeat it).
 struct RouteInfo {
-  int image_width = 0;   // camera resolution at teach time
+  int image_width = 0;  // camera resolution at teach time
   int image_height = 0;
   // The detector and descriptor options every keyframe was made with,
   // the BRIEF pattern included: repeat rebuilds its extractor from these.
@@ -28,11 +28,11 @@ struct RouteInfo {
 
 // One taught keyframe.
 struct KeyframeRecord {
-  int index = -1;          // 0-based, in teach order
-  double timestamp = 0;    // seconds, the teach clock
-  double heading_deg = 0;  // magnetometer, compass degrees
-  double altitude_m = 0;   // altimeter
-  FeatureSet features;     // keypoints (x, y, size, response, octave, sign, angle) + BRIEF
+  int index = -1;                            // 0-based, in teach order
+  double timestamp = 0;                      // seconds, the teach clock
+  double heading_deg = 0;                    // magnetometer, compass degrees
+  double altitude_m = 0;                     // altimeter
+  FeatureSet features;                       // keypoints (x, y, size, response, octave, sign, angle) + BRIEF
   std::vector<std::uint8_t> thumbnail_jpeg;  // small, for inspection; may be empty
   // Mean grey level of the keyframe as stored (its thumbnail's, else the
   // frame's), for exposure compensation in repeat; 0 = unknown.
@@ -45,9 +45,9 @@ struct KeyframeRecord {
 // A keyframe without its features: what a repeat needs of every keyframe
 // at start-up, read for the whole route in one query.
 struct KeyframeMeta {
-  double timestamp = 0;    // seconds, the teach clock
-  double heading_deg = 0;  // magnetometer, compass degrees
-  double altitude_m = 0;   // altimeter
+  double timestamp = 0;       // seconds, the teach clock
+  double heading_deg = 0;     // magnetometer, compass degrees
+  double altitude_m = 0;      // altimeter
   double mean_intensity = 0;  // see KeyframeRecord; 0 = unknown
 };
 
@@ -55,8 +55,8 @@ struct KeyframeMeta {
 // (descriptor pattern, smoothing, steering, detector layout, resolution).
 // The hessian threshold and the keypoint cap may differ: they change how
 // many features are found, not what a feature means.
-Status CheckRouteCompatible(const RouteInfo& route, const FeatureExtractorOptions& options,
-                            int image_width, int image_height);
+Status CheckRouteCompatible(const RouteInfo& route, const FeatureExtractorOptions& options, int image_width,
+                            int image_height);
 
 // Writes a route: one SQLite file, WAL journal, one transaction per
 // keyframe with synchronous=FULL, so that a process killed at any point
@@ -126,7 +126,7 @@ class RouteReader {
   const RouteInfo& info() const;
   int keyframes() const;
   int schema_version() const;  // 1: no brightness column, no stored index
-  bool checksummed() const;     // schema >= 4: every record carries a checksum
+  bool checksummed() const;    // schema >= 4: every record carries a checksum
   // Every keyframe's metadata in one query (mean_intensity 0 in a schema-1
   // route: it has none; ReadThumbnail gives what to compute it from).
   Status ReadAllMeta(std::vector<KeyframeMeta>* meta) const;

@@ -61,13 +61,13 @@ struct TeachOptions {
 };
 
 struct TeachStep {
-  Status status;              // not OK: the frame was refused; the route is intact
+  Status status;  // not OK: the frame was refused; the route is intact
   bool keyframe_added = false;
-  int keyframe_index = -1;    // when added
+  int keyframe_index = -1;  // when added
   int features = 0;
   double match_fraction = 1;  // against the last keyframe (1 for the first frame)
   double difference_rate = 1;
-  const char* reason = "";    // why a keyframe was added: "first", "matches", "difference", "every-n", "end"
+  const char* reason = "";  // why a keyframe was added: "first", "matches", "difference", "every-n", "end"
   double milliseconds = 0;
 };
 
@@ -123,8 +123,7 @@ class TeachRecorder {
 
   // `info.metadata` is kept; the resolution and options come from the first
   // frame and `options`.
-  Status Start(const std::string& path, const TeachOptions& options, RouteInfo info = {},
-               bool overwrite = false);
+  Status Start(const std::string& path, const TeachOptions& options, RouteInfo info = {}, bool overwrite = false);
   TeachStep Offer(const cv::Mat& image, const Telemetry& telemetry);
   // Offer() in two steps, for a frame prepared by a TeachFramePreparer made
   // with this teach's options, so that a caller can make a keyframe's parts

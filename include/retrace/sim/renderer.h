@@ -62,8 +62,7 @@ class Renderer {
 
   // Creates the EGL context and uploads the world. Fails with a clear
   // message when no EGL display or OpenGL 3.3 context can be made.
-  Status Init(const World& world, const CameraOptions& camera = {},
-              DrawOrder order = DrawOrder::kVisibleNearFirst);
+  Status Init(const World& world, const CameraOptions& camera = {}, DrawOrder order = DrawOrder::kVisibleNearFirst);
   Status SetLighting(const Lighting& lighting);
   // An 8-bit grey frame (the feature engine's input) and, optionally, the
   // colour frame. `occluders` are boxes that move between frames (walkers,

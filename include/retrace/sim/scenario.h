@@ -32,9 +32,9 @@ enum class Scenario {
   kFarOffset,    // start 3 m right and 45 degrees off in yaw
 };
 inline constexpr Scenario kAllScenarios[] = {
-    Scenario::kNominal, Scenario::kStartOffset, Scenario::kKidnapped,   Scenario::kCollision, Scenario::kLighting,
-    Scenario::kOccluders, Scenario::kDusk,      Scenario::kHaze,        Scenario::kPoorCamera, Scenario::kWind,
-    Scenario::kSensorDrift, Scenario::kSlowCamera, Scenario::kFaster, Scenario::kFarOffset};
+    Scenario::kNominal,     Scenario::kStartOffset, Scenario::kKidnapped, Scenario::kCollision,  Scenario::kLighting,
+    Scenario::kOccluders,   Scenario::kDusk,        Scenario::kHaze,      Scenario::kPoorCamera, Scenario::kWind,
+    Scenario::kSensorDrift, Scenario::kSlowCamera,  Scenario::kFaster,    Scenario::kFarOffset};
 // "nominal", "start-offset", "kidnapped", "collision", "lighting",
 // "occluders", "dusk", "haze", "poor-camera", "wind", "sensor-drift",
 // "slow-camera", "faster", "far-offset".
@@ -47,10 +47,10 @@ std::string ScenarioNames();
 // noise, blur from the vehicle's own motion during the exposure, and an
 // auto-exposure that hunts (a slow oscillating gain that saturates).
 struct CameraEffects {
-  double noise_sigma = 0;        // grey levels, on top of CameraOptions'
-  double exposure_s = 0;         // motion blur: the shutter stays open this long
-  double jitter_blur_px = 0;     // airframe vibration: a blur this long, any direction
-  double gain_amplitude = 0;     // auto-exposure hunting: gain 1 +- this
+  double noise_sigma = 0;     // grey levels, on top of CameraOptions'
+  double exposure_s = 0;      // motion blur: the shutter stays open this long
+  double jitter_blur_px = 0;  // airframe vibration: a blur this long, any direction
+  double gain_amplitude = 0;  // auto-exposure hunting: gain 1 +- this
   double gain_period_s = 4;
   bool any() const { return noise_sigma > 0 || exposure_s > 0 || jitter_blur_px > 0 || gain_amplitude > 0; }
   Status Check() const;

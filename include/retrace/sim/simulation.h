@@ -41,7 +41,7 @@ struct FlightVerdict {
   bool left_corridor = false;
   double end_error_m = 0;         // horizontal, where the vehicle stopped
   double end_height_error_m = 0;  // signed: + above the taught end
-  std::string why;  // what failed; "" when completed
+  std::string why;                // what failed; "" when completed
 };
 
 // Judges a repeat by where it stopped and how far it ever strayed.
@@ -112,9 +112,9 @@ struct StepTrace {
   const char* heading_source = "";
   double heading_cue_deg = 0;  // when read (heading_cue_read)
   bool heading_cue_read = false, heading_cue_confident = false;
-  std::optional<double> lateral_offset_m;      // kGroundPlane's metres (FrameResult), when it read one
-  std::optional<double> lateral_offset_ratio;  // kEpipole's d / a, when it read one
-  double lateral_speed_mps = 0;                // the sideways command
+  std::optional<double> lateral_offset_m;          // kGroundPlane's metres (FrameResult), when it read one
+  std::optional<double> lateral_offset_ratio;      // kEpipole's d / a, when it read one
+  double lateral_speed_mps = 0;                    // the sideways command
   double heading_bias_deg = 0, height_bias_m = 0;  // the sensor-bias estimator's (0 while off)
 };
 
@@ -132,7 +132,7 @@ struct RepeatRun {
   bool completed = false;
   FlightVerdict verdict;
   double time_outside_1m_s = 0;  // cross-track above 1 m
-  bool abandoned = false;         // ended beyond CompletionCriteria::abandon_beyond_m
+  bool abandoned = false;        // ended beyond CompletionCriteria::abandon_beyond_m
   double time_s = 0;
   int frames = 0;
   double control_rate_hz = 0;  // frames processed per wall-clock second
@@ -162,7 +162,7 @@ struct RepeatRun {
 
 // Runs the navigator in the loop: render, read the sensors, OnFrame(),
 // command the vehicle.
-RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_path,
-                         const std::vector<Sample>& taught, Scenario scenario);
+RepeatRun SimulateRepeat(const SimOptions& options, const std::string& route_path, const std::vector<Sample>& taught,
+                         Scenario scenario);
 
 }  // namespace retrace::sim

@@ -38,8 +38,8 @@ bool ParseLandscape(const std::string& name, Landscape* landscape);
 // Everything is drawn from `seed`: the same seed gives the same world.
 struct WorldOptions {
   std::uint64_t seed = 7;
-  double size_m = 600;             // side of the square terrain
-  double valley_radius_m = 70;     // flat-ish floor around the origin
+  double size_m = 600;          // side of the square terrain
+  double valley_radius_m = 70;  // flat-ish floor around the origin
   double mountain_height_m = 60;
   int rocks = 400;
   int trees = 260;

@@ -89,7 +89,7 @@ struct AutopilotEvent {
 struct AutopilotReadings {
   double heading_deg = 0;  // compass
   double yaw_rate_dps = 0;
-  double range_m = 0;  // downward range finder
+  double range_m = 0;          // downward range finder
   double altitude_amsl_m = 0;  // the vehicle's altitude (the simulator's z)
 };
 
@@ -118,9 +118,9 @@ class AutopilotModel {
   bool companion_flying() const;
   bool armed() const { return armed_; }
   int setpoints() const { return setpoints_; }
-  int setpoints_refused() const { return refused_; }  // wrong frame or mask, or not finite
+  int setpoints_refused() const { return refused_; }              // wrong frame or mask, or not finite
   int takeoffs_abandoned() const { return takeoffs_abandoned_; }  // ArduCopter: a set-point during the climb
-  double offboard_s() const { return offboard_s_; }    // time in OFFBOARD (GUIDED)
+  double offboard_s() const { return offboard_s_; }               // time in OFFBOARD (GUIDED)
   const std::vector<AutopilotEvent>& events() const { return events_; }
   // The last set-point heard and when (-1: none).
   const VelocityCommand& last_setpoint() const { return setpoint_; }

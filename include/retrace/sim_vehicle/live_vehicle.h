@@ -29,10 +29,10 @@ struct FaultScript {
 };
 
 struct LiveVehicleOptions {
-  sim::SimOptions sim;  // world, camera (and so the video size), vehicle, sensors, frame rate, completion
-  std::string mavlink_url;  // e.g. udpout://127.0.0.1:14540, as PX4 SITL talks to its companion
-  RtpVideoOptions video;    // host and port; size and rate come from `sim`
-  std::string sdp_path;     // where the stream's SDP is written ("" = not written)
+  sim::SimOptions sim;              // world, camera (and so the video size), vehicle, sensors, frame rate, completion
+  std::string mavlink_url;          // e.g. udpout://127.0.0.1:14540, as PX4 SITL talks to its companion
+  RtpVideoOptions video;            // host and port; size and rate come from `sim`
+  std::string sdp_path;             // where the stream's SDP is written ("" = not written)
   AutopilotModelOptions autopilot;  // home_amsl_m and start_armed are set from the start
   // On the ground below the route's start, disarmed, for `fly --takeoff`;
   // otherwise hovering at the start, armed, in POSCTL.
@@ -51,9 +51,9 @@ struct LiveVehicleOptions {
 struct FaultReport {
   std::string kind;  // "video cut", "link cut", "pilot mode switch"
   double at_s = 0, for_s = 0, grace_s = 0;
-  int setpoints = 0;              // heard after the grace
-  double max_setpoint_mps = 0;    // their largest speed (0 = hover)
-  double max_setpoint_dps = 0;    // and yaw rate
+  int setpoints = 0;            // heard after the grace
+  double max_setpoint_mps = 0;  // their largest speed (0 = hover)
+  double max_setpoint_dps = 0;  // and yaw rate
 };
 
 struct LiveVehicleRun {

@@ -19,7 +19,7 @@ namespace retrace::sim_vehicle {
 struct RtpVideoOptions {
   std::string host = "127.0.0.1";  // where the receiver listens
   int port = 5600;
-  int width = 640, height = 360;   // even, as 4:2:0 needs
+  int width = 640, height = 360;  // even, as 4:2:0 needs
   double frame_rate_hz = 20;
   // A key frame (with SPS/PPS in band) this often: a receiver that joins
   // late, or loses packets, sees a picture again within this many seconds.

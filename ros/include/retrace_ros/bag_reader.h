@@ -24,7 +24,7 @@ struct BagImportOptions {
 };
 
 struct BagFrame {
-  cv::Mat grey;  // 8-bit
+  cv::Mat grey;       // 8-bit
   double time_s = 0;  // the bag's receive time: one clock for all three topics
   double heading_deg = 0;
   double altitude_m = 0;
