@@ -24,6 +24,7 @@ expect_failure("repeat: unknown steering matches" "--steering" repeat --route ${
 expect_failure("sim: backtrack margin not a number" "must be a number from 0 to 10" sim repeat --out ${WORK}/no-sim --backtrack-margin nan)
 expect_failure("sim: turn budget below zero" "must be a number from 0 to 100" sim repeat --out ${WORK}/no-sim --turn-overdue-after -1)
 expect_failure("sim: distance factor of zero" "must be a number from 0.01 to 10" sim repeat --out ${WORK}/no-sim --distance-factor 0)
+expect_failure("sim: the reach rule before turns can be turned off" "run `retrace sim teach` first" sim repeat --out ${WORK}/no-sim --no-expansion-before-turns)
 
 
 if(NOT EXISTS ${sample})

@@ -106,7 +106,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
   if (args.height_evidence) out.push_back("--height-evidence");
   if (args.height_veto) out.push_back("--height-veto");
   if (args.loose_steering) out.push_back("--loose-steering");
-  if (args.expansion_before_turns) out.push_back("--expansion-before-turns");
+  if (!args.expansion_before_turns) out.push_back("--no-expansion-before-turns");
   if (args.reuse_teach) out.push_back("--reuse-teach");
   return out;
 }
@@ -504,9 +504,9 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                 fmt::format("Repeat: on fewer than {} steering matches, steer by the end keyframe's matches through a "
                             "distance stage at {} x the mean where those are more (off by default: docs/simulator.md)",
                             loose.below_matches, loose.distance_factor));
-  cmd->add_flag("--expansion-before-turns", args->expansion_before_turns,
-                "Repeat: a keyframe before a turn taught on the spot is also reached when its near features have "
-                "spread out to where it saw them (off by default: docs/simulator.md)");
+  cmd->add_flag("!--no-expansion-before-turns", args->expansion_before_turns,
+                "Repeat: judge a keyframe before a turn taught on the spot by the size ratio alone, not also by "
+                "whether its near features have spread out to where it saw them (docs/simulator.md)");
   cmd->add_flag("--height-veto", args->height_veto,
                 "Repeat: refuse a step back to an earlier segment while the altimeter fits the current segment's "
                 "taught heights and not the earlier one's (off by default: docs/simulator.md)");

@@ -38,11 +38,11 @@ struct ReachOptions {
   double final_expansion = -0.0002;
   // Also judge a keyframe where the route then turns on the spot (the next
   // segment taught turning faster than SensorTargetOptions::turn_rate_dps)
-  // by its matches' SignedExpansion: there the size ratio of a changed
-  // light's matches can stay below size_ratio while the vehicle flies past
-  // the turn (docs/simulator.md, "What a changed light does to the
-  // matches"). Off: tried, see there.
-  bool expansion_before_turns = false;
+  // by its matches' SignedExpansion: there the size ratio can stay below
+  // size_ratio while the vehicle flies past the keyframe, and it then
+  // turns late, beside the taught path (docs/simulator.md, "A reach test
+  // before turns on the spot").
+  bool expansion_before_turns = true;
   Status Check() const;
 };
 
