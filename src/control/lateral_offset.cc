@@ -44,10 +44,8 @@ bool Fit(const std::vector<GroundPoint>& points, const std::vector<bool>& keep, 
 
 const char* LateralCueName(LateralCue cue) {
   switch (cue) {
-    case LateralCue::kGroundPlane:
-      return "ground-plane";
-    case LateralCue::kEpipole:
-      return "epipole";
+    case LateralCue::kGroundPlane: return "ground-plane";
+    case LateralCue::kEpipole: return "epipole";
   }
   return "unknown";
 }

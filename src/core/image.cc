@@ -32,14 +32,9 @@ Status CheckImage8U(const cv::Mat& image, int min_width, int min_height, std::st
 
 const cv::Mat& AsGray8(const cv::Mat& image, cv::Mat* buffer) {
   switch (image.channels()) {
-    case 1:
-      return image;
-    case 3:
-      cv::cvtColor(image, *buffer, cv::COLOR_BGR2GRAY);
-      return *buffer;
-    default:
-      cv::cvtColor(image, *buffer, cv::COLOR_BGRA2GRAY);
-      return *buffer;
+    case 1: return image;
+    case 3: cv::cvtColor(image, *buffer, cv::COLOR_BGR2GRAY); return *buffer;
+    default: cv::cvtColor(image, *buffer, cv::COLOR_BGRA2GRAY); return *buffer;
   }
 }
 

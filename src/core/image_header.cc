@@ -133,16 +133,11 @@ Status ReadTiff(const Bytes& b, ImageHeader* header) {
 
 const char* ImageFormatName(ImageFormat format) {
   switch (format) {
-    case ImageFormat::kJpeg:
-      return "JPEG";
-    case ImageFormat::kPng:
-      return "PNG";
-    case ImageFormat::kBmp:
-      return "BMP";
-    case ImageFormat::kPnm:
-      return "PNM";
-    case ImageFormat::kTiff:
-      return "TIFF";
+    case ImageFormat::kJpeg: return "JPEG";
+    case ImageFormat::kPng: return "PNG";
+    case ImageFormat::kBmp: return "BMP";
+    case ImageFormat::kPnm: return "PNM";
+    case ImageFormat::kTiff: return "TIFF";
   }
   return "image";
 }

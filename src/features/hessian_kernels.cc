@@ -156,16 +156,11 @@ bool HessianRowSpecialised(const PhasedIntegral& integral, const std::int32_t* t
     return HessianRowPhasedBySize<decltype(step)::value>(layers, size, integral, table, stride, y0, count, out, cache);
   };
   switch (integral.step) {
-    case 1:
-      return run(std::integral_constant<int, 1>(), std::make_integer_sequence<int, 10>());
-    case 2:
-      return run(std::integral_constant<int, 2>(), std::make_integer_sequence<int, 5>());
-    case 4:
-      return run(std::integral_constant<int, 4>(), std::make_integer_sequence<int, 5>());
-    case 8:
-      return run(std::integral_constant<int, 8>(), std::make_integer_sequence<int, 5>());
-    default:
-      return false;
+    case 1: return run(std::integral_constant<int, 1>(), std::make_integer_sequence<int, 10>());
+    case 2: return run(std::integral_constant<int, 2>(), std::make_integer_sequence<int, 5>());
+    case 4: return run(std::integral_constant<int, 4>(), std::make_integer_sequence<int, 5>());
+    case 8: return run(std::integral_constant<int, 8>(), std::make_integer_sequence<int, 5>());
+    default: return false;
   }
 }
 

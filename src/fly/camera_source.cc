@@ -50,16 +50,11 @@ void AllowRtpForSdp(const std::string& source) {
 
 const char* CameraKindName(CameraKind kind) {
   switch (kind) {
-    case CameraKind::kDeviceIndex:
-      return "V4L2 device index";
-    case CameraKind::kDevicePath:
-      return "device";
-    case CameraKind::kGStreamer:
-      return "GStreamer pipeline";
-    case CameraKind::kFile:
-      return "video file";
-    case CameraKind::kStream:
-      return "network stream";
+    case CameraKind::kDeviceIndex: return "V4L2 device index";
+    case CameraKind::kDevicePath: return "device";
+    case CameraKind::kGStreamer: return "GStreamer pipeline";
+    case CameraKind::kFile: return "video file";
+    case CameraKind::kStream: return "network stream";
   }
   return "camera";
 }
@@ -202,21 +197,11 @@ Status CameraSource::Open(const CameraOptions& options) {
     // path that is not there loads GStreamer, libusb camera drivers and
     // more (each leaking a little, and slow), and picks surprising ones.
     switch (impl.kind) {
-      case CameraKind::kDeviceIndex:
-        impl.capture.open(std::stoi(options.source), cv::CAP_V4L2);
-        break;
-      case CameraKind::kDevicePath:
-        impl.capture.open(options.source, cv::CAP_V4L2);
-        break;
-      case CameraKind::kGStreamer:
-        impl.capture.open(options.source, cv::CAP_GSTREAMER);
-        break;
-      case CameraKind::kFile:
-        impl.capture.open(options.source, cv::CAP_FFMPEG);
-        break;
-      case CameraKind::kStream:
-        impl.OpenStream(kStreamOpenTimeoutMs);
-        break;
+      case CameraKind::kDeviceIndex: impl.capture.open(std::stoi(options.source), cv::CAP_V4L2); break;
+      case CameraKind::kDevicePath: impl.capture.open(options.source, cv::CAP_V4L2); break;
+      case CameraKind::kGStreamer: impl.capture.open(options.source, cv::CAP_GSTREAMER); break;
+      case CameraKind::kFile: impl.capture.open(options.source, cv::CAP_FFMPEG); break;
+      case CameraKind::kStream: impl.OpenStream(kStreamOpenTimeoutMs); break;
     }
   } catch (const std::exception& e) {
     return Status::IoError("camera: cannot open " + what + ": " + e.what());

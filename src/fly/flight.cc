@@ -26,16 +26,11 @@ bool Tracking(const FrameResult& result) {
 
 const char* FlightEndName(FlightEnd end) {
   switch (end) {
-    case FlightEnd::kRunning:
-      return "running";
-    case FlightEnd::kRouteFinished:
-      return "route finished";
-    case FlightEnd::kStopped:
-      return "stopped";
-    case FlightEnd::kPilotTookOver:
-      return "pilot took over";
-    case FlightEnd::kCameraEnded:
-      return "camera ended";
+    case FlightEnd::kRunning: return "running";
+    case FlightEnd::kRouteFinished: return "route finished";
+    case FlightEnd::kStopped: return "stopped";
+    case FlightEnd::kPilotTookOver: return "pilot took over";
+    case FlightEnd::kCameraEnded: return "camera ended";
   }
   return "?";
 }

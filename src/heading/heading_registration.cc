@@ -95,24 +95,18 @@ bool PassesRatio(const BestTwoMatch& m, double ratio) {
 
 const char* HeadingMatchingName(HeadingMatching matching) {
   switch (matching) {
-    case HeadingMatching::kRatio:
-      return "ratio";
-    case HeadingMatching::kSymmetric:
-      return "symmetric";
-    case HeadingMatching::kMutual:
-      return "mutual";
-    case HeadingMatching::kMutualRatio:
-      return "mutual-ratio";
+    case HeadingMatching::kRatio: return "ratio";
+    case HeadingMatching::kSymmetric: return "symmetric";
+    case HeadingMatching::kMutual: return "mutual";
+    case HeadingMatching::kMutualRatio: return "mutual-ratio";
   }
   return "unknown";
 }
 
 const char* VerticalCentreName(VerticalCentre centre) {
   switch (centre) {
-    case VerticalCentre::kLevel:
-      return "level";
-    case VerticalCentre::kDensest:
-      return "densest";
+    case VerticalCentre::kLevel: return "level";
+    case VerticalCentre::kDensest: return "densest";
   }
   return "unknown";
 }

@@ -35,14 +35,10 @@ Status LocalizerOptions::Check() const {
 
 std::string_view LocalizationMethodName(LocalizationMethod method) {
   switch (method) {
-    case LocalizationMethod::kMethodI:
-      return "method1";
-    case LocalizationMethod::kMethodII:
-      return "method2";
-    case LocalizationMethod::kMethodIII:
-      return "method3";
-    case LocalizationMethod::kInlierCount:
-      return "inliers";
+    case LocalizationMethod::kMethodI: return "method1";
+    case LocalizationMethod::kMethodII: return "method2";
+    case LocalizationMethod::kMethodIII: return "method3";
+    case LocalizationMethod::kInlierCount: return "inliers";
   }
   return "unknown";
 }

@@ -25,24 +25,15 @@ std::string Px4ModeName(std::uint32_t custom_mode) {
 
 std::string ArduCopterModeName(std::uint32_t mode) {
   switch (mode) {
-    case 0:
-      return "STABILIZE";
-    case 2:
-      return "ALT_HOLD";
-    case 3:
-      return "AUTO";
-    case 4:
-      return "GUIDED";
-    case 5:
-      return "LOITER";
-    case 6:
-      return "RTL";
-    case 9:
-      return "LAND";
-    case 16:
-      return "POSHOLD";
-    default:
-      return "ArduCopter mode " + std::to_string(mode);
+    case 0: return "STABILIZE";
+    case 2: return "ALT_HOLD";
+    case 3: return "AUTO";
+    case 4: return "GUIDED";
+    case 5: return "LOITER";
+    case 6: return "RTL";
+    case 9: return "LAND";
+    case 16: return "POSHOLD";
+    default: return "ArduCopter mode " + std::to_string(mode);
   }
 }
 
@@ -52,26 +43,19 @@ bool Plausible(double height_m) { return std::isfinite(height_m) && std::abs(hei
 
 const char* AutopilotFlavorName(AutopilotFlavor flavor) {
   switch (flavor) {
-    case AutopilotFlavor::kPx4:
-      return "PX4";
-    case AutopilotFlavor::kArduPilot:
-      return "ArduPilot";
-    case AutopilotFlavor::kUnknown:
-      break;
+    case AutopilotFlavor::kPx4: return "PX4";
+    case AutopilotFlavor::kArduPilot: return "ArduPilot";
+    case AutopilotFlavor::kUnknown: break;
   }
   return "unknown autopilot";
 }
 
 const char* HeightSourceName(HeightSource source) {
   switch (source) {
-    case HeightSource::kDistanceSensor:
-      return "DISTANCE_SENSOR";
-    case HeightSource::kAltitudeRelative:
-      return "ALTITUDE.altitude_relative";
-    case HeightSource::kLocalPosition:
-      return "LOCAL_POSITION_NED";
-    case HeightSource::kNone:
-      break;
+    case HeightSource::kDistanceSensor: return "DISTANCE_SENSOR";
+    case HeightSource::kAltitudeRelative: return "ALTITUDE.altitude_relative";
+    case HeightSource::kLocalPosition: return "LOCAL_POSITION_NED";
+    case HeightSource::kNone: break;
   }
   return "none";
 }

@@ -22,12 +22,9 @@ void Resize(const cv::Mat& from, cv::Size to, cv::Mat* out) {
 
 const char* FrameFitName(FrameFit fit) {
   switch (fit) {
-    case FrameFit::kMatchWidth:
-      return "match-width";
-    case FrameFit::kMatchHeight:
-      return "match-height";
-    case FrameFit::kStretch:
-      return "stretch";
+    case FrameFit::kMatchWidth: return "match-width";
+    case FrameFit::kMatchHeight: return "match-height";
+    case FrameFit::kStretch: return "stretch";
   }
   return "unknown";
 }

@@ -76,12 +76,9 @@ cv::Size RouteCameraSize(cv::Size frame) {
 
 const char* NavigatorModeName(NavigatorMode mode) {
   switch (mode) {
-    case NavigatorMode::kIdle:
-      return "idle";
-    case NavigatorMode::kTeaching:
-      return "teaching";
-    case NavigatorMode::kRepeating:
-      return "repeating";
+    case NavigatorMode::kIdle: return "idle";
+    case NavigatorMode::kTeaching: return "teaching";
+    case NavigatorMode::kRepeating: return "repeating";
   }
   return "unknown";
 }

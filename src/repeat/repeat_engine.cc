@@ -22,38 +22,28 @@ double Ms(Clock::time_point since) { return std::chrono::duration<double, std::m
 
 const char* RepeatStateName(RepeatState state) {
   switch (state) {
-    case RepeatState::kTracking:
-      return "tracking";
-    case RepeatState::kRelocalizing:
-      return "relocalizing";
-    case RepeatState::kLost:
-      return "lost";
-    case RepeatState::kFinished:
-      return "finished";
+    case RepeatState::kTracking: return "tracking";
+    case RepeatState::kRelocalizing: return "relocalizing";
+    case RepeatState::kLost: return "lost";
+    case RepeatState::kFinished: return "finished";
   }
   return "unknown";
 }
 
 const char* HeadingSourceName(HeadingSource source) {
   switch (source) {
-    case HeadingSource::kFunnelLane:
-      return "funnel-lane";
-    case HeadingSource::kSensors:
-      return "sensors";
-    case HeadingSource::kImageCue:
-      return "image-cue";
+    case HeadingSource::kFunnelLane: return "funnel-lane";
+    case HeadingSource::kSensors: return "sensors";
+    case HeadingSource::kImageCue: return "image-cue";
   }
   return "unknown";
 }
 
 const char* SteeringMatchesName(SteeringMatches choice) {
   switch (choice) {
-    case SteeringMatches::kSizeRelation:
-      return "size-relation";
-    case SteeringMatches::kAnySize:
-      return "any-size";
-    case SteeringMatches::kSizeRelationElseAnySize:
-      return "size-relation-else-any-size";
+    case SteeringMatches::kSizeRelation: return "size-relation";
+    case SteeringMatches::kAnySize: return "any-size";
+    case SteeringMatches::kSizeRelationElseAnySize: return "size-relation-else-any-size";
   }
   return "unknown";
 }

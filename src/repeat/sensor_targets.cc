@@ -50,15 +50,9 @@ std::vector<double> TaughtHeights(const std::vector<KeyframeMeta>& meta) {
 SensorTargets SegmentSensorTargets(const std::vector<KeyframeMeta>& meta, int s, const SensorTargetOptions& options) {
   bool end_keyframe = false;
   switch (options.target) {
-    case SensorTarget::kEndKeyframe:
-      end_keyframe = true;
-      break;
-    case SensorTarget::kSegmentMean:
-      end_keyframe = false;
-      break;
-    case SensorTarget::kTurnAware:
-      end_keyframe = TaughtTurnRate(meta, s) > options.turn_rate_dps;
-      break;
+    case SensorTarget::kEndKeyframe: end_keyframe = true; break;
+    case SensorTarget::kSegmentMean: end_keyframe = false; break;
+    case SensorTarget::kTurnAware: end_keyframe = TaughtTurnRate(meta, s) > options.turn_rate_dps; break;
   }
   const KeyframeMeta& a = meta[s];
   const KeyframeMeta& b = meta[s + 1];

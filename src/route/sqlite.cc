@@ -7,15 +7,12 @@ namespace {
 Status Describe(const std::string& path, int rc, const std::string& text, const std::string& what) {
   switch (rc & 0xff) {
     case SQLITE_NOTADB:
-    case SQLITE_CORRUPT:
-      return Status::CorruptData(path + " is not a readable route file (" + text + ")");
+    case SQLITE_CORRUPT: return Status::CorruptData(path + " is not a readable route file (" + text + ")");
     case SQLITE_FULL:
       return Status::IoError(path + ": the disk is full" + (what.empty() ? "" : " (" + what + ")") +
                              "; every keyframe committed before is kept");
-    case SQLITE_CANTOPEN:
-      return Status::IoError(path + ": " + what + " (" + text + ")");
-    default:
-      return Status::IoError(path + ": " + (what.empty() ? "" : what + ": ") + text);
+    case SQLITE_CANTOPEN: return Status::IoError(path + ": " + what + " (" + text + ")");
+    default: return Status::IoError(path + ": " + (what.empty() ? "" : what + ": ") + text);
   }
 }
 

@@ -12,34 +12,20 @@ namespace retrace::sim {
 
 const char* ScenarioName(Scenario scenario) {
   switch (scenario) {
-    case Scenario::kNominal:
-      return "nominal";
-    case Scenario::kStartOffset:
-      return "start-offset";
-    case Scenario::kKidnapped:
-      return "kidnapped";
-    case Scenario::kCollision:
-      return "collision";
-    case Scenario::kLighting:
-      return "lighting";
-    case Scenario::kOccluders:
-      return "occluders";
-    case Scenario::kDusk:
-      return "dusk";
-    case Scenario::kHaze:
-      return "haze";
-    case Scenario::kPoorCamera:
-      return "poor-camera";
-    case Scenario::kWind:
-      return "wind";
-    case Scenario::kSensorDrift:
-      return "sensor-drift";
-    case Scenario::kSlowCamera:
-      return "slow-camera";
-    case Scenario::kFaster:
-      return "faster";
-    case Scenario::kFarOffset:
-      return "far-offset";
+    case Scenario::kNominal: return "nominal";
+    case Scenario::kStartOffset: return "start-offset";
+    case Scenario::kKidnapped: return "kidnapped";
+    case Scenario::kCollision: return "collision";
+    case Scenario::kLighting: return "lighting";
+    case Scenario::kOccluders: return "occluders";
+    case Scenario::kDusk: return "dusk";
+    case Scenario::kHaze: return "haze";
+    case Scenario::kPoorCamera: return "poor-camera";
+    case Scenario::kWind: return "wind";
+    case Scenario::kSensorDrift: return "sensor-drift";
+    case Scenario::kSlowCamera: return "slow-camera";
+    case Scenario::kFaster: return "faster";
+    case Scenario::kFarOffset: return "far-offset";
   }
   return "unknown";
 }
@@ -81,29 +67,20 @@ ScenarioConditions ConditionsOf(Scenario scenario) {
   // The collision's disturbance is the kick; the others' is the start.
   c.disturbed_at_start = scenario != Scenario::kNominal && scenario != Scenario::kCollision;
   switch (scenario) {
-    case Scenario::kNominal:
-      break;
+    case Scenario::kNominal: break;
     case Scenario::kStartOffset:
       c.start_right_m = 1;
       c.start_up_m = 0.5;
       c.start_yaw_deg = 20;
       break;
-    case Scenario::kKidnapped:
-      c.kidnapped = true;
-      break;
+    case Scenario::kKidnapped: c.kidnapped = true; break;
     case Scenario::kCollision:
       c.kick_at_fraction = 0.4;
       c.kick_deg = 90;
       break;
-    case Scenario::kLighting:
-      c.lighting = ChangedLighting();
-      break;
-    case Scenario::kOccluders:
-      c.occluders = true;
-      break;
-    case Scenario::kDusk:
-      c.lighting = DuskLighting();
-      break;
+    case Scenario::kLighting: c.lighting = ChangedLighting(); break;
+    case Scenario::kOccluders: c.occluders = true; break;
+    case Scenario::kDusk: c.lighting = DuskLighting(); break;
     case Scenario::kHaze:
       c.lighting = Lighting{};
       c.lighting->visibility_m = 60;
@@ -123,12 +100,8 @@ ScenarioConditions ConditionsOf(Scenario scenario) {
       c.heading_bias_deg = 15;
       c.altitude_drift_mps = 0.5 / 60;
       break;
-    case Scenario::kSlowCamera:
-      c.frame_rate_hz = 10;
-      break;
-    case Scenario::kFaster:
-      c.speed_factor = 1.5;
-      break;
+    case Scenario::kSlowCamera: c.frame_rate_hz = 10; break;
+    case Scenario::kFaster: c.speed_factor = 1.5; break;
     case Scenario::kFarOffset:
       c.start_right_m = 3;
       c.start_yaw_deg = 45;

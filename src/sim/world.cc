@@ -27,14 +27,10 @@ double Smooth(double t) { return t * t * (3 - 2 * t); }
 
 const char* LandscapeName(Landscape landscape) {
   switch (landscape) {
-    case Landscape::kMixed:
-      return "mixed";
-    case Landscape::kForest:
-      return "forest";
-    case Landscape::kOpenField:
-      return "open-field";
-    case Landscape::kSnow:
-      return "snow";
+    case Landscape::kMixed: return "mixed";
+    case Landscape::kForest: return "forest";
+    case Landscape::kOpenField: return "open-field";
+    case Landscape::kSnow: return "snow";
   }
   return "unknown";
 }

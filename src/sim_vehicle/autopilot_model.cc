@@ -33,14 +33,10 @@ bool ParseFirmware(const std::string& name, Firmware* firmware) {
 const char* AutopilotModeName(Firmware firmware, AutopilotMode mode) {
   if (firmware == Firmware::kArduCopter) return mode == AutopilotMode::kPilot ? "LOITER" : "GUIDED";
   switch (mode) {
-    case AutopilotMode::kPilot:
-      return "POSCTL";
-    case AutopilotMode::kCompanion:
-      return "OFFBOARD";
-    case AutopilotMode::kHold:
-      return "AUTO.LOITER";
-    case AutopilotMode::kTakeoff:
-      return "AUTO.TAKEOFF";
+    case AutopilotMode::kPilot: return "POSCTL";
+    case AutopilotMode::kCompanion: return "OFFBOARD";
+    case AutopilotMode::kHold: return "AUTO.LOITER";
+    case AutopilotMode::kTakeoff: return "AUTO.TAKEOFF";
   }
   return "?";
 }
@@ -48,14 +44,10 @@ const char* AutopilotModeName(Firmware firmware, AutopilotMode mode) {
 std::uint32_t CustomMode(Firmware firmware, AutopilotMode mode) {
   if (firmware == Firmware::kArduCopter) return mode == AutopilotMode::kPilot ? kCopterLoiter : kCopterGuided;
   switch (mode) {
-    case AutopilotMode::kPilot:
-      return kPx4MainPosition << 16;
-    case AutopilotMode::kCompanion:
-      return kPx4MainOffboard << 16;
-    case AutopilotMode::kHold:
-      return (kPx4MainAuto << 16) | (kPx4AutoSubLoiter << 24);
-    case AutopilotMode::kTakeoff:
-      return (kPx4MainAuto << 16) | (kPx4AutoSubTakeoff << 24);
+    case AutopilotMode::kPilot: return kPx4MainPosition << 16;
+    case AutopilotMode::kCompanion: return kPx4MainOffboard << 16;
+    case AutopilotMode::kHold: return (kPx4MainAuto << 16) | (kPx4AutoSubLoiter << 24);
+    case AutopilotMode::kTakeoff: return (kPx4MainAuto << 16) | (kPx4AutoSubTakeoff << 24);
   }
   return 0;
 }
