@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 #include <thread>
+#include <utility>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -74,30 +75,21 @@ struct SimArgs {
 
 // The options a batch's child process needs to fly as its parent would.
 std::vector<std::string> CommonArguments(const SimArgs& args) {
-  std::vector<std::string> out = {"--min-match-fraction",
-                                  fmt::format("{}", args.min_match_fraction),
-                                  "--eta1",
-                                  fmt::format("{}", args.eta1),
-                                  "--cruise-speed",
-                                  fmt::format("{}", args.cruise_speed_mps),
-                                  "--cue-check-below-matches",
-                                  std::to_string(args.cue_check_below_matches),
-                                  "--backtrack-margin",
-                                  fmt::format("{}", args.backtrack_margin),
-                                  "--turn-overdue-after",
-                                  fmt::format("{}", args.turn_overdue_after),
-                                  "--distance-factor",
-                                  fmt::format("{}", args.distance_factor),
-                                  "--steering",
-                                  SteeringMatchesName(args.steering),
-                                  "--lateral-cue",
-                                  LateralCueName(args.lateral_cue),
-                                  "--camera-width",
-                                  std::to_string(args.camera_width),
-                                  "--camera-height",
-                                  std::to_string(args.camera_height),
-                                  "--diagonal-fov",
-                                  fmt::format("{}", args.diagonal_fov_deg)};
+  const std::pair<const char*, std::string> valued[] = {
+      {"--min-match-fraction", fmt::format("{}", args.min_match_fraction)},
+      {"--eta1", fmt::format("{}", args.eta1)},
+      {"--cruise-speed", fmt::format("{}", args.cruise_speed_mps)},
+      {"--cue-check-below-matches", std::to_string(args.cue_check_below_matches)},
+      {"--backtrack-margin", fmt::format("{}", args.backtrack_margin)},
+      {"--turn-overdue-after", fmt::format("{}", args.turn_overdue_after)},
+      {"--distance-factor", fmt::format("{}", args.distance_factor)},
+      {"--steering", SteeringMatchesName(args.steering)},
+      {"--lateral-cue", LateralCueName(args.lateral_cue)},
+      {"--camera-width", std::to_string(args.camera_width)},
+      {"--camera-height", std::to_string(args.camera_height)},
+      {"--diagonal-fov", fmt::format("{}", args.diagonal_fov_deg)}};
+  std::vector<std::string> out;
+  for (const auto& [flag, value] : valued) out.insert(out.end(), {flag, value});
   if (!args.world_file.empty()) out.insert(out.end(), {"--world", args.world_file});
   if (!args.heading_cue) out.push_back("--no-heading-cue");
   if (args.demo_route) out.push_back("--demo-route");
