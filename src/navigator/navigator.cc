@@ -39,6 +39,7 @@ void CopyRepeatStep(RepeatStep&& step, FrameResult* result) {
   result->start_matches = step.start_matches.after_ransac;
   result->end_matches = step.end_matches.after_ransac;
   result->size_ratio = step.size_ratio;
+  result->expansion = step.expansion;
   result->matched_points = std::move(step.matched_points);
   result->keyframe_points = std::move(step.keyframe_points);
   result->desired_heading_deg = step.desired_heading_deg;

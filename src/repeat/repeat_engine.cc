@@ -157,8 +157,7 @@ struct RepeatEngine::Impl {
   }
   // Whether the chosen segment's end keyframe is reached this frame
   // (ReachOptions), judged on the size relation's matches.
-  bool Reached(int chosen, const FeatureSet& features, const FeatureSet& end_keyframe,
-               const std::vector<FilteredMatch>& sized, double size_ratio);
+  bool Reached(int chosen, int sized_matches, double size_ratio, double expansion);
   // `sized`: the end keyframe's matches under the size relation, which judge
   // whether it is reached; `end_matches`: those the vehicle steers by.
   void Tracking(int chosen, const FeatureSet& features, const std::vector<FilteredMatch>& sized,
@@ -425,16 +424,13 @@ void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const T
 // The final keyframe is judged on where its near features sit, and so is
 // a keyframe before a turn taught on the spot when asked (ReachOptions);
 // any other on the size ratio.
-bool RepeatEngine::Impl::Reached(int chosen, const FeatureSet& features, const FeatureSet& end_keyframe,
-                                 const std::vector<FilteredMatch>& sized, double size_ratio) {
-  const int sized_matches = static_cast<int>(sized.size());
+bool RepeatEngine::Impl::Reached(int chosen, int sized_matches, double size_ratio, double expansion) {
   const bool final_keyframe = chosen + 1 >= segments();
   const bool before_turn = options.reach.expansion_before_turns && !final_keyframe &&
                            TaughtTurnRate(route.meta, chosen + 1) >= options.targets.turn_rate_dps;
-  if (!final_keyframe && !before_turn) return reach.Update(size_ratio, sized_matches);
-  const double expansion = SignedExpansion(features, end_keyframe, sized);
-  return final_keyframe ? reach.UpdateFinal(size_ratio, sized_matches, expansion)
-                        : reach.UpdateBeforeTurn(size_ratio, sized_matches, expansion);
+  if (final_keyframe) return reach.UpdateFinal(size_ratio, sized_matches, expansion);
+  return before_turn ? reach.UpdateBeforeTurn(size_ratio, sized_matches, expansion)
+                     : reach.Update(size_ratio, sized_matches);
 }
 
 // Localized in `chosen`: move there, check whether its end keyframe is
@@ -455,6 +451,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   // passes 1 a segment early. The funnel lane, the lost test and the speed
   // take the steering matches.
   step->size_ratio = MeanSizeRatio(features, end_keyframe, sized);
+  step->expansion = SignedExpansion(features, end_keyframe, sized);
   for (const FilteredMatch& m : end_matches) {
     const Keypoint& current = features.keypoints[static_cast<std::size_t>(m.current)];
     const Keypoint& reference = end_keyframe.keypoints[static_cast<std::size_t>(m.reference)];
@@ -462,7 +459,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
     step->keyframe_points.emplace_back(reference.x, reference.y);
   }
   const int matches = static_cast<int>(end_matches.size());
-  const bool reached = Reached(chosen, features, end_keyframe, sized, step->size_ratio);
+  const bool reached = Reached(chosen, static_cast<int>(sized.size()), step->size_ratio, step->expansion);
   if (reached) {
     if (segment + 1 >= segments()) {
       state = RepeatState::kFinished;

@@ -319,6 +319,7 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
     run.steps.push_back({.end_matches = step.end_matches,
                          .steering_matches = static_cast<int>(step.matched_points.size()),
                          .size_ratio = step.size_ratio,
+                         .expansion = step.expansion,
                          .desired_heading_deg = step.desired_heading_deg,
                          .desired_height_m = step.desired_height_m,
                          .forward_speed_mps = step.forward_speed_mps,

@@ -73,6 +73,7 @@ struct FrameResult {
   double entropy = 0;
   int start_matches = 0, end_matches = 0;  // Algorithm 2's survivors with the segment's keyframes
   double size_ratio = 0;
+  double expansion = 0;  // RepeatStep::expansion: where the near features sit against the end keyframe's
   // The end keyframe's matches the funnel lane steered by (the paper's
   // Fig. 20; RepeatOptions::steering says which), in `frame`'s pixels and
   // in the keyframe's, pairwise; empty while lost. Their count beside

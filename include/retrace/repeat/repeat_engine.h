@@ -119,6 +119,9 @@ struct RepeatStep {
   MatchFilterStats start_matches;
   MatchFilterStats end_matches;
   double size_ratio = 0;  // mean current / end-keyframe feature size
+  // SignedExpansion of the same matches: where the near features sit
+  // against where the end keyframe saw them (< 0 before it, 0 at it).
+  double expansion = 0;
   // The end keyframe's surviving matches, the features the funnel lane
   // steers by (the paper's Fig. 20): pixel positions in this frame and in
   // the keyframe, pairwise.

@@ -108,6 +108,7 @@ struct StepTrace {
   int end_matches = 0;       // the size relation's (they judge the reach)
   int steering_matches = 0;  // those the funnel lane steered by (RepeatOptions::steering); 0 unless tracking
   double size_ratio = 0;
+  double expansion = 0;  // RepeatStep::expansion (the reach test's where it reads it)
   double desired_heading_deg = 0, desired_height_m = 0, forward_speed_mps = 0;
   const char* heading_source = "";
   double heading_cue_deg = 0;  // when read (heading_cue_read)
