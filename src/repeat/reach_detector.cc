@@ -10,8 +10,10 @@ Status ReachOptions::Check() const {
     return Status::InvalidArgument("reach: size_ratio must be > 0 and frames >= 1");
   }
   if (min_matches < 1) return Status::InvalidArgument("reach: min_matches must be >= 1");
-  if (!(final_expansion > -0.1 && final_expansion < 0.1)) {
-    return Status::InvalidArgument("reach: final_expansion must be in (-0.1, 0.1) of the width");
+  if (!(final_expansion > -0.1 && final_expansion < 0.1) ||
+      !(before_turn_expansion > -0.1 && before_turn_expansion < 0.1)) {
+    return Status::InvalidArgument(
+        "reach: final_expansion and before_turn_expansion must be in (-0.1, 0.1) of the width");
   }
   return Status::Ok();
 }
@@ -79,7 +81,7 @@ bool ReachDetector::UpdateFinal(double size_ratio, int matches, double expansion
 
 bool ReachDetector::UpdateBeforeTurn(double size_ratio, int matches, double expansion) {
   return CountInARow(matches >= options_.min_matches &&
-                     (size_ratio >= options_.size_ratio || expansion >= options_.final_expansion));
+                     (size_ratio >= options_.size_ratio || expansion >= options_.before_turn_expansion));
 }
 
 bool ReachDetector::CountInARow(bool reached_this_frame) {

@@ -133,12 +133,12 @@ TEST(ReachDetector, NeedsGrownFeaturesOnEnoughMatchesForSeveralFrames) {
 // where the keyframe saw them, not on the size ratio alone
 // (ReachOptions::final_expansion says why).
 TEST(ReachDetector, TheFinalKeyframeIsReachedWhereTheMatchesHaveSpreadOut) {
-  ReachDetector reach;  // 0.97, 2 frames, 15 matches; expansion -0.0002
+  ReachDetector reach;  // 0.97, 2 frames, 15 matches; expansion -0.0005
   EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.003));
   EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.003)) << "grown, but still contracted: short of the end";
   EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.0002));
-  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.0005)) << "noise: the count starts again";
-  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.0001));
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.0008)) << "noise: the count starts again";
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.0004)) << "within the margin: past its peak the expansion can fall";
   EXPECT_TRUE(reach.UpdateFinal(0.98, 50, 0.0004)) << "two frames at or past the keyframe";
   // Never judged on too few matches or ungrown features.
   for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateFinal(0.9, 50, 0.01));
@@ -149,13 +149,18 @@ TEST(ReachDetector, TheFinalKeyframeIsReachedWhereTheMatchesHaveSpreadOut) {
 }
 
 TEST(ReachDetector, BeforeATurnOnTheSpotEitherTheSizesOrTheSpreadSayReached) {
-  ReachDetector reach;  // 0.97, 2 frames, 15 matches; expansion -0.0002
+  ReachDetector reach;  // 0.97, 2 frames, 15 matches; before a turn, expansion -0.0002
   EXPECT_FALSE(reach.UpdateBeforeTurn(0.95, 50, 0.0004));
   EXPECT_TRUE(reach.UpdateBeforeTurn(0.95, 50, 0.0003)) << "spread out past the keyframe, the sizes short of it";
   EXPECT_FALSE(reach.UpdateBeforeTurn(0.98, 50, -0.003));
   EXPECT_TRUE(reach.UpdateBeforeTurn(0.98, 50, -0.003)) << "grown: the size ratio's rule";
   for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateBeforeTurn(0.95, 50, -0.003)) << "neither";
   for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateBeforeTurn(0.98, 5, 0.01)) << "too few matches";
+  for (int i = 0; i < 4; ++i)
+    EXPECT_FALSE(reach.UpdateBeforeTurn(0.95, 50, -0.0004)) << "its own margin, not the end's";
+  ReachOptions bad;
+  bad.before_turn_expansion = INFINITY;
+  EXPECT_NE(bad.Check().message().find("before_turn_expansion"), std::string::npos);
 }
 
 // Points spread over a 640x360 view, as the keyframe saw them, and the

@@ -30,19 +30,26 @@ struct ReachOptions {
   // features are: before the keyframe they sit nearer the image centre
   // than the keyframe saw them, past it further out. The end is reached
   // when their SignedExpansion has come up to this for `frames` frames:
-  // zero, less 0.13 px at 640 of keypoint rounding (at the keyframe itself
-  // it comes out a hair below zero).
+  // zero, less 0.32 px at 640. The margin is wider than keypoint rounding
+  // (0.13 px) because past the keyframe the expansion can fall again: the
+  // near features that would show it leave the image first, and on a
+  // drawn route's last leg it peaked at -0.0002 at the keyframe and
+  // stayed below until 4.8 m past (docs/simulator.md, "Where the last
+  // keyframe's expansion peaks").
   // (It replaced a rule on the parallax's size, which fires up to a metre
   // early where near features are few, and never where the vehicle passes
   // the keyframe aside: docs/simulator.md.)
-  double final_expansion = -0.0002;
+  double final_expansion = -0.0005;
   // Also judge a keyframe where the route then turns on the spot (the next
   // segment taught turning faster than SensorTargetOptions::turn_rate_dps)
   // by its matches' SignedExpansion: there the size ratio can stay below
   // size_ratio while the vehicle flies past the keyframe, and it then
   // turns late, beside the taught path (docs/simulator.md, "A reach test
-  // before turns on the spot").
+  // before turns on the spot"), where it must have come up to
+  // before_turn_expansion: the final keyframe's margin of before, with
+  // which the rule was chosen.
   bool expansion_before_turns = true;
+  double before_turn_expansion = -0.0002;
   Status Check() const;
 };
 
