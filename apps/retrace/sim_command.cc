@@ -45,6 +45,7 @@ struct SimArgs {
   std::string seeds = "1,2,3";
   std::string scenarios = "all";
   double min_match_fraction = 0.13;  // about 55 keyframes on the default route, as the paper's
+  double max_height_change_m = TeachOptions{}.max_height_change_m;
   double eta1 = FunnelLaneOptions{}.eta1;
   double cruise_speed_mps = 1.0;  // the teach pilot's speed
   bool heading_cue = true;
@@ -77,6 +78,7 @@ struct SimArgs {
 std::vector<std::string> CommonArguments(const SimArgs& args) {
   const std::pair<const char*, std::string> valued[] = {
       {"--min-match-fraction", fmt::format("{}", args.min_match_fraction)},
+      {"--max-height-change", fmt::format("{}", args.max_height_change_m)},
       {"--eta1", fmt::format("{}", args.eta1)},
       {"--cruise-speed", fmt::format("{}", args.cruise_speed_mps)},
       {"--cue-check-below-matches", std::to_string(args.cue_check_below_matches)},
@@ -113,6 +115,7 @@ void SeedTheWorld(const SimArgs& args, std::uint64_t seed, sim::WorldOptions* wo
 Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.speed.cruise_speed_mps = args.cruise_speed_mps;
   options->navigator.teach.min_match_fraction = args.min_match_fraction;
+  options->navigator.teach.max_height_change_m = args.max_height_change_m;
   options->navigator.repeat.control.eta1 = args.eta1;
   options->navigator.repeat.heading.enabled = args.heading_cue;
   options->navigator.repeat.heading.check_below_matches = args.cue_check_below_matches;
@@ -240,6 +243,7 @@ nlohmann::json TeachKey(const SimArgs& args, std::uint64_t seed) {
   nlohmann::json key = {{"seed", seed},
                         {"demo_route", args.demo_route},
                         {"min_match_fraction", args.min_match_fraction},
+                        {"max_height_change_m", args.max_height_change_m},
                         {"camera", {args.camera_width, args.camera_height, args.diagonal_fov_deg}}};
   if (!args.world_file.empty()) {
     std::ifstream in(args.world_file, std::ios::binary);
@@ -452,6 +456,11 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_option("--min-match-fraction", args->min_match_fraction,
                   "Teach: a new keyframe when fewer of the last keyframe's features match (20 Hz frames "
                   "change little, so the simulator keys more densely than a hand-held walk)")
+      ->capture_default_str();
+  cmd->add_option("--max-height-change", args->max_height_change_m,
+                  "Teach: also a new keyframe where the altimeter has moved this far from the last keyframe's "
+                  "height (m; 0 = off: docs/simulator.md)")
+      ->check(FiniteIn(0, 100))
       ->capture_default_str();
   cmd->add_option("--eta1", args->eta1, "Repeat: trust in vision against the magnetometer (Eq. 14)")
       ->check(FiniteIn(0, 1))

@@ -8,6 +8,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "apps/retrace/cli_support.h"
+#include "apps/retrace/cli_validators.h"
 #include "apps/retrace/fly_command.h"
 #include "apps/retrace/route_commands.h"
 #include "apps/retrace/telemetry_csv.h"
@@ -255,6 +256,10 @@ void AddTeachCommand(CLI::App& app, int* exit_code) {
                   "New keyframe when D (Eq. 11) drops below this (0 = off)")
       ->capture_default_str();
   cmd->add_option("--every-n", args->options.every_n_frames, "Also a keyframe every N frames (0 = off)")
+      ->capture_default_str();
+  cmd->add_option("--max-height-change", args->options.max_height_change_m,
+                  "Also a keyframe where the altimeter has moved this far from the last keyframe's height (m; 0 = off)")
+      ->check(FiniteIn(0, 100))
       ->capture_default_str();
   cmd->add_option("--threshold", args->options.extractor.detector.hessian_threshold, "Hessian threshold")
       ->capture_default_str();

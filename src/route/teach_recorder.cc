@@ -29,7 +29,10 @@ Status TeachOptions::Check() const {
     return Status::InvalidArgument("teach: min_difference_rate must be in [0, 1]");
   }
   if (every_n_frames < 0) return Status::InvalidArgument("teach: every_n_frames must be >= 0");
-  if (min_match_fraction == 0 && min_difference_rate == 0 && every_n_frames == 0) {
+  if (!(max_height_change_m >= 0) || !std::isfinite(max_height_change_m)) {
+    return Status::InvalidArgument("teach: max_height_change_m must be a finite number >= 0 (0 = off)");
+  }
+  if (min_match_fraction == 0 && min_difference_rate == 0 && every_n_frames == 0 && max_height_change_m == 0) {
     return Status::InvalidArgument("teach: every keyframe trigger is off; only the first and last frame would be kept");
   }
   if (thumbnails && (thumbnail_width < 16 || thumbnail_quality < 1 || thumbnail_quality > 100)) {
@@ -101,6 +104,7 @@ struct TeachRecorder::Impl {
   FeatureSet keyframe;
   HammingMatcher keyframe_matcher;
   cv::Mat keyframe_thumbnail;
+  double keyframe_altitude_m = 0;
   // The last frame offered, which Finish() commits as the route's end.
   FeatureSet last;
   cv::Mat last_image;
@@ -111,7 +115,7 @@ struct TeachRecorder::Impl {
   std::vector<FilteredMatch> survivors;
 
   Status CheckFrame(const TeachFrame& frame, const Telemetry& telemetry) const;
-  const char* KeyframeReason(const TeachFrame& frame, TeachStep* step);
+  const char* KeyframeReason(const TeachFrame& frame, const Telemetry& telemetry, TeachStep* step);
 
   // The keyframe index over the keyframes as stored, in the route (best
   // effort: see Finish()).
@@ -140,6 +144,7 @@ struct TeachRecorder::Impl {
     keyframe = features;
     keyframe_matcher.SetTrain(keyframe.descriptors);
     thumbnail.copyTo(keyframe_thumbnail);  // the caller's buffer is reused for the next frame
+    keyframe_altitude_m = telemetry.altitude_m;
     frames_since_keyframe = 0;
     return Status::Ok();
   }
@@ -219,7 +224,7 @@ Status TeachRecorder::Impl::CheckFrame(const TeachFrame& frame, const Telemetry&
 
 // Why this frame should become a keyframe ("" if it should not); fills the
 // step's comparison with the last keyframe.
-const char* TeachRecorder::Impl::KeyframeReason(const TeachFrame& frame, TeachStep* step) {
+const char* TeachRecorder::Impl::KeyframeReason(const TeachFrame& frame, const Telemetry& telemetry, TeachStep* step) {
   if (writer.keyframes() == 0) return "first";
   keyframe_matcher.MatchBestTwo(frame.features.descriptors, &nearest);
   const MatchFilterStats stats =
@@ -230,6 +235,10 @@ const char* TeachRecorder::Impl::KeyframeReason(const TeachFrame& frame, TeachSt
   if (options.min_match_fraction > 0 && step->match_fraction < options.min_match_fraction) return "matches";
   if (options.min_difference_rate > 0 && step->difference_rate < options.min_difference_rate) return "difference";
   if (options.every_n_frames > 0 && frames_since_keyframe + 1 >= options.every_n_frames) return "every-n";
+  if (options.max_height_change_m > 0 &&
+      std::abs(telemetry.altitude_m - keyframe_altitude_m) >= options.max_height_change_m) {
+    return "height";
+  }
   return "";
 }
 
@@ -239,7 +248,7 @@ TeachStep TeachRecorder::Decide(const TeachFrame& frame, const Telemetry& teleme
   step.status = impl.CheckFrame(frame, telemetry);
   if (!step.status.ok()) return step;
   step.features = static_cast<int>(frame.features.size());
-  step.reason = impl.KeyframeReason(frame, &step);
+  step.reason = impl.KeyframeReason(frame, telemetry, &step);
   return step;
 }
 

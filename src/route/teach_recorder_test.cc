@@ -75,6 +75,29 @@ TEST_F(Teach, EveryNFramesWhenAsked) {
   EXPECT_EQ(teach.keyframes(), 5);  // frames 0, 5, 10, 15, 20
 }
 
+TEST_F(Teach, AKeyframeAtEveryHeightStepOfAClimbOnTheSpot) {
+  TeachOptions options;
+  options.max_height_change_m = 0.5;
+  TeachRecorder teach;
+  ASSERT_TRUE(teach.Start(path_, options).ok());
+  std::vector<int> height_keyframes;
+  // One view throughout: up 2 m and down 1 m again, 0.125 m a frame.
+  for (int i = 0; i <= 24; ++i) {
+    const double altitude = i <= 16 ? 1.0 + 0.125 * i : 3.0 - 0.125 * (i - 16);
+    const TeachStep step = teach.Offer(Frame(0), {0.1 * i, 90, altitude});
+    ASSERT_TRUE(step.status.ok()) << step.status.ToString();
+    if (!step.keyframe_added || i == 0) continue;
+    EXPECT_STREQ(step.reason, "height") << "frame " << i << ": the view is the same";
+    height_keyframes.push_back(i);
+  }
+  EXPECT_EQ(height_keyframes, (std::vector<int>{4, 8, 12, 16, 20, 24}));
+  TeachOptions off;
+  off.max_height_change_m = -1;
+  EXPECT_NE(off.Check().message().find("max_height_change_m"), std::string::npos);
+  off.max_height_change_m = std::nan("");
+  EXPECT_FALSE(off.Check().ok());
+}
+
 TEST_F(Teach, RefusesBadFramesAndKeepsRecording) {
   TeachRecorder teach;
   ASSERT_TRUE(teach.Start(path_, TeachOptions{}).ok());
@@ -103,6 +126,7 @@ TEST_F(Teach, ARouteOfOneFrameIsNotARoute) {
   EXPECT_NE(status.message().find("at least 2"), std::string::npos);
   TeachOptions off;
   off.min_match_fraction = 0;
+  off.max_height_change_m = 0;
   EXPECT_NE(off.Check().message().find("trigger"), std::string::npos);
 }
 

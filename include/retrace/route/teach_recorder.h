@@ -39,6 +39,19 @@ struct TeachOptions {
   double min_difference_rate = 0;
   // Every n-th frame regardless; 0 = off.
   int every_n_frames = 0;
+  // The altimeter reads at least this far from the last keyframe's height
+  // (0 = off, the default). Repeat flies each segment at a height taken
+  // from its two keyframes (SensorTargetOptions), and a climb on the spot
+  // barely changes what the camera matches, so a leg and the climb at its
+  // end can make one segment, flown at their mean height. On a drawn route
+  // that put the vehicle 0.8 m below the next keyframe, which then looked
+  // unreached, and the turn after it came 6.5 m late; 0.5 m (ten times the
+  // simulator's altimeter noise) brought it to 2 m. It stays off because
+  // repeat cannot yet tell when a keyframe at the top of a climb on the
+  // spot is reached (the sizes do not change there): over five drawn
+  // routes it helped two flights and cost three (docs/simulator.md, "A
+  // keyframe at every half metre of height").
+  double max_height_change_m = 0;
   MatchFilterOptions filter;
   DifferenceRateOptions difference;
   // JPEG thumbnails for `retrace inspect`; about 4 KB each at 160 px.
@@ -67,7 +80,7 @@ struct TeachStep {
   int features = 0;
   double match_fraction = 1;  // against the last keyframe (1 for the first frame)
   double difference_rate = 1;
-  const char* reason = "";  // why a keyframe was added: "first", "matches", "difference", "every-n", "end"
+  const char* reason = "";  // why a keyframe was added: "first", "matches", "difference", "every-n", "height", "end"
   double milliseconds = 0;
 };
 
