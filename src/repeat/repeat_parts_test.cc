@@ -156,8 +156,7 @@ TEST(ReachDetector, BeforeATurnOnTheSpotEitherTheSizesOrTheSpreadSayReached) {
   EXPECT_TRUE(reach.UpdateBeforeTurn(0.98, 50, -0.003)) << "grown: the size ratio's rule";
   for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateBeforeTurn(0.95, 50, -0.003)) << "neither";
   for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateBeforeTurn(0.98, 5, 0.01)) << "too few matches";
-  for (int i = 0; i < 4; ++i)
-    EXPECT_FALSE(reach.UpdateBeforeTurn(0.95, 50, -0.0004)) << "its own margin, not the end's";
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateBeforeTurn(0.95, 50, -0.0004)) << "its margin, not the end's";
   ReachOptions bad;
   bad.before_turn_expansion = INFINITY;
   EXPECT_NE(bad.Check().message().find("before_turn_expansion"), std::string::npos);

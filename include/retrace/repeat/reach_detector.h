@@ -46,8 +46,8 @@ struct ReachOptions {
   // size_ratio while the vehicle flies past the keyframe, and it then
   // turns late, beside the taught path (docs/simulator.md, "A reach test
   // before turns on the spot"), where it must have come up to
-  // before_turn_expansion: the final keyframe's margin of before, with
-  // which the rule was chosen.
+  // before_turn_expansion: the final keyframe's margin when this rule was
+  // chosen, kept since the rule was not flown again with the wider one.
   bool expansion_before_turns = true;
   double before_turn_expansion = -0.0002;
   Status Check() const;

@@ -45,8 +45,8 @@ struct TeachOptions {
   // barely changes what the camera matches, so a leg and the climb at its
   // end can make one segment, flown at their mean height. On a drawn route
   // that put the vehicle 0.8 m below the next keyframe, which then looked
-  // unreached, and the turn after it came 6.5 m late; 0.5 m (ten times the
-  // simulator's altimeter noise) brought it to 2 m. It stays off because
+  // unreached, and the turn after it came 6.5 m late; with 0.5 m (ten times
+  // the simulator's altimeter noise) it came 2 m late. It stays off because
   // repeat cannot yet tell when a keyframe at the top of a climb on the
   // spot is reached (the sizes do not change there): over five drawn
   // routes it helped two flights and cost three (docs/simulator.md, "A
