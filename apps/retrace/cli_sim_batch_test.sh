@@ -33,12 +33,19 @@ awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
                exit !(col["lateral_ratio"] && ratios > 0 && metres == 0) }' "$steps" ||
   { echo "$steps: the epipole's readings are not ratios alone"; exit 1; }
 
-# --reuse-teach: seed 1's folder holds the route this binary taught, so it
+# --reuse-teach: seed 1's folder holds the route this build taught, so it
 # is flown again untaught, to the same figures; seed 2's record says it
-# was taught otherwise, so it is taught again.
+# was taught otherwise, so it is taught again. The batch runs from a copy
+# of the build (the same binary by its contents), and the copy is deleted
+# while the batch runs, as a rebuild does: the seeds' processes still fly
+# it and still know it taught seed 1 (a path and a file time would not).
 sed -i 's/"min_match_fraction":[0-9.e+-]*/"min_match_fraction":0.5/' "$work/out/seed-2/teach.json"
-"$retrace" sim batch --world "$work/world.json" --seeds 1,2 --scenarios nominal --jobs 2 --jsonl --out "$work/out" \
-  --reuse-teach > "$work/again.jsonl" 2> "$work/again_err.txt"
+cp "$retrace" "$work/retrace-copy"
+"$work/retrace-copy" sim batch --world "$work/world.json" --seeds 1,2 --scenarios nominal --jobs 2 --jsonl \
+  --out "$work/out" --reuse-teach > "$work/again.jsonl" 2> "$work/again_err.txt" &
+batch=$!
+sleep 0.2 && rm "$work/retrace-copy"
+wait "$batch" || { echo "the batch from a deleted copy failed"; tail "$work/again_err.txt"; exit 1; }
 grep -q "reusing the teach" "$work/out/seed-1/batch.log" || { echo "seed 1 was not reused"; cat "$work/out/seed-1/batch.log"; exit 1; }
 grep -q "teaching .* again: taught otherwise" "$work/out/seed-2/batch.log" ||
   { echo "seed 2 was not taught again"; cat "$work/out/seed-2/batch.log"; exit 1; }
@@ -58,4 +65,4 @@ head -c 20 "$work/out/seed-1/teach.json" > "$work/cut.json" && mv "$work/cut.jso
 grep -q "teaching .* again: teach.json is not valid JSON" "$work/cut_err.txt" ||
   { echo "seed 1's cut record was not named"; cat "$work/cut_err.txt"; exit 1; }
 grep -q '"completed":true' "$work/cut.jsonl" || { echo "seed 1 taught again did not complete"; exit 1; }
-echo "sim batch: 2 seeds in parallel, both completed; a reused teach flies as the first; a cut record re-teaches"
+echo "sim batch: 2 seeds in parallel, both completed; a reused teach flies as the first, from a deleted copy too; a cut record re-teaches"

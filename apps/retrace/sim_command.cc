@@ -12,6 +12,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <string_view>
 #include <thread>
 #include <utility>
 
@@ -234,11 +235,27 @@ Status ParseBatch(const SimArgs& args, std::vector<std::uint64_t>* seeds, std::v
   return status;
 }
 
+// The running program, even when its file was rebuilt or deleted since it
+// started (the kernel keeps the image it runs): what a batch spawns its
+// children from, so that they fly the same binary as the parent.
+constexpr const char* kRunningProgram = "/proc/self/exe";
+
+// Which binary is running, by its contents: a rebuilt renderer draws other
+// frames, while a copy of the same build (or the same file touched) flies
+// the same flights. Read through kRunningProgram, so a binary rebuilt while
+// a batch runs is still named by what it was, not as "(deleted)".
+nlohmann::json RunningBinary() {
+  std::ifstream in(kRunningProgram, std::ios::binary);
+  const std::string image(std::istreambuf_iterator<char>(in), {});
+  // A read cut short names another binary, and the seed is taught again.
+  if (!in.is_open() || image.empty()) return "unreadable";  // never reused (ReadEarlierTeach)
+  return {image.size(), std::hash<std::string_view>{}(image)};
+}
+
 // What a seed's teach depends on: the world (the file's text, not its
-// name), the keyframe rule, the camera, and the binary itself (its size
-// and time, since a rebuilt renderer draws other frames). The repeat's own
-// options are not in it: comparing them on one set of taught routes is
-// what reusing a teach is for.
+// name), the keyframe rule, the camera, and the binary itself
+// (RunningBinary). The repeat's own options are not in it: comparing them
+// on one set of taught routes is what reusing a teach is for.
 nlohmann::json TeachKey(const SimArgs& args, std::uint64_t seed) {
   nlohmann::json key = {{"seed", seed},
                         {"demo_route", args.demo_route},
@@ -249,11 +266,7 @@ nlohmann::json TeachKey(const SimArgs& args, std::uint64_t seed) {
     std::ifstream in(args.world_file, std::ios::binary);
     key["world"] = std::string(std::istreambuf_iterator<char>(in), {});
   }
-  std::error_code error;
-  const fs::path self = fs::read_symlink("/proc/self/exe", error);
-  const auto bytes = error ? 0 : fs::file_size(self, error);
-  const auto written = error ? fs::file_time_type{} : fs::last_write_time(self, error);
-  key["binary"] = {self.string(), bytes, written.time_since_epoch().count()};
+  key["binary"] = RunningBinary();
   return key;
 }
 
@@ -262,10 +275,11 @@ nlohmann::json TeachKey(const SimArgs& args, std::uint64_t seed) {
 bool ReadEarlierTeach(const std::string& out, const nlohmann::json& key, std::vector<sim::Sample>* taught) {
   std::ifstream in(fs::path(out) / "teach.json");
   const nlohmann::json earlier = nlohmann::json::parse(in, nullptr, false);
-  const char* why = !in                      ? "no teach.json"
-                    : earlier.is_discarded() ? "teach.json is not valid JSON"
-                    : earlier != key         ? "taught otherwise (teach.json differs)"
-                                             : nullptr;
+  const char* why = !key["binary"].is_array() ? "this binary cannot be read to tell whether it taught the route"
+                    : !in                     ? "no teach.json"
+                    : earlier.is_discarded()  ? "teach.json is not valid JSON"
+                    : earlier != key          ? "taught otherwise (teach.json differs)"
+                                              : nullptr;
   if (why == nullptr && !fs::exists(fs::path(out) / "route.db")) why = "no route.db";
   Status status = why == nullptr ? ReadTruth((fs::path(out) / "teach_truth.csv").string(), taught) : Status::Ok();
   if (!status.ok()) why = "its teach_truth.csv cannot be read";
@@ -358,18 +372,9 @@ void FlySeedsInParallel(const SimArgs& args, const std::vector<std::uint64_t>& s
     const fs::path folder = fs::path(args.out) / fmt::format("seed-{}", seed);
     fs::create_directories(folder);
     ChildJob job;
-    job.argv = {fs::read_symlink("/proc/self/exe").string(),
-                "sim",
-                "batch",
-                "--seeds",
-                std::to_string(seed),
-                "--scenarios",
-                args.scenarios,
-                "--out",
-                args.out,
-                "--jobs",
-                "1",
-                "--jsonl"};
+    job.argv = {
+        kRunningProgram, "sim",    "batch", "--seeds", std::to_string(seed), "--scenarios", args.scenarios, "--out",
+        args.out,        "--jobs", "1",     "--jsonl"};
     for (const std::string& arg : CommonArguments(args)) job.argv.push_back(arg);
     job.log_path = (folder / "batch.log").string();
     jobs.push_back(job);
