@@ -459,11 +459,22 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
     step->keyframe_points.emplace_back(reference.x, reference.y);
   }
   const int matches = static_cast<int>(end_matches.size());
+  const double taught_turn_rate = TaughtTurnRate(route.meta, chosen);
+  const SensorTargets taught = SegmentSensorTargets(route.meta, chosen, options.targets);
+  const SensorTargets targets = sensor_bias.Correct(taught);
+  const double segment_s = segment_seconds[static_cast<std::size_t>(chosen)];
   const bool reached = Reached(chosen, static_cast<int>(sized.size()), step->size_ratio, step->expansion);
-  if (reached) {
+  // An overdue turn taught on the spot ends on the heading (SpeedPolicy::
+  // TurnDone); never the route's end, which is for the features to say.
+  const double end_heading_deg =
+      sensor_bias.Correct({route.meta[static_cast<std::size_t>(chosen + 1)].heading_deg, 0}).heading_deg;
+  const bool turned =
+      chosen + 1 < segments() && speed.TurnDone(taught_turn_rate, seconds_in_segment, segment_s,
+                                                AngleDifferenceDegrees(end_heading_deg, telemetry.heading_deg));
+  if (reached || turned) {
     if (segment + 1 >= segments()) {
       state = RepeatState::kFinished;
-    } else if (options.reach.advance_on_reach) {
+    } else if (options.reach.advance_on_reach || turned) {
       // Past the end keyframe though the views do not say so yet (a turn
       // taught on the spot: the next keyframes look elsewhere): move on.
       ++segment;
@@ -474,9 +485,6 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   step->state = state;
   step->segment = segment;
 
-  const double taught_turn_rate = TaughtTurnRate(route.meta, chosen);
-  const SensorTargets taught = SegmentSensorTargets(route.meta, chosen, options.targets);
-  const SensorTargets targets = sensor_bias.Correct(taught);
   step->control = controller.Compute(features, end_keyframe, end_matches, telemetry.heading_deg, telemetry.altitude_m,
                                      targets.heading_deg, targets.altitude_m);
   if (!step->control.status.ok()) return;
@@ -493,11 +501,10 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
     step->forward_speed_mps = 0;
     return;
   }
-  step->forward_speed_mps =
-      speed.ForwardSpeed(static_cast<int>(end_matches.size()), options.min_matches,
-                         AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg), taught_turn_rate,
-                         TaughtClimbRate(route.meta, chosen)) *
-      speed.TurnBudget(taught_turn_rate, seconds_in_segment, segment_seconds[static_cast<std::size_t>(chosen)]);
+  step->forward_speed_mps = speed.ForwardSpeed(static_cast<int>(end_matches.size()), options.min_matches,
+                                               AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg),
+                                               taught_turn_rate, TaughtClimbRate(route.meta, chosen)) *
+                            speed.TurnBudget(taught_turn_rate, seconds_in_segment, segment_s);
   step->lateral = EstimateLateral(chosen, features, end_keyframe, end_matches);
   step->lateral_speed_mps = LateralSpeed(step->lateral, options.lateral, step->forward_speed_mps);
 }

@@ -324,5 +324,51 @@ TEST_F(Repeat, ARouteReadOnDemandFliesAsTheRouteInMemory) {
   }
 }
 
+// A turn taught on the spot (SpeedPolicyOptions::turn_overdue_after): a
+// vehicle that stays in such a segment longer than the budget stops
+// creeping forward and turns in place; facing the end keyframe's way, it
+// has done the turn and moves on to the next segment though the view has
+// not changed (SpeedPolicy::TurnDone).
+TEST_F(Repeat, AnOverdueTurnTaughtOnTheSpotStopsCreepingThenEndsOnTheHeading) {
+  LoadedRoute route;
+  ASSERT_TRUE(LoadRoute(*path_, &route).ok());
+  // The teacher's compass turned at 40 degrees a second all the way: every
+  // segment is a turn on the spot to the speed policy.
+  for (KeyframeMeta& m : route.meta) m.heading_deg = 90 + 40 * m.timestamp;
+  const double segment_s = route.meta.at(1).timestamp - route.meta.at(0).timestamp;
+  const double end_heading_deg = route.meta.at(1).heading_deg;
+  ASSERT_GT(segment_s, 0);
+  RepeatEngine engine;
+  ASSERT_TRUE(engine.Load(std::move(route), SmallIndex()).ok());  // the default budget: 1.5
+  ASSERT_TRUE(engine.Start(0).ok());
+  // Held at the first segment's view, 8 degrees short of the turn's end,
+  // while the clock runs to three times the budget; then facing its end.
+  constexpr double kFrameS = 0.05;
+  const double facing_s = 4.5 * segment_s + 0.5;
+  int creeping = 0, overdue = 0, moved_on_at = -1;
+  for (int i = 0; i * kFrameS < facing_s + 1 && moved_on_at < 0; ++i) {
+    const double t = i * kFrameS;
+    const double heading = t < facing_s ? end_heading_deg - 8 : end_heading_deg;
+    const RepeatStep step = engine.Step(Frame(1), {t, heading, 2});
+    ASSERT_TRUE(step.status.ok()) << step.status.ToString();
+    if (step.state != RepeatState::kTracking) continue;
+    if (t >= facing_s) {
+      if (step.segment > 0) moved_on_at = i;
+      continue;
+    }
+    ASSERT_EQ(step.segment, 0) << "moved on at " << t << " s before facing the turn's end";
+    if (t < 1.5 * segment_s - kFrameS) {
+      EXPECT_GT(step.forward_speed_mps, 0) << "within the budget at " << t << " s";
+      ++creeping;
+    } else if (t > 1.5 * segment_s + kFrameS) {
+      EXPECT_EQ(step.forward_speed_mps, 0) << "overdue at " << t << " s";
+      ++overdue;
+    }
+  }
+  EXPECT_GT(creeping, 0);
+  EXPECT_GT(overdue, 0) << "the vehicle never stayed in segment 0 past the budget";
+  EXPECT_GE(moved_on_at, 0) << "facing the turn's end, the vehicle never moved on";
+}
+
 }  // namespace
 }  // namespace retrace

@@ -1,6 +1,7 @@
 // The repeat engine's parts on their own: exposure, psi_0 / Z_0, speed and
 // reach detection, the heading guide.
 #include <cmath>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -90,18 +91,33 @@ TEST(SpeedPolicy, CruisesWhenConfidentAndSlowsForDoubtAndTurns) {
   EXPECT_NEAR(policy.ForwardSpeed(40, 6, 0, 0, 0.5), 0.6 * 0.2, 1e-12) << "a climb on the spot";
   EXPECT_NEAR(policy.ForwardSpeed(6, 6, 0, 0, 0.5), 0.1, 1e-12) << "never faster than the doubt allows";
   EXPECT_DOUBLE_EQ(policy.lost_speed(), 0.1);
-  EXPECT_DOUBLE_EQ(policy.TurnBudget(30, 1e9, 2), 1) << "no turn budget by default";
-  SpeedPolicyOptions budgeted;
-  budgeted.turn_overdue_after = 1.5;
-  const SpeedPolicy with_budget(budgeted);
+  SpeedPolicyOptions off;
+  off.turn_overdue_after = 0;
+  EXPECT_DOUBLE_EQ(SpeedPolicy(off).TurnBudget(30, 1e9, 2), 1) << "no turn budget when off";
+  EXPECT_FALSE(SpeedPolicy(off).TurnDone(30, 1e9, 2, 0)) << "no budget, no turn done";
+  const SpeedPolicy& with_budget = policy;  // the default: 1.5 times the taught duration
   // A turn taught on the spot over 2 s is flown forward for 3 s at most.
   EXPECT_DOUBLE_EQ(with_budget.TurnBudget(30, 2.9, 2), 1);
   EXPECT_DOUBLE_EQ(with_budget.TurnBudget(30, 3.1, 2), 0) << "then it turns on the spot";
   EXPECT_DOUBLE_EQ(with_budget.TurnBudget(15, 30, 2), 1) << "a turn along a leg keeps its speed";
   EXPECT_DOUBLE_EQ(with_budget.TurnBudget(30, 30, 0), 1) << "a segment with no clock has no budget";
   EXPECT_DOUBLE_EQ(with_budget.TurnBudget(30, 30, std::nan("")), 1);
+  // Overdue, the turn is done once the vehicle faces the keyframe's way.
+  EXPECT_TRUE(with_budget.TurnDone(30, 3.1, 2, -4.9));
+  EXPECT_FALSE(with_budget.TurnDone(30, 3.1, 2, 5.1)) << "still turning";
+  EXPECT_FALSE(with_budget.TurnDone(30, 2.9, 2, 0)) << "within the budget it creeps on as taught";
+  EXPECT_FALSE(with_budget.TurnDone(15, 30, 2, 0)) << "a turn along a leg ends by the view";
+  EXPECT_FALSE(with_budget.TurnDone(30, 7.9, 2, 90)) << "turning on the spot for up to 5 s";
+  EXPECT_TRUE(with_budget.TurnDone(30, 8.1, 2, 90)) << "then done, whatever the heading";
+  SpeedPolicyOptions budgeted;
   budgeted.turn_overdue_after = -1;
   EXPECT_NE(budgeted.Check().message().find("turn_overdue_after"), std::string::npos);
+  budgeted.turn_overdue_after = 1.5;
+  budgeted.turn_done_deg = std::nan("");
+  EXPECT_NE(budgeted.Check().message().find("turn_done_deg"), std::string::npos);
+  budgeted.turn_done_deg = 5;
+  budgeted.max_turn_hold_s = std::numeric_limits<double>::infinity();
+  EXPECT_NE(budgeted.Check().message().find("max_turn_hold_s"), std::string::npos);
   SpeedPolicyOptions bad;
   bad.min_speed_mps = 1;
   EXPECT_NE(bad.Check().message().find("cruise_speed_mps"), std::string::npos);

@@ -18,6 +18,12 @@ Status SpeedPolicyOptions::Check() const {
   if (!(turn_overdue_after >= 0) || !std::isfinite(turn_overdue_after)) {
     return Status::InvalidArgument("speed: turn_overdue_after must be a finite number >= 0 (0 = off)");
   }
+  if (!(turn_done_deg >= 0 && turn_done_deg <= 180)) {
+    return Status::InvalidArgument("speed: turn_done_deg must be in [0, 180] degrees");
+  }
+  if (!(max_turn_hold_s >= 0) || !std::isfinite(max_turn_hold_s)) {
+    return Status::InvalidArgument("speed: max_turn_hold_s must be a finite number of seconds >= 0");
+  }
   if (!(min_turn_speed_factor > 0 && min_turn_speed_factor <= 1)) {
     return Status::InvalidArgument("speed: min_turn_speed_factor must be in (0, 1]");
   }
@@ -48,6 +54,13 @@ double SpeedPolicy::TurnBudget(double taught_turn_rate_dps, double seconds_in_se
   }
   const bool turn_in_place = 1 - taught_turn_rate_dps / o.full_turn_rate_dps <= o.min_turn_speed_factor;
   return turn_in_place && seconds_in_segment > o.turn_overdue_after * segment_seconds ? 0 : 1;
+}
+
+bool SpeedPolicy::TurnDone(double taught_turn_rate_dps, double seconds_in_segment, double segment_seconds,
+                           double heading_to_go_deg) const {
+  if (TurnBudget(taught_turn_rate_dps, seconds_in_segment, segment_seconds) != 0) return false;
+  const double held_s = seconds_in_segment - options_.turn_overdue_after * segment_seconds;
+  return std::abs(heading_to_go_deg) <= options_.turn_done_deg || held_s > options_.max_turn_hold_s;
 }
 
 }  // namespace retrace

@@ -42,14 +42,25 @@ struct SpeedPolicyOptions {
   // A turn taught on the spot (turning fast enough that the speed above is
   // at min_turn_speed_factor) is flown forward for at most this many times
   // the segment's taught duration (on the teach clock); then the vehicle
-  // turns on the spot until the tracker moves on. The repeat turns through
-  // such segments more slowly than the pilot did (the tracker needs a few
-  // frames for each), and every second it keeps the turn's creeping speed
-  // carries it further beside the path (a drawn route's 160-degree hairpin:
-  // 20 s at 0.2 m/s where the pilot took 6 s, 2 m off). 0 = off, the
-  // default: 1.5 halved that hairpin's offset but cost the demo flight
-  // 0.12 m of mean cross-track (docs/simulator.md), so it waits for a batch.
-  double turn_overdue_after = 0;
+  // turns on the spot without moving on until the turn is done (below).
+  // The repeat turns through such segments more slowly than the pilot did
+  // (the tracker needs a few frames for each), and every second at the
+  // creeping speed carries it further beside the path: on the drawn routes
+  // most of the worst cross-track errors came after such creeps (a
+  // 160-degree hairpin: 20 s at 0.2 m/s where the pilot took 6 s, 2 m off).
+  // 0 = off (docs/simulator.md, "A budget for turns on the spot").
+  double turn_overdue_after = 1.5;
+  // Overdue, the turn is done, and the segment's end keyframe counts as
+  // reached, once the vehicle faces within this many degrees of the
+  // keyframe's heading: on the spot the heading is what progress is, and a
+  // vehicle beside the path may never see the keyframe's view grow (one
+  // waited there, stopped, until its flight timed out).
+  double turn_done_deg = 5;
+  // ... or, whatever the heading, once it has turned on the spot for this
+  // long past the budget: a heading never met (a compass bias not yet
+  // learnt, a funnel lane that disagrees) must not hold the vehicle there
+  // for good.
+  double max_turn_hold_s = 5;
   Status Check() const;
 };
 
@@ -67,6 +78,11 @@ class SpeedPolicy {
   // at `taught_turn_rate_dps` over `segment_seconds`, after the vehicle has
   // spent `seconds_in_segment` of the teach clock in it.
   double TurnBudget(double taught_turn_rate_dps, double seconds_in_segment, double segment_seconds) const;
+  // Whether such a segment's turn is done: its budget spent and
+  // `heading_to_go_deg` (to the end keyframe's heading) within
+  // turn_done_deg, or max_turn_hold_s spent past the budget.
+  bool TurnDone(double taught_turn_rate_dps, double seconds_in_segment, double segment_seconds,
+                double heading_to_go_deg) const;
   // Taught seconds per repeat second at cruise: how fast the teach clock
   // runs for the vehicle. Slowdowns for few matches or heading errors are
   // not counted: in a turn taught on the spot the vehicle stops to rotate
