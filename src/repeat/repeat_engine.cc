@@ -96,15 +96,35 @@ struct RepeatEngine::Impl {
   std::vector<FilteredMatch> any_size_matches;   // this frame's, when the steering asked for them
   std::vector<FilteredMatch> loose_matches;      // this frame's, when the tight ones were few
   std::vector<FilteredMatch> before_homography;  // this frame's, for LateralCue::kEpipole
-  // Teach-clock seconds spent tracking in `segment` since it was entered
-  // (SpeedPolicy::TurnBudget), and this step's share.
-  double seconds_in_segment = 0;
+  // Per segment taught turning on the spot: the first segment of its run
+  // of such segments (the turn), else -1; and the taught seconds from
+  // that first segment's start to this segment's end.
+  std::vector<int> turn_start;
+  std::vector<double> turn_taught_seconds;
+  // The turn the vehicle is in (its first segment, -1: none) and the
+  // teach-clock seconds it has spent tracking in it (SpeedPolicy::
+  // TurnBudget), and this step's share. Counted per turn, not per
+  // segment: a tracker that flickers between two of a turn's segments
+  // must not start the budget again at every flicker.
+  int turn = -1;
+  double seconds_in_turn = 0;
   double step_taught_seconds = 0;
   double last_frame_stamp_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no frame tracked since Start
   bool cue_read_last_step = false;
   double route_mean_intensity = 0;  // over the keyframes whose brightness is known
 
   int segments() const { return route.keyframes.segment_count(); }
+  // turn_start and turn_taught_seconds, from the taught turn rates.
+  void FindTurns() {
+    turn_start.assign(segment_seconds.size(), -1);
+    turn_taught_seconds.assign(segment_seconds.size(), 0);
+    for (std::size_t s = 0; s < segment_seconds.size(); ++s) {
+      if (!speed.TurnsInPlace(TaughtTurnRate(route.meta, static_cast<int>(s)))) continue;
+      const bool continues = s > 0 && turn_start[s - 1] >= 0;
+      turn_start[s] = continues ? turn_start[s - 1] : static_cast<int>(s);
+      turn_taught_seconds[s] = (continues ? turn_taught_seconds[s - 1] : 0) + segment_seconds[s];
+    }
+  }
   // The teach clock's time covered since the last tracked frame (-1: none
   // yet). A clock that steps back counts as no time.
   double TaughtSecondsSince(double stamp_s) {
@@ -220,12 +240,13 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
   }
   impl.tracker = std::make_unique<SegmentTracker>(&impl.route.keyframes, &impl.index, options.tracking);
   impl.segment_seconds = TaughtSegmentSeconds(impl.route.meta);
+  impl.speed = SpeedPolicy(options.speed);
+  impl.FindTurns();
   status = impl.tracker->SetSegmentDurations(impl.segment_seconds);
   if (status.ok()) status = impl.tracker->SetKeyframeHeights(TaughtHeights(impl.route.meta));
   if (!status.ok()) return status.WithContext("repeat");
   impl.controller = FunnelLaneController(options.control);
   impl.preparer = impl.MakeFramePreparer();
-  impl.speed = SpeedPolicy(options.speed);
   impl.reach = ReachDetector(options.reach);
   impl.guide = HeadingGuide(options.heading);
   impl.sensor_bias = SensorBiasEstimator(options.sensor_bias);
@@ -237,7 +258,8 @@ Status RepeatEngine::Start(std::optional<int> start_segment) {
   Impl& impl = *impl_;
   if (!impl.loaded) return Status::FailedPrecondition("repeat: Load() a route first");
   impl.lost_frames = 0;
-  impl.seconds_in_segment = 0;
+  impl.turn = -1;
+  impl.seconds_in_turn = 0;
   impl.last_frame_stamp_s = std::numeric_limits<double>::quiet_NaN();
   impl.reach.Reset();
   impl.sensor_bias.Reset();
@@ -439,7 +461,9 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
                                   const std::vector<FilteredMatch>& end_matches, const Telemetry& telemetry,
                                   RepeatStep* step) {
   lost_frames = 0;
-  seconds_in_segment = chosen == segment ? seconds_in_segment + std::max(0.0, step_taught_seconds) : 0;
+  const int chosen_turn = turn_start[static_cast<std::size_t>(chosen)];
+  seconds_in_turn = chosen_turn >= 0 && chosen_turn == turn ? seconds_in_turn + std::max(0.0, step_taught_seconds) : 0;
+  turn = chosen_turn;
   segment = chosen;
   state = RepeatState::kTracking;
   // Within the route the localizer moves the vehicle from segment to
@@ -462,14 +486,14 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   const double taught_turn_rate = TaughtTurnRate(route.meta, chosen);
   const SensorTargets taught = SegmentSensorTargets(route.meta, chosen, options.targets);
   const SensorTargets targets = sensor_bias.Correct(taught);
-  const double segment_s = segment_seconds[static_cast<std::size_t>(chosen)];
+  const double turn_s = turn_taught_seconds[static_cast<std::size_t>(chosen)];
   const bool reached = Reached(chosen, static_cast<int>(sized.size()), step->size_ratio, step->expansion);
   // An overdue turn taught on the spot ends on the heading (SpeedPolicy::
   // TurnDone); never the route's end, which is for the features to say.
   const double end_heading_deg =
       sensor_bias.Correct({route.meta[static_cast<std::size_t>(chosen + 1)].heading_deg, 0}).heading_deg;
   const bool turned =
-      chosen + 1 < segments() && speed.TurnDone(taught_turn_rate, seconds_in_segment, segment_s,
+      chosen + 1 < segments() && speed.TurnDone(taught_turn_rate, seconds_in_turn, turn_s,
                                                 AngleDifferenceDegrees(end_heading_deg, telemetry.heading_deg));
   if (reached || turned) {
     if (segment + 1 >= segments()) {
@@ -478,7 +502,6 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
       // Past the end keyframe though the views do not say so yet (a turn
       // taught on the spot: the next keyframes look elsewhere): move on.
       ++segment;
-      seconds_in_segment = 0;
       tracker->MoveTo(segment);
     }
   }
@@ -504,7 +527,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   step->forward_speed_mps = speed.ForwardSpeed(static_cast<int>(end_matches.size()), options.min_matches,
                                                AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg),
                                                taught_turn_rate, TaughtClimbRate(route.meta, chosen)) *
-                            speed.TurnBudget(taught_turn_rate, seconds_in_segment, segment_s);
+                            speed.TurnBudget(taught_turn_rate, seconds_in_turn, turn_s);
   step->lateral = EstimateLateral(chosen, features, end_keyframe, end_matches);
   step->lateral_speed_mps = LateralSpeed(step->lateral, options.lateral, step->forward_speed_mps);
 }

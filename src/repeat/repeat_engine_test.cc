@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <set>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -368,6 +369,39 @@ TEST_F(Repeat, AnOverdueTurnTaughtOnTheSpotStopsCreepingThenEndsOnTheHeading) {
   EXPECT_GT(creeping, 0);
   EXPECT_GT(overdue, 0) << "the vehicle never stayed in segment 0 past the budget";
   EXPECT_GE(moved_on_at, 0) << "facing the turn's end, the vehicle never moved on";
+}
+
+// The budget is the turn's, not a segment's: a tracker that flickers
+// between two segments of one turn taught on the spot does not start it
+// again at every flicker.
+TEST_F(Repeat, FlickeringBetweenTheSegmentsOfATurnStillSpendsItsBudget) {
+  LoadedRoute route;
+  ASSERT_TRUE(LoadRoute(*path_, &route).ok());
+  for (KeyframeMeta& m : route.meta) m.heading_deg = 90 + 40 * m.timestamp;  // one turn, all the way
+  ASSERT_GE(route.meta.size(), 4u);
+  const double two_segments_s = route.meta[2].timestamp - route.meta[0].timestamp;
+  const double heading_deg = route.meta[1].heading_deg;
+  RepeatEngine engine;
+  ASSERT_TRUE(engine.Load(std::move(route), SmallIndex()).ok());
+  ASSERT_TRUE(engine.Start(0).ok());
+  // The views of the first two segments' middles by turns, facing between
+  // them (no turn done), for three times the budget of both segments.
+  constexpr double kFrameS = 0.05;
+  std::set<int> segments;
+  int overdue = 0;
+  for (int i = 0; i * kFrameS < 4.5 * two_segments_s + 1; ++i) {
+    const double t = i * kFrameS;
+    const RepeatStep step = engine.Step(Frame(i % 2 == 0 ? 1 : 4), {t, heading_deg, 2});
+    ASSERT_TRUE(step.status.ok()) << step.status.ToString();
+    if (step.state != RepeatState::kTracking) continue;
+    segments.insert(step.segment);
+    if (t > 1.5 * two_segments_s + kFrameS && step.segment <= 1) {
+      EXPECT_EQ(step.forward_speed_mps, 0) << "overdue at " << t << " s in segment " << step.segment;
+      ++overdue;
+    }
+  }
+  EXPECT_GE(segments.size(), 2u) << "the tracker never flickered; the test shows nothing";
+  EXPECT_GT(overdue, 0);
 }
 
 }  // namespace

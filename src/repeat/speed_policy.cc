@@ -46,20 +46,20 @@ double SpeedPolicy::ForwardSpeed(int matches, int min_matches, double heading_co
   return speed;
 }
 
-double SpeedPolicy::TurnBudget(double taught_turn_rate_dps, double seconds_in_segment, double segment_seconds) const {
+bool SpeedPolicy::TurnsInPlace(double taught_turn_rate_dps) const {
   const SpeedPolicyOptions& o = options_;
-  if (!(o.turn_overdue_after > 0) || !(o.full_turn_rate_dps > 0) || !(segment_seconds > 0) ||
-      !std::isfinite(segment_seconds)) {
-    return 1;
-  }
-  const bool turn_in_place = 1 - taught_turn_rate_dps / o.full_turn_rate_dps <= o.min_turn_speed_factor;
-  return turn_in_place && seconds_in_segment > o.turn_overdue_after * segment_seconds ? 0 : 1;
+  return o.full_turn_rate_dps > 0 && 1 - taught_turn_rate_dps / o.full_turn_rate_dps <= o.min_turn_speed_factor;
 }
 
-bool SpeedPolicy::TurnDone(double taught_turn_rate_dps, double seconds_in_segment, double segment_seconds,
+double SpeedPolicy::TurnBudget(double taught_turn_rate_dps, double seconds_in_turn, double taught_seconds) const {
+  if (!(options_.turn_overdue_after > 0) || !(taught_seconds > 0) || !std::isfinite(taught_seconds)) return 1;
+  return TurnsInPlace(taught_turn_rate_dps) && seconds_in_turn > options_.turn_overdue_after * taught_seconds ? 0 : 1;
+}
+
+bool SpeedPolicy::TurnDone(double taught_turn_rate_dps, double seconds_in_turn, double taught_seconds,
                            double heading_to_go_deg) const {
-  if (TurnBudget(taught_turn_rate_dps, seconds_in_segment, segment_seconds) != 0) return false;
-  const double held_s = seconds_in_segment - options_.turn_overdue_after * segment_seconds;
+  if (TurnBudget(taught_turn_rate_dps, seconds_in_turn, taught_seconds) != 0) return false;
+  const double held_s = seconds_in_turn - options_.turn_overdue_after * taught_seconds;
   return std::abs(heading_to_go_deg) <= options_.turn_done_deg || held_s > options_.max_turn_hold_s;
 }
 

@@ -39,10 +39,11 @@ struct SpeedPolicyOptions {
   // before a turn, overshot by 10 m). Climbs along a leg are slower than
   // this (the drawn routes': at most 4 m over a leg). 0 = off.
   double climb_in_place_rate_mps = 0.3;
-  // A turn taught on the spot (turning fast enough that the speed above is
-  // at min_turn_speed_factor) is flown forward for at most this many times
-  // the segment's taught duration (on the teach clock); then the vehicle
-  // turns on the spot without moving on until the turn is done (below).
+  // A turn taught on the spot (a run of segments taught turning fast
+  // enough that the speed above is at min_turn_speed_factor) is flown
+  // forward for at most this many times its taught duration up to the
+  // current segment's end (on the teach clock); then the vehicle turns on
+  // the spot without moving on until the segment's turn is done (below).
   // The repeat turns through such segments more slowly than the pilot did
   // (the tracker needs a few frames for each), and every second at the
   // creeping speed carries it further beside the path: on the drawn routes
@@ -74,14 +75,18 @@ class SpeedPolicy {
   double ForwardSpeed(int matches, int min_matches, double heading_correction_deg, double taught_turn_rate_dps,
                       double taught_climb_rate_mps = 0) const;
   double lost_speed() const { return options_.min_speed_mps; }
+  // Whether a segment taught turning at this rate is a turn on the spot:
+  // fast enough that ForwardSpeed creeps.
+  bool TurnsInPlace(double taught_turn_rate_dps) const;
   // What is left of the forward speed (1 or 0) in a segment taught turning
-  // at `taught_turn_rate_dps` over `segment_seconds`, after the vehicle has
-  // spent `seconds_in_segment` of the teach clock in it.
-  double TurnBudget(double taught_turn_rate_dps, double seconds_in_segment, double segment_seconds) const;
-  // Whether such a segment's turn is done: its budget spent and
+  // at `taught_turn_rate_dps`, when the turn (the run of such segments it
+  // is in) was taught over `taught_seconds` up to the segment's end and the
+  // vehicle has spent `seconds_in_turn` of the teach clock in it.
+  double TurnBudget(double taught_turn_rate_dps, double seconds_in_turn, double taught_seconds) const;
+  // Whether the segment's turn is done: its budget spent and
   // `heading_to_go_deg` (to the end keyframe's heading) within
   // turn_done_deg, or max_turn_hold_s spent past the budget.
-  bool TurnDone(double taught_turn_rate_dps, double seconds_in_segment, double segment_seconds,
+  bool TurnDone(double taught_turn_rate_dps, double seconds_in_turn, double taught_seconds,
                 double heading_to_go_deg) const;
   // Taught seconds per repeat second at cruise: how fast the teach clock
   // runs for the vehicle. Slowdowns for few matches or heading errors are
