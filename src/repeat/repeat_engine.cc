@@ -125,6 +125,22 @@ struct RepeatEngine::Impl {
       turn_taught_seconds[s] = (continues ? turn_taught_seconds[s - 1] : 0) + segment_seconds[s];
     }
   }
+  // Tracking in `chosen`: the time spent in the turn it is part of.
+  void CountTurnTime(int chosen) {
+    const int chosen_turn = turn_start[static_cast<std::size_t>(chosen)];
+    seconds_in_turn =
+        chosen_turn >= 0 && chosen_turn == turn ? seconds_in_turn + std::max(0.0, step_taught_seconds) : 0;
+    turn = chosen_turn;
+  }
+  // An overdue turn taught on the spot ends on the heading (SpeedPolicy::
+  // TurnDone); never the route's end, which is for the features to say.
+  bool OverdueTurnDone(int chosen, double taught_turn_rate, const Telemetry& telemetry) const {
+    if (chosen + 1 >= segments()) return false;
+    const double end_heading_deg =
+        sensor_bias.Correct({route.meta[static_cast<std::size_t>(chosen + 1)].heading_deg, 0}).heading_deg;
+    return speed.TurnDone(taught_turn_rate, seconds_in_turn, turn_taught_seconds[static_cast<std::size_t>(chosen)],
+                          AngleDifferenceDegrees(end_heading_deg, telemetry.heading_deg));
+  }
   // The teach clock's time covered since the last tracked frame (-1: none
   // yet). A clock that steps back counts as no time.
   double TaughtSecondsSince(double stamp_s) {
@@ -461,9 +477,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
                                   const std::vector<FilteredMatch>& end_matches, const Telemetry& telemetry,
                                   RepeatStep* step) {
   lost_frames = 0;
-  const int chosen_turn = turn_start[static_cast<std::size_t>(chosen)];
-  seconds_in_turn = chosen_turn >= 0 && chosen_turn == turn ? seconds_in_turn + std::max(0.0, step_taught_seconds) : 0;
-  turn = chosen_turn;
+  CountTurnTime(chosen);
   segment = chosen;
   state = RepeatState::kTracking;
   // Within the route the localizer moves the vehicle from segment to
@@ -486,15 +500,8 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   const double taught_turn_rate = TaughtTurnRate(route.meta, chosen);
   const SensorTargets taught = SegmentSensorTargets(route.meta, chosen, options.targets);
   const SensorTargets targets = sensor_bias.Correct(taught);
-  const double turn_s = turn_taught_seconds[static_cast<std::size_t>(chosen)];
   const bool reached = Reached(chosen, static_cast<int>(sized.size()), step->size_ratio, step->expansion);
-  // An overdue turn taught on the spot ends on the heading (SpeedPolicy::
-  // TurnDone); never the route's end, which is for the features to say.
-  const double end_heading_deg =
-      sensor_bias.Correct({route.meta[static_cast<std::size_t>(chosen + 1)].heading_deg, 0}).heading_deg;
-  const bool turned =
-      chosen + 1 < segments() && speed.TurnDone(taught_turn_rate, seconds_in_turn, turn_s,
-                                                AngleDifferenceDegrees(end_heading_deg, telemetry.heading_deg));
+  const bool turned = OverdueTurnDone(chosen, taught_turn_rate, telemetry);
   if (reached || turned) {
     if (segment + 1 >= segments()) {
       state = RepeatState::kFinished;
@@ -524,10 +531,11 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
     step->forward_speed_mps = 0;
     return;
   }
-  step->forward_speed_mps = speed.ForwardSpeed(static_cast<int>(end_matches.size()), options.min_matches,
-                                               AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg),
-                                               taught_turn_rate, TaughtClimbRate(route.meta, chosen)) *
-                            speed.TurnBudget(taught_turn_rate, seconds_in_turn, turn_s);
+  step->forward_speed_mps =
+      speed.ForwardSpeed(static_cast<int>(end_matches.size()), options.min_matches,
+                         AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg), taught_turn_rate,
+                         TaughtClimbRate(route.meta, chosen)) *
+      speed.TurnBudget(taught_turn_rate, seconds_in_turn, turn_taught_seconds[static_cast<std::size_t>(chosen)]);
   step->lateral = EstimateLateral(chosen, features, end_keyframe, end_matches);
   step->lateral_speed_mps = LateralSpeed(step->lateral, options.lateral, step->forward_speed_mps);
 }
