@@ -58,6 +58,7 @@ struct SimArgs {
   SteeringMatches steering = RepeatOptions{}.steering;
   double backtrack_margin = SegmentTrackerOptions{}.backtrack_margin;
   double turn_overdue_after = SpeedPolicyOptions{}.turn_overdue_after;
+  double approach_overdue_after = ReachOptions{}.approach_overdue_after;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   double distance_factor = MatchFilterOptions{}.distance_factor;
   bool loose_steering = LooseSteeringOptions{}.enabled;
@@ -85,6 +86,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
       {"--cue-check-below-matches", std::to_string(args.cue_check_below_matches)},
       {"--backtrack-margin", fmt::format("{}", args.backtrack_margin)},
       {"--turn-overdue-after", fmt::format("{}", args.turn_overdue_after)},
+      {"--approach-overdue-after", fmt::format("{}", args.approach_overdue_after)},
       {"--distance-factor", fmt::format("{}", args.distance_factor)},
       {"--steering", SteeringMatchesName(args.steering)},
       {"--lateral-cue", LateralCueName(args.lateral_cue)},
@@ -128,6 +130,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.tracking.height_vetoes_steps_back = args.height_veto;
   options->navigator.repeat.tracking.backtrack_margin = args.backtrack_margin;
   options->navigator.repeat.speed.turn_overdue_after = args.turn_overdue_after;
+  options->navigator.repeat.reach.approach_overdue_after = args.approach_overdue_after;
   options->navigator.repeat.tracking.localizer.filter.distance_factor = args.distance_factor;
   options->navigator.repeat.loose_steering.enabled = args.loose_steering;
   options->navigator.repeat.reach.expansion_before_turns = args.expansion_before_turns;
@@ -498,6 +501,11 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_option("--turn-overdue-after", args->turn_overdue_after,
                   "Repeat: in a turn taught on the spot, stop creeping forward and turn in place after this many "
                   "times the segment's taught duration (0 = never: docs/simulator.md)")
+      ->check(FiniteIn(0, 100))
+      ->capture_default_str();
+  cmd->add_option("--approach-overdue-after", args->approach_overdue_after,
+                  "Repeat: count a keyframe before a turn on the spot reached once the vehicle has flown towards it "
+                  "this many times as far as the teacher could have (0 = never: docs/simulator.md)")
       ->check(FiniteIn(0, 100))
       ->capture_default_str();
   cmd->add_option("--distance-factor", args->distance_factor,

@@ -15,6 +15,9 @@ Status ReachOptions::Check() const {
     return Status::InvalidArgument(
         "reach: final_expansion and before_turn_expansion must be in (-0.1, 0.1) of the width");
   }
+  if (!(approach_overdue_after >= 0) || !std::isfinite(approach_overdue_after)) {
+    return Status::InvalidArgument("reach: approach_overdue_after must be a finite number >= 0 (0 = off)");
+  }
   return Status::Ok();
 }
 
@@ -82,6 +85,11 @@ bool ReachDetector::UpdateFinal(double size_ratio, int matches, double expansion
 bool ReachDetector::UpdateBeforeTurn(double size_ratio, int matches, double expansion) {
   return CountInARow(matches >= options_.min_matches &&
                      (size_ratio >= options_.size_ratio || expansion >= options_.before_turn_expansion));
+}
+
+bool ReachDetector::ApproachOverdue(double flown_taught_seconds, double taught_seconds) const {
+  return options_.approach_overdue_after > 0 && taught_seconds > 0 && std::isfinite(taught_seconds) &&
+         flown_taught_seconds > options_.approach_overdue_after * taught_seconds;
 }
 
 bool ReachDetector::CountInARow(bool reached_this_frame) {

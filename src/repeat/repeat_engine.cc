@@ -109,6 +109,13 @@ struct RepeatEngine::Impl {
   int turn = -1;
   double seconds_in_turn = 0;
   double step_taught_seconds = 0;
+  // The segment last entered and how far the vehicle has flown in it
+  // since, in the teacher's seconds (ReachOptions::approach_overdue_after);
+  // and the forward speed commanded by the last step, which the vehicle
+  // flew until this frame.
+  int approach = -1;
+  double approach_flown_seconds = 0;
+  double last_forward_speed_mps = 0;
   double last_frame_stamp_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no frame tracked since Start
   bool cue_read_last_step = false;
   double route_mean_intensity = 0;  // over the keyframes whose brightness is known
@@ -140,6 +147,25 @@ struct RepeatEngine::Impl {
         sensor_bias.Correct({route.meta[static_cast<std::size_t>(chosen + 1)].heading_deg, 0}).heading_deg;
     return speed.TurnDone(taught_turn_rate, seconds_in_turn, turn_taught_seconds[static_cast<std::size_t>(chosen)],
                           AngleDifferenceDegrees(end_heading_deg, telemetry.heading_deg));
+  }
+  // Tracking in `chosen`: the distance flown in it since it was entered,
+  // at the speed the last step commanded.
+  void CountApproach(int chosen) {
+    const double cruise = speed.options().cruise_speed_mps;
+    const double flown = cruise > 0 ? std::max(0.0, step_taught_seconds) * last_forward_speed_mps / cruise : 0;
+    approach_flown_seconds = chosen == approach ? approach_flown_seconds + flown : 0;
+    approach = chosen;
+  }
+  // Whether the route turns on the spot after the chosen segment's end
+  // keyframe (never the final one).
+  bool BeforeTurn(int chosen) const {
+    return chosen + 1 < segments() && TaughtTurnRate(route.meta, chosen + 1) >= options.targets.turn_rate_dps;
+  }
+  // The approach to a turn, from a segment flown along (in a turn the
+  // heading is the progress: SpeedPolicy::TurnDone), overdue.
+  bool ApproachOverdue(int chosen) const {
+    return BeforeTurn(chosen) && TaughtTurnRate(route.meta, chosen) < options.targets.turn_rate_dps &&
+           reach.ApproachOverdue(approach_flown_seconds, segment_seconds[static_cast<std::size_t>(chosen)]);
   }
   // The teach clock's time covered since the last tracked frame (-1: none
   // yet). A clock that steps back counts as no time.
@@ -276,6 +302,9 @@ Status RepeatEngine::Start(std::optional<int> start_segment) {
   impl.lost_frames = 0;
   impl.turn = -1;
   impl.seconds_in_turn = 0;
+  impl.approach = -1;
+  impl.approach_flown_seconds = 0;
+  impl.last_forward_speed_mps = 0;
   impl.last_frame_stamp_s = std::numeric_limits<double>::quiet_NaN();
   impl.reach.Reset();
   impl.sensor_bias.Reset();
@@ -359,6 +388,7 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
     step.desired_heading_deg = std::isfinite(telemetry.heading_deg) ? telemetry.heading_deg : 0;
     step.desired_height_m = std::isfinite(telemetry.altitude_m) ? telemetry.altitude_m : 0;
     step.forward_speed_mps = 0;
+    impl.last_forward_speed_mps = 0;
     step.total_milliseconds = Ms(start);
     return step;
   };
@@ -418,6 +448,7 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
     if (!step.control.status.ok()) return hold(step.control.status);
   }
   impl.cue_read_last_step = step.heading_cue.keyframe >= 0;
+  impl.last_forward_speed_mps = step.forward_speed_mps;
   step.total_milliseconds = Ms(start);
   return step;
 }
@@ -464,8 +495,7 @@ void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const T
 // any other on the size ratio.
 bool RepeatEngine::Impl::Reached(int chosen, int sized_matches, double size_ratio, double expansion) {
   const bool final_keyframe = chosen + 1 >= segments();
-  const bool before_turn = options.reach.expansion_before_turns && !final_keyframe &&
-                           TaughtTurnRate(route.meta, chosen + 1) >= options.targets.turn_rate_dps;
+  const bool before_turn = options.reach.expansion_before_turns && BeforeTurn(chosen);
   if (final_keyframe) return reach.UpdateFinal(size_ratio, sized_matches, expansion);
   return before_turn ? reach.UpdateBeforeTurn(size_ratio, sized_matches, expansion)
                      : reach.Update(size_ratio, sized_matches);
@@ -478,6 +508,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
                                   RepeatStep* step) {
   lost_frames = 0;
   CountTurnTime(chosen);
+  CountApproach(chosen);
   segment = chosen;
   state = RepeatState::kTracking;
   // Within the route the localizer moves the vehicle from segment to
@@ -502,10 +533,11 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   const SensorTargets targets = sensor_bias.Correct(taught);
   const bool reached = Reached(chosen, static_cast<int>(sized.size()), step->size_ratio, step->expansion);
   const bool turned = OverdueTurnDone(chosen, taught_turn_rate, telemetry);
-  if (reached || turned) {
+  const bool overdue = ApproachOverdue(chosen);
+  if (reached || turned || overdue) {
     if (segment + 1 >= segments()) {
       state = RepeatState::kFinished;
-    } else if (options.reach.advance_on_reach || turned) {
+    } else if (options.reach.advance_on_reach || turned || overdue) {
       // Past the end keyframe though the views do not say so yet (a turn
       // taught on the spot: the next keyframes look elsewhere): move on.
       ++segment;

@@ -404,5 +404,46 @@ TEST_F(Repeat, FlickeringBetweenTheSegmentsOfATurnStillSpendsItsBudget) {
   EXPECT_GT(overdue, 0);
 }
 
+// Before a turn taught on the spot a keyframe may never look reached (it
+// was taught turning out of the leg); once the vehicle has flown towards
+// it twice as far as the teacher could have in the segment's taught time
+// it counts as reached (ReachOptions::approach_overdue_after).
+TEST_F(Repeat, AnApproachToATurnFlownTwiceItsTaughtLengthEndsAtTheKeyframe) {
+  // Straight along the first segment, turning at 40 degrees a second after.
+  auto straight_then_turning = [](LoadedRoute* route) {
+    const double corner_s = route->meta.at(1).timestamp;
+    for (KeyframeMeta& m : route->meta) m.heading_deg = 90 + 40 * std::max(0.0, m.timestamp - corner_s);
+    return corner_s - route->meta.at(0).timestamp;
+  };
+  // Held at the first segment's early view, which never grows: how far
+  // (in the teacher's seconds) the vehicle flew before it moved on, or -1.
+  auto flown_before_moving_on = [&](const RepeatOptions& options, double* segment_s) {
+    LoadedRoute route;
+    EXPECT_TRUE(LoadRoute(*path_, &route).ok());
+    *segment_s = straight_then_turning(&route);
+    RepeatEngine engine;
+    EXPECT_TRUE(engine.Load(std::move(route), options).ok());
+    EXPECT_TRUE(engine.Start(0).ok());
+    constexpr double kFrameS = 0.05;
+    double flown_s = 0, speed = 0;
+    for (int i = 0; flown_s < 4 * *segment_s + 1 && i < 2000; ++i) {
+      flown_s += i > 0 ? kFrameS * speed / options.speed.cruise_speed_mps : 0;  // at the last command
+      const RepeatStep step = engine.Step(Frame(1), {i * kFrameS, 90, 2});
+      EXPECT_TRUE(step.status.ok()) << step.status.ToString();
+      if (step.state == RepeatState::kTracking && step.segment > 0) return flown_s;
+      speed = step.forward_speed_mps;
+    }
+    return -1.0;
+  };
+  double segment_s = 0;
+  const double flown_s = flown_before_moving_on(SmallIndex(), &segment_s);
+  ASSERT_GT(segment_s, 0);
+  EXPECT_GT(flown_s, 2 * segment_s - 0.05) << "moved on before the bound";
+  EXPECT_LT(flown_s, 2 * segment_s + 0.1) << "never moved on, or late";
+  RepeatOptions unbounded = SmallIndex();
+  unbounded.reach.approach_overdue_after = 0;
+  EXPECT_EQ(flown_before_moving_on(unbounded, &segment_s), -1) << "without the bound the view alone must hold it";
+}
+
 }  // namespace
 }  // namespace retrace

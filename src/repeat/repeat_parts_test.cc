@@ -178,6 +178,22 @@ TEST(ReachDetector, BeforeATurnOnTheSpotEitherTheSizesOrTheSpreadSayReached) {
   EXPECT_NE(bad.Check().message().find("before_turn_expansion"), std::string::npos);
 }
 
+TEST(ReachDetector, AnApproachToATurnIsOverdueTwiceItsTaughtTimeOn) {
+  ReachDetector reach;  // approach_overdue_after 2
+  EXPECT_FALSE(reach.ApproachOverdue(2.9, 1.5));
+  EXPECT_TRUE(reach.ApproachOverdue(3.1, 1.5));
+  EXPECT_FALSE(reach.ApproachOverdue(100, 0)) << "a segment with no taught time has no bound";
+  EXPECT_FALSE(reach.ApproachOverdue(100, NAN));
+  ReachOptions off;
+  off.approach_overdue_after = 0;
+  EXPECT_FALSE(ReachDetector(off).ApproachOverdue(100, 1.5));
+  for (double bad : {-1.0, double{NAN}, double{INFINITY}}) {
+    ReachOptions options;
+    options.approach_overdue_after = bad;
+    EXPECT_NE(options.Check().message().find("approach_overdue_after"), std::string::npos) << bad;
+  }
+}
+
 // Points spread over a 640x360 view, as the keyframe saw them, and the
 // same points seen from `scale` (< 1: before the keyframe, the view
 // contracted towards the centre) with every point shifted `shift_x` and

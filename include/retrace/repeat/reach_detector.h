@@ -50,6 +50,16 @@ struct ReachOptions {
   // chosen, kept since the rule was not flown again with the wider one.
   bool expansion_before_turns = true;
   double before_turn_expansion = -0.0002;
+  // A keyframe before a turn on the spot also counts as reached once the
+  // vehicle has flown towards it, since it last entered the segment, this
+  // many times as far as the teacher could have in the segment's taught
+  // time (the commanded speed integrated, against the teacher's speed).
+  // Neither view test may fire where the keyframe was taught turning out
+  // of the leg, and the vehicle then flies on past the corner: on a drawn
+  // route 4 m past a segment taught in 1.5 s (docs/simulator.md, "A bound
+  // on the approach to a turn"). The teacher slows into a turn, so its
+  // speed over-states the distance and the bound errs late. 0 = off.
+  double approach_overdue_after = 2;
   Status Check() const;
 };
 
@@ -82,6 +92,10 @@ class ReachDetector {
   bool UpdateFinal(double size_ratio, int matches, double expansion);
   // Before a turn on the spot: the size ratio's rule, or the expansion's.
   bool UpdateBeforeTurn(double size_ratio, int matches, double expansion);
+  // Whether the approach to a keyframe before a turn is overdue: flown for
+  // `flown_taught_seconds` (distance / the teacher's speed) towards a
+  // keyframe the teacher reached in `taught_seconds`.
+  bool ApproachOverdue(double flown_taught_seconds, double taught_seconds) const;
   void Reset();
   const ReachOptions& options() const { return options_; }
 
