@@ -59,6 +59,7 @@ struct SimArgs {
   double backtrack_margin = SegmentTrackerOptions{}.backtrack_margin;
   double turn_overdue_after = SpeedPolicyOptions{}.turn_overdue_after;
   double approach_overdue_after = ReachOptions{}.approach_overdue_after;
+  double before_turn_size_gate = ReachOptions{}.before_turn_size_gate;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   double distance_factor = MatchFilterOptions{}.distance_factor;
   bool loose_steering = LooseSteeringOptions{}.enabled;
@@ -87,6 +88,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
       {"--backtrack-margin", fmt::format("{}", args.backtrack_margin)},
       {"--turn-overdue-after", fmt::format("{}", args.turn_overdue_after)},
       {"--approach-overdue-after", fmt::format("{}", args.approach_overdue_after)},
+      {"--before-turn-size-gate", fmt::format("{}", args.before_turn_size_gate)},
       {"--distance-factor", fmt::format("{}", args.distance_factor)},
       {"--steering", SteeringMatchesName(args.steering)},
       {"--lateral-cue", LateralCueName(args.lateral_cue)},
@@ -131,6 +133,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.tracking.backtrack_margin = args.backtrack_margin;
   options->navigator.repeat.speed.turn_overdue_after = args.turn_overdue_after;
   options->navigator.repeat.reach.approach_overdue_after = args.approach_overdue_after;
+  options->navigator.repeat.reach.before_turn_size_gate = args.before_turn_size_gate;
   options->navigator.repeat.tracking.localizer.filter.distance_factor = args.distance_factor;
   options->navigator.repeat.loose_steering.enabled = args.loose_steering;
   options->navigator.repeat.reach.expansion_before_turns = args.expansion_before_turns;
@@ -507,6 +510,11 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                   "Repeat: count a keyframe before a turn on the spot reached once the vehicle has flown towards it "
                   "this many times as far as the teacher could have (0 = never: docs/simulator.md)")
       ->check(FiniteIn(0, 100))
+      ->capture_default_str();
+  cmd->add_option("--before-turn-size-gate", args->before_turn_size_gate,
+                  "Repeat: before a turn on the spot, let the size ratio say a keyframe is reached only where the "
+                  "matches' expansion is at least this (-1 = always: docs/simulator.md)")
+      ->check(FiniteIn(-1, 0.1))
       ->capture_default_str();
   cmd->add_option("--distance-factor", args->distance_factor,
                   "Repeat: keep a match whose Hamming distance is at most this times the mean over all candidates "

@@ -15,6 +15,9 @@ Status ReachOptions::Check() const {
     return Status::InvalidArgument(
         "reach: final_expansion and before_turn_expansion must be in (-0.1, 0.1) of the width");
   }
+  if (!(before_turn_size_gate >= -1 && before_turn_size_gate < 0.1)) {
+    return Status::InvalidArgument("reach: before_turn_size_gate must be in [-1, 0.1) of the width (-1 = no gate)");
+  }
   if (!(approach_overdue_after >= 0) || !std::isfinite(approach_overdue_after)) {
     return Status::InvalidArgument("reach: approach_overdue_after must be a finite number >= 0 (0 = off)");
   }
@@ -82,9 +85,10 @@ bool ReachDetector::UpdateFinal(double size_ratio, int matches, double expansion
                      expansion >= options_.final_expansion);
 }
 
-bool ReachDetector::UpdateBeforeTurn(double size_ratio, int matches, double expansion) {
-  return CountInARow(matches >= options_.min_matches &&
-                     (size_ratio >= options_.size_ratio || expansion >= options_.before_turn_expansion));
+bool ReachDetector::UpdateBeforeTurn(double size_ratio, int matches, double expansion, bool taught_forward) {
+  const bool grown =
+      size_ratio >= options_.size_ratio && (!taught_forward || expansion >= options_.before_turn_size_gate);
+  return CountInARow(matches >= options_.min_matches && (grown || expansion >= options_.before_turn_expansion));
 }
 
 bool ReachDetector::ApproachOverdue(double flown_taught_seconds, double taught_seconds) const {

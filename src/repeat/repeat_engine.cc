@@ -149,8 +149,11 @@ struct RepeatEngine::Impl {
                           AngleDifferenceDegrees(end_heading_deg, telemetry.heading_deg));
   }
   // Tracking in `chosen`: the distance flown in it since it was entered,
-  // at the speed the last step commanded.
+  // at the speed the last step commanded. Moved on into the turn after
+  // it, the count is kept: a tracker that steps back into the approach
+  // (its view still matches best) does not start it again.
   void CountApproach(int chosen) {
+    if (approach >= 0 && chosen == approach + 1 && BeforeTurn(approach)) return;
     const double cruise = speed.options().cruise_speed_mps;
     const double flown = cruise > 0 ? std::max(0.0, step_taught_seconds) * last_forward_speed_mps / cruise : 0;
     approach_flown_seconds = chosen == approach ? approach_flown_seconds + flown : 0;
@@ -161,10 +164,17 @@ struct RepeatEngine::Impl {
   bool BeforeTurn(int chosen) const {
     return chosen + 1 < segments() && TaughtTurnRate(route.meta, chosen + 1) >= options.targets.turn_rate_dps;
   }
-  // The approach to a turn, from a segment flown along (in a turn the
-  // heading is the progress: SpeedPolicy::TurnDone), overdue.
+  // Whether the segment was taught flying forward: neither turning (there
+  // the heading is the progress: SpeedPolicy::TurnDone) nor climbing on
+  // the spot, where the views' expansion says nothing of progress.
+  bool TaughtForward(int chosen) const {
+    return TaughtTurnRate(route.meta, chosen) < options.targets.turn_rate_dps &&
+           !speed.ClimbsInPlace(TaughtClimbRate(route.meta, chosen));
+  }
+  // The approach to a turn, from a segment flown along, overdue.
   bool ApproachOverdue(int chosen) const {
-    return BeforeTurn(chosen) && TaughtTurnRate(route.meta, chosen) < options.targets.turn_rate_dps &&
+    const bool along = TaughtTurnRate(route.meta, chosen) < options.targets.turn_rate_dps;
+    return chosen == approach && along && BeforeTurn(chosen) &&
            reach.ApproachOverdue(approach_flown_seconds, segment_seconds[static_cast<std::size_t>(chosen)]);
   }
   // The teach clock's time covered since the last tracked frame (-1: none
@@ -497,8 +507,8 @@ bool RepeatEngine::Impl::Reached(int chosen, int sized_matches, double size_rati
   const bool final_keyframe = chosen + 1 >= segments();
   const bool before_turn = options.reach.expansion_before_turns && BeforeTurn(chosen);
   if (final_keyframe) return reach.UpdateFinal(size_ratio, sized_matches, expansion);
-  return before_turn ? reach.UpdateBeforeTurn(size_ratio, sized_matches, expansion)
-                     : reach.Update(size_ratio, sized_matches);
+  if (!before_turn) return reach.Update(size_ratio, sized_matches);
+  return reach.UpdateBeforeTurn(size_ratio, sized_matches, expansion, TaughtForward(chosen));
 }
 
 // Localized in `chosen`: move there, check whether its end keyframe is

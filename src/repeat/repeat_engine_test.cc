@@ -416,7 +416,9 @@ TEST_F(Repeat, AnApproachToATurnFlownTwiceItsTaughtLengthEndsAtTheKeyframe) {
     return corner_s - route->meta.at(0).timestamp;
   };
   // Held at the first segment's early view, which never grows: how far
-  // (in the teacher's seconds) the vehicle flew before it moved on, or -1.
+  // (in the teacher's seconds) the vehicle flew before it moved on, or -1;
+  // and, for a second after, the steps the tracker put back in segment 0.
+  int stepped_back = 0;
   auto flown_before_moving_on = [&](const RepeatOptions& options, double* segment_s) {
     LoadedRoute route;
     EXPECT_TRUE(LoadRoute(*path_, &route).ok());
@@ -430,7 +432,13 @@ TEST_F(Repeat, AnApproachToATurnFlownTwiceItsTaughtLengthEndsAtTheKeyframe) {
       flown_s += i > 0 ? kFrameS * speed / options.speed.cruise_speed_mps : 0;  // at the last command
       const RepeatStep step = engine.Step(Frame(1), {i * kFrameS, 90, 2});
       EXPECT_TRUE(step.status.ok()) << step.status.ToString();
-      if (step.state == RepeatState::kTracking && step.segment > 0) return flown_s;
+      if (step.state == RepeatState::kTracking && step.segment > 0) {
+        for (int j = 1; j <= 20; ++j) {
+          const RepeatStep after = engine.Step(Frame(1), {(i + j) * kFrameS, 90, 2});
+          stepped_back += after.state == RepeatState::kTracking && after.segment == 0 ? 1 : 0;
+        }
+        return flown_s;
+      }
       speed = step.forward_speed_mps;
     }
     return -1.0;
@@ -440,6 +448,8 @@ TEST_F(Repeat, AnApproachToATurnFlownTwiceItsTaughtLengthEndsAtTheKeyframe) {
   ASSERT_GT(segment_s, 0);
   EXPECT_GT(flown_s, 2 * segment_s - 0.05) << "moved on before the bound";
   EXPECT_LT(flown_s, 2 * segment_s + 0.1) << "never moved on, or late";
+  // The view still matches segment 0 best, but the approach stays flown.
+  EXPECT_EQ(stepped_back, 0) << "the tracker stepped back into the approach and it began again";
   RepeatOptions unbounded = SmallIndex();
   unbounded.reach.approach_overdue_after = 0;
   EXPECT_EQ(flown_before_moving_on(unbounded, &segment_s), -1) << "without the bound the view alone must hold it";

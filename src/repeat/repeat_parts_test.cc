@@ -90,6 +90,8 @@ TEST(SpeedPolicy, CruisesWhenConfidentAndSlowsForDoubtAndTurns) {
   EXPECT_DOUBLE_EQ(policy.ForwardSpeed(40, 6, 0, 0, 0.2), 0.6) << "a climb along a leg";
   EXPECT_NEAR(policy.ForwardSpeed(40, 6, 0, 0, 0.5), 0.6 * 0.2, 1e-12) << "a climb on the spot";
   EXPECT_NEAR(policy.ForwardSpeed(6, 6, 0, 0, 0.5), 0.1, 1e-12) << "never faster than the doubt allows";
+  EXPECT_TRUE(policy.ClimbsInPlace(0.5));
+  EXPECT_FALSE(policy.ClimbsInPlace(0.2));
   EXPECT_DOUBLE_EQ(policy.lost_speed(), 0.1);
   SpeedPolicyOptions off;
   off.turn_overdue_after = 0;
@@ -165,17 +167,32 @@ TEST(ReachDetector, TheFinalKeyframeIsReachedWhereTheMatchesHaveSpreadOut) {
 }
 
 TEST(ReachDetector, BeforeATurnOnTheSpotEitherTheSizesOrTheSpreadSayReached) {
-  ReachDetector reach;  // 0.97, 2 frames, 15 matches; before a turn, expansion -0.0002
+  ReachDetector reach;  // 0.97, 2 frames, 15 matches; before a turn, expansion -0.0002, size gate -0.002
   EXPECT_FALSE(reach.UpdateBeforeTurn(0.95, 50, 0.0004));
   EXPECT_TRUE(reach.UpdateBeforeTurn(0.95, 50, 0.0003)) << "spread out past the keyframe, the sizes short of it";
-  EXPECT_FALSE(reach.UpdateBeforeTurn(0.98, 50, -0.003));
-  EXPECT_TRUE(reach.UpdateBeforeTurn(0.98, 50, -0.003)) << "grown: the size ratio's rule";
+  EXPECT_FALSE(reach.UpdateBeforeTurn(0.98, 50, -0.0015));
+  EXPECT_TRUE(reach.UpdateBeforeTurn(0.98, 50, -0.0015)) << "grown, and near: the size ratio's rule";
   for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateBeforeTurn(0.95, 50, -0.003)) << "neither";
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_FALSE(reach.UpdateBeforeTurn(0.98, 50, -0.003)) << "grown, but the near features still far in";
+  }
+  ReachOptions ungated;
+  ungated.before_turn_size_gate = -1;
+  ReachDetector sizes_alone(ungated);
+  EXPECT_FALSE(sizes_alone.UpdateBeforeTurn(0.98, 50, -0.003));
+  EXPECT_TRUE(sizes_alone.UpdateBeforeTurn(0.98, 50, -0.003)) << "without the gate the sizes say it alone";
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateBeforeTurn(0.95, 50, -0.003));
+  EXPECT_FALSE(reach.UpdateBeforeTurn(0.98, 50, -0.003, /*taught_forward=*/false));
+  EXPECT_TRUE(reach.UpdateBeforeTurn(0.98, 50, -0.003, /*taught_forward=*/false))
+      << "a segment taught climbing on the spot: its expansion says nothing, the sizes say it alone";
   for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateBeforeTurn(0.98, 5, 0.01)) << "too few matches";
   for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateBeforeTurn(0.95, 50, -0.0004)) << "its margin, not the end's";
   ReachOptions bad;
   bad.before_turn_expansion = INFINITY;
   EXPECT_NE(bad.Check().message().find("before_turn_expansion"), std::string::npos);
+  ReachOptions bad_gate;
+  bad_gate.before_turn_size_gate = NAN;
+  EXPECT_NE(bad_gate.Check().message().find("before_turn_size_gate"), std::string::npos);
 }
 
 TEST(ReachDetector, AnApproachToATurnIsOverdueTwiceItsTaughtTimeOn) {

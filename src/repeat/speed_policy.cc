@@ -40,7 +40,7 @@ double SpeedPolicy::ForwardSpeed(int matches, int min_matches, double heading_co
   if (o.full_turn_rate_dps > 0) {
     speed *= std::clamp(1 - taught_turn_rate_dps / o.full_turn_rate_dps, o.min_turn_speed_factor, 1.0);
   }
-  if (o.climb_in_place_rate_mps > 0 && taught_climb_rate_mps > o.climb_in_place_rate_mps) {
+  if (ClimbsInPlace(taught_climb_rate_mps)) {
     speed = std::min(speed, o.cruise_speed_mps * o.min_turn_speed_factor);
   }
   return speed;
@@ -49,6 +49,10 @@ double SpeedPolicy::ForwardSpeed(int matches, int min_matches, double heading_co
 bool SpeedPolicy::TurnsInPlace(double taught_turn_rate_dps) const {
   const SpeedPolicyOptions& o = options_;
   return o.full_turn_rate_dps > 0 && 1 - taught_turn_rate_dps / o.full_turn_rate_dps <= o.min_turn_speed_factor;
+}
+
+bool SpeedPolicy::ClimbsInPlace(double taught_climb_rate_mps) const {
+  return options_.climb_in_place_rate_mps > 0 && taught_climb_rate_mps > options_.climb_in_place_rate_mps;
 }
 
 double SpeedPolicy::TurnBudget(double taught_turn_rate_dps, double seconds_in_turn, double taught_seconds) const {

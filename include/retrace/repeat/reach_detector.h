@@ -50,6 +50,16 @@ struct ReachOptions {
   // chosen, kept since the rule was not flown again with the wider one.
   bool expansion_before_turns = true;
   double before_turn_expansion = -0.0002;
+  // ... and there the size ratio's rule counts only where the expansion
+  // is at least this: the near features have come most of the way out.
+  // Deep scenes hold the mean size ratio near 0.96 over the last 4 m
+  // before such a keyframe, so the size rule fires on its noise, up to
+  // 4 m early, and the vehicle turns before the corner; the expansion
+  // rises steadily over those metres, to about -0.001 at the keyframe
+  // (docs/simulator.md, "Early reaches before turns"). Only where the
+  // segment was taught flying forward: turning or climbing on the spot,
+  // the expansion says nothing of progress. -1 = no gate.
+  double before_turn_size_gate = -0.002;
   // A keyframe before a turn on the spot also counts as reached once the
   // vehicle has flown towards it, since it last entered the segment, this
   // many times as far as the teacher could have in the segment's taught
@@ -90,8 +100,9 @@ class ReachDetector {
   // matches' SignedExpansion instead of the size ratio's count.
   bool Update(double size_ratio, int matches);
   bool UpdateFinal(double size_ratio, int matches, double expansion);
-  // Before a turn on the spot: the size ratio's rule, or the expansion's.
-  bool UpdateBeforeTurn(double size_ratio, int matches, double expansion);
+  // Before a turn on the spot: the size ratio's rule (gated by the
+  // expansion in a segment taught flying forward), or the expansion's.
+  bool UpdateBeforeTurn(double size_ratio, int matches, double expansion, bool taught_forward = true);
   // Whether the approach to a keyframe before a turn is overdue: flown for
   // `flown_taught_seconds` (distance / the teacher's speed) towards a
   // keyframe the teacher reached in `taught_seconds`.

@@ -78,6 +78,9 @@ class SpeedPolicy {
   // Whether a segment taught turning at this rate is a turn on the spot:
   // fast enough that ForwardSpeed creeps.
   bool TurnsInPlace(double taught_turn_rate_dps) const;
+  // Whether a segment taught climbing or descending at this rate is a
+  // climb on the spot (climb_in_place_rate_mps).
+  bool ClimbsInPlace(double taught_climb_rate_mps) const;
   // What is left of the forward speed (1 or 0) in a segment taught turning
   // at `taught_turn_rate_dps`, when the turn (the run of such segments it
   // is in) was taught over `taught_seconds` up to the segment's end and the
