@@ -159,22 +159,21 @@ struct RepeatEngine::Impl {
     approach_flown_seconds = chosen == approach ? approach_flown_seconds + flown : 0;
     approach = chosen;
   }
+  // Whether segment s was taught turning on the spot, as the reach tests
+  // count it (SensorTargetOptions::turn_rate_dps).
+  bool TaughtTurning(int s) const { return TaughtTurnRate(route.meta, s) >= options.targets.turn_rate_dps; }
   // Whether the route turns on the spot after the chosen segment's end
   // keyframe (never the final one).
-  bool BeforeTurn(int chosen) const {
-    return chosen + 1 < segments() && TaughtTurnRate(route.meta, chosen + 1) >= options.targets.turn_rate_dps;
-  }
+  bool BeforeTurn(int chosen) const { return chosen + 1 < segments() && TaughtTurning(chosen + 1); }
   // Whether the segment was taught flying forward: neither turning (there
   // the heading is the progress: SpeedPolicy::TurnDone) nor climbing on
   // the spot, where the views' expansion says nothing of progress.
   bool TaughtForward(int chosen) const {
-    return TaughtTurnRate(route.meta, chosen) < options.targets.turn_rate_dps &&
-           !speed.ClimbsInPlace(TaughtClimbRate(route.meta, chosen));
+    return !TaughtTurning(chosen) && !speed.ClimbsInPlace(TaughtClimbRate(route.meta, chosen));
   }
   // The approach to a turn, from a segment flown along, overdue.
   bool ApproachOverdue(int chosen) const {
-    const bool along = TaughtTurnRate(route.meta, chosen) < options.targets.turn_rate_dps;
-    return chosen == approach && along && BeforeTurn(chosen) &&
+    return chosen == approach && !TaughtTurning(chosen) && BeforeTurn(chosen) &&
            reach.ApproachOverdue(approach_flown_seconds, segment_seconds[static_cast<std::size_t>(chosen)]);
   }
   // The teach clock's time covered since the last tracked frame (-1: none
