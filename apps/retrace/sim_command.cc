@@ -60,6 +60,7 @@ struct SimArgs {
   double turn_overdue_after = SpeedPolicyOptions{}.turn_overdue_after;
   double approach_overdue_after = ReachOptions{}.approach_overdue_after;
   double before_turn_size_gate = ReachOptions{}.before_turn_size_gate;
+  double final_expansion = ReachOptions{}.final_expansion;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   double distance_factor = MatchFilterOptions{}.distance_factor;
   bool loose_steering = LooseSteeringOptions{}.enabled;
@@ -89,6 +90,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
       {"--turn-overdue-after", fmt::format("{}", args.turn_overdue_after)},
       {"--approach-overdue-after", fmt::format("{}", args.approach_overdue_after)},
       {"--before-turn-size-gate", fmt::format("{}", args.before_turn_size_gate)},
+      {"--final-expansion", fmt::format("{}", args.final_expansion)},
       {"--distance-factor", fmt::format("{}", args.distance_factor)},
       {"--steering", SteeringMatchesName(args.steering)},
       {"--lateral-cue", LateralCueName(args.lateral_cue)},
@@ -134,6 +136,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.speed.turn_overdue_after = args.turn_overdue_after;
   options->navigator.repeat.reach.approach_overdue_after = args.approach_overdue_after;
   options->navigator.repeat.reach.before_turn_size_gate = args.before_turn_size_gate;
+  options->navigator.repeat.reach.final_expansion = args.final_expansion;
   options->navigator.repeat.tracking.localizer.filter.distance_factor = args.distance_factor;
   options->navigator.repeat.loose_steering.enabled = args.loose_steering;
   options->navigator.repeat.reach.expansion_before_turns = args.expansion_before_turns;
@@ -515,6 +518,11 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                   "Repeat: before a turn on the spot, let the size ratio say a keyframe is reached only where the "
                   "matches' expansion is at least this (-1 = always: docs/simulator.md)")
       ->check(FiniteIn(-1, 0.1))
+      ->capture_default_str();
+  cmd->add_option("--final-expansion", args->final_expansion,
+                  "Repeat: the route's last keyframe is reached once the matches' expansion has come up to this "
+                  "(a fraction of the width) for two frames (docs/simulator.md)")
+      ->check(FiniteIn(-0.099, 0.099))
       ->capture_default_str();
   cmd->add_option("--distance-factor", args->distance_factor,
                   "Repeat: keep a match whose Hamming distance is at most this times the mean over all candidates "

@@ -151,13 +151,17 @@ TEST(ReachDetector, NeedsGrownFeaturesOnEnoughMatchesForSeveralFrames) {
 // where the keyframe saw them, not on the size ratio alone
 // (ReachOptions::final_expansion says why).
 TEST(ReachDetector, TheFinalKeyframeIsReachedWhereTheMatchesHaveSpreadOut) {
-  ReachDetector reach;  // 0.97, 2 frames, 15 matches; expansion -0.0005
+  ReachDetector reach;  // 0.97, 2 frames, 15 matches; expansion -0.0008
   EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.003));
   EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.003)) << "grown, but still contracted: short of the end";
   EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0.0002));
-  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.0008)) << "noise: the count starts again";
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.0012)) << "noise: the count starts again";
   EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.0004)) << "within the margin: past its peak the expansion can fall";
   EXPECT_TRUE(reach.UpdateFinal(0.98, 50, 0.0004)) << "two frames at or past the keyframe";
+  // The drawn route that went on 2.4 m past its end with a margin of
+  // -0.0005: at the keyframe its expansion read -0.00072, then -0.00043.
+  EXPECT_FALSE(reach.UpdateFinal(0.975, 167, -0.00072));
+  EXPECT_TRUE(reach.UpdateFinal(0.975, 158, -0.00043)) << "both within the margin";
   // Never judged on too few matches or ungrown features.
   for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateFinal(0.9, 50, 0.01));
   for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateFinal(0.98, 5, 0.01));

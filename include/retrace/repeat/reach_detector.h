@@ -30,16 +30,17 @@ struct ReachOptions {
   // features are: before the keyframe they sit nearer the image centre
   // than the keyframe saw them, past it further out. The end is reached
   // when their SignedExpansion has come up to this for `frames` frames:
-  // zero, less 0.32 px at 640. The margin is wider than keypoint rounding
+  // zero, less 0.5 px at 640. The margin is wider than keypoint rounding
   // (0.13 px) because past the keyframe the expansion can fall again: the
-  // near features that would show it leave the image first, and on a
-  // drawn route's last leg it peaked at -0.0002 at the keyframe and
-  // stayed below until 4.8 m past (docs/simulator.md, "Where the last
-  // keyframe's expansion peaks").
+  // near features that would show it leave the image first. On drawn
+  // routes' last legs it peaked at -0.0002 and, at -0.0005 asked, at
+  // -0.00004 for a single frame, and both flights went on 2.4-4.8 m past
+  // the end (docs/simulator.md, "Where the last keyframe's expansion
+  // peaks", and "The last keyframe's margin, widened").
   // (It replaced a rule on the parallax's size, which fires up to a metre
   // early where near features are few, and never where the vehicle passes
   // the keyframe aside: docs/simulator.md.)
-  double final_expansion = -0.0005;
+  double final_expansion = -0.0008;
   // Also judge a keyframe where the route then turns on the spot (the next
   // segment taught turning faster than SensorTargetOptions::turn_rate_dps)
   // by its matches' SignedExpansion: there the size ratio can stay below
