@@ -25,13 +25,16 @@ grep -q "2 of 2 flights completed" "$work/out/index.html" || { echo "report:"; h
 [ "$rc" -eq 0 ] || { echo "sim batch exited $rc"; tail "$work/err.txt"; exit 1; }
 if grep -q '"completed":false' "$work/rows.jsonl"; then echo "a flight did not complete"; exit 1; fi
 # The default lateral cue is the epipole: its reading is a share of the
-# distance to go (lateral_ratio), never metres (lateral_estimate_m).
+# distance to go (lateral_ratio), never metres (lateral_estimate_m); a
+# frame without a reading names why (lateral_refusal), one with says none.
 steps="$work/out/seed-1/nominal/repeat_steps.csv"
 awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
          $col["lateral_estimate_m"] != "" { metres++ } $col["lateral_ratio"] != "" { ratios++ }
-         END { print "lateral readings:", ratios + 0, "ratios,", metres + 0, "in metres";
-               exit !(col["lateral_ratio"] && ratios > 0 && metres == 0) }' "$steps" ||
-  { echo "$steps: the epipole's readings are not ratios alone"; exit 1; }
+         ($col["lateral_ratio"] != "") != ($col["lateral_refusal"] == "none") { unexplained++ }
+         $col["lateral_refusal"] == "" { unexplained++ }
+         END { print "lateral readings:", ratios + 0, "ratios,", metres + 0, "in metres,", unexplained + 0, "unexplained";
+               exit !(col["lateral_ratio"] && col["lateral_refusal"] && ratios > 0 && metres == 0 && !unexplained) }' \
+  "$steps" || { echo "$steps: the epipole's readings are not ratios alone, each explained"; exit 1; }
 
 # --reuse-teach: seed 1's folder holds the route this build taught, so it
 # is flown again untaught, to the same figures; seed 2's record says it

@@ -9,6 +9,11 @@
 namespace retrace {
 namespace {
 
+LateralOffsetEstimate& Because(LateralOffsetEstimate& estimate, LateralRefusal why) {
+  estimate.refusal = why;
+  return estimate;
+}
+
 struct GroundPoint {
   double x, z;     // in the keyframe's frame: right, forward (metres)
   double bearing;  // seen now, radians, + = right
@@ -50,6 +55,20 @@ const char* LateralCueName(LateralCue cue) {
   return "unknown";
 }
 
+const char* LateralRefusalName(LateralRefusal refusal) {
+  switch (refusal) {
+    case LateralRefusal::kNone: return "none";
+    case LateralRefusal::kNotJudged: return "not-judged";
+    case LateralRefusal::kFewMatches: return "few-matches";
+    case LateralRefusal::kNoModel: return "no-model";
+    case LateralRefusal::kFewInliers: return "few-inliers";
+    case LateralRefusal::kFewNearPoints: return "few-near-points";
+    case LateralRefusal::kKeyframeBehind: return "keyframe-behind";
+    case LateralRefusal::kBeyondLargest: return "beyond-largest";
+  }
+  return "unknown";
+}
+
 Status LateralOffsetOptions::Check() const {
   if (!(below_centre >= 0 && below_centre < 0.5)) {
     return Status::InvalidArgument("lateral offset: below_centre must be in [0, 0.5)");
@@ -80,7 +99,7 @@ LateralOffsetEstimate EstimateLateralOffset(const FeatureSet& current, const Fea
   LateralOffsetEstimate estimate;
   if (!options.enabled || !(height_m > 0.1) || !(focal_px > 1) || keyframe.image_width <= 0 ||
       keyframe.image_height <= 0) {
-    return estimate;
+    return Because(estimate, LateralRefusal::kNotJudged);
   }
   const double cx = 0.5 * (keyframe.image_width - 1), cy = 0.5 * (keyframe.image_height - 1);
   const double least_row = std::max(1.0, options.below_centre * keyframe.image_height);
@@ -93,10 +112,10 @@ LateralOffsetEstimate EstimateLateralOffset(const FeatureSet& current, const Fea
     points.push_back({z * (k.x - cx) / focal_px, z, std::atan((c.x - cx) / focal_px)});
   }
   estimate.ground_points = static_cast<int>(points.size());
-  if (estimate.ground_points < options.min_points) return estimate;
+  if (estimate.ground_points < options.min_points) return Because(estimate, LateralRefusal::kFewMatches);
   std::vector<bool> keep(points.size(), true);
   cv::Vec3d q;
-  if (!Fit(points, keep, &q)) return estimate;
+  if (!Fit(points, keep, &q)) return Because(estimate, LateralRefusal::kNoModel);
   // Leave out what the first fit explains worst (mismatches, moving
   // things): beyond three times the residuals' robust spread, and at least
   // 2 px (keypoint rounding).
@@ -111,7 +130,8 @@ LateralOffsetEstimate EstimateLateralOffset(const FeatureSet& current, const Fea
     kept += keep[i] ? 1 : 0;
   }
   estimate.points = kept;
-  if (kept < options.min_points || !Fit(points, keep, &q)) return estimate;
+  if (kept < options.min_points) return Because(estimate, LateralRefusal::kFewInliers);
+  if (!Fit(points, keep, &q)) return Because(estimate, LateralRefusal::kNoModel);
   double squares = 0;
   for (std::size_t i = 0; i < points.size(); ++i) {
     if (keep[i]) squares += std::pow(points[i].bearing - Predicted(points[i], q), 2);
@@ -122,7 +142,7 @@ LateralOffsetEstimate EstimateLateralOffset(const FeatureSet& current, const Fea
   estimate.points = kept;
   estimate.residual_px = focal_px * std::sqrt(squares / kept);
   estimate.valid = std::abs(estimate.offset_m) <= options.max_offset_m;
-  return estimate;
+  return Because(estimate, estimate.valid ? LateralRefusal::kNone : LateralRefusal::kBeyondLargest);
 }
 
 namespace {
@@ -152,7 +172,9 @@ LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const F
   estimate.cue = LateralCue::kEpipole;
   if (!options.enabled || !(focal_px > 1) || keyframe.image_width <= 0 || keyframe.image_height <= 0 ||
       static_cast<int>(matches.size()) < std::max(options.min_points, 5)) {
-    return estimate;
+    return Because(estimate, options.enabled && focal_px > 1 && keyframe.image_width > 0 && keyframe.image_height > 0
+                                 ? LateralRefusal::kFewMatches
+                                 : LateralRefusal::kNotJudged);
   }
   std::vector<cv::Point2d> key, now;
   for (const FilteredMatch& m : matches) {
@@ -168,21 +190,23 @@ LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const F
     // OpenCV's RANSAC draws from a fixed seed, so a frame gives one answer.
     const cv::Mat essential = cv::findEssentialMat(key, now, camera, cv::RANSAC, 0.999, options.epipole_ransac_px,
                                                    options.epipole_max_draws, inliers);
-    if (essential.rows < 3 || essential.cols != 3) return estimate;
+    if (essential.rows < 3 || essential.cols != 3) return Because(estimate, LateralRefusal::kNoModel);
     estimate.points = cv::countNonZero(inliers);
-    if (estimate.points < options.epipole_min_inlier_share * static_cast<double>(matches.size())) return estimate;
+    if (estimate.points < options.epipole_min_inlier_share * static_cast<double>(matches.size())) {
+      return Because(estimate, LateralRefusal::kFewInliers);
+    }
     // recoverPose counts the points in front of both cameras and nearer
     // than 50 baselines (the rest are at infinity for it): at least
     // min_points.
     cv::Mat in_front = inliers.clone();
     if (cv::recoverPose(essential.rowRange(0, 3), key, now, camera, rotation, translation, in_front) <
         options.min_points) {
-      return estimate;
+      return Because(estimate, LateralRefusal::kFewNearPoints);
     }
   } catch (const cv::Exception&) {
     // A degenerate set (every point on one line, or one place) is "no
     // direction", as for the homography (localization/match_filter.cc).
-    return LateralOffsetEstimate{.cue = LateralCue::kEpipole};
+    return LateralOffsetEstimate{.cue = LateralCue::kEpipole, .refusal = LateralRefusal::kNoModel};
   }
   // now = R key + t: the vehicle sits at -R^T t in the keyframe's frame
   // (x right, y down, z forward), at an unknown scale.
@@ -192,10 +216,11 @@ LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const F
   estimate.parallax_points = static_cast<int>(
       std::count_if(parallax.begin(), parallax.end(), [&](double p) { return p >= options.min_parallax_px; }));
   estimate.heading_deg = std::atan2(-r(0, 2), r(2, 2)) * 180 / M_PI;  // + = turned right
-  if (!(place[2] < 0) || estimate.parallax_points < options.min_points) return estimate;
+  if (estimate.parallax_points < options.min_points) return Because(estimate, LateralRefusal::kFewNearPoints);
+  if (!(place[2] < 0)) return Because(estimate, LateralRefusal::kKeyframeBehind);
   estimate.offset_ratio = place[0] / -place[2];
   estimate.valid = std::abs(estimate.offset_ratio) <= options.max_offset_ratio;
-  return estimate;
+  return Because(estimate, estimate.valid ? LateralRefusal::kNone : LateralRefusal::kBeyondLargest);
 }
 
 double LateralSpeed(const LateralOffsetEstimate& estimate, const LateralOffsetOptions& options, double forward_mps) {

@@ -82,14 +82,20 @@ TEST(LateralOffset, LeavesOutMismatchesAndNeedsGroundPoints) {
   for (int i = 0; i < 10; ++i) s.current.keypoints[static_cast<std::size_t>(i)].x += 150.0f * (i % 2 ? 1 : -1);
   const LateralOffsetEstimate e = EstimateLateralOffset(s.current, s.keyframe, s.matches, 3.0, 400, On());
   ASSERT_TRUE(e.valid);
+  EXPECT_EQ(e.refusal, LateralRefusal::kNone);
   EXPECT_NEAR(e.offset_m, 0.8, 0.15);
   EXPECT_LE(e.points, 52);
   const Scene sky = View(0.8, 0, 0, 3.0, 0, 3);  // far points only
-  EXPECT_FALSE(EstimateLateralOffset(sky.current, sky.keyframe, sky.matches, 3.0, 400, On()).valid);
-  EXPECT_FALSE(EstimateLateralOffset(s.current, s.keyframe, s.matches, 0.0, 400, On()).valid) << "no height, no depth";
+  const LateralOffsetEstimate far = EstimateLateralOffset(sky.current, sky.keyframe, sky.matches, 3.0, 400, On());
+  EXPECT_FALSE(far.valid);
+  EXPECT_EQ(far.refusal, LateralRefusal::kFewMatches) << "no ground points";
+  const LateralOffsetEstimate flat = EstimateLateralOffset(s.current, s.keyframe, s.matches, 0.0, 400, On());
+  EXPECT_FALSE(flat.valid) << "no height, no depth";
+  EXPECT_EQ(flat.refusal, LateralRefusal::kNotJudged);
   LateralOffsetOptions off = On();
   off.enabled = false;
   EXPECT_FALSE(EstimateLateralOffset(s.current, s.keyframe, s.matches, 3.0, 400, off).valid) << "off";
+  EXPECT_STREQ(LateralRefusalName(LateralRefusal::kFewNearPoints), "few-near-points");
 }
 
 TEST(LateralOffset, SteersBackWithinItsLimit) {
@@ -144,6 +150,7 @@ TEST(LateralOffsetByEpipole, LeavesOutMismatchesAndRefusesWhatItCannotSee) {
   for (int i = 0; i < 10; ++i) s.current.keypoints[static_cast<std::size_t>(i)].x += 150.0f * (i % 2 ? 1 : -1);
   const LateralOffsetEstimate e = EstimateOffsetByEpipole(s.current, s.keyframe, s.matches, 400, ByEpipole());
   ASSERT_TRUE(e.valid);
+  EXPECT_EQ(e.refusal, LateralRefusal::kNone);
   EXPECT_NEAR(e.offset_ratio, 0.3, 0.06);
   EXPECT_LE(e.points, 80) << "the wrong matches are not inliers";
   // Turned on the spot: only rotation, no direction to read.
@@ -152,15 +159,26 @@ TEST(LateralOffsetByEpipole, LeavesOutMismatchesAndRefusesWhatItCannotSee) {
       EstimateOffsetByEpipole(turned.current, turned.keyframe, turned.matches, 400, ByEpipole());
   EXPECT_FALSE(spot.valid);
   EXPECT_EQ(spot.parallax_points, 0);
+  EXPECT_EQ(spot.refusal, LateralRefusal::kFewNearPoints);
   const Scene past = View(0.3, -1.5, 0, 2.0, 60, 23);  // the keyframe is behind
-  EXPECT_FALSE(EstimateOffsetByEpipole(past.current, past.keyframe, past.matches, 400, ByEpipole()).valid);
+  const LateralOffsetEstimate behind =
+      EstimateOffsetByEpipole(past.current, past.keyframe, past.matches, 400, ByEpipole());
+  EXPECT_FALSE(behind.valid);
+  EXPECT_EQ(behind.refusal, LateralRefusal::kKeyframeBehind);
   const Scene aside = View(2.0, 0.5, 0, 2.0, 60, 29);  // 76 degrees aside: beyond max_offset_ratio
-  EXPECT_FALSE(EstimateOffsetByEpipole(aside.current, aside.keyframe, aside.matches, 400, ByEpipole()).valid);
-  EXPECT_FALSE(EstimateOffsetByEpipole(s.current, s.keyframe, {}, 400, ByEpipole()).valid) << "no matches";
+  const LateralOffsetEstimate wide =
+      EstimateOffsetByEpipole(aside.current, aside.keyframe, aside.matches, 400, ByEpipole());
+  EXPECT_FALSE(wide.valid);
+  EXPECT_EQ(wide.refusal, LateralRefusal::kBeyondLargest);
+  const LateralOffsetEstimate none = EstimateOffsetByEpipole(s.current, s.keyframe, {}, 400, ByEpipole());
+  EXPECT_FALSE(none.valid) << "no matches";
+  EXPECT_EQ(none.refusal, LateralRefusal::kFewMatches);
   Scene degenerate = s;  // every point seen at one place, then on one line
   for (Keypoint& k : degenerate.current.keypoints) k.x = k.y = 100;
-  EXPECT_FALSE(
-      EstimateOffsetByEpipole(degenerate.current, degenerate.keyframe, degenerate.matches, 400, ByEpipole()).valid);
+  const LateralOffsetEstimate one_place =
+      EstimateOffsetByEpipole(degenerate.current, degenerate.keyframe, degenerate.matches, 400, ByEpipole());
+  EXPECT_FALSE(one_place.valid);
+  EXPECT_NE(one_place.refusal, LateralRefusal::kNone);
   for (std::size_t i = 0; i < degenerate.current.keypoints.size(); ++i) {
     degenerate.current.keypoints[i].x = static_cast<float>(i);
     degenerate.current.keypoints[i].y = 50;

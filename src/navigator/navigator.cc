@@ -50,6 +50,7 @@ void CopyRepeatStep(RepeatStep&& step, FrameResult* result) {
     if (step.lateral.cue == LateralCue::kEpipole) result->lateral_offset_ratio = step.lateral.offset_ratio;
   }
   result->lateral_speed_mps = step.lateral_speed_mps;
+  result->lateral_refusal = LateralRefusalName(step.lateral.refusal);
   result->heading_bias_deg = step.heading_bias_deg;
   result->height_bias_m = step.height_bias_m;
   result->visual_heading_correction_deg = step.control.visual_heading_correction_deg;

@@ -330,6 +330,7 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
                          .lateral_offset_m = step.lateral_offset_m,
                          .lateral_offset_ratio = step.lateral_offset_ratio,
                          .lateral_speed_mps = step.lateral_speed_mps,
+                         .lateral_refusal = step.lateral_refusal,
                          .heading_bias_deg = step.heading_bias_deg,
                          .height_bias_m = step.height_bias_m});
     // Recovered: tracking, within 1 m and 10 degrees of the taught path,

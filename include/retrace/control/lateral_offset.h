@@ -89,9 +89,38 @@ struct LateralOffsetOptions {
   Status Check() const;
 };
 
+// Why an estimate is not valid, so a flight's log can say where the
+// correction falls silent and for what (kNone: it is valid).
+enum class LateralRefusal {
+  kNone,
+  // The correction is off, or nothing to judge (not tracking, no focal
+  // length, no height).
+  kNotJudged,
+  // Fewer matches, or ground points, than min_points.
+  kFewMatches,
+  // No fit: no essential matrix, a degenerate set, or Gauss-Newton failed.
+  kNoModel,
+  // The model explains less than epipole_min_inlier_share of the matches
+  // (ground plane: fewer than min_points left after the outliers).
+  kFewInliers,
+  // Fewer than min_points near ones (in front and within 50 baselines, or
+  // with min_parallax_px): all far, or turned on the spot, so the
+  // direction cannot be seen.
+  kFewNearPoints,
+  // The fitted place lies past the keyframe.
+  kKeyframeBehind,
+  // Beyond max_offset_ratio (or max_offset_m): a bad fit, or the keyframe
+  // beside the vehicle.
+  kBeyondLargest,
+};
+
+// "none", "not-judged", "few-matches", ...: the names the step log writes.
+const char* LateralRefusalName(LateralRefusal refusal);
+
 struct LateralOffsetEstimate {
   bool valid = false;
-  LateralCue cue = LateralCue::kGroundPlane;  // which estimator made it: which of the fields below it filled
+  LateralCue cue = LateralCue::kGroundPlane;            // which estimator made it: which of the fields below it filled
+  LateralRefusal refusal = LateralRefusal::kNotJudged;  // kNone exactly when valid
   // kGroundPlane (metres; 0 under kEpipole, which has no scale):
   double offset_m = 0;     // d: + = the vehicle is right of the taught path
   double short_m = 0;      // a: + = the keyframe is still ahead

@@ -86,6 +86,9 @@ struct FrameResult {
   // sideways speed that takes it back.
   std::optional<double> lateral_offset_m, lateral_offset_ratio;
   double lateral_speed_mps = 0;
+  // Why neither was read this frame ("none" when one was:
+  // LateralRefusalName), so a log shows where the correction falls silent.
+  const char* lateral_refusal = "not-judged";
   // What the sensor-bias estimator has learnt (0 while it is off): the
   // compass's and the altimeter's offsets that psi_0 and Z_0 are read on.
   double heading_bias_deg = 0, height_bias_m = 0;

@@ -116,6 +116,7 @@ struct StepTrace {
   std::optional<double> lateral_offset_m;          // kGroundPlane's metres (FrameResult), when it read one
   std::optional<double> lateral_offset_ratio;      // kEpipole's d / a, when it read one
   double lateral_speed_mps = 0;                    // the sideways command
+  const char* lateral_refusal = "not-judged";      // why neither was read (FrameResult)
   double heading_bias_deg = 0, height_bias_m = 0;  // the sensor-bias estimator's (0 while off)
 };
 
