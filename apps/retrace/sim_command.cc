@@ -61,6 +61,7 @@ struct SimArgs {
   double approach_overdue_after = ReachOptions{}.approach_overdue_after;
   double before_turn_size_gate = ReachOptions{}.before_turn_size_gate;
   double final_expansion = ReachOptions{}.final_expansion;
+  double climb_height_within = ReachOptions{}.climb_height_within_m;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   double distance_factor = MatchFilterOptions{}.distance_factor;
   bool loose_steering = LooseSteeringOptions{}.enabled;
@@ -91,6 +92,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
       {"--approach-overdue-after", fmt::format("{}", args.approach_overdue_after)},
       {"--before-turn-size-gate", fmt::format("{}", args.before_turn_size_gate)},
       {"--final-expansion", fmt::format("{}", args.final_expansion)},
+      {"--climb-height-within", fmt::format("{}", args.climb_height_within)},
       {"--distance-factor", fmt::format("{}", args.distance_factor)},
       {"--steering", SteeringMatchesName(args.steering)},
       {"--lateral-cue", LateralCueName(args.lateral_cue)},
@@ -137,6 +139,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.reach.approach_overdue_after = args.approach_overdue_after;
   options->navigator.repeat.reach.before_turn_size_gate = args.before_turn_size_gate;
   options->navigator.repeat.reach.final_expansion = args.final_expansion;
+  options->navigator.repeat.reach.climb_height_within_m = args.climb_height_within;
   options->navigator.repeat.tracking.localizer.filter.distance_factor = args.distance_factor;
   options->navigator.repeat.loose_steering.enabled = args.loose_steering;
   options->navigator.repeat.reach.expansion_before_turns = args.expansion_before_turns;
@@ -523,6 +526,12 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                   "Repeat: the route's last keyframe is reached once the matches' expansion has come up to this "
                   "(a fraction of the width) for two frames (docs/simulator.md)")
       ->check(FiniteIn(-0.099, 0.099))
+      ->capture_default_str();
+  cmd->add_option("--climb-height-within", args->climb_height_within,
+                  "Repeat: in a segment taught climbing or descending on the spot, count its end keyframe reached "
+                  "once the altimeter is within this many metres of its taught height (0 = never: "
+                  "docs/simulator.md)")
+      ->check(FiniteIn(0, 10))
       ->capture_default_str();
   cmd->add_option("--distance-factor", args->distance_factor,
                   "Repeat: keep a match whose Hamming distance is at most this times the mean over all candidates "

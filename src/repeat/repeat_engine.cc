@@ -176,6 +176,25 @@ struct RepeatEngine::Impl {
     return chosen == approach && !TaughtTurning(chosen) && BeforeTurn(chosen) &&
            reach.ApproachOverdue(approach_flown_seconds, segment_seconds[static_cast<std::size_t>(chosen)]);
   }
+  // psi_0 and Z_0 of segment s (SensorTargetOptions). Where the height is
+  // judged by the altimeter (ReachOptions::climb_height_within_m), a climb
+  // on the spot aims at its end keyframe's height: the segment's mean
+  // would hold the vehicle half-way up.
+  SensorTargets TaughtTargets(int s) const {
+    SensorTargets taught = SegmentSensorTargets(route.meta, s, options.targets);
+    if (options.reach.climb_height_within_m > 0 && speed.ClimbsInPlace(TaughtClimbRate(route.meta, s))) {
+      taught.altitude_m = route.meta[static_cast<std::size_t>(s + 1)].altitude_m;
+    }
+    return taught;
+  }
+  // A climb or descent on the spot that the altimeter says is done (never
+  // the route's last keyframe, which the view judges).
+  bool ClimbDone(int chosen, const Telemetry& telemetry) const {
+    if (chosen + 1 >= segments() || !speed.ClimbsInPlace(TaughtClimbRate(route.meta, chosen))) return false;
+    return reach.ClimbReached(telemetry.altitude_m - sensor_bias.height_offset_m(),
+                              route.meta[static_cast<std::size_t>(chosen)].altitude_m,
+                              route.meta[static_cast<std::size_t>(chosen + 1)].altitude_m);
+  }
   // The teach clock's time covered since the last tracked frame (-1: none
   // yet). A clock that steps back counts as no time.
   double TaughtSecondsSince(double stamp_s) {
@@ -475,7 +494,7 @@ void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const T
                                                                              : RepeatState::kLost;
   step->state = state;
   step->segment = segment;
-  const SensorTargets targets = sensor_bias.Correct(SegmentSensorTargets(route.meta, s, options.targets));
+  const SensorTargets targets = sensor_bias.Correct(TaughtTargets(s));
   step->control = controller.Compute(features, route.keyframes.features(s + 1), {}, telemetry.heading_deg,
                                      telemetry.altitude_m, targets.heading_deg, targets.altitude_m);
   step->heading_source = HeadingSource::kSensors;
@@ -538,15 +557,16 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   }
   const int matches = static_cast<int>(end_matches.size());
   const double taught_turn_rate = TaughtTurnRate(route.meta, chosen);
-  const SensorTargets taught = SegmentSensorTargets(route.meta, chosen, options.targets);
+  const SensorTargets taught = TaughtTargets(chosen);
   const SensorTargets targets = sensor_bias.Correct(taught);
   const bool reached = Reached(chosen, static_cast<int>(sized.size()), step->size_ratio, step->expansion);
   const bool turned = OverdueTurnDone(chosen, taught_turn_rate, telemetry);
   const bool overdue = ApproachOverdue(chosen);
-  if (reached || turned || overdue) {
+  const bool climbed = ClimbDone(chosen, telemetry);
+  if (reached || turned || overdue || climbed) {
     if (segment + 1 >= segments()) {
       state = RepeatState::kFinished;
-    } else if (options.reach.advance_on_reach || turned || overdue) {
+    } else if (options.reach.advance_on_reach || turned || overdue || climbed) {
       // Past the end keyframe though the views do not say so yet (a turn
       // taught on the spot: the next keyframes look elsewhere): move on.
       ++segment;

@@ -455,5 +455,47 @@ TEST_F(Repeat, AnApproachToATurnFlownTwiceItsTaughtLengthEndsAtTheKeyframe) {
   EXPECT_EQ(flown_before_moving_on(unbounded, &segment_s), -1) << "without the bound the view alone must hold it";
 }
 
+// A climb taught on the spot: the views differ in height only, so its end
+// keyframe counts as reached when the altimeter has come within
+// ReachOptions::climb_height_within_m of the keyframe's height, which the
+// climb aims at (not the segment's mean, half-way up).
+TEST_F(Repeat, AClimbOnTheSpotEndsAtTheEndKeyframesHeight) {
+  // Held at the first segment's early view: the desired height at 2 m,
+  // and the segment after a climb from 2 m to `height_m` (-1: never left).
+  struct Climb {
+    double first_desired_m = 0;
+    double moved_on_at_m = -1;
+  };
+  auto climb = [&](const RepeatOptions& options) {
+    LoadedRoute route;
+    EXPECT_TRUE(LoadRoute(*path_, &route).ok());
+    for (std::size_t k = 1; k < route.meta.size(); ++k) route.meta[k].altitude_m = 3;  // 1 m up in segment 0
+    RepeatEngine engine;
+    EXPECT_TRUE(engine.Load(std::move(route), options).ok());
+    EXPECT_TRUE(engine.Start(0).ok());
+    Climb result;
+    for (int i = 0; i <= 24; ++i) {
+      const double height_m = 2 + 0.05 * i;
+      const RepeatStep step = engine.Step(Frame(1), {i * 0.05, 90, height_m});
+      EXPECT_TRUE(step.status.ok()) << step.status.ToString();
+      if (i == 0) result.first_desired_m = step.desired_height_m;
+      if (step.state == RepeatState::kTracking && step.segment > 0) {
+        result.moved_on_at_m = height_m;
+        break;
+      }
+    }
+    return result;
+  };
+  RepeatOptions judged = SmallIndex();
+  judged.reach.climb_height_within_m = 0.1;
+  const Climb by_height = climb(judged);
+  EXPECT_NEAR(by_height.moved_on_at_m, 2.9, 1e-9) << "moves on within 0.1 m of the keyframe's 3 m, not before";
+  const Climb by_view = climb(SmallIndex());
+  EXPECT_EQ(by_view.moved_on_at_m, -1) << "without the height test the view alone must hold it";
+  // Eq. 17 blends the altimeter with Z_0: at 2 m, half-way to the target.
+  EXPECT_NEAR(by_height.first_desired_m, 2.5, 0.05) << "aims at the end keyframe's 3 m";
+  EXPECT_NEAR(by_view.first_desired_m, 2.25, 0.05) << "the segment's mean, 2.5 m";
+}
+
 }  // namespace
 }  // namespace retrace

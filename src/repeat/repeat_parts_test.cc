@@ -199,6 +199,24 @@ TEST(ReachDetector, BeforeATurnOnTheSpotEitherTheSizesOrTheSpreadSayReached) {
   EXPECT_NE(bad_gate.Check().message().find("before_turn_size_gate"), std::string::npos);
 }
 
+TEST(ReachDetector, AClimbOnTheSpotIsReachedAtItsHeight) {
+  ReachOptions options;
+  options.climb_height_within_m = 0.1;
+  const ReachDetector reach(options);
+  EXPECT_FALSE(reach.ClimbReached(2.85, 2, 3));
+  EXPECT_TRUE(reach.ClimbReached(2.9, 2, 3));
+  EXPECT_TRUE(reach.ClimbReached(3.4, 2, 3)) << "past it";
+  EXPECT_FALSE(reach.ClimbReached(3.15, 4, 3)) << "a descent";
+  EXPECT_TRUE(reach.ClimbReached(3.1, 4, 3));
+  EXPECT_FALSE(reach.ClimbReached(NAN, 2, 3));
+  EXPECT_FALSE(reach.ClimbReached(3, 3, 3)) << "no climb";
+  EXPECT_FALSE(ReachDetector().ClimbReached(3, 2, 3)) << "off by default";
+  options.climb_height_within_m = -1;
+  EXPECT_FALSE(options.Check().ok());
+  options.climb_height_within_m = INFINITY;
+  EXPECT_FALSE(options.Check().ok());
+}
+
 TEST(ReachDetector, AnApproachToATurnIsOverdueTwiceItsTaughtTimeOn) {
   ReachDetector reach;  // approach_overdue_after 2
   EXPECT_FALSE(reach.ApproachOverdue(2.9, 1.5));
