@@ -170,11 +170,11 @@ LateralOffsetEstimate EstimateOffsetByEpipole(const FeatureSet& current, const F
                                               const LateralOffsetOptions& options) {
   LateralOffsetEstimate estimate;
   estimate.cue = LateralCue::kEpipole;
-  if (!options.enabled || !(focal_px > 1) || keyframe.image_width <= 0 || keyframe.image_height <= 0 ||
-      static_cast<int>(matches.size()) < std::max(options.min_points, 5)) {
-    return Because(estimate, options.enabled && focal_px > 1 && keyframe.image_width > 0 && keyframe.image_height > 0
-                                 ? LateralRefusal::kFewMatches
-                                 : LateralRefusal::kNotJudged);
+  if (!options.enabled || !(focal_px > 1) || keyframe.image_width <= 0 || keyframe.image_height <= 0) {
+    return Because(estimate, LateralRefusal::kNotJudged);
+  }
+  if (static_cast<int>(matches.size()) < std::max(options.min_points, 5)) {
+    return Because(estimate, LateralRefusal::kFewMatches);
   }
   std::vector<cv::Point2d> key, now;
   for (const FilteredMatch& m : matches) {

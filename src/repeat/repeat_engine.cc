@@ -162,15 +162,16 @@ struct RepeatEngine::Impl {
   // Whether segment s was taught turning on the spot, as the reach tests
   // count it (SensorTargetOptions::turn_rate_dps).
   bool TaughtTurning(int s) const { return TaughtTurnRate(route.meta, s) >= options.targets.turn_rate_dps; }
+  // Whether segment s was taught climbing or descending on the spot
+  // (SpeedPolicy::ClimbsInPlace).
+  bool TaughtClimbing(int s) const { return speed.ClimbsInPlace(TaughtClimbRate(route.meta, s)); }
   // Whether the route turns on the spot after the chosen segment's end
   // keyframe (never the final one).
   bool BeforeTurn(int chosen) const { return chosen + 1 < segments() && TaughtTurning(chosen + 1); }
   // Whether the segment was taught flying forward: neither turning (there
   // the heading is the progress: SpeedPolicy::TurnDone) nor climbing on
   // the spot, where the views' expansion says nothing of progress.
-  bool TaughtForward(int chosen) const {
-    return !TaughtTurning(chosen) && !speed.ClimbsInPlace(TaughtClimbRate(route.meta, chosen));
-  }
+  bool TaughtForward(int chosen) const { return !TaughtTurning(chosen) && !TaughtClimbing(chosen); }
   // The approach to a turn, from a segment flown along, overdue.
   bool ApproachOverdue(int chosen) const {
     return chosen == approach && !TaughtTurning(chosen) && BeforeTurn(chosen) &&
@@ -182,7 +183,7 @@ struct RepeatEngine::Impl {
   // would hold the vehicle half-way up.
   SensorTargets TaughtTargets(int s) const {
     SensorTargets taught = SegmentSensorTargets(route.meta, s, options.targets);
-    if (options.reach.climb_height_within_m > 0 && speed.ClimbsInPlace(TaughtClimbRate(route.meta, s))) {
+    if (options.reach.climb_height_within_m > 0 && TaughtClimbing(s)) {
       taught.altitude_m = route.meta[static_cast<std::size_t>(s + 1)].altitude_m;
     }
     return taught;
@@ -190,7 +191,7 @@ struct RepeatEngine::Impl {
   // A climb or descent on the spot that the altimeter says is done (never
   // the route's last keyframe, which the view judges).
   bool ClimbDone(int chosen, const Telemetry& telemetry) const {
-    if (chosen + 1 >= segments() || !speed.ClimbsInPlace(TaughtClimbRate(route.meta, chosen))) return false;
+    if (chosen + 1 >= segments() || !TaughtClimbing(chosen)) return false;
     return reach.ClimbReached(telemetry.altitude_m - sensor_bias.height_offset_m(),
                               route.meta[static_cast<std::size_t>(chosen)].altitude_m,
                               route.meta[static_cast<std::size_t>(chosen + 1)].altitude_m);
@@ -562,11 +563,13 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   const bool reached = Reached(chosen, static_cast<int>(sized.size()), step->size_ratio, step->expansion);
   const bool turned = OverdueTurnDone(chosen, taught_turn_rate, telemetry);
   const bool overdue = ApproachOverdue(chosen);
-  const bool climbed = ClimbDone(chosen, telemetry);
-  if (reached || turned || overdue || climbed) {
+  // Past the end keyframe by the heading, the distance or the height,
+  // whatever the views say.
+  const bool past = turned || overdue || ClimbDone(chosen, telemetry);
+  if (reached || past) {
     if (segment + 1 >= segments()) {
       state = RepeatState::kFinished;
-    } else if (options.reach.advance_on_reach || turned || overdue || climbed) {
+    } else if (options.reach.advance_on_reach || past) {
       // Past the end keyframe though the views do not say so yet (a turn
       // taught on the spot: the next keyframes look elsewhere): move on.
       ++segment;
