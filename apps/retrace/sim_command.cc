@@ -61,7 +61,7 @@ struct SimArgs {
   double approach_overdue_after = ReachOptions{}.approach_overdue_after;
   double before_turn_size_gate = ReachOptions{}.before_turn_size_gate;
   double final_expansion = ReachOptions{}.final_expansion;
-  double climb_height_within = ReachOptions{}.climb_height_within_m;
+  double climb_height_within = ClimbOnTheSpotOptions{}.height_within_m;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   double distance_factor = MatchFilterOptions{}.distance_factor;
   bool loose_steering = LooseSteeringOptions{}.enabled;
@@ -139,7 +139,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.reach.approach_overdue_after = args.approach_overdue_after;
   options->navigator.repeat.reach.before_turn_size_gate = args.before_turn_size_gate;
   options->navigator.repeat.reach.final_expansion = args.final_expansion;
-  options->navigator.repeat.reach.climb_height_within_m = args.climb_height_within;
+  options->navigator.repeat.climbs.height_within_m = args.climb_height_within;
   options->navigator.repeat.tracking.localizer.filter.distance_factor = args.distance_factor;
   options->navigator.repeat.loose_steering.enabled = args.loose_steering;
   options->navigator.repeat.reach.expansion_before_turns = args.expansion_before_turns;
@@ -528,9 +528,9 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
       ->check(FiniteIn(-0.099, 0.099))
       ->capture_default_str();
   cmd->add_option("--climb-height-within", args->climb_height_within,
-                  "Repeat: in a segment taught climbing or descending on the spot, count its end keyframe reached "
-                  "once the altimeter is within this many metres of its taught height (0 = never: "
-                  "docs/simulator.md)")
+                  "Repeat: a segment taught climbing or descending on the spot (by its rate and its keyframes' "
+                  "views) is hovered and its end keyframe reached once the altimeter is within this many metres "
+                  "of its taught height (0 = off: crept through, judged by the views; docs/simulator.md)")
       ->check(FiniteIn(0, 10))
       ->capture_default_str();
   cmd->add_option("--distance-factor", args->distance_factor,

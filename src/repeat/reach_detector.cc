@@ -21,9 +21,6 @@ Status ReachOptions::Check() const {
   if (!(approach_overdue_after >= 0) || !std::isfinite(approach_overdue_after)) {
     return Status::InvalidArgument("reach: approach_overdue_after must be a finite number >= 0 (0 = off)");
   }
-  if (!(climb_height_within_m >= 0) || !std::isfinite(climb_height_within_m)) {
-    return Status::InvalidArgument("reach: climb_height_within_m must be a finite number of metres >= 0 (0 = off)");
-  }
   return Status::Ok();
 }
 
@@ -97,14 +94,6 @@ bool ReachDetector::UpdateBeforeTurn(double size_ratio, int matches, double expa
 bool ReachDetector::ApproachOverdue(double flown_taught_seconds, double taught_seconds) const {
   return options_.approach_overdue_after > 0 && taught_seconds > 0 && std::isfinite(taught_seconds) &&
          flown_taught_seconds > options_.approach_overdue_after * taught_seconds;
-}
-
-bool ReachDetector::ClimbReached(double height_m, double start_m, double end_m) const {
-  if (!(options_.climb_height_within_m > 0) || !std::isfinite(height_m + start_m + end_m) || end_m == start_m) {
-    return false;
-  }
-  const double to_go = end_m > start_m ? end_m - height_m : height_m - end_m;
-  return to_go <= options_.climb_height_within_m + 1e-9;  // a reading of 2.9 is 2.8999999999999999
 }
 
 bool ReachDetector::CountInARow(bool reached_this_frame) {

@@ -50,7 +50,7 @@ const char* SteeringMatchesName(SteeringMatches choice) {
 
 Status RepeatOptions::Check() const {
   for (const Status& status :
-       {tracking.Check(), index.Check(), control.Check(), targets.Check(), speed.Check(), reach.Check(),
+       {tracking.Check(), index.Check(), control.Check(), targets.Check(), speed.Check(), reach.Check(), climbs.Check(),
         exposure.Check(), heading.Check(), lateral.Check(), sensor_bias.Check()}) {
     if (!status.ok()) return status.WithContext("repeat");
   }
@@ -85,6 +85,7 @@ struct RepeatEngine::Impl {
   RepeatFrame prepared;          // its buffers, kept from frame to frame
   SpeedPolicy speed;
   ReachDetector reach;
+  ClimbOnTheSpot climbs;
   SensorBiasEstimator sensor_bias;
   HeadingGuide guide;
   bool loaded = false;
@@ -116,6 +117,10 @@ struct RepeatEngine::Impl {
   int approach = -1;
   double approach_flown_seconds = 0;
   double last_forward_speed_mps = 0;
+  // The climb on the spot being hovered (its segment, -1: none) and the
+  // teach-clock seconds spent hovering it (ClimbOnTheSpot::HoldOver).
+  int hover = -1;
+  double seconds_hovering = 0;
   double last_frame_stamp_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no frame tracked since Start
   bool cue_read_last_step = false;
   double route_mean_intensity = 0;  // over the keyframes whose brightness is known
@@ -172,29 +177,53 @@ struct RepeatEngine::Impl {
   // the heading is the progress: SpeedPolicy::TurnDone) nor climbing on
   // the spot, where the views' expansion says nothing of progress.
   bool TaughtForward(int chosen) const { return !TaughtTurning(chosen) && !TaughtClimbing(chosen); }
+  // Tracking in `chosen`: whether a climb on the spot is being hovered,
+  // and for how long. Once begun it is hovered until its end keyframe is
+  // reached, even where the tracker steps back into the segment before:
+  // the vehicle hovers at that segment's end keyframe, whose view then
+  // matches best, and flying that segment again would carry it forward
+  // past the climb (on a drawn route 1.3 m over one descent, a few tenths
+  // of a metre at each step back).
+  void CountHover(int chosen, bool still) {
+    const double dt = std::max(0.0, step_taught_seconds);
+    if (hover >= 0 && chosen == hover - 1) {
+      seconds_hovering += dt;
+      // Held too long: the vehicle was not at the climb after all.
+      if (climbs.HoldOver(seconds_hovering, segment_seconds[static_cast<std::size_t>(hover)])) hover = -1;
+    } else if (still) {
+      seconds_hovering = chosen == hover ? seconds_hovering + dt : 0;
+      hover = chosen;
+    } else {
+      hover = -1;
+    }
+  }
+  // Whether segment s was taught climbing or descending on the spot by
+  // its rate and its keyframes' views (ClimbOnTheSpot), never the last
+  // segment, whose end the views judge.
+  bool StillClimb(int s) { return s + 1 < segments() && TaughtClimbing(s) && climbs.TaughtStill(route.keyframes, s); }
   // The approach to a turn, from a segment flown along, overdue.
   bool ApproachOverdue(int chosen) const {
     return chosen == approach && !TaughtTurning(chosen) && BeforeTurn(chosen) &&
            reach.ApproachOverdue(approach_flown_seconds, segment_seconds[static_cast<std::size_t>(chosen)]);
   }
-  // psi_0 and Z_0 of segment s (SensorTargetOptions). Where the height is
-  // judged by the altimeter (ReachOptions::climb_height_within_m), a climb
-  // on the spot aims at its end keyframe's height: the segment's mean
-  // would hold the vehicle half-way up.
-  SensorTargets TaughtTargets(int s) const {
+  // psi_0 and Z_0 of segment s (SensorTargetOptions). A climb on the spot
+  // aims at its end keyframe's height: the segment's mean would hold the
+  // vehicle half-way up.
+  SensorTargets TaughtTargets(int s) {
     SensorTargets taught = SegmentSensorTargets(route.meta, s, options.targets);
-    if (options.reach.climb_height_within_m > 0 && TaughtClimbing(s)) {
+    if (StillClimb(s)) {
       taught.altitude_m = route.meta[static_cast<std::size_t>(s + 1)].altitude_m;
     }
     return taught;
   }
-  // A climb or descent on the spot that the altimeter says is done (never
-  // the route's last keyframe, which the view judges).
-  bool ClimbDone(int chosen, const Telemetry& telemetry) const {
-    if (chosen + 1 >= segments() || !TaughtClimbing(chosen)) return false;
-    return reach.ClimbReached(telemetry.altitude_m - sensor_bias.height_offset_m(),
-                              route.meta[static_cast<std::size_t>(chosen)].altitude_m,
-                              route.meta[static_cast<std::size_t>(chosen + 1)].altitude_m);
+  // A climb or descent on the spot that the altimeter says is done, or
+  // that has been hovered for too long (ClimbOnTheSpot).
+  bool ClimbDone(int chosen, const Telemetry& telemetry) {
+    if (!StillClimb(chosen)) return false;
+    return climbs.HoldOver(seconds_hovering, segment_seconds[static_cast<std::size_t>(chosen)]) ||
+           climbs.HeightReached(telemetry.altitude_m - sensor_bias.height_offset_m(),
+                                route.meta[static_cast<std::size_t>(chosen)].altitude_m,
+                                route.meta[static_cast<std::size_t>(chosen + 1)].altitude_m);
   }
   // The teach clock's time covered since the last tracked frame (-1: none
   // yet). A clock that steps back counts as no time.
@@ -319,6 +348,7 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
   impl.controller = FunnelLaneController(options.control);
   impl.preparer = impl.MakeFramePreparer();
   impl.reach = ReachDetector(options.reach);
+  impl.climbs = ClimbOnTheSpot(options.climbs, options.tracking.localizer.filter, impl.segments());
   impl.guide = HeadingGuide(options.heading);
   impl.sensor_bias = SensorBiasEstimator(options.sensor_bias);
   impl.loaded = true;
@@ -334,6 +364,8 @@ Status RepeatEngine::Start(std::optional<int> start_segment) {
   impl.approach = -1;
   impl.approach_flown_seconds = 0;
   impl.last_forward_speed_mps = 0;
+  impl.hover = -1;
+  impl.seconds_hovering = 0;
   impl.last_frame_stamp_s = std::numeric_limits<double>::quiet_NaN();
   impl.reach.Reset();
   impl.sensor_bias.Reset();
@@ -536,8 +568,12 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
                                   const std::vector<FilteredMatch>& end_matches, const Telemetry& telemetry,
                                   RepeatStep* step) {
   lost_frames = 0;
+  // Judged before any keyframe is held by reference: judging the first
+  // time reads the segment's keyframes.
+  const bool still = StillClimb(chosen);
   CountTurnTime(chosen);
   CountApproach(chosen);
+  CountHover(chosen, still);
   segment = chosen;
   state = RepeatState::kTracking;
   // Within the route the localizer moves the vehicle from segment to
@@ -560,7 +596,9 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   const double taught_turn_rate = TaughtTurnRate(route.meta, chosen);
   const SensorTargets taught = TaughtTargets(chosen);
   const SensorTargets targets = sensor_bias.Correct(taught);
-  const bool reached = Reached(chosen, static_cast<int>(sized.size()), step->size_ratio, step->expansion);
+  // On the spot the views differ in height only: a reach they show is
+  // noise, and the altimeter judges (ClimbDone).
+  const bool reached = !still && Reached(chosen, static_cast<int>(sized.size()), step->size_ratio, step->expansion);
   const bool turned = OverdueTurnDone(chosen, taught_turn_rate, telemetry);
   const bool overdue = ApproachOverdue(chosen);
   // Past the end keyframe by the heading, the distance or the height,
@@ -592,6 +630,10 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   step->desired_height_m = step->control.desired_height_m;
   CheckHeading(chosen, targets.heading_deg, telemetry, step);
   if (state == RepeatState::kFinished) {
+    step->forward_speed_mps = 0;
+    return;
+  }
+  if (hover >= 0) {  // the pilot climbed in place
     step->forward_speed_mps = 0;
     return;
   }

@@ -455,46 +455,139 @@ TEST_F(Repeat, AnApproachToATurnFlownTwiceItsTaughtLengthEndsAtTheKeyframe) {
   EXPECT_EQ(flown_before_moving_on(unbounded, &segment_s), -1) << "without the bound the view alone must hold it";
 }
 
-// A climb taught on the spot: the views differ in height only, so its end
-// keyframe counts as reached when the altimeter has come within
-// ReachOptions::climb_height_within_m of the keyframe's height, which the
-// climb aims at (not the segment's mean, half-way up).
-TEST_F(Repeat, AClimbOnTheSpotEndsAtTheEndKeyframesHeight) {
-  // Held at the first segment's early view: the desired height at 2 m,
-  // and the segment after a climb from 2 m to `height_m` (-1: never left).
-  struct Climb {
-    double first_desired_m = 0;
-    double moved_on_at_m = -1;
-  };
-  auto climb = [&](const RepeatOptions& options) {
+// A route with a climb taught on the spot: keyframe 0 at 2 m, keyframe 1
+// 8 frames into the flight, then 8 frames climbing to 4 m in place (the
+// view shifts down by 4 scene pixels a frame: nothing moves sideways),
+// keyframe 2, and 8 frames on. Each frame is 0.05 s.
+class ClimbRoute : public Repeat {
+ protected:
+  static constexpr int kClimbFrames = 8;
+  static cv::Mat Climbing(int j) { return Frame(8, 0, -4.0 * j); }
+  static double ClimbHeight(int j) { return 2 + 2.0 * j / kClimbFrames; }
+  void SetUp() override {
+    if (scene_->empty()) GTEST_SKIP() << "graf1.png not installed";
+    path = (fs::temp_directory_path() / ("retrace_climb_" + std::to_string(getpid()) + ".route")).string();
+    fs::remove(path);
+    TeachOptions teach_options;
+    teach_options.every_n_frames = 8;
+    TeachRecorder teach;
+    ASSERT_TRUE(teach.Start(path, teach_options).ok());
+    int frame = 0;
+    auto offer = [&](const cv::Mat& image, double height_m) {
+      ASSERT_TRUE(teach.Offer(image, {0.05 * frame++, 90.0, height_m}).status.ok());
+    };
+    for (int i = 0; i < 8; ++i) offer(Frame(i), 2);
+    for (int j = 0; j < kClimbFrames; ++j) offer(Climbing(j), ClimbHeight(j));
+    for (int i = 8; i <= 16; ++i) offer(Frame(i, 0, -4.0 * kClimbFrames), 4);
+    ASSERT_TRUE(teach.Finish().ok());
+  }
+  void TearDown() override { fs::remove(path); }
+  // The climb's options: the defaults (the height test at 0.1 m).
+  static RepeatOptions Judged(double max_hold_s = 4) {
+    RepeatOptions options = SmallIndex();
+    options.climbs.max_hold_s = max_hold_s;
+    return options;
+  }
+  // Flown from the climb segment's start, held at its middle view, with
+  // the altimeter climbing `rate` per frame: the steps until the engine
+  // moved on (the last step is the first in the next segment).
+  std::vector<RepeatStep> FlyTheClimb(const RepeatOptions& options, double rate, int frames) {
     LoadedRoute route;
-    EXPECT_TRUE(LoadRoute(*path_, &route).ok());
-    for (std::size_t k = 1; k < route.meta.size(); ++k) route.meta[k].altitude_m = 3;  // 1 m up in segment 0
+    EXPECT_TRUE(LoadRoute(path, &route).ok());
     RepeatEngine engine;
     EXPECT_TRUE(engine.Load(std::move(route), options).ok());
-    EXPECT_TRUE(engine.Start(0).ok());
-    Climb result;
-    for (int i = 0; i <= 24; ++i) {
-      const double height_m = 2 + 0.05 * i;
-      const RepeatStep step = engine.Step(Frame(1), {i * 0.05, 90, height_m});
-      EXPECT_TRUE(step.status.ok()) << step.status.ToString();
-      if (i == 0) result.first_desired_m = step.desired_height_m;
-      if (step.state == RepeatState::kTracking && step.segment > 0) {
-        result.moved_on_at_m = height_m;
-        break;
-      }
+    const int climb = ClimbSegment(engine);
+    EXPECT_TRUE(engine.Start(climb).ok());
+    std::vector<RepeatStep> steps;
+    for (int i = 0; i < frames; ++i) {
+      steps.push_back(engine.Step(Climbing(kClimbFrames / 2), {i * 0.05, 90, std::min(2 + rate * i, 4.0)}));
+      EXPECT_TRUE(steps.back().status.ok()) << steps.back().status.ToString();
+      if (steps.back().segment != climb) break;
     }
-    return result;
-  };
-  RepeatOptions judged = SmallIndex();
-  judged.reach.climb_height_within_m = 0.1;
-  const Climb by_height = climb(judged);
-  EXPECT_NEAR(by_height.moved_on_at_m, 2.9, 1e-9) << "moves on within 0.1 m of the keyframe's 3 m, not before";
-  const Climb by_view = climb(SmallIndex());
-  EXPECT_EQ(by_view.moved_on_at_m, -1) << "without the height test the view alone must hold it";
+    return steps;
+  }
+  // The segment whose keyframes were taught at 2 m and 4 m.
+  static int ClimbSegment(const RepeatEngine& engine) {
+    const auto& meta = engine.route().meta;
+    for (std::size_t s = 0; s + 1 < meta.size(); ++s) {
+      if (meta[s].altitude_m < 2.5 && meta[s + 1].altitude_m > 3.5) return static_cast<int>(s);
+    }
+    ADD_FAILURE() << "the taught route has no climb segment";
+    return 0;
+  }
+  std::string path;
+};
+
+// The climb is hovered (the pilot climbed in place), aims at its end
+// keyframe's 4 m, not the segment's mean, and ends within
+// ClimbOnTheSpotOptions::height_within_m of it.
+TEST_F(ClimbRoute, IsHoveredAndEndsAtItsEndKeyframesHeight) {
+  const std::vector<RepeatStep> steps = FlyTheClimb(Judged(), 0.1, 40);
+  ASSERT_GE(steps.size(), 2u);
+  EXPECT_EQ(steps.back().segment, steps.front().segment + 1) << "never moved on";
+  EXPECT_EQ(steps.size(), 20u) << "moves on at 3.9 m, within 0.1 m of 4 m, not before";
+  for (std::size_t i = 0; i + 1 < steps.size(); ++i) {
+    EXPECT_EQ(steps[i].forward_speed_mps, 0) << "step " << i;
+    EXPECT_EQ(steps[i].lateral_speed_mps, 0) << "step " << i;
+  }
   // Eq. 17 blends the altimeter with Z_0: at 2 m, half-way to the target.
-  EXPECT_NEAR(by_height.first_desired_m, 2.5, 0.05) << "aims at the end keyframe's 3 m";
-  EXPECT_NEAR(by_view.first_desired_m, 2.25, 0.05) << "the segment's mean, 2.5 m";
+  EXPECT_NEAR(steps.front().desired_height_m, 3, 0.1) << "aims at the end keyframe's 4 m";
+}
+
+// Hovering at the climb's start keyframe, whose view ends the segment
+// before, the tracker can step back there: the hover holds, for as long
+// as it may hold the climb; then the segment before is flown again (the
+// vehicle was not at the climb after all).
+TEST_F(ClimbRoute, AStepBackIntoTheSegmentBeforeKeepsTheHoverForAWhile) {
+  LoadedRoute route;
+  ASSERT_TRUE(LoadRoute(path, &route).ok());
+  RepeatEngine engine;
+  ASSERT_TRUE(engine.Load(std::move(route), Judged(/*max_hold_s=*/1)).ok());
+  const int climb = ClimbSegment(engine);
+  ASSERT_TRUE(engine.Start(climb).ok());
+  int hovered_back = 0, flown_back = 0;
+  for (int i = 0; i < 40; ++i) {
+    const RepeatStep step = engine.Step(Frame(3), {i * 0.05, 90, 2});  // a view of segment 0
+    ASSERT_TRUE(step.status.ok()) << step.status.ToString();
+    if (step.segment != climb - 1) continue;
+    EXPECT_EQ(flown_back > 0 && step.forward_speed_mps == 0, false) << "hovering again at " << i;
+    (step.forward_speed_mps == 0 ? hovered_back : flown_back) += 1;
+  }
+  EXPECT_GT(hovered_back, 10) << "the step back flew on at once";
+  EXPECT_GT(flown_back, 5) << "held there for good";
+}
+
+TEST_F(ClimbRoute, AHoverTheAltimeterNeverEndsIsCutShort) {
+  const std::vector<RepeatStep> steps = FlyTheClimb(Judged(/*max_hold_s=*/1), 0, 100);
+  ASSERT_GE(steps.size(), 2u);
+  EXPECT_EQ(steps.back().segment, steps.front().segment + 1) << "held there for good";
+  // Taught over 8 frames (0.4 s), then 1 s more: 28 frames of 0.05 s.
+  EXPECT_NEAR(static_cast<double>(steps.size()), 30, 2);
+}
+
+TEST_F(ClimbRoute, OffItIsCreptThroughAndJudgedByTheViews) {
+  RepeatOptions off = SmallIndex();
+  off.climbs.height_within_m = 0;
+  const std::vector<RepeatStep> steps = FlyTheClimb(off, 0.1, 40);
+  ASSERT_FALSE(steps.empty());
+  EXPECT_GT(steps.front().forward_speed_mps, 0) << "creeps";
+  EXPECT_NEAR(steps.front().desired_height_m, 2.5, 0.1) << "the segment's mean, 3 m";
+}
+
+// Segment 0 flown forward, taught (here) climbing 2 m: the views say it
+// was not on the spot, so it is flown as before, whatever the rate.
+TEST_F(Repeat, AClimbFlownForwardIsNotHovered) {
+  LoadedRoute route;
+  ASSERT_TRUE(LoadRoute(*path_, &route).ok());
+  for (std::size_t k = 1; k < route.meta.size(); ++k) route.meta[k].altitude_m = 4;
+  RepeatEngine engine;
+  ASSERT_TRUE(engine.Load(std::move(route), SmallIndex()).ok());  // the height test on, by default
+  ASSERT_TRUE(engine.Start(0).ok());
+  const RepeatStep step = engine.Step(Frame(1), {0, 90, 2});
+  ASSERT_TRUE(step.status.ok()) << step.status.ToString();
+  ASSERT_EQ(step.state, RepeatState::kTracking);
+  EXPECT_GT(step.forward_speed_mps, 0);
+  EXPECT_NEAR(step.desired_height_m, 2.5, 0.1) << "the segment's mean, 3 m";
 }
 
 }  // namespace

@@ -1,12 +1,16 @@
 // The repeat engine's parts on their own: exposure, psi_0 / Z_0, speed and
 // reach detection, the heading guide.
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/core/types.hpp>
 
 #include "src/testing/test_data.h"
 
+#include "retrace/repeat/climb_on_the_spot.h"
 #include "retrace/repeat/exposure_compensator.h"
 #include "retrace/repeat/heading_guide.h"
 #include "retrace/repeat/reach_detector.h"
@@ -199,22 +203,118 @@ TEST(ReachDetector, BeforeATurnOnTheSpotEitherTheSizesOrTheSpreadSayReached) {
   EXPECT_NE(bad_gate.Check().message().find("before_turn_size_gate"), std::string::npos);
 }
 
-TEST(ReachDetector, AClimbOnTheSpotIsReachedAtItsHeight) {
-  ReachOptions options;
-  options.climb_height_within_m = 0.1;
-  const ReachDetector reach(options);
-  EXPECT_FALSE(reach.ClimbReached(2.85, 2, 3));
-  EXPECT_TRUE(reach.ClimbReached(2.9, 2, 3));
-  EXPECT_TRUE(reach.ClimbReached(3.4, 2, 3)) << "past it";
-  EXPECT_FALSE(reach.ClimbReached(3.15, 4, 3)) << "a descent";
-  EXPECT_TRUE(reach.ClimbReached(3.1, 4, 3));
-  EXPECT_FALSE(reach.ClimbReached(NAN, 2, 3));
-  EXPECT_FALSE(reach.ClimbReached(3, 3, 3)) << "no climb";
-  EXPECT_FALSE(ReachDetector().ClimbReached(3, 2, 3)) << "off by default";
-  options.climb_height_within_m = -1;
-  EXPECT_FALSE(options.Check().ok());
-  options.climb_height_within_m = INFINITY;
-  EXPECT_FALSE(options.Check().ok());
+// Keyframes of `count` random features over a 640x480 image, and a second
+// view of the same features moved by `move(x, y)`.
+struct TwoViews {
+  FeatureSet first, second;
+};
+template <typename Move>
+TwoViews ViewsOf(int count, Move move) {
+  TwoViews views;
+  std::uint32_t state = 12345;
+  auto next = [&state] { return state = state * 1664525u + 1013904223u; };
+  for (FeatureSet* set : {&views.first, &views.second}) {
+    set->image_width = 640;
+    set->image_height = 480;
+  }
+  for (int i = 0; i < count; ++i) {
+    Keypoint k;
+    k.x = static_cast<float>(20 + next() % 600);
+    k.y = static_cast<float>(20 + next() % 440);
+    k.size = 15;
+    Descriptor d;
+    for (auto& byte : d) byte = static_cast<std::uint8_t>(next() >> 24);
+    views.first.keypoints.push_back(k);
+    views.first.descriptors.push_back(d);
+    const cv::Point2f moved = move(k.x, k.y);
+    k.x = moved.x;
+    k.y = moved.y;
+    views.second.keypoints.push_back(k);
+    views.second.descriptors.push_back(d);
+  }
+  return views;
+}
+
+std::vector<FilteredMatch> OneToOne(int count) {
+  std::vector<FilteredMatch> matches;
+  for (int i = 0; i < count; ++i) matches.push_back({i, i, 0});
+  return matches;
+}
+
+TEST(ClimbOnTheSpot, HorizontalParallaxIgnoresWhatMovesTheWholeView) {
+  const auto climbed = ViewsOf(100, [](float x, float y) { return cv::Point2f(x + 7, y - 25); });
+  EXPECT_NEAR(HorizontalParallax(climbed.second, climbed.first, OneToOne(100)), 0, 1e-9)
+      << "a yaw and a climb shift every feature alike";
+  // Forward: features spread from the centre by 5 % of their offset.
+  const auto forward = ViewsOf(100, [](float x, float y) { return cv::Point2f(320 + 1.05f * (x - 320), y); });
+  const double spread = HorizontalParallax(forward.second, forward.first, OneToOne(100));
+  EXPECT_GT(spread, 0.005) << "about 0.05 x 150 px / 640";
+  EXPECT_LT(spread, 0.02);
+  EXPECT_EQ(HorizontalParallax(forward.second, forward.first, {}), 0);
+}
+
+// Keyframes 0 -> 1 taught climbing on the spot, 1 -> 2 flown forward.
+KeyframeSet ClimbThenForward() {
+  const auto climbed = ViewsOf(120, [](float x, float y) { return cv::Point2f(x + 0.2f, y + 30); });
+  KeyframeSet keyframes;
+  EXPECT_TRUE(keyframes.Add(climbed.first).ok());
+  EXPECT_TRUE(keyframes.Add(climbed.second).ok());
+  // Keyframe 2 is keyframe 1's features moved forward.
+  FeatureSet ahead = climbed.second;
+  for (std::size_t i = 0; i < ahead.keypoints.size(); ++i) {
+    ahead.keypoints[i].x = 320 + 1.03f * (ahead.keypoints[i].x - 320);
+  }
+  EXPECT_TRUE(keyframes.Add(ahead).ok());
+  return keyframes;
+}
+
+TEST(ClimbOnTheSpot, TellsAClimbOnTheSpotFromOneFlownForward) {
+  const KeyframeSet keyframes = ClimbThenForward();
+  ClimbOnTheSpotOptions options;  // on by default, at 0.1 m
+  ClimbOnTheSpot climbs(options, MatchFilterOptions{}, keyframes.segment_count());
+  EXPECT_TRUE(climbs.TaughtStill(keyframes, 0));
+  EXPECT_FALSE(climbs.TaughtStill(keyframes, 1)) << "spread 3 % from the centre: 4.5 px on average";
+  EXPECT_FALSE(climbs.TaughtStill(keyframes, 2)) << "no such segment";
+  EXPECT_FALSE(climbs.TaughtStill(keyframes, -1));
+  options.min_matches = 500;
+  EXPECT_FALSE(ClimbOnTheSpot(options, MatchFilterOptions{}, 2).TaughtStill(keyframes, 0)) << "too few matches";
+  options = {};
+  options.height_within_m = 0;
+  EXPECT_FALSE(ClimbOnTheSpot(options, MatchFilterOptions{}, 2).TaughtStill(keyframes, 0)) << "off";
+}
+
+TEST(ClimbOnTheSpot, IsDoneAtTheKeyframesHeightOrWhenHeldTooLong) {
+  ClimbOnTheSpotOptions options;
+  EXPECT_EQ(options.height_within_m, 0.1) << "the default";
+  const ClimbOnTheSpot climbs(options, MatchFilterOptions{}, 1);
+  EXPECT_FALSE(climbs.HeightReached(2.85, 2, 3));
+  EXPECT_TRUE(climbs.HeightReached(2.9, 2, 3));
+  EXPECT_TRUE(climbs.HeightReached(3.4, 2, 3)) << "past it";
+  EXPECT_FALSE(climbs.HeightReached(3.15, 4, 3)) << "a descent";
+  EXPECT_TRUE(climbs.HeightReached(3.1, 4, 3));
+  EXPECT_FALSE(climbs.HeightReached(NAN, 2, 3));
+  EXPECT_FALSE(climbs.HeightReached(3, 3, 3)) << "no climb";
+  EXPECT_FALSE(climbs.HoldOver(4.9, 1));
+  EXPECT_TRUE(climbs.HoldOver(5.1, 1)) << "taught 1 s, held 4 s more";
+  EXPECT_TRUE(climbs.HoldOver(4.1, NAN)) << "no taught time: the hold alone";
+  options.height_within_m = 0;
+  const ClimbOnTheSpot off(options, MatchFilterOptions{}, 1);
+  EXPECT_FALSE(off.HeightReached(3, 2, 3));
+  EXPECT_FALSE(off.HoldOver(100, 1));
+  for (double bad : {-1.0, std::numeric_limits<double>::infinity(), std::numeric_limits<double>::quiet_NaN()}) {
+    ClimbOnTheSpotOptions o;
+    o.height_within_m = bad;
+    EXPECT_NE(o.Check().message().find("height_within_m"), std::string::npos) << bad;
+    o = {};
+    o.max_hold_s = bad;
+    EXPECT_NE(o.Check().message().find("max_hold_s"), std::string::npos) << bad;
+  }
+  ClimbOnTheSpotOptions o;
+  o.max_parallax = 0;
+  EXPECT_FALSE(o.Check().ok());
+  o = {};
+  o.min_matches = 3;
+  EXPECT_FALSE(o.Check().ok());
 }
 
 TEST(ReachDetector, AnApproachToATurnIsOverdueTwiceItsTaughtTimeOn) {

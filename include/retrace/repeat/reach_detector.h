@@ -71,18 +71,6 @@ struct ReachOptions {
   // on the approach to a turn"). The teacher slows into a turn, so its
   // speed over-states the distance and the bound errs late. 0 = off.
   double approach_overdue_after = 2;
-  // In a segment taught climbing or descending on the spot
-  // (SpeedPolicy::ClimbsInPlace), the end keyframe also counts as reached
-  // once the altimeter, in the teach's terms (less the sensor bias), is
-  // within this of the keyframe's taught altitude or past it. There the
-  // views differ in height only, which neither view test sees, and the
-  // vehicle creeps forward while it waits for them: up to 3 m beside the
-  // next leg on the drawn routes (docs/simulator.md, "Climbs on the spot
-  // judged by height"). The climb then aims at the end keyframe's height
-  // (the segment's mean would hold it half-way). The route's last
-  // keyframe keeps its view test. 0 = off: flown on, it shortened the
-  // creeps but worsened three flights' maxima (the docs say why).
-  double climb_height_within_m = 0;
   Status Check() const;
 };
 
@@ -120,10 +108,6 @@ class ReachDetector {
   // `flown_taught_seconds` (distance / the teacher's speed) towards a
   // keyframe the teacher reached in `taught_seconds`.
   bool ApproachOverdue(double flown_taught_seconds, double taught_seconds) const;
-  // Whether a climb (or descent) on the spot from `start_m` to `end_m`
-  // (the keyframes' taught altitudes) has reached `height_m`
-  // (climb_height_within_m).
-  bool ClimbReached(double height_m, double start_m, double end_m) const;
   void Reset();
   const ReachOptions& options() const { return options_; }
 

@@ -16,6 +16,7 @@
 #include "retrace/features/feature_extractor.h"
 #include "retrace/localization/keyframe_index.h"
 #include "retrace/localization/segment_tracker.h"
+#include "retrace/repeat/climb_on_the_spot.h"
 #include "retrace/repeat/exposure_compensator.h"
 #include "retrace/repeat/heading_guide.h"
 #include "retrace/repeat/reach_detector.h"
@@ -76,6 +77,9 @@ struct RepeatOptions {
   SensorTargetOptions targets;
   SpeedPolicyOptions speed;
   ReachOptions reach;
+  // Climbs and descents taught on the spot: hovered, aimed at the end
+  // keyframe's height and judged done by the altimeter.
+  ClimbOnTheSpotOptions climbs;
   ExposureOptions exposure;
   // The whole-image heading cue while lost or relocalizing, and as a check
   // on a funnel lane with few matches (a route without cues flies without).
