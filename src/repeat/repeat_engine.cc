@@ -182,8 +182,8 @@ struct RepeatEngine::Impl {
   // reached, even where the tracker steps back into the segment before:
   // the vehicle hovers at that segment's end keyframe, whose view then
   // matches best, and flying that segment again would carry it forward
-  // past the climb (on a drawn route 1.3 m over one descent, a few tenths
-  // of a metre at each step back).
+  // past the climb, a few tenths of a metre at each step back
+  // (docs/simulator.md).
   void CountHover(int chosen, bool still) {
     const double dt = std::max(0.0, step_taught_seconds);
     if (hover >= 0 && chosen == hover - 1) {

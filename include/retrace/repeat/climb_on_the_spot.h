@@ -13,8 +13,7 @@ namespace retrace {
 // it. The views of such a segment differ in height only, which neither
 // reach test sees (the sizes and the spread of the features do not change),
 // so the vehicle creeps forward waiting for them and arrives beside the
-// next leg: up to 3 m on the drawn routes (docs/simulator.md, "Climbs on
-// the spot judged by height"). What the route holds to tell such a segment
+// next leg (docs/simulator.md, "Climbs on the spot judged by height"). What the route holds to tell such a segment
 // from a climb flown while moving is its two keyframes: taken from one
 // spot, their matched features sit at the same columns; from two spots a
 // few tenths of a metre apart, the near ones have moved sideways more than
@@ -37,16 +36,15 @@ struct ClimbOnTheSpotOptions {
   // or past it: 0.1 m is 2 sigma of the simulator's altimeter. 0 = off:
   // such segments are flown as any climb taught fast (creeping, judged by
   // the views). On the tuning routes hovering cut the creep in such
-  // climbs from 15.7 m to 5.7 m over ten flights, and the largest
-  // cross-track error near them from 0.63 to 0.20 m (median; docs/
-  // simulator.md, "Climbs on the spot told by their views, and hovered").
+  // climbs to about a third, and the cross-track error near them with it
+  // (docs/simulator.md, "Climbs on the spot told by their views, and
+  // hovered").
   double height_within_m = 0.1;
   // The view test: the segment's two keyframes matched against each other
   // through Algorithm 1's chain, and HorizontalParallax of the matches at
   // most this fraction of the image width (0.001: 0.64 px at 640) over at
-  // least min_matches. On the tuning routes' segments taught climbing
-  // faster than 0.3 m/s, those taught still read 0.41-0.61 px, those
-  // flown 0.3 m or more forward 0.68 px and up (docs/simulator.md).
+  // least min_matches: between what the tuning routes' still segments
+  // and those flown 0.3 m or more forward read (docs/simulator.md).
   double max_parallax = 0.001;
   int min_matches = 20;
   // Teach-clock seconds beyond the segment's taught duration after which a
