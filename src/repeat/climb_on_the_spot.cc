@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 
+#include "retrace/core/statistics.h"
+
 namespace retrace {
 
 Status ClimbOnTheSpotOptions::Check() const {
@@ -30,11 +32,9 @@ double HorizontalParallax(const FeatureSet& current, const FeatureSet& reference
     dx.push_back(current.keypoints[static_cast<std::size_t>(m.current)].x -
                  reference.keypoints[static_cast<std::size_t>(m.reference)].x);
   }
-  std::vector<double> sorted = dx;
-  const auto middle = sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2);
-  std::nth_element(sorted.begin(), middle, sorted.end());
+  const double median = Median(dx);
   double deviation = 0;
-  for (const double d : dx) deviation += std::abs(d - *middle);
+  for (const double d : dx) deviation += std::abs(d - median);
   return deviation / static_cast<double>(dx.size()) / current.image_width;
 }
 

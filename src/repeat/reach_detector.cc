@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "retrace/core/statistics.h"
+
 namespace retrace {
 
 Status ReachOptions::Check() const {
@@ -23,16 +25,6 @@ Status ReachOptions::Check() const {
   }
   return Status::Ok();
 }
-
-namespace {
-
-double Median(std::vector<double> values) {
-  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), middle, values.end());
-  return *middle;
-}
-
-}  // namespace
 
 double SignedExpansion(const FeatureSet& current, const FeatureSet& keyframe,
                        const std::vector<FilteredMatch>& matches) {
