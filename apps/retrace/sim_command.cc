@@ -50,6 +50,7 @@ struct SimArgs {
   double eta1 = FunnelLaneOptions{}.eta1;
   double cruise_speed_mps = 1.0;  // the teach pilot's speed
   bool heading_cue = true;
+  bool ground_speed = sim::SensorOptions{}.ground_speed;
   bool lateral = LateralOffsetOptions{}.enabled;
   LateralCue lateral_cue = LateralOffsetOptions{}.cue;
   bool sensor_bias = false;
@@ -61,6 +62,7 @@ struct SimArgs {
   double approach_overdue_after = ReachOptions{}.approach_overdue_after;
   double before_turn_size_gate = ReachOptions{}.before_turn_size_gate;
   double final_expansion = ReachOptions{}.final_expansion;
+  double final_after_flown = ReachOptions{}.final_after_flown;
   double climb_height_within = ClimbOnTheSpotOptions{}.height_within_m;
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   double distance_factor = MatchFilterOptions{}.distance_factor;
@@ -92,6 +94,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
       {"--approach-overdue-after", fmt::format("{}", args.approach_overdue_after)},
       {"--before-turn-size-gate", fmt::format("{}", args.before_turn_size_gate)},
       {"--final-expansion", fmt::format("{}", args.final_expansion)},
+      {"--final-after-flown", fmt::format("{}", args.final_after_flown)},
       {"--climb-height-within", fmt::format("{}", args.climb_height_within)},
       {"--distance-factor", fmt::format("{}", args.distance_factor)},
       {"--steering", SteeringMatchesName(args.steering)},
@@ -103,6 +106,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
   for (const auto& [flag, value] : valued) out.insert(out.end(), {flag, value});
   if (!args.world_file.empty()) out.insert(out.end(), {"--world", args.world_file});
   if (!args.heading_cue) out.push_back("--no-heading-cue");
+  if (!args.ground_speed) out.push_back("--no-ground-speed");
   if (args.demo_route) out.push_back("--demo-route");
   if (!args.lateral) out.push_back("--no-lateral");
   if (args.sensor_bias) out.push_back("--sensor-bias");
@@ -127,6 +131,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.teach.max_height_change_m = args.max_height_change_m;
   options->navigator.repeat.control.eta1 = args.eta1;
   options->navigator.repeat.heading.enabled = args.heading_cue;
+  options->sensors.ground_speed = args.ground_speed;
   options->navigator.repeat.heading.check_below_matches = args.cue_check_below_matches;
   options->navigator.repeat.lateral.enabled = args.lateral;
   options->navigator.repeat.lateral.cue = args.lateral_cue;
@@ -139,6 +144,7 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.reach.approach_overdue_after = args.approach_overdue_after;
   options->navigator.repeat.reach.before_turn_size_gate = args.before_turn_size_gate;
   options->navigator.repeat.reach.final_expansion = args.final_expansion;
+  options->navigator.repeat.reach.final_after_flown = args.final_after_flown;
   options->navigator.repeat.climbs.height_within_m = args.climb_height_within;
   options->navigator.repeat.tracking.localizer.filter.distance_factor = args.distance_factor;
   options->navigator.repeat.loose_steering.enabled = args.loose_steering;
@@ -486,6 +492,9 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                   "Repeat: forward speed where well matched (m/s; default the teach pilot's)")
       ->check(FiniteIn(0.1, 10))
       ->capture_default_str();
+  cmd->add_flag("!--no-ground-speed", args->ground_speed,
+                "Repeat: the vehicle has no ground-speed estimate (no optical flow): the route's end is judged by "
+                "the views alone");
   cmd->add_flag("!--no-heading-cue", args->heading_cue,
                 "Repeat: steer by features and sensors alone, never by the whole-image heading cue (the "
                 "teach still stores it)");
@@ -526,6 +535,11 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                   "Repeat: the route's last keyframe is reached once the matches' expansion has come up to this "
                   "(a fraction of the width) for two frames (docs/simulator.md)")
       ->check(FiniteIn(-0.099, 0.099))
+      ->capture_default_str();
+  cmd->add_option("--final-after-flown", args->final_after_flown,
+                  "Repeat: the route's last keyframe is reached only once the vehicle has flown this fraction of "
+                  "the taught distance from the last turn or climb on the spot (0 = off; docs/simulator.md)")
+      ->check(FiniteIn(0, 2))
       ->capture_default_str();
   cmd->add_option("--climb-height-within", args->climb_height_within,
                   "Repeat: a segment taught climbing or descending on the spot (by its rate and its keyframes' "

@@ -45,6 +45,10 @@ void CopyRepeatStep(RepeatStep&& step, FrameResult* result) {
   result->desired_heading_deg = step.desired_heading_deg;
   result->desired_height_m = step.desired_height_m;
   result->forward_speed_mps = step.forward_speed_mps;
+  result->hovering_climb = step.hovering_climb;
+  result->odometer_fix_keyframe = step.odometer.fix_keyframe;
+  result->odometer_flown_s = step.odometer.flown_s;
+  result->odometer_taught_to_end_s = step.odometer.taught_to_end_s;
   if (step.lateral.valid) {
     if (step.lateral.cue == LateralCue::kGroundPlane) result->lateral_offset_m = step.lateral.offset_m;
     if (step.lateral.cue == LateralCue::kEpipole) result->lateral_offset_ratio = step.lateral.offset_ratio;
@@ -106,6 +110,7 @@ Status NavigatorOptions::Check() const {
 constexpr double kMaxHeadingMagnitudeDeg = 3600;
 constexpr double kMaxAltitudeMagnitudeM = 10000;
 constexpr double kMaxStampS = 1e10;
+constexpr double kMaxGroundSpeedMps = 50;  // faster is a broken estimate, not a small drone
 
 // The newest heading and altitude with their stamps, behind a lock of their
 // own so that sensor callbacks never wait behind a frame.
@@ -120,6 +125,10 @@ class TelemetryLatch {
     std::lock_guard lock(mutex_);
     altitude_ = {altitude_m, stamp_s};
   }
+  void SetGroundSpeed(double forward_mps, double stamp_s) {
+    std::lock_guard lock(mutex_);
+    ground_speed_ = {forward_mps, stamp_s};
+  }
   // The telemetry for a frame taken at stamp_s, or why there is none. The
   // heading comes back wrapped into [0, 360).
   Status At(double stamp_s, Telemetry* telemetry) const {
@@ -127,6 +136,10 @@ class TelemetryLatch {
     Status status = CheckReading("heading", heading_, stamp_s, kMaxHeadingMagnitudeDeg);
     if (status.ok()) status = CheckReading("altitude", altitude_, stamp_s, kMaxAltitudeMagnitudeM);
     *telemetry = {stamp_s, status.ok() ? WrapDegrees360(heading_.value) : heading_.value, altitude_.value};
+    // Optional: what is missing, stale or absurd is left unknown.
+    if (CheckReading("ground speed", ground_speed_, stamp_s, kMaxGroundSpeedMps).ok()) {
+      telemetry->forward_speed_mps = ground_speed_.value;
+    }
     return status;
   }
 
@@ -158,7 +171,7 @@ class TelemetryLatch {
   }
   double max_age_s_;
   mutable std::mutex mutex_;
-  Reading heading_, altitude_;
+  Reading heading_, altitude_, ground_speed_;
 };
 
 // What one teach or one repeat prepares its frames with. Preparing a frame
@@ -339,9 +352,15 @@ Status Navigator::Relocalize() {
 
 void Navigator::OnHeading(double heading_deg, double stamp_s) { impl_->latest.SetHeading(heading_deg, stamp_s); }
 void Navigator::OnAltitude(double altitude_m, double stamp_s) { impl_->latest.SetAltitude(altitude_m, stamp_s); }
+void Navigator::OnGroundSpeed(double forward_mps, double stamp_s) {
+  impl_->latest.SetGroundSpeed(forward_mps, stamp_s);
+}
 void Navigator::OnTelemetry(const Telemetry& telemetry) {
   impl_->latest.SetHeading(telemetry.heading_deg, telemetry.timestamp);
   impl_->latest.SetAltitude(telemetry.altitude_m, telemetry.timestamp);
+  if (std::isfinite(telemetry.forward_speed_mps)) {
+    impl_->latest.SetGroundSpeed(telemetry.forward_speed_mps, telemetry.timestamp);
+  }
 }
 
 FrameResult Navigator::OnFrame(const cv::Mat& image, double stamp_s) {

@@ -160,6 +160,24 @@ TEST_F(NavigatorFlight, RepeatsToTheEndAndHoversOnEveryFrameItCannotUse) {
   const FrameResult wrapped = navigator.OnFrame(Frame(2), t + 7.4);
   EXPECT_TRUE(wrapped.status.ok()) << wrapped.status.ToString();
   EXPECT_LT(std::abs(wrapped.command.yaw_rate_dps), 30) << "-630 degrees is read as 90";
+  // The ground speed is optional: with one the engine reckons the distance
+  // flown; a stale, missing or absurd one is none, and no frame is refused.
+  navigator.OnTelemetry({t + 7.5, kHeading, kAltitude, 0.5});
+  const FrameResult reckoned = navigator.OnFrame(Frame(2), t + 7.5);
+  EXPECT_TRUE(reckoned.status.ok()) << reckoned.status.ToString();
+  EXPECT_GE(reckoned.odometer_fix_keyframe, 0) << "the ground speed did not reach the engine";
+  navigator.OnTelemetry({t + 7.6, kHeading, kAltitude});  // no new ground speed: the last one is still fresh
+  EXPECT_GE(navigator.OnFrame(Frame(2), t + 7.6).odometer_fix_keyframe, 0);
+  for (double absurd : {1e9, -1e9}) {
+    navigator.OnGroundSpeed(absurd, t + 7.7);
+    navigator.OnTelemetry({t + 7.7, kHeading, kAltitude});
+    const FrameResult unknown = navigator.OnFrame(Frame(2), t + 7.7 + (absurd > 0 ? 0 : 0.01));
+    EXPECT_TRUE(unknown.status.ok()) << unknown.status.ToString();
+    EXPECT_EQ(unknown.odometer_fix_keyframe, -1) << absurd << " m/s was taken for a ground speed";
+  }
+  navigator.OnGroundSpeed(std::nan(""), t + 7.8);
+  navigator.OnTelemetry({t + 7.8, kHeading, kAltitude});
+  EXPECT_EQ(navigator.OnFrame(Frame(2), t + 7.8).odometer_fix_keyframe, -1) << "NaN taken for a ground speed";
   navigator.OnTelemetry({t + 8, kHeading, kAltitude});
   cv::Mat colour;
   cv::cvtColor(Frame(2), colour, cv::COLOR_GRAY2BGR);

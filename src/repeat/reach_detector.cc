@@ -23,6 +23,9 @@ Status ReachOptions::Check() const {
   if (!(approach_overdue_after >= 0) || !std::isfinite(approach_overdue_after)) {
     return Status::InvalidArgument("reach: approach_overdue_after must be a finite number >= 0 (0 = off)");
   }
+  if (!(final_after_flown >= 0 && final_after_flown <= 2)) {
+    return Status::InvalidArgument("reach: final_after_flown must be in [0, 2] of the taught distance (0 = off)");
+  }
   return Status::Ok();
 }
 
@@ -72,9 +75,14 @@ bool ReachDetector::Update(double size_ratio, int matches) {
   return CountInARow(matches >= options_.min_matches && size_ratio >= options_.size_ratio);
 }
 
-bool ReachDetector::UpdateFinal(double size_ratio, int matches, double expansion) {
+bool ReachDetector::UpdateFinal(double size_ratio, int matches, double expansion, const RouteOdometerReading& flown) {
   return CountInARow(matches >= options_.min_matches && size_ratio >= options_.size_ratio &&
-                     expansion >= options_.final_expansion);
+                     expansion >= options_.final_expansion && FlownFarEnough(flown));
+}
+
+bool ReachDetector::FlownFarEnough(const RouteOdometerReading& flown) const {
+  return flown.fix_keyframe < 0 || !(options_.final_after_flown > 0) ||
+         flown.flown_s >= options_.final_after_flown * flown.taught_to_end_s;
 }
 
 bool ReachDetector::UpdateBeforeTurn(double size_ratio, int matches, double expansion, bool taught_forward) {

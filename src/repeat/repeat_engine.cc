@@ -86,6 +86,13 @@ struct RepeatEngine::Impl {
   SpeedPolicy speed;
   ReachDetector reach;
   ClimbOnTheSpot climbs;
+  RouteOdometer odometer;           // for the final keyframe (ReachOptions::final_after_flown)
+  bool ground_speed_known = false;  // this step's telemetry had a ground speed
+  // Started at a given segment: its start keyframe is a place fix for the
+  // odometer, once. A global localization fixes nothing (it may be
+  // wrong by segments, and a fix behind the vehicle would hold the end
+  // back); the next turn or climb on the spot does.
+  bool fix_where_started = false;
   SensorBiasEstimator sensor_bias;
   HeadingGuide guide;
   bool loaded = false;
@@ -159,10 +166,39 @@ struct RepeatEngine::Impl {
   // (its view still matches best) does not start it again.
   void CountApproach(int chosen) {
     if (approach >= 0 && chosen == approach + 1 && BeforeTurn(approach)) return;
-    const double cruise = speed.options().cruise_speed_mps;
-    const double flown = cruise > 0 ? std::max(0.0, step_taught_seconds) * last_forward_speed_mps / cruise : 0;
-    approach_flown_seconds = chosen == approach ? approach_flown_seconds + flown : 0;
+    approach_flown_seconds = chosen == approach ? approach_flown_seconds + FlownThisStep() : 0;
     approach = chosen;
+  }
+  // How far the vehicle flew since the last frame at `speed_mps`, in the
+  // teacher's seconds: the teach clock's time at that speed against the
+  // cruise speed (which flies the teach pace).
+  double FlownAt(double speed_mps) const {
+    const double cruise = speed.options().cruise_speed_mps;
+    return cruise > 0 ? std::max(0.0, step_taught_seconds) * speed_mps / cruise : 0;
+  }
+  // ... at the speed the last step commanded.
+  double FlownThisStep() const { return FlownAt(last_forward_speed_mps); }
+  // The odometer runs on the vehicle's own ground speed only; a frame
+  // without one loses the count until the next place fix.
+  void DeadReckon(const Telemetry& telemetry) {
+    ground_speed_known = std::isfinite(telemetry.forward_speed_mps) && std::abs(telemetry.forward_speed_mps) <= 50;
+    if (ground_speed_known) {
+      odometer.Fly(FlownAt(telemetry.forward_speed_mps));
+    } else {
+      odometer.Reset();
+    }
+  }
+  // Tracking in `chosen`: a turn or climb taught on the spot (`still`)
+  // fixes the vehicle's place at its end keyframe, and so does the
+  // segment a run was started at (RouteOdometer).
+  void FixPlace(int chosen, bool still) {
+    if (!ground_speed_known) return;
+    if (turn_start[static_cast<std::size_t>(chosen)] >= 0 || still) {
+      odometer.FixAt(chosen + 1);
+    } else if (fix_where_started) {
+      odometer.FixAt(chosen);
+    }
+    fix_where_started = false;
   }
   // Whether segment s was taught turning on the spot, as the reach tests
   // count it (SensorTargetOptions::turn_rate_dps).
@@ -349,6 +385,7 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
   impl.preparer = impl.MakeFramePreparer();
   impl.reach = ReachDetector(options.reach);
   impl.climbs = ClimbOnTheSpot(options.climbs, options.tracking.localizer.filter, impl.segments());
+  impl.odometer = RouteOdometer(impl.segment_seconds);
   impl.guide = HeadingGuide(options.heading);
   impl.sensor_bias = SensorBiasEstimator(options.sensor_bias);
   impl.loaded = true;
@@ -366,6 +403,8 @@ Status RepeatEngine::Start(std::optional<int> start_segment) {
   impl.last_forward_speed_mps = 0;
   impl.hover = -1;
   impl.seconds_hovering = 0;
+  impl.odometer.Reset();
+  impl.fix_where_started = start_segment.has_value();
   impl.last_frame_stamp_s = std::numeric_limits<double>::quiet_NaN();
   impl.reach.Reset();
   impl.sensor_bias.Reset();
@@ -485,9 +524,14 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   // The altimeter in the teach's terms: less the offset learnt so far.
   const double taught_frame_height = telemetry.altitude_m - impl.sensor_bias.height_offset_m();
   impl.step_taught_seconds = impl.TaughtSecondsSince(telemetry.timestamp);
+  impl.DeadReckon(telemetry);
   TrackedSegment tracked = impl.tracker->Track(features, impl.segment, impl.state == RepeatState::kRelocalizing,
                                                impl.step_taught_seconds, taught_frame_height);
   if (!tracked.status.ok()) return hold(tracked.status);
+  if (tracked.global) {  // the place is the views' guess now
+    impl.odometer.Reset();
+    impl.fix_where_started = false;
+  }
   step.localize_milliseconds = Ms(localize_start);
   step.relocalized = tracked.global;
   step.candidates = tracked.localization.candidates;
@@ -510,6 +554,7 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   }
   impl.cue_read_last_step = step.heading_cue.keyframe >= 0;
   impl.last_forward_speed_mps = step.forward_speed_mps;
+  step.odometer = impl.odometer.reading();
   step.total_milliseconds = Ms(start);
   return step;
 }
@@ -557,7 +602,7 @@ void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const T
 bool RepeatEngine::Impl::Reached(int chosen, int sized_matches, double size_ratio, double expansion) {
   const bool final_keyframe = chosen + 1 >= segments();
   const bool before_turn = options.reach.expansion_before_turns && BeforeTurn(chosen);
-  if (final_keyframe) return reach.UpdateFinal(size_ratio, sized_matches, expansion);
+  if (final_keyframe) return reach.UpdateFinal(size_ratio, sized_matches, expansion, odometer.reading());
   if (!before_turn) return reach.Update(size_ratio, sized_matches);
   return reach.UpdateBeforeTurn(size_ratio, sized_matches, expansion, TaughtForward(chosen));
 }
@@ -574,6 +619,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
   CountTurnTime(chosen);
   CountApproach(chosen);
   CountHover(chosen, still);
+  FixPlace(chosen, still);
   segment = chosen;
   state = RepeatState::kTracking;
   // Within the route the localizer moves the vehicle from segment to
@@ -634,6 +680,7 @@ void RepeatEngine::Impl::Tracking(int chosen, const FeatureSet& features, const 
     return;
   }
   if (hover >= 0) {  // the pilot climbed in place
+    step->hovering_climb = true;
     step->forward_speed_mps = 0;
     return;
   }

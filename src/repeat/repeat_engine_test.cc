@@ -455,6 +455,81 @@ TEST_F(Repeat, AnApproachToATurnFlownTwiceItsTaughtLengthEndsAtTheKeyframe) {
   EXPECT_EQ(flown_before_moving_on(unbounded, &segment_s), -1) << "without the bound the view alone must hold it";
 }
 
+// Started in the last segment with the final keyframe's own view: the
+// views say "reached" at once, and with ReachOptions::final_after_flown the
+// vehicle must first have flown that share of the segment's taught length
+// by its ground speed (from where tracking began, the only place fixed on
+// this straight route). The vehicle flies as told: its ground speed is the
+// last command.
+TEST_F(Repeat, TheFinalKeyframeWaitsUntilTheLastLegIsFlown) {
+  auto flown_when_finished = [&](double after_flown, bool ground_speed, RouteOdometerReading* last_reading) {
+    RepeatOptions options = SmallIndex();
+    options.reach.final_after_flown = after_flown;
+    RepeatEngine engine;
+    EXPECT_TRUE(LoadEngine(engine, options));
+    const int last = engine.segment_count() - 1;
+    EXPECT_TRUE(engine.Start(last).ok());
+    constexpr double kFrameS = 0.05;
+    double flown_s = 0, speed = 0;
+    for (int i = 0; i < 400; ++i) {
+      flown_s += i > 0 ? kFrameS * speed / options.speed.cruise_speed_mps : 0;
+      Telemetry telemetry{i * kFrameS, 90, 2};
+      if (ground_speed) telemetry.forward_speed_mps = speed;
+      const RepeatStep step = engine.Step(Frame(kFrames - 1), telemetry);
+      EXPECT_TRUE(step.status.ok()) << step.status.ToString();
+      *last_reading = step.odometer;
+      if (step.state == RepeatState::kFinished) return flown_s;
+      speed = step.forward_speed_mps;
+    }
+    return -1.0;
+  };
+  RouteOdometerReading reading;
+  const double unbounded_s = flown_when_finished(0, true, &reading);
+  const double without_speed_s = flown_when_finished(0.9, false, &reading);
+  EXPECT_EQ(reading.fix_keyframe, -1) << "no ground speed, no dead reckoning";
+  const double bounded_s = flown_when_finished(0.9, true, &reading);
+  const double last_segment_s = reading.taught_to_end_s;
+  ASSERT_GT(last_segment_s, 0.1) << "the last segment has no taught length";
+  EXPECT_EQ(reading.fix_keyframe, engine_.segment_count() - 1) << "tracking began at the last segment's start";
+  EXPECT_NEAR(reading.flown_s, bounded_s, 1e-9) << "the engine's dead reckoning against the test's";
+  EXPECT_GE(unbounded_s, 0);
+  EXPECT_LT(unbounded_s, 0.5 * last_segment_s) << "the views alone should end it at once";
+  EXPECT_EQ(without_speed_s, unbounded_s) << "without a ground speed the views alone judge";
+  EXPECT_GE(bounded_s, 0.9 * last_segment_s) << "ended before the bound";
+  EXPECT_LT(bounded_s, 0.9 * last_segment_s + 0.15) << "never ended, or late";
+}
+
+// A turn taught on the spot fixes the place at its end keyframe
+// (RouteOdometer): the bound counts from there.
+TEST_F(Repeat, ATurnOnTheSpotFixesThePlaceAtItsEndKeyframe) {
+  LoadedRoute route;
+  ASSERT_TRUE(LoadRoute(*path_, &route).ok());
+  // Segment 1 turns at 40 degrees a second, the others fly straight.
+  const double turn_from = route.meta.at(1).timestamp, turn_to = route.meta.at(2).timestamp;
+  for (KeyframeMeta& m : route.meta) {
+    m.heading_deg = 90 + 40 * (std::clamp(m.timestamp, turn_from, turn_to) - turn_from);
+  }
+  RepeatEngine engine;
+  ASSERT_TRUE(engine.Load(std::move(route), SmallIndex()).ok());
+  ASSERT_TRUE(engine.Start(0).ok());
+  RepeatStep step = engine.Step(Frame(1), {0, 90, 2, 0.0});
+  EXPECT_EQ(step.odometer.fix_keyframe, 0) << "where tracking began";
+  ASSERT_TRUE(engine.Start(1).ok());
+  step = engine.Step(Frame(1), {0, 90, 2, 0.0});
+  ASSERT_EQ(step.state, RepeatState::kTracking);
+  EXPECT_EQ(step.odometer.fix_keyframe, 2) << "in the turn: its end keyframe";
+  EXPECT_NEAR(step.odometer.taught_to_end_s, engine.route().meta.back().timestamp - engine.route().meta[2].timestamp,
+              1e-9);
+  step = engine.Step(Frame(1), {0.05, 90, 2, 1e9});
+  EXPECT_EQ(step.odometer.fix_keyframe, -1) << "an absurd ground speed is none, and loses the count";
+  step = engine.Step(Frame(1), {0.1, 90, 2, 0.0});
+  EXPECT_EQ(step.odometer.fix_keyframe, 2) << "the turn fixes it again";
+  ASSERT_TRUE(engine.Start().ok());
+  step = engine.Step(Frame(kFrames - 1), {0, 90, 2, 0.0});
+  ASSERT_TRUE(step.relocalized);
+  EXPECT_EQ(step.odometer.fix_keyframe, -1) << "a global localization's segment is no place fix";
+}
+
 // A route with a climb taught on the spot: keyframe 0 at 2 m, keyframe 1
 // 8 frames into the flight, then 8 frames climbing to 4 m in place (the
 // view shifts down by 4 scene pixels a frame: nothing moves sideways),

@@ -14,6 +14,7 @@
 #include "retrace/repeat/exposure_compensator.h"
 #include "retrace/repeat/heading_guide.h"
 #include "retrace/repeat/reach_detector.h"
+#include "retrace/repeat/route_odometer.h"
 #include "retrace/repeat/sensor_bias.h"
 #include "retrace/repeat/sensor_targets.h"
 #include "retrace/repeat/speed_policy.h"
@@ -315,6 +316,66 @@ TEST(ClimbOnTheSpot, IsDoneAtTheKeyframesHeightOrWhenHeldTooLong) {
   o = {};
   o.min_matches = 3;
   EXPECT_FALSE(o.Check().ok());
+}
+
+// Segments of 2, 3 and 5 taught seconds: keyframes 0-3, 10 s to the end.
+TEST(RouteOdometer, CountsTheFlightSinceTheLastPlaceFixedAgainstWhatIsLeft) {
+  RouteOdometer odometer({2, 3, 5});
+  EXPECT_EQ(odometer.reading().fix_keyframe, -1) << "nothing fixed before tracking";
+  odometer.Fly(1);
+  odometer.FixAt(0);
+  EXPECT_EQ(odometer.reading().flown_s, 0) << "what was flown before the fix does not count";
+  EXPECT_EQ(odometer.reading().taught_to_end_s, 10);
+  odometer.Fly(1.5);
+  odometer.Fly(-1);
+  odometer.Fly(NAN);
+  odometer.Fly(INFINITY);
+  EXPECT_EQ(odometer.reading().flown_s, 1.5) << "no negative or unknown flight";
+  odometer.FixAt(2);  // the end of a turn on the spot
+  EXPECT_EQ(odometer.reading().fix_keyframe, 2);
+  EXPECT_EQ(odometer.reading().flown_s, 0);
+  EXPECT_EQ(odometer.reading().taught_to_end_s, 5);
+  odometer.Fly(0.5);
+  odometer.FixAt(1);  // a tracker stepping back into a turn left behind
+  odometer.FixAt(2);
+  EXPECT_EQ(odometer.reading().fix_keyframe, 2);
+  EXPECT_EQ(odometer.reading().flown_s, 0.5) << "a step back or the same fix again starts nothing";
+  odometer.FixAt(4);
+  odometer.FixAt(-1);
+  EXPECT_EQ(odometer.reading().fix_keyframe, 2) << "keyframes off the route are not places";
+  odometer.FixAt(3);
+  EXPECT_EQ(odometer.reading().taught_to_end_s, 0);
+  odometer.Reset();
+  EXPECT_EQ(odometer.reading().fix_keyframe, -1);
+  EXPECT_EQ(odometer.reading().flown_s, 0);
+  // A crafted route's clock: a segment without a positive taught time adds none.
+  RouteOdometer crafted({2, -4, NAN, 1});
+  crafted.FixAt(0);
+  EXPECT_EQ(crafted.reading().taught_to_end_s, 3);
+}
+
+TEST(ReachDetector, TheFinalKeyframeWaitsForTheVehicleToHaveFlownFarEnough) {
+  ReachOptions options;
+  options.final_after_flown = 0.9;
+  ReachDetector reach(options);
+  const RouteOdometerReading short_of_it{3, 8.9, 10}, far_enough{3, 9.0, 10}, unfixed{};
+  EXPECT_FALSE(reach.FlownFarEnough(short_of_it));
+  EXPECT_TRUE(reach.FlownFarEnough(far_enough));
+  EXPECT_TRUE(reach.FlownFarEnough(unfixed)) << "no place fixed: the views alone judge";
+  // Views that say "reached" on every frame, 0.1 s short of the bound.
+  for (int i = 0; i < 5; ++i) EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0, short_of_it)) << i;
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, 0, far_enough)) << "a frame short of it counted towards the two";
+  EXPECT_TRUE(reach.UpdateFinal(0.98, 50, 0, far_enough));
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.003, far_enough)) << "far enough, yet the views must still say so";
+  EXPECT_FALSE(reach.UpdateFinal(0.98, 50, -0.003, far_enough));
+  ReachOptions off;
+  off.final_after_flown = 0;
+  EXPECT_TRUE(ReachDetector(off).FlownFarEnough(short_of_it));
+  for (double bad : {-0.1, 2.5, double{NAN}, double{INFINITY}}) {
+    ReachOptions wrong;
+    wrong.final_after_flown = bad;
+    EXPECT_NE(wrong.Check().message().find("final_after_flown"), std::string::npos) << bad;
+  }
 }
 
 TEST(ReachDetector, AnApproachToATurnIsOverdueTwiceItsTaughtTimeOn) {

@@ -60,6 +60,42 @@ TEST(SimQuadrotor, FollowsVelocityCommandsWithALag) {
   EXPECT_GE(q.state().position.z, world.TerrainHeight(q.state().position.x, q.state().position.y));
 }
 
+// The ground speed sensor reads the wind's share too (it is what moves
+// the vehicle over the ground), along the heading, off by its scale.
+TEST(SimSensors, TheGroundSpeedIsTheMotionOverTheGroundAlongTheHeading) {
+  const World world;
+  QuadrotorOptions windy;
+  windy.wind = {0, 0.5, 0};  // from the south: a tailwind heading north
+  Quadrotor q(&world, windy);
+  QuadrotorState start;
+  start.position = {0, 0, 5};
+  q.Reset(start);  // heading north
+  VelocityCommand c;
+  c.forward_mps = 1;
+  for (int i = 0; i < 200; ++i) q.Step(c, 0.05);
+  EXPECT_NEAR(q.state().ground_velocity.y, 1.5, 1e-3);
+  Sensors sensors;
+  double sum = 0;
+  for (int i = 0; i < 400; ++i) sum += sensors.ReadGroundSpeed(q.state());
+  EXPECT_NEAR(sum / 400, 1.5 * SensorOptions{}.ground_speed_scale, 0.02);
+  QuadrotorState facing_east = q.state();
+  facing_east.heading_deg = 90;
+  sum = 0;
+  for (int i = 0; i < 400; ++i) sum += sensors.ReadGroundSpeed(facing_east);
+  EXPECT_NEAR(sum / 400, 0, 0.02) << "a motion across the heading is not along it";
+  SensorOptions none;
+  none.ground_speed = false;
+  EXPECT_TRUE(std::isnan(Sensors(none).ReadGroundSpeed(q.state())));
+  // The other readings are drawn as they were without the sensor.
+  Sensors with, without(none);
+  double h1 = 0, a1 = 0, h2 = 0, a2 = 0;
+  with.ReadGroundSpeed(q.state());
+  with.Read(q.state(), 0.05, &h1, &a1);
+  without.Read(q.state(), 0.05, &h2, &a2);
+  EXPECT_EQ(h1, h2);
+  EXPECT_EQ(a1, a2);
+}
+
 TEST(SimSensors, AreNoisyAroundTheTruth) {
   Sensors sensors;
   QuadrotorState s;

@@ -30,6 +30,10 @@ Status SimOptions::Check() const {
   if (!(teach_speed_mps > 0) || !(timeout_s > 0))
     return Status::InvalidArgument("simulator: speeds and timeout must be > 0");
   if (snapshots < 0 || snapshots > 32) return Status::InvalidArgument("simulator: snapshots must be in [0, 32]");
+  if (!(sensors.ground_speed_noise_mps >= 0 && sensors.ground_speed_noise_mps <= 10) ||
+      !(sensors.ground_speed_scale > 0 && sensors.ground_speed_scale <= 10)) {
+    return Status::InvalidArgument("simulator: ground speed noise must be in [0, 10] m/s and its scale in (0, 10]");
+  }
   return completion.Check();
 }
 
@@ -154,7 +158,7 @@ class Flight {
     ApplyCameraEffects(effects_, s, t, renderer_.focal_px(), &effects_random_, &frame_);
     double heading = 0, altitude = 0;
     sensors_.Read(s, dt(), &heading, &altitude);
-    navigator_->OnTelemetry({t, heading, altitude});
+    navigator_->OnTelemetry({t, heading, altitude, sensors_.ReadGroundSpeed(s)});
     return navigator_->OnFrame(frame_, t);
   }
 
@@ -323,6 +327,10 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
                          .desired_heading_deg = step.desired_heading_deg,
                          .desired_height_m = step.desired_height_m,
                          .forward_speed_mps = step.forward_speed_mps,
+                         .hovering_climb = step.hovering_climb,
+                         .odometer_fix_keyframe = step.odometer_fix_keyframe,
+                         .odometer_flown_s = step.odometer_flown_s,
+                         .odometer_taught_to_end_s = step.odometer_taught_to_end_s,
                          .heading_source = step.heading_source,
                          .heading_cue_deg = step.heading_cue_deg,
                          .heading_cue_read = step.heading_cue_keyframe >= 0,

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "retrace/control/funnel_lane.h"
 
@@ -57,14 +58,25 @@ void Quadrotor::Step(const VelocityCommand& command, double dt_s) {
   // Body forward = (sin psi, cos psi); body right = (cos psi, -sin psi).
   const double vx = state_.forward_mps * std::sin(psi) + state_.lateral_mps * std::cos(psi);
   const double vy = state_.forward_mps * std::cos(psi) - state_.lateral_mps * std::sin(psi);
-  state_.position.x += (vx + options_.wind.x + gust_.x) * dt_s;
-  state_.position.y += (vy + options_.wind.y + gust_.y) * dt_s;
-  state_.position.z += (state_.vertical_mps + options_.wind.z) * dt_s;
+  state_.ground_velocity = {vx + options_.wind.x + gust_.x, vy + options_.wind.y + gust_.y,
+                            state_.vertical_mps + options_.wind.z};
+  state_.position.x += state_.ground_velocity.x * dt_s;
+  state_.position.y += state_.ground_velocity.y * dt_s;
+  state_.position.z += state_.ground_velocity.z * dt_s;
   const double ground = world_->TerrainHeight(state_.position.x, state_.position.y) + 0.2;
   state_.position.z = std::max(state_.position.z, ground);
 }
 
-Sensors::Sensors(SensorOptions options) : options_(options), random_(options.seed) {}
+Sensors::Sensors(SensorOptions options)
+    : options_(options), random_(options.seed), ground_speed_random_(options.seed ^ 0x9e3779b97f4a7c15ULL) {}
+
+double Sensors::ReadGroundSpeed(const QuadrotorState& state) {
+  if (!options_.ground_speed) return std::numeric_limits<double>::quiet_NaN();
+  const double psi = state.heading_deg * M_PI / 180;
+  const double along = state.ground_velocity.x * std::sin(psi) + state.ground_velocity.y * std::cos(psi);
+  std::normal_distribution<double> noise(0, options_.ground_speed_noise_mps);
+  return options_.ground_speed_scale * along + noise(ground_speed_random_);
+}
 
 void Sensors::Read(const QuadrotorState& state, double dt_s, double* heading_deg, double* altitude_m) {
   std::normal_distribution<double> unit(0, 1);

@@ -1,5 +1,7 @@
 #pragma once
 
+#include <limits>
+
 namespace retrace {
 
 // What the vehicle's sensors said when a frame was taken. Valid C++17, so
@@ -8,6 +10,12 @@ struct Telemetry {
   double timestamp = 0;    // seconds, increasing
   double heading_deg = 0;  // magnetometer, compass degrees
   double altitude_m = 0;   // altimeter
+  // Speed over the ground along the heading, + ahead, from the vehicle's
+  // own estimate (optical flow, an autopilot's estimator); NaN when the
+  // vehicle has none. Only RouteOdometer reads it: the commanded speed
+  // cannot stand in, since wind adds to it and a replayed recording
+  // never followed it.
+  double forward_speed_mps = std::numeric_limits<double>::quiet_NaN();
 };
 
 }  // namespace retrace

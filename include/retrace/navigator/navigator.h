@@ -80,6 +80,12 @@ struct FrameResult {
   // end_matches shows when the steering fell back to every size's.
   std::vector<cv::Point2f> matched_points, keyframe_points;
   double desired_heading_deg = 0, desired_height_m = 0, forward_speed_mps = 0;
+  bool hovering_climb = false;  // RepeatStep::hovering_climb: stopped for a climb taught on the spot
+  // RepeatStep::odometer: the keyframe where the route last fixed the
+  // vehicle's place (-1: none), the teacher's seconds flown since and
+  // those taught from there to the end.
+  int odometer_fix_keyframe = -1;
+  double odometer_flown_s = 0, odometer_taught_to_end_s = 0;
   // Beside the taught path (+ = right), when the matches tell: in metres
   // (LateralCue::kGroundPlane) or as a fraction of the distance to the end
   // keyframe (kEpipole: it has no scale, so never in metres), and the
@@ -147,7 +153,14 @@ class Navigator {
 
   void OnHeading(double heading_deg, double stamp_s);
   void OnAltitude(double altitude_m, double stamp_s);
-  void OnTelemetry(const Telemetry& telemetry);  // both, at telemetry.timestamp
+  // The speed over the ground along the heading, when the vehicle has an
+  // estimate (Telemetry::forward_speed_mps). Optional: a frame without a
+  // fresh, plausible one (within max_telemetry_age_s, at most 50 m/s) is
+  // flown without it, never refused.
+  void OnGroundSpeed(double forward_mps, double stamp_s);
+  // Heading and altitude, and the ground speed when it is a number, at
+  // telemetry.timestamp.
+  void OnTelemetry(const Telemetry& telemetry);
   // One camera frame (8-bit grey, BGR or BGRA, any size the route's camera
   // size can be fitted from) taken at stamp_s.
   FrameResult OnFrame(const cv::Mat& image, double stamp_s);

@@ -5,6 +5,7 @@
 #include "retrace/core/status.h"
 #include "retrace/features/feature_extractor.h"
 #include "retrace/localization/match_filter.h"
+#include "retrace/repeat/route_odometer.h"
 
 namespace retrace {
 
@@ -71,6 +72,20 @@ struct ReachOptions {
   // on the approach to a turn"). The teacher slows into a turn, so its
   // speed over-states the distance and the bound errs late. 0 = off.
   double approach_overdue_after = 2;
+  // The final keyframe counts as reached only once the vehicle has flown,
+  // since the last place the route fixes (RouteOdometer: a turn or climb
+  // taught on the spot, or where tracking began), at least this fraction
+  // of the teacher's distance from there to the end, by its own ground
+  // speed (without one, the views alone judge). Along a deep straight
+  // last leg the tracker can run segments ahead of the vehicle, and the
+  // expansion's noise then meets final_expansion metres short; dead
+  // reckoning errs by a few percent of a leg, the views by segments.
+  // 0.9: below 1 for the odometer's scale error and for where the last
+  // fix really was (the vehicle leaves a turn up to a metre or two from
+  // the teacher's place). On the drawn routes every flight that ended at
+  // its end had flown at least 0.956 of the way, and a false finish 3 m
+  // short 0.77 (docs/simulator.md, "A bound on the last leg"). 0 = off.
+  double final_after_flown = 0.9;
   Status Check() const;
 };
 
@@ -100,7 +115,12 @@ class ReachDetector {
   // the count starts again). The route's final keyframe is judged on its
   // matches' SignedExpansion instead of the size ratio's count.
   bool Update(double size_ratio, int matches);
-  bool UpdateFinal(double size_ratio, int matches, double expansion);
+  // `flown`: the odometer's reading; a frame short of final_after_flown
+  // of the way never counts towards the reach.
+  bool UpdateFinal(double size_ratio, int matches, double expansion, const RouteOdometerReading& flown = {});
+  // Whether the vehicle has flown far enough for the final keyframe
+  // (final_after_flown): always, without a place fix.
+  bool FlownFarEnough(const RouteOdometerReading& flown) const;
   // Before a turn on the spot: the size ratio's rule (gated by the
   // expansion in a segment taught flying forward), or the expansion's.
   bool UpdateBeforeTurn(double size_ratio, int matches, double expansion, bool taught_forward = true);

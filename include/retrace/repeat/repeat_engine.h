@@ -21,6 +21,7 @@
 #include "retrace/repeat/heading_guide.h"
 #include "retrace/repeat/reach_detector.h"
 #include "retrace/repeat/repeat_state.h"
+#include "retrace/repeat/route_odometer.h"
 #include "retrace/repeat/sensor_bias.h"
 #include "retrace/repeat/sensor_targets.h"
 #include "retrace/repeat/speed_policy.h"
@@ -138,6 +139,12 @@ struct RepeatStep {
   double desired_heading_deg = 0;
   double desired_height_m = 0;
   double forward_speed_mps = 0;
+  // Hovering for a climb or descent taught on the spot (ClimbOnTheSpot):
+  // the forward speed is zero for that, not for a turn or a lost view.
+  bool hovering_climb = false;
+  // The dead reckoning since the last place fix, after this step
+  // (ReachOptions::final_after_flown).
+  RouteOdometerReading odometer;
   LateralOffsetEstimate lateral;  // tracking: where the vehicle is beside the taught path
   double lateral_speed_mps = 0;   // + = right
   // The sensors' offsets from the teach's as learnt so far (SensorBiasEstimator).

@@ -110,6 +110,9 @@ struct StepTrace {
   double size_ratio = 0;
   double expansion = 0;  // RepeatStep::expansion (the reach test's where it reads it)
   double desired_heading_deg = 0, desired_height_m = 0, forward_speed_mps = 0;
+  bool hovering_climb = false;     // FrameResult::hovering_climb
+  int odometer_fix_keyframe = -1;  // FrameResult's odometer
+  double odometer_flown_s = 0, odometer_taught_to_end_s = 0;
   const char* heading_source = "";
   double heading_cue_deg = 0;  // when read (heading_cue_read)
   bool heading_cue_read = false, heading_cue_confident = false;

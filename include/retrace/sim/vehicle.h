@@ -30,7 +30,8 @@ struct QuadrotorOptions {
 struct QuadrotorState {
   Vec3 position;
   double heading_deg = 0;
-  double forward_mps = 0, lateral_mps = 0, vertical_mps = 0, yaw_rate_dps = 0;
+  double forward_mps = 0, lateral_mps = 0, vertical_mps = 0, yaw_rate_dps = 0;  // of the body, through the air
+  Vec3 ground_velocity;  // m/s: the body's velocity with the wind's, as the last step moved the vehicle
 };
 
 // A velocity-commanded quadrotor: the body velocities and yaw rate follow
@@ -61,6 +62,14 @@ struct SensorOptions {
   double heading_bias_drift_deg_per_sqrt_s = 0.2;
   double altitude_noise_m = 0.05;
   double altitude_drift_mps = 0;
+  // A ground-speed estimate along the heading (an optical-flow sensor, an
+  // autopilot's estimator): white noise, and a scale error, the flow's
+  // height read a few percent off. 3 % low: the odometer that reads it
+  // then errs late, the side that carries a vehicle past the route's end.
+  // Its own random stream, so that the other readings stay as they were.
+  bool ground_speed = true;
+  double ground_speed_noise_mps = 0.1;
+  double ground_speed_scale = 0.97;
   std::uint64_t seed = 5;
 };
 
@@ -69,12 +78,16 @@ class Sensors {
   explicit Sensors(SensorOptions options = {});
   // Readings for the state after dt_s more seconds.
   void Read(const QuadrotorState& state, double dt_s, double* heading_deg, double* altitude_m);
+  // The ground speed along the heading (Telemetry::forward_speed_mps); NaN
+  // without the sensor.
+  double ReadGroundSpeed(const QuadrotorState& state);
 
  private:
   SensorOptions options_;
   double bias_deg_ = 0;
   double elapsed_s_ = 0;
   std::mt19937_64 random_;
+  std::mt19937_64 ground_speed_random_;
 };
 
 // The teach flight's pilot: heads for the next waypoint, slows down in
