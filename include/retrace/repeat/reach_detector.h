@@ -83,7 +83,7 @@ struct ReachOptions {
   // 0.9: below 1 for the odometer's scale error and for where the last
   // fix really was (the vehicle leaves a turn up to a metre or two from
   // the teacher's place). On the drawn routes every flight that ended at
-  // its end had flown at least 0.956 of the way, and a false finish 3 m
+  // its end had flown at least 0.94 of the way, and a false finish 3 m
   // short 0.77 (docs/simulator.md, "A bound on the last leg"). 0 = off.
   double final_after_flown = 0.9;
   Status Check() const;
