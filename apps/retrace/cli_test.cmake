@@ -27,6 +27,8 @@ expect_failure("sim: approach bound not a number" "must be a number from 0 to 10
 expect_failure("sim: final margin not a number" "must be a number from -0.099 to 0.099" sim repeat --out ${WORK}/no-sim --final-expansion nan)
 expect_failure("sim: final margin out of range" "must be a number from -0.099 to 0.099" sim repeat --out ${WORK}/no-sim --final-expansion 0.5)
 expect_failure("sim: climb height tolerance below zero" "must be a number from 0 to 10" sim repeat --out ${WORK}/no-sim --climb-height-within -0.1)
+expect_failure("sim: final share of the leg out of range" "must be a number from 0 to 2" sim repeat --out ${WORK}/no-sim --final-after-flown 3)
+expect_failure("sim: final share of the leg not a number" "must be a number from 0 to 2" sim repeat --out ${WORK}/no-sim --final-after-flown nan)
 expect_failure("sim: distance factor of zero" "must be a number from 0.01 to 10" sim repeat --out ${WORK}/no-sim --distance-factor 0)
 expect_failure("sim: the reach rule before turns can be turned off" "run `retrace sim teach` first" sim repeat --out ${WORK}/no-sim --no-expansion-before-turns)
 expect_failure("sim: height keyframes below zero" "must be a number from 0 to 100" sim teach --out ${WORK}/no-sim --max-height-change -0.5)

@@ -112,8 +112,8 @@ constexpr double kMaxAltitudeMagnitudeM = 10000;
 constexpr double kMaxStampS = 1e10;
 constexpr double kMaxGroundSpeedMps = 50;  // faster is a broken estimate, not a small drone
 
-// The newest heading and altitude with their stamps, behind a lock of their
-// own so that sensor callbacks never wait behind a frame.
+// The newest heading, altitude and ground speed with their stamps, behind a
+// lock of their own so that sensor callbacks never wait behind a frame.
 class TelemetryLatch {
  public:
   explicit TelemetryLatch(double max_age_s) : max_age_s_(max_age_s) {}
