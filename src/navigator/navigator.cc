@@ -110,7 +110,6 @@ Status NavigatorOptions::Check() const {
 constexpr double kMaxHeadingMagnitudeDeg = 3600;
 constexpr double kMaxAltitudeMagnitudeM = 10000;
 constexpr double kMaxStampS = 1e10;
-constexpr double kMaxGroundSpeedMps = 50;  // faster is a broken estimate, not a small drone
 
 // The newest heading, altitude and ground speed with their stamps, behind a
 // lock of their own so that sensor callbacks never wait behind a frame.

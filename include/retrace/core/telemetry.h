@@ -18,4 +18,8 @@ struct Telemetry {
   double forward_speed_mps = std::numeric_limits<double>::quiet_NaN();
 };
 
+// A ground speed beyond this is a broken estimate, not a small drone: it
+// counts as none (Navigator, RepeatEngine).
+inline constexpr double kMaxGroundSpeedMps = 50;
+
 }  // namespace retrace

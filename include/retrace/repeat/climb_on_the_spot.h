@@ -13,8 +13,9 @@ namespace retrace {
 // it. The views of such a segment differ in height only, which neither
 // reach test sees (the sizes and the spread of the features do not change),
 // so the vehicle creeps forward waiting for them and arrives beside the
-// next leg (docs/simulator.md, "Climbs on the spot judged by height"). What the route holds to tell such a segment
-// from a climb flown while moving is its two keyframes: taken from one
+// next leg (docs/simulator.md, "Climbs on the spot judged by height").
+// What the route holds to tell such a segment from a climb flown while
+// moving is its two keyframes: taken from one
 // spot, their matched features sit at the same columns; from two spots a
 // few tenths of a metre apart, the near ones have moved sideways more than
 // the far ones. The taught climb rate alone cannot tell (keyframes cut a

@@ -16,7 +16,9 @@ namespace retrace {
 // A place fix is a keyframe the vehicle is known to be at whatever the
 // views say: the end keyframe of a segment taught turning or climbing on
 // the spot (the vehicle hovers there, and the heading or the altimeter says
-// when it is done), or the segment's start where tracking began. Along a
+// when it is done), or the start keyframe of the segment a run was started
+// at (never one a global localization chose: it may be wrong by segments,
+// and a fix behind the vehicle would hold the end back). Along a
 // deep straight leg the views cannot place the vehicle to a segment:
 // consecutive keyframes look alike and the tracker has been seen running
 // two segments (3 m) ahead, where the final keyframe's reach rule then
