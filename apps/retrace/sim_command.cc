@@ -51,6 +51,10 @@ struct SimArgs {
   double cruise_speed_mps = 1.0;  // the teach pilot's speed
   bool heading_cue = true;
   bool ground_speed = sim::SensorOptions{}.ground_speed;
+  bool ground_loop = GroundVelocityLoopOptions{}.enabled;
+  double ground_loop_proportional = GroundVelocityLoopOptions{}.proportional;
+  double ground_loop_integral = GroundVelocityLoopOptions{}.integral_per_s;
+  double ground_loop_drift = GroundVelocityLoopOptions{}.drift_gain_per_s;
   bool lateral = LateralOffsetOptions{}.enabled;
   LateralCue lateral_cue = LateralOffsetOptions{}.cue;
   bool sensor_bias = false;
@@ -95,6 +99,9 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
       {"--before-turn-size-gate", fmt::format("{}", args.before_turn_size_gate)},
       {"--final-expansion", fmt::format("{}", args.final_expansion)},
       {"--final-after-flown", fmt::format("{}", args.final_after_flown)},
+      {"--ground-loop-proportional", fmt::format("{}", args.ground_loop_proportional)},
+      {"--ground-loop-integral", fmt::format("{}", args.ground_loop_integral)},
+      {"--ground-loop-drift", fmt::format("{}", args.ground_loop_drift)},
       {"--climb-height-within", fmt::format("{}", args.climb_height_within)},
       {"--distance-factor", fmt::format("{}", args.distance_factor)},
       {"--steering", SteeringMatchesName(args.steering)},
@@ -107,6 +114,7 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
   if (!args.world_file.empty()) out.insert(out.end(), {"--world", args.world_file});
   if (!args.heading_cue) out.push_back("--no-heading-cue");
   if (!args.ground_speed) out.push_back("--no-ground-speed");
+  if (!args.ground_loop) out.push_back("--no-ground-loop");
   if (args.demo_route) out.push_back("--demo-route");
   if (!args.lateral) out.push_back("--no-lateral");
   if (args.sensor_bias) out.push_back("--sensor-bias");
@@ -132,6 +140,10 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.control.eta1 = args.eta1;
   options->navigator.repeat.heading.enabled = args.heading_cue;
   options->sensors.ground_speed = args.ground_speed;
+  options->navigator.ground_velocity.enabled = args.ground_loop;
+  options->navigator.ground_velocity.proportional = args.ground_loop_proportional;
+  options->navigator.ground_velocity.integral_per_s = args.ground_loop_integral;
+  options->navigator.ground_velocity.drift_gain_per_s = args.ground_loop_drift;
   options->navigator.repeat.heading.check_below_matches = args.cue_check_below_matches;
   options->navigator.repeat.lateral.enabled = args.lateral;
   options->navigator.repeat.lateral.cue = args.lateral_cue;
@@ -494,7 +506,23 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
       ->capture_default_str();
   cmd->add_flag("!--no-ground-speed", args->ground_speed,
                 "Repeat: the vehicle has no ground-speed estimate (no optical flow): the route's end is judged by "
-                "the views alone");
+                "the views alone, and nothing holds the set-point against the wind");
+  cmd->add_flag("!--no-ground-loop", args->ground_loop,
+                "Repeat: command the vehicle through the air, as the engine's speeds are, without holding them over "
+                "the ground (the wind then carries it off)");
+  cmd->add_option("--ground-loop-proportional", args->ground_loop_proportional,
+                  "Repeat: m/s of correction per m/s of ground-velocity error (GroundVelocityLoopOptions)")
+      ->check(FiniteIn(0, 10))
+      ->capture_default_str();
+  cmd->add_option("--ground-loop-integral", args->ground_loop_integral,
+                  "Repeat: the ground velocity loop's integral gain, 1/s: how fast it learns the wind")
+      ->check(FiniteIn(0, 20))
+      ->capture_default_str();
+  cmd->add_option("--ground-loop-drift", args->ground_loop_drift,
+                  "Repeat: take back the sideways drift the ground velocity loop measured at this rate, 1/s "
+                  "(0 = leave it to the views)")
+      ->check(FiniteIn(0, 10))
+      ->capture_default_str();
   cmd->add_flag("!--no-heading-cue", args->heading_cue,
                 "Repeat: steer by features and sensors alone, never by the whole-image heading cue (the "
                 "teach still stores it)");

@@ -1,11 +1,11 @@
 retrace_add_module(navigator
-  SOURCES navigator.cc frame_normalizer.cc velocity_loop.cc
+  SOURCES navigator.cc frame_normalizer.cc velocity_loop.cc ground_velocity_loop.cc
   DEPS retrace::repeat retrace::route retrace::core opencv_core
   PRIVATE_DEPS opencv_imgproc)
 
 if(RETRACE_BUILD_TESTS)
   retrace_add_test(navigator_test
-    SOURCES navigator_test.cc frame_normalizer_test.cc velocity_loop_test.cc
+    SOURCES navigator_test.cc frame_normalizer_test.cc velocity_loop_test.cc ground_velocity_loop_test.cc
       ../testing/test_data.cc ../testing/synthetic_flight.cc
     DEPS retrace::navigator opencv_imgproc opencv_imgcodecs)
   # The header promises C++17 to the ROS adapter: compile it as C++17.

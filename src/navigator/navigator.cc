@@ -94,6 +94,7 @@ Status NavigatorOptions::Check() const {
   if (status.ok()) status = repeat.Check();
   if (status.ok()) status = load.Check();
   if (status.ok()) status = gains.Check();
+  if (status.ok()) status = ground_velocity.Check();
   if (status.ok()) status = frames.Check();
   if (!status.ok()) return status.WithContext("navigator");
   if (!(max_telemetry_age_s > 0)) {
@@ -124,9 +125,10 @@ class TelemetryLatch {
     std::lock_guard lock(mutex_);
     altitude_ = {altitude_m, stamp_s};
   }
-  void SetGroundSpeed(double forward_mps, double stamp_s) {
+  void SetGroundVelocity(double forward_mps, double lateral_mps, double stamp_s) {
     std::lock_guard lock(mutex_);
     ground_speed_ = {forward_mps, stamp_s};
+    ground_lateral_ = {lateral_mps, stamp_s};
   }
   // The telemetry for a frame taken at stamp_s, or why there is none. The
   // heading comes back wrapped into [0, 360).
@@ -138,6 +140,9 @@ class TelemetryLatch {
     // Optional: what is missing, stale or absurd is left unknown.
     if (CheckReading("ground speed", ground_speed_, stamp_s, kMaxGroundSpeedMps).ok()) {
       telemetry->forward_speed_mps = ground_speed_.value;
+    }
+    if (CheckReading("sideways ground speed", ground_lateral_, stamp_s, kMaxGroundSpeedMps).ok()) {
+      telemetry->lateral_speed_mps = ground_lateral_.value;
     }
     return status;
   }
@@ -170,7 +175,7 @@ class TelemetryLatch {
   }
   double max_age_s_;
   mutable std::mutex mutex_;
-  Reading heading_, altitude_, ground_speed_;
+  Reading heading_, altitude_, ground_speed_, ground_lateral_;
 };
 
 // What one teach or one repeat prepares its frames with. Preparing a frame
@@ -201,7 +206,8 @@ struct FramePlan {
 };
 
 struct Navigator::Impl {
-  explicit Impl(const NavigatorOptions& o) : options(o), latest(o.max_telemetry_age_s) {}
+  explicit Impl(const NavigatorOptions& o)
+      : options(o), latest(o.max_telemetry_age_s), ground_loop(o.ground_velocity) {}
 
   NavigatorOptions options;
   TelemetryLatch latest;
@@ -214,6 +220,7 @@ struct Navigator::Impl {
   std::shared_ptr<FrameSession> session;    // the teach's or repeat's; null when idle
   std::unique_ptr<TeachRecorder> recorder;  // a new one per teach
   RepeatEngine engine;
+  GroundVelocityLoop ground_loop;  // the repeat's set-points, held over the ground
   RepeatRouteSummary route;
   int teach_width = 0, teach_height = 0;  // the first taught frame's size
   double last_frame_stamp = -1;
@@ -320,6 +327,7 @@ Status Navigator::StartRepeat(const std::string& route_path, std::optional<int> 
   impl.session = std::make_shared<FrameSession>(impl.options.frames);
   impl.session->repeat = engine.MakeFramePreparer();
   impl.engine = std::move(engine);
+  impl.ground_loop.Reset();
   impl.route = route;
   impl.last_frame_stamp = -1;
   impl.mode = NavigatorMode::kRepeating;
@@ -351,14 +359,14 @@ Status Navigator::Relocalize() {
 
 void Navigator::OnHeading(double heading_deg, double stamp_s) { impl_->latest.SetHeading(heading_deg, stamp_s); }
 void Navigator::OnAltitude(double altitude_m, double stamp_s) { impl_->latest.SetAltitude(altitude_m, stamp_s); }
-void Navigator::OnGroundSpeed(double forward_mps, double stamp_s) {
-  impl_->latest.SetGroundSpeed(forward_mps, stamp_s);
+void Navigator::OnGroundVelocity(double forward_mps, double lateral_mps, double stamp_s) {
+  impl_->latest.SetGroundVelocity(forward_mps, lateral_mps, stamp_s);
 }
 void Navigator::OnTelemetry(const Telemetry& telemetry) {
   impl_->latest.SetHeading(telemetry.heading_deg, telemetry.timestamp);
   impl_->latest.SetAltitude(telemetry.altitude_m, telemetry.timestamp);
-  if (std::isfinite(telemetry.forward_speed_mps)) {
-    impl_->latest.SetGroundSpeed(telemetry.forward_speed_mps, telemetry.timestamp);
+  if (std::isfinite(telemetry.forward_speed_mps) || std::isfinite(telemetry.lateral_speed_mps)) {
+    impl_->latest.SetGroundVelocity(telemetry.forward_speed_mps, telemetry.lateral_speed_mps, telemetry.timestamp);
   }
 }
 
@@ -479,6 +487,13 @@ void Navigator::Impl::Repeat(const FramePlan& plan, FrameResult* result) {
     result->command =
         ToVelocityCommand(result->desired_heading_deg, result->desired_height_m, result->forward_speed_mps,
                           plan.telemetry, options.gains, result->lateral_speed_mps);
+    const GroundVelocityCorrection held = ground_loop.Correct(plan.telemetry, &result->command);
+    result->ground_loop_active = held.active;
+    result->ground_correction_forward_mps = held.forward_mps;
+    result->ground_correction_lateral_mps = held.lateral_mps;
+    result->wind_east_mps = held.wind_east_mps;
+    result->wind_north_mps = held.wind_north_mps;
+    result->ground_drift_m = held.drift_m;
   }
 }
 

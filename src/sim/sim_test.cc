@@ -60,9 +60,9 @@ TEST(SimQuadrotor, FollowsVelocityCommandsWithALag) {
   EXPECT_GE(q.state().position.z, world.TerrainHeight(q.state().position.x, q.state().position.y));
 }
 
-// The ground speed sensor reads the wind's share too (it is what moves
-// the vehicle over the ground), along the heading, off by its scale.
-TEST(SimSensors, TheGroundSpeedIsTheMotionOverTheGroundAlongTheHeading) {
+// The ground velocity sensor reads the wind's share too (it is what moves
+// the vehicle over the ground), in the body's frame, off by its scale.
+TEST(SimSensors, TheGroundVelocityIsTheMotionOverTheGroundInTheBodysFrame) {
   const World world;
   QuadrotorOptions windy;
   windy.wind = {0, 0.5, 0};  // from the south: a tailwind heading north
@@ -74,26 +74,55 @@ TEST(SimSensors, TheGroundSpeedIsTheMotionOverTheGroundAlongTheHeading) {
   c.forward_mps = 1;
   for (int i = 0; i < 200; ++i) q.Step(c, 0.05);
   EXPECT_NEAR(q.state().ground_velocity.y, 1.5, 1e-3);
+  const double scale = SensorOptions{}.ground_speed_scale;
+  auto mean_reading = [&](Sensors* sensors, const QuadrotorState& state, double* forward, double* lateral) {
+    *forward = *lateral = 0;
+    for (int i = 0; i < 400; ++i) {
+      double f = 0, l = 0;
+      sensors->ReadGroundVelocity(state, &f, &l);
+      *forward += f / 400;
+      *lateral += l / 400;
+    }
+  };
   Sensors sensors;
-  double sum = 0;
-  for (int i = 0; i < 400; ++i) sum += sensors.ReadGroundSpeed(q.state());
-  EXPECT_NEAR(sum / 400, 1.5 * SensorOptions{}.ground_speed_scale, 0.02);
+  double forward = 0, lateral = 0;
+  mean_reading(&sensors, q.state(), &forward, &lateral);
+  EXPECT_NEAR(forward, 1.5 * scale, 0.02);
+  EXPECT_NEAR(lateral, 0, 0.02);
   QuadrotorState facing_east = q.state();
   facing_east.heading_deg = 90;
-  sum = 0;
-  for (int i = 0; i < 400; ++i) sum += sensors.ReadGroundSpeed(facing_east);
-  EXPECT_NEAR(sum / 400, 0, 0.02) << "a motion across the heading is not along it";
+  mean_reading(&sensors, facing_east, &forward, &lateral);
+  EXPECT_NEAR(forward, 0, 0.02) << "a motion across the heading is not along it";
+  EXPECT_NEAR(lateral, -1.5 * scale, 0.02) << "facing east, a motion north is to the left";
   SensorOptions none;
   none.ground_speed = false;
-  EXPECT_TRUE(std::isnan(Sensors(none).ReadGroundSpeed(q.state())));
+  Sensors(none).ReadGroundVelocity(q.state(), &forward, &lateral);
+  EXPECT_TRUE(std::isnan(forward) && std::isnan(lateral));
   // The other readings are drawn as they were without the sensor.
   Sensors with, without(none);
   double h1 = 0, a1 = 0, h2 = 0, a2 = 0;
-  with.ReadGroundSpeed(q.state());
+  with.ReadGroundVelocity(q.state(), &forward, &lateral);
   with.Read(q.state(), 0.05, &h1, &a1);
   without.Read(q.state(), 0.05, &h2, &a2);
   EXPECT_EQ(h1, h2);
   EXPECT_EQ(a1, a2);
+}
+
+TEST(SimOptions, RefuseAGroundVelocitySensorOrLoopThatCannotBe) {
+  ASSERT_TRUE(SimOptions{}.Check().ok());
+  for (double noise : {-0.1, 11.0, std::nan("")}) {
+    SimOptions bad;
+    bad.sensors.ground_speed_noise_mps = noise;
+    EXPECT_NE(bad.Check().message().find("ground speed noise"), std::string::npos) << noise;
+  }
+  for (double scale : {0.0, -1.0, 11.0, std::nan("")}) {
+    SimOptions bad;
+    bad.sensors.ground_speed_scale = scale;
+    EXPECT_FALSE(bad.Check().ok()) << scale;
+  }
+  SimOptions bad;
+  bad.navigator.ground_velocity.proportional = -1;
+  EXPECT_NE(bad.Check().message().find("ground velocity loop"), std::string::npos);
 }
 
 TEST(SimSensors, AreNoisyAroundTheTruth) {

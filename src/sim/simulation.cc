@@ -158,7 +158,9 @@ class Flight {
     ApplyCameraEffects(effects_, s, t, renderer_.focal_px(), &effects_random_, &frame_);
     double heading = 0, altitude = 0;
     sensors_.Read(s, dt(), &heading, &altitude);
-    navigator_->OnTelemetry({t, heading, altitude, sensors_.ReadGroundSpeed(s)});
+    Telemetry telemetry{t, heading, altitude};
+    sensors_.ReadGroundVelocity(s, &telemetry.forward_speed_mps, &telemetry.lateral_speed_mps);
+    navigator_->OnTelemetry(telemetry);
     return navigator_->OnFrame(frame_, t);
   }
 
@@ -340,7 +342,12 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
                          .lateral_speed_mps = step.lateral_speed_mps,
                          .lateral_refusal = step.lateral_refusal,
                          .heading_bias_deg = step.heading_bias_deg,
-                         .height_bias_m = step.height_bias_m});
+                         .height_bias_m = step.height_bias_m,
+                         .ground_correction_forward_mps = step.ground_correction_forward_mps,
+                         .ground_correction_lateral_mps = step.ground_correction_lateral_mps,
+                         .wind_east_mps = step.wind_east_mps,
+                         .wind_north_mps = step.wind_north_mps,
+                         .ground_drift_m = step.ground_drift_m});
     // Recovered: tracking, within 1 m and 10 degrees of the taught path,
     // and still so a second later (a yaw kick leaves the position on the
     // path, so position alone would call it recovered at once).

@@ -68,14 +68,22 @@ void Quadrotor::Step(const VelocityCommand& command, double dt_s) {
 }
 
 Sensors::Sensors(SensorOptions options)
-    : options_(options), random_(options.seed), ground_speed_random_(options.seed ^ 0x9e3779b97f4a7c15ULL) {}
+    : options_(options),
+      random_(options.seed),
+      ground_speed_random_(options.seed ^ 0x9e3779b97f4a7c15ULL),
+      ground_lateral_random_(options.seed ^ 0xbf58476d1ce4e5b9ULL) {}
 
-double Sensors::ReadGroundSpeed(const QuadrotorState& state) {
-  if (!options_.ground_speed) return std::numeric_limits<double>::quiet_NaN();
+void Sensors::ReadGroundVelocity(const QuadrotorState& state, double* forward_mps, double* lateral_mps) {
+  if (!options_.ground_speed) {
+    *forward_mps = *lateral_mps = std::numeric_limits<double>::quiet_NaN();
+    return;
+  }
   const double psi = state.heading_deg * M_PI / 180;
   const double along = state.ground_velocity.x * std::sin(psi) + state.ground_velocity.y * std::cos(psi);
+  const double right = state.ground_velocity.x * std::cos(psi) - state.ground_velocity.y * std::sin(psi);
   std::normal_distribution<double> noise(0, options_.ground_speed_noise_mps);
-  return options_.ground_speed_scale * along + noise(ground_speed_random_);
+  *forward_mps = options_.ground_speed_scale * along + noise(ground_speed_random_);
+  *lateral_mps = options_.ground_speed_scale * right + noise(ground_lateral_random_);
 }
 
 void Sensors::Read(const QuadrotorState& state, double dt_s, double* heading_deg, double* altitude_m) {

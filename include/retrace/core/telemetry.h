@@ -10,12 +10,14 @@ struct Telemetry {
   double timestamp = 0;    // seconds, increasing
   double heading_deg = 0;  // magnetometer, compass degrees
   double altitude_m = 0;   // altimeter
-  // Speed over the ground along the heading, + ahead, from the vehicle's
-  // own estimate (optical flow, an autopilot's estimator); NaN when the
-  // vehicle has none. Only RouteOdometer reads it: the commanded speed
-  // cannot stand in, since wind adds to it and a replayed recording
-  // never followed it.
+  // Velocity over the ground in the body's frame, + ahead and + right,
+  // from the vehicle's own estimate (optical flow, an autopilot's
+  // estimator); NaN when the vehicle has none. RouteOdometer integrates the
+  // forward part and GroundVelocityLoop holds both to the set-point: the
+  // commanded speed cannot stand in, since wind adds to it and a replayed
+  // recording never followed it.
   double forward_speed_mps = std::numeric_limits<double>::quiet_NaN();
+  double lateral_speed_mps = std::numeric_limits<double>::quiet_NaN();
 };
 
 // A ground speed beyond this is a broken estimate, not a small drone: it

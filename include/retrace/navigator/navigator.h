@@ -92,6 +92,14 @@ struct FrameResult {
   // sideways speed that takes it back.
   std::optional<double> lateral_offset_m, lateral_offset_ratio;
   double lateral_speed_mps = 0;
+  // The ground velocity loop (GroundVelocityLoop): whether it acted, what
+  // it added to `command`'s forward and sideways speeds, and the wind it
+  // holds against (east, north; m/s) and the sideways drift it is taking
+  // back (m, + = right). All 0 while it rests.
+  bool ground_loop_active = false;
+  double ground_correction_forward_mps = 0, ground_correction_lateral_mps = 0;
+  double wind_east_mps = 0, wind_north_mps = 0;
+  double ground_drift_m = 0;
   // Why neither was read this frame ("none" when one was:
   // LateralRefusalName), so a log shows where the correction falls silent.
   const char* lateral_refusal = "not-judged";
@@ -153,13 +161,14 @@ class Navigator {
 
   void OnHeading(double heading_deg, double stamp_s);
   void OnAltitude(double altitude_m, double stamp_s);
-  // The speed over the ground along the heading, when the vehicle has an
-  // estimate (Telemetry::forward_speed_mps). Optional: a frame without a
-  // fresh, plausible one (within max_telemetry_age_s, at most 50 m/s) is
-  // flown without it, never refused.
-  void OnGroundSpeed(double forward_mps, double stamp_s);
-  // Heading and altitude, and the ground speed when it is a number, at
-  // telemetry.timestamp.
+  // The velocity over the ground ahead and to the right, when the vehicle
+  // has an estimate (Telemetry::forward_speed_mps, lateral_speed_mps; NaN
+  // for an axis it has none in). Optional: a frame without a fresh,
+  // plausible one (within max_telemetry_age_s, at most 50 m/s) is flown
+  // without it, never refused; the ground velocity loop then rests.
+  void OnGroundVelocity(double forward_mps, double lateral_mps, double stamp_s);
+  // Heading and altitude, and the ground velocity when either part is a
+  // number, at telemetry.timestamp.
   void OnTelemetry(const Telemetry& telemetry);
   // One camera frame (8-bit grey, BGR or BGRA, any size the route's camera
   // size can be fitted from) taken at stamp_s.

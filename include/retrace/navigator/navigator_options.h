@@ -2,6 +2,7 @@
 
 #include "retrace/core/status.h"
 #include "retrace/navigator/frame_normalizer.h"
+#include "retrace/navigator/ground_velocity_loop.h"
 #include "retrace/navigator/velocity_loop.h"
 #include "retrace/repeat/repeat_engine.h"
 #include "retrace/route/teach_recorder.h"
@@ -15,6 +16,7 @@ struct NavigatorOptions {
   RepeatOptions repeat;
   RouteLoadOptions load;
   VelocityGains gains;
+  GroundVelocityLoopOptions ground_velocity;
   FrameNormalizerOptions frames;
   // Telemetry further than this (seconds) from the frame's stamp counts as
   // missing: the vehicle hovers rather than fly on a stale heading. The

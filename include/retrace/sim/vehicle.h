@@ -62,11 +62,12 @@ struct SensorOptions {
   double heading_bias_drift_deg_per_sqrt_s = 0.2;
   double altitude_noise_m = 0.05;
   double altitude_drift_mps = 0;
-  // A ground-speed estimate along the heading (an optical-flow sensor, an
-  // autopilot's estimator): white noise, and a scale error, the flow's
-  // height read a few percent off. 3 % low: the odometer that reads it
-  // then errs late, the side that carries a vehicle past the route's end.
-  // Its own random stream, so that the other readings stay as they were.
+  // A ground-velocity estimate in the body's frame (an optical-flow
+  // sensor, an autopilot's estimator): white noise, and a scale error, the
+  // flow's height read a few percent off. 3 % low: the odometer that reads
+  // it then errs late, the side that carries a vehicle past the route's
+  // end. Each axis has its own random stream, so that the other readings
+  // stay as they were without it.
   bool ground_speed = true;
   double ground_speed_noise_mps = 0.1;
   double ground_speed_scale = 0.97;
@@ -78,16 +79,17 @@ class Sensors {
   explicit Sensors(SensorOptions options = {});
   // Readings for the state after dt_s more seconds.
   void Read(const QuadrotorState& state, double dt_s, double* heading_deg, double* altitude_m);
-  // The ground speed along the heading (Telemetry::forward_speed_mps); NaN
-  // without the sensor.
-  double ReadGroundSpeed(const QuadrotorState& state);
+  // The ground velocity ahead and to the right
+  // (Telemetry::forward_speed_mps, lateral_speed_mps); NaN without the
+  // sensor.
+  void ReadGroundVelocity(const QuadrotorState& state, double* forward_mps, double* lateral_mps);
 
  private:
   SensorOptions options_;
   double bias_deg_ = 0;
   double elapsed_s_ = 0;
   std::mt19937_64 random_;
-  std::mt19937_64 ground_speed_random_;
+  std::mt19937_64 ground_speed_random_, ground_lateral_random_;
 };
 
 // The teach flight's pilot: heads for the next waypoint, slows down in
