@@ -74,6 +74,11 @@ geometry_msgs::Twist TwistFromCommand(const VelocityCommand& command) {
   return twist;
 }
 
+void GroundVelocityFromTwist(const geometry_msgs::Twist& twist, double* forward_mps, double* right_mps) {
+  *forward_mps = twist.linear.x;
+  *right_mps = -twist.linear.y;  // REP 103's y is to the left
+}
+
 // The size the stream's header declares, checked before anything is
 // decoded: a few kilobytes can declare gigapixels.
 Status FrameFromMessage(const sensor_msgs::CompressedImage& message, cv::Mat* image) {

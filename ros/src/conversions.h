@@ -26,6 +26,10 @@ geometry_msgs::Quaternion OrientationFromCompass(double heading_deg);
 // deg/s) as a body-frame REP 103 twist (forward, left, up, counter-clockwise
 // in rad/s), the axes MAVROS and the AR.Drone driver expect.
 geometry_msgs::Twist TwistFromCommand(const VelocityCommand& command);
+// A body-frame REP 103 velocity over the ground (an optical-flow sensor's,
+// MAVROS's local_position/velocity_body) as retrace's ahead and right
+// speeds (Navigator::OnGroundVelocity).
+void GroundVelocityFromTwist(const geometry_msgs::Twist& twist, double* forward_mps, double* right_mps);
 
 // A frame as the feature engine takes it: 8-bit grey or BGR; a message it
 // cannot read is an error naming the encoding.

@@ -64,6 +64,18 @@ TEST(Twist, IsRep103BodyFrame) {
   EXPECT_NEAR(twist.angular.z, -M_PI / 2, 1e-12) << "a clockwise turn is a negative ROS yaw rate";
 }
 
+TEST(Twist, AGroundVelocityIsReadInTheSameAxes) {
+  geometry_msgs::Twist twist;
+  twist.linear.x = 0.8;
+  twist.linear.y = 0.3;  // to the left
+  double forward = 0, right = 0;
+  GroundVelocityFromTwist(twist, &forward, &right);
+  EXPECT_DOUBLE_EQ(forward, 0.8);
+  EXPECT_DOUBLE_EQ(right, -0.3);
+  const geometry_msgs::Twist back = TwistFromCommand({forward, right, 0, 0});
+  EXPECT_DOUBLE_EQ(back.linear.y, twist.linear.y) << "the command's axes and the reading's agree";
+}
+
 TEST(RawFrame, AForgedSizeIsRefusedBeforeCvBridge) {
   sensor_msgs::Image message;
   message.encoding = "mono8";

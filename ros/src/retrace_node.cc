@@ -41,6 +41,7 @@ Status ReadParams(const ros::NodeHandle& p, NodeParams* params) {
   p.param("heading_type", params->heading_type, params->heading_type);
   p.param("altitude_topic", params->altitude_topic, params->altitude_topic);
   p.param("altitude_type", params->altitude_type, params->altitude_type);
+  p.param("ground_velocity_topic", params->ground_velocity_topic, params->ground_velocity_topic);
   p.param("cmd_vel_topic", params->cmd_vel_topic, params->cmd_vel_topic);
   p.param("twist_stamped", params->twist_stamped, params->twist_stamped);
   p.param("cmd_vel_frame_id", params->cmd_vel_frame_id, params->cmd_vel_frame_id);
@@ -141,6 +142,19 @@ Status RetraceNode::Start() {
         node_.subscribe<std_msgs::Float64>(params_.altitude_topic, 1, [this](const std_msgs::Float64ConstPtr& m) {
           Guarded(
               "altitude", [&] { navigator_->OnAltitude(m->data, ros::Time::now().toSec()); },
+              [this](const std::string& e) { PublishError(e); });
+        });
+  }
+  if (!params_.ground_velocity_topic.empty()) {
+    ground_velocity_subscriber_ = node_.subscribe<geometry_msgs::TwistStamped>(
+        params_.ground_velocity_topic, 1, [this](const geometry_msgs::TwistStampedConstPtr& m) {
+          Guarded(
+              "ground velocity",
+              [&] {
+                double forward = 0, right = 0;
+                GroundVelocityFromTwist(m->twist, &forward, &right);
+                navigator_->OnGroundVelocity(forward, right, StampOrNow(m->header.stamp).toSec());
+              },
               [this](const std::string& e) { PublishError(e); });
         });
   }

@@ -39,6 +39,11 @@ struct NodeParams {
   std::string heading_type = "imu";  // "imu" (orientation) or "float64" (compass degrees)
   std::string altitude_topic = "sonar_height";
   std::string altitude_type = "range";  // "range" or "float64" (metres)
+  // Optional: the vehicle's velocity over the ground in its body frame
+  // (geometry_msgs/TwistStamped, REP 103), e.g. MAVROS's
+  // local_position/velocity_body. Empty: none, and the navigator's ground
+  // velocity loop and the route odometer rest.
+  std::string ground_velocity_topic;
   std::string cmd_vel_topic = "cmd_vel";
   // geometry_msgs/TwistStamped instead of Twist (MAVROS's
   // setpoint_velocity/cmd_vel with a body frame id; docs/ros.md).
@@ -93,7 +98,7 @@ class RetraceNode {
   std::unique_ptr<Navigator> navigator_;  // made by ReadParams' tuning; never null after construction
   image_transport::ImageTransport transport_;
   image_transport::Subscriber image_subscriber_;
-  ros::Subscriber compressed_subscriber_, heading_subscriber_, altitude_subscriber_;
+  ros::Subscriber compressed_subscriber_, heading_subscriber_, altitude_subscriber_, ground_velocity_subscriber_;
   ros::Publisher cmd_vel_, status_;
   image_transport::Publisher debug_image_;
   std::vector<ros::ServiceServer> services_;
