@@ -52,8 +52,8 @@ Status WriteSteps(const std::string& path, const sim::RepeatRun& run) {
         t.lateral_offset_m ? fmt::format("{:.3f}", *t.lateral_offset_m) : "",
         t.lateral_offset_ratio ? fmt::format("{:.3f}", *t.lateral_offset_ratio) : "", t.lateral_speed_mps,
         t.heading_bias_deg, t.height_bias_m, t.lateral_refusal, t.hovering_climb ? 1 : 0, t.odometer_fix_keyframe,
-        t.odometer_flown_s, t.odometer_taught_to_end_s, t.ground_correction_forward_mps,
-        t.ground_correction_lateral_mps, t.wind_east_mps, t.wind_north_mps, t.ground_drift_m);
+        t.odometer_flown_s, t.odometer_taught_to_end_s, t.ground_velocity.forward_mps, t.ground_velocity.lateral_mps,
+        t.ground_velocity.wind_east_mps, t.ground_velocity.wind_north_mps, t.ground_velocity.drift_m);
   }
   return out ? Status::Ok() : Status::IoError("cannot write " + path);
 }

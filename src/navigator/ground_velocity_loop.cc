@@ -36,8 +36,6 @@ void GroundVelocityLoop::Reset() {
 
 namespace {
 
-bool Usable(double speed_mps) { return std::isfinite(speed_mps) && std::abs(speed_mps) <= kMaxGroundSpeedMps; }
-
 void ClampLength(double limit, double* x, double* y) {
   const double length = std::hypot(*x, *y);
   if (length > limit) {
@@ -50,9 +48,10 @@ void ClampLength(double limit, double* x, double* y) {
 
 GroundVelocityCorrection GroundVelocityLoop::Correct(const Telemetry& telemetry, VelocityCommand* command) {
   GroundVelocityCorrection correction;
-  if (!options_.enabled || !Usable(telemetry.forward_speed_mps) || !Usable(telemetry.lateral_speed_mps) ||
-      !std::isfinite(telemetry.heading_deg) || !std::isfinite(telemetry.timestamp) ||
-      !std::isfinite(command->forward_mps) || !std::isfinite(command->lateral_mps)) {
+  if (!options_.enabled || !IsPlausibleGroundSpeed(telemetry.forward_speed_mps) ||
+      !IsPlausibleGroundSpeed(telemetry.lateral_speed_mps) || !std::isfinite(telemetry.heading_deg) ||
+      !std::isfinite(telemetry.timestamp) || !std::isfinite(command->forward_mps) ||
+      !std::isfinite(command->lateral_mps)) {
     Reset();
     return correction;
   }

@@ -487,13 +487,7 @@ void Navigator::Impl::Repeat(const FramePlan& plan, FrameResult* result) {
     result->command =
         ToVelocityCommand(result->desired_heading_deg, result->desired_height_m, result->forward_speed_mps,
                           plan.telemetry, options.gains, result->lateral_speed_mps);
-    const GroundVelocityCorrection held = ground_loop.Correct(plan.telemetry, &result->command);
-    result->ground_loop_active = held.active;
-    result->ground_correction_forward_mps = held.forward_mps;
-    result->ground_correction_lateral_mps = held.lateral_mps;
-    result->wind_east_mps = held.wind_east_mps;
-    result->wind_north_mps = held.wind_north_mps;
-    result->ground_drift_m = held.drift_m;
+    result->ground_velocity = ground_loop.Correct(plan.telemetry, &result->command);
   }
 }
 

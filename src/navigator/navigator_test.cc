@@ -170,20 +170,20 @@ TEST_F(NavigatorFlight, RepeatsToTheEndAndHoversOnEveryFrameItCannotUse) {
   EXPECT_GE(navigator.OnFrame(Frame(2), t + 7.6).odometer_fix_keyframe, 0);
   // With both axes the set-point is held over the ground: a vehicle
   // drifting right at 0.4 m/s is pushed left of what the engine asked.
-  EXPECT_FALSE(reckoned.ground_loop_active) << "no sideways ground speed, no loop";
+  EXPECT_FALSE(reckoned.ground_velocity.active) << "no sideways ground speed, no loop";
   navigator.OnTelemetry({t + 7.65, kHeading, kAltitude, 0.5, 0.4});
   const FrameResult held = navigator.OnFrame(Frame(2), t + 7.65);
   ASSERT_TRUE(held.status.ok()) << held.status.ToString();
-  EXPECT_TRUE(held.ground_loop_active);
-  EXPECT_LT(held.ground_correction_lateral_mps, 0);
-  EXPECT_DOUBLE_EQ(held.command.lateral_mps, held.lateral_speed_mps + held.ground_correction_lateral_mps);
+  EXPECT_TRUE(held.ground_velocity.active);
+  EXPECT_LT(held.ground_velocity.lateral_mps, 0);
+  EXPECT_DOUBLE_EQ(held.command.lateral_mps, held.lateral_speed_mps + held.ground_velocity.lateral_mps);
   for (double absurd : {1e9, -1e9}) {
     navigator.OnGroundVelocity(absurd, absurd, t + 7.7);
     navigator.OnTelemetry({t + 7.7, kHeading, kAltitude});
     const FrameResult unknown = navigator.OnFrame(Frame(2), t + 7.7 + (absurd > 0 ? 0 : 0.01));
     EXPECT_TRUE(unknown.status.ok()) << unknown.status.ToString();
     EXPECT_EQ(unknown.odometer_fix_keyframe, -1) << absurd << " m/s was taken for a ground speed";
-    EXPECT_FALSE(unknown.ground_loop_active) << absurd << " m/s was flown on";
+    EXPECT_FALSE(unknown.ground_velocity.active) << absurd << " m/s was flown on";
   }
   navigator.OnGroundVelocity(std::nan(""), std::nan(""), t + 7.8);
   navigator.OnTelemetry({t + 7.8, kHeading, kAltitude});

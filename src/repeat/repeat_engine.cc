@@ -181,8 +181,7 @@ struct RepeatEngine::Impl {
   // The odometer runs on the vehicle's own ground speed only; a frame
   // without one loses the count until the next place fix.
   void DeadReckon(const Telemetry& telemetry) {
-    ground_speed_known =
-        std::isfinite(telemetry.forward_speed_mps) && std::abs(telemetry.forward_speed_mps) <= kMaxGroundSpeedMps;
+    ground_speed_known = IsPlausibleGroundSpeed(telemetry.forward_speed_mps);
     if (ground_speed_known) {
       odometer.Fly(FlownAt(telemetry.forward_speed_mps));
     } else {

@@ -343,11 +343,7 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
                          .lateral_refusal = step.lateral_refusal,
                          .heading_bias_deg = step.heading_bias_deg,
                          .height_bias_m = step.height_bias_m,
-                         .ground_correction_forward_mps = step.ground_correction_forward_mps,
-                         .ground_correction_lateral_mps = step.ground_correction_lateral_mps,
-                         .wind_east_mps = step.wind_east_mps,
-                         .wind_north_mps = step.wind_north_mps,
-                         .ground_drift_m = step.ground_drift_m});
+                         .ground_velocity = step.ground_velocity});
     // Recovered: tracking, within 1 m and 10 degrees of the taught path,
     // and still so a second later (a yaw kick leaves the position on the
     // path, so position alone would call it recovered at once).

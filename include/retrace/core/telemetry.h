@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cmath>
 #include <limits>
 
 namespace retrace {
@@ -23,5 +24,9 @@ struct Telemetry {
 // A ground speed beyond this is a broken estimate, not a small drone: it
 // counts as none (Navigator, RepeatEngine).
 inline constexpr double kMaxGroundSpeedMps = 50;
+// A ground-speed reading that can be flown on: a number, within the limit.
+inline bool IsPlausibleGroundSpeed(double speed_mps) {
+  return std::isfinite(speed_mps) && std::abs(speed_mps) <= kMaxGroundSpeedMps;
+}
 
 }  // namespace retrace

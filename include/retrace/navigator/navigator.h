@@ -26,6 +26,7 @@
 #include "retrace/core/status.h"
 #include "retrace/core/telemetry.h"
 #include "retrace/core/velocity_command.h"
+#include "retrace/navigator/ground_velocity_loop.h"
 #include "retrace/repeat/repeat_state.h"
 
 namespace retrace {
@@ -92,14 +93,10 @@ struct FrameResult {
   // sideways speed that takes it back.
   std::optional<double> lateral_offset_m, lateral_offset_ratio;
   double lateral_speed_mps = 0;
-  // The ground velocity loop (GroundVelocityLoop): whether it acted, what
-  // it added to `command`'s forward and sideways speeds, and the wind it
-  // holds against (east, north; m/s) and the sideways drift it is taking
-  // back (m, + = right). All 0 while it rests.
-  bool ground_loop_active = false;
-  double ground_correction_forward_mps = 0, ground_correction_lateral_mps = 0;
-  double wind_east_mps = 0, wind_north_mps = 0;
-  double ground_drift_m = 0;
+  // The ground velocity loop's report: whether it acted, what it added to
+  // `command`, the wind it holds against and the drift it takes back; all
+  // 0 while it rests.
+  GroundVelocityCorrection ground_velocity;
   // Why neither was read this frame ("none" when one was:
   // LateralRefusalName), so a log shows where the correction falls silent.
   const char* lateral_refusal = "not-judged";

@@ -121,10 +121,7 @@ struct StepTrace {
   double lateral_speed_mps = 0;                    // the sideways command
   const char* lateral_refusal = "not-judged";      // why neither was read (FrameResult)
   double heading_bias_deg = 0, height_bias_m = 0;  // the sensor-bias estimator's (0 while off)
-  // FrameResult's ground velocity loop: what it added, the wind it learnt.
-  double ground_correction_forward_mps = 0, ground_correction_lateral_mps = 0;
-  double wind_east_mps = 0, wind_north_mps = 0;
-  double ground_drift_m = 0;
+  GroundVelocityCorrection ground_velocity;        // FrameResult's: what it added, the wind it learnt
 };
 
 struct Snapshot {  // one frame of the Fig. 20 strip
