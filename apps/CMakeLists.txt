@@ -67,7 +67,7 @@ if(RETRACE_BUILD_TESTS)
   # Named Sim*: CI's sanitizer pass runs the simulator's tests apart (llvmpipe).
   # Real time, two processes: run alone in the Release pass (the
   # sanitizers' slowdown is not a vehicle's; scripts/retrace.sh).
-  foreach(mode nominal faults ardupilot)
+  foreach(mode nominal faults ardupilot wind)
     add_test(NAME live.SimVehicle.${mode}
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/retrace/cli_sim_vehicle_test.sh $<TARGET_FILE:retrace_cli> ${mode}
         ${CMAKE_CURRENT_BINARY_DIR}/cli_sim_vehicle_test_${mode})

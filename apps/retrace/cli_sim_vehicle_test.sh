@@ -15,17 +15,23 @@
 #   ardupilot: the vehicle is an ArduCopter on the ground: fly --takeoff
 #            asks for GUIDED, arms, takes off with no set-point during the
 #            climb (one would end it), then flies the route to its end.
+#   wind:    1 m/s of wind from the south-west, across the route; the
+#            vehicle's velocity controller holds fly's set-points over the
+#            ground, and its LOCAL_POSITION_NED reaches fly's route odometer:
+#            the flight completes.
 set -euo pipefail
 retrace="$1" mode="$2" work="$3"
 rm -rf "$work" && mkdir -p "$work"
 echo '{"route": [[0, -40, 2.0], [3, -28, 2.2], [0, -16, 2.5]]}' > "$work/world.json"
-faults=() takeoff=()
+faults=() fly_extra=()
 if [ "$mode" = faults ]; then
   faults=(--on-ground --cut-video 4,1.5 --cut-link 9,2.5 --pilot-switch 15)
-  takeoff=(--takeoff 2)
+  fly_extra=(--takeoff 2)
 elif [ "$mode" = ardupilot ]; then
   faults=(--autopilot ardupilot --on-ground)
-  takeoff=(--takeoff 2)
+  fly_extra=(--takeoff 2)
+elif [ "$mode" = wind ]; then
+  faults=(--wind 0.7,0.7)
 fi
 port=$(( 20000 + RANDOM % 20000 ))
 set +e
@@ -41,7 +47,7 @@ fi
 if grep -q "cannot make an EGL\|no EGL" "$work/vehicle.err"; then echo "SKIP: no EGL"; exit 0; fi
 set +e
 timeout 200 "$retrace" fly --route "$work/out/route.db" --camera "$work/out/camera.sdp" \
-  --mavlink "udpin://127.0.0.1:$port" --set-mode --start-segment 0 --cruise-speed 1 "${takeoff[@]}" --out "$work/fly" \
+  --mavlink "udpin://127.0.0.1:$port" --set-mode --start-segment 0 --cruise-speed 1 "${fly_extra[@]}" --out "$work/fly" \
   --max-seconds 120 --json > "$work/fly.json" 2> "$work/fly.err"
 fly_rc=$?
 wait "$vehicle_pid"
@@ -64,7 +70,7 @@ if [ "$mode" != faults ]; then
   awk -v e="$(json "$work/vehicle.json" end_error_m)" 'BEGIN { exit !(e < 1.0) }' || fail "end error over 1 m"
   rows=$(( $(wc -l < "$work/fly/repeat.csv") - 1 ))
   [ "$rows" -ge 100 ] || fail "repeat.csv has $rows rows"
-  if [ "$mode" = nominal ]; then
+  if [ "$mode" != ardupilot ]; then
     grep -q "failsafe: offboard set-points stopped" "$work/vehicle.json" || fail "no failsafe hold after fly let go"
   else
     grep -q '"LOITER -> GUIDED: asked by the companion' "$work/vehicle.json" || fail "fly --takeoff did not ask for GUIDED"

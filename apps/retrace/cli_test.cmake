@@ -29,6 +29,8 @@ expect_failure("sim: final margin out of range" "must be a number from -0.099 to
 expect_failure("sim: climb height tolerance below zero" "must be a number from 0 to 10" sim repeat --out ${WORK}/no-sim --climb-height-within -0.1)
 expect_failure("sim: final share of the leg out of range" "must be a number from 0 to 2" sim repeat --out ${WORK}/no-sim --final-after-flown 3)
 expect_failure("sim: final share of the leg not a number" "must be a number from 0 to 2" sim repeat --out ${WORK}/no-sim --final-after-flown nan)
+expect_failure("sim vehicle: a wind no drone flies in" "must be a number from -10 to 10" sim vehicle --out ${WORK}/no-sim --mavlink udpout://127.0.0.1:9 --wind 20,0)
+expect_failure("sim vehicle: half a wind" "--wind" sim vehicle --out ${WORK}/no-sim --mavlink udpout://127.0.0.1:9 --wind 0.5)
 expect_failure("sim: ground loop gain below zero" "must be a number from 0 to 10" sim repeat --out ${WORK}/no-sim --ground-loop-proportional -1)
 expect_failure("sim: ground loop integral not a number" "must be a number from 0 to 20" sim repeat --out ${WORK}/no-sim --ground-loop-integral nan)
 expect_failure("sim: the ground loop can be turned off" "run `retrace sim teach` first" sim repeat --out ${WORK}/no-sim --no-ground-loop)

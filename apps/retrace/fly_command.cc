@@ -124,6 +124,10 @@ namespace {
 int RunFly(const LiveFlightArgs& args) {
   NavigatorOptions options;
   options.repeat.speed.cruise_speed_mps = args.cruise_speed_mps;
+  // PX4 and ArduPilot fly velocity set-points over the ground on their own
+  // estimate; a second integrator on the same error would only fight
+  // theirs. Their ground velocity still reaches the route odometer.
+  options.ground_velocity.enabled = false;
   Navigator navigator(options);
   Status status = navigator.Check();
   if (!status.ok()) return Fail(status);

@@ -47,6 +47,10 @@ Status VehicleOptions(const SimVehicleArgs& args, const sim::SimOptions& sim, co
   options->wait_for_offboard_s = args.wait_for_offboard_s;
   options->faults.pilot_mode_switch_at_s = args.pilot_switch_at_s;
   options->start_on_ground = args.on_ground;
+  if (args.wind.size() == 2) {
+    options->sim.vehicle.wind.x += args.wind[0];
+    options->sim.vehicle.wind.y += args.wind[1];
+  }
   if (!sim_vehicle::ParseFirmware(args.autopilot, &options->autopilot.firmware)) {
     return Status::InvalidArgument("--autopilot must be px4 or ardupilot, got " + args.autopilot);
   }
@@ -126,6 +130,10 @@ void AddSimVehicleOptions(CLI::App* command, SimVehicleArgs* args) {
       ->capture_default_str();
   command->add_flag("--on-ground", args->on_ground,
                     "Start disarmed on the ground below the route's start (for fly --takeoff), not hovering at it");
+  command->add_option("--wind", args->wind, "A steady wind, EAST,NORTH in m/s (e.g. 0.7,0.7: the wind scenario's)")
+      ->delimiter(',')
+      ->expected(2)
+      ->check(FiniteIn(-10, 10));
 }
 
 int RunSimVehicle(const SimVehicleArgs& args, const sim::SimOptions& options, const std::string& out,

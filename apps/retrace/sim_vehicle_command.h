@@ -24,6 +24,7 @@ struct SimVehicleArgs {
   double pilot_switch_at_s = -1;
   bool on_ground = false;         // disarmed below the start, for fly --takeoff
   std::string autopilot = "px4";  // or "ardupilot" (sim_vehicle::ParseFirmware)
+  std::vector<double> wind;       // EAST,NORTH m/s, on top of the world's
 };
 
 void AddSimVehicleOptions(CLI::App* command, SimVehicleArgs* args);

@@ -89,6 +89,9 @@ void Flight::Finish(FlightEnd end, const std::string& reason, double now_s) {
 void Flight::FeedTelemetry(const VehicleState& vehicle, double now_s) {
   if (vehicle.heading_deg) navigator_->OnHeading(*vehicle.heading_deg, now_s);
   if (vehicle.height_m) navigator_->OnAltitude(*vehicle.height_m, now_s);
+  if (vehicle.forward_speed_mps && vehicle.lateral_speed_mps) {
+    navigator_->OnGroundVelocity(*vehicle.forward_speed_mps, *vehicle.lateral_speed_mps, now_s);
+  }
 }
 
 bool Flight::TakeOff(const VehicleState& vehicle, double now_s) {

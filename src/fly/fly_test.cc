@@ -1,7 +1,7 @@
 // The live camera on a real video file (opencv-doc's vtest.avi), and the
 // Flight loop end to end: a route taught from that video, repeated from it
 // through the Navigator, over loopback UDP to a scripted PX4 (heartbeat,
-// ATTITUDE, DISTANCE_SENSOR) that counts the set-points and hands control
+// ATTITUDE, DISTANCE_SENSOR, LOCAL_POSITION_NED) that counts the set-points and hands control
 // back to the pilot midway.
 #include <unistd.h>
 
@@ -136,14 +136,23 @@ TEST_F(FlightLoop, CommandsInOffboardAndStopsTheMomentThePilotTakesOver) {
   ASSERT_TRUE(camera.Open({*video_}).ok());
   Flight flight(&navigator, &link, &camera);
   int frames = 0, commanded = 0;
+  double flown_s = 0;
   const double start = SteadySeconds();
   while (flight.end() == FlightEnd::kRunning && SteadySeconds() - start < 20) {
     const FlightTick tick = flight.Step(milliseconds(20));
     frames += tick.frame ? 1 : 0;
     commanded += tick.sent && tick.gate.action == mavlink::GateAction::kCommand ? 1 : 0;
+    if (tick.frame && tick.result.odometer_fix_keyframe == 0) flown_s = tick.result.odometer_flown_s;
+    if (tick.vehicle.forward_speed_mps) {
+      EXPECT_NEAR(*tick.vehicle.forward_speed_mps, testing::ScriptedAutopilot::kDriftAheadMps, 1e-4);
+      EXPECT_NEAR(*tick.vehicle.lateral_speed_mps, 0, 1e-4);
+    }
     if (frames == 15) px4.LeaveOffboard();
   }
   EXPECT_EQ(flight.end(), FlightEnd::kPilotTookOver) << flight.end_reason();
+  // The autopilot's ground velocity reached the navigator: the route
+  // odometer counted from where the repeat was started.
+  EXPECT_GT(flown_s, 0) << "the route odometer never ran on LOCAL_POSITION_NED's velocity";
   EXPECT_GT(commanded, 5) << "the repeat commanded the vehicle while it was in OFFBOARD";
   EXPECT_GT(px4.setpoints_in_offboard(), 5);
   // The heartbeat saying POSCTL reaches the link within one of its periods;

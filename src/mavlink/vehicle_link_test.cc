@@ -97,6 +97,44 @@ TEST(VehicleTelemetry, ReadsModeArmingHeadingAndHeightFromTheAutopilotOnly) {
   EXPECT_FALSE(telemetry.State(1.4).connected) << "nothing heard for 1.1 s";
 }
 
+// LOCAL_POSITION_NED's velocity is north and east; the navigator wants it
+// ahead and to the right of the vehicle, so it needs a fresh heading too.
+TEST(VehicleTelemetry, TurnsTheLocalVelocityIntoTheBodysFrame) {
+  VehicleTelemetry telemetry;
+  telemetry.OnFrame(AutopilotHeartbeat(12, kPx4Offboard, true), 0.0);
+  LocalPositionNed local;
+  local.vx = 1.0f;  // north
+  local.vy = 2.0f;  // east
+  telemetry.OnFrame(From(local), 0.0);
+  EXPECT_FALSE(telemetry.State(0.1).forward_speed_mps.has_value()) << "no heading yet";
+  Attitude attitude;
+  attitude.yaw = static_cast<float>(M_PI / 2);  // facing east: east is ahead, north on the left
+  telemetry.OnFrame(From(attitude), 0.1);
+  VehicleState s = telemetry.State(0.2);
+  ASSERT_TRUE(s.forward_speed_mps && s.lateral_speed_mps);
+  EXPECT_NEAR(*s.forward_speed_mps, 2.0, 1e-5);
+  EXPECT_NEAR(*s.lateral_speed_mps, -1.0, 1e-5);
+  attitude.yaw = static_cast<float>(M_PI);  // facing south
+  telemetry.OnFrame(From(attitude), 0.2);
+  s = telemetry.State(0.3);
+  EXPECT_NEAR(*s.forward_speed_mps, -1.0, 1e-5);
+  EXPECT_NEAR(*s.lateral_speed_mps, -2.0, 1e-5);
+  // A forged velocity, whole or half, leaves the last good one to go stale.
+  LocalPositionNed forged;
+  forged.vx = std::nanf("");
+  forged.vy = 1.0f;
+  telemetry.OnFrame(From(forged), 0.4);
+  forged.vx = 1.0f;
+  forged.vy = 1e6f;
+  telemetry.OnFrame(From(forged), 0.4);
+  telemetry.OnFrame(From(attitude), 0.4);
+  s = telemetry.State(0.45);
+  ASSERT_TRUE(s.forward_speed_mps.has_value());
+  EXPECT_NEAR(*s.forward_speed_mps, -1.0, 1e-5) << "still the reading of 0.0 s";
+  EXPECT_FALSE(telemetry.State(0.6).forward_speed_mps.has_value()) << "0.6 s old";
+  EXPECT_FALSE(telemetry.State(0.6).lateral_speed_mps.has_value());
+}
+
 // PX4 and ArduPilot send HEARTBEAT at 1 Hz and ATTITUDE much faster: a late
 // heartbeat is not a lost link, a silent autopilot is, and so is one whose
 // heartbeats stopped while its other messages go on.

@@ -1,6 +1,7 @@
 #include <cmath>
 
 #include "retrace/core/angles.h"
+#include "retrace/core/telemetry.h"
 #include "retrace/mavlink/autopilot_modes.h"
 #include "retrace/mavlink/messages.h"
 #include "retrace/mavlink/vehicle_link.h"
@@ -141,6 +142,11 @@ void VehicleTelemetry::OnFrame(const Frame& frame, double now_s) {
     }
   } else if (Decode(frame, &local)) {
     if (Plausible(-local.z)) heights_[static_cast<int>(HeightSource::kLocalPosition)] = {-local.z, now_s};
+    // Both parts or neither: half a forged velocity is not a velocity.
+    if (IsPlausibleGroundSpeed(local.vx) && IsPlausibleGroundSpeed(local.vy)) {
+      velocity_north_ = {local.vx, now_s};
+      velocity_east_ = {local.vy, now_s};
+    }
   }
 }
 
@@ -158,6 +164,12 @@ VehicleState VehicleTelemetry::State(double now_s) const {
       state.height_source = source;
       break;
     }
+  }
+  if (state.heading_deg && fresh(velocity_north_)) {
+    // NED: north along the heading, east to its right.
+    const double yaw = *state.heading_deg * M_PI / 180.0;
+    state.forward_speed_mps = velocity_north_.value * std::cos(yaw) + velocity_east_.value * std::sin(yaw);
+    state.lateral_speed_mps = -velocity_north_.value * std::sin(yaw) + velocity_east_.value * std::cos(yaw);
   }
   return state;
 }

@@ -3,7 +3,7 @@
 # Above both sim and mavlink (docs/modules.md); nothing below includes it.
 retrace_add_module(sim_vehicle
   SOURCES autopilot_model.cc rtp_video.cc live_vehicle.cc
-  DEPS retrace::sim retrace::mavlink
+  DEPS retrace::sim retrace::mavlink retrace::navigator
   PRIVATE_DEPS PkgConfig::LIBAV)
 
 if(RETRACE_BUILD_TESTS)

@@ -209,6 +209,10 @@ void AutopilotModel::Tick(double now_s, const AutopilotReadings& readings, std::
     if (copter) guided_timed_out_ = true;  // nothing to fly until set-points come
   }
   if (mode_ == AutopilotMode::kCompanion && last_tick_s_ >= 0) offboard_s_ += now_s - last_tick_s_;
+  if (last_tick_s_ >= 0 && std::isfinite(readings.ground_north_mps) && std::isfinite(readings.ground_east_mps)) {
+    local_north_m_ += readings.ground_north_mps * (now_s - last_tick_s_);
+    local_east_m_ += readings.ground_east_mps * (now_s - last_tick_s_);
+  }
   last_tick_s_ = now_s;
   const bool stale = last_setpoint_s_ < 0 ||
                      now_s - last_setpoint_s_ > (options_.firmware == Firmware::kPx4 ? options_.offboard_loss_timeout_s
@@ -269,6 +273,16 @@ void AutopilotModel::Report(double now_s, const AutopilotReadings& readings, std
       static_cast<std::int32_t>(std::lround((readings.altitude_amsl_m - options_.home_amsl_m) * 1000));
   global.hdg = UINT16_MAX;
   append(Encode(global, Header()));
+  if (std::isfinite(readings.ground_north_mps) && std::isfinite(readings.ground_east_mps)) {
+    LocalPositionNed local;  // from the flow alone: the position drifts, the velocity does not
+    local.time_boot_ms = boot_ms;
+    local.x = static_cast<float>(local_north_m_);
+    local.y = static_cast<float>(local_east_m_);
+    local.z = static_cast<float>(options_.home_amsl_m - readings.altitude_amsl_m);
+    local.vx = static_cast<float>(readings.ground_north_mps);
+    local.vy = static_cast<float>(readings.ground_east_mps);
+    append(Encode(local, Header()));
+  }
 }
 
 VelocityCommand AutopilotModel::Command() const {

@@ -112,13 +112,20 @@ TEST(AutopilotModel, RefusesOtherFramesAndNonFiniteSetpoints) {
   EXPECT_DOUBLE_EQ(model.Command().forward_mps, AutopilotModelOptions{}.max_horizontal_mps) << "clamped";
 }
 
+// One tick of the model, heard by retrace's telemetry; what it sent is left in `out`.
+void TickInto(AutopilotModel* model, double t, const AutopilotReadings& readings, VehicleTelemetry* telemetry,
+              std::vector<std::uint8_t>* out) {
+  out->clear();
+  model->Tick(t, readings, out);
+  for (const Frame& frame : Parse(*out)) telemetry->OnFrame(frame, t);
+}
+
 // What the simulated PX4 says, read by retrace's own vehicle telemetry.
 TEST(AutopilotModel, RetraceReadsItsModesHeadingAndHeight) {
   AutopilotModel model;
   std::vector<std::uint8_t> out;
-  model.Tick(0.0, {270, 0, 1.5}, &out);
   VehicleTelemetry telemetry;
-  for (const Frame& frame : Parse(out)) telemetry.OnFrame(frame, 0.0);
+  TickInto(&model, 0.0, {270, 0, 1.5}, &telemetry, &out);
   VehicleState state = telemetry.State(0.0);
   EXPECT_EQ(state.flavor, AutopilotFlavor::kPx4);
   EXPECT_TRUE(state.armed);
@@ -130,12 +137,36 @@ TEST(AutopilotModel, RetraceReadsItsModesHeadingAndHeight) {
   EXPECT_EQ(state.height_source, HeightSource::kDistanceSensor);
 
   model.PilotSetsMode(AutopilotMode::kHold, 0.5);
-  out.clear();
-  model.Tick(1.0, {270, 0, 1.5}, &out);
-  for (const Frame& frame : Parse(out)) telemetry.OnFrame(frame, 1.0);
+  TickInto(&model, 1.0, {270, 0, 1.5}, &telemetry, &out);
   state = telemetry.State(1.0);
   EXPECT_EQ(state.mode, "AUTO.LOITER");
   EXPECT_EQ(CustomMode(Firmware::kPx4, AutopilotMode::kCompanion), 6u << 16);
+}
+
+// Its velocity estimate goes out as LOCAL_POSITION_NED, which retrace
+// turns back into the body's frame by ATTITUDE's yaw; without one, the
+// message is not sent (an autopilot with no velocity estimate).
+TEST(AutopilotModel, RetraceReadsItsGroundVelocityInTheBodysFrame) {
+  AutopilotModel model;
+  std::vector<std::uint8_t> out;
+  VehicleTelemetry telemetry;
+  TickInto(&model, 0.0, {270, 0, 1.5}, &telemetry, &out);
+  EXPECT_FALSE(telemetry.State(0.0).forward_speed_mps.has_value());
+  AutopilotReadings readings{270, 0, 1.5, 1.5};  // facing west, 1.5 m above home,
+  readings.ground_north_mps = 0.25;              // drifting right (north)
+  readings.ground_east_mps = -1.0;               // while flying ahead (west)
+  for (double t : {0.5, 1.0}) TickInto(&model, t, readings, &telemetry, &out);
+  const VehicleState state = telemetry.State(1.0);
+  ASSERT_TRUE(state.forward_speed_mps && state.lateral_speed_mps);
+  EXPECT_NEAR(*state.forward_speed_mps, 1.0, 1e-3);
+  EXPECT_NEAR(*state.lateral_speed_mps, 0.25, 1e-3);
+  LocalPositionNed local;
+  bool found = false;
+  for (const Frame& frame : Parse(out)) found = found || Decode(frame, &local);
+  ASSERT_TRUE(found);
+  EXPECT_NEAR(local.x, 0.25, 1e-6) << "the velocity, integrated over the two ticks that had it";
+  EXPECT_NEAR(local.y, -1.0, 1e-6);
+  EXPECT_NEAR(local.z, -1.5, 1e-6) << "NED: up is negative, from home";
 }
 
 Frame Command(std::uint16_t id, float param1, float param7 = 0) {

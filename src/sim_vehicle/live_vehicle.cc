@@ -8,6 +8,7 @@
 #include <optional>
 #include <thread>
 
+#include "retrace/core/telemetry.h"
 #include "retrace/mavlink/messages.h"
 #include "retrace/mavlink/transport.h"
 #include "retrace/sim/renderer.h"
@@ -87,6 +88,7 @@ class LiveVehicle {
   sim::Renderer renderer_;
   std::unique_ptr<sim::Quadrotor> vehicle_;
   sim::Sensors sensors_;
+  GroundVelocityLoop autopilot_velocity_;  // LiveVehicleOptions::autopilot_holds_ground
   RtpVideoSender video_;
   std::unique_ptr<mavlink::Transport> transport_;
   std::optional<AutopilotModel> model_;  // made in Init(): its home is the world's ground
@@ -116,6 +118,7 @@ Status LiveVehicle::Init() {
   start.heading_deg = taught_.front().heading_deg;
   vehicle_->Reset(start);
   sensors_ = sim::Sensors(options_.sim.sensors);
+  autopilot_velocity_ = GroundVelocityLoop(options_.autopilot_velocity);
   RtpVideoOptions video = options_.video;
   video.width = options_.sim.camera.width;
   video.height = options_.sim.camera.height;
@@ -166,13 +169,21 @@ Status LiveVehicle::Tick(double t, double dt) {
   const double since = SinceOffboard(t);
   const FaultScript& f = options_.faults;
   const sim::QuadrotorState& s = vehicle_->state();
-  double heading = 0, height = 0;
-  sensors_.Read(s, dt, &heading, &height);
+  Telemetry sensed{t};
+  sensors_.Read(s, dt, &sensed.heading_deg, &sensed.altitude_m);
+  sensors_.ReadGroundVelocity(s, &sensed.forward_speed_mps, &sensed.lateral_speed_mps);
   // The range finder reads the simulator's altimeter, as the in-process
   // flights' navigator does, so both fly to the same heights (the valley
-  // floor's undulation of +-0.3 m is not in it; docs/simulator.md).
+  // floor's undulation of +-0.3 m is not in it; docs/simulator.md). The
+  // velocity is turned into north and east by the compass, as the
+  // autopilot's estimator does, so the companion turning it back by
+  // ATTITUDE's yaw gets the flow's own body-frame reading.
+  const double yaw = sensed.heading_deg * M_PI / 180.0;
+  AutopilotReadings readings{sensed.heading_deg, s.yaw_rate_dps, sensed.altitude_m, sensed.altitude_m};
+  readings.ground_north_mps = sensed.forward_speed_mps * std::cos(yaw) - sensed.lateral_speed_mps * std::sin(yaw);
+  readings.ground_east_mps = sensed.forward_speed_mps * std::sin(yaw) + sensed.lateral_speed_mps * std::cos(yaw);
   std::vector<std::uint8_t> out;
-  model_->Tick(t, {heading, s.yaw_rate_dps, height, height}, &out);
+  model_->Tick(t, readings, &out);
   if (!Within(since, f.link_cut_at_s, f.link_cut_for_s)) {
     (void)transport_->Send(out.data(), out.size());  // a udpin link fails until the companion speaks
   }
@@ -190,7 +201,9 @@ Status LiveVehicle::Tick(double t, double dt) {
     cross_sum_ += cross;
     ++cross_count_;
   }
-  vehicle_->Step(model_->Command(), dt);
+  VelocityCommand command = model_->Command();
+  if (options_.autopilot_holds_ground) (void)autopilot_velocity_.Correct(sensed, &command);
+  vehicle_->Step(command, dt);
   return Status::Ok();
 }
 
@@ -269,6 +282,7 @@ Status LiveVehicleOptions::Check() const {
   Status status = sim.Check();
   if (status.ok()) status = autopilot.Check();
   if (status.ok()) status = faults.Check();
+  if (status.ok() && autopilot_holds_ground) status = autopilot_velocity.Check();
   if (!status.ok()) return status;
   if (mavlink_url.empty()) return Status::InvalidArgument("simulated vehicle: no MAVLink URL");
   for (double v : {end_after_offboard_s, wait_for_offboard_s, max_seconds}) {

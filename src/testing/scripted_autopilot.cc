@@ -4,6 +4,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <vector>
 
 #include "retrace/mavlink/messages.h"
@@ -52,8 +53,14 @@ void ScriptedAutopilot::Run() {
     range.max_distance = 1000;
     range.current_distance = 150;
     range.orientation = 25;
+    // Drifting ahead at kDriftAheadMps over the ground, north-east along the yaw.
+    LocalPositionNed local;
+    local.z = -1.5f;
+    local.vx = static_cast<float>(kDriftAheadMps * std::cos(attitude.yaw));
+    local.vy = static_cast<float>(kDriftAheadMps * std::sin(attitude.yaw));
     std::vector<std::uint8_t> bytes = Encode(heartbeat, {seq++, 1, 1});
-    for (const auto& more : {Encode(attitude, {seq++, 1, 1}), Encode(range, {seq++, 1, 1})}) {
+    for (const auto& more :
+         {Encode(attitude, {seq++, 1, 1}), Encode(range, {seq++, 1, 1}), Encode(local, {seq++, 1, 1})}) {
       bytes.insert(bytes.end(), more.begin(), more.end());
     }
     (void)transport_->Send(bytes.data(), bytes.size());  // fails until the companion has spoken

@@ -1,8 +1,8 @@
 #pragma once
 
 // A PX4 as far as retrace's vehicle link needs, for tests: heartbeats
-// (armed, OFFBOARD until told otherwise), ATTITUDE and a downward
-// DISTANCE_SENSOR at 20 Hz, over a real transport; it counts the velocity
+// (armed, OFFBOARD until told otherwise), ATTITUDE, a downward
+// DISTANCE_SENSOR and LOCAL_POSITION_NED (a slow drift ahead) at 20 Hz, over a real transport; it counts the velocity
 // set-points it receives. The simulator as a full MAVLink vehicle (moving,
 // rendering, failsafes) is issue 19's part 6; this one stands still.
 
@@ -20,6 +20,8 @@ int FreeLoopbackUdpPort();
 
 class ScriptedAutopilot {
  public:
+  // The ground speed its LOCAL_POSITION_NED reports, straight ahead.
+  static constexpr double kDriftAheadMps = 0.3;
   // Serves `url` (e.g. udpin://127.0.0.1:PORT) until destroyed.
   explicit ScriptedAutopilot(const std::string& url);
   ~ScriptedAutopilot();

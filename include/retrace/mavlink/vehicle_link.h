@@ -62,6 +62,13 @@ struct VehicleState {
   std::optional<double> heading_deg;  // compass, from ATTITUDE.yaw
   std::optional<double> height_m;
   HeightSource height_source = HeightSource::kNone;
+  // The velocity over the ground in the body's frame (+ ahead, + right):
+  // LOCAL_POSITION_NED's vx, vy (the autopilot's estimate, from optical
+  // flow where there is no GPS) turned by ATTITUDE's yaw. Present only
+  // when both are fresh; the navigator's route odometer and its ground
+  // velocity loop fly on it (Telemetry::forward_speed_mps).
+  std::optional<double> forward_speed_mps;
+  std::optional<double> lateral_speed_mps;
   double last_heartbeat_s = -1;
   double last_heard_s = -1;  // any frame from the autopilot
   // Home's altitude above mean sea level, from GLOBAL_POSITION_INT (alt -
@@ -89,7 +96,8 @@ class VehicleTelemetry {
   VehicleLinkOptions options_;
   VehicleState heard_;
   Reading heading_;
-  Reading heights_[4];  // by HeightSource
+  Reading heights_[4];                      // by HeightSource
+  Reading velocity_north_, velocity_east_;  // LOCAL_POSITION_NED, one stamp
 };
 
 // May retrace command the vehicle now? The safety rules of issue 19:

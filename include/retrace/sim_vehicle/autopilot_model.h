@@ -26,6 +26,7 @@
 // Pure: frames in, frames out, the clock passed in; no sockets, no physics.
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -91,6 +92,10 @@ struct AutopilotReadings {
   double yaw_rate_dps = 0;
   double range_m = 0;          // downward range finder
   double altitude_amsl_m = 0;  // the vehicle's altitude (the simulator's z)
+  // Its velocity estimate over the ground (optical flow turned by the
+  // compass), for LOCAL_POSITION_NED; NaN: it has none, and sends none.
+  double ground_north_mps = std::numeric_limits<double>::quiet_NaN();
+  double ground_east_mps = std::numeric_limits<double>::quiet_NaN();
 };
 
 class AutopilotModel {
@@ -101,8 +106,9 @@ class AutopilotModel {
   void OnFrame(const mavlink::Frame& frame, double now_s);
   // Advances the failsafe clock and appends what the autopilot sends now:
   // ATTITUDE, DISTANCE_SENSOR, EXTENDED_SYS_STATE (landed, taking off, in
-  // the air) and GLOBAL_POSITION_INT every call, HEARTBEAT when due, and
-  // the COMMAND_ACKs owed.
+  // the air), GLOBAL_POSITION_INT and, with a velocity estimate,
+  // LOCAL_POSITION_NED every call, HEARTBEAT when due, and the
+  // COMMAND_ACKs owed.
   void Tick(double now_s, const AutopilotReadings& readings, std::vector<std::uint8_t>* out);
   // What the inner loop flies now: the last set-point in OFFBOARD, else
   // hover (all zero).
@@ -146,8 +152,9 @@ class AutopilotModel {
   double last_tick_s_ = -1;
   VelocityCommand setpoint_;
   double last_setpoint_s_ = -1;
-  double stream_since_s_ = -1;  // start of the current unbroken stream
-  double altitude_amsl_m_ = 0;  // as last ticked
+  double stream_since_s_ = -1;                   // start of the current unbroken stream
+  double altitude_amsl_m_ = 0;                   // as last ticked
+  double local_north_m_ = 0, local_east_m_ = 0;  // the velocity estimate, integrated since the start
   double takeoff_target_amsl_m_ = 0;
   int setpoints_ = 0, refused_ = 0, takeoffs_abandoned_ = 0;
   bool guided_timed_out_ = true;  // ArduCopter: no set-point within GUID_TIMEOUT (none yet, at first)

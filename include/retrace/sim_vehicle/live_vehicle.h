@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "retrace/core/status.h"
+#include "retrace/navigator/ground_velocity_loop.h"
 #include "retrace/sim/simulation.h"
 #include "retrace/sim_vehicle/autopilot_model.h"
 #include "retrace/sim_vehicle/rtp_video.h"
@@ -37,6 +38,13 @@ struct LiveVehicleOptions {
   // On the ground below the route's start, disarmed, for `fly --takeoff`;
   // otherwise hovering at the start, armed, in POSCTL.
   bool start_on_ground = false;
+  // PX4's and ArduCopter's velocity controllers fly a set-point over the
+  // ground, on their estimator's velocity (here the simulator's optical
+  // flow, as sim repeat's navigator gets it), so wind does not carry the
+  // vehicle off; `autopilot_velocity` is that loop. Off: set-points are
+  // flown through the air, as the simulator's quadrotor takes them.
+  bool autopilot_holds_ground = true;
+  GroundVelocityLoopOptions autopilot_velocity;
   // Ends: this long after leaving OFFBOARD (the companion let go, or a
   // failsafe), or with no OFFBOARD at all after wait_for_offboard_s.
   double end_after_offboard_s = 3;
