@@ -1,6 +1,7 @@
 // retrace_sim_node: the closed-loop simulator on ROS topics. It publishes
 // the camera, IMU heading and sonar height the way the AR.Drone driver
-// does, and flies by whatever arrives on cmd_vel, so that retrace_node (or
+// does, and its optical flow's velocity over the ground as a body-frame
+// TwistStamped (the AR.Drone's navdata has it too), and flies by whatever arrives on cmd_vel, so that retrace_node (or
 // any other navigator) runs against it unchanged. Ground truth goes out on
 // sim/pose for tests and plots, never to the navigator.
 #include <cmath>
@@ -8,6 +9,7 @@
 
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/Twist.h>
+#include <geometry_msgs/TwistStamped.h>
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/Imu.h>
@@ -24,6 +26,10 @@ namespace {
 using namespace retrace::sim;
 using retrace::ros_adapter::MessageFromGrey;
 using retrace::ros_adapter::OrientationFromCompass;
+using retrace::ros_adapter::TwistFromCommand;
+
+// Beyond what a small drone flies in.
+constexpr double kMaxWindMps = 10;
 
 }  // namespace
 
@@ -31,7 +37,8 @@ int main(int argc, char** argv) {
   ros::init(argc, argv, "retrace_sim_node");
   ros::NodeHandle node, p("~");
   std::string world_file, image_topic = "ardrone/front/image_raw", imu_topic = "ardrone/imu",
-                          range_topic = "sonar_height", cmd_vel_topic = "cmd_vel";
+                          range_topic = "sonar_height", cmd_vel_topic = "cmd_vel",
+                          ground_velocity_topic = "ground_velocity";
   double rate_hz = 20, command_timeout_s = 0.5, speed_mps = 1.0;
   bool autopilot = false;
   p.param("world", world_file, world_file);
@@ -43,6 +50,16 @@ int main(int argc, char** argv) {
   p.param("imu_topic", imu_topic, imu_topic);
   p.param("range_topic", range_topic, range_topic);
   p.param("cmd_vel_topic", cmd_vel_topic, cmd_vel_topic);
+  p.param("ground_velocity_topic", ground_velocity_topic, ground_velocity_topic);
+  // A steady wind (m/s towards the east and the north): the quadrotor is
+  // flown through the air, as cmd_vel commands it.
+  QuadrotorOptions quadrotor;
+  p.param("wind_east", quadrotor.wind.x, quadrotor.wind.x);
+  p.param("wind_north", quadrotor.wind.y, quadrotor.wind.y);
+  if (!(std::abs(quadrotor.wind.x) <= kMaxWindMps && std::abs(quadrotor.wind.y) <= kMaxWindMps)) {
+    ROS_FATAL("retrace_sim_node: ~wind_east and ~wind_north must be within %g m/s", kMaxWindMps);
+    return 2;
+  }
   // The camera: the AR.Drone's 640x360 by default; another size tests a
   // navigator flying a route taught with another camera mode.
   CameraOptions camera;
@@ -79,7 +96,7 @@ int main(int argc, char** argv) {
     ROS_FATAL("retrace_sim_node: %s", status.message().c_str());
     return 1;
   }
-  Quadrotor vehicle(&world);
+  Quadrotor vehicle(&world, quadrotor);
   Sensors sensors;
   ScriptedPilot pilot(world.route(), speed_mps);
   vehicle.Reset(pilot.Start());
@@ -87,6 +104,7 @@ int main(int argc, char** argv) {
   ros::Publisher image_pub = node.advertise<sensor_msgs::Image>(image_topic, 1);
   ros::Publisher imu_pub = node.advertise<sensor_msgs::Imu>(imu_topic, 1);
   ros::Publisher range_pub = node.advertise<sensor_msgs::Range>(range_topic, 1);
+  ros::Publisher ground_velocity_pub = node.advertise<geometry_msgs::TwistStamped>(ground_velocity_topic, 1);
   ros::Publisher pose_pub = node.advertise<geometry_msgs::PoseStamped>("sim/pose", 10);
   ros::Publisher done_pub = node.advertise<std_msgs::Bool>("sim/autopilot_done", 1, /*latch=*/true);
   geometry_msgs::Twist command;
@@ -128,8 +146,9 @@ int main(int argc, char** argv) {
       ROS_FATAL("retrace_sim_node: %s", rendered.message().c_str());
       return 1;
     }
-    double heading = 0, altitude = 0;
+    double heading = 0, altitude = 0, ahead_mps = 0, right_mps = 0;
     sensors.Read(s, dt, &heading, &altitude);
+    sensors.ReadGroundVelocity(s, &ahead_mps, &right_mps);
     const ros::Time stamp = ros::Time::now();
     const sensor_msgs::Image image = MessageFromGrey(grey, stamp, "ardrone_base_frontcam");
     sensor_msgs::Imu imu;
@@ -141,6 +160,10 @@ int main(int argc, char** argv) {
     range.min_range = 0.2f;
     range.max_range = 6.0f;
     range.range = static_cast<float>(altitude);
+    geometry_msgs::TwistStamped ground_velocity;
+    ground_velocity.header.stamp = stamp;
+    ground_velocity.header.frame_id = "base_link";
+    ground_velocity.twist = TwistFromCommand({ahead_mps, right_mps, 0, 0});
     geometry_msgs::PoseStamped pose;
     pose.header.stamp = stamp;
     pose.header.frame_id = "world";
@@ -150,6 +173,7 @@ int main(int argc, char** argv) {
     pose.pose.orientation = OrientationFromCompass(s.heading_deg);
     imu_pub.publish(imu);
     range_pub.publish(range);
+    ground_velocity_pub.publish(ground_velocity);
     pose_pub.publish(pose);
     image_pub.publish(image);
     vehicle.Step(velocity, dt);

@@ -153,7 +153,10 @@ void RosGraph::FlyTheShortRoute(const std::string& teach_args, const std::vector
   std::vector<std::string> sim_command = {RETRACE_SIM_NODE, "_world:=" + world_file};
   sim_command.insert(sim_command.end(), sim_node_args.begin(), sim_node_args.end());
   ASSERT_TRUE(sim_node.Start(sim_command, folder_ + "/sim_node.log"));
-  ASSERT_TRUE(retrace_node.Start({RETRACE_NODE, "_route:=" + route, "_mode:=repeat", "_cruise_speed:=1.0"},
+  // As ros/launch/sim_repeat.launch wires them: the sim node's optical flow
+  // feeds the ground velocity loop and the route odometer.
+  ASSERT_TRUE(retrace_node.Start({RETRACE_NODE, "_route:=" + route, "_mode:=repeat", "_cruise_speed:=1.0",
+                                  "_ground_velocity_topic:=ground_velocity"},
                                  folder_ + "/retrace_node.log"));
   const auto deadline = Clock::now() + std::chrono::seconds(deadline_s);
   while (Clock::now() < deadline && (states.empty() || states.back() != "finished")) {
@@ -175,6 +178,14 @@ void RosGraph::FlyTheShortRoute(const std::string& teach_args, const std::vector
 }
 
 TEST_F(RosGraph, TheSimulatorFliesTheShortRouteThroughRosTopics) { FlyTheShortRoute("", {}, 150); }
+
+// 1 m/s of wind from the south-west (the in-process wind scenario's mean,
+// without its gusts): the sim node flies cmd_vel through the air, and only
+// the ground velocity topic lets retrace_node hold the route; without it
+// the vehicle drifts off as fast as it flies.
+TEST_F(RosGraph, TheShortRouteFliesInAWindOnTheGroundVelocityTopic) {
+  FlyTheShortRoute("", {"_wind_east:=0.7", "_wind_north:=0.7"}, 150);
+}
 
 TEST_F(RosGraph, ARouteTaughtAt640x480FliesFromA1280x720CameraTopic) {
   // The navigator brings every frame to the route's camera size; the 16:9
