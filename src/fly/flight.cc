@@ -175,7 +175,8 @@ void Flight::TakeFrame(std::chrono::milliseconds frame_wait, FlightTick* tick) {
   } else if (lost_since_s_ < 0) {
     lost_since_s_ = frame.stamp_s;
   }
-  last_command_ = result.has_command && result.status.ok() ? result.command : VelocityCommand{};
+  // A refused frame's command is already the navigator's hover.
+  last_command_ = result.has_command ? result.command : VelocityCommand{};
   if (result.state == RepeatState::kFinished)
     Finish(FlightEnd::kRouteFinished, "reached the route's end", frame.stamp_s);
 }

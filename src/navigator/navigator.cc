@@ -201,8 +201,9 @@ struct FramePlan {
   Telemetry telemetry;
   cv::Size size;  // the route's camera size, or the first taught frame's
   double exposure_reference = 0;
-  bool prepare = true;    // false: the repeat is finished and looks at no frame
-  bool make_cue = false;  // the repeat will likely read the frame's heading cue
+  bool telemetry_ok = false;  // `telemetry` is the frame's: fresh, finite, plausible
+  bool prepare = true;        // false: the repeat is finished and looks at no frame
+  bool make_cue = false;      // the repeat will likely read the frame's heading cue
 };
 
 struct Navigator::Impl {
@@ -231,6 +232,7 @@ struct Navigator::Impl {
   bool Stale(const FramePlan& plan, FrameResult* result) const;
   void Teach(const FramePlan& plan, TeachStep decided, FrameResult* result);
   void Repeat(const FramePlan& plan, FrameResult* result);
+  void Hover(const FramePlan& plan, FrameResult* result);
 };
 
 Navigator::Navigator() : Navigator(NavigatorOptions{}) {}
@@ -379,7 +381,7 @@ FrameResult Navigator::OnFrame(const cv::Mat& image, double stamp_s) {
   if (impl.Admit(image.size(), stamp_s, &result, &plan) && Impl::Prepare(image, plan, &result)) {
     impl.Complete(plan, &result);
   }
-  if (!result.status.ok()) result.command = {};
+  if (!result.status.ok()) impl.Hover(plan, &result);
   result.milliseconds = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   return result;
 }
@@ -406,6 +408,7 @@ bool Navigator::Impl::Admit(cv::Size image_size, double stamp_s, FrameResult* re
   }
   result->status = latest.At(stamp_s, &plan->telemetry);
   if (!result->status.ok()) return false;
+  plan->telemetry_ok = true;
   // Only a frame with telemetry of its time moves the clock on: one with
   // a forged or broken stamp far ahead must not block every frame after it.
   last_frame_stamp = stamp_s;
@@ -489,6 +492,19 @@ void Navigator::Impl::Repeat(const FramePlan& plan, FrameResult* result) {
                           plan.telemetry, options.gains, result->lateral_speed_mps);
     result->ground_velocity = ground_loop.Correct(plan.telemetry, &result->command);
   }
+}
+
+// A frame that cannot be used is a hover. Zero is a hover through the air,
+// where a wind carries the vehicle off (1 m/s in the simulator's wind
+// scenario: as fast as it flies); with the frame's heading and ground
+// velocity the loop holds it still over the ground instead.
+void Navigator::Impl::Hover(const FramePlan& plan, FrameResult* result) {
+  result->command = {};
+  result->ground_velocity = {};
+  if (!result->has_command || !plan.telemetry_ok) return;
+  std::lock_guard lock(mutex);
+  if (mode != NavigatorMode::kRepeating || session != plan.session) return;
+  result->ground_velocity = ground_loop.Correct(plan.telemetry, &result->command);
 }
 
 }  // namespace retrace

@@ -177,6 +177,19 @@ TEST_F(NavigatorFlight, RepeatsToTheEndAndHoversOnEveryFrameItCannotUse) {
   EXPECT_TRUE(held.ground_velocity.active);
   EXPECT_LT(held.ground_velocity.lateral_mps, 0);
   EXPECT_DOUBLE_EQ(held.command.lateral_mps, held.lateral_speed_mps + held.ground_velocity.lateral_mps);
+  // A frame that cannot be used, with the heading and ground velocity
+  // fresh, is a hover over the ground: the drift is pushed back, nothing
+  // else moves (the frames refused above, without a ground velocity, were
+  // hovers of zero).
+  navigator.OnTelemetry({t + 7.66, kHeading, kAltitude, 0.0, 0.4});
+  const FrameResult held_hover = navigator.OnFrame(Frame(2, {640, 60}), t + 7.66);
+  EXPECT_FALSE(held_hover.status.ok());
+  EXPECT_TRUE(held_hover.has_command);
+  EXPECT_TRUE(held_hover.ground_velocity.active);
+  EXPECT_LT(held_hover.command.lateral_mps, 0) << "a hover through the air would drift on to the right";
+  EXPECT_DOUBLE_EQ(held_hover.command.lateral_mps, held_hover.ground_velocity.lateral_mps);
+  EXPECT_EQ(held_hover.command.yaw_rate_dps, 0);
+  EXPECT_EQ(held_hover.command.vertical_mps, 0);
   for (double absurd : {1e9, -1e9}) {
     navigator.OnGroundVelocity(absurd, absurd, t + 7.7);
     navigator.OnTelemetry({t + 7.7, kHeading, kAltitude});

@@ -55,7 +55,10 @@ struct TeachTotals {
 
 // The navigator's report on one frame.
 struct FrameResult {
-  Status status;  // not OK: the frame was not used; repeating, `command` is hover (zero)
+  // Not OK: the frame was not used; repeating, `command` is a hover: zero,
+  // or, where the frame's heading and ground velocity were fresh, the
+  // ground velocity loop holding the vehicle still over the ground.
+  Status status;
   NavigatorMode mode = NavigatorMode::kIdle;
   bool has_command = false;  // repeating: send `command` to the vehicle
   VelocityCommand command;
