@@ -200,9 +200,8 @@ struct RepeatEngine::Impl {
     }
     fix_where_started = false;
   }
-  // Whether segment s was taught turning on the spot, as the reach tests
-  // count it (SensorTargetOptions::turn_rate_dps).
-  bool TaughtTurning(int s) const { return TaughtTurnRate(route.meta, s) >= options.targets.turn_rate_dps; }
+  // Whether segment s was taught turning on the spot, as the targets count it.
+  bool TaughtTurning(int s) const { return TaughtTurningOnTheSpot(route.meta, s, options.targets); }
   // Whether segment s was taught climbing or descending on the spot
   // (SpeedPolicy::ClimbsInPlace).
   bool TaughtClimbing(int s) const { return speed.ClimbsInPlace(TaughtClimbRate(route.meta, s)); }

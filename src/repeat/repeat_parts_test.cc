@@ -54,6 +54,11 @@ TEST(SensorTargets, TheEndKeyframeWhereTheRouteTurnedTheMeanElsewhere) {
   EXPECT_NEAR(TaughtTurnRate(meta, 0), 0.5, 1e-12);
   EXPECT_NEAR(TaughtTurnRate(meta, 1), 40, 1e-12);
   SensorTargetOptions options;
+  EXPECT_FALSE(TaughtTurningOnTheSpot(meta, 0, options));
+  EXPECT_TRUE(TaughtTurningOnTheSpot(meta, 1, options));
+  options.turn_rate_dps = 40;
+  EXPECT_FALSE(TaughtTurningOnTheSpot(meta, 1, options)) << "faster than the rate, not at it";
+  options.turn_rate_dps = SensorTargetOptions{}.turn_rate_dps;
   const SensorTargets straight = SegmentSensorTargets(meta, 0, options);
   EXPECT_NEAR(straight.heading_deg, 350.5, 1e-9);
   EXPECT_NEAR(straight.altitude_m, 1.2, 1e-12);

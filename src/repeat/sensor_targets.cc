@@ -27,6 +27,10 @@ double TaughtTurnRate(const std::vector<KeyframeMeta>& meta, int s) {
   return std::abs(AngleDifferenceDegrees(meta[s + 1].heading_deg, meta[s].heading_deg)) / dt;
 }
 
+bool TaughtTurningOnTheSpot(const std::vector<KeyframeMeta>& meta, int s, const SensorTargetOptions& options) {
+  return TaughtTurnRate(meta, s) > options.turn_rate_dps;
+}
+
 double TaughtClimbRate(const std::vector<KeyframeMeta>& meta, int s) {
   const double dt = StoredSeconds(meta, static_cast<std::size_t>(s));
   if (!(dt > 0) || !std::isfinite(dt)) return 0;
@@ -52,7 +56,7 @@ SensorTargets SegmentSensorTargets(const std::vector<KeyframeMeta>& meta, int s,
   switch (options.target) {
     case SensorTarget::kEndKeyframe: end_keyframe = true; break;
     case SensorTarget::kSegmentMean: end_keyframe = false; break;
-    case SensorTarget::kTurnAware: end_keyframe = TaughtTurnRate(meta, s) > options.turn_rate_dps; break;
+    case SensorTarget::kTurnAware: end_keyframe = TaughtTurningOnTheSpot(meta, s, options); break;
   }
   const KeyframeMeta& a = meta[s];
   const KeyframeMeta& b = meta[s + 1];

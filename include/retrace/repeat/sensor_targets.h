@@ -29,6 +29,10 @@ struct SensorTargetOptions {
 // Degrees per second the route turned through segment s while taught; 0
 // where its timing is unknown (a route taught from stills).
 double TaughtTurnRate(const std::vector<KeyframeMeta>& meta, int s);
+// Whether segment s was taught turning on the spot: faster than
+// options.turn_rate_dps. One test for the targets (kTurnAware) and the
+// repeat engine's reach tests, so both count the same segments.
+bool TaughtTurningOnTheSpot(const std::vector<KeyframeMeta>& meta, int s, const SensorTargetOptions& options);
 // Metres per second the altimeter climbed or descended through segment s
 // while taught (unsigned); 0 where its timing is unknown.
 double TaughtClimbRate(const std::vector<KeyframeMeta>& meta, int s);
