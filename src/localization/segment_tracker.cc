@@ -39,6 +39,8 @@ Status SegmentTrackerOptions::Check() const {
   if (status.ok()) status = sequential_options.Check();
   if (!status.ok()) return status.WithContext("segment tracking");
   if (window_radius < 1) return Status::InvalidArgument("segment tracking: window_radius must be >= 1");
+  if (max_window_shift < 0)
+    return Status::InvalidArgument("segment tracking: max_window_shift must be >= 0 (0 = unbounded)");
   if (backtrack_frames < 1) return Status::InvalidArgument("segment tracking: backtrack_frames must be >= 1");
   if (!(backtrack_margin >= 0 && backtrack_margin <= 10)) {
     return Status::InvalidArgument("segment tracking: backtrack_margin must be a fraction from 0 to 10");
@@ -68,6 +70,7 @@ SegmentTracker& SegmentTracker::operator=(SegmentTracker&&) noexcept = default;
 
 Status SegmentTracker::Start(std::optional<int> segment) {
   backtrack_votes_ = 0;
+  centre_ = segment.value_or(-1);
   sequential_ = SequentialLocalizer(options_.sequential_options);
   const int segments = keyframes_->segment_count();
   return segment ? sequential_.ResetAt(segments, *segment) : sequential_.Reset(segments);
@@ -76,6 +79,7 @@ Status SegmentTracker::Start(std::optional<int> segment) {
 void SegmentTracker::MoveTo(int segment) {
   sequential_.ResetAt(keyframes_->segment_count(), segment);
   backtrack_votes_ = 0;
+  centre_ = segment;
 }
 
 Status SegmentTracker::SetSegmentDurations(std::vector<double> seconds) {
@@ -150,7 +154,14 @@ bool SegmentTracker::HeightVetoes(int from, int to, double height_m) const {
 // when its features come back.
 int SegmentTracker::WindowCentre(int segment) const {
   const int believed = believed_segment();
-  return believed >= 0 ? believed : segment;
+  if (believed < 0) return segment;
+  const int shift = options_.max_window_shift;
+  if (centre_ < 0 || shift == 0 || std::abs(believed - centre_) <= shift) return believed;
+  const std::vector<double>& belief = sequential_.belief();
+  const int last = static_cast<int>(belief.size()) - 1;
+  const auto first = belief.begin() + std::clamp(centre_ - shift, 0, last);
+  const auto end = belief.begin() + std::clamp(centre_ + shift, 0, last) + 1;
+  return static_cast<int>(std::max_element(first, end) - belief.begin());
 }
 
 int SegmentTracker::believed_segment() const {
@@ -225,6 +236,7 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
     chosen = segment;
   }
   tracked.segment = chosen_ = chosen;
+  centre_ = tracked.global ? chosen : centre;
   if (chosen >= 0) tracked.status = ReadChosen(current, scored(chosen), &tracked);
   return tracked;
 }

@@ -129,6 +129,37 @@ TEST_F(TrackedRoute, ALostStretchIsFlownOnTheTeachClock) {
   EXPECT_LT(fixed.segment, 4) << "the fixed split, tuned for 20 Hz, falls behind a segment per frame";
 }
 
+// The window follows the belief's peak only so far in a frame: a frame
+// that claims 10 s of the teacher's time (five segments' worth) moves a
+// window bounded at 2 segments by no more than 2, and an unbounded one
+// further. (The bound is there for a belief flattened by few matches,
+// whose peak can be anywhere.)
+TEST_F(TrackedRoute, TheWindowMovesAtMostItsShiftInAFrame) {
+  const auto centre_after_jump = [&](int max_shift) {
+    SegmentTrackerOptions options;
+    options.max_window_shift = max_shift;
+    options.sequential_options.stay = 0.01;  // the teach clock's move, nothing of the fixed split
+    SegmentTracker tracker(&keyframes_, nullptr, options);
+    EXPECT_TRUE(tracker.SetSegmentDurations(std::vector<double>(10, 2.0)).ok());
+    EXPECT_TRUE(tracker.Start(1).ok());
+    const testing::SyntheticScene elsewhere = testing::MakeCorridorScene(3000, 12, 5, 4, 90, 77);
+    std::mt19937_64 random(5);  // the same frame for both
+    const FeatureSet nothing = RenderView(elsewhere, CameraPose{0, 0, 1.0, 0}, noise_, random).features;
+    EXPECT_TRUE(tracker.Track(nothing, 1, false, 10.0).status.ok());
+    const TrackedSegment t = tracker.Track(nothing, 1, false, 0.0);
+    EXPECT_TRUE(t.status.ok()) << t.status.ToString();
+    const std::vector<int>& c = t.localization.candidates;
+    return c.empty() ? -1 : (c.front() + c.back()) / 2;
+  };
+  const int bounded = centre_after_jump(2), unbounded = centre_after_jump(0);
+  EXPECT_GE(bounded, 1);
+  EXPECT_LE(bounded, 3) << "at most two segments on from 1, where the window was";
+  EXPECT_GT(unbounded, 3) << "unbounded: where the belief went";
+  SegmentTrackerOptions bad;
+  bad.max_window_shift = -1;
+  EXPECT_NE(bad.Check().message().find("max_window_shift"), std::string::npos);
+}
+
 // A descent taught on the spot: keyframes 2, 3 and 4 show the same view
 // (z = 4) from 3, 2.25 and 1.5 m. Segments 2 and 3 look alike; only the
 // altimeter tells them apart.

@@ -58,6 +58,18 @@ struct SegmentTrackerOptions {
   // Window of segments around the current one (Section 7: "segments 4, 5
   // and 6" when at 5, i.e. radius 1: 3-4 keyframes).
   int window_radius = 1;
+  // With the filter the window is centred on the belief's peak, but never
+  // more than this many segments from the last frame's centre. On a few
+  // matches the belief flattens over the whole route, and its peak is then
+  // anywhere: on a dusk flight (world seed 2, 5-7 matches a frame) the
+  // window went from segment 2 to 55 and then 79 in two frames, and the
+  // vehicle, tracking there, flew 10 m off (docs/simulator.md). In 40
+  // flights in calm air and in wind the chosen segment never moved more
+  // than 6 in a frame (in turns taught on the spot, where keyframes lie a
+  // fraction of a second apart), and the teach clock moves the belief
+  // about one a frame. A relocalization (a global search) is not bounded.
+  // 0 = unbounded (the rule before this option).
+  int max_window_shift = 10;
   // While tracking, the estimate moves back to an earlier segment only
   // after the localizer has preferred it this many frames in a row (a real
   // setback, such as the paper's collision, persists; boundary noise does
@@ -176,6 +188,8 @@ class SegmentTracker {
   bool HeightVetoes(int from, int to, double height_m) const;
   bool ClearlyBetter(const LocalizationResult& result, const std::vector<double>& scores, int earlier,
                      int current) const;
+  // The belief's peak within max_window_shift of the last centre, or
+  // `segment` without the filter.
   int WindowCentre(int segment) const;
   // The scored segment the belief puts highest (the belief itself may
   // prefer one beyond the window, where it is not trusted).
@@ -192,6 +206,7 @@ class SegmentTracker {
   std::vector<double> weighed_scores_;    // this frame's, per candidate
   int backtrack_votes_ = 0;
   int chosen_ = -1;  // the last Track's choice
+  int centre_ = -1;  // the last window's centre (-1: none, or after a global search that chose nothing)
 };
 
 }  // namespace retrace
