@@ -1,8 +1,9 @@
 // retrace_sim_node: the closed-loop simulator on ROS topics. It publishes
 // the camera, IMU heading and sonar height the way the AR.Drone driver
 // does, and its optical flow's velocity over the ground as a body-frame
-// TwistStamped (the AR.Drone's navdata has it too), and flies by whatever arrives on cmd_vel, so that retrace_node (or
-// any other navigator) runs against it unchanged. Ground truth goes out on
+// TwistStamped (the AR.Drone's navdata has it too), and flies by whatever
+// arrives on cmd_vel, so that retrace_node (or any other navigator) runs
+// against it unchanged. Ground truth goes out on
 // sim/pose for tests and plots, never to the navigator.
 #include <cmath>
 #include <string>

@@ -1,8 +1,8 @@
 // The live camera on a real video file (opencv-doc's vtest.avi), and the
 // Flight loop end to end: a route taught from that video, repeated from it
 // through the Navigator, over loopback UDP to a scripted PX4 (heartbeat,
-// ATTITUDE, DISTANCE_SENSOR, LOCAL_POSITION_NED) that counts the set-points and hands control
-// back to the pilot midway.
+// ATTITUDE, DISTANCE_SENSOR, LOCAL_POSITION_NED) that counts the
+// set-points and hands control back to the pilot midway.
 #include <unistd.h>
 
 #include <filesystem>

@@ -45,8 +45,9 @@ struct GroundVelocityLoopOptions {
   double drift_leak_s = 10;
   double max_drift_m = 3;
   // A gap between two frames longer than this (a lost camera, frames
-  // refused for want of telemetry) restarts the loop: an integral learnt before it may
-  // describe another wind, and an error over the gap was never measured.
+  // refused for want of telemetry) restarts the loop: an integral learnt
+  // before it may describe another wind, and an error over the gap was
+  // never measured.
   double max_gap_s = 0.5;
   Status Check() const;
 };
