@@ -19,4 +19,16 @@ double AngleDifferenceDegrees(double to, double from) {
 
 double CircularMeanDegrees(double a, double b) { return WrapDegrees360(b + 0.5 * AngleDifferenceDegrees(a, b)); }
 
+void BodyToEastNorth(double heading_deg, double ahead, double right, double* east, double* north) {
+  const double psi = heading_deg * M_PI / 180;
+  *east = ahead * std::sin(psi) + right * std::cos(psi);
+  *north = ahead * std::cos(psi) - right * std::sin(psi);
+}
+
+void EastNorthToBody(double heading_deg, double east, double north, double* ahead, double* right) {
+  const double psi = heading_deg * M_PI / 180;
+  *ahead = east * std::sin(psi) + north * std::cos(psi);
+  *right = east * std::cos(psi) - north * std::sin(psi);
+}
+
 }  // namespace retrace

@@ -166,10 +166,10 @@ VehicleState VehicleTelemetry::State(double now_s) const {
     }
   }
   if (state.heading_deg && fresh(velocity_north_)) {
-    // NED: north along the heading, east to its right.
-    const double yaw = *state.heading_deg * M_PI / 180.0;
-    state.forward_speed_mps = velocity_north_.value * std::cos(yaw) + velocity_east_.value * std::sin(yaw);
-    state.lateral_speed_mps = -velocity_north_.value * std::sin(yaw) + velocity_east_.value * std::cos(yaw);
+    double ahead = 0, right = 0;
+    EastNorthToBody(*state.heading_deg, velocity_east_.value, velocity_north_.value, &ahead, &right);
+    state.forward_speed_mps = ahead;
+    state.lateral_speed_mps = right;
   }
   return state;
 }

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "retrace/control/funnel_lane.h"
+#include "retrace/core/angles.h"
 
 namespace retrace::sim {
 
@@ -54,10 +55,8 @@ void Quadrotor::Step(const VelocityCommand& command, double dt_s) {
     }
   }
   state_.heading_deg = WrapDegrees360(state_.heading_deg + state_.yaw_rate_dps * dt_s);
-  const double psi = state_.heading_deg * M_PI / 180;
-  // Body forward = (sin psi, cos psi); body right = (cos psi, -sin psi).
-  const double vx = state_.forward_mps * std::sin(psi) + state_.lateral_mps * std::cos(psi);
-  const double vy = state_.forward_mps * std::cos(psi) - state_.lateral_mps * std::sin(psi);
+  double vx = 0, vy = 0;
+  BodyToEastNorth(state_.heading_deg, state_.forward_mps, state_.lateral_mps, &vx, &vy);
   state_.ground_velocity = {vx + options_.wind.x + gust_.x, vy + options_.wind.y + gust_.y,
                             state_.vertical_mps + options_.wind.z};
   state_.position.x += state_.ground_velocity.x * dt_s;
@@ -78,9 +77,8 @@ void Sensors::ReadGroundVelocity(const QuadrotorState& state, double* forward_mp
     *forward_mps = *lateral_mps = std::numeric_limits<double>::quiet_NaN();
     return;
   }
-  const double psi = state.heading_deg * M_PI / 180;
-  const double along = state.ground_velocity.x * std::sin(psi) + state.ground_velocity.y * std::cos(psi);
-  const double right = state.ground_velocity.x * std::cos(psi) - state.ground_velocity.y * std::sin(psi);
+  double along = 0, right = 0;
+  EastNorthToBody(state.heading_deg, state.ground_velocity.x, state.ground_velocity.y, &along, &right);
   std::normal_distribution<double> noise(0, options_.ground_speed_noise_mps);
   *forward_mps = options_.ground_speed_scale * along + noise(ground_speed_random_);
   *lateral_mps = options_.ground_speed_scale * right + noise(ground_lateral_random_);

@@ -8,6 +8,7 @@
 #include <optional>
 #include <thread>
 
+#include "retrace/core/angles.h"
 #include "retrace/core/telemetry.h"
 #include "retrace/mavlink/messages.h"
 #include "retrace/mavlink/transport.h"
@@ -178,10 +179,9 @@ Status LiveVehicle::Tick(double t, double dt) {
   // velocity is turned into north and east by the compass, as the
   // autopilot's estimator does, so the companion turning it back by
   // ATTITUDE's yaw gets the flow's own body-frame reading.
-  const double yaw = sensed.heading_deg * M_PI / 180.0;
   AutopilotReadings readings{sensed.heading_deg, s.yaw_rate_dps, sensed.altitude_m, sensed.altitude_m};
-  readings.ground_north_mps = sensed.forward_speed_mps * std::cos(yaw) - sensed.lateral_speed_mps * std::sin(yaw);
-  readings.ground_east_mps = sensed.forward_speed_mps * std::sin(yaw) + sensed.lateral_speed_mps * std::cos(yaw);
+  BodyToEastNorth(sensed.heading_deg, sensed.forward_speed_mps, sensed.lateral_speed_mps, &readings.ground_east_mps,
+                  &readings.ground_north_mps);
   std::vector<std::uint8_t> out;
   model_->Tick(t, readings, &out);
   if (!Within(since, f.link_cut_at_s, f.link_cut_for_s)) {
