@@ -105,7 +105,12 @@ int main(int argc, char** argv) {
   ros::Publisher image_pub = node.advertise<sensor_msgs::Image>(image_topic, 1);
   ros::Publisher imu_pub = node.advertise<sensor_msgs::Imu>(imu_topic, 1);
   ros::Publisher range_pub = node.advertise<sensor_msgs::Range>(range_topic, 1);
-  ros::Publisher ground_velocity_pub = node.advertise<geometry_msgs::TwistStamped>(ground_velocity_topic, 1);
+  // Empty: no flow published, as a vehicle without one (an empty name
+  // would make advertise() throw).
+  ros::Publisher ground_velocity_pub;
+  if (!ground_velocity_topic.empty()) {
+    ground_velocity_pub = node.advertise<geometry_msgs::TwistStamped>(ground_velocity_topic, 1);
+  }
   ros::Publisher pose_pub = node.advertise<geometry_msgs::PoseStamped>("sim/pose", 10);
   ros::Publisher done_pub = node.advertise<std_msgs::Bool>("sim/autopilot_done", 1, /*latch=*/true);
   geometry_msgs::Twist command;
@@ -174,7 +179,7 @@ int main(int argc, char** argv) {
     pose.pose.orientation = OrientationFromCompass(s.heading_deg);
     imu_pub.publish(imu);
     range_pub.publish(range);
-    ground_velocity_pub.publish(ground_velocity);
+    if (ground_velocity_pub) ground_velocity_pub.publish(ground_velocity);
     pose_pub.publish(pose);
     image_pub.publish(image);
     vehicle.Step(velocity, dt);

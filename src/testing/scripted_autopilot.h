@@ -2,9 +2,10 @@
 
 // A PX4 as far as retrace's vehicle link needs, for tests: heartbeats
 // (armed, OFFBOARD until told otherwise), ATTITUDE, a downward
-// DISTANCE_SENSOR and LOCAL_POSITION_NED (a slow drift ahead) at 20 Hz, over a real transport; it counts the velocity
-// set-points it receives. The simulator as a full MAVLink vehicle (moving,
-// rendering, failsafes) is issue 19's part 6; this one stands still.
+// DISTANCE_SENSOR and LOCAL_POSITION_NED (a slow drift ahead) at 20 Hz,
+// over a real transport; it counts the velocity set-points it receives.
+// The simulator as a full MAVLink vehicle (moving, rendering, failsafes)
+// is issue 19's part 6; this one reports a drift but does not move.
 
 #include <atomic>
 #include <memory>
