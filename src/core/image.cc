@@ -38,4 +38,9 @@ const cv::Mat& AsGray8(const cv::Mat& image, cv::Mat* buffer) {
   }
 }
 
+double GroundIntensity(const cv::Mat& image) {
+  if (image.rows < 2) return cv::mean(image)[0];
+  return cv::mean(image.rowRange(image.rows / 2, image.rows))[0];
+}
+
 }  // namespace retrace

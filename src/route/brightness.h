@@ -12,6 +12,7 @@ namespace retrace::internal {
 // gets it at load. False, *mean untouched, without a thumbnail that decodes
 // within `max_pixels` (the route's camera size: a thumbnail is never
 // larger, and a header saying otherwise is damage, not decoded).
-bool ThumbnailMeanIntensity(const std::vector<std::uint8_t>& jpeg, std::int64_t max_pixels, double* mean);
+// *ground is its GroundIntensity (core/image.h), likewise.
+bool ThumbnailBrightness(const std::vector<std::uint8_t>& jpeg, std::int64_t max_pixels, double* mean, double* ground);
 
 }  // namespace retrace::internal

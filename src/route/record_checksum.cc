@@ -32,10 +32,11 @@ RouteChecksum ChecksumBytes(RoutePart part, std::int64_t keyframe, std::span<con
 }
 
 RouteChecksum ChecksumKeyframeFields(std::int64_t keyframe, double timestamp, double heading_deg, double altitude_m,
-                                     double mean_intensity) {
+                                     double mean_intensity, std::optional<double> ground_intensity) {
   std::vector<std::uint8_t> bytes;
   for (double v : {timestamp, heading_deg, altitude_m, mean_intensity})
     AppendU64(std::bit_cast<std::uint64_t>(v), &bytes);
+  if (ground_intensity) AppendU64(std::bit_cast<std::uint64_t>(*ground_intensity), &bytes);
   return ChecksumBytes(RoutePart::kKeyframeFields, keyframe, bytes);
 }
 

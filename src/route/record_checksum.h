@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <span>
 #include <string>
 
@@ -18,7 +19,7 @@ namespace retrace::internal {
 // bytes in two columns never share a checksum.
 enum class RoutePart : std::uint32_t {
   kHeader = 1,
-  kKeyframeFields = 2,  // timestamp, heading, altitude, mean intensity
+  kKeyframeFields = 2,  // timestamp, heading, altitude, mean intensity (and ground intensity, schema 5)
   kFeatures = 3,
   kThumbnail = 4,
   kHeadingCue = 5,
@@ -30,9 +31,10 @@ using RouteChecksum = std::int64_t;
 
 RouteChecksum ChecksumBytes(RoutePart part, std::int64_t keyframe, std::span<const std::uint8_t> bytes);
 
-// The fields of keyframe `keyframe`, as their IEEE-754 bit patterns.
+// The fields of keyframe `keyframe`, as their IEEE-754 bit patterns;
+// ground_intensity only in a route of schema 5 or later, which stores it.
 RouteChecksum ChecksumKeyframeFields(std::int64_t keyframe, double timestamp, double heading_deg, double altitude_m,
-                                     double mean_intensity);
+                                     double mean_intensity, std::optional<double> ground_intensity);
 
 // The route header: every key and value but `skip_key` (where the header
 // stores this checksum), in key order.

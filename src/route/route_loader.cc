@@ -7,7 +7,7 @@
 namespace retrace {
 namespace {
 
-// A schema-1 route stores no brightness: its thumbnails' mean grey levels
+// A schema-1 route stores no brightness: its thumbnails' grey levels
 // are what its repeats compared frames with. A thumbnail that does not
 // decode only costs exposure compensation (0 = unknown).
 Status ThumbnailMeans(const RouteReader& reader, std::vector<KeyframeMeta>* meta) {
@@ -16,7 +16,7 @@ Status ThumbnailMeans(const RouteReader& reader, std::vector<KeyframeMeta>* meta
   for (int k = 0; k < static_cast<int>(meta->size()); ++k) {
     Status status = reader.ReadThumbnail(k, &jpeg);
     if (!status.ok()) return status;
-    internal::ThumbnailMeanIntensity(jpeg, camera_pixels, &(*meta)[k].mean_intensity);
+    internal::ThumbnailBrightness(jpeg, camera_pixels, &(*meta)[k].mean_intensity, &(*meta)[k].ground_intensity);
   }
   return Status::Ok();
 }

@@ -147,7 +147,10 @@ TEST_F(TaughtRoute, TheIndexStoredAtTeachIsRestoredAndScoresAsOneBuiltNow) {
   KeyframeIndex built;
   ASSERT_TRUE(built.Build(route.keyframes, SmallIndex()).ok());
   EXPECT_EQ(Scores(route.index), Scores(built)) << "a restored index scores exactly as a built one";
-  for (const KeyframeMeta& m : route.meta) EXPECT_GT(m.mean_intensity, 0) << "the brightness is stored at teach";
+  for (const KeyframeMeta& m : route.meta) {
+    EXPECT_GT(m.mean_intensity, 0) << "the brightness is stored at teach";
+    EXPECT_GT(m.ground_intensity, 0) << "and the ground half's (schema 5)";
+  }
   // Other options: built again, noted, and the stored one left alone.
   RouteLoadOptions other = Load();
   other.index.vocabulary_size = 256;

@@ -1,5 +1,6 @@
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include "retrace/route/route_store.h"
@@ -12,6 +13,7 @@
 namespace retrace {
 
 using internal::kChecksumSchema;
+using internal::kGroundIntensitySchema;
 using internal::kHeaderChecksumKey;
 using internal::kRouteApplicationId;
 using internal::RouteChecksum;
@@ -46,37 +48,44 @@ Status ReadReal(const SqliteStatement& select, int column, int index, const char
   return Status::Ok();
 }
 
-// A keyframe's brightness: NULL (a keyframe a schema-1 route had when it was
-// upgraded) is unknown, anything but a grey level is corrupt.
-Status ReadMean(const SqliteStatement& select, int column, int index, double* mean) {
-  *mean = 0;
+// A keyframe's brightness (`name`: mean_intensity, ground_intensity): NULL
+// (a keyframe a schema-1 route had when it was upgraded, or a route before
+// the column) is unknown, anything but a grey level is corrupt.
+Status ReadGreyLevel(const SqliteStatement& select, int column, int index, const char* name, double* level) {
+  *level = 0;
   if (select.ColumnIsNull(column)) return Status::Ok();
-  Status status = ReadReal(select, column, index, "mean_intensity", mean);
-  if (status.ok() && !(*mean >= 0 && *mean <= 255)) {
-    status = Status::CorruptData("keyframe " + std::to_string(index) + "'s mean_intensity is not a grey level");
+  Status status = ReadReal(select, column, index, name, level);
+  if (status.ok() && !(*level >= 0 && *level <= 255)) {
+    status = Status::CorruptData("keyframe " + std::to_string(index) + "'s " + name + " is not a grey level");
   }
-  if (!status.ok()) *mean = 0;
+  if (!status.ok()) *level = 0;
   return status;
 }
 
 // The columns ReadFields reads, in its order, for a route of `version`.
 const char* FieldColumns(int version) {
-  return version >= kChecksumSchema ? "timestamp, heading_deg, altitude_m, mean_intensity, fields_checksum"
-         : version >= 2             ? "timestamp, heading_deg, altitude_m, mean_intensity, NULL"
-                                    : "timestamp, heading_deg, altitude_m, NULL, NULL";
+  return version >= kGroundIntensitySchema
+             ? "timestamp, heading_deg, altitude_m, mean_intensity, ground_intensity, fields_checksum"
+         : version >= kChecksumSchema ? "timestamp, heading_deg, altitude_m, mean_intensity, NULL, fields_checksum"
+         : version >= 2               ? "timestamp, heading_deg, altitude_m, mean_intensity, NULL, NULL"
+                                      : "timestamp, heading_deg, altitude_m, NULL, NULL, NULL";
 }
 
-// Keyframe `index`'s fields from the five columns FieldColumns names,
-// starting at `first`.
-Status ReadFields(const SqliteStatement& select, int first, int index, bool checksummed, KeyframeMeta* meta) {
+// Keyframe `index`'s fields from the six columns FieldColumns names,
+// starting at `first`, in a route of `version`.
+Status ReadFields(const SqliteStatement& select, int first, int index, int version, KeyframeMeta* meta) {
   Status status = ReadReal(select, first, index, "timestamp", &meta->timestamp);
   if (status.ok()) status = ReadReal(select, first + 1, index, "heading", &meta->heading_deg);
   if (status.ok()) status = ReadReal(select, first + 2, index, "altitude", &meta->altitude_m);
-  if (status.ok()) status = ReadMean(select, first + 3, index, &meta->mean_intensity);
+  if (status.ok()) status = ReadGreyLevel(select, first + 3, index, "mean_intensity", &meta->mean_intensity);
+  if (status.ok()) status = ReadGreyLevel(select, first + 4, index, "ground_intensity", &meta->ground_intensity);
   if (!status.ok()) return status;
+  const std::optional<double> ground =
+      version >= kGroundIntensitySchema ? std::optional(meta->ground_intensity) : std::nullopt;
   const RouteChecksum actual = internal::ChecksumKeyframeFields(index, meta->timestamp, meta->heading_deg,
-                                                                meta->altitude_m, meta->mean_intensity);
-  return VerifyChecksum(checksummed, select, first + 4, actual, "keyframe " + std::to_string(index) + "'s telemetry");
+                                                                meta->altitude_m, meta->mean_intensity, ground);
+  return VerifyChecksum(version >= kChecksumSchema, select, first + 5, actual,
+                        "keyframe " + std::to_string(index) + "'s telemetry");
 }
 
 // The header checksum (schema 4) over every setting read from the file.
@@ -225,13 +234,14 @@ Status RouteReader::Read(int index, KeyframeRecord* keyframe) const {
   select.Bind(1, static_cast<std::int64_t>(index));
   if (select.Step() != SQLITE_ROW) return impl_->db.Error("cannot read keyframe " + std::to_string(index));
   KeyframeMeta fields;
-  status = ReadFields(select, 0, index, impl_->checksummed(), &fields);
+  status = ReadFields(select, 0, index, impl_->version, &fields);
   if (!status.ok()) return status;
   record.index = index;
   record.timestamp = fields.timestamp;
   record.heading_deg = fields.heading_deg;
   record.altitude_m = fields.altitude_m;
   record.mean_intensity = fields.mean_intensity;
+  record.ground_intensity = fields.ground_intensity;
   status = ReadFeatures(index, &record.features);
   if (status.ok()) status = ReadThumbnail(index, &record.thumbnail_jpeg);
   if (status.ok()) status = ReadHeadingCue(index, &record.heading_cue);
@@ -256,7 +266,7 @@ Status RouteReader::ReadAllMeta(std::vector<KeyframeMeta>* meta) const {
       return Status::CorruptData("keyframe numbers have gaps at " + std::to_string(read.size()));
     }
     KeyframeMeta m;
-    status = ReadFields(select, 1, index, impl_->checksummed(), &m);
+    status = ReadFields(select, 1, index, impl_->version, &m);
     if (!status.ok()) return status;
     read.push_back(m);
   }

@@ -19,6 +19,9 @@ inline constexpr std::int64_t kRouteApplicationId = 0x52545243;
 // The first schema whose records carry checksums (record_checksum.h).
 inline constexpr int kChecksumSchema = 4;
 
+// The first schema storing each keyframe's ground_intensity.
+inline constexpr int kGroundIntensitySchema = 5;
+
 // The route header's own checksum, stored among its settings (schema 4).
 inline constexpr const char* kHeaderChecksumKey = "checksum.header";
 

@@ -40,6 +40,7 @@ CREATE TABLE keyframes(
   heading_deg REAL NOT NULL,
   altitude_m REAL NOT NULL,
   mean_intensity REAL,
+  ground_intensity REAL,
   fields_checksum INTEGER NOT NULL,
   features_checksum INTEGER NOT NULL,
   thumbnail_checksum INTEGER NOT NULL,
@@ -257,8 +258,8 @@ Status RouteWriter::Create(const std::string& path, const RouteInfo& info, bool 
   if (!status.ok()) return status;
   status = impl_->insert.Prepare(impl_->db,
                                  "INSERT INTO keyframes(idx, timestamp, heading_deg, altitude_m, features, thumbnail, "
-                                 "mean_intensity, fields_checksum, features_checksum, thumbnail_checksum) "
-                                 "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+                                 "mean_intensity, ground_intensity, fields_checksum, features_checksum, "
+                                 "thumbnail_checksum) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   if (!status.ok()) return status;
   return impl_->insert_cue.Prepare(impl_->db, "INSERT INTO keyframe_cues(idx, cue, checksum) VALUES (?, ?, ?)");
 }
@@ -266,9 +267,12 @@ Status RouteWriter::Create(const std::string& path, const RouteInfo& info, bool 
 Status RouteWriter::Append(const KeyframeRecord& keyframe) {
   Impl& impl = *impl_;
   if (!impl.db.is_open()) return Status::FailedPrecondition("route: Create() was not called (or it failed)");
-  if (!(keyframe.mean_intensity >= 0 && keyframe.mean_intensity <= 255)) {
-    return Status::InvalidArgument("keyframe " + std::to_string(impl.keyframes) +
-                                   ": mean_intensity must be a grey level in [0, 255]; not recorded");
+  for (auto [name, value] :
+       {std::pair{"mean_intensity", keyframe.mean_intensity}, {"ground_intensity", keyframe.ground_intensity}}) {
+    if (!(value >= 0 && value <= 255)) {
+      return Status::InvalidArgument("keyframe " + std::to_string(impl.keyframes) + ": " + name +
+                                     " must be a grey level in [0, 255]; not recorded");
+    }
   }
   for (auto [name, value] : {std::pair{"timestamp", keyframe.timestamp},
                              {"heading", keyframe.heading_deg},
@@ -302,10 +306,12 @@ Status RouteWriter::Append(const KeyframeRecord& keyframe) {
   impl.insert.Bind(5, std::span<const std::uint8_t>(blob));
   impl.insert.Bind(6, std::span<const std::uint8_t>(keyframe.thumbnail_jpeg));
   impl.insert.Bind(7, keyframe.mean_intensity);
-  impl.insert.Bind(8, internal::ChecksumKeyframeFields(index, keyframe.timestamp, keyframe.heading_deg,
-                                                       keyframe.altitude_m, keyframe.mean_intensity));
-  impl.insert.Bind(9, internal::ChecksumBytes(RoutePart::kFeatures, index, blob));
-  impl.insert.Bind(10, internal::ChecksumBytes(RoutePart::kThumbnail, index, keyframe.thumbnail_jpeg));
+  impl.insert.Bind(8, keyframe.ground_intensity);
+  impl.insert.Bind(
+      9, internal::ChecksumKeyframeFields(index, keyframe.timestamp, keyframe.heading_deg, keyframe.altitude_m,
+                                          keyframe.mean_intensity, keyframe.ground_intensity));
+  impl.insert.Bind(10, internal::ChecksumBytes(RoutePart::kFeatures, index, blob));
+  impl.insert.Bind(11, internal::ChecksumBytes(RoutePart::kThumbnail, index, keyframe.thumbnail_jpeg));
   int rc = impl.insert.Step();
   impl.insert.Reset();
   if (rc == SQLITE_DONE && !keyframe.heading_cue.empty()) {

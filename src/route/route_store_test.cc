@@ -89,6 +89,8 @@ class RouteFile : public ::testing::Test {
     k.altitude_m = 1.5 + 0.1 * i;
     k.features = RandomFeatures(300, static_cast<std::uint64_t>(i) + 1);
     k.thumbnail_jpeg = {0xFF, 0xD8, static_cast<std::uint8_t>(i)};
+    k.mean_intensity = 100 + i;
+    k.ground_intensity = 60.5 + i;
     if (i % 2 == 0) k.heading_cue = {'R', 'H', 'C', '1', static_cast<std::uint8_t>(i)};  // odd ones have none
     return k;
   }
@@ -148,6 +150,8 @@ TEST_F(RouteFile, RoundTripsKeyframesAndSettings) {
     const KeyframeRecord expected = Keyframe(i);
     EXPECT_DOUBLE_EQ(k.heading_deg, expected.heading_deg);
     EXPECT_DOUBLE_EQ(k.altitude_m, expected.altitude_m);
+    EXPECT_DOUBLE_EQ(k.mean_intensity, expected.mean_intensity);
+    EXPECT_DOUBLE_EQ(k.ground_intensity, expected.ground_intensity);
     EXPECT_EQ(k.thumbnail_jpeg, expected.thumbnail_jpeg);
     EXPECT_EQ(k.heading_cue, expected.heading_cue) << "keyframe " << i;
     std::vector<std::uint8_t> cue;
@@ -208,6 +212,9 @@ TEST_F(RouteFile, RefusesBadKeyframesAndKeepsTheRest) {
   KeyframeRecord back = Keyframe(1);
   back.timestamp = -1;
   EXPECT_NE(writer.Append(back).message().find("back in time"), std::string::npos);
+  KeyframeRecord glare = Keyframe(1);
+  glare.ground_intensity = 256;
+  EXPECT_NE(writer.Append(glare).message().find("ground_intensity must be a grey level"), std::string::npos);
   ASSERT_TRUE(writer.Append(Keyframe(1)).ok());
   ASSERT_TRUE(writer.Close().ok());
   RouteReader reader;
@@ -411,6 +418,9 @@ TEST_F(RouteFile, EveryDamagedPartIsFoundAndNamed) {
   for (const Damage& d : {
            Damage{"UPDATE keyframes SET heading_deg = heading_deg + 0.001 WHERE idx = 1", "keyframe 1's telemetry"},
            Damage{"UPDATE keyframes SET mean_intensity = 12 WHERE idx = 1", "keyframe 1's telemetry"},
+           Damage{"UPDATE keyframes SET ground_intensity = 12 WHERE idx = 1", "keyframe 1's telemetry"},
+           Damage{"UPDATE keyframes SET ground_intensity = -3 WHERE idx = 1",
+                  "keyframe 1's ground_intensity is not a grey level"},
            Damage{"UPDATE keyframes SET timestamp = 'soon' WHERE idx = 1", "keyframe 1's timestamp is not a number"},
            Damage{"UPDATE keyframes SET features = substr(features, 1, 50) || x'AB' || substr(features, 52) "
                   "WHERE idx = 1",
@@ -525,6 +535,36 @@ TEST_F(RouteFile, ARouteWithoutChecksumsStillOpens) {
   std::vector<KeyframeMeta> meta;
   const Status status = reader.ReadAllMeta(&meta);
   EXPECT_NE(status.message().find("keyframe 1's altitude is not a number"), std::string::npos) << status.ToString();
+}
+
+// A schema-4 file: no ground_intensity column, and telemetry checksums
+// made without it. It opens, checks, and reads its ground level as unknown.
+TEST_F(RouteFile, ARouteOfSchema4ReadsItsGroundLevelAsUnknown) {
+  RouteWriter writer;
+  ASSERT_TRUE(writer.Create(path_, info_).ok());
+  for (int i = 0; i < 2; ++i) ASSERT_TRUE(writer.Append(Keyframe(i)).ok());
+  ASSERT_TRUE(writer.Close().ok());
+  std::string sql = "ALTER TABLE keyframes DROP COLUMN ground_intensity; PRAGMA user_version = 4;";
+  for (int i = 0; i < 2; ++i) {
+    const KeyframeRecord k = Keyframe(i);
+    sql += "UPDATE keyframes SET fields_checksum = " +
+           std::to_string(internal::ChecksumKeyframeFields(i, k.timestamp, k.heading_deg, k.altitude_m,
+                                                           k.mean_intensity, std::nullopt)) +
+           " WHERE idx = " + std::to_string(i) + ";";
+  }
+  Sql(path_, sql);
+  RouteReader reader;
+  ASSERT_TRUE(reader.Open(path_).ok());
+  EXPECT_EQ(reader.schema_version(), 4);
+  std::vector<KeyframeMeta> meta;
+  ASSERT_TRUE(reader.ReadAllMeta(&meta).ok());
+  ASSERT_EQ(meta.size(), 2u);
+  EXPECT_DOUBLE_EQ(meta[1].mean_intensity, 101);
+  EXPECT_EQ(meta[1].ground_intensity, 0) << "unknown: repeat then matches the whole frame's brightness";
+  RouteVerification report;
+  ASSERT_TRUE(reader.Verify(&report).ok());
+  EXPECT_TRUE(report.whole());
+  EXPECT_TRUE(report.checksummed);
 }
 
 TEST_F(RouteFile, AProcessKilledMidTeachKeepsEveryCommittedKeyframe) {

@@ -53,11 +53,12 @@ Status TeachOptions::Check() const {
 namespace {
 
 // The brightness a repeat compares frames with: the stored thumbnail's,
-// else the frame's (internal::ThumbnailMeanIntensity).
-double MeanIntensity(const cv::Mat& image, const std::vector<std::uint8_t>& thumbnail_jpeg) {
-  double mean = 0;
+// else the frame's (internal::ThumbnailBrightness).
+void Brightness(const cv::Mat& image, const std::vector<std::uint8_t>& thumbnail_jpeg, KeyframeParts* parts) {
   const auto pixels = static_cast<std::int64_t>(image.total());
-  return internal::ThumbnailMeanIntensity(thumbnail_jpeg, pixels, &mean) ? mean : cv::mean(image)[0];
+  if (internal::ThumbnailBrightness(thumbnail_jpeg, pixels, &parts->mean_intensity, &parts->ground_intensity)) return;
+  parts->mean_intensity = cv::mean(image)[0];
+  parts->ground_intensity = GroundIntensity(image);
 }
 
 // A keyframe's stored parts besides its features (TeachOptions' thumbnail
@@ -74,7 +75,7 @@ KeyframeParts MakeKeyframeParts(const cv::Mat& image, const TeachOptions& option
       return parts;
     }
   }
-  parts.mean_intensity = MeanIntensity(image, parts.thumbnail_jpeg);
+  Brightness(image, parts.thumbnail_jpeg, &parts);
   if (options.store_heading_cue) {
     ImageCue cue;
     parts.status = MakeImageCue(image, options.heading_cue, &cue);
@@ -138,6 +139,7 @@ struct TeachRecorder::Impl {
     record.features = features;
     record.thumbnail_jpeg = parts.thumbnail_jpeg;
     record.mean_intensity = parts.mean_intensity;
+    record.ground_intensity = parts.ground_intensity;
     record.heading_cue = parts.heading_cue;
     Status status = writer.Append(record);
     if (!status.ok()) return status;

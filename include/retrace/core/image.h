@@ -26,4 +26,11 @@ Status CheckImage8U(const cv::Mat& image, int min_width, int min_height, std::st
 // `image` must have passed CheckImage8U.
 const cv::Mat& AsGray8(const cv::Mat& image, cv::Mat* buffer);
 
+// The mean grey level of the lower half of `image` (8-bit grey), where a
+// forward camera sees the ground rather than the sky: the brightness a
+// route stores per keyframe (KeyframeRecord::ground_intensity) and a repeat
+// brings its frames to (ExposureRegion::kGround). The whole image's mean
+// for an image of one row.
+double GroundIntensity(const cv::Mat& image);
+
 }  // namespace retrace

@@ -37,6 +37,10 @@ struct KeyframeRecord {
   // Mean grey level of the keyframe as stored (its thumbnail's, else the
   // frame's), for exposure compensation in repeat; 0 = unknown.
   double mean_intensity = 0;
+  // The same of its lower half (GroundIntensity in core/image.h), where a
+  // forward camera sees the ground: what ExposureRegion::kGround matches
+  // (schema 5); 0 = unknown.
+  double ground_intensity = 0;
   // What the whole-image heading cue needs of the keyframe (EncodeImageCue,
   // heading/heading_cue.h), committed with it; empty = none (schema 3).
   std::vector<std::uint8_t> heading_cue;
@@ -45,10 +49,11 @@ struct KeyframeRecord {
 // A keyframe without its features: what a repeat needs of every keyframe
 // at start-up, read for the whole route in one query.
 struct KeyframeMeta {
-  double timestamp = 0;       // seconds, the teach clock
-  double heading_deg = 0;     // magnetometer, compass degrees
-  double altitude_m = 0;      // altimeter
-  double mean_intensity = 0;  // see KeyframeRecord; 0 = unknown
+  double timestamp = 0;         // seconds, the teach clock
+  double heading_deg = 0;       // magnetometer, compass degrees
+  double altitude_m = 0;        // altimeter
+  double mean_intensity = 0;    // see KeyframeRecord; 0 = unknown
+  double ground_intensity = 0;  // see KeyframeRecord; 0 = unknown
 };
 
 // Why a route cannot be repeated with these options: which setting differs
@@ -168,11 +173,12 @@ class RouteReader {
 Status CacheRouteIndex(const std::string& path, const KeyframeIndexData& index,
                        const std::vector<double>& mean_intensity);
 
-// The schema version this retrace writes; it reads 1 to 4. 2 added each
+// The schema version this retrace writes; it reads 1 to 5. 2 added each
 // keyframe's mean_intensity and the keyframe_index table, 3 the
 // keyframe_cues table (one heading cue per keyframe), 4 a checksum on every
-// record and on the header (src/route/record_checksum.h).
-inline constexpr int kRouteSchemaVersion = 4;
+// record and on the header (src/route/record_checksum.h), 5 each
+// keyframe's ground_intensity.
+inline constexpr int kRouteSchemaVersion = 5;
 
 // The widest and tallest image a route stores features of: keypoint
 // positions are kept in 1/16 px in 16 bits. A teach of a larger camera is

@@ -92,6 +92,7 @@ struct KeyframeParts {
   Status status;  // not OK: the keyframe cannot be stored with these options
   std::vector<std::uint8_t> thumbnail_jpeg;
   double mean_intensity = 0;
+  double ground_intensity = 0;
   std::vector<std::uint8_t> heading_cue;
 };
 
