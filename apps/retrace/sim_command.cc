@@ -71,6 +71,8 @@ struct SimArgs {
   int cue_check_below_matches = HeadingGuideOptions{}.check_below_matches;
   double distance_factor = MatchFilterOptions{}.distance_factor;
   bool loose_steering = LooseSteeringOptions{}.enabled;
+  ExposureRegion exposure_region = ExposureOptions{}.region;
+  double equalize_below = ExposureOptions{}.equalize_below;
   bool expansion_before_turns = ReachOptions{}.expansion_before_turns;
   int camera_width = sim::CameraOptions{}.width;
   int camera_height = sim::CameraOptions{}.height;
@@ -104,6 +106,8 @@ std::vector<std::string> CommonArguments(const SimArgs& args) {
       {"--ground-loop-drift", fmt::format("{}", args.ground_loop_drift)},
       {"--climb-height-within", fmt::format("{}", args.climb_height_within)},
       {"--distance-factor", fmt::format("{}", args.distance_factor)},
+      {"--exposure-region", ExposureRegionName(args.exposure_region)},
+      {"--equalize-below", fmt::format("{}", args.equalize_below)},
       {"--steering", SteeringMatchesName(args.steering)},
       {"--lateral-cue", LateralCueName(args.lateral_cue)},
       {"--camera-width", std::to_string(args.camera_width)},
@@ -160,6 +164,8 @@ Status Options(const SimArgs& args, sim::SimOptions* options) {
   options->navigator.repeat.climbs.height_within_m = args.climb_height_within;
   options->navigator.repeat.tracking.localizer.filter.distance_factor = args.distance_factor;
   options->navigator.repeat.loose_steering.enabled = args.loose_steering;
+  options->navigator.repeat.exposure.region = args.exposure_region;
+  options->navigator.repeat.exposure.equalize_below = args.equalize_below;
   options->navigator.repeat.reach.expansion_before_turns = args.expansion_before_turns;
   options->navigator.repeat.steering = args.steering;
   options->camera.width = args.camera_width;
@@ -579,6 +585,20 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                   "Repeat: keep a match whose Hamming distance is at most this times the mean over all candidates "
                   "(Algorithm 1 line 3; paper: 0.5)")
       ->check(FiniteIn(0.01, 10))
+      ->capture_default_str();
+  std::map<std::string, ExposureRegion> regions;
+  for (ExposureRegion r : {ExposureRegion::kGround, ExposureRegion::kWholeFrame})
+    regions.emplace(ExposureRegionName(r), r);
+  cmd->add_option("--exposure-region", args->exposure_region,
+                  "Repeat: bring each frame's brightness to its keyframe's over the lower half, where the camera "
+                  "sees the ground (routes taught before schema 5 fall back to the whole frame), or over the "
+                  "whole frame (docs/simulator.md)")
+      ->transform(CLI::CheckedTransformer(regions))
+      ->default_str(ExposureRegionName(ExposureOptions{}.region));
+  cmd->add_option("--equalize-below", args->equalize_below,
+                  "Repeat: a frame with fewer features than this fraction of its keyframe's is extracted again "
+                  "from the frame locally equalized (CLAHE; 0 = never: docs/simulator.md)")
+      ->check(FiniteIn(0, 10))
       ->capture_default_str();
   const LooseSteeringOptions loose;
   cmd->add_flag("--loose-steering", args->loose_steering,

@@ -38,12 +38,12 @@ Status WriteSteps(const std::string& path, const sim::RepeatRun& run) {
          "forward_mps,heading_source,cue_deg,cue_confident,cross_track_m,signed_offset_m,lateral_estimate_m,"
          "lateral_ratio,lateral_mps,heading_bias_deg,height_bias_m,lateral_refusal,climb_hover,fix_keyframe,flown_s,"
          "taught_to_end_s,ground_forward_mps,ground_lateral_mps,wind_east_mps,wind_north_mps,"
-         "ground_drift_m\n";
+         "ground_drift_m,exposure_gain,equalized\n";
   for (std::size_t i = 0; i < run.steps.size() && i < run.path.size(); ++i) {
     const sim::StepTrace& t = run.steps[i];
     out << fmt::format(
         "{:.3f},{},{},{},{},{:.4f},{:.5f},{:.2f},{:.3f},{:.3f},{},{},{},{:.3f},{:.3f},{},{},{:.3f},"
-        "{:.2f},{:.3f},{},{},{},{:.2f},{:.2f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}\n",
+        "{:.2f},{:.3f},{},{},{},{:.2f},{:.2f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{}\n",
         run.path[i].time_s, run.path[i].segment, run.path[i].state, t.end_matches, t.steering_matches, t.size_ratio,
         t.expansion, t.desired_heading_deg, t.desired_height_m, t.forward_speed_mps, t.heading_source,
         t.heading_cue_read ? fmt::format("{:.2f}", t.heading_cue_deg) : "", t.heading_cue_confident ? 1 : 0,
@@ -53,7 +53,8 @@ Status WriteSteps(const std::string& path, const sim::RepeatRun& run) {
         t.lateral_offset_ratio ? fmt::format("{:.3f}", *t.lateral_offset_ratio) : "", t.lateral_speed_mps,
         t.heading_bias_deg, t.height_bias_m, t.lateral_refusal, t.hovering_climb ? 1 : 0, t.odometer_fix_keyframe,
         t.odometer_flown_s, t.odometer_taught_to_end_s, t.ground_velocity.forward_mps, t.ground_velocity.lateral_mps,
-        t.ground_velocity.wind_east_mps, t.ground_velocity.wind_north_mps, t.ground_velocity.drift_m);
+        t.ground_velocity.wind_east_mps, t.ground_velocity.wind_north_mps, t.ground_velocity.drift_m, t.exposure_gain,
+        t.equalized ? 1 : 0);
   }
   return out ? Status::Ok() : Status::IoError("cannot write " + path);
 }

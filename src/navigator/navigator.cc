@@ -66,6 +66,7 @@ void CopyRepeatStep(RepeatStep&& step, FrameResult* result) {
   result->heading_cue_confident = step.heading_cue.confident;
   result->heading_cue_milliseconds = step.heading_milliseconds;
   result->exposure_gain = step.exposure_gain;
+  result->equalized = step.equalized;
 }
 
 // The camera size a route records for frames of `frame` size: the same,
@@ -200,7 +201,7 @@ struct FramePlan {
   NavigatorMode mode = NavigatorMode::kIdle;
   Telemetry telemetry;
   cv::Size size;  // the route's camera size, or the first taught frame's
-  double exposure_reference = 0;
+  ExposureReference exposure_reference;
   bool telemetry_ok = false;  // `telemetry` is the frame's: fresh, finite, plausible
   bool prepare = true;        // false: the repeat is finished and looks at no frame
   bool make_cue = false;      // the repeat will likely read the frame's heading cue

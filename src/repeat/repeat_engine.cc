@@ -130,7 +130,9 @@ struct RepeatEngine::Impl {
   double seconds_hovering = 0;
   double last_frame_stamp_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no frame tracked since Start
   bool cue_read_last_step = false;
-  double route_mean_intensity = 0;  // over the keyframes whose brightness is known
+  // The route's means (each over the keyframes where it is known): the
+  // reference while no segment is tracked.
+  ExposureReference route_exposure;
 
   int segments() const { return route.keyframes.segment_count(); }
   // turn_start and turn_taught_seconds, from the taught turn rates.
@@ -267,10 +269,12 @@ struct RepeatEngine::Impl {
     last_frame_stamp_s = stamp_s;
     return elapsed >= 0 ? elapsed * speed.Pace() : -1;
   }
-  double ExposureReference() const {
-    return segment >= 0 && state != RepeatState::kRelocalizing
-               ? route.meta[static_cast<std::size_t>(segment + 1)].mean_intensity
-               : route_mean_intensity;
+  ExposureReference Exposure() const {
+    if (segment < 0 || state == RepeatState::kRelocalizing) return route_exposure;
+    const int end = segment + 1;
+    const KeyframeMeta& meta = route.meta[static_cast<std::size_t>(end)];
+    return {meta.mean_intensity, meta.ground_intensity,
+            static_cast<int>(route.keyframes.features(end).keypoints.size())};
   }
   // The route says how its features were made; repeat makes them the same way.
   RepeatFramePreparer MakeFramePreparer() const {
@@ -333,7 +337,7 @@ RepeatEngine& RepeatEngine::operator=(RepeatEngine&&) noexcept = default;
 const LoadedRoute& RepeatEngine::route() const { return impl_->route; }
 int RepeatEngine::segment_count() const { return impl_->segments(); }
 RepeatState RepeatEngine::state() const { return impl_->state; }
-double RepeatEngine::exposure_reference() const { return impl_->ExposureReference(); }
+ExposureReference RepeatEngine::exposure_reference() const { return impl_->Exposure(); }
 bool RepeatEngine::expects_heading_cue() const {
   const Impl& impl = *impl_;
   return impl.options.heading.enabled && impl.route.heading_cues.available() &&
@@ -343,6 +347,34 @@ bool RepeatEngine::wants_frames() const { return impl_->state != RepeatState::kF
 RepeatFramePreparer RepeatEngine::MakeFramePreparer() const { return impl_->MakeFramePreparer(); }
 int RepeatEngine::segment() const { return impl_->segment; }
 void RepeatEngine::Relocalize() { impl_->state = RepeatState::kRelocalizing; }
+
+namespace {
+
+// Each of the route's brightness means over the keyframes where it is
+// known; the feature count over the keyframes in memory (none for a route
+// read on demand: reading every keyframe to count would undo the cache).
+ExposureReference RouteExposure(const LoadedRoute& route) {
+  double mean = 0, ground = 0;
+  int means = 0, grounds = 0;
+  for (const KeyframeMeta& m : route.meta) {
+    mean += m.mean_intensity;
+    means += m.mean_intensity > 0 ? 1 : 0;
+    ground += m.ground_intensity;
+    grounds += m.ground_intensity > 0 ? 1 : 0;
+  }
+  ExposureReference reference;
+  reference.mean_intensity = means > 0 ? mean / means : 0;
+  reference.ground_intensity = grounds > 0 ? ground / grounds : 0;
+  if (!route.keyframes.on_demand() && !route.keyframes.empty()) {
+    double features = 0;
+    for (int k = 0; k < route.keyframes.size(); ++k)
+      features += static_cast<double>(route.keyframes.features(k).size());
+    reference.features = static_cast<int>(features / route.keyframes.size());
+  }
+  return reference;
+}
+
+}  // namespace
 
 Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
   Status status = options.Check();
@@ -358,12 +390,7 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
   Impl& impl = *impl_;
   impl.route = std::move(route);
   impl.options = options;
-  int known = 0;
-  for (const KeyframeMeta& m : impl.route.meta) {
-    impl.route_mean_intensity += m.mean_intensity;
-    known += m.mean_intensity > 0 ? 1 : 0;
-  }
-  impl.route_mean_intensity = known > 0 ? impl.route_mean_intensity / known : 0;
+  impl.route_exposure = RouteExposure(impl.route);
   // The route's own index when it was made with these options (LoadRoute
   // restores the stored one); else one is built here.
   if (impl.route.index.built() && impl.route.index.keyframes() == impl.route.size() &&
@@ -424,8 +451,10 @@ Status RepeatEngine::Start(std::optional<int> start_segment) {
   return Status::Ok();
 }
 
-void RepeatFramePreparer::Prepare(const cv::Mat& image, double reference_mean, bool make_cue, RepeatFrame* frame) {
+void RepeatFramePreparer::Prepare(const cv::Mat& image, const ExposureReference& reference, bool make_cue,
+                                  RepeatFrame* frame) {
   frame->exposure_gain = 1;
+  frame->equalized = false;
   frame->extract_milliseconds = 0;
   frame->cue_made = false;
   frame->status = CheckImage8U(image, 1, 1, "repeat frame");
@@ -434,15 +463,20 @@ void RepeatFramePreparer::Prepare(const cv::Mat& image, double reference_mean, b
     frame->features.clear();
     return;
   }
-  frame->image = exposure_.Apply(image, reference_mean, &frame->exposure_gain);
+  frame->image = exposure_.Apply(image, reference, &frame->exposure_gain);
   // The cue needs only the image: made on a second core while the features
   // are extracted (a companion computer has several; the cue is 0.8 ms at
   // 640x480, a fifth of a step).
   std::future<Status> cue;
   if (make_cue) cue = MakeCueAside(frame);
-  const ExtractionStats extraction = extractor_.Extract(frame->image, &frame->features);
-  frame->status = extraction.status;
+  ExtractionStats extraction = extractor_.Extract(frame->image, &frame->features);
   frame->extract_milliseconds = extraction.total_milliseconds;
+  if (extraction.status.ok() && exposure_.Starved(static_cast<int>(frame->features.size()), reference)) {
+    extraction = extractor_.Extract(exposure_.Equalize(frame->image), &frame->features);
+    frame->extract_milliseconds += extraction.total_milliseconds;
+    frame->equalized = true;
+  }
+  frame->status = extraction.status;
   if (make_cue) {
     frame->cue_status = cue.get();
     frame->cue_made = true;
@@ -470,7 +504,7 @@ std::future<Status> RepeatFramePreparer::MakeCueAside(RepeatFrame* frame) {
 RepeatStep RepeatEngine::Step(const cv::Mat& image, const Telemetry& telemetry) {
   const auto start = Clock::now();
   Impl& impl = *impl_;
-  if (wants_frames()) impl.preparer.Prepare(image, impl.ExposureReference(), expects_heading_cue(), &impl.prepared);
+  if (wants_frames()) impl.preparer.Prepare(image, impl.Exposure(), expects_heading_cue(), &impl.prepared);
   RepeatStep step = Step(impl.prepared, telemetry);
   step.total_milliseconds = Ms(start);  // preparation included
   return step;
@@ -511,6 +545,7 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
                                 std::to_string(impl.route.info.image_height) + "; scale frames to the taught size"));
   }
   step.exposure_gain = frame.exposure_gain;
+  step.equalized = frame.equalized;
   step.extract_milliseconds = frame.extract_milliseconds;
   if (frame.cue_made) {
     impl.guide.SetFrame(image, frame.cue, frame.cue_status);

@@ -300,6 +300,34 @@ TEST_F(Repeat, ADarkerExposureIsCompensatedBeforeExtraction) {
       << "compensated, the darker frame still matches";
 }
 
+// Dusk's contrast, not only its exposure: a frame whose texture is
+// flattened to a fifth (about its mean) keeps too few features for the
+// gain to bring back; re-extracted locally equalized, it matches its
+// keyframe again. The taught frame is never equalized.
+TEST_F(Repeat, AStarvedFrameIsEqualizedAndMatchesAgain) {
+  const auto step_on = [&](const cv::Mat& frame, double equalize_below) {
+    RepeatOptions options = SmallIndex();
+    options.exposure.equalize_below = equalize_below;
+    RepeatEngine engine;
+    EXPECT_TRUE(LoadEngine(engine, options));
+    EXPECT_TRUE(engine.Start(0).ok());
+    return engine.Step(frame, {0, 90, 2});
+  };
+  const RepeatStep taught = step_on(Frame(2), ExposureOptions{}.equalize_below);
+  ASSERT_TRUE(taught.status.ok());
+  EXPECT_FALSE(taught.equalized);
+  cv::Mat flat;
+  const double mean = cv::mean(Frame(2))[0];
+  Frame(2).convertTo(flat, CV_8U, 0.2, 0.8 * mean);
+  const RepeatStep plain = step_on(flat, 0);
+  const RepeatStep equalized = step_on(flat, ExposureOptions{}.equalize_below);
+  ASSERT_TRUE(plain.status.ok() && equalized.status.ok());
+  EXPECT_FALSE(plain.equalized);
+  EXPECT_TRUE(equalized.equalized);
+  EXPECT_GT(equalized.end_matches.after_ransac, 2 * std::max(plain.end_matches.after_ransac, 5))
+      << "plain " << plain.end_matches.after_ransac << ", equalized " << equalized.end_matches.after_ransac;
+}
+
 TEST_F(Repeat, ARouteReadOnDemandFliesAsTheRouteInMemory) {
   const RepeatOptions options = SmallIndex();
   RepeatEngine engines[2];

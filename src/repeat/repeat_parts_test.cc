@@ -6,10 +6,11 @@
 #include <vector>
 
 #include <gtest/gtest.h>
-#include <opencv2/core/types.hpp>
+#include <opencv2/core.hpp>
 
 #include "src/testing/test_data.h"
 
+#include "retrace/core/image.h"
 #include "retrace/repeat/climb_on_the_spot.h"
 #include "retrace/repeat/exposure_compensator.h"
 #include "retrace/repeat/heading_guide.h"
@@ -22,29 +23,79 @@
 namespace retrace {
 namespace {
 
+ExposureReference MeanOnly(double mean) { return {.mean_intensity = mean}; }
+
 TEST(ExposureCompensator, ScalesAFrameTowardsItsKeyframeOnlyBeyondTheTolerance) {
   ExposureCompensator compensator;
   const cv::Mat frame(10, 10, CV_8U, cv::Scalar(100));
   double gain = 0;
-  EXPECT_EQ(compensator.Apply(frame, 103, &gain).data, frame.data) << "within 5 %: untouched";
+  EXPECT_EQ(compensator.Apply(frame, MeanOnly(103), &gain).data, frame.data) << "within 5 %: untouched";
   EXPECT_EQ(gain, 1);
-  const cv::Mat& brighter = compensator.Apply(frame, 150, &gain);
+  const cv::Mat& brighter = compensator.Apply(frame, MeanOnly(150), &gain);
   EXPECT_DOUBLE_EQ(gain, 1.5);
   EXPECT_EQ(brighter.at<std::uint8_t>(0, 0), 150);
-  compensator.Apply(frame, 250, &gain);
-  EXPECT_DOUBLE_EQ(gain, 2) << "clamped to max_gain";
-  compensator.Apply(frame, 0, &gain);
+  compensator.Apply(cv::Mat(10, 10, CV_8U, cv::Scalar(20)), MeanOnly(250), &gain);
+  EXPECT_DOUBLE_EQ(gain, 5) << "clamped to max_gain";
+  compensator.Apply(frame, MeanOnly(0), &gain);
   EXPECT_EQ(gain, 1) << "an unknown reference leaves the frame alone";
-  compensator.Apply(cv::Mat(10, 10, CV_8U, cv::Scalar(0)), 100, &gain);
+  compensator.Apply(cv::Mat(10, 10, CV_8U, cv::Scalar(0)), MeanOnly(100), &gain);
   EXPECT_EQ(gain, 1) << "a black frame has nothing to scale";
   ExposureOptions off;
   off.enabled = false;
   ExposureCompensator disabled(off);
-  disabled.Apply(frame, 150, &gain);
+  disabled.Apply(frame, MeanOnly(150), &gain);
   EXPECT_EQ(gain, 1);
   ExposureOptions bad;
   bad.max_gain = 0.5;
   EXPECT_NE(bad.Check().message().find("max_gain"), std::string::npos);
+  bad = {};
+  bad.equalize_below = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(bad.Check().message().find("equalize_below"), std::string::npos);
+  bad = {};
+  bad.equalize_tiles = 0;
+  EXPECT_NE(bad.Check().message().find("equalize_tiles"), std::string::npos);
+}
+
+// Dusk: the sky half keeps most of its light, the ground half a quarter.
+// The ground's gain brings the ground back; the whole frame's would leave
+// it half as bright. A route without the ground level falls back to the
+// whole frame.
+TEST(ExposureCompensator, MatchesTheGroundWhereTheRouteStoresIt) {
+  cv::Mat dusk(10, 10, CV_8U, cv::Scalar(140));
+  dusk.rowRange(5, 10).setTo(20);
+  EXPECT_DOUBLE_EQ(GroundIntensity(dusk), 20);
+  const ExposureReference taught{.mean_intensity = 140, .ground_intensity = 80};
+  ExposureCompensator compensator;
+  double gain = 0;
+  const cv::Mat& ground = compensator.Apply(dusk, taught, &gain);
+  EXPECT_DOUBLE_EQ(gain, 4);
+  EXPECT_EQ(ground.at<std::uint8_t>(9, 0), 80);
+  compensator.Apply(dusk, MeanOnly(140), &gain);
+  EXPECT_DOUBLE_EQ(gain, 140.0 / 80) << "no ground level stored: the whole frame's mean";
+  ExposureOptions whole;
+  whole.region = ExposureRegion::kWholeFrame;
+  ExposureCompensator(whole).Apply(dusk, taught, &gain);
+  EXPECT_DOUBLE_EQ(gain, 140.0 / 80);
+}
+
+TEST(ExposureCompensator, EqualizesOnlyAStarvedFrame) {
+  ExposureCompensator compensator;
+  const ExposureReference keyframe{.mean_intensity = 100, .features = 400};
+  EXPECT_TRUE(compensator.Starved(279, keyframe));
+  EXPECT_FALSE(compensator.Starved(280, keyframe)) << "0.7 x the keyframe's";
+  EXPECT_FALSE(compensator.Starved(0, MeanOnly(100))) << "the keyframe's count unknown";
+  ExposureOptions never;
+  never.equalize_below = 0;
+  EXPECT_FALSE(ExposureCompensator(never).Starved(0, keyframe));
+  // Dim, faint texture (grey levels 40 to 47) comes out with its contrast
+  // stretched, by at most about the clip limit's slope.
+  cv::Mat dim(320, 320, CV_8U);
+  cv::RNG random(7);
+  random.fill(dim, cv::RNG::UNIFORM, 40, 48);
+  double low = 0, high = 0;
+  cv::minMaxLoc(compensator.Equalize(dim), &low, &high);
+  EXPECT_GT(high - low, 2 * 7.0);
+  EXPECT_LT(high - low, 5 * 7.0);
 }
 
 TEST(SensorTargets, TheEndKeyframeWhereTheRouteTurnedTheMeanElsewhere) {

@@ -343,7 +343,9 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
                          .lateral_refusal = step.lateral_refusal,
                          .heading_bias_deg = step.heading_bias_deg,
                          .height_bias_m = step.height_bias_m,
-                         .ground_velocity = step.ground_velocity});
+                         .ground_velocity = step.ground_velocity,
+                         .exposure_gain = step.exposure_gain,
+                         .equalized = step.equalized});
     // Recovered: tracking, within 1 m and 10 degrees of the taught path,
     // and still so a second later (a yaw kick leaves the position on the
     // path, so position alone would call it recovered at once).

@@ -116,6 +116,7 @@ struct FrameResult {
   bool heading_cue_confident = false;
   double heading_cue_milliseconds = 0;  // every cue reading of this frame
   double exposure_gain = 1;
+  bool equalized = false;       // starved: its features came from the frame locally equalized (ExposureOptions)
   int keyframes_in_memory = 0;  // of a route read on demand (RouteLoadOptions::cache_keyframes)
 
   // Teaching (TeachStep).

@@ -150,6 +150,7 @@ struct RepeatStep {
   // The sensors' offsets from the teach's as learnt so far (SensorBiasEstimator).
   double heading_bias_deg = 0, height_bias_m = 0;
   double exposure_gain = 1;  // applied to this frame before extraction
+  bool equalized = false;    // its features were extracted again, locally equalized (ExposureOptions)
   double extract_milliseconds = 0;
   double localize_milliseconds = 0;
   double heading_milliseconds = 0;  // every heading cue reading of the step
@@ -168,6 +169,7 @@ struct RepeatFrame {
   cv::Mat image;  // exposure-compensated 8-bit grey (the preparer's or the caller's pixels)
   FeatureSet features;
   double exposure_gain = 1;
+  bool equalized = false;  // starved, so its features are the equalized frame's (ExposureOptions)
   double extract_milliseconds = 0;
   // The frame's whole-image heading cue, when it was asked for: making it
   // costs as much as a tenth of extraction and grows with the frame.
@@ -184,9 +186,9 @@ class RepeatFramePreparer {
   RepeatFramePreparer(const FeatureExtractorOptions& extractor, const ExposureOptions& exposure,
                       const HeadingGuideOptions& guide)
       : extractor_(extractor), exposure_(exposure), guide_(guide) {}
-  // Reuses *frame's buffers; `reference_mean` as ExposureCompensator::Apply.
+  // Reuses *frame's buffers; `reference` as ExposureCompensator::Apply.
   // `make_cue`: make the frame's heading cue too (RepeatEngine::expects_heading_cue()).
-  void Prepare(const cv::Mat& image, double reference_mean, bool make_cue, RepeatFrame* frame);
+  void Prepare(const cv::Mat& image, const ExposureReference& reference, bool make_cue, RepeatFrame* frame);
 
  private:
   std::future<Status> MakeCueAside(RepeatFrame* frame);
@@ -222,9 +224,10 @@ class RepeatEngine {
   // A preparer making frames as this route's features were made. Call
   // after Load().
   RepeatFramePreparer MakeFramePreparer() const;
-  // The brightness a frame should be brought to: the current segment's end
-  // keyframe's, or the route's mean while relocalizing.
-  double exposure_reference() const;
+  // The brightness a frame should be brought to and the features it should
+  // have: the current segment's end keyframe's, or the route's means while
+  // relocalizing.
+  ExposureReference exposure_reference() const;
   // Whether the next step will likely read the frame's heading cue: while
   // lost or relocalizing, and after a step that read one (few matches).
   bool expects_heading_cue() const;

@@ -122,6 +122,8 @@ struct StepTrace {
   const char* lateral_refusal = "not-judged";      // why neither was read (FrameResult)
   double heading_bias_deg = 0, height_bias_m = 0;  // the sensor-bias estimator's (0 while off)
   GroundVelocityCorrection ground_velocity;        // FrameResult's: what it added, the wind it learnt
+  double exposure_gain = 1;                        // FrameResult's
+  bool equalized = false;                          // FrameResult's: starved, so locally equalized
 };
 
 struct Snapshot {  // one frame of the Fig. 20 strip
