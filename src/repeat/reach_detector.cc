@@ -17,6 +17,9 @@ Status ReachOptions::Check() const {
     return Status::InvalidArgument(
         "reach: final_expansion and before_turn_expansion must be in (-0.1, 0.1) of the width");
   }
+  if (!(final_past_expansion >= final_expansion && final_past_expansion < 0.1)) {
+    return Status::InvalidArgument("reach: final_past_expansion must be in [final_expansion, 0.1) of the width");
+  }
   if (!(before_turn_size_gate >= -1 && before_turn_size_gate < 0.1)) {
     return Status::InvalidArgument("reach: before_turn_size_gate must be in [-1, 0.1) of the width (-1 = no gate)");
   }
@@ -76,8 +79,9 @@ bool ReachDetector::Update(double size_ratio, int matches) {
 }
 
 bool ReachDetector::UpdateFinal(double size_ratio, int matches, double expansion, const RouteOdometerReading& flown) {
-  return CountInARow(matches >= options_.min_matches && size_ratio >= options_.size_ratio &&
-                     expansion >= options_.final_expansion && FlownFarEnough(flown));
+  const bool at_it = size_ratio >= options_.size_ratio && expansion >= options_.final_expansion;
+  const bool past_it = expansion >= options_.final_past_expansion;
+  return CountInARow(matches >= options_.min_matches && (at_it || past_it) && FlownFarEnough(flown));
 }
 
 bool ReachDetector::FlownFarEnough(const RouteOdometerReading& flown) const {

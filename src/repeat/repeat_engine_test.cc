@@ -206,6 +206,9 @@ TEST_F(Repeat, FeaturesGrownPastTheEndKeyframeStillSteerUnlessOnlyTheSizeRelatio
     options.steering = steering;
     options.min_matches = 40;
     options.speed.confident_matches = std::max(options.speed.confident_matches, 40);
+    // Spread out past the keyframe, the route would end there
+    // (ReachOptions::final_past_expansion); what is tested is the steering.
+    options.reach.final_past_expansion = 0.099;
     RepeatEngine engine;
     EXPECT_TRUE(LoadEngine(engine, options));
     EXPECT_TRUE(engine.Start(engine.segment_count() - 1).ok());

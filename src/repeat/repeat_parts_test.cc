@@ -223,12 +223,18 @@ TEST(ReachDetector, TheFinalKeyframeIsReachedWhereTheMatchesHaveSpreadOut) {
   // -0.0005: at the keyframe its expansion read -0.00072, then -0.00043.
   EXPECT_FALSE(reach.UpdateFinal(0.975, 167, -0.00072));
   EXPECT_TRUE(reach.UpdateFinal(0.975, 158, -0.00043)) << "both within the margin";
-  // Never judged on too few matches or ungrown features.
-  for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateFinal(0.9, 50, 0.01));
+  // Never judged on too few matches, nor at the keyframe on ungrown features.
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateFinal(0.9, 50, 0.0004));
   for (int i = 0; i < 4; ++i) EXPECT_FALSE(reach.UpdateFinal(0.98, 5, 0.01));
+  // Past it, whatever the size ratio: haze's last frames, 0.94 and spread out.
+  EXPECT_FALSE(reach.UpdateFinal(0.944, 61, 0.00076));
+  EXPECT_TRUE(reach.UpdateFinal(0.952, 48, 0.00111));
   ReachOptions bad;
   bad.final_expansion = NAN;
   EXPECT_FALSE(bad.Check().ok());
+  bad = {};
+  bad.final_past_expansion = -0.001;
+  EXPECT_NE(bad.Check().message().find("final_past_expansion"), std::string::npos);
 }
 
 TEST(ReachDetector, BeforeATurnOnTheSpotEitherTheSizesOrTheSpreadSayReached) {

@@ -42,6 +42,14 @@ struct ReachOptions {
   // early where near features are few, and never where the vehicle passes
   // the keyframe aside: docs/simulator.md.)
   double final_expansion = -0.0008;
+  // ... where the size ratio has also come up to size_ratio; or, whatever
+  // the size ratio, once the expansion is at least this: the vehicle is
+  // past the keyframe. Under a changed light (dusk, haze) the matched
+  // features' mean size ratio stays at 0.92-0.96 past the end, and the
+  // vehicle flew on 10 m beyond it (docs/simulator.md, "Dusk and haze").
+  // Positive, so that it never fires before the keyframe, where the
+  // expansion is negative.
+  double final_past_expansion = 0.0005;
   // Also judge a keyframe where the route then turns on the spot (the next
   // segment taught turning faster than SensorTargetOptions::turn_rate_dps)
   // by its matches' SignedExpansion: there the size ratio can stay below
