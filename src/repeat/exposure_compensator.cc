@@ -30,12 +30,19 @@ Status ExposureOptions::Check() const {
 const cv::Mat& ExposureCompensator::Apply(const cv::Mat& image, const ExposureReference& reference, double* gain) {
   *gain = 1;
   if (!options_.enabled) return image;
-  const bool by_ground = options_.region == ExposureRegion::kGround && reference.ground_intensity > 0;
-  const double target = by_ground ? reference.ground_intensity : reference.mean_intensity;
-  const double level = by_ground ? GroundIntensity(image) : cv::mean(image)[0];
-  if (!(target > 0) || !(level > 0)) return image;
-  const double ratio = target / level;
+  // The whole frame says whether the light has changed: in the teach's
+  // light its mean stays within the tolerance while the ground half's
+  // swings with what is in front (0.78-1.67 on a drawn route), and a gain
+  // there only perturbs the flight. The ground says by how much.
+  const double mean = cv::mean(image)[0];
+  if (!(reference.mean_intensity > 0) || !(mean > 0)) return image;
+  double ratio = reference.mean_intensity / mean;
   if (std::abs(ratio - 1) <= options_.tolerance) return image;
+  if (options_.region == ExposureRegion::kGround && reference.ground_intensity > 0) {
+    const double ground = GroundIntensity(image);
+    if (!(ground > 0)) return image;
+    ratio = reference.ground_intensity / ground;
+  }
   *gain = std::clamp(ratio, 1 / options_.max_gain, options_.max_gain);
   image.convertTo(compensated_, CV_8U, *gain);
   return compensated_;

@@ -76,6 +76,11 @@ TEST(ExposureCompensator, MatchesTheGroundWhereTheRouteStoresIt) {
   whole.region = ExposureRegion::kWholeFrame;
   ExposureCompensator(whole).Apply(dusk, taught, &gain);
   EXPECT_DOUBLE_EQ(gain, 140.0 / 80);
+  // In the teach's light the whole frame matches, whatever the ground half
+  // in front shows: no gain.
+  const ExposureReference same_light{.mean_intensity = 80, .ground_intensity = 40};
+  EXPECT_EQ(compensator.Apply(dusk, same_light, &gain).data, dusk.data);
+  EXPECT_EQ(gain, 1);
 }
 
 TEST(ExposureCompensator, EqualizesOnlyAStarvedFrame) {

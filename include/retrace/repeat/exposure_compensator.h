@@ -29,9 +29,9 @@ enum class ExposureRegion {
 // "ground", "whole-frame": for flags and reports.
 const char* ExposureRegionName(ExposureRegion region);
 
-// A frame whose brightness differs from the keyframe it should look like
-// by more than `tolerance` is scaled to match before features are
-// extracted, the gain clamped to [1 / max_gain, max_gain]. The Hessian
+// A frame whose mean grey level differs from the keyframe it should look
+// like by more than `tolerance` is scaled to match its `region` before
+// features are extracted, the gain clamped to [1 / max_gain, max_gain]. The Hessian
 // response grows with the square of the contrast, so a frame 25 % darker
 // than at teach loses almost half its response and many of its features at
 // the same threshold; BRIEF itself does not mind a gain.
