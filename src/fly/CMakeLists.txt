@@ -7,5 +7,5 @@ retrace_add_module(fly
 
 if(RETRACE_BUILD_TESTS)
   retrace_add_test(fly_test SOURCES fly_test.cc ../testing/test_data.cc ../testing/scripted_autopilot.cc
-    DEPS retrace::fly opencv_imgcodecs)
+    DEPS retrace::fly retrace::sim_vehicle opencv_imgcodecs)
 endif()

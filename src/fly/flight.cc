@@ -17,6 +17,9 @@ using mavlink::VehicleState;
 // PX4 accepts OFFBOARD after set-points have streamed for over a second
 // (PX4 user guide, "Offboard Mode"): a --set-mode request waits this long.
 constexpr double kStreamBeforeModeS = 1.5;
+// A temporary refusal (MAV_RESULT_TEMPORARILY_REJECTED) invites asking
+// again; once a second keeps the autopilot's log readable.
+constexpr double kReaskAfterS = 1.0;
 
 bool Tracking(const FrameResult& result) {
   return result.status.ok() && (result.state == RepeatState::kTracking || result.state == RepeatState::kFinished);
@@ -67,7 +70,7 @@ FlightTick Flight::Step(std::chrono::milliseconds frame_wait) {
   if (!polled.ok()) tick.problem = polled;
   tick.vehicle = link_->State(tick.now_s);
   FeedTelemetry(tick.vehicle, tick.now_s);
-  AskForControl(tick.vehicle, tick.now_s);
+  AskForControl(tick.vehicle, tick.now_s, &tick);
   if (!hover_until_s_) TakeFrame(frame_wait, &tick);
   Send(&tick);
   if (hover_until_s_ && SteadySeconds() >= *hover_until_s_) {
@@ -94,7 +97,7 @@ void Flight::FeedTelemetry(const VehicleState& vehicle, double now_s) {
   }
 }
 
-bool Flight::TakeOff(const VehicleState& vehicle, double now_s) {
+bool Flight::TakeOff(const VehicleState& vehicle, double now_s, FlightTick* tick) {
   if (options_.takeoff_height_m <= 0 || airborne_) return false;
   if (takeoff_since_s_ < 0) takeoff_since_s_ = now_s;
   if (now_s - takeoff_since_s_ > options_.takeoff_timeout_s) {
@@ -103,6 +106,11 @@ bool Flight::TakeOff(const VehicleState& vehicle, double now_s) {
                std::to_string(static_cast<int>(options_.takeoff_timeout_s)) + " s (now " + vehicle.mode +
                (vehicle.armed ? ", armed" : ", disarmed") + ")",
            now_s);
+    return true;
+  }
+  const mavlink::CommandState takeoff = link_->Command(mavlink::kCmdNavTakeoff);
+  if (takeoff.outcome == mavlink::CommandOutcome::kRefused || takeoff.outcome == mavlink::CommandOutcome::kNoAnswer) {
+    Finish(FlightEnd::kStopped, "no take-off: " + takeoff.Describe(mavlink::kCmdNavTakeoff), now_s);
     return true;
   }
   if (!vehicle.height_m) return true;
@@ -116,28 +124,24 @@ bool Flight::TakeOff(const VehicleState& vehicle, double now_s) {
   // ArduCopter takes off only in GUIDED (its "Copter Commands in Guided
   // Mode"); PX4 from any mode, into AUTO.TAKEOFF.
   if (vehicle.flavor == mavlink::AutopilotFlavor::kArduPilot && !vehicle.in_control_mode) {
-    if (!asked_mode_) {
-      asked_mode_ = true;
-      (void)link_->RequestControlMode(now_s);
-    }
+    AskForControlMode(now_s, tick);
     return true;
   }
   if (!vehicle.armed) return true;  // arming is asked for in AskForControl
-  if (!asked_takeoff_) {
-    asked_takeoff_ = true;
-    (void)link_->RequestTakeoff(options_.takeoff_height_m, now_s);
-  }
+  if (MayAsk(mavlink::kCmdNavTakeoff, now_s, tick)) (void)link_->RequestTakeoff(options_.takeoff_height_m, now_s);
   return true;
 }
 
-void Flight::AskForControl(const VehicleState& vehicle, double now_s) {
+void Flight::AskForControl(const VehicleState& vehicle, double now_s, FlightTick* tick) {
   if (!vehicle.connected || navigator_->mode() != NavigatorMode::kRepeating) return;
+  was_armed_ = was_armed_ || vehicle.armed;
+  had_control_mode_ = had_control_mode_ || vehicle.in_control_mode;
   // A take-off needs the motors: --takeoff arms as --arm does.
-  if ((options_.arm || options_.takeoff_height_m > 0) && !asked_arm_ && !vehicle.armed) {
-    asked_arm_ = true;
+  if ((options_.arm || options_.takeoff_height_m > 0) && !was_armed_ &&
+      MayAsk(mavlink::kCmdComponentArmDisarm, now_s, tick)) {
     (void)link_->RequestArm(now_s);  // the autopilot's answer shows in its next heartbeat
   }
-  if (TakeOff(vehicle, now_s)) {
+  if (TakeOff(vehicle, now_s, tick)) {
     armed_waiting_since_s_ = -1;
     return;
   }
@@ -146,10 +150,31 @@ void Flight::AskForControl(const VehicleState& vehicle, double now_s) {
     return;
   }
   if (armed_waiting_since_s_ < 0) armed_waiting_since_s_ = now_s;
-  if (options_.set_mode && !asked_mode_ && now_s - armed_waiting_since_s_ >= kStreamBeforeModeS) {
-    asked_mode_ = true;
-    (void)link_->RequestControlMode(now_s);
+  if (options_.set_mode && now_s - armed_waiting_since_s_ >= kStreamBeforeModeS) AskForControlMode(now_s, tick);
+}
+
+void Flight::AskForControlMode(double now_s, FlightTick* tick) {
+  if (!had_control_mode_ && MayAsk(mavlink::kCmdDoSetMode, now_s, tick)) (void)link_->RequestControlMode(now_s);
+}
+
+bool Flight::MayAsk(std::uint16_t command, double now_s, FlightTick* tick) {
+  const mavlink::CommandState state = link_->Command(command);
+  switch (state.outcome) {
+    case mavlink::CommandOutcome::kNotSent: return true;
+    case mavlink::CommandOutcome::kTemporarilyRejected: return now_s - state.changed_s >= kReaskAfterS;
+    case mavlink::CommandOutcome::kRefused:
+    case mavlink::CommandOutcome::kNoAnswer:
+      // One line for the log, not one per turn; a turn that already has a
+      // problem to report leaves it to the next.
+      if (tick->problem.ok() && reported_refusals_.insert(command).second) {
+        tick->problem = Status::FailedPrecondition(state.Describe(command) + "; retrace does not ask again");
+      }
+      return false;
+    case mavlink::CommandOutcome::kWaiting:
+    case mavlink::CommandOutcome::kInProgress:
+    case mavlink::CommandOutcome::kAccepted: break;
   }
+  return false;
 }
 
 void Flight::TakeFrame(std::chrono::milliseconds frame_wait, FlightTick* tick) {

@@ -2,7 +2,9 @@
 // Flight loop end to end: a route taught from that video, repeated from it
 // through the Navigator, over loopback UDP to a scripted PX4 (heartbeat,
 // ATTITUDE, DISTANCE_SENSOR, LOCAL_POSITION_NED) that counts the
-// set-points and hands control back to the pilot midway.
+// set-points and hands control back to the pilot midway; and the asking
+// for OFFBOARD against the simulated PX4's own rules (AutopilotModel), in
+// memory.
 #include <unistd.h>
 
 #include <filesystem>
@@ -13,7 +15,9 @@
 
 #include "retrace/fly/camera_source.h"
 #include "retrace/fly/flight.h"
+#include "retrace/mavlink/messages.h"
 #include "retrace/navigator/navigator_options.h"
+#include "retrace/sim_vehicle/autopilot_model.h"
 #include "src/testing/scripted_autopilot.h"
 #include "src/testing/test_data.h"
 
@@ -97,7 +101,8 @@ class FlightLoop : public ::testing::Test {
     if (!video_) GTEST_SKIP() << testing::MissingSampleMessage("vtest.avi");
     route_ = (fs::temp_directory_path() / ("retrace_fly_test_" + std::to_string(getpid()) + ".route")).string();
     fs::remove(route_);
-    // The teach: the first 60 frames of the video, read unpaced, a keyframe
+    // The teach: the first 150 frames of the video (15 s at its rate: longer
+    // than any test here flies before its end), read unpaced, a keyframe
     // every 5 (the camera is static, so the view alone would give two),
     // heading and height as the scripted autopilot will report them.
     NavigatorOptions teach;
@@ -109,7 +114,7 @@ class FlightLoop : public ::testing::Test {
     options.pace_files = false;
     ASSERT_TRUE(camera.Open(options).ok());
     CameraFrame frame;
-    for (int i = 0; i < 60 && camera.Next(&frame, milliseconds(2000)).ok(); ++i) {
+    for (int i = 0; i < 150 && camera.Next(&frame, milliseconds(2000)).ok(); ++i) {
       const double t = 0.1 * i;
       teacher.OnTelemetry({t, 57.3, 1.5});
       (void)teacher.OnFrame(frame.image, t);
@@ -158,6 +163,112 @@ TEST_F(FlightLoop, CommandsInOffboardAndStopsTheMomentThePilotTakesOver) {
   // The heartbeat saying POSCTL reaches the link within one of its periods;
   // what the link had sent before that may still arrive, nothing after.
   EXPECT_LE(px4.setpoints_after_leaving(), 5) << "set-points after the pilot took over";
+}
+
+// The simulated PX4 as the far end of the link, in memory, on the
+// steady clock the Flight runs on. `drop_set_mode` loses every DO_SET_MODE
+// on the way, as a radio out of range would.
+class ModelTransport final : public mavlink::Transport {
+ public:
+  ModelTransport(sim_vehicle::AutopilotModel* model, bool drop_set_mode)
+      : model_(model), drop_set_mode_(drop_set_mode) {}
+  Status Send(const std::uint8_t* bytes, std::size_t size) override {
+    std::vector<mavlink::Frame> frames;
+    parser_.Feed(bytes, size, &frames);
+    for (const mavlink::Frame& frame : frames) {
+      mavlink::CommandLong command;
+      const bool set_mode = mavlink::Decode(frame, &command) && command.command == mavlink::kCmdDoSetMode;
+      if (set_mode) {
+        ++set_mode_sent;
+        if (drop_set_mode_) continue;
+      }
+      model_->OnFrame(frame, SteadySeconds());
+    }
+    return Status::Ok();
+  }
+  Status Receive(std::vector<std::uint8_t>* bytes, std::chrono::milliseconds) override {
+    sim_vehicle::AutopilotReadings readings;
+    readings.heading_deg = 57.3;  // as taught
+    readings.range_m = 1.5;
+    model_->Tick(SteadySeconds(), readings, bytes);
+    return Status::Ok();
+  }
+  std::string Describe() const override { return "simulated PX4 in memory"; }
+  int set_mode_sent = 0;
+
+ private:
+  sim_vehicle::AutopilotModel* model_;
+  bool drop_set_mode_;
+  mavlink::Parser parser_{mavlink::FindMessage};
+};
+
+struct AskedFlight {
+  FlightEnd end = FlightEnd::kRunning;
+  bool in_offboard = false;
+  int set_mode_sent = 0, set_mode_after_offboard = 0;
+  std::vector<std::string> problems;
+};
+
+// Repeats the route with --set-mode against a PX4 that starts armed in
+// POSCTL, for up to `seconds`; once in OFFBOARD, `pilot_switch_after_s`
+// later the pilot switches back to POSCTL.
+AskedFlight FlyAskingForOffboard(const std::string& video, const std::string& route,
+                                 const sim_vehicle::AutopilotModelOptions& px4, bool drop_set_mode, double seconds,
+                                 double pilot_switch_after_s = 1.0) {
+  AskedFlight result;
+  sim_vehicle::AutopilotModel model(px4);
+  auto owned = std::make_unique<ModelTransport>(&model, drop_set_mode);
+  ModelTransport* wire = owned.get();
+  mavlink::VehicleLink link(std::move(owned));
+  Navigator navigator;
+  if (!navigator.StartRepeat(route, 0).ok()) return result;
+  CameraSource camera;
+  if (!camera.Open({video}).ok()) return result;
+  FlightOptions options;
+  options.set_mode = true;
+  Flight flight(&navigator, &link, &camera, options);
+  const double start = SteadySeconds();
+  double offboard_since = -1;
+  while (flight.end() == FlightEnd::kRunning && SteadySeconds() - start < seconds) {
+    const FlightTick tick = flight.Step(milliseconds(20));
+    if (!tick.problem.ok()) result.problems.push_back(tick.problem.message());
+    if (model.mode() == sim_vehicle::AutopilotMode::kCompanion && offboard_since < 0) {
+      offboard_since = SteadySeconds();
+      result.in_offboard = true;
+      result.set_mode_sent = wire->set_mode_sent;
+    }
+    if (offboard_since >= 0 && SteadySeconds() - offboard_since > pilot_switch_after_s &&
+        model.mode() == sim_vehicle::AutopilotMode::kCompanion) {
+      model.PilotSetsMode(sim_vehicle::AutopilotMode::kPilot, SteadySeconds());
+    }
+  }
+  if (!result.in_offboard) result.set_mode_sent = wire->set_mode_sent;
+  result.set_mode_after_offboard = wire->set_mode_sent - result.set_mode_sent;
+  result.end = flight.end();
+  return result;
+}
+
+TEST_F(FlightLoop, AsksForOffboardAgainAfterATemporaryRefusalAndNeverAfterThePilotsSwitch) {
+  sim_vehicle::AutopilotModelOptions px4;
+  // This PX4 wants 3 s of set-points before OFFBOARD; the companion asks
+  // after 1.5 s, so its first request is refused for the time being.
+  px4.stream_min_duration_s = 3.0;
+  const AskedFlight flight = FlyAskingForOffboard(*video_, route_, px4, false, 15);
+  ASSERT_TRUE(flight.in_offboard) << "not in OFFBOARD after " << flight.set_mode_sent << " requests; the flight "
+                                  << FlightEndName(flight.end);
+  EXPECT_GE(flight.set_mode_sent, 2) << "accepted at the first request: the refusal was not tested";
+  EXPECT_EQ(flight.end, FlightEnd::kPilotTookOver) << FlightEndName(flight.end);
+  EXPECT_EQ(flight.set_mode_after_offboard, 0) << "asked for OFFBOARD again after having had it";
+  for (const std::string& problem : flight.problems) ADD_FAILURE() << problem;
+}
+
+TEST_F(FlightLoop, SaysSoWhenTheAutopilotNeverAnswersTheModeRequest) {
+  const AskedFlight flight = FlyAskingForOffboard(*video_, route_, {}, true, 7);
+  EXPECT_FALSE(flight.in_offboard);
+  EXPECT_EQ(flight.end, FlightEnd::kRunning) << FlightEndName(flight.end);
+  EXPECT_EQ(flight.set_mode_sent, 3) << "the request and its two re-sends, then no more";
+  ASSERT_EQ(flight.problems.size(), 1u) << "reported once";
+  EXPECT_EQ(flight.problems[0], "DO_SET_MODE: no answer to 3 transmissions; retrace does not ask again");
 }
 
 }  // namespace

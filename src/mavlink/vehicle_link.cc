@@ -7,7 +7,11 @@
 namespace retrace::mavlink {
 
 VehicleLink::VehicleLink(std::unique_ptr<Transport> transport, const VehicleLinkOptions& options)
-    : transport_(std::move(transport)), options_(options), parser_(FindMessage), telemetry_(options) {}
+    : transport_(std::move(transport)),
+      options_(options),
+      parser_(FindMessage),
+      telemetry_(options),
+      commands_(options.commands) {}
 
 FrameHeader VehicleLink::NextHeader() { return {seq_++, options_.sysid, options_.compid}; }  // wraps at 255
 
@@ -33,6 +37,27 @@ Status VehicleLink::Poll(double now_s, std::chrono::milliseconds timeout) {
   std::vector<Frame> frames;
   parser_.Feed(bytes.data(), bytes.size(), &frames);
   for (const Frame& frame : frames) telemetry_.OnFrame(frame, now_s);
+  return RunCommandProtocol(frames, now_s);
+}
+
+Status VehicleLink::RunCommandProtocol(const std::vector<Frame>& frames, double now_s) {
+  const VehicleState state = telemetry_.State(now_s);
+  for (const Frame& frame : frames) {
+    CommandAck ack;
+    // Only the vehicle's answers, and only to this companion (an ack sent
+    // without its extensions addresses no one in particular).
+    if (state.target_sysid == 0 || frame.header.sysid != state.target_sysid ||
+        frame.header.compid != state.target_compid || !Decode(frame, &ack)) {
+      continue;
+    }
+    const bool to_us = (ack.target_system == 0 || ack.target_system == options_.sysid) &&
+                       (ack.target_component == 0 || ack.target_component == options_.compid);
+    if (to_us) commands_.OnAck(ack, now_s);
+  }
+  for (const CommandLong& command : commands_.Resends(now_s)) {
+    const Status sent = SendFrame(Encode(command, NextHeader()));
+    if (!sent.ok()) return sent;
+  }
   return Status::Ok();
 }
 
@@ -71,7 +96,7 @@ Status VehicleLink::SendCommandLong(std::uint16_t command, float param1, float p
   message.param2 = param2;
   message.param3 = param3;
   message.param7 = param7;
-  return SendFrame(Encode(message, NextHeader()));
+  return SendFrame(Encode(commands_.Start(message, now_s), NextHeader()));
 }
 
 Status VehicleLink::RequestControlMode(double now_s) {

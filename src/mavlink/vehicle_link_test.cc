@@ -4,6 +4,7 @@
 // issue 19's part 6).
 
 #include <cmath>
+#include <memory>
 
 #include <gtest/gtest.h>
 
@@ -151,7 +152,12 @@ TEST(VehicleTelemetry, OneHertzHeartbeatsWithStreamingTelemetryStayConnected) {
   for (int i = 61; i <= 120; ++i) telemetry.OnFrame(From(attitude), i * 0.05);
   EXPECT_TRUE(telemetry.State(5.4).connected);
   EXPECT_FALSE(telemetry.State(5.6).connected) << "no heartbeat for 2.6 s";
-  EXPECT_FALSE(VehicleLinkOptions{.heartbeat_timeout_s = 0.5}.Check().ok()) << "shorter than the link timeout";
+  VehicleLinkOptions options;
+  options.heartbeat_timeout_s = 0.5;
+  EXPECT_FALSE(options.Check().ok()) << "shorter than the link timeout";
+  options = {};
+  options.commands.max_transmissions = 0;
+  EXPECT_FALSE(options.Check().ok()) << "the command protocol's options are checked too";
 }
 
 TEST(VehicleTelemetry, KnowsArduCopterGuided) {
@@ -318,6 +324,104 @@ TEST(VehicleLink, SpeaksToAnAutopilotOverUdp) {
   EXPECT_TRUE(std::isnan(command.param7));
   ASSERT_TRUE(Decode(frames[1], &command));
   EXPECT_FLOAT_EQ(command.param7, 102.0f) << "home at 100 m AMSL, 2 m above it";
+}
+
+// A link in memory: what the companion sends is kept, what the test puts
+// in `inbox` is what it receives.
+class MemoryTransport final : public Transport {
+ public:
+  Status Send(const std::uint8_t* bytes, std::size_t size) override {
+    sent.insert(sent.end(), bytes, bytes + size);
+    return Status::Ok();
+  }
+  Status Receive(std::vector<std::uint8_t>* bytes, std::chrono::milliseconds) override {
+    bytes->insert(bytes->end(), inbox.begin(), inbox.end());
+    inbox.clear();
+    return Status::Ok();
+  }
+  std::string Describe() const override { return "memory"; }
+  template <class M>
+  void Put(const M& message, std::uint8_t sysid = 1, std::uint8_t compid = 1) {
+    const std::vector<std::uint8_t> bytes = Encode(message, {0, sysid, compid});
+    inbox.insert(inbox.end(), bytes.begin(), bytes.end());
+  }
+  // The COMMAND_LONGs sent since the last call.
+  std::vector<CommandLong> TakeCommands() {
+    Parser parser(FindMessage);
+    std::vector<Frame> frames;
+    parser.Feed(sent.data(), sent.size(), &frames);
+    sent.clear();
+    std::vector<CommandLong> commands;
+    for (const Frame& frame : frames) {
+      CommandLong command;
+      if (Decode(frame, &command)) commands.push_back(command);
+    }
+    return commands;
+  }
+  std::vector<std::uint8_t> sent, inbox;
+};
+
+CommandAck AckFor(std::uint16_t command, std::uint8_t result, std::uint8_t target_system = 1,
+                  std::uint8_t target_component = 191) {
+  CommandAck ack;
+  ack.command = command;
+  ack.result = result;
+  ack.target_system = target_system;
+  ack.target_component = target_component;
+  return ack;
+}
+
+TEST(VehicleLink, ResendsACommandUntilTheAutopilotAnswersAndHearsOnlyItsAnswers) {
+  auto owned = std::make_unique<MemoryTransport>();
+  MemoryTransport* wire = owned.get();
+  VehicleLink link(std::move(owned));
+  Heartbeat px4;
+  px4.type = 2;
+  px4.autopilot = 12;
+  px4.base_mode = kModeFlagSafetyArmed | kModeFlagCustomModeEnabled;
+  px4.custom_mode = kPx4Posctl;
+  wire->Put(px4);
+  ASSERT_TRUE(link.Poll(0.0, milliseconds(0)).ok());
+  ASSERT_TRUE(link.RequestControlMode(0.0).ok());
+  std::vector<CommandLong> sent = wire->TakeCommands();
+  ASSERT_EQ(sent.size(), 1u);
+  EXPECT_EQ(sent[0].confirmation, 0);
+  // No answer within the ack timeout: the same command again, confirmation 1.
+  wire->Put(px4);
+  ASSERT_TRUE(link.Poll(1.1, milliseconds(0)).ok());
+  sent = wire->TakeCommands();
+  ASSERT_EQ(sent.size(), 1u);
+  EXPECT_EQ(sent[0].command, kCmdDoSetMode);
+  EXPECT_EQ(sent[0].confirmation, 1);
+  EXPECT_FLOAT_EQ(sent[0].param2, 6);
+  // Answers that are not the vehicle's to this companion change nothing:
+  // another vehicle's, a ground station's, and one addressed to another
+  // component.
+  wire->Put(AckFor(kCmdDoSetMode, kMavResultAccepted), 2, 1);
+  wire->Put(AckFor(kCmdDoSetMode, kMavResultAccepted), 255, 190);
+  wire->Put(AckFor(kCmdDoSetMode, kMavResultAccepted, 1, 190));
+  ASSERT_TRUE(link.Poll(1.2, milliseconds(0)).ok());
+  EXPECT_EQ(link.Command(kCmdDoSetMode).outcome, CommandOutcome::kWaiting);
+  wire->Put(AckFor(kCmdDoSetMode, kMavResultTemporarilyRejected));
+  ASSERT_TRUE(link.Poll(1.3, milliseconds(0)).ok());
+  EXPECT_EQ(link.Command(kCmdDoSetMode).outcome, CommandOutcome::kTemporarilyRejected);
+  wire->Put(px4);
+  ASSERT_TRUE(link.Poll(5.0, milliseconds(0)).ok());
+  EXPECT_TRUE(wire->TakeCommands().empty()) << "an answered command is not re-sent";
+  // An ack without its extensions (target 0) is the vehicle's answer too.
+  ASSERT_TRUE(link.RequestArm(5.0).ok());
+  wire->Put(AckFor(kCmdComponentArmDisarm, kMavResultAccepted, 0, 0));
+  ASSERT_TRUE(link.Poll(5.1, milliseconds(0)).ok());
+  EXPECT_EQ(link.Command(kCmdComponentArmDisarm).outcome, CommandOutcome::kAccepted);
+  EXPECT_EQ(wire->TakeCommands().size(), 1u);
+  // Silence to every transmission is told apart from a refusal.
+  ASSERT_TRUE(link.RequestTakeoff(2.0, 5.0).ok());
+  for (double t = 5.5; t < 9.0; t += 0.5) {
+    wire->Put(px4);
+    ASSERT_TRUE(link.Poll(t, milliseconds(0)).ok());
+  }
+  EXPECT_EQ(wire->TakeCommands().size(), 3u) << "the request and its two re-sends";
+  EXPECT_EQ(link.Command(kCmdNavTakeoff).outcome, CommandOutcome::kNoAnswer);
 }
 
 }  // namespace

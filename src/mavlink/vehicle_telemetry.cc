@@ -76,7 +76,7 @@ Status VehicleLinkOptions::Check() const {
         "vehicle link: min_setpoint_rate_hz must be in [2, 1000] (PX4 leaves OFFBOARD "
         "below 2 Hz)");
   }
-  return Status::Ok();
+  return commands.Check();
 }
 
 VehicleTelemetry::VehicleTelemetry(const VehicleLinkOptions& options) : options_(options) {}

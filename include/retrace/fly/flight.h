@@ -7,6 +7,7 @@
 // through the ControlGate's safety rules to the autopilot.
 
 #include <optional>
+#include <set>
 #include <string>
 
 #include "retrace/fly/camera_source.h"
@@ -17,8 +18,11 @@ namespace retrace {
 
 struct FlightOptions {
   mavlink::ControlGateOptions gate;
-  // Ask the autopilot once for OFFBOARD / GUIDED when armed (`--set-mode`),
-  // and to arm (`--arm`); off, retrace never changes either.
+  // Ask the autopilot for OFFBOARD / GUIDED when armed (`--set-mode`), and
+  // to arm (`--arm`); off, retrace never changes either. Each is asked
+  // once, and again only after a temporary refusal (PX4's OFFBOARD before
+  // it has seen set-points stream): never after the vehicle was armed or
+  // in that mode, so the pilot's disarm or switch stands.
   bool set_mode = false;
   bool arm = false;
   // `--takeoff H`: arm if need be and take off to H metres above home
@@ -76,10 +80,14 @@ class Flight {
   void TakeFrame(std::chrono::milliseconds frame_wait, FlightTick* tick);
   mavlink::GateDecision Decide(const mavlink::VehicleState& vehicle, double now_s);
   void Send(FlightTick* tick);
-  void AskForControl(const mavlink::VehicleState& vehicle, double now_s);
+  void AskForControl(const mavlink::VehicleState& vehicle, double now_s, FlightTick* tick);
+  void AskForControlMode(double now_s, FlightTick* tick);
   // The take-off's next step; true while it is not done (the vehicle is not
   // yet at its height), so control is not asked for.
-  bool TakeOff(const mavlink::VehicleState& vehicle, double now_s);
+  bool TakeOff(const mavlink::VehicleState& vehicle, double now_s, FlightTick* tick);
+  // Whether `command` may be asked for (again) now, by where its last
+  // request stands; a refusal or silence goes into the tick once.
+  bool MayAsk(std::uint16_t command, double now_s, FlightTick* tick);
   void Finish(FlightEnd end, const std::string& reason, double now_s);
 
   Navigator* navigator_;
@@ -90,9 +98,10 @@ class Flight {
   double last_frame_s_ = -1;
   double lost_since_s_ = -1;
   VelocityCommand last_command_;
-  bool asked_mode_ = false, asked_arm_ = false, asked_takeoff_ = false, airborne_ = false;
-  double takeoff_since_s_ = -1;        // when the take-off began (the link first heard)
-  double armed_waiting_since_s_ = -1;  // armed, not yet in the control mode
+  bool was_armed_ = false, had_control_mode_ = false, airborne_ = false;
+  std::set<std::uint16_t> reported_refusals_;  // command ids
+  double takeoff_since_s_ = -1;                // when the take-off began (the link first heard)
+  double armed_waiting_since_s_ = -1;          // armed, not yet in the control mode
   // Stopping: hover until then, then end_ is set.
   std::optional<double> hover_until_s_;
   FlightEnd pending_end_ = FlightEnd::kRunning;

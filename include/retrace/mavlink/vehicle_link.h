@@ -13,6 +13,7 @@
 
 #include "retrace/core/status.h"
 #include "retrace/core/velocity_command.h"
+#include "retrace/mavlink/command_protocol.h"
 #include "retrace/mavlink/frame.h"
 #include "retrace/mavlink/transport.h"
 
@@ -44,6 +45,8 @@ struct VehicleLinkOptions {
   // While in control, set-points go out at least this often (PX4 leaves
   // OFFBOARD below 2 Hz; ArduCopter stops after GUID_TIMEOUT, 3 s).
   double min_setpoint_rate_hz = 10;
+  // Each COMMAND_LONG waits for its COMMAND_ACK and is sent again without one.
+  CommandProtocolOptions commands;
   Status Check() const;
 };
 
@@ -157,6 +160,10 @@ class VehicleLink {
   // GLOBAL_POSITION_INT), or NaN for its own MIS_TAKEOFF_ALT when home is
   // not known yet.
   Status RequestTakeoff(double height_m, double now_s);
+  // Where the last request of `command` (kCmdDoSetMode, ...) stands: the
+  // autopilot's COMMAND_ACK, or waiting, or unanswered after the
+  // re-sends Poll made.
+  CommandState Command(std::uint16_t command) const { return commands_.State(command); }
   // When the last set-point went out (-1: none), for the rate floor.
   double last_setpoint_s() const { return last_setpoint_s_; }
   const ParserCounters& counters() const { return parser_.counters(); }
@@ -164,6 +171,8 @@ class VehicleLink {
 
  private:
   Status SendFrame(const std::vector<std::uint8_t>& frame);
+  // The autopilot's answers among `frames`, then the re-sends due.
+  Status RunCommandProtocol(const std::vector<Frame>& frames, double now_s);
   Status SendCommandLong(std::uint16_t command, float param1, float param2, float param3, double now_s,
                          float param7 = 0);
   FrameHeader NextHeader();
@@ -172,6 +181,7 @@ class VehicleLink {
   VehicleLinkOptions options_;
   Parser parser_;
   VehicleTelemetry telemetry_;
+  CommandProtocol commands_;
   std::uint8_t seq_ = 0;
   double last_heartbeat_sent_s_ = -1e300;
   double last_setpoint_s_ = -1;
