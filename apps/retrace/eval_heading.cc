@@ -10,7 +10,6 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <map>
 #include <memory>
 #include <numeric>
 #include <sstream>
@@ -515,13 +514,10 @@ void AddEvalHeadingCommand(CLI::App& eval, int* exit_code) {
                   "Ignore matches whose vertical displacement reaches this many pixels")
       ->check(Positive())
       ->capture_default_str();
-  cmd->add_option(
-         "--vertical-centre", args->vote.vertical_centre,
-         "Measure the vertical limit from level (0 px) or from the densest band of the matches' vertical shifts")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, VerticalCentre>{
-          {VerticalCentreName(VerticalCentre::kLevel), VerticalCentre::kLevel},
-          {VerticalCentreName(VerticalCentre::kDensest), VerticalCentre::kDensest}}))
-      ->default_str(VerticalCentreName(ShiftVoteOptions{}.vertical_centre));
+  AddEnumOption(
+      cmd, "--vertical-centre", &args->vote.vertical_centre, {VerticalCentre::kLevel, VerticalCentre::kDensest},
+      VerticalCentreName,
+      "Measure the vertical limit from level (0 px) or from the densest band of the matches' vertical shifts");
   cmd->add_option("--image-weight", args->vote.image_weight,
                   "Fuse a whole-image cue (the query's centre correlated with the reference at each shift) "
                   "with the feature votes at this weight (0 = features only, the protocol; 6 was best on "

@@ -7,7 +7,6 @@
 #include <functional>
 #include <iostream>
 #include <iterator>
-#include <map>
 #include <memory>
 #include <optional>
 #include <set>
@@ -535,13 +534,10 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
   cmd->add_flag("!--no-lateral", args->lateral,
                 "Repeat: steer by yaw alone, never strafing back to the taught path where the end keyframe's "
                 "matches show an offset (docs/simulator.md)");
-  std::map<std::string, LateralCue> cues;
-  for (LateralCue cue : {LateralCue::kGroundPlane, LateralCue::kEpipole}) cues.emplace(LateralCueName(cue), cue);
-  cmd->add_option("--lateral-cue", args->lateral_cue,
-                  "Repeat: read the sideways offset from the epipole, the direction to the keyframe's place, or "
-                  "from the ground points' rows (metres; docs/simulator.md)")
-      ->transform(CLI::CheckedTransformer(cues))
-      ->default_str(LateralCueName(LateralOffsetOptions{}.cue));
+  AddEnumOption(cmd, "--lateral-cue", &args->lateral_cue, {LateralCue::kGroundPlane, LateralCue::kEpipole},
+                LateralCueName,
+                "Repeat: read the sideways offset from the epipole, the direction to the keyframe's place, or from "
+                "the ground points' rows (metres; docs/simulator.md)");
   cmd->add_flag("--height-evidence", args->height_evidence,
                 "Repeat: weigh the altimeter against the window's taught heights where they differ (sigma 0.5 m; "
                 "off by default: docs/simulator.md)");
@@ -586,15 +582,11 @@ void CommonOptions(CLI::App* cmd, SimArgs* args) {
                   "(Algorithm 1 line 3; paper: 0.5)")
       ->check(FiniteIn(0.01, 10))
       ->capture_default_str();
-  std::map<std::string, ExposureRegion> regions;
-  for (ExposureRegion r : {ExposureRegion::kGround, ExposureRegion::kWholeFrame})
-    regions.emplace(ExposureRegionName(r), r);
-  cmd->add_option("--exposure-region", args->exposure_region,
-                  "Repeat: bring each frame's brightness to its keyframe's over the lower half, where the camera "
-                  "sees the ground (routes taught before schema 5 fall back to the whole frame), or over the "
-                  "whole frame (docs/simulator.md)")
-      ->transform(CLI::CheckedTransformer(regions))
-      ->default_str(ExposureRegionName(ExposureOptions{}.region));
+  AddEnumOption(cmd, "--exposure-region", &args->exposure_region,
+                {ExposureRegion::kGround, ExposureRegion::kWholeFrame}, ExposureRegionName,
+                "Repeat: bring each frame's brightness to its keyframe's over the lower half, where the camera sees "
+                "the ground (routes taught before schema 5 fall back to the whole frame), or over the whole frame "
+                "(docs/simulator.md)");
   cmd->add_option("--equalize-below", args->equalize_below,
                   "Repeat: a frame with fewer features than this fraction of its keyframe's is extracted again "
                   "from the frame locally equalized (CLAHE; 0 = never: docs/simulator.md)")
