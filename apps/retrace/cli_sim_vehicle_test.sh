@@ -70,6 +70,16 @@ if [ "$mode" != faults ]; then
   awk -v e="$(json "$work/vehicle.json" end_error_m)" 'BEGIN { exit !(e < 1.0) }' || fail "end error over 1 m"
   rows=$(( $(wc -l < "$work/fly/repeat.csv") - 1 ))
   [ "$rows" -ge 100 ] || fail "repeat.csv has $rows rows"
+  # The flight's own columns, found by name: the route odometer ran on the
+  # autopilot's ground velocity, and the set-points are logged.
+  column_max() {  # column_max NAME: the largest value in repeat.csv's column NAME
+    awk -F, -v name="$1" 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == name) c = i; next }
+      c && ($c + 0 > m) { m = $c + 0 } END { if (!c) exit 1; print m + 0 }' "$work/fly/repeat.csv"
+  }
+  flown=$(column_max flown_s) || fail "repeat.csv has no flown_s column"
+  awk -v f="$flown" 'BEGIN { exit !(f > 1) }' || fail "repeat.csv's route odometer never passed 1 s ($flown)"
+  forward=$(column_max command_forward_mps) || fail "repeat.csv has no command_forward_mps column"
+  awk -v f="$forward" 'BEGIN { exit !(f > 0.1) }' || fail "repeat.csv logs no forward set-point ($forward)"
   if [ "$mode" != ardupilot ]; then
     grep -q "failsafe: offboard set-points stopped" "$work/vehicle.json" || fail "no failsafe hold after fly let go"
   else

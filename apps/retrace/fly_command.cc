@@ -94,6 +94,11 @@ LiveFlightResult RunLiveFlight(const LiveFlightArgs& args, Navigator* navigator,
       if (csv != nullptr) csv->Row(result.frames - 1, fmt::format("camera frame {}", tick.frame_number), tick.result);
       last = tick.result;
       result.keyframes = last.keyframes;
+      if (last.mode == NavigatorMode::kRepeating && last.status.ok()) {
+        result.frames_not_tracking +=
+            last.state == RepeatState::kLost || last.state == RepeatState::kRelocalizing ? 1 : 0;
+        result.frames_equalized += last.equalized ? 1 : 0;
+      }
     }
     result.setpoints += tick.sent ? 1 : 0;
     // Each change between commanding, hovering and silence is said at once
@@ -156,6 +161,9 @@ int RunFly(const LiveFlightArgs& args) {
                                 {"seconds", result.seconds},
                                 {"frames", result.frames},
                                 {"frame_errors", result.frame_problems.count()},
+                                {"frames_not_tracking", result.frames_not_tracking},
+                                {"frames_equalized", result.frames_equalized},
+                                {"link_problems", result.problems.count()},
                                 {"camera_dropped", result.camera.dropped},
                                 {"setpoints", result.setpoints},
                                 {"final_state", RepeatStateName(result.final_state)},

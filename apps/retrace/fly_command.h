@@ -41,6 +41,9 @@ struct LiveFlightResult {
   int frames = 0;
   int setpoints = 0;
   int keyframes = 0;  // teaching
+  // Repeating: frames that were lost or relocalizing, and frames starved
+  // of features and extracted again equalized (ExposureOptions).
+  int frames_not_tracking = 0, frames_equalized = 0;
   RepeatState final_state = RepeatState::kRelocalizing;
   int final_segment = -1;
   CameraCounters camera;
