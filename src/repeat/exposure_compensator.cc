@@ -49,8 +49,8 @@ const cv::Mat& ExposureCompensator::Apply(const cv::Mat& image, const ExposureRe
 }
 
 bool ExposureCompensator::Starved(int features, const ExposureReference& reference) const {
-  return options_.enabled && options_.equalize_below > 0 && reference.features > 0 &&
-         features < options_.equalize_below * reference.features;
+  if (!options_.enabled || !(options_.equalize_below > 0)) return false;
+  return reference.starved_light || (reference.features > 0 && features < options_.equalize_below * reference.features);
 }
 
 const cv::Mat& ExposureCompensator::Equalize(const cv::Mat& image) {

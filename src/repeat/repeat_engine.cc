@@ -61,6 +61,9 @@ Status RepeatOptions::Check() const {
   if (relocalize_after_lost_frames < 1) {
     return Status::InvalidArgument("repeat: relocalize_after_lost_frames must be >= 1");
   }
+  if (place_known_start_matches < 0) {
+    return Status::InvalidArgument("repeat: place_known_start_matches must be >= 0 (0 = off)");
+  }
   if (std::string_view(SteeringMatchesName(steering)) == "unknown") {
     return Status::InvalidArgument("repeat: steering is not a known choice of matches");
   }
@@ -100,6 +103,10 @@ struct RepeatEngine::Impl {
   RepeatState state = RepeatState::kRelocalizing;
   int segment = -1;
   int lost_frames = 0;
+  // The last frame prepared while tracking or lost was equalized: the
+  // light (dusk, haze) starves features, and frames stay equalized while
+  // relocalizing (ExposureReference::starved_light).
+  bool light_starved = false;
   std::vector<double> segment_seconds;           // taught, per segment (TaughtSegmentSeconds)
   std::vector<FilteredMatch> any_size_matches;   // this frame's, when the steering asked for them
   std::vector<FilteredMatch> loose_matches;      // this frame's, when the tight ones were few
@@ -270,7 +277,11 @@ struct RepeatEngine::Impl {
     return elapsed >= 0 ? elapsed * speed.Pace() : -1;
   }
   ExposureReference Exposure() const {
-    if (segment < 0 || state == RepeatState::kRelocalizing) return route_exposure;
+    if (segment < 0 || state == RepeatState::kRelocalizing) {
+      ExposureReference reference = route_exposure;
+      reference.starved_light = light_starved;
+      return reference;
+    }
     const int end = segment + 1;
     const KeyframeMeta& meta = route.meta[static_cast<std::size_t>(end)];
     return {meta.mean_intensity, meta.ground_intensity,
@@ -422,6 +433,7 @@ Status RepeatEngine::Start(std::optional<int> start_segment) {
   Impl& impl = *impl_;
   if (!impl.loaded) return Status::FailedPrecondition("repeat: Load() a route first");
   impl.lost_frames = 0;
+  impl.light_starved = false;
   impl.turn = -1;
   impl.seconds_in_turn = 0;
   impl.approach = -1;
@@ -546,6 +558,9 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   }
   step.exposure_gain = frame.exposure_gain;
   step.equalized = frame.equalized;
+  // Prepared while relocalizing, the frame was equalized because the light
+  // was judged starved before: it says nothing new about the light.
+  if (impl.state != RepeatState::kRelocalizing) impl.light_starved = frame.equalized;
   step.extract_milliseconds = frame.extract_milliseconds;
   if (frame.cue_made) {
     impl.guide.SetFrame(image, frame.cue, frame.cue_status);
@@ -600,7 +615,10 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
 // the segment's end keyframe, or while relocalizing the end keyframe of
 // the segment the global search liked best (`candidate`, -1: none).
 void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const Telemetry& telemetry, RepeatStep* step) {
-  ++lost_frames;
+  const bool place_known = options.place_known_start_matches > 0 && segment >= 0 && candidate == segment &&
+                           state != RepeatState::kRelocalizing &&
+                           step->start_matches.after_ransac >= options.place_known_start_matches;
+  if (!place_known) ++lost_frames;
   const int s = segment >= 0 ? segment : 0;
   state = lost_frames >= options.relocalize_after_lost_frames || segment < 0 ? RepeatState::kRelocalizing
                                                                              : RepeatState::kLost;

@@ -331,6 +331,72 @@ TEST_F(Repeat, AStarvedFrameIsEqualizedAndMatchesAgain) {
       << "plain " << plain.end_matches.after_ransac << ", equalized " << equalized.end_matches.after_ransac;
 }
 
+// Starved frames while tracking leave the light judged starved: once
+// relocalizing, where only the route's mean feature count is known, frames
+// stay equalized until a tracked frame is not starved.
+TEST_F(Repeat, FramesStayEqualizedWhileRelocalizingAfterStarvedOnes) {
+  RepeatOptions options = SmallIndex();
+  options.relocalize_after_lost_frames = 1;
+  RepeatEngine engine;
+  ASSERT_TRUE(LoadEngine(engine, options));
+  ASSERT_TRUE(engine.Start(0).ok());
+  cv::Mat flat;
+  const double mean = cv::mean(Frame(2))[0];
+  Frame(2).convertTo(flat, CV_8U, 0.2, 0.8 * mean);
+  ASSERT_TRUE(engine.Step(flat, {0, 90, 2}).equalized);
+  EXPECT_FALSE(engine.exposure_reference().starved_light) << "tracking: the end keyframe's count judges";
+  const cv::Mat blank(480, 640, CV_8U, cv::Scalar(128));
+  RepeatStep step = engine.Step(blank, {0.05, 90, 2});
+  ASSERT_EQ(step.state, RepeatState::kRelocalizing);
+  EXPECT_TRUE(engine.exposure_reference().starved_light);
+  step = engine.Step(Frame(2), {0.1, 90, 2});
+  EXPECT_TRUE(step.equalized) << "prepared while relocalizing after starved frames";
+  ASSERT_EQ(step.state, RepeatState::kTracking);
+  step = engine.Step(Frame(3), {0.15, 90, 2});
+  EXPECT_FALSE(step.equalized) << "tracking again, the end keyframe's count judges";
+  EXPECT_FALSE(engine.exposure_reference().starved_light);
+  // Equalizing off, never.
+  options.exposure.equalize_below = 0;
+  ASSERT_TRUE(LoadEngine(engine, options));
+  ASSERT_TRUE(engine.Start(0).ok());
+  EXPECT_FALSE(engine.Step(flat, {0, 90, 2}).equalized);
+  EXPECT_FALSE(engine.Step(blank, {0.05, 90, 2}).equalized);
+  EXPECT_FALSE(engine.Step(Frame(2), {0.1, 90, 2}).equalized);
+}
+
+// A lost frame that still matches its segment's start keyframe well knows
+// its place: it flies on lost, never searching the whole route, while a
+// frame that matches nothing counts towards relocalizing as before.
+TEST_F(Repeat, ABlindEndKeyframeWithAWellMatchedStartIsNoReasonToRelocalize) {
+  RepeatOptions options = SmallIndex();
+  options.min_matches = options.speed.confident_matches = 100000;  // every frame lost
+  RepeatEngine engine;
+  ASSERT_TRUE(LoadEngine(engine, options));
+  const std::vector<KeyframeMeta>& meta = engine.route().meta;
+  // A frame just past keyframe 1: segment 1, its start keyframe in view.
+  const int frame = static_cast<int>(std::lround(meta[1].timestamp / 0.05)) + 1;
+  ASSERT_LT(frame, static_cast<int>(std::lround(meta[2].timestamp / 0.05)));
+  const auto relocalizes_after = [&](int place_known_start_matches) {
+    RepeatOptions o = options;
+    o.place_known_start_matches = place_known_start_matches;
+    EXPECT_TRUE(LoadEngine(engine, o));
+    EXPECT_TRUE(engine.Start(1).ok());
+    for (int i = 1; i <= 3 * o.relocalize_after_lost_frames; ++i) {
+      const RepeatStep step = engine.Step(Frame(frame), {0.05 * i, 90, 2});
+      EXPECT_GT(step.start_matches.after_ransac, 20) << "the start keyframe should be in view";
+      if (step.state == RepeatState::kRelocalizing) return i;
+      EXPECT_EQ(step.state, RepeatState::kLost);
+      EXPECT_EQ(step.segment, 1);
+    }
+    return 0;
+  };
+  EXPECT_EQ(relocalizes_after(20), 0) << "searched the whole route with its place known";
+  EXPECT_EQ(relocalizes_after(0), options.relocalize_after_lost_frames) << "off: Algorithm 3's count";
+  RepeatOptions bad;
+  bad.place_known_start_matches = -1;
+  EXPECT_FALSE(bad.Check().ok());
+}
+
 TEST_F(Repeat, ARouteReadOnDemandFliesAsTheRouteInMemory) {
   const RepeatOptions options = SmallIndex();
   RepeatEngine engines[2];

@@ -92,6 +92,12 @@ TEST(ExposureCompensator, EqualizesOnlyAStarvedFrame) {
   ExposureOptions never;
   never.equalize_below = 0;
   EXPECT_FALSE(ExposureCompensator(never).Starved(0, keyframe));
+  // Relocalizing after starved frames: starved whatever the count, unless
+  // equalizing is off.
+  ExposureReference after_starved = MeanOnly(100);
+  after_starved.starved_light = true;
+  EXPECT_TRUE(compensator.Starved(100000, after_starved));
+  EXPECT_FALSE(ExposureCompensator(never).Starved(0, after_starved));
   // Dim, faint texture (grey levels 40 to 47) comes out with its contrast
   // stretched, by at most about the clip limit's slope.
   cv::Mat dim(320, 320, CV_8U);

@@ -13,6 +13,11 @@ struct ExposureReference {
   double mean_intensity = 0;    // the whole keyframe's mean grey level
   double ground_intensity = 0;  // its lower half's (GroundIntensity, core/image.h); 0 before route schema 5
   int features = 0;             // how many features it has
+  // The light starved the last frame before relocalizing (it was
+  // equalized): the route's mean feature count, the only reference while
+  // relocalizing, rarely calls a hazy frame starved, yet its plain
+  // features match nothing the equalized ones did a moment before.
+  bool starved_light = false;
 };
 
 // Which part of the frame a gain is chosen to match.

@@ -101,6 +101,13 @@ struct RepeatOptions {
   // confident, as the visual term) at the speed policy's lowest speed.
   int min_matches = 6;
   int relocalize_after_lost_frames = 10;
+  // A lost frame whose segment's start keyframe still has this many
+  // matches is not counted towards relocalizing: the place is known, only
+  // the end keyframe is blind (far, or washed out by haze: docs/simulator.md,
+  // "A blind end keyframe"), and a search of the whole route would find
+  // less than the segment already has. 0: every lost frame counts (the
+  // paper's Algorithm 3).
+  int place_known_start_matches = 20;
   Status Check() const;
 };
 
