@@ -9,14 +9,18 @@ namespace {
 
 // A schema-1 route stores no brightness: its thumbnails' grey levels
 // are what its repeats compared frames with. A thumbnail that does not
-// decode only costs exposure compensation (0 = unknown).
+// decode only costs exposure compensation (0 = unknown). Only the whole
+// thumbnail's mean is kept: the upgrade to schema 2 at the first start
+// stores that alone, and the route must fly the same at every start, so
+// its ground level stays unknown as a schema 2-4 route's does.
 Status ThumbnailMeans(const RouteReader& reader, std::vector<KeyframeMeta>* meta) {
   std::vector<std::uint8_t> jpeg;
   const std::int64_t camera_pixels = std::int64_t{reader.info().image_width} * reader.info().image_height;
   for (int k = 0; k < static_cast<int>(meta->size()); ++k) {
     Status status = reader.ReadThumbnail(k, &jpeg);
     if (!status.ok()) return status;
-    internal::ThumbnailBrightness(jpeg, camera_pixels, &(*meta)[k].mean_intensity, &(*meta)[k].ground_intensity);
+    double ground = 0;
+    internal::ThumbnailBrightness(jpeg, camera_pixels, &(*meta)[k].mean_intensity, &ground);
   }
   return Status::Ok();
 }

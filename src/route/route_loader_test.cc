@@ -195,6 +195,10 @@ TEST_F(TaughtRoute, ARouteOfSchema1IsUpgradedAtItsFirstLoad) {
   EXPECT_NE(second.notes[1].find("no heading cues"), std::string::npos) << second.notes[1];
   for (std::size_t k = 0; k < second.meta.size(); ++k) {
     EXPECT_DOUBLE_EQ(second.meta[k].mean_intensity, before.meta[k].mean_intensity);
+    // Schema 2 stores no ground level: the first start must not have used
+    // one either, or the same route would fly differently from then on.
+    EXPECT_EQ(first.meta[k].ground_intensity, 0) << "keyframe " << k;
+    EXPECT_EQ(second.meta[k].ground_intensity, 0) << "keyframe " << k;
   }
   EXPECT_EQ(Scores(second.index), Scores(before.index));
 }
