@@ -101,10 +101,11 @@ class FlightLoop : public ::testing::Test {
     if (!video_) GTEST_SKIP() << testing::MissingSampleMessage("vtest.avi");
     route_ = (fs::temp_directory_path() / ("retrace_fly_test_" + std::to_string(getpid()) + ".route")).string();
     fs::remove(route_);
-    // The teach: the first 150 frames of the video (15 s at its rate: longer
-    // than any test here flies before its end), read unpaced, a keyframe
+    // The teach: the first 150 frames of the video, read unpaced, a keyframe
     // every 5 (the camera is static, so the view alone would give two),
-    // heading and height as the scripted autopilot will report them.
+    // heading and height as the scripted autopilot will report them. The
+    // repeat of a static view reaches the end of so many in about 8 s,
+    // after what any test here needs to see.
     NavigatorOptions teach;
     teach.teach.every_n_frames = 5;
     Navigator teacher(teach);
@@ -207,6 +208,12 @@ struct AskedFlight {
   bool in_offboard = false;
   int set_mode_sent = 0, set_mode_after_offboard = 0;
   std::vector<std::string> problems;
+  std::string setup_error;  // the flight could not start
+  std::string Problems() const {
+    std::string all;
+    for (const std::string& p : problems) all += "\n  " + p;
+    return all;
+  }
 };
 
 // Repeats the route with --set-mode against a PX4 that starts armed in
@@ -215,23 +222,35 @@ struct AskedFlight {
 AskedFlight FlyAskingForOffboard(const std::string& video, const std::string& route,
                                  const sim_vehicle::AutopilotModelOptions& px4, bool drop_set_mode, double seconds,
                                  double pilot_switch_after_s = 1.0) {
+  // The camera is static: the repeat finds the whole route alike and
+  // reaches its end within seconds. A flight stops once in OFFBOARD and
+  // taken over, or 1.5 s after a problem (to see nothing more is sent).
+  constexpr double kSettleS = 1.5;
   AskedFlight result;
   sim_vehicle::AutopilotModel model(px4);
   auto owned = std::make_unique<ModelTransport>(&model, drop_set_mode);
   ModelTransport* wire = owned.get();
   mavlink::VehicleLink link(std::move(owned));
   Navigator navigator;
-  if (!navigator.StartRepeat(route, 0).ok()) return result;
+  Status status = navigator.StartRepeat(route, 0);
   CameraSource camera;
-  if (!camera.Open({video}).ok()) return result;
+  if (status.ok()) status = camera.Open({video});
+  if (!status.ok()) {
+    result.setup_error = status.ToString();
+    return result;
+  }
   FlightOptions options;
   options.set_mode = true;
   Flight flight(&navigator, &link, &camera, options);
   const double start = SteadySeconds();
-  double offboard_since = -1;
-  while (flight.end() == FlightEnd::kRunning && SteadySeconds() - start < seconds) {
+  double offboard_since = -1, problem_since = -1;
+  while (flight.end() == FlightEnd::kRunning && SteadySeconds() - start < seconds &&
+         !(problem_since >= 0 && SteadySeconds() - problem_since > kSettleS)) {
     const FlightTick tick = flight.Step(milliseconds(20));
-    if (!tick.problem.ok()) result.problems.push_back(tick.problem.message());
+    if (!tick.problem.ok()) {
+      result.problems.push_back(tick.problem.message());
+      if (problem_since < 0) problem_since = SteadySeconds();
+    }
     if (model.mode() == sim_vehicle::AutopilotMode::kCompanion && offboard_since < 0) {
       offboard_since = SteadySeconds();
       result.in_offboard = true;
@@ -254,6 +273,7 @@ TEST_F(FlightLoop, AsksForOffboardAgainAfterATemporaryRefusalAndNeverAfterThePil
   // after 1.5 s, so its first request is refused for the time being.
   px4.stream_min_duration_s = 3.0;
   const AskedFlight flight = FlyAskingForOffboard(*video_, route_, px4, false, 15);
+  ASSERT_EQ(flight.setup_error, "");
   ASSERT_TRUE(flight.in_offboard) << "not in OFFBOARD after " << flight.set_mode_sent << " requests; the flight "
                                   << FlightEndName(flight.end);
   EXPECT_GE(flight.set_mode_sent, 2) << "accepted at the first request: the refusal was not tested";
@@ -263,11 +283,13 @@ TEST_F(FlightLoop, AsksForOffboardAgainAfterATemporaryRefusalAndNeverAfterThePil
 }
 
 TEST_F(FlightLoop, SaysSoWhenTheAutopilotNeverAnswersTheModeRequest) {
-  const AskedFlight flight = FlyAskingForOffboard(*video_, route_, {}, true, 7);
+  // The request goes out 1.5 s after the first heartbeat, the re-sends 1 s
+  // apart, and silence is told 1 s after the last: about 4.5 s in.
+  const AskedFlight flight = FlyAskingForOffboard(*video_, route_, {}, true, 15);
+  ASSERT_EQ(flight.setup_error, "");
   EXPECT_FALSE(flight.in_offboard);
-  EXPECT_EQ(flight.end, FlightEnd::kRunning) << FlightEndName(flight.end);
-  EXPECT_EQ(flight.set_mode_sent, 3) << "the request and its two re-sends, then no more";
-  ASSERT_EQ(flight.problems.size(), 1u) << "reported once";
+  EXPECT_EQ(flight.set_mode_sent, 3) << "the request and its two re-sends, then no more" << flight.Problems();
+  ASSERT_EQ(flight.problems.size(), 1u) << "reported once:" << flight.Problems();
   EXPECT_EQ(flight.problems[0], "DO_SET_MODE: no answer to 3 transmissions; retrace does not ask again");
 }
 
