@@ -5,6 +5,8 @@
 #include <limits>
 #include <string>
 
+#include "retrace/core/angles.h"
+
 namespace retrace {
 namespace {
 
@@ -20,6 +22,20 @@ int BestScored(const std::vector<int>& candidates, const std::vector<double>& sc
     }
   }
   return best;
+}
+
+// How many degrees `heading_deg` lies outside the arc segment s was taught
+// facing (the short way from its start keyframe's heading to its end's): 0
+// inside, NaN when a heading is unknown.
+double HeadingDistance(const std::vector<double>& keyframe_headings, int segment, double heading_deg) {
+  const auto s = static_cast<std::size_t>(segment);
+  if (segment < 0 || s + 1 >= keyframe_headings.size()) return std::nan("");
+  const double from = keyframe_headings[s], to = keyframe_headings[s + 1];
+  if (!std::isfinite(from) || !std::isfinite(to) || !std::isfinite(heading_deg)) return std::nan("");
+  const double arc = AngleDifferenceDegrees(to, from);
+  const double along = AngleDifferenceDegrees(heading_deg, from);
+  if (arc >= 0 ? along >= 0 && along <= arc : along <= 0 && along >= arc) return 0;
+  return std::min(std::abs(along), std::abs(AngleDifferenceDegrees(heading_deg, to)));
 }
 
 // How far the altitude lies outside segment s's taught heights widened by
@@ -50,6 +66,12 @@ Status SegmentTrackerOptions::Check() const {
   }
   if (!(height_tolerance_m >= 0) || !std::isfinite(height_tolerance_m)) {
     return Status::InvalidArgument("segment tracking: height_tolerance_m must be a finite number >= 0");
+  }
+  if (!(heading_gate_deg >= 0 && heading_gate_deg <= 180)) {
+    return Status::InvalidArgument("segment tracking: heading_gate_deg must be in [0, 180] (0 = off)");
+  }
+  if (!(heading_floor > 0 && heading_floor <= 1)) {
+    return Status::InvalidArgument("segment tracking: heading_floor must be in (0, 1]");
   }
   if (!(height_floor > 0 && height_floor <= 1)) {
     return Status::InvalidArgument("segment tracking: height_floor must be in (0, 1]");
@@ -99,24 +121,38 @@ Status SegmentTracker::SetSegmentDurations(std::vector<double> seconds) {
 }
 
 Status SegmentTracker::SetKeyframeHeights(std::vector<double> heights_m) {
-  if (heights_m.size() != static_cast<std::size_t>(keyframes_->size())) {
-    return Status::InvalidArgument("segment tracking: " + std::to_string(heights_m.size()) + " heights for " +
+  return SetPerKeyframe(std::move(heights_m), "heights", &keyframe_heights_);
+}
+
+Status SegmentTracker::SetKeyframeHeadings(std::vector<double> headings_deg) {
+  return SetPerKeyframe(std::move(headings_deg), "headings", &keyframe_headings_);
+}
+
+Status SegmentTracker::SetPerKeyframe(std::vector<double> values, const char* what, std::vector<double>* into) {
+  if (values.size() != static_cast<std::size_t>(keyframes_->size())) {
+    return Status::InvalidArgument("segment tracking: " + std::to_string(values.size()) + " " + what + " for " +
                                    std::to_string(keyframes_->size()) + " keyframes");
   }
-  keyframe_heights_ = std::move(heights_m);
+  *into = std::move(values);
   return Status::Ok();
 }
 
 // The localizer's scores, each weighed by how well its segment's taught
-// heights fit the vehicle's altitude (SegmentTrackerOptions::height_sigma_m).
-const std::vector<double>& SegmentTracker::WeighByHeight(const LocalizationResult& result, double height_m) {
+// heights fit the vehicle's altitude (SegmentTrackerOptions::height_sigma_m)
+// and whether it was taught facing the compass's way (heading_gate_deg).
+const std::vector<double>& SegmentTracker::Weigh(const LocalizationResult& result, double height_m,
+                                                 double heading_deg) {
   weighed_scores_.assign(result.scores.begin(), result.scores.end());
   const double sigma = options_.height_sigma_m;
-  if (!(sigma > 0) || !std::isfinite(height_m) || keyframe_heights_.empty()) return weighed_scores_;
+  const bool by_height = sigma > 0 && std::isfinite(height_m) && !keyframe_heights_.empty();
+  const bool by_heading = options_.heading_gate_deg > 0 && std::isfinite(heading_deg) && !keyframe_headings_.empty();
   for (std::size_t i = 0; i < weighed_scores_.size(); ++i) {
-    const double d = HeightDistance(keyframe_heights_, result.candidates[i], options_.height_tolerance_m, height_m);
-    if (std::isnan(d)) continue;
-    weighed_scores_[i] *= std::max(options_.height_floor, std::exp(-0.5 * (d / sigma) * (d / sigma)));
+    const int s = result.candidates[i];
+    const double d = by_height ? HeightDistance(keyframe_heights_, s, options_.height_tolerance_m, height_m) : NAN;
+    if (std::isfinite(d))
+      weighed_scores_[i] *= std::max(options_.height_floor, std::exp(-0.5 * (d / sigma) * (d / sigma)));
+    const double off = by_heading ? HeadingDistance(keyframe_headings_, s, heading_deg) : NAN;
+    if (off > options_.heading_gate_deg) weighed_scores_[i] *= options_.heading_floor;
   }
   return weighed_scores_;
 }
@@ -144,6 +180,17 @@ bool SegmentTracker::ClearlyBetter(const LocalizationResult& result, const std::
 }
 
 // SegmentTrackerOptions::height_vetoes_steps_back.
+// A move the compass refutes (SegmentTrackerOptions::heading_gate_deg):
+// the vehicle faces the way `from` was taught and not `to`'s. Weighing
+// alone cannot refuse it: where every segment in the window faces away
+// alike, the filter normalizes the weights out.
+bool SegmentTracker::HeadingVetoes(int from, int to, double heading_deg) const {
+  if (!(options_.heading_gate_deg > 0) || from < 0 || to == from || keyframe_headings_.empty()) return false;
+  const double here = HeadingDistance(keyframe_headings_, from, heading_deg);
+  const double there = HeadingDistance(keyframe_headings_, to, heading_deg);
+  return here <= options_.heading_gate_deg && there > options_.heading_gate_deg;
+}
+
 bool SegmentTracker::HeightVetoes(int from, int to, double height_m) const {
   return options_.height_vetoes_steps_back && to < from && HeightFits(from, height_m) && !HeightFits(to, height_m);
 }
@@ -192,7 +239,7 @@ std::span<const double> SegmentTracker::ExpectedMoves(double taught_seconds) {
 }
 
 TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, bool global, double taught_seconds,
-                                     double height_m) {
+                                     double height_m, double heading_deg) {
   TrackedSegment tracked;
   chosen_ = -1;
   tracked.global = global || segment < 0;
@@ -200,6 +247,7 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
   // Moving back needs evidence in a row from the furthest of where the
   // caller placed the vehicle and where the belief is.
   const int centre = WindowCentre(segment);
+  const int placed = segment;
   if (!tracked.global) segment = std::max(segment, centre);
   result = tracked.global ? localizer_.LocalizeGlobal(current)
                           : localizer_.LocalizeWindow(current, centre, options_.window_radius);
@@ -207,7 +255,7 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
     tracked.status = result.status;
     return tracked;
   }
-  const std::vector<double>& scores = WeighByHeight(result, height_m);
+  const std::vector<double>& scores = Weigh(result, height_m, heading_deg);
   int chosen = result.best_segment < 0 ? -1 : BestScored(result.candidates, scores);
   if (options_.sequential) {
     const SequentialUpdate update =
@@ -235,6 +283,7 @@ TrackedSegment SegmentTracker::Track(const FeatureSet& current, int segment, boo
   } else if (++backtrack_votes_ < options_.backtrack_frames) {
     chosen = segment;
   }
+  if (!tracked.global && chosen >= 0 && HeadingVetoes(placed, chosen, heading_deg)) chosen = placed;
   tracked.segment = chosen_ = chosen;
   centre_ = tracked.global ? chosen : centre;
   if (chosen >= 0) tracked.status = ReadChosen(current, scored(chosen), &tracked);

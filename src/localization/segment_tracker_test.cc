@@ -202,6 +202,67 @@ TEST_F(TrackedRoute, TheAltimeterTellsApartSegmentsThatDifferInHeightOnly) {
   EXPECT_NE(bad.Check().message().find("height_tolerance_m"), std::string::npos);
 }
 
+// A place passed twice at different headings, as a route that crosses
+// itself: segments 1 and 5 show the same views, taught facing north
+// (turning from 350 through 0 to 20 degrees) and south (170 to 200). The
+// compass tells them apart; appearance alone cannot.
+TEST_F(TrackedRoute, TheCompassTellsApartTwoPassesOfOnePlace) {
+  KeyframeSet crossing;
+  for (double z : {0.0, 2.0, 4.0, 6.0, 8.0, 2.0, 4.0, 10.0}) ASSERT_TRUE(crossing.Add(View(z)).ok());
+  const std::vector<double> headings = {350, 350, 20, 90, 90, 170, 200, 270};
+  const FeatureSet query = View(3.0);
+  const auto global_at = [&](double heading_deg, double gate_deg) {
+    SegmentTrackerOptions options;
+    options.heading_gate_deg = gate_deg;
+    SegmentTracker tracker(&crossing, nullptr, options);
+    EXPECT_TRUE(tracker.SetKeyframeHeadings(headings).ok());
+    EXPECT_TRUE(tracker.Start(std::nullopt).ok());
+    const TrackedSegment t = tracker.Track(query, -1, true, -1, std::nan(""), heading_deg);
+    EXPECT_TRUE(t.status.ok()) << t.status.ToString();
+    return t;
+  };
+  const int off = global_at(5, 0).segment;
+  ASSERT_TRUE(off == 1 || off == 5) << "appearance alone should find one of the two passes, got " << off;
+  EXPECT_EQ(global_at(185, 0).segment, off) << "off, the compass changes nothing";
+  EXPECT_EQ(global_at(5, 90).segment, 1) << "facing north, within the arc 350 -> 20";
+  EXPECT_EQ(global_at(185, 90).segment, 5) << "facing south";
+  EXPECT_EQ(global_at(100, 90).segment, off) << "within 90 degrees of both: appearance decides";
+  EXPECT_EQ(global_at(std::nan(""), 90).segment, off) << "no compass: appearance decides";
+  EXPECT_EQ(global_at(5, 90).localization.scores, global_at(185, 90).localization.scores)
+      << "the reported scores stay appearance alone";
+
+  SegmentTracker tracker(&crossing, nullptr);
+  EXPECT_NE(tracker.SetKeyframeHeadings({1, 2}).message().find("2 headings for 8 keyframes"), std::string::npos);
+  SegmentTrackerOptions bad;
+  bad.heading_gate_deg = 181;
+  EXPECT_NE(bad.Check().message().find("heading_gate_deg"), std::string::npos);
+  bad = {};
+  bad.heading_floor = 0;
+  EXPECT_NE(bad.Check().message().find("heading_floor"), std::string::npos);
+}
+
+// While tracking, a move to a segment taught facing away from the compass
+// is refused outright: segments 0-4 of the corridor were taught facing
+// north, segment 5 turning to 170 degrees, the rest facing 170.
+TEST_F(TrackedRoute, TheCompassRefusesAMoveToASegmentFacingAway) {
+  std::vector<double> headings(11, 170.0);
+  for (int k = 0; k <= 5; ++k) headings[k] = 0;
+  const auto moves_to = [&](double heading_deg, double gate_deg) {
+    SegmentTrackerOptions options;
+    options.heading_gate_deg = gate_deg;
+    SegmentTracker tracker(&keyframes_, nullptr, options);
+    EXPECT_TRUE(tracker.SetKeyframeHeadings(headings).ok());
+    EXPECT_TRUE(tracker.Start(5).ok());
+    const TrackedSegment t = tracker.Track(View(13.0), 5, false, -1, std::nan(""), heading_deg);
+    EXPECT_TRUE(t.status.ok()) << t.status.ToString();
+    return t.segment;
+  };
+  ASSERT_EQ(moves_to(0, 0), 6) << "the view is segment 6's";
+  EXPECT_EQ(moves_to(170, 90), 6) << "facing the way segment 6 was taught";
+  EXPECT_EQ(moves_to(0, 90), 5) << "facing north, as segment 5 (turning) was but 6 was not";
+  EXPECT_EQ(moves_to(std::nan(""), 90), 6) << "no compass: appearance decides";
+}
+
 // A step back the altimeter refutes: the vehicle, tracked in segment 3
 // (taught descending 2.25 -> 1.5 m) and at 1.5 m, sees what segment 2
 // (3 -> 2.25 m) showed, as a view taught before a descent on the spot does.

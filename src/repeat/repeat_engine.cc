@@ -292,6 +292,9 @@ struct RepeatEngine::Impl {
     return RepeatFramePreparer(route.info.extractor, options.exposure, options.heading);
   }
   void Lost(int candidate, const FeatureSet& features, const Telemetry& telemetry, RepeatStep* step);
+  // The whole-image cue as the heading's visual term while lost: against
+  // segment `s`'s end keyframe, or while relocalizing the candidate's.
+  void SteerByCueWhileLost(int s, int candidate, const Telemetry& telemetry, RepeatStep* step);
   // Where the vehicle is beside the chosen segment (RepeatOptions::lateral).
   LateralOffsetEstimate EstimateLateral(int chosen, const FeatureSet& features, const FeatureSet& end_keyframe,
                                         const std::vector<FilteredMatch>& end_matches);
@@ -417,6 +420,7 @@ Status RepeatEngine::Load(LoadedRoute route, const RepeatOptions& options) {
   impl.FindTurns();
   status = impl.tracker->SetSegmentDurations(impl.segment_seconds);
   if (status.ok()) status = impl.tracker->SetKeyframeHeights(TaughtHeights(impl.route.meta));
+  if (status.ok()) status = impl.tracker->SetKeyframeHeadings(TaughtHeadings(impl.route.meta));
   if (!status.ok()) return status.WithContext("repeat");
   impl.controller = FunnelLaneController(options.control);
   impl.preparer = impl.MakeFramePreparer();
@@ -574,8 +578,10 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
   const double taught_frame_height = telemetry.altitude_m - impl.sensor_bias.height_offset_m();
   impl.step_taught_seconds = impl.TaughtSecondsSince(telemetry.timestamp);
   impl.DeadReckon(telemetry);
+  // ... and the compass likewise.
+  const double taught_frame_heading = WrapDegrees360(telemetry.heading_deg - impl.sensor_bias.heading_offset_deg());
   TrackedSegment tracked = impl.tracker->Track(features, impl.segment, impl.state == RepeatState::kRelocalizing,
-                                               impl.step_taught_seconds, taught_frame_height);
+                                               impl.step_taught_seconds, taught_frame_height, taught_frame_heading);
   if (!tracked.status.ok()) return hold(tracked.status);
   if (tracked.global) {  // the place is the views' guess now
     impl.odometer.Reset();
@@ -610,15 +616,24 @@ RepeatStep RepeatEngine::Step(const RepeatFrame& frame, const Telemetry& telemet
 
 // Too few matches: fly the taught heading and height of the last known
 // segment (Eq. 14, 17 with only the sensor terms) until features reappear,
-// and after a while localize over the whole route again. The heading's
+// and after a while localize over the whole route again, unless the
+// segment's start keyframe still knows the place (place_known_start_matches:
+// then on, faster, without counting towards the search). The heading's
 // visual term comes from the whole-image cue when it is confident: against
 // the segment's end keyframe, or while relocalizing the end keyframe of
 // the segment the global search liked best (`candidate`, -1: none).
 void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const Telemetry& telemetry, RepeatStep* step) {
-  const bool place_known = options.place_known_start_matches > 0 && segment >= 0 && candidate == segment &&
+  // The localizer may have moved on to the next segment, whose start
+  // keyframe (the end one just flown to) is what it matched.
+  const bool place_known = options.place_known_start_matches > 0 && segment >= 0 &&
+                           (candidate == segment || candidate == segment + 1) &&
                            state != RepeatState::kRelocalizing &&
                            step->start_matches.after_ransac >= options.place_known_start_matches;
-  if (!place_known) ++lost_frames;
+  if (place_known) {
+    segment = candidate;
+  } else {
+    ++lost_frames;
+  }
   const int s = segment >= 0 ? segment : 0;
   state = lost_frames >= options.relocalize_after_lost_frames || segment < 0 ? RepeatState::kRelocalizing
                                                                              : RepeatState::kLost;
@@ -630,7 +645,15 @@ void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const T
   step->heading_source = HeadingSource::kSensors;
   step->desired_heading_deg = step->control.desired_heading_deg;
   step->desired_height_m = step->control.desired_height_m;
-  step->forward_speed_mps = speed.lost_speed();
+  SteerByCueWhileLost(s, candidate, telemetry, step);
+  step->forward_speed_mps =
+      place_known ? speed.PlaceKnownSpeed(step->start_matches.after_ransac, options.min_matches,
+                                          AngleDifferenceDegrees(step->desired_heading_deg, telemetry.heading_deg),
+                                          TaughtTurnRate(route.meta, s), TaughtClimbRate(route.meta, s))
+                  : speed.lost_speed();
+}
+
+void RepeatEngine::Impl::SteerByCueWhileLost(int s, int candidate, const Telemetry& telemetry, RepeatStep* step) {
   if (!options.heading.enabled || !route.heading_cues.available()) return;
   int aim = s;
   step->heading_cue = ReadCue(s + 1, step);

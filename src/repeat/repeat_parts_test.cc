@@ -165,6 +165,15 @@ TEST(SpeedPolicy, CruisesWhenConfidentAndSlowsForDoubtAndTurns) {
   EXPECT_TRUE(policy.ClimbsInPlace(0.5));
   EXPECT_FALSE(policy.ClimbsInPlace(0.2));
   EXPECT_DOUBLE_EQ(policy.lost_speed(), 0.1);
+  // Lost with the place known: half what the start keyframe's matches give,
+  // slowed as ever for a correction, never below the lost speed.
+  EXPECT_DOUBLE_EQ(policy.PlaceKnownSpeed(40, 6, 0, 0), 0.3);
+  EXPECT_NEAR(policy.PlaceKnownSpeed(23, 6, 0, 0), 0.175, 1e-12);
+  EXPECT_NEAR(policy.PlaceKnownSpeed(40, 6, 20, 0), 0.15, 1e-12);
+  EXPECT_DOUBLE_EQ(policy.PlaceKnownSpeed(6, 6, 0, 0), 0.1);
+  SpeedPolicyOptions too_fast;
+  too_fast.place_known_speed_factor = 1.5;
+  EXPECT_FALSE(too_fast.Check().ok());
   SpeedPolicyOptions off;
   off.turn_overdue_after = 0;
   EXPECT_DOUBLE_EQ(SpeedPolicy(off).TurnBudget(30, 1e9, 2), 1) << "no turn budget when off";

@@ -51,6 +51,13 @@ std::vector<double> TaughtHeights(const std::vector<KeyframeMeta>& meta) {
   return heights;
 }
 
+std::vector<double> TaughtHeadings(const std::vector<KeyframeMeta>& meta) {
+  std::vector<double> headings;
+  headings.reserve(meta.size());
+  for (const KeyframeMeta& m : meta) headings.push_back(m.heading_deg);
+  return headings;
+}
+
 SensorTargets SegmentSensorTargets(const std::vector<KeyframeMeta>& meta, int s, const SensorTargetOptions& options) {
   bool end_keyframe = false;
   switch (options.target) {

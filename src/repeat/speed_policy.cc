@@ -13,6 +13,9 @@ Status SpeedPolicyOptions::Check() const {
     return Status::InvalidArgument("speed: taught_speed_mps must be a finite number >= 0 (0: the cruise speed)");
   }
   if (!(turn_slowdown >= 0)) return Status::InvalidArgument("speed: turn_slowdown must be >= 0");
+  if (!(place_known_speed_factor >= 0 && place_known_speed_factor <= 1)) {
+    return Status::InvalidArgument("speed: place_known_speed_factor must be in [0, 1]");
+  }
   if (!(climb_in_place_rate_mps >= 0)) return Status::InvalidArgument("speed: climb_in_place_rate_mps must be >= 0");
   if (!(full_turn_rate_dps >= 0)) return Status::InvalidArgument("speed: full_turn_rate_dps must be >= 0");
   if (!(turn_overdue_after >= 0) || !std::isfinite(turn_overdue_after)) {
@@ -44,6 +47,13 @@ double SpeedPolicy::ForwardSpeed(int matches, int min_matches, double heading_co
     speed = std::min(speed, o.cruise_speed_mps * o.min_turn_speed_factor);
   }
   return speed;
+}
+
+double SpeedPolicy::PlaceKnownSpeed(int start_matches, int min_matches, double heading_correction_deg,
+                                    double taught_turn_rate_dps, double taught_climb_rate_mps) const {
+  const double vouched =
+      ForwardSpeed(start_matches, min_matches, heading_correction_deg, taught_turn_rate_dps, taught_climb_rate_mps);
+  return std::max(lost_speed(), options_.place_known_speed_factor * vouched);
 }
 
 bool SpeedPolicy::TurnsInPlace(double taught_turn_rate_dps) const {

@@ -111,6 +111,21 @@ struct SegmentTrackerOptions {
   // altimeter that fits neither segment (a start too high, a drift) vetoes
   // nothing. Off by default, as the paper (appearance alone).
   bool height_vetoes_steps_back = false;
+  // Heading as evidence: a candidate whose segment was taught facing more
+  // than heading_gate_deg from the compass (in the teach's terms) is
+  // weighed by heading_floor. A segment faces the arc between its two
+  // keyframes' headings, so a turn taught on the spot covers its turn. A
+  // forward camera sees a place passed twice at different headings (a
+  // route that crosses itself) as two different views, yet on a few
+  // matches in changed light the scores can prefer the other pass: under
+  // lighting, drawn route 2's tracker went from segment 34 (taught facing
+  // 324 degrees) to 79 (72 degrees) and the vehicle was lost
+  // (docs/simulator.md, "A compass gate"). While tracking, a move from a
+  // segment within the gate to one beyond it is refused outright. 90
+  // degrees leaves a start 45 degrees off in yaw with a compass 15 degrees
+  // off well inside. 0 = off.
+  double heading_gate_deg = 90;
+  double heading_floor = 0.01;
   Status Check() const;
 };
 
@@ -145,6 +160,9 @@ class SegmentTracker {
   // height as evidence; a segment with an entry that is not finite is not
   // weighed.
   Status SetKeyframeHeights(std::vector<double> heights_m);
+  // The taught compass heading of each keyframe (degrees), for heading as
+  // evidence; a segment with an entry that is not finite is not weighed.
+  Status SetKeyframeHeadings(std::vector<double> headings_deg);
   // One frame's features. `segment` is where the caller last placed the
   // vehicle (-1: unknown); `global` asks for the whole route regardless.
   // With the sequential filter the window is centred on the filter's
@@ -155,10 +173,12 @@ class SegmentTracker {
   // except where the filter prefers a segment the global search did not
   // score: that one is scored on its own. `height_m` is the vehicle's
   // altitude in the teach's terms (the altimeter less its learnt offset;
-  // not finite: unknown). The result's scores stay the localizer's; the
-  // height weighs only what the filter and the choice see.
+  // not finite: unknown), `heading_deg` its compass heading likewise. The
+  // result's scores stay the localizer's; height and heading weigh only
+  // what the filter and the choice see.
   TrackedSegment Track(const FeatureSet& current, int segment, bool global, double taught_seconds = -1,
-                       double height_m = std::numeric_limits<double>::quiet_NaN());
+                       double height_m = std::numeric_limits<double>::quiet_NaN(),
+                       double heading_deg = std::numeric_limits<double>::quiet_NaN());
   // The sequential filter's most likely segment (-1 without the filter or
   // before Start): where the window is centred, which may differ from the
   // estimate while a step back waits for its frames.
@@ -181,11 +201,15 @@ class SegmentTracker {
 
  private:
   std::span<const double> ExpectedMoves(double taught_seconds);
-  const std::vector<double>& WeighByHeight(const LocalizationResult& result, double height_m);
+  // One value per keyframe into `into`, or which count was wrong.
+  Status SetPerKeyframe(std::vector<double> values, const char* what, std::vector<double>* into);
+  // The localizer's scores weighed by height and heading evidence.
+  const std::vector<double>& Weigh(const LocalizationResult& result, double height_m, double heading_deg);
   // The altitude lies within segment s's taught heights widened by the
   // tolerance; false when either height is unknown.
   bool HeightFits(int segment, double height_m) const;
   bool HeightVetoes(int from, int to, double height_m) const;
+  bool HeadingVetoes(int from, int to, double heading_deg) const;
   bool ClearlyBetter(const LocalizationResult& result, const std::vector<double>& scores, int earlier,
                      int current) const;
   // The belief's peak within max_window_shift of the last centre, or
@@ -200,10 +224,11 @@ class SegmentTracker {
   SegmentTrackerOptions options_;
   SegmentLocalizer localizer_;
   SequentialLocalizer sequential_;
-  std::vector<double> moves_per_second_;  // 1 / taught duration, NaN where unusable; empty: no teach clock
-  std::vector<double> expected_moves_;    // this frame's, per segment
-  std::vector<double> keyframe_heights_;  // empty: no height evidence
-  std::vector<double> weighed_scores_;    // this frame's, per candidate
+  std::vector<double> moves_per_second_;   // 1 / taught duration, NaN where unusable; empty: no teach clock
+  std::vector<double> expected_moves_;     // this frame's, per segment
+  std::vector<double> keyframe_heights_;   // empty: no height evidence
+  std::vector<double> keyframe_headings_;  // empty: no heading evidence
+  std::vector<double> weighed_scores_;     // this frame's, per candidate
   int backtrack_votes_ = 0;
   int chosen_ = -1;  // the last Track's choice
   int centre_ = -1;  // the last window's centre (-1: none, or after a global search that chose nothing)

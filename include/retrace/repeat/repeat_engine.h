@@ -106,7 +106,9 @@ struct RepeatOptions {
   // the end keyframe is blind (far, or washed out by haze: docs/simulator.md,
   // "A blind end keyframe"), and a search of the whole route would find
   // less than the segment already has. 0: every lost frame counts (the
-  // paper's Algorithm 3).
+  // paper's Algorithm 3). Such a frame flies at
+  // SpeedPolicyOptions::place_known_speed_factor of what the start
+  // keyframe's matches would give, not at the lowest speed.
   int place_known_start_matches = 20;
   Status Check() const;
 };

@@ -43,6 +43,8 @@ std::vector<double> TaughtSegmentSeconds(const std::vector<KeyframeMeta>& meta);
 // Each keyframe's taught altitude, as stored (SegmentTracker skips a
 // segment with one that is not finite).
 std::vector<double> TaughtHeights(const std::vector<KeyframeMeta>& meta);
+// ... and compass heading, likewise.
+std::vector<double> TaughtHeadings(const std::vector<KeyframeMeta>& meta);
 
 struct SensorTargets {
   double heading_deg = 0;  // psi_0

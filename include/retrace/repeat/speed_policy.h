@@ -16,6 +16,12 @@ struct SpeedPolicyOptions {
   double taught_speed_mps = 0;
   double min_speed_mps = 0.1;  // also the speed while lost
   int confident_matches = 40;
+  // Lost with the place known (RepeatOptions::place_known_start_matches):
+  // the start keyframe's matches vouch for the place, not for the way
+  // ahead, so the vehicle flies on at this fraction of the speed they
+  // would give at the end keyframe (never below min_speed_mps): a blind
+  // stretch (haze over open ground) is crossed rather than crept through.
+  double place_known_speed_factor = 0.5;
   // Speed factor cos(min(turn_slowdown x heading error, 90 degrees)): 3
   // halves the speed at a 20-degree correction and stops the vehicle to
   // turn beyond 30, as the pilot did: flying on while rotating carries the
@@ -75,6 +81,10 @@ class SpeedPolicy {
   double ForwardSpeed(int matches, int min_matches, double heading_correction_deg, double taught_turn_rate_dps,
                       double taught_climb_rate_mps = 0) const;
   double lost_speed() const { return options_.min_speed_mps; }
+  // Lost, with `start_matches` on the segment's start keyframe vouching for
+  // the place (place_known_speed_factor); the other inputs as ForwardSpeed's.
+  double PlaceKnownSpeed(int start_matches, int min_matches, double heading_correction_deg, double taught_turn_rate_dps,
+                         double taught_climb_rate_mps = 0) const;
   // Whether a segment taught turning at this rate is a turn on the spot:
   // fast enough that ForwardSpeed creeps.
   bool TurnsInPlace(double taught_turn_rate_dps) const;
