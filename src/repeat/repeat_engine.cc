@@ -626,8 +626,7 @@ void RepeatEngine::Impl::Lost(int candidate, const FeatureSet& features, const T
   // The localizer may have moved on to the next segment, whose start
   // keyframe (the end one just flown to) is what it matched.
   const bool place_known = options.place_known_start_matches > 0 && segment >= 0 &&
-                           (candidate == segment || candidate == segment + 1) &&
-                           state != RepeatState::kRelocalizing &&
+                           (candidate == segment || candidate == segment + 1) && state != RepeatState::kRelocalizing &&
                            step->start_matches.after_ransac >= options.place_known_start_matches;
   if (place_known) {
     segment = candidate;
