@@ -19,6 +19,14 @@ double StoredSeconds(const std::vector<KeyframeMeta>& meta, std::size_t s) {
   return meta[s + 1].timestamp - meta[s].timestamp;
 }
 
+// One field of every keyframe, as stored.
+std::vector<double> EachKeyframe(const std::vector<KeyframeMeta>& meta, double KeyframeMeta::*field) {
+  std::vector<double> values;
+  values.reserve(meta.size());
+  for (const KeyframeMeta& m : meta) values.push_back(m.*field);
+  return values;
+}
+
 }  // namespace
 
 double TaughtTurnRate(const std::vector<KeyframeMeta>& meta, int s) {
@@ -45,17 +53,11 @@ std::vector<double> TaughtSegmentSeconds(const std::vector<KeyframeMeta>& meta) 
 }
 
 std::vector<double> TaughtHeights(const std::vector<KeyframeMeta>& meta) {
-  std::vector<double> heights;
-  heights.reserve(meta.size());
-  for (const KeyframeMeta& m : meta) heights.push_back(m.altitude_m);
-  return heights;
+  return EachKeyframe(meta, &KeyframeMeta::altitude_m);
 }
 
 std::vector<double> TaughtHeadings(const std::vector<KeyframeMeta>& meta) {
-  std::vector<double> headings;
-  headings.reserve(meta.size());
-  for (const KeyframeMeta& m : meta) headings.push_back(m.heading_deg);
-  return headings;
+  return EachKeyframe(meta, &KeyframeMeta::heading_deg);
 }
 
 SensorTargets SegmentSensorTargets(const std::vector<KeyframeMeta>& meta, int s, const SensorTargetOptions& options) {
