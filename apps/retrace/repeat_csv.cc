@@ -28,7 +28,7 @@ Status RepeatCsv::Open(const std::string& path) {
           "command_forward_mps,command_lateral_mps,command_vertical_mps,command_yaw_rate_dps,size_ratio,expansion,"
           "fix_keyframe,flown_s,taught_to_end_s,lateral_offset_m,lateral_offset_ratio,lateral_mps,lateral_refusal,"
           "ground_loop_active,ground_forward_mps,ground_lateral_mps,wind_east_mps,wind_north_mps,ground_drift_m,"
-          "exposure_gain,equalized,ms,error\n";
+          "exposure_gain,equalized,lost_s,hovering_lost,ms,error\n";
   return Status::Ok();
 }
 
@@ -46,9 +46,10 @@ void RepeatCsv::Row(std::size_t frame, const std::string& image, const FrameResu
        << fmt::format("{},{:.2f},{:.2f},{},{},{:.3f},{},", step.odometer_fix_keyframe, step.odometer_flown_s,
                       step.odometer_taught_to_end_s, Optional(step.lateral_offset_m),
                       Optional(step.lateral_offset_ratio), step.lateral_speed_mps, step.lateral_refusal)
-       << fmt::format("{},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{},{:.2f},{}\n", g.active ? 1 : 0, g.forward_mps,
-                      g.lateral_mps, g.wind_east_mps, g.wind_north_mps, g.drift_m, step.exposure_gain,
-                      step.equalized ? 1 : 0, step.milliseconds, CsvQuoted(message));
+       << fmt::format("{},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{},{:.2f},{},{:.2f},{}\n", g.active ? 1 : 0,
+                      g.forward_mps, g.lateral_mps, g.wind_east_mps, g.wind_north_mps, g.drift_m, step.exposure_gain,
+                      step.equalized ? 1 : 0, step.lost_for_s, step.hovering_lost ? 1 : 0, step.milliseconds,
+                      CsvQuoted(message));
 }
 
 }  // namespace retrace::cli

@@ -13,6 +13,7 @@ std::unique_ptr<Navigator> MakeNavigator(const NavigatorTuning& tuning, Status* 
   if (tuning.yaw_gain_per_s) options.gains.yaw_per_s = *tuning.yaw_gain_per_s;
   if (tuning.climb_gain_per_s) options.gains.climb_per_s = *tuning.climb_gain_per_s;
   if (tuning.max_telemetry_age_s) options.max_telemetry_age_s = *tuning.max_telemetry_age_s;
+  if (tuning.hover_when_lost_s) options.hover_when_lost_s = *tuning.hover_when_lost_s;
   if (tuning.frame_fit && !ParseFrameFit(tuning.frame_fit->c_str(), &options.frames.fit)) {
     *status = Status::InvalidArgument("~frame_fit must be 'match-width', 'match-height' or 'stretch', not '" +
                                       *tuning.frame_fit + "'");

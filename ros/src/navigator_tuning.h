@@ -24,6 +24,7 @@ struct NavigatorTuning {
   // "match-width", "match-height" or "stretch" (FrameFit).
   std::optional<std::string> frame_fit;
   std::optional<double> max_telemetry_age_s;
+  std::optional<double> hover_when_lost_s;
 };
 
 // The navigator these settings make, or why they cannot make one (*status).

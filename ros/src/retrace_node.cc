@@ -63,6 +63,7 @@ Status ReadParams(const ros::NodeHandle& p, NodeParams* params) {
   optional("yaw_gain", &n.yaw_gain_per_s);
   optional("climb_gain", &n.climb_gain_per_s);
   optional("max_telemetry_age", &n.max_telemetry_age_s);
+  optional("hover_when_lost", &n.hover_when_lost_s);
   std::string frame_fit;
   if (p.getParam("frame_fit", frame_fit)) n.frame_fit = frame_fit;
   if (params->heading_type != "imu" && params->heading_type != "float64") {
@@ -324,6 +325,8 @@ void RetraceNode::PublishStatus(const FrameResult& result, double latency_ms, do
     status["forward_mps"] = result.command.forward_mps;
     status["yaw_rate_dps"] = result.command.yaw_rate_dps;
     status["vertical_mps"] = result.command.vertical_mps;
+    status["lost_s"] = result.lost_for_s;
+    status["hovering_lost"] = result.hovering_lost;
   } else {
     status["state"] = "teaching";
     status["keyframes"] = result.keyframes;

@@ -21,10 +21,6 @@ constexpr double kStreamBeforeModeS = 1.5;
 // again; once a second keeps the autopilot's log readable.
 constexpr double kReaskAfterS = 1.0;
 
-bool Tracking(const FrameResult& result) {
-  return result.status.ok() && (result.state == RepeatState::kTracking || result.state == RepeatState::kFinished);
-}
-
 }  // namespace
 
 const char* FlightEndName(FlightEnd end) {
@@ -195,13 +191,10 @@ void Flight::TakeFrame(std::chrono::milliseconds frame_wait, FlightTick* tick) {
   tick->result = navigator_->OnFrame(frame.image, frame.stamp_s);
   const FrameResult& result = tick->result;
   if (result.mode != NavigatorMode::kRepeating) return;
-  if (Tracking(result)) {
-    lost_since_s_ = -1;
-  } else if (lost_since_s_ < 0) {
-    lost_since_s_ = frame.stamp_s;
-  }
-  // A refused frame's command is already the navigator's hover.
+  // A refused frame's command is already the navigator's hover, and so is
+  // a lost one's after NavigatorOptions::hover_when_lost_s.
   last_command_ = result.has_command ? result.command : VelocityCommand{};
+  navigator_hovering_lost_s_ = result.hovering_lost ? result.lost_for_s : 0;
   if (result.state == RepeatState::kFinished)
     Finish(FlightEnd::kRouteFinished, "reached the route's end", frame.stamp_s);
 }
@@ -218,8 +211,13 @@ GateDecision Flight::Decide(const VehicleState& vehicle, double now_s) {
   mavlink::GateInputs inputs;
   inputs.vehicle = vehicle;
   inputs.camera_age_s = last_frame_s_ < 0 ? 1e9 : std::max(0.0, now_s - last_frame_s_);
-  inputs.lost_for_s = lost_since_s_ < 0 ? 0 : std::max(0.0, now_s - lost_since_s_);
   GateDecision decision = gate_.Decide(inputs);
+  if (decision.action == GateAction::kCommand && navigator_hovering_lost_s_ > 0) {
+    char lost[96];
+    std::snprintf(lost, sizeof lost, "lost for %.1f s: the navigator hovers while it searches the route",
+                  navigator_hovering_lost_s_);
+    decision.reason = lost;  // the command sent is that hover
+  }
   if (gate_.pilot_took_over()) {
     // No hover of retrace's after a takeover: the pilot flies now.
     hover_until_s_ = now_s;

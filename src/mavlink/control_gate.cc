@@ -18,9 +18,6 @@ Status ControlGateOptions::Check() const {
   if (!(camera_timeout_s > 0 && std::isfinite(camera_timeout_s))) {
     return Status::InvalidArgument("control gate: camera_timeout_s must be > 0");
   }
-  if (!(lost_timeout_s > 0 && std::isfinite(lost_timeout_s))) {
-    return Status::InvalidArgument("control gate: lost_timeout_s must be > 0");
-  }
   return Status::Ok();
 }
 
@@ -53,9 +50,6 @@ GateDecision ControlGate::Decide(const GateInputs& inputs) {
   had_control_ = true;
   if (inputs.camera_age_s > options_.camera_timeout_s) {
     return {GateAction::kHover, "no camera frame for " + Seconds(inputs.camera_age_s, 2) + ": hovering"};
-  }
-  if (inputs.lost_for_s > options_.lost_timeout_s) {
-    return {GateAction::kHover, "lost for " + Seconds(inputs.lost_for_s, 1) + ": hovering"};
   }
   if (!v.heading_deg || !v.height_m) {
     return {GateAction::kHover, std::string("no fresh ") + (!v.heading_deg ? "heading (ATTITUDE)" : "height") +

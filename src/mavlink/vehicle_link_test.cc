@@ -222,9 +222,8 @@ TEST(ControlGate, CommandsOnlyArmedInTheControlModeAndStopsForGoodWhenThePilotTa
 
   s = Flying();
   EXPECT_EQ(gate.Decide({s}).action, GateAction::kCommand);
-  EXPECT_EQ(gate.Decide({s, 0.6, 0}).action, GateAction::kHover) << "camera silent for 0.6 s";
-  EXPECT_EQ(gate.Decide({s, 0, 3.5}).action, GateAction::kHover) << "lost for 3.5 s";
-  EXPECT_EQ(gate.Decide({s, 0, 1.0}).action, GateAction::kCommand) << "lost briefly: still flying";
+  EXPECT_EQ(gate.Decide({s, 0.6}).action, GateAction::kHover) << "camera silent for 0.6 s";
+  EXPECT_EQ(gate.Decide({s, 0.4}).action, GateAction::kCommand) << "a frame late: still flying";
   VehicleState no_height = s;
   no_height.height_m.reset();
   EXPECT_EQ(gate.Decide({no_height}).action, GateAction::kHover);

@@ -102,6 +102,10 @@ Status NavigatorOptions::Check() const {
     return Status::InvalidArgument("navigator: max_telemetry_age must be > 0 s, got " +
                                    std::to_string(max_telemetry_age_s));
   }
+  if (!(hover_when_lost_s > 0 && hover_when_lost_s <= 3600)) {
+    return Status::InvalidArgument("navigator: hover_when_lost_s must be in (0, 3600] s, got " +
+                                   std::to_string(hover_when_lost_s));
+  }
   return Status::Ok();
 }
 
@@ -226,6 +230,7 @@ struct Navigator::Impl {
   RepeatRouteSummary route;
   int teach_width = 0, teach_height = 0;  // the first taught frame's size
   double last_frame_stamp = -1;
+  double lost_since_stamp = -1;  // the first frame of the repeat's current lost stretch; -1: tracking
 
   bool Admit(cv::Size image_size, double stamp_s, FrameResult* result, FramePlan* plan);
   static bool Prepare(const cv::Mat& image, const FramePlan& plan, FrameResult* result);
@@ -333,6 +338,7 @@ Status Navigator::StartRepeat(const std::string& route_path, std::optional<int> 
   impl.ground_loop.Reset();
   impl.route = route;
   impl.last_frame_stamp = -1;
+  impl.lost_since_stamp = -1;
   impl.mode = NavigatorMode::kRepeating;
   return Status::Ok();
 }
@@ -487,12 +493,21 @@ void Navigator::Impl::Repeat(const FramePlan& plan, FrameResult* result) {
   RepeatStep step = engine.Step(plan.session->repeat_frame, plan.telemetry);
   CopyRepeatStep(std::move(step), result);
   result->keyframes_in_memory = engine.route().keyframes.resident();
-  if (result->status.ok()) {
-    result->command =
-        ToVelocityCommand(result->desired_heading_deg, result->desired_height_m, result->forward_speed_mps,
-                          plan.telemetry, options.gains, result->lateral_speed_mps);
-    result->ground_velocity = ground_loop.Correct(plan.telemetry, &result->command);
+  if (!result->status.ok()) return;
+  const bool lost = result->state != RepeatState::kTracking && result->state != RepeatState::kFinished;
+  if (!lost) {
+    lost_since_stamp = -1;
+  } else if (lost_since_stamp < 0) {
+    lost_since_stamp = plan.telemetry.timestamp;
   }
+  result->lost_for_s = lost ? plan.telemetry.timestamp - lost_since_stamp : 0;
+  result->hovering_lost = result->lost_for_s > options.hover_when_lost_s;
+  result->command = result->hovering_lost ? VelocityCommand{}
+                                          : ToVelocityCommand(result->desired_heading_deg, result->desired_height_m,
+                                                              result->forward_speed_mps, plan.telemetry, options.gains,
+                                                              result->lateral_speed_mps);
+  // Hovering, the loop holds the vehicle still over the ground (Hover()).
+  result->ground_velocity = ground_loop.Correct(plan.telemetry, &result->command);
 }
 
 // A frame that cannot be used is a hover. Zero is a hover through the air,

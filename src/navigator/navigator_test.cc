@@ -209,6 +209,47 @@ TEST_F(NavigatorFlight, RepeatsToTheEndAndHoversOnEveryFrameItCannotUse) {
   EXPECT_FALSE(navigator.OnFrame(Frame(2), t + 9).has_command) << "idle: no commands";
 }
 
+// Lost, the engine flies on blind at the lost speed while it searches;
+// after hover_when_lost_s of frame stamps the navigator hovers instead,
+// and flies again once it tracks.
+TEST_F(NavigatorFlight, HoversOnceLostForLongerThanItsRuleAndFliesAgainWhenItTracks) {
+  NavigatorOptions options = SmallIndex();
+  options.hover_when_lost_s = 2.02;  // between frames: 0.05 s apart
+  Navigator navigator(options);
+  Teach(&navigator, route_);
+  ASSERT_TRUE(navigator.StartRepeat(route_, 0).ok());
+  const cv::Mat blank(480, 640, CV_8UC1, cv::Scalar(128));  // no features: lost
+  int flown_blind = 0, hovered = 0;
+  double t = 300;
+  for (int i = 0; i < 60; ++i) {
+    t = 300 + 0.05 * i;
+    navigator.OnTelemetry({t, kHeading + 20, kAltitude});
+    const FrameResult r = navigator.OnFrame(blank, t);
+    ASSERT_TRUE(r.status.ok()) << r.status.ToString();
+    ASSERT_NE(r.state, RepeatState::kTracking);
+    EXPECT_NEAR(r.lost_for_s, t - 300, 1e-9);
+    EXPECT_EQ(r.hovering_lost, i > 40) << i;
+    if (!r.hovering_lost) {
+      flown_blind += r.command.forward_mps > 0 && r.command.yaw_rate_dps < 0 ? 1 : 0;
+    } else {
+      hovered += r.command.forward_mps == 0 && r.command.yaw_rate_dps == 0 && r.command.vertical_mps == 0 ? 1 : 0;
+      EXPECT_GT(r.forward_speed_mps, 0) << "the engine's wish is still reported";
+    }
+  }
+  EXPECT_EQ(flown_blind, 41) << "the first 2 s, frames at 0 to 2.0 s, fly the taught heading at the lost speed";
+  EXPECT_EQ(hovered, 19);
+  t += 0.05;
+  navigator.OnTelemetry({t, kHeading, kAltitude});
+  const FrameResult found = navigator.OnFrame(Frame(1), t);
+  ASSERT_TRUE(found.status.ok()) << found.status.ToString();
+  ASSERT_EQ(found.state, RepeatState::kTracking) << "the global search finds the route's own view";
+  EXPECT_EQ(found.lost_for_s, 0);
+  EXPECT_FALSE(found.hovering_lost);
+  EXPECT_GT(found.command.forward_mps, 0);
+  options.hover_when_lost_s = 0;
+  EXPECT_NE(Navigator(options).Check().message().find("hover_when_lost_s"), std::string::npos);
+}
+
 TEST_F(NavigatorFlight, SaysWhatTheSensorBiasEstimatorHasLearnt) {
   // The compass reads 10 degrees more than at teach while the views say
   // the vehicle faces as taught: the estimator learns an offset, and every

@@ -96,8 +96,8 @@ class Flight {
   FlightOptions options_;
   mavlink::ControlGate gate_;
   double last_frame_s_ = -1;
-  double lost_since_s_ = -1;
   VelocityCommand last_command_;
+  double navigator_hovering_lost_s_ = 0;  // the last frame's lost_for_s when its command was the lost hover
   bool was_armed_ = false, had_control_mode_ = false, airborne_ = false;
   std::set<std::uint16_t> reported_refusals_;  // command ids
   double takeoff_since_s_ = -1;                // when the take-off began (the link first heard)

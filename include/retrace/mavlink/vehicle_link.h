@@ -106,23 +106,22 @@ class VehicleTelemetry {
 // May retrace command the vehicle now? The safety rules of issue 19:
 // commands only while armed and in the control mode; the pilot leaving
 // that mode stops them at once and for good (a new flight must be
-// started); a lost link, camera or localization gives hover (zero
-// velocity) with the reason. Pure logic.
+// started); a lost link or camera gives hover (zero velocity) with the
+// reason. Being lost is the navigator's to answer (NavigatorOptions::
+// hover_when_lost_s), so that the simulator flies the same rule. Pure logic.
 enum class GateAction { kCommand, kHover, kSilent };
 struct GateDecision {
   GateAction action = GateAction::kSilent;
-  std::string reason;  // why not kCommand
+  std::string reason;  // why not kCommand, or that the command is the navigator's hover (Flight)
 };
 
 struct GateInputs {
   VehicleState vehicle;
   double camera_age_s = 0;  // since the last camera frame
-  double lost_for_s = 0;    // how long the engine has been lost (0 = tracking)
 };
 
 struct ControlGateOptions {
   double camera_timeout_s = 0.5;
-  double lost_timeout_s = 3.0;
   Status Check() const;
 };
 

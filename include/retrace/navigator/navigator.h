@@ -71,6 +71,11 @@ struct FrameResult {
   // Repeating (RepeatStep, flattened).
   RepeatState state = RepeatState::kRelocalizing;
   int segment = -1;
+  // How long the repeat has been neither tracking nor finished, and
+  // whether that made `command` a hover (NavigatorOptions::hover_when_lost_s;
+  // desired_* and forward_speed_mps still say what the engine wanted).
+  double lost_for_s = 0;
+  bool hovering_lost = false;
   bool relocalized = false;  // this frame ran a global localization
   std::vector<int> candidates;
   std::vector<double> scores;
