@@ -441,10 +441,12 @@ void PrintBatchTable(const nlohmann::json& rows) {
   for (const nlohmann::json& row : rows) {
     const bool completed = row.value("completed", false);
     const bool false_finish = row.value("false_finish", false);
+    const bool shortcut = row.value("shortcut", false);
     std::cout << fmt::format("{:>6} {:<13} {:>14} {:>7.2f} {:>11.2f} {:>10.2f} {:>9.2f} {:>8.1f} {:>10.1f} {:>6.1f}\n",
                              row.value("seed", std::uint64_t{0}), row.value("scenario", std::string("?")),
                              completed      ? "yes"
                              : false_finish ? "NO (false fin)"
+                             : shortcut     ? "NO (shortcut)"
                                             : "NO",
                              row.value("end_error_m", 0.0), row.value("cross_track_mean_m", 0.0),
                              row.value("cross_track_max_m", 0.0), row.value("altitude_rms_m", 0.0),

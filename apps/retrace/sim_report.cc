@@ -38,12 +38,12 @@ Status WriteSteps(const std::string& path, const sim::RepeatRun& run) {
          "forward_mps,heading_source,cue_deg,cue_confident,cross_track_m,signed_offset_m,lateral_estimate_m,"
          "lateral_ratio,lateral_mps,heading_bias_deg,height_bias_m,lateral_refusal,climb_hover,fix_keyframe,flown_s,"
          "taught_to_end_s,ground_forward_mps,ground_lateral_mps,wind_east_mps,wind_north_mps,"
-         "ground_drift_m,exposure_gain,equalized\n";
+         "ground_drift_m,exposure_gain,equalized,lost_s,hovering_lost\n";
   for (std::size_t i = 0; i < run.steps.size() && i < run.path.size(); ++i) {
     const sim::StepTrace& t = run.steps[i];
     out << fmt::format(
         "{:.3f},{},{},{},{},{:.4f},{:.5f},{:.2f},{:.3f},{:.3f},{},{},{},{:.3f},{:.3f},{},{},{:.3f},"
-        "{:.2f},{:.3f},{},{},{},{:.2f},{:.2f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{}\n",
+        "{:.2f},{:.3f},{},{},{},{:.2f},{:.2f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{},{:.2f},{}\n",
         run.path[i].time_s, run.path[i].segment, run.path[i].state, t.end_matches, t.steering_matches, t.size_ratio,
         t.expansion, t.desired_heading_deg, t.desired_height_m, t.forward_speed_mps, t.heading_source,
         t.heading_cue_read ? fmt::format("{:.2f}", t.heading_cue_deg) : "", t.heading_cue_confident ? 1 : 0,
@@ -54,7 +54,7 @@ Status WriteSteps(const std::string& path, const sim::RepeatRun& run) {
         t.heading_bias_deg, t.height_bias_m, t.lateral_refusal, t.hovering_climb ? 1 : 0, t.odometer_fix_keyframe,
         t.odometer_flown_s, t.odometer_taught_to_end_s, t.ground_velocity.forward_mps, t.ground_velocity.lateral_mps,
         t.ground_velocity.wind_east_mps, t.ground_velocity.wind_north_mps, t.ground_velocity.drift_m, t.exposure_gain,
-        t.equalized ? 1 : 0);
+        t.equalized ? 1 : 0, t.lost_for_s, t.hovering_lost ? 1 : 0);
   }
   return out ? Status::Ok() : Status::IoError("cannot write " + path);
 }
@@ -85,10 +85,14 @@ nlohmann::json RepeatMetrics(const sim::RepeatRun& run) {
           {"finished", run.verdict.finished},
           {"false_finish", run.verdict.false_finish},
           {"left_corridor", run.verdict.left_corridor},
+          {"shortcut", run.verdict.shortcut},
+          {"skipped_m", run.verdict.skipped.length_m},
           {"end_error_m", run.verdict.end_error_m},
           {"end_height_error_m", run.verdict.end_height_error_m},
           {"time_outside_1m_s", run.time_outside_1m_s},
           {"abandoned", run.abandoned},
+          {"gave_up", run.gave_up},
+          {"hovering_lost_frames", run.hovering_lost_frames},
           {"time_s", run.time_s},
           {"frames", run.frames},
           {"control_rate_hz", run.control_rate_hz},
@@ -148,7 +152,15 @@ Status WriteRepeatReport(const std::string& directory, const std::vector<sim::Sa
     repeated_side.x.push_back(s.time_s * taught.back().time_s / std::max(run.time_s, 1e-9));
     repeated_side.y.push_back(s.position.z);
   }
-  Status status = WriteLinePlot((dir / "top_view.png").string(), {taught_top, repeated_top},
+  // What a shortcut went by, over the taught path: the corridor cannot show it.
+  Series skipped_top{"gone by", {}, {}, SeriesColour(1)};
+  for (std::size_t i = run.verdict.skipped.from_sample; i <= run.verdict.skipped.to_sample && i < taught.size(); ++i) {
+    skipped_top.x.push_back(taught[i].position.x);
+    skipped_top.y.push_back(taught[i].position.y);
+  }
+  std::vector<Series> top{taught_top, repeated_top};
+  if (run.verdict.shortcut) top.push_back(skipped_top);
+  Status status = WriteLinePlot((dir / "top_view.png").string(), top,
                                 {"Top view: taught vs repeated path", "x east (m)", "y north (m)"}, 800, 700);
   if (status.ok()) {
     status = WriteLinePlot(
@@ -228,14 +240,16 @@ Status WriteBatchReport(const std::string& out, const nlohmann::json& rows) {
   for (const nlohmann::json& row : rows) by_scenario[row["scenario"].get<std::string>()].push_back(&row);
   std::vector<BoxGroup> end_errors, cross_max;
   std::ostringstream table;
-  table << "<table><tr><th>scenario</th><th>completed</th><th>false finishes</th><th>end error median (m)</th>"
+  table << "<table><tr><th>scenario</th><th>completed</th><th>false finishes</th><th>shortcuts</th><th>end error "
+           "median (m)</th>"
            "<th>cross-track mean, median (m)</th><th>cross-track max, worst (m)</th></tr>";
   for (const auto& [scenario, flights] : by_scenario) {
-    int completed = 0, false_finishes = 0;
+    int completed = 0, false_finishes = 0, shortcuts = 0;
     std::vector<double> end, mean, max;
     for (const nlohmann::json* row : flights) {
       completed += (*row)["completed"].get<bool>() ? 1 : 0;
       false_finishes += row->value("false_finish", false) ? 1 : 0;
+      shortcuts += row->value("shortcut", false) ? 1 : 0;
       end.push_back(Number(*row, "end_error_m"));
       mean.push_back(Number(*row, "cross_track_mean_m"));
       max.push_back(Number(*row, "cross_track_max_m"));
@@ -244,10 +258,11 @@ Status WriteBatchReport(const std::string& out, const nlohmann::json& rows) {
     cross_max.push_back({scenario, max});
     const bool all = completed == static_cast<int>(flights.size());
     table << fmt::format(
-        "<tr><th>{}</th><td style='color:{}'>{} of {}</td><td style='color:{}'>{}</td><td>{:.2f}</td>"
-        "<td>{:.2f}</td><td>{:.2f}</td></tr>",
+        "<tr><th>{}</th><td style='color:{}'>{} of {}</td><td style='color:{}'>{}</td><td style='color:{}'>{}</td>"
+        "<td>{:.2f}</td><td>{:.2f}</td><td>{:.2f}</td></tr>",
         scenario, all ? "#1a7f37" : "#cf222e", completed, flights.size(), false_finishes > 0 ? "#cf222e" : "inherit",
-        false_finishes, Median(end), Median(mean), *std::max_element(max.begin(), max.end()));
+        false_finishes, shortcuts > 0 ? "#cf222e" : "inherit", shortcuts, Median(end), Median(mean),
+        *std::max_element(max.begin(), max.end()));
   }
   table << "</table>";
   Status status = WriteBoxPlot((dir / "box_end_error.png").string(), end_errors,

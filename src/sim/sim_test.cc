@@ -323,32 +323,6 @@ TEST(FlightErrors, APoseIsMeasuredAgainstThePassItFlies) {
   EXPECT_EQ(on_the_leg.heading_deg, 90);
 }
 
-// Issue 18's honest end, without a flight: where the vehicle stopped and how
-// far it strayed decide, not what the engine said.
-TEST(FlightVerdict, CompletedOnlyAtTheEndAndInsideTheCorridor) {
-  const CompletionCriteria criteria;
-  const Vec3 end{10, 5, 2};
-  FlightVerdict v = JudgeFlight(criteria, true, {10.6, 5.5, 2.3}, end, 1.2);
-  EXPECT_TRUE(v.completed) << v.why;
-  EXPECT_NEAR(v.end_error_m, std::hypot(0.6, 0.5), 1e-12);
-  EXPECT_NEAR(v.end_height_error_m, 0.3, 1e-12);
-
-  v = JudgeFlight(criteria, true, {8.5, 5, 2}, end, 0.4);  // "finished" 1.5 m short
-  EXPECT_FALSE(v.completed);
-  EXPECT_TRUE(v.false_finish);
-  EXPECT_NE(v.why.find("FALSE FINISH"), std::string::npos) << v.why;
-  v = JudgeFlight(criteria, true, {10, 5, 2.6}, end, 0.4);  // at the end, 0.6 m too high
-  EXPECT_TRUE(v.false_finish);
-  v = JudgeFlight(criteria, false, {10, 5, 2}, end, 0.4);
-  EXPECT_FALSE(v.completed);
-  EXPECT_FALSE(v.false_finish);
-  EXPECT_NE(v.why.find("never reached"), std::string::npos) << v.why;
-  v = JudgeFlight(criteria, true, {10, 5, 2}, end, 3.2);  // at the end, but it cut a corner by 3.2 m
-  EXPECT_FALSE(v.completed);
-  EXPECT_TRUE(v.left_corridor);
-  EXPECT_FALSE(v.false_finish);
-}
-
 TEST_F(SimRendering, AShortRouteIsTaughtAndRepeated) {
   SimOptions options;
   options.world.route = {{0, -40, 2.0}, {3, -28, 2.2}, {0, -16, 2.5}};

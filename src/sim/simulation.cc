@@ -37,18 +37,6 @@ Status SimOptions::Check() const {
   return completion.Check();
 }
 
-Status CompletionCriteria::Check() const {
-  if (!(abandon_beyond_m >= corridor_m)) {
-    return Status::InvalidArgument("simulator: abandon_beyond_m must be at least the corridor");
-  }
-  for (double v : {end_radius_m, end_height_m, corridor_m, abandon_beyond_m}) {
-    if (!(v > 0 && v < 1000)) {
-      return Status::InvalidArgument("simulator: completion radii and corridor must be in (0, 1000) m");
-    }
-  }
-  return Status::Ok();
-}
-
 std::size_t NearestTaughtPose(const std::vector<Sample>& taught, const Vec3& position, double heading_deg,
                               double metres_per_radian) {
   std::size_t best = 0;
@@ -64,31 +52,6 @@ std::size_t NearestTaughtPose(const std::vector<Sample>& taught, const Vec3& pos
     }
   }
   return best;
-}
-
-FlightVerdict JudgeFlight(const CompletionCriteria& criteria, bool finished, const Vec3& stopped_at,
-                          const Vec3& taught_end, double max_cross_track_m) {
-  FlightVerdict verdict;
-  verdict.finished = finished;
-  verdict.end_error_m = std::hypot(stopped_at.x - taught_end.x, stopped_at.y - taught_end.y);
-  verdict.end_height_error_m = stopped_at.z - taught_end.z;
-  const bool at_end =
-      verdict.end_error_m <= criteria.end_radius_m && std::abs(verdict.end_height_error_m) <= criteria.end_height_m;
-  verdict.false_finish = finished && !at_end;
-  verdict.left_corridor = max_cross_track_m > criteria.corridor_m;
-  char why[200] = "";
-  if (!finished) {
-    std::snprintf(why, sizeof why, "never reached the end (stopped %.2f m from it)", verdict.end_error_m);
-  } else if (verdict.false_finish) {
-    std::snprintf(why, sizeof why, "FALSE FINISH: the engine said finished %.2f m (%+.2f m in height) from the end",
-                  verdict.end_error_m, verdict.end_height_error_m);
-  } else if (verdict.left_corridor) {
-    std::snprintf(why, sizeof why, "left the %.1f m corridor (%.2f m off the taught path)", criteria.corridor_m,
-                  max_cross_track_m);
-  }
-  verdict.why = why;
-  verdict.completed = verdict.why.empty();
-  return verdict;
 }
 
 std::vector<Box> OccludersAt(const World& world, const std::vector<Sample>& taught, double t_s) {
@@ -177,10 +140,15 @@ class Flight {
   std::mt19937_64 effects_random_{17};
 };
 
+// The taught sample a scenario's repeat starts beside.
+std::size_t StartSample(const std::vector<Sample>& taught, const ScenarioConditions& conditions) {
+  return conditions.kidnapped ? taught.size() / 2 : 0;
+}
+
 // Where a scenario starts the repeat.
 QuadrotorState RepeatStart(const std::vector<Sample>& taught, const ScenarioConditions& conditions) {
   QuadrotorState start;
-  const Sample& from = conditions.kidnapped ? taught[taught.size() / 2] : taught.front();
+  const Sample& from = taught[StartSample(taught, conditions)];
   start.position = from.position;
   start.heading_deg = from.heading_deg;
   const double psi = start.heading_deg * M_PI / 180;
@@ -279,11 +247,13 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
 
   std::vector<Vec3> taught_path;
   for (const Sample& sample : taught) taught_path.push_back(sample.position);
+  TaughtPathCoverage coverage(taught_path, options.completion.corridor_m, StartSample(taught, conditions));
   const double dt = flight.dt();
   const double kick_time = taught.back().time_s * conditions.kick_at_fraction;
   bool kicked = false;
   double disturbed_at = conditions.disturbed_at_start ? 0 : -1;
   double on_path_since = -1;
+  double hovering_since = -1;
   std::vector<double> step_ms;
   const auto wall_start = Clock::now();
   double render_s = 0;
@@ -309,6 +279,7 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
     std::size_t nearest = 0;
     const double cross = DistanceToPath(taught_path, s.position.x, s.position.y, &nearest);
     run.cross_track_m.push_back(cross);
+    coverage.Pass(s.position);
     const double taught_psi = taught[nearest].heading_deg * M_PI / 180;
     run.signed_offset_m.push_back((s.position.x - taught[nearest].position.x) * std::cos(taught_psi) -
                                   (s.position.y - taught[nearest].position.y) * std::sin(taught_psi));
@@ -345,7 +316,9 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
                          .height_bias_m = step.height_bias_m,
                          .ground_velocity = step.ground_velocity,
                          .exposure_gain = step.exposure_gain,
-                         .equalized = step.equalized});
+                         .equalized = step.equalized,
+                         .lost_for_s = step.lost_for_s,
+                         .hovering_lost = step.hovering_lost});
     // Recovered: tracking, within 1 m and 10 degrees of the taught path,
     // and still so a second later (a yaw kick leaves the position on the
     // path, so position alone would call it recovered at once).
@@ -366,6 +339,12 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
     }
     if (cross > options.completion.abandon_beyond_m) {
       run.abandoned = true;
+      break;
+    }
+    run.hovering_lost_frames += step.hovering_lost ? 1 : 0;
+    hovering_since = !step.hovering_lost ? -1 : hovering_since < 0 ? t : hovering_since;
+    if (hovering_since >= 0 && t - hovering_since >= options.completion.give_up_hovering_s) {
+      run.gave_up = true;
       break;
     }
     flight.vehicle().Step(step.command, dt);
@@ -393,11 +372,18 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
     run.yaw_error_mean_deg = yaw / n;
     run.yaw_rms_deg = std::sqrt(yaw2 / n);
   }
-  run.verdict = JudgeFlight(options.completion, finished, flight.vehicle().state().position, taught.back().position,
-                            run.cross_track_max_m);
+  run.verdict = JudgeFlight(options.completion, {.finished = finished,
+                                                 .stopped_at = flight.vehicle().state().position,
+                                                 .taught_end = taught.back().position,
+                                                 .max_cross_track_m = run.cross_track_max_m,
+                                                 .skipped = coverage.Skipped()});
   if (run.abandoned) {
     run.verdict.why = "abandoned " + std::to_string(static_cast<int>(options.completion.abandon_beyond_m)) +
                       " m off the taught path at " + std::to_string(static_cast<int>(t)) + " s";
+  }
+  if (run.gave_up) {
+    run.verdict.why = "gave up at " + std::to_string(static_cast<int>(t)) + " s, after hovering lost for " +
+                      std::to_string(static_cast<int>(options.completion.give_up_hovering_s)) + " s";
   }
   run.completed = run.verdict.completed;
   return run;

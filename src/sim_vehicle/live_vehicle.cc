@@ -85,6 +85,7 @@ class LiveVehicle {
   LiveVehicleOptions options_;
   const std::vector<sim::Sample>& taught_;
   std::vector<sim::Vec3> taught_path_;
+  std::optional<sim::TaughtPathCoverage> coverage_;  // made in Init(), once the taught path is known
   std::unique_ptr<sim::World> world_;
   sim::Renderer renderer_;
   std::unique_ptr<sim::Quadrotor> vehicle_;
@@ -109,6 +110,7 @@ Status LiveVehicle::Init() {
   if (!status.ok()) return status;
   if (taught_.size() < 2) return Status::InvalidArgument("simulated vehicle: the taught path is empty");
   for (const sim::Sample& sample : taught_) taught_path_.push_back(sample.position);
+  coverage_.emplace(taught_path_, options_.sim.completion.corridor_m);
   world_ = std::make_unique<sim::World>(options_.sim.world);
   status = renderer_.Init(*world_, options_.sim.camera);
   if (!status.ok()) return status;
@@ -198,6 +200,7 @@ Status LiveVehicle::Tick(double t, double dt) {
   if (offboard_at_ >= 0) {
     const double cross = sim::DistanceToPath(taught_path_, s.position.x, s.position.y, nullptr);
     run_.cross_track_max_m = std::max(run_.cross_track_max_m, cross);
+    coverage_->Pass(s.position);
     cross_sum_ += cross;
     ++cross_count_;
   }
@@ -224,8 +227,11 @@ void LiveVehicle::Finish(LiveVehicleRun* run) const {
     if (watch.scheduled()) run->faults.push_back(watch.report());
   }
   const bool let_go = offboard_at_ >= 0 && left_offboard_at_ >= 0;
-  run->verdict = sim::JudgeFlight(options_.sim.completion, let_go, vehicle_->state().position, taught_.back().position,
-                                  run->cross_track_max_m);
+  run->verdict = sim::JudgeFlight(options_.sim.completion, {.finished = let_go,
+                                                            .stopped_at = vehicle_->state().position,
+                                                            .taught_end = taught_.back().position,
+                                                            .max_cross_track_m = run->cross_track_max_m,
+                                                            .skipped = coverage_->Skipped()});
   // JudgeFlight speaks of the engine's claim; the vehicle knows only when
   // OFFBOARD ended, and why (the last mode change).
   char why[200] = "";

@@ -13,6 +13,7 @@
 #include "retrace/sim/route_drawing.h"
 #include "retrace/sim/scenario.h"
 #include "retrace/sim/vehicle.h"
+#include "retrace/sim/verdict.h"
 #include "retrace/sim/world.h"
 
 namespace retrace::sim {
@@ -21,33 +22,6 @@ namespace retrace::sim {
 // camera frames and the noisy sensors; ground truth is logged beside it.
 // Teach and repeat fly through the same retrace::Navigator as a real
 // vehicle (the ROS node, `retrace fly`), with `navigator`'s options.
-// Issue 18's honest end: what a repeat must do to count as completed, not
-// merely what the engine says. The engine saying "finished" away from the
-// end is a false finish, and a failure.
-struct CompletionCriteria {
-  double end_radius_m = 1.0;  // horizontal distance from the taught end
-  double end_height_m = 0.5;  // vertical
-  double corridor_m = 3.0;    // never further from the taught path than this
-  // A flight this far off the taught path has failed (the corridor) and
-  // is ended there, rather than wandering until the timeout.
-  double abandon_beyond_m = 10;
-  Status Check() const;
-};
-
-struct FlightVerdict {
-  bool completed = false;
-  bool finished = false;      // the engine said it reached the end
-  bool false_finish = false;  // it said so outside the end's radius or height
-  bool left_corridor = false;
-  double end_error_m = 0;         // horizontal, where the vehicle stopped
-  double end_height_error_m = 0;  // signed: + above the taught end
-  std::string why;                // what failed; "" when completed
-};
-
-// Judges a repeat by where it stopped and how far it ever strayed.
-FlightVerdict JudgeFlight(const CompletionCriteria& criteria, bool finished, const Vec3& stopped_at,
-                          const Vec3& taught_end, double max_cross_track_m);
-
 struct SimOptions {
   WorldOptions world;
   CameraOptions camera;
@@ -124,6 +98,8 @@ struct StepTrace {
   GroundVelocityCorrection ground_velocity;        // FrameResult's: what it added, the wind it learnt
   double exposure_gain = 1;                        // FrameResult's
   bool equalized = false;                          // FrameResult's: starved, so locally equalized
+  double lost_for_s = 0;                           // FrameResult's
+  bool hovering_lost = false;                      // FrameResult's: lost too long, so it hovered
 };
 
 struct Snapshot {  // one frame of the Fig. 20 strip
@@ -141,6 +117,8 @@ struct RepeatRun {
   FlightVerdict verdict;
   double time_outside_1m_s = 0;  // cross-track above 1 m
   bool abandoned = false;        // ended beyond CompletionCriteria::abandon_beyond_m
+  bool gave_up = false;          // ended hovering lost (CompletionCriteria::give_up_hovering_s)
+  int hovering_lost_frames = 0;  // FrameResult::hovering_lost
   double time_s = 0;
   int frames = 0;
   double control_rate_hz = 0;  // frames processed per wall-clock second
