@@ -76,8 +76,11 @@ FlightVerdict JudgeFlight(const CompletionCriteria& criteria, const FlightRecord
       verdict.end_error_m <= criteria.end_radius_m && std::abs(verdict.end_height_error_m) <= criteria.end_height_m;
   verdict.false_finish = flight.finished && !at_end;
   verdict.left_corridor = flight.max_cross_track_m > criteria.corridor_m;
-  verdict.skipped = flight.skipped;
-  verdict.shortcut = flight.skipped.length_m > criteria.max_skipped_m;
+  // Only a flight that reached the end is judged on what it went by: one
+  // stopped short has failed anyway, and later parts of the route that
+  // pass near where it flew would count as gone by.
+  if (at_end) verdict.skipped = flight.skipped;
+  verdict.shortcut = verdict.skipped.length_m > criteria.max_skipped_m;
   char why[200] = "";
   if (!flight.finished) {
     std::snprintf(why, sizeof why, "never reached the end (stopped %.2f m from it)", verdict.end_error_m);

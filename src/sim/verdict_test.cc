@@ -55,6 +55,11 @@ TEST(FlightVerdict, AShortcutFailsAFlightThatStayedInTheCorridor) {
   EXPECT_DOUBLE_EQ(v.skipped.length_m, 28);
   EXPECT_NE(v.why.find("SHORTCUT"), std::string::npos) << v.why;
   EXPECT_NE(v.why.find("80-108 m"), std::string::npos) << v.why;
+  flight.finished = false;
+  flight.stopped_at = {0, 0, 2};
+  const FlightVerdict short_of_the_end = JudgeFlight(criteria, flight);
+  EXPECT_FALSE(short_of_the_end.shortcut) << "judged on where it stopped, not on what lies beyond";
+  EXPECT_EQ(short_of_the_end.skipped.length_m, 0);
 }
 
 // An out-and-back lobe: east 20 m along y = 0, back west along y = 2, then

@@ -79,7 +79,7 @@ struct FlightVerdict {
   bool false_finish = false;  // it said so outside the end's radius or height
   bool left_corridor = false;
   bool shortcut = false;            // it went by more than max_skipped_m of the route
-  TaughtPathCoverage::Gap skipped;  // the longest stretch it went by
+  TaughtPathCoverage::Gap skipped;  // the longest stretch it went by; none unless it stopped at the end
   double end_error_m = 0;           // horizontal, where the vehicle stopped
   double end_height_error_m = 0;    // signed: + above the taught end
   std::string why;                  // what failed; "" when completed
