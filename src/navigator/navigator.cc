@@ -502,10 +502,14 @@ void Navigator::Impl::Repeat(const FramePlan& plan, FrameResult* result) {
   }
   result->lost_for_s = lost ? plan.telemetry.timestamp - lost_since_stamp : 0;
   result->hovering_lost = result->lost_for_s > options.hover_when_lost_s;
-  result->command = result->hovering_lost ? VelocityCommand{}
-                                          : ToVelocityCommand(result->desired_heading_deg, result->desired_height_m,
-                                                              result->forward_speed_mps, plan.telemetry, options.gains,
-                                                              result->lateral_speed_mps);
+  // Hovering lost, it still turns to the heading and holds the height the
+  // engine asks for (the taught ones, or the whole-image cue's): a vehicle
+  // lost half-way through a turn on the spot then faces where the route
+  // does, the view the search needs. It does not move over the ground.
+  const bool move = !result->hovering_lost;
+  result->command =
+      ToVelocityCommand(result->desired_heading_deg, result->desired_height_m, move ? result->forward_speed_mps : 0,
+                        plan.telemetry, options.gains, move ? result->lateral_speed_mps : 0);
   // Hovering, the loop holds the vehicle still over the ground (Hover()).
   result->ground_velocity = ground_loop.Correct(plan.telemetry, &result->command);
 }

@@ -210,8 +210,8 @@ TEST_F(NavigatorFlight, RepeatsToTheEndAndHoversOnEveryFrameItCannotUse) {
 }
 
 // Lost, the engine flies on blind at the lost speed while it searches;
-// after hover_when_lost_s of frame stamps the navigator hovers instead,
-// and flies again once it tracks.
+// after hover_when_lost_s of frame stamps the navigator hovers instead
+// (still turning to the taught heading), and flies again once it tracks.
 TEST_F(NavigatorFlight, HoversOnceLostForLongerThanItsRuleAndFliesAgainWhenItTracks) {
   NavigatorOptions options = SmallIndex();
   options.hover_when_lost_s = 2.02;  // between frames: 0.05 s apart
@@ -232,7 +232,8 @@ TEST_F(NavigatorFlight, HoversOnceLostForLongerThanItsRuleAndFliesAgainWhenItTra
     if (!r.hovering_lost) {
       flown_blind += r.command.forward_mps > 0 && r.command.yaw_rate_dps < 0 ? 1 : 0;
     } else {
-      hovered += r.command.forward_mps == 0 && r.command.yaw_rate_dps == 0 && r.command.vertical_mps == 0 ? 1 : 0;
+      // Still over the ground, turning back to the taught heading.
+      hovered += r.command.forward_mps == 0 && r.command.lateral_mps == 0 && r.command.yaw_rate_dps < 0 ? 1 : 0;
       EXPECT_GT(r.forward_speed_mps, 0) << "the engine's wish is still reported";
     }
   }
