@@ -7,11 +7,13 @@
 // memory.
 #include <unistd.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <opencv2/videoio.hpp>
 
 #include "retrace/fly/camera_source.h"
 #include "retrace/fly/flight.h"
@@ -164,6 +166,52 @@ TEST_F(FlightLoop, CommandsInOffboardAndStopsTheMomentThePilotTakesOver) {
   // The heartbeat saying POSCTL reaches the link within one of its periods;
   // what the link had sent before that may still arrive, nothing after.
   EXPECT_LE(px4.setpoints_after_leaving(), 5) << "set-points after the pilot took over";
+}
+
+// A camera that sees nothing of the route: the navigator, not the gate,
+// decides that a vehicle lost for longer than hover_when_lost_s hovers, and
+// the flight says so while it sends that hover.
+TEST_F(FlightLoop, SaysTheNavigatorHoversOnceLostForLongerThanItsRule) {
+  const std::string blank_video = route_ + ".blank.avi";
+  {
+    cv::VideoWriter writer(blank_video, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 20, {768, 576}, false);
+    ASSERT_TRUE(writer.isOpened());
+    const cv::Mat grey(576, 768, CV_8UC1, cv::Scalar(128));
+    for (int i = 0; i < 160; ++i) writer.write(grey);
+  }
+  const std::string port = std::to_string(testing::FreeLoopbackUdpPort());
+  testing::ScriptedAutopilot px4("udpin://127.0.0.1:" + port);
+  ASSERT_TRUE(px4.opened());
+  std::unique_ptr<mavlink::Transport> transport;
+  ASSERT_TRUE(mavlink::OpenTransport("udpout://127.0.0.1:" + port, &transport).ok());
+  mavlink::VehicleLink link(std::move(transport));
+  NavigatorOptions options;
+  options.hover_when_lost_s = 1.0;
+  options.ground_velocity.enabled = false;  // as `retrace fly` flies: the autopilot holds over the ground
+  Navigator navigator(options);
+  ASSERT_TRUE(navigator.StartRepeat(route_, 0).ok());
+  CameraSource camera;
+  ASSERT_TRUE(camera.Open({blank_video}).ok());
+  Flight flight(&navigator, &link, &camera);
+  int blind = 0, hovered = 0;
+  std::string reason;
+  const double start = SteadySeconds();
+  while (flight.end() == FlightEnd::kRunning && SteadySeconds() - start < 7 && hovered < 10) {
+    const FlightTick tick = flight.Step(milliseconds(20));
+    if (!tick.sent || tick.gate.action != mavlink::GateAction::kCommand) continue;
+    if (tick.gate.reason.find("the navigator hovers") != std::string::npos) {
+      if (reason.empty()) reason = tick.gate.reason;
+      hovered += tick.sent_command.forward_mps == 0 && tick.sent_command.lateral_mps == 0 ? 1 : 0;
+    } else if (reason.empty()) {
+      blind += tick.sent_command.forward_mps > 0 ? 1 : 0;
+    }
+  }
+  fs::remove(blank_video);
+  EXPECT_GT(blind, 0) << "lost at first, the engine flies on at the lost speed";
+  EXPECT_EQ(hovered, 10) << "no hover said while lost for over 1 s";
+  double lost_s = 0;
+  ASSERT_EQ(std::sscanf(reason.c_str(), "lost for %lf s", &lost_s), 1) << reason;
+  EXPECT_GE(lost_s, 1.0) << reason;  // past the rule, printed to 0.1 s
 }
 
 // The simulated PX4 as the far end of the link, in memory, on the
