@@ -96,6 +96,20 @@ TEST(CameraSource, RefusesASourceWhoseFramesAreTooLargeAtOnce) {
   EXPECT_NE(status.message().find("768x576"), std::string::npos) << status.message();
 }
 
+// The scripted PX4 on a free loopback port, and the link to it (null when
+// either could not be opened).
+struct LoopbackPx4 {
+  LoopbackPx4() : port(std::to_string(testing::FreeLoopbackUdpPort())), px4("udpin://127.0.0.1:" + port) {
+    std::unique_ptr<mavlink::Transport> transport;
+    if (px4.opened() && mavlink::OpenTransport("udpout://127.0.0.1:" + port, &transport).ok()) {
+      link = std::make_unique<mavlink::VehicleLink>(std::move(transport));
+    }
+  }
+  std::string port;
+  testing::ScriptedAutopilot px4;
+  std::unique_ptr<mavlink::VehicleLink> link;
+};
+
 class FlightLoop : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -132,12 +146,10 @@ class FlightLoop : public ::testing::Test {
 };
 
 TEST_F(FlightLoop, CommandsInOffboardAndStopsTheMomentThePilotTakesOver) {
-  const std::string port = std::to_string(testing::FreeLoopbackUdpPort());
-  testing::ScriptedAutopilot px4("udpin://127.0.0.1:" + port);
-  ASSERT_TRUE(px4.opened());
-  std::unique_ptr<mavlink::Transport> transport;
-  ASSERT_TRUE(mavlink::OpenTransport("udpout://127.0.0.1:" + port, &transport).ok());
-  mavlink::VehicleLink link(std::move(transport));
+  LoopbackPx4 vehicle;
+  ASSERT_TRUE(vehicle.link) << "no loopback link to the scripted PX4";
+  testing::ScriptedAutopilot& px4 = vehicle.px4;
+  mavlink::VehicleLink& link = *vehicle.link;
   Navigator navigator;
   ASSERT_TRUE(navigator.StartRepeat(route_, 0).ok());
   CameraSource camera;
@@ -179,12 +191,9 @@ TEST_F(FlightLoop, SaysTheNavigatorHoversOnceLostForLongerThanItsRule) {
     const cv::Mat grey(576, 768, CV_8UC1, cv::Scalar(128));
     for (int i = 0; i < 160; ++i) writer.write(grey);
   }
-  const std::string port = std::to_string(testing::FreeLoopbackUdpPort());
-  testing::ScriptedAutopilot px4("udpin://127.0.0.1:" + port);
-  ASSERT_TRUE(px4.opened());
-  std::unique_ptr<mavlink::Transport> transport;
-  ASSERT_TRUE(mavlink::OpenTransport("udpout://127.0.0.1:" + port, &transport).ok());
-  mavlink::VehicleLink link(std::move(transport));
+  LoopbackPx4 vehicle;
+  ASSERT_TRUE(vehicle.link) << "no loopback link to the scripted PX4";
+  mavlink::VehicleLink& link = *vehicle.link;
   NavigatorOptions options;
   options.hover_when_lost_s = 1.0;
   options.ground_velocity.enabled = false;  // as `retrace fly` flies: the autopilot holds over the ground
