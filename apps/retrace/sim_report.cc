@@ -240,9 +240,8 @@ Status WriteBatchReport(const std::string& out, const nlohmann::json& rows) {
   for (const nlohmann::json& row : rows) by_scenario[row["scenario"].get<std::string>()].push_back(&row);
   std::vector<BoxGroup> end_errors, cross_max;
   std::ostringstream table;
-  table << "<table><tr><th>scenario</th><th>completed</th><th>false finishes</th><th>shortcuts</th><th>end error "
-           "median (m)</th>"
-           "<th>cross-track mean, median (m)</th><th>cross-track max, worst (m)</th></tr>";
+  table << "<table><tr><th>scenario</th><th>completed</th><th>false finishes</th><th>shortcuts</th>"
+           "<th>end error median (m)</th><th>cross-track mean, median (m)</th><th>cross-track max, worst (m)</th></tr>";
   for (const auto& [scenario, flights] : by_scenario) {
     int completed = 0, false_finishes = 0, shortcuts = 0;
     std::vector<double> end, mean, max;

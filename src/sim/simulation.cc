@@ -342,7 +342,11 @@ RepeatRun SimulateRepeat(const SimOptions& teach_options, const std::string& rou
       break;
     }
     run.hovering_lost_frames += step.hovering_lost ? 1 : 0;
-    hovering_since = !step.hovering_lost ? -1 : hovering_since < 0 ? t : hovering_since;
+    if (!step.hovering_lost) {
+      hovering_since = -1;
+    } else if (hovering_since < 0) {
+      hovering_since = t;
+    }
     if (hovering_since >= 0 && t - hovering_since >= options.completion.give_up_hovering_s) {
       run.gave_up = true;
       break;

@@ -42,9 +42,8 @@ TaughtPathCoverage::TaughtPathCoverage(const std::vector<Vec3>& taught, double r
 }
 
 void TaughtPathCoverage::Pass(const Vec3& position) {
-  if (moved_ && Horizontal2(position, last_) < kPassStepM * kPassStepM) return;
-  moved_ = true;
-  last_ = position;
+  if (last_look_ && Horizontal2(position, *last_look_) < kPassStepM * kPassStepM) return;
+  last_look_ = position;
   const double r2 = radius_m_ * radius_m_;
   for (std::size_t i = from_; i < taught_.size(); ++i) {
     if (!passed_[i] && Horizontal2(taught_[i], position) <= r2) passed_[i] = true;

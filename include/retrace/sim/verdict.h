@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -61,8 +62,7 @@ class TaughtPathCoverage {
   std::vector<bool> passed_;
   double radius_m_;
   std::size_t from_;
-  Vec3 last_;
-  bool moved_ = false;
+  std::optional<Vec3> last_look_;  // where Pass last looked at the taught path
 };
 
 // What a judge needs to know of a repeat flight.
